@@ -1,0 +1,35 @@
+/* apq_types.h - the robot's input/output contract, shared with the world.
+ *
+ * An observation is what the simulator tells a robot each step; the robot
+ * answers with one action. The numbers equal the constants of
+ * lcmtypes/apq_step_t.lcm and apq_action_t.lcm, so the process mains copy
+ * fields across without translation tables. */
+#ifndef APQ_TYPES_H
+#define APQ_TYPES_H
+
+#include <stdint.h>
+#include "q16.h"
+
+enum { APQ_ACTION_N = 0, APQ_ACTION_S = 1, APQ_ACTION_W = 2, APQ_ACTION_E = 3,
+       APQ_ACTION_NONE = 4, APQ_ACTION_INVALID = 0xFF };
+#define APQ_NUM_ACTIONS 4
+
+enum { APQ_MODE_LEARN = 0, APQ_MODE_EVAL = 1 };
+
+enum {
+    APQ_FLAG_TRIAL_START = 1, /* first observation of a trial: nothing to learn */
+    APQ_FLAG_TRIAL_END = 2,   /* last observation: learn, answer APQ_ACTION_NONE */
+    APQ_FLAG_GOAL = 4,        /* with TRIAL_END: joint goal reached (terminal) */
+    APQ_FLAG_SHUTDOWN = 8     /* run over */
+};
+
+typedef struct {
+    uint32_t trial;           /* learning trials completed before this one */
+    uint8_t mode;             /* APQ_MODE_* */
+    uint8_t flags;            /* APQ_FLAG_* */
+    uint16_t pos[2];          /* cell index y * width + x of robot 0 and 1 */
+    uint8_t last_action[2];   /* actions of the previous step */
+    q16_16_t reward[2];       /* rewards of the previous step */
+} apq_obs_t;
+
+#endif

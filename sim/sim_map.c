@@ -1,0 +1,211 @@
+/* sim_map.c - map text parser with file:line:column errors. */
+#include "sim_map.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+uint32_t sim_fnv1a(const void *data, size_t len)
+{
+    const uint8_t *p = data;
+    uint32_t h = 2166136261u;
+    for (size_t i = 0; i < len; i++) {
+        h ^= p[i];
+        h *= 16777619u;
+    }
+    return h;
+}
+
+static int fail(sim_map_error_t *err, int line, int column, const char *fmt, ...)
+{
+    va_list ap;
+    err->line = line;
+    err->column = column;
+    va_start(ap, fmt);
+    vsnprintf(err->message, sizeof err->message, fmt, ap);
+    va_end(ap);
+    return SIM_MAP_ERR_SYNTAX;
+}
+
+static void set_name(sim_map_t *map, const char *file)
+{
+    const char *base = strrchr(file, '/');
+    base = base ? base + 1 : file;
+    snprintf(map->name, sizeof map->name, "%s", base);
+    char *dot = strrchr(map->name, '.');
+    if (dot && strcmp(dot, ".map") == 0) { *dot = '\0'; }
+}
+
+int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map, sim_map_error_t *err)
+{
+    memset(map, 0, sizeof *map);
+    memset(err, 0, sizeof *err);
+    snprintf(err->file, sizeof err->file, "%s", file);
+    set_name(map, file);
+    map->hash = sim_fnv1a(text, len);
+
+    int seen_start[2] = {0, 0}, seen_goal[2] = {0, 0};
+    int start_line[2] = {0, 0}, goal_line[2] = {0, 0};
+    int rows = 0, width = 0, grid_ended = 0, grid_ended_line = 0;
+    int line = 1;
+    size_t i = 0;
+    while (i < len) {
+        size_t eol = i;
+        while (eol < len && text[eol] != '\n') { eol++; }
+        size_t n = eol - i;
+        if (n > 0 && text[i + n - 1] == '\r') { n--; }
+        const char *row = text + i;
+        if (n == 0 || row[0] == ';') {
+            if (rows > 0 && !grid_ended) { grid_ended = 1; grid_ended_line = line; }
+        } else {
+            if (grid_ended) {
+                return fail(err, line, 1, "grid row after the grid ended at line %d "
+                            "(blank or comment lines may not split the grid)", grid_ended_line);
+            }
+            if (rows == 0) {
+                width = (int)n;
+                if (width > SIM_MAP_MAX_SIDE) {
+                    return fail(err, line, SIM_MAP_MAX_SIDE + 1, "row is %d cells wide; at most %d supported",
+                                width, SIM_MAP_MAX_SIDE);
+                }
+            } else if ((int)n != width) {
+                return fail(err, line, (int)(n < (size_t)width ? n + 1 : (size_t)width + 1),
+                            "row is %d cells wide, expected %d like line 1 of the grid", (int)n, width);
+            }
+            if (rows >= SIM_MAP_MAX_SIDE) {
+                return fail(err, line, 1, "more than %d rows; at most %d supported", SIM_MAP_MAX_SIDE,
+                            SIM_MAP_MAX_SIDE);
+            }
+            for (int x = 0; x < width; x++) {
+                int cell = rows * width + x;
+                char c = row[x];
+                int robot = -1, is_goal = 0;
+                switch (c) {
+                case '.': break;
+                case '#': map->wall[cell] = 1; break;
+                case 'A': robot = 0; break;
+                case 'B': robot = 1; break;
+                case 'a': robot = 0; is_goal = 1; break;
+                case 'b': robot = 1; is_goal = 1; break;
+                default:
+                    if ((unsigned char)c < 32 || (unsigned char)c > 126) {
+                        return fail(err, line, x + 1, "unexpected byte 0x%02x; expected one of . # A B a b",
+                                    (unsigned)(unsigned char)c);
+                    }
+                    return fail(err, line, x + 1, "unexpected '%c'; expected one of . # A B a b", c);
+                }
+                if (robot >= 0) {
+                    int *seen = is_goal ? &seen_goal[robot] : &seen_start[robot];
+                    int *where = is_goal ? &goal_line[robot] : &start_line[robot];
+                    if (*seen) {
+                        return fail(err, line, x + 1, "second '%c'; robot %d's %s is already on line %d", c,
+                                    robot, is_goal ? "goal" : "start", *where);
+                    }
+                    *seen = 1;
+                    *where = line;
+                    if (is_goal) { map->goal[robot] = (uint16_t)cell; }
+                    else { map->start[robot] = (uint16_t)cell; }
+                }
+            }
+            rows++;
+        }
+        i = eol + 1;
+        line++;
+    }
+    if (rows == 0) { return fail(err, 0, 0, "no grid rows found (the map is empty)"); }
+    map->width = width;
+    map->height = rows;
+    if (width * rows < 4) { return fail(err, 0, 0, "grid of %d cells; at least 4 needed", width * rows); }
+    const char *names[2][2] = {{"A (robot 0's start)", "a (robot 0's goal)"},
+                               {"B (robot 1's start)", "b (robot 1's goal)"}};
+    for (int r = 0; r < 2; r++) {
+        if (!seen_start[r]) { return fail(err, 0, 0, "missing %s", names[r][0]); }
+        if (!seen_goal[r]) { return fail(err, 0, 0, "missing %s", names[r][1]); }
+    }
+    for (int r = 0; r < 2; r++) {
+        if (sim_map_shortest(map, r) < 0) {
+            return fail(err, 0, 0, "robot %d's goal cannot be reached from its start", r);
+        }
+    }
+    return SIM_MAP_OK;
+}
+
+int sim_map_load(const char *path, sim_map_t *map, sim_map_error_t *err)
+{
+    static char text[SIM_MAP_MAX_TEXT + 1];
+    memset(err, 0, sizeof *err);
+    snprintf(err->file, sizeof err->file, "%s", path);
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        snprintf(err->message, sizeof err->message, "cannot open: %s", strerror(errno));
+        return SIM_MAP_ERR_IO;
+    }
+    size_t n = fread(text, 1, sizeof text, f);
+    int bad = ferror(f);
+    fclose(f);
+    if (bad) {
+        snprintf(err->message, sizeof err->message, "read error");
+        return SIM_MAP_ERR_IO;
+    }
+    if (n > SIM_MAP_MAX_TEXT) {
+        snprintf(err->message, sizeof err->message, "file larger than %d bytes", SIM_MAP_MAX_TEXT);
+        return SIM_MAP_ERR_SYNTAX;
+    }
+    return sim_map_parse(text, n, path, map, err);
+}
+
+void sim_map_format_error(const sim_map_error_t *err, char *buf, size_t size)
+{
+    if (err->line > 0 && err->column > 0) {
+        snprintf(buf, size, "%s:%d:%d: %s", err->file, err->line, err->column, err->message);
+    } else if (err->line > 0) {
+        snprintf(buf, size, "%s:%d: %s", err->file, err->line, err->message);
+    } else {
+        snprintf(buf, size, "%s: %s", err->file, err->message);
+    }
+}
+
+int sim_map_free_cells(const sim_map_t *m)
+{
+    int n = 0;
+    for (int c = 0; c < sim_map_cells(m); c++) { n += !m->wall[c]; }
+    return n;
+}
+
+int sim_map_neighbour(const sim_map_t *m, int cell, int action)
+{
+    int x = cell % m->width, y = cell / m->width;
+    switch (action) {
+    case 0: y--; break; /* N */
+    case 1: y++; break; /* S */
+    case 2: x--; break; /* W */
+    case 3: x++; break; /* E */
+    default: return -1;
+    }
+    if (x < 0 || y < 0 || x >= m->width || y >= m->height) { return -1; }
+    return y * m->width + x;
+}
+
+int sim_map_shortest(const sim_map_t *m, int robot)
+{
+    static int16_t dist[SIM_MAP_MAX_CELLS];
+    static uint16_t queue[SIM_MAP_MAX_CELLS];
+    int cells = sim_map_cells(m);
+    for (int c = 0; c < cells; c++) { dist[c] = -1; }
+    int head = 0, tail = 0;
+    dist[m->start[robot]] = 0;
+    queue[tail++] = m->start[robot];
+    while (head < tail) {
+        int c = queue[head++];
+        if (c == m->goal[robot]) { return dist[c]; }
+        for (int a = 0; a < 4; a++) {
+            int n = sim_map_neighbour(m, c, a);
+            if (n >= 0 && !m->wall[n] && dist[n] < 0) {
+                dist[n] = (int16_t)(dist[c] + 1);
+                queue[tail++] = (uint16_t)n;
+            }
+        }
+    }
+    return -1;
+}

@@ -1,0 +1,125 @@
+/* sim_world.c - one joint step: success draws, wall bumps, collisions, rewards. */
+#include "sim_world.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+q16_16_t sim_q16_from_double(double v)
+{
+    double s = v * 65536.0;
+    s = s >= 0 ? floor(s + 0.5) : -floor(-s + 0.5);
+    if (s > 2147483647.0) { return Q16_MAX; }
+    if (s < -2147483648.0) { return Q16_MIN; }
+    return (q16_16_t)s;
+}
+
+void sim_world_default_params(sim_world_params_t *p)
+{
+    p->success_prob = 0.9;
+    p->footprint = 0.4;
+    p->reward_step = -0.04;
+    p->reward_collision = -0.1;
+    p->mistime_enabled = 0;
+    p->reward_mistime = -0.15;
+}
+
+int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_t *p, char *why, int why_size)
+{
+    memset(w, 0, sizeof *w);
+    if (!(p->success_prob > 0.0 && p->success_prob <= 1.0)) {
+        snprintf(why, (size_t)why_size, "success probability %g is outside (0, 1]", p->success_prob);
+        return -1;
+    }
+    if (!(p->footprint > 0.0 && p->footprint < 1.0)) {
+        snprintf(why, (size_t)why_size, "footprint %g is outside (0, 1) cells", p->footprint);
+        return -1;
+    }
+    if (!(p->reward_step < 0.0 && p->reward_collision < 0.0 && p->reward_mistime < 0.0) ||
+        p->reward_step < -100 || p->reward_collision < -100 || p->reward_mistime < -100) {
+        snprintf(why, (size_t)why_size, "rewards must be negative (action-penalty) and above -100");
+        return -1;
+    }
+    w->map = *map;
+    w->params = *p;
+    sim_collide_init(&w->col, p->footprint);
+    w->success_q16 = (int32_t)sim_q16_from_double(p->success_prob);
+    w->reward_step_q16 = sim_q16_from_double(p->reward_step);
+    w->reward_collision_q16 = sim_q16_from_double(p->reward_collision);
+    w->reward_mistime_q16 = sim_q16_from_double(p->reward_mistime);
+    w->shortest[0] = sim_map_shortest(map, 0);
+    w->shortest[1] = sim_map_shortest(map, 1);
+    return 0;
+}
+
+/* Does the swept footprint of `move` from `cell` touch a wall or the border? */
+static int blocked(const sim_world_t *w, int cell, int move)
+{
+    const sim_map_t *m = &w->map;
+    int x = cell % m->width, y = cell / m->width;
+    for (int oy = -1; oy <= 1; oy++) {
+        for (int ox = -1; ox <= 1; ox++) {
+            if (!w->col.box[move][oy + 1][ox + 1]) { continue; }
+            int nx = x + ox, ny = y + oy;
+            if (nx < 0 || ny < 0 || nx >= m->width || ny >= m->height) { return 1; }
+            if (m->wall[ny * m->width + nx]) { return 1; }
+        }
+    }
+    return 0;
+}
+
+int sim_world_single_next(const sim_world_t *w, int cell, int action)
+{
+    if (action < 0 || action > 3 || blocked(w, cell, action)) { return cell; }
+    int n = sim_map_neighbour(&w->map, cell, action);
+    return n < 0 ? cell : n;
+}
+
+void sim_world_step(const sim_world_t *w, const uint16_t pos[2], const uint8_t act[2], rng_t *rng,
+                    sim_step_result_t *out)
+{
+    uint8_t success[2] = {1, 1};
+    for (int r = 0; r < 2; r++) {
+        if (rng && pos[r] != w->map.goal[r]) { success[r] = (uint8_t)rng_chance_q16(rng, w->success_q16); }
+    }
+    sim_world_outcome(w, pos, act, success, out);
+}
+
+void sim_world_outcome(const sim_world_t *w, const uint16_t pos[2], const uint8_t act[2], const uint8_t success[2],
+                       sim_step_result_t *out)
+{
+    const sim_map_t *m = &w->map;
+    int move[2], at_goal[2], xy[2][2];
+    memset(out, 0, sizeof *out);
+    for (int r = 0; r < 2; r++) {
+        at_goal[r] = pos[r] == m->goal[r];
+        xy[r][0] = pos[r] % m->width;
+        xy[r][1] = pos[r] / m->width;
+        move[r] = SIM_MOVE_STAY;
+        if (at_goal[r] || act[r] > 3) { continue; }
+        if (!success[r]) { out->failed[r] = 1; continue; }
+        if (blocked(w, pos[r], act[r])) { out->bumped[r] = 1; continue; }
+        move[r] = act[r];
+    }
+    if (sim_collide_robots(&w->col, xy[0][0], xy[0][1], move[0], xy[1][0], xy[1][1], move[1])) {
+        out->collided = 1;
+        for (int r = 0; r < 2; r++) {
+            out->next[r] = pos[r];
+            out->reward[r] = w->reward_collision_q16;
+        }
+        return;
+    }
+    for (int r = 0; r < 2; r++) {
+        int dx, dy;
+        sim_move_delta(move[r], &dx, &dy);
+        out->next[r] = (uint16_t)((xy[r][1] + dy) * m->width + xy[r][0] + dx);
+        out->reward[r] = at_goal[r] ? 0 : w->reward_step_q16;
+    }
+    if (w->params.mistime_enabled) {
+        int arrives[2] = {!at_goal[0] && out->next[0] == m->goal[0], !at_goal[1] && out->next[1] == m->goal[1]};
+        int away_after[2] = {out->next[0] != m->goal[0], out->next[1] != m->goal[1]};
+        if ((arrives[0] && away_after[1]) || (arrives[1] && away_after[0])) {
+            out->reward[0] = out->reward[1] = w->reward_mistime_q16;
+        }
+    }
+}

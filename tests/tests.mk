@@ -1,0 +1,28 @@
+# tests/tests.mk - unit (CMocka), integration (real processes over LCM) and
+# host-tool (pytest) tests. Included by the top-level Makefile.
+#
+# Unit tests: every tests/unit/test_<module>.c is one CMocka binary
+# build/tests/test_<module>, linked against all the cores. Firmware code is
+# compiled for the 5x5 map (build/maps/5x5), the tests' reference build.
+
+UNIT_SRC  := $(wildcard tests/unit/test_*.c)
+UNIT_BINS := $(patsubst tests/unit/%.c,build/tests/%,$(UNIT_SRC))
+TEST_MAP  := 5x5
+TEST_LIBS_OBJ = $(SIM_CORE_OBJ) build/obj/romgen/heur.o build/maps/$(TEST_MAP)/libapq_core.a $(LCM_C_OBJ)
+
+build/tests/%: tests/unit/%.c $(wildcard tests/unit/*.h) $(TEST_LIBS_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Wno-unused-parameter $(INC) -Itests/unit -Ibuild/maps/$(TEST_MAP) $(LCM_CFLAGS) $(CCD_CFLAGS) \
+	  $< $(TEST_LIBS_OBJ) -lcmocka $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
+
+test-unit: build $(UNIT_BINS) ## run the CMocka unit tests
+	@fail=0; for t in $(UNIT_BINS); do echo "== $$t"; APQ_REPO=$(CURDIR) $$t || fail=1; done; \
+	  if [ $$fail != 0 ]; then echo "unit tests FAILED" >&2; exit 1; fi
+
+test-integration: build ## run the multi-process LCM tests (pytest)
+	PYTHONPATH=host_tools $(PY) -m pytest -q tests/integration
+
+test-python: build ## run the host-tool tests (pytest)
+	PYTHONPATH=host_tools $(PY) -m pytest -q tests/python
+
+test: test-unit test-integration test-python ## install what is needed, build, and run every test
