@@ -7,7 +7,7 @@ SHELL := /bin/bash
 # ---- run options (also accepted by `make sim-run`) -------------------------
 MAP          ?= 5x5
 INIT         ?= both
-TRIALS       ?= 3000
+TRIALS       ?= 20000
 SEED         ?= 1
 ALPHA0       ?= 0.5
 ALPHA_DECAY  ?= 2000
@@ -170,7 +170,15 @@ build/maps/%/libapq_core.a: build/maps/%/obj/apq.o build/maps/%/obj/apq_link.o b
 build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(LCM_C_OBJ)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
-ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS))
+build/maps/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
+
+# The in-process batch runner: the same cores, no LCM, for fast sweeps.
+build/maps/%/apq_batch: build/maps/%/obj/batch_main.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(SIM_CORE_OBJ)
+	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
+
+ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
 build: deps build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simulator, the ROM generator and a robot per map
 

@@ -46,7 +46,7 @@ static void usage(FILE *f, const char *prog)
             "usage: %s --map FILE [options]\n"
             "The two-robot grid world simulator; robots talk to it over LCM.\n"
             "  --map FILE               map file (see maps/)\n"
-            "  --trials N               learning trials (default 3000)\n"
+            "  --trials N               learning trials (default 20000)\n"
             "  --seed N                 seed of the world's random stream (default 1)\n"
             "  --success P              probability that a move succeeds, (0, 1] (default 0.9)\n"
             "  --footprint F            robot footprint side in cells, (0, 1) (default 0.4)\n"
@@ -60,7 +60,8 @@ static void usage(FILE *f, const char *prog)
             "  --lcm-url URL            LCM provider (default %s)\n"
             "  --prefix P               channel prefix (default %s)\n"
             "  --resend-ms MS           re-send an unanswered step after MS ms (default 50)\n"
-            "  --timeout S              a robot silent this long ends the run (default 5; 30 for the first step)\n"
+            "  --timeout S              a robot silent this long ends the run (default 5)\n"
+            "  --startup-timeout S      how long to wait for the robots' first answer (default 30)\n"
             "  --progress S             progress line every S seconds, 0 for none (default 2)\n",
             prog, PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX);
 }
@@ -148,18 +149,18 @@ int main(int argc, char **argv)
     const char *map_path = NULL, *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX;
     sim_world_params_t wp;
     sim_world_default_params(&wp);
-    sim_run_params_t rp = {.trials = 3000, .step_cap = 2000, .eval_every = 50, .stop_when_converged = 0, .seed = 1};
+    sim_run_params_t rp = {.trials = 20000, .step_cap = 2000, .eval_every = 50, .stop_when_converged = 0, .seed = 1};
     int64_t trials = rp.trials, step_cap = rp.step_cap, eval_every = rp.eval_every, stop_conv = 0, run_id = 1,
             resend_ms = 50;
-    double timeout = 5, progress = 2;
+    double timeout = 5, startup_timeout = 30, progress = 2;
     enum { O_MAP = 1, O_TRIALS, O_SEED, O_SUCCESS, O_FOOT, O_RSTEP, O_RCOLL, O_MIST, O_CAP, O_EVAL, O_STOP, O_RUNID,
-           O_URL, O_PREFIX, O_RESEND, O_TIMEOUT, O_PROGRESS, O_HELP };
+           O_URL, O_PREFIX, O_RESEND, O_TIMEOUT, O_STARTUP, O_PROGRESS, O_HELP };
     static const struct option opts[] = {
         {"map", 1, 0, O_MAP}, {"trials", 1, 0, O_TRIALS}, {"seed", 1, 0, O_SEED}, {"success", 1, 0, O_SUCCESS},
         {"footprint", 1, 0, O_FOOT}, {"reward-step", 1, 0, O_RSTEP}, {"reward-collision", 1, 0, O_RCOLL},
         {"mistime", 1, 0, O_MIST}, {"step-cap", 1, 0, O_CAP}, {"eval-every", 1, 0, O_EVAL},
         {"stop-when-converged", 1, 0, O_STOP}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
-        {"prefix", 1, 0, O_PREFIX}, {"resend-ms", 1, 0, O_RESEND}, {"timeout", 1, 0, O_TIMEOUT},
+        {"prefix", 1, 0, O_PREFIX}, {"resend-ms", 1, 0, O_RESEND}, {"timeout", 1, 0, O_TIMEOUT}, {"startup-timeout", 1, 0, O_STARTUP},
         {"progress", 1, 0, O_PROGRESS}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
@@ -183,6 +184,7 @@ int main(int argc, char **argv)
         case O_PREFIX: prefix = optarg; break;
         case O_RESEND: ok = proc_parse_i64(prog, "resend-ms", optarg, 1, 60000, &resend_ms); break;
         case O_TIMEOUT: ok = proc_parse_double(prog, "timeout", optarg, 0.1, 86400, &timeout); break;
+        case O_STARTUP: ok = proc_parse_double(prog, "startup-timeout", optarg, 0.1, 86400, &startup_timeout); break;
         case O_PROGRESS: ok = proc_parse_double(prog, "progress", optarg, 0, 86400, &progress); break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
@@ -241,7 +243,7 @@ int main(int argc, char **argv)
         s.answered[0] = s.answered[1] = 0;
         int shutdown = (obs->flags & APQ_FLAG_SHUTDOWN) != 0;
         double sent = proc_now(), deadline_base = sent;
-        double limit = first ? (timeout > 30 ? timeout : 30) : timeout;
+        double limit = first ? startup_timeout : timeout;
         s.last_heard[0] = s.last_heard[1] = sent;
         publish_step(&s, obs);
         for (;;) {
@@ -303,6 +305,14 @@ int main(int argc, char **argv)
     }
     double wall = proc_now() - t0;
     if (abort_reason) {
+        /* Tell the robots still alive that the run is over, so they exit now. */
+        apq_obs_t bye = *sim_run_observation(&run);
+        bye.flags = APQ_FLAG_SHUTDOWN;
+        s.seq++;
+        for (int i = 0; i < 3; i++) {
+            publish_step(&s, &bye);
+            lcm_handle_timeout(s.lcm, 20);
+        }
         publish_run(&s, APQ_RUN_T_STATUS_ABORTED, abort_reason, &rp, &wp, wall);
         fprintf(stderr, "sim: error: %s\n", abort_reason);
         lcm_destroy(s.lcm);
