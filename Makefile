@@ -55,7 +55,7 @@ LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
 help: ## list the targets and the main options
 	@echo "make targets:"
-	@grep -E '^[a-z][a-zA-Z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/  \1\t\2/' | expand -t 22
+	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/  \1\t\2/' | expand -t 20
 	@echo "options (make VAR=value): MAP=$(MAP) INIT=$(INIT) TRIALS=$(TRIALS) SEED=$(SEED) ALPHA0=$(ALPHA0)"
 	@echo "  ALPHA_DECAY=$(ALPHA_DECAY) EPSILON0=$(EPSILON0) EPSILON_DECAY=$(EPSILON_DECAY) SAMPLE=$(SAMPLE)"
 	@echo "  EVAL_EVERY=$(EVAL_EVERY) STEP_CAP=$(STEP_CAP) FOOTPRINT=$(FOOTPRINT) PORT=$(PORT)"

@@ -1,0 +1,60 @@
+"""The build's promises about the firmware core, checked on the real build
+products: ROM tables in read-only data, no heap, no floating point."""
+import re
+import subprocess
+
+from harness import REPO
+
+MAPS = ["5x5", "23x23"]
+
+
+def nm(*args):
+    return subprocess.run(["nm", *args], check=True, capture_output=True, text=True).stdout
+
+
+def test_rom_heuristic_is_const_data_in_the_robot():
+    for m in MAPS:
+        syms = nm(str(REPO / "build/maps" / m / "apq_robot"))
+        line = [l for l in syms.splitlines() if l.endswith(" apq_rom_single_q")]
+        assert line, f"{m}: apq_rom_single_q not linked"
+        assert line[0].split()[1] == "R", f"{m}: ROM table is not in read-only data: {line[0]}"
+
+
+def test_firmware_core_has_no_heap_and_no_float_helpers():
+    for m in MAPS:
+        undefined = nm("-u", str(REPO / "build/maps" / m / "libapq_core.a"))
+        bad = re.findall(r"\b(malloc|calloc|realloc|free|__\w*sf\w*|__\w*df\w*|__float\w*|__fix\w*)\b", undefined)
+        assert not bad, f"{m}: core uses {bad}"
+
+
+def test_core_flags_reject_floating_point(tmp_path):
+    # The mechanism the build relies on: with -mgeneral-regs-only any float
+    # arithmetic in the core is a compile error, not a review comment.
+    src = tmp_path / "f.c"
+    src.write_text("double half(double x) { return x * 0.5; }\n")
+    r = subprocess.run(["cc", "-mgeneral-regs-only", "-c", str(src), "-o", str(tmp_path / "f.o")],
+                       capture_output=True, text=True)
+    assert r.returncode != 0
+
+
+def test_romgen_writes_config_of_the_map(tmp_path):
+    gen = REPO / "build/bin/apq_romgen"
+    mp = tmp_path / "small.map"
+    mp.write_text("; tiny\nA.b\n.#.\nB.a\n")
+    subprocess.run([str(gen), "--map", str(mp), "--out", str(tmp_path), "--gamma", "0.9", "--success", "0.8"],
+                   check=True)
+    cfg = (tmp_path / "apq_map_config.h").read_text()
+    assert "#define APQ_MAP_WIDTH 3" in cfg and "#define APQ_MAP_HEIGHT 3" in cfg
+    assert "#define APQ_GAMMA_Q16 58982" in cfg  # round(0.9 * 65536)
+    rom = (tmp_path / "apq_rom.c").read_text()
+    assert "const q16_16_t apq_rom_single_q[2][APQ_NUM_CELLS][APQ_NUM_ACTIONS]" in rom
+    assert rom.count("{0, 0, 0, 0}") >= 3  # the wall and the two goal cells
+
+
+def test_romgen_refuses_a_broken_map(tmp_path):
+    mp = tmp_path / "broken.map"
+    mp.write_text("A.b\n..\nB.a\n")
+    r = subprocess.run([str(REPO / "build/bin/apq_romgen"), "--map", str(mp), "--out", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert f"{mp}:2:" in r.stderr
