@@ -4,12 +4,16 @@
  * sim_run and apq_step calls in the identical order, so a run here gives the
  * same per-trial results and Q checksums as over LCM with the same seeds. */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "apq.h"
 #include "proc_util.h"
@@ -20,54 +24,253 @@ static sim_world_t world;
 static sim_run_t run;
 static apq_agent_t agents[2];
 
+typedef struct {
+    int informed;
+    uint64_t seed;
+} run_spec_t;
+
+typedef struct {
+    const char *out_dir;       /* NULL: print result lines only */
+    const char *trials_csv;    /* legacy single-file outputs */
+    const char *evals_csv;
+    apq_params_t robot;
+    sim_run_params_t sim;
+    sim_world_params_t world;
+} batch_cfg_t;
+
 static void usage(FILE *f, const char *prog)
 {
     fprintf(f,
             "usage: %s --map FILE [options]\n"
-            "Run APQ experiments in one process (robots built for map '%s').\n"
+            "Run APQ experiments in one process per core, no LCM (robots built for map '%s').\n"
+            "The same cores as the LCM processes, called in the same order: a run here\n"
+            "equals the LCM run with the same map, parameters and seed, trial for trial.\n"
             "  --seeds A[-B]  seed or inclusive seed range (default 1)\n"
-            "  --init MODE    informed or uninformed (default informed)\n"
-            "  --trials-csv F write the per-trial table of the (last) run to F\n"
-            "  --evals-csv F  write the evaluations of the (last) run to F\n"
+            "  --init MODE    informed, uninformed or both (default informed)\n"
+            "  --jobs N       worker processes (default: the number of cores)\n"
+            "  --out DIR      write DIR/<init>_s<seed>_trials.csv, _evals.csv and DIR/summary.json\n"
+            "  --trials-csv F write the per-trial table of the last run to F\n"
+            "  --evals-csv F  write the evaluations of the last run to F\n"
             "  simulator options: --trials --success --footprint --step-cap --eval-every\n"
-            "                     --stop-when-converged --mistime\n"
+            "                     --stop-when-converged --mistime R\n"
             "  robot options:     --alpha0 --alpha-decay --epsilon0 --epsilon-decay --sample\n"
             "Prints one line per run: seed trials states_explored/total converged_trial\n"
-            "mean_trial_length q_checksum0 q_checksum1 joint_steps steps_per_second.\n",
+            "mean_trial_length q_checksum0 q_checksum1 joint_steps steps_per_second init.\n"
+            "A progress line goes to stderr every 2 s while runs are left.\n",
             prog, APQ_MAP_NAME);
+}
+
+static FILE *open_out(const char *dir, const char *init, uint64_t seed, const char *what, char *name, size_t size)
+{
+    snprintf(name, size, "%s_s%" PRIu64 "_%s.csv", init, seed, what);
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    if (!f) { fprintf(stderr, "apq_batch: cannot write %s: %s\n", path, strerror(errno)); }
+    return f;
+}
+
+/* One run; writes its tables, prints its line and, with an output folder,
+ * its summary.json record into `json` (the caller's buffer). */
+static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, char *json, size_t json_size)
+{
+    const char *init = spec->informed ? "informed" : "uninformed";
+    apq_params_t ap = cfg->robot;
+    ap.informed = (uint8_t)spec->informed;
+    sim_run_params_t rp = cfg->sim;
+    rp.seed = spec->seed;
+    char trials_name[300] = "", evals_name[300] = "";
+    FILE *csv = NULL, *evals = NULL;
+    if (cfg->out_dir) {
+        csv = open_out(cfg->out_dir, init, spec->seed, "trials", trials_name, sizeof trials_name);
+        evals = open_out(cfg->out_dir, init, spec->seed, "evals", evals_name, sizeof evals_name);
+        if (!csv || !evals) { return 1; }
+    } else if (is_last) {
+        if (cfg->trials_csv && !(csv = fopen(cfg->trials_csv, "w"))) { perror(cfg->trials_csv); return 1; }
+        if (cfg->evals_csv && !(evals = fopen(cfg->evals_csv, "w"))) { perror(cfg->evals_csv); return 1; }
+    }
+    /* Same columns as the host tools' tables decoded from LCM logs. */
+    if (csv) { fprintf(csv, "trial,steps,success,collisions,states_explored,reward_sum_0,reward_sum_1,seq\n"); }
+    if (evals) {
+        fprintf(evals, "after_trial,solved,arrival_step_0,arrival_step_1,shortest_0,shortest_1,collisions,"
+                       "converged_trial,solved_streak\n");
+    }
+    for (unsigned r = 0; r < 2; r++) {
+        if (apq_init(&agents[r], (uint8_t)r, &ap, rng_robot_seed(spec->seed, r)) != APQ_OK) {
+            fprintf(stderr, "apq_batch: learning parameters rejected\n");
+            return 2;
+        }
+    }
+    uint32_t *steps = malloc(sizeof(uint32_t) * rp.trials); /* host-side bookkeeping, not the core */
+    if (!steps) { fprintf(stderr, "apq_batch: out of memory\n"); return 1; }
+    sim_run_start(&run, &world, &rp);
+    double t0 = proc_now();
+    uint64_t len_sum = 0;
+    int64_t seq = 0; /* numbered exactly like the LCM simulator's steps */
+    int n_evals = 0, n_solved = 0;
+    for (;;) {
+        const apq_obs_t *obs = sim_run_observation(&run);
+        seq++;
+        uint8_t act[2] = {apq_step(&agents[0], obs), apq_step(&agents[1], obs)};
+        if (obs->flags & APQ_FLAG_SHUTDOWN) { break; }
+        sim_trial_summary_t ts;
+        sim_eval_summary_t es;
+        int ev = sim_run_advance(&run, act, &ts, &es);
+        if (ev & SIM_EVENT_EVAL) {
+            n_evals++;
+            n_solved += es.solved;
+            if (evals) {
+                fprintf(evals, "%d,%d,%d,%d,%d,%d,%d,%d,%d\n", es.after_trial, es.solved, es.arrival_step[0],
+                        es.arrival_step[1], es.shortest[0], es.shortest[1], es.collisions, es.converged_trial,
+                        es.solved_streak);
+            }
+        }
+        if (ev & SIM_EVENT_TRIAL) {
+            len_sum += (uint64_t)ts.steps;
+            steps[ts.trial - 1] = (uint32_t)ts.steps;
+            if (csv) {
+                fprintf(csv, "%d,%d,%d,%d,%d,%.17g,%.17g,%" PRId64 "\n", ts.trial, ts.steps, ts.success,
+                        ts.collisions, ts.states_explored, ts.reward_sum[0] / 65536.0, ts.reward_sum[1] / 65536.0,
+                        seq);
+            }
+        }
+    }
+    double dt = proc_now() - t0;
+    int bad = 0;
+    if (csv) { bad |= fclose(csv) != 0; }
+    if (evals) { bad |= fclose(evals) != 0; }
+    if (bad) { fprintf(stderr, "apq_batch: write error in %s\n", cfg->out_dir ? cfg->out_dir : "csv output"); }
+    uint32_t n = run.trials_done;
+    uint32_t last_k = (n + 9) / 10; /* the last 10% of the trials, at least one */
+    uint64_t tail = 0;
+    for (uint32_t i = n - last_k; i < n; i++) { tail += steps[i]; }
+    free(steps);
+    unsigned sum0 = (unsigned)apq_q_checksum(&agents[0]), sum1 = (unsigned)apq_q_checksum(&agents[1]);
+    char line[300];
+    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed, n,
+             run.states_explored, sim_run_states_total(&world), run.converged_trial, (double)len_sum / n, sum0, sum1,
+             run.steps_total, (double)run.steps_total / (dt > 0 ? dt : 1e-9), init);
+    fputs(line, stdout);
+    fflush(stdout);
+    if (json) {
+        char conv[24];
+        if (run.converged_trial >= 0) { snprintf(conv, sizeof conv, "%d", run.converged_trial); }
+        else { snprintf(conv, sizeof conv, "null"); }
+        snprintf(json, json_size,
+                 "{\"init\": \"%s\", \"map\": \"%s\", \"seed\": %" PRIu64 ", \"trials\": %u, "
+                 "\"states_explored\": %u, \"states_total\": %u, \"converged_trial\": %s, "
+                 "\"mean_trial_length\": %.17g, \"final_mean_trial_length\": %.17g, "
+                 "\"q_checksums\": [\"%08x\", \"%08x\"], \"status\": \"finished\", \"message\": \"\", "
+                 "\"runner\": \"batch\", \"run_id\": null, \"steps_total\": %" PRIu64 ", \"wall_seconds\": %.6f, "
+                 "\"evaluations\": %d, \"evaluations_solved\": %d, \"missing_trial_records\": 0, "
+                 "\"params\": {\"alpha0\": %.17g, \"alpha_decay\": %u, \"epsilon0\": %.17g, \"epsilon_decay\": %u, "
+                 "\"sample\": %u, \"history_len\": %d, \"gamma\": %.17g, \"success\": %.17g, \"footprint\": %.17g, "
+                 "\"eval_every\": %u, \"step_cap\": %u, \"trials_requested\": %u, \"stop_when_converged\": %u, "
+                 "\"reward_step\": %.17g, \"reward_collision\": %.17g, \"reward_mistime\": %.17g}, "
+                 "\"log\": null, \"trials_csv\": \"%s\", \"evals_csv\": \"%s\"}",
+                 init, map.name, spec->seed, n, run.states_explored, sim_run_states_total(&world), conv,
+                 (double)len_sum / n, (double)tail / last_k, sum0, sum1, run.steps_total, dt, n_evals, n_solved,
+                 ap.alpha0 / 65536.0, ap.alpha_decay_trials, ap.epsilon0 / 65536.0, ap.epsilon_decay_trials,
+                 ap.sample_len, APQ_HISTORY_LEN, APQ_GAMMA_Q16 / 65536.0, cfg->world.success_prob,
+                 cfg->world.footprint, rp.eval_every, rp.step_cap, rp.trials, rp.stop_when_converged,
+                 world.reward_step_q16 / 65536.0, world.reward_collision_q16 / 65536.0,
+                 cfg->world.mistime_enabled ? world.reward_mistime_q16 / 65536.0 : 0.0, trials_name, evals_name);
+    }
+    return bad;
+}
+
+#define JSON_RECORD_MAX 4096
+
+static int write_part(const char *dir, size_t idx, const char *json)
+{
+    char path[1200];
+    snprintf(path, sizeof path, "%s/.part-%06zu.json", dir, idx);
+    FILE *f = fopen(path, "w");
+    if (!f) { return 1; }
+    fputs(json, f);
+    return fclose(f) != 0;
+}
+
+/* Gather the workers' records, in run order, into DIR/summary.json. */
+static int write_summary(const char *dir, size_t nruns)
+{
+    char path[1200], tmp[1200];
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    snprintf(tmp, sizeof tmp, "%s/summary.json.tmp", dir);
+    FILE *out = fopen(tmp, "w");
+    if (!out) { fprintf(stderr, "apq_batch: cannot write %s: %s\n", tmp, strerror(errno)); return 1; }
+    fprintf(out, "{\"generated_by\": \"apq_batch\", \"map\": \"%s\", \"runs\": [\n", map.name);
+    for (size_t i = 0; i < nruns; i++) {
+        char part[1200], rec[JSON_RECORD_MAX];
+        snprintf(part, sizeof part, "%s/.part-%06zu.json", dir, i);
+        FILE *f = fopen(part, "r");
+        size_t len = f ? fread(rec, 1, sizeof rec - 1, f) : 0;
+        if (f) { fclose(f); }
+        if (!f || len == 0) { fprintf(stderr, "apq_batch: run %zu left no record\n", i); fclose(out); return 1; }
+        rec[len] = '\0';
+        fprintf(out, "  %s%s\n", rec, i + 1 < nruns ? "," : "");
+        remove(part);
+    }
+    fprintf(out, "]}\n");
+    if (fclose(out) != 0 || rename(tmp, path) != 0) { fprintf(stderr, "apq_batch: cannot write %s\n", path); return 1; }
+    return 0;
+}
+
+static int run_worker(const batch_cfg_t *cfg, const run_spec_t *specs, size_t nruns, size_t first, size_t stride,
+                      int progress_fd)
+{
+    static char json[JSON_RECORD_MAX];
+    for (size_t i = first; i < nruns; i += stride) {
+        int rc = run_one(cfg, &specs[i], i + 1 == nruns, cfg->out_dir ? json : NULL, sizeof json);
+        if (rc) { return rc; }
+        if (cfg->out_dir && write_part(cfg->out_dir, i, json)) {
+            fprintf(stderr, "apq_batch: cannot write a record in %s\n", cfg->out_dir);
+            return 1;
+        }
+        if (progress_fd >= 0 && write(progress_fd, "x", 1) != 1) { return 1; }
+    }
+    return 0;
 }
 
 int main(int argc, char **argv)
 {
-    const char *prog = argv[0], *map_path = NULL, *csv_path = NULL, *evals_path = NULL;
-    sim_world_params_t wp;
-    sim_world_default_params(&wp);
+    const char *prog = argv[0], *map_path = NULL;
+    batch_cfg_t cfg;
+    memset(&cfg, 0, sizeof cfg);
+    sim_world_default_params(&cfg.world);
     sim_run_params_t rp = {.trials = 20000, .step_cap = 2000, .eval_every = 50, .stop_when_converged = 0, .seed = 1};
     int64_t trials = rp.trials, step_cap = rp.step_cap, eval_every = rp.eval_every, stop_conv = 0;
-    int64_t alpha_decay = 2000, epsilon_decay = 500, sample = 4;
+    int64_t alpha_decay = 2000, epsilon_decay = 500, sample = 4, jobs = sysconf(_SC_NPROCESSORS_ONLN);
     double alpha0 = 0.5, epsilon0 = 0.1;
-    int informed = 1;
+    int init_mask = 2; /* bit 0: uninformed, bit 1: informed */
     uint64_t seed_lo = 1, seed_hi = 1;
     enum { O_MAP = 1, O_SEEDS, O_INIT, O_CSV, O_TRIALS, O_SUCCESS, O_FOOT, O_CAP, O_EVAL, O_STOP, O_MIST,
-           O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_EVALS, O_HELP };
+           O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_EVALS, O_JOBS, O_OUT, O_HELP };
     static const struct option opts[] = {
         {"map", 1, 0, O_MAP}, {"seeds", 1, 0, O_SEEDS}, {"init", 1, 0, O_INIT}, {"trials-csv", 1, 0, O_CSV},
         {"trials", 1, 0, O_TRIALS}, {"success", 1, 0, O_SUCCESS}, {"footprint", 1, 0, O_FOOT},
         {"step-cap", 1, 0, O_CAP}, {"eval-every", 1, 0, O_EVAL}, {"stop-when-converged", 1, 0, O_STOP},
         {"mistime", 1, 0, O_MIST}, {"alpha0", 1, 0, O_ALPHA0}, {"alpha-decay", 1, 0, O_ADECAY},
         {"epsilon0", 1, 0, O_EPS0}, {"epsilon-decay", 1, 0, O_EDECAY}, {"sample", 1, 0, O_SAMPLE},
-        {"evals-csv", 1, 0, O_EVALS}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
+        {"evals-csv", 1, 0, O_EVALS}, {"jobs", 1, 0, O_JOBS}, {"out", 1, 0, O_OUT}, {"help", 0, 0, O_HELP},
+        {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
         case O_MAP: map_path = optarg; break;
-        case O_EVALS: evals_path = optarg; break;
+        case O_EVALS: cfg.evals_csv = optarg; break;
+        case O_CSV: cfg.trials_csv = optarg; break;
+        case O_OUT: cfg.out_dir = optarg; break;
+        case O_JOBS: ok = proc_parse_i64(prog, "jobs", optarg, 1, 256, &jobs); break;
         case O_SEEDS: {
             char *dash = strchr(optarg, '-');
             if (dash) {
                 *dash = '\0';
                 ok = proc_parse_u64(prog, "seeds", optarg, &seed_lo) && proc_parse_u64(prog, "seeds", dash + 1, &seed_hi);
-                if (ok && seed_hi < seed_lo) { fprintf(stderr, "%s: --seeds range is empty\n", prog); ok = 0; }
+                if (ok && (seed_hi < seed_lo || seed_hi - seed_lo >= 100000)) {
+                    fprintf(stderr, "%s: --seeds range must hold 1..100000 seeds\n", prog);
+                    ok = 0;
+                }
             } else {
                 ok = proc_parse_u64(prog, "seeds", optarg, &seed_lo);
                 seed_hi = seed_lo;
@@ -75,20 +278,20 @@ int main(int argc, char **argv)
             break;
         }
         case O_INIT:
-            if (strcmp(optarg, "informed") == 0) { informed = 1; }
-            else if (strcmp(optarg, "uninformed") == 0) { informed = 0; }
-            else { fprintf(stderr, "%s: --init expects informed or uninformed\n", prog); ok = 0; }
+            if (strcmp(optarg, "informed") == 0) { init_mask = 2; }
+            else if (strcmp(optarg, "uninformed") == 0) { init_mask = 1; }
+            else if (strcmp(optarg, "both") == 0) { init_mask = 3; }
+            else { fprintf(stderr, "%s: --init expects informed, uninformed or both\n", prog); ok = 0; }
             break;
-        case O_CSV: csv_path = optarg; break;
         case O_TRIALS: ok = proc_parse_i64(prog, "trials", optarg, 1, 100000000, &trials); break;
-        case O_SUCCESS: ok = proc_parse_double(prog, "success", optarg, 1e-6, 1.0, &wp.success_prob); break;
-        case O_FOOT: ok = proc_parse_double(prog, "footprint", optarg, 0.01, 0.99, &wp.footprint); break;
+        case O_SUCCESS: ok = proc_parse_double(prog, "success", optarg, 1e-6, 1.0, &cfg.world.success_prob); break;
+        case O_FOOT: ok = proc_parse_double(prog, "footprint", optarg, 0.01, 0.99, &cfg.world.footprint); break;
         case O_CAP: ok = proc_parse_i64(prog, "step-cap", optarg, 1, 10000000, &step_cap); break;
         case O_EVAL: ok = proc_parse_i64(prog, "eval-every", optarg, 1, 100000000, &eval_every); break;
         case O_STOP: ok = proc_parse_i64(prog, "stop-when-converged", optarg, 0, 1000000, &stop_conv); break;
         case O_MIST:
-            ok = proc_parse_double(prog, "mistime", optarg, -100, -1e-4, &wp.reward_mistime);
-            wp.mistime_enabled = 1;
+            ok = proc_parse_double(prog, "mistime", optarg, -100, -1e-4, &cfg.world.reward_mistime);
+            cfg.world.mistime_enabled = 1;
             break;
         case O_ALPHA0: ok = proc_parse_double(prog, "alpha0", optarg, 1.0 / 65536, 1.0, &alpha0); break;
         case O_ADECAY: ok = proc_parse_i64(prog, "alpha-decay", optarg, 0, 1000000000, &alpha_decay); break;
@@ -105,6 +308,7 @@ int main(int argc, char **argv)
     rp.step_cap = (uint32_t)step_cap;
     rp.eval_every = (uint32_t)eval_every;
     rp.stop_when_converged = (uint32_t)stop_conv;
+    cfg.sim = rp;
     sim_map_error_t merr;
     if (sim_map_load(map_path, &map, &merr) != SIM_MAP_OK) {
         char msg[600];
@@ -117,63 +321,70 @@ int main(int argc, char **argv)
         return 2;
     }
     char why[200];
-    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 || sim_run_check_params(&rp, why, sizeof why) != 0) {
+    if (sim_world_init(&world, &map, &cfg.world, why, sizeof why) != 0 ||
+        sim_run_check_params(&rp, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", prog, why);
         return 2;
     }
-    apq_params_t ap = {.alpha0 = (q16_16_t)lround(alpha0 * 65536.0), .alpha_decay_trials = (uint32_t)alpha_decay,
-                       .epsilon0 = (q16_16_t)lround(epsilon0 * 65536.0),
-                       .epsilon_decay_trials = (uint32_t)epsilon_decay, .sample_len = (uint8_t)sample,
-                       .informed = (uint8_t)informed};
-    for (uint64_t seed = seed_lo; seed <= seed_hi; seed++) {
-        FILE *csv = NULL, *evals = NULL;
-        if (evals_path && seed == seed_hi) {
-            evals = fopen(evals_path, "w");
-            if (!evals) { perror(evals_path); return 1; }
-            fprintf(evals, "after_trial,solved,arrival_step_0,arrival_step_1,collisions,converged_trial,solved_streak\n");
-        }
-        if (csv_path && seed == seed_hi) {
-            csv = fopen(csv_path, "w");
-            if (!csv) { perror(csv_path); return 1; }
-            fprintf(csv, "trial,steps,success,collisions,states_explored,reward_sum_0,reward_sum_1\n");
-        }
-        rp.seed = seed;
-        for (unsigned r = 0; r < 2; r++) {
-            if (apq_init(&agents[r], (uint8_t)r, &ap, rng_robot_seed(seed, r)) != APQ_OK) {
-                fprintf(stderr, "%s: learning parameters rejected\n", prog);
-                return 2;
-            }
-        }
-        sim_run_start(&run, &world, &rp);
-        double t0 = proc_now();
-        uint64_t len_sum = 0;
-        for (;;) {
-            const apq_obs_t *obs = sim_run_observation(&run);
-            uint8_t act[2] = {apq_step(&agents[0], obs), apq_step(&agents[1], obs)};
-            if (obs->flags & APQ_FLAG_SHUTDOWN) { break; }
-            sim_trial_summary_t ts;
-            sim_eval_summary_t es;
-            int ev = sim_run_advance(&run, act, &ts, &es);
-            if ((ev & SIM_EVENT_EVAL) && evals) {
-                fprintf(evals, "%d,%d,%d,%d,%d,%d,%d\n", es.after_trial, es.solved, es.arrival_step[0],
-                        es.arrival_step[1], es.collisions, es.converged_trial, es.solved_streak);
-            }
-            if (ev & SIM_EVENT_TRIAL) {
-                len_sum += (uint64_t)ts.steps;
-                if (csv) {
-                    fprintf(csv, "%d,%d,%d,%d,%d,%.6f,%.6f\n", ts.trial, ts.steps, ts.success, ts.collisions,
-                            ts.states_explored, ts.reward_sum[0] / 65536.0, ts.reward_sum[1] / 65536.0);
-                }
-            }
-        }
-        double dt = proc_now() - t0;
-        if (csv) { fclose(csv); }
-        if (evals) { fclose(evals); }
-        printf("%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f\n", seed, run.trials_done,
-               run.states_explored, sim_run_states_total(&world), run.converged_trial,
-               (double)len_sum / run.trials_done, (unsigned)apq_q_checksum(&agents[0]),
-               (unsigned)apq_q_checksum(&agents[1]), run.steps_total, (double)run.steps_total / (dt > 0 ? dt : 1e-9));
-        fflush(stdout);
+    cfg.robot = (apq_params_t){.alpha0 = (q16_16_t)lround(alpha0 * 65536.0),
+                               .alpha_decay_trials = (uint32_t)alpha_decay,
+                               .epsilon0 = (q16_16_t)lround(epsilon0 * 65536.0),
+                               .epsilon_decay_trials = (uint32_t)epsilon_decay, .sample_len = (uint8_t)sample,
+                               .informed = 1};
+    if (apq_params_check(&cfg.robot) != APQ_OK) { fprintf(stderr, "%s: learning parameters rejected\n", prog); return 2; }
+    if (cfg.out_dir && mkdir(cfg.out_dir, 0777) != 0 && errno != EEXIST) {
+        fprintf(stderr, "%s: cannot create %s: %s\n", prog, cfg.out_dir, strerror(errno));
+        return 1;
     }
-    return 0;
+
+    size_t nseeds = (size_t)(seed_hi - seed_lo + 1), nruns = 0;
+    run_spec_t *specs = calloc(nseeds * 2, sizeof *specs);
+    if (!specs) { fprintf(stderr, "%s: out of memory\n", prog); return 1; }
+    for (int informed = 0; informed <= 1; informed++) {
+        if (!(init_mask & (1 << informed))) { continue; }
+        for (uint64_t sd = seed_lo; sd <= seed_hi; sd++) { specs[nruns++] = (run_spec_t){informed, sd}; }
+    }
+    if ((size_t)jobs > nruns) { jobs = (int64_t)nruns; }
+    int rc = 0;
+    if (jobs <= 1) {
+        rc = run_worker(&cfg, specs, nruns, 0, 1, -1);
+    } else {
+        int fds[2];
+        if (pipe(fds) != 0) { perror("pipe"); return 1; }
+        pid_t *pids = calloc((size_t)jobs, sizeof *pids);
+        fflush(stdout);
+        for (int64_t w = 0; w < jobs; w++) {
+            pids[w] = fork();
+            if (pids[w] < 0) { perror("fork"); return 1; }
+            if (pids[w] == 0) {
+                close(fds[0]);
+                _exit(run_worker(&cfg, specs, nruns, (size_t)w, (size_t)jobs, fds[1]));
+            }
+        }
+        close(fds[1]);
+        double t0 = proc_now(), next = t0 + 2;
+        size_t done = 0;
+        char b;
+        while (read(fds[0], &b, 1) == 1) {
+            done++;
+            double now = proc_now();
+            if (now >= next && done < nruns) {
+                double per = (now - t0) / (double)done;
+                fprintf(stderr, "batch: %zu/%zu runs done, %zu left, %.1f s elapsed, ~%.0f s left\n", done, nruns,
+                        nruns - done, now - t0, per * (double)(nruns - done));
+                next = now + 2;
+            }
+        }
+        for (int64_t w = 0; w < jobs; w++) {
+            int st;
+            if (waitpid(pids[w], &st, 0) < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+                fprintf(stderr, "%s: worker %" PRId64 " failed\n", prog, w);
+                rc = 1;
+            }
+        }
+        free(pids);
+    }
+    if (rc == 0 && cfg.out_dir) { rc = write_summary(cfg.out_dir, nruns); }
+    free(specs);
+    return rc;
 }

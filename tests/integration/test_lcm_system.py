@@ -53,6 +53,32 @@ def test_identical_runs_give_identical_trials_and_tables():
     assert key(c.rec) != key(a.rec)
 
 
+@pytest.mark.parametrize("map_name,init,trials,port", [("5x5", "uninformed", 300, 7912), ("23x23", "uninformed", 15, 7913),
+                                                       ("23x23", "informed", 200, 7914)])
+def test_batch_runner_equals_the_lcm_system_trial_for_trial(tmp_path, map_name, init, trials, port):
+    """The in-process runner and the three processes give the same records."""
+    lcm_res = run_system(port, map_file=f"maps/{map_name}.map", map_name=map_name, init=init, seed=4, trials=trials)
+    assert lcm_res.sim_rc == 0, lcm_res.sim_err
+    out = tmp_path / "batch"
+    subprocess.run([str(REPO / "build/maps" / map_name / "apq_batch"), "--map", str(REPO / "maps" / f"{map_name}.map"),
+                    "--init", init, "--seeds", "4", "--trials", str(trials), "--out", str(out)],
+                   check=True, capture_output=True)
+    import csv
+    import json
+    rows = list(csv.DictReader(open(out / f"{init}_s4_trials.csv")))
+    assert len(rows) == trials == len(lcm_res.rec.trials)
+    for row, t in zip(rows, lcm_res.rec.trials):
+        assert (int(row["trial"]), int(row["steps"]), int(row["success"]), int(row["collisions"]),
+                int(row["states_explored"]), int(row["seq"])) == \
+               (t.trial, t.steps, int(t.success), t.collisions, t.states_explored, t.seq)
+        assert float(row["reward_sum_0"]) * 65536 == t.reward_sum_q16[0]
+    run = json.load(open(out / "summary.json"))["runs"][0]
+    assert [int(x, 16) for x in run["q_checksums"]] == lcm_res.checksums()
+    assert run["states_explored"] == lcm_res.finished[0].states_explored
+    assert run["converged_trial"] == (None if lcm_res.finished[0].converged_trial < 0
+                                      else lcm_res.finished[0].converged_trial)
+
+
 def test_killed_robot_ends_the_run_with_a_clear_error():
     res = run_system(7907, init="uninformed", trials=10**6, sim_extra=("--timeout", "1"),
                      during=kill_after(1.0, 1), timeout=60)
