@@ -51,7 +51,7 @@ endif
 LCM_CFLAGS = -I$(LCM_SITE)/include -Ibuild/lcmtypes/c
 LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
-.PHONY: all help deps build sim-run test test-unit test-integration test-python clean FORCE
+.PHONY: all help deps apt-deps build bench sim-run test test-unit test-integration test-python clean FORCE
 
 help: ## list the targets and the main options
 	@echo "make targets:"
@@ -190,6 +190,9 @@ RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha
 
 sim-run: build ## run the 5x5 experiment (informed and uninformed) over LCM; results in runs/latest/
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
+
+bench: build ## measure joint steps per second (batch runner per core, LCM processes)
+	bench/bench.sh $(PORT)
 
 clean: ## remove build/ (keeps .venv and runs/)
 	rm -rf build

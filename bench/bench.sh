@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# bench/bench.sh - joint steps per second, the figure the README quotes.
+#  1. the in-process batch runner on one core (--jobs 1), 5x5 and 23x23;
+#  2. the three LCM processes (simulator + two robots) in lockstep on 5x5.
+# Usage: bench/bench.sh [PORT]   (run by `make bench`)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+port=${1:-7699}
+echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
+echo "commit:  $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+batch() { # map init seeds trials
+    build/maps/$1/apq_batch --map maps/$1.map --init $2 --seeds $3 --trials $4 --jobs 1 |
+        awk -v what="batch, 1 core, $1 $2, seeds $3 x $4 trials" \
+            '{s += $8; t += $8 / $9} END {printf "%-55s %10d joint steps in %6.2f s = %5.2f M steps/s\n", what, s, t, s / t / 1e6}'
+}
+batch 5x5 uninformed 1-10 20000
+batch 5x5 informed 1-10 20000
+batch 23x23 uninformed 1-3 3000
+batch 23x23 informed 1-10 20000
+url="udpm://239.255.76.67:${port}?ttl=0"
+for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
+line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')
+wait
+echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\).*/LCM, 3 processes, 5x5 uninformed, \1 trials                \2 joint steps in \3 s = \4 steps\/s/'
