@@ -206,3 +206,4 @@ FORCE:
 .SECONDARY:
 
 include tests/tests.mk
+include firmware/arm/arm.mk

@@ -27,7 +27,7 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
                 uint32_t s = apq_joint_state((uint16_t)p0, (uint16_t)p1);
                 for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
                     for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
-                        agent->q[s][a][b] = apq_rom_single_q[robot_id][own_cell][a];
+                        agent->q[s][a][b] = apq_q_store(apq_rom_single_q[robot_id][own_cell][a]);
                     }
                 }
             }
@@ -92,7 +92,7 @@ static void expected_utilities(const apq_agent_t *agent, uint32_t state,
     for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
         int64_t sum = 0;
         for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
-            sum += (int64_t)agent->q[state][a][b] * counts[b];
+            sum += (int64_t)apq_q_load(agent->q[state][a][b]) * counts[b];
         }
         eu[a] = sum;
     }
@@ -135,10 +135,11 @@ void apq_update(apq_agent_t *agent, uint32_t state, uint8_t own, uint8_t other,
     if (!terminal) {
         target = q16_add(reward, q16_mul(APQ_GAMMA_Q16, apq_state_value(agent, next_state)));
     }
-    q16_16_t *q = &agent->q[state][own][other];
-    int64_t diff = (int64_t)target - *q;
+    apq_q_t *q = &agent->q[state][own][other];
+    const q16_16_t old = apq_q_load(*q);
+    int64_t diff = (int64_t)target - old;
     int64_t delta = q16_round_shift(diff * alpha, Q16_FRAC_BITS);
-    *q = q16_sat64((int64_t)*q + delta);
+    *q = apq_q_store(q16_sat64((int64_t)old + delta));
     agent->updates++;
 }
 
@@ -201,10 +202,10 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 uint32_t apq_q_checksum(const apq_agent_t *agent)
 {
     uint32_t h = 2166136261u;
-    const q16_16_t *v = &agent->q[0][0][0];
+    const apq_q_t *v = &agent->q[0][0][0];
     size_t n = sizeof(agent->q) / sizeof(agent->q[0][0][0]);
     for (size_t i = 0; i < n; i++) {
-        uint32_t x = (uint32_t)v[i];
+        uint32_t x = (uint32_t)apq_q_load(v[i]);
         for (int k = 0; k < 4; k++) {
             h ^= (x >> (8 * k)) & 0xFFu;
             h *= 16777619u;

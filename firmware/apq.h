@@ -40,6 +40,25 @@
 _Static_assert(APQ_HISTORY_LEN >= 1 && APQ_HISTORY_LEN <= 8, "history packs into 16 bits");
 _Static_assert(APQ_NUM_CELLS <= 65535, "cell index is 16 bits");
 
+/* Width of a stored Q value. 32 (default): Q16.16, the values the robot
+ * computes with. 16: Q2.13 (q16.h), half the table; every computation is
+ * still in Q16.16, values are rounded when stored. Selected by the build
+ * (make QBITS=16, which builds into build/maps-q16/ and build/arm-q16/). */
+#ifndef APQ_Q_BITS
+#define APQ_Q_BITS 32
+#endif
+#if APQ_Q_BITS == 32
+typedef q16_16_t apq_q_t;
+static inline q16_16_t apq_q_load(apq_q_t v) { return v; }
+static inline apq_q_t apq_q_store(q16_16_t x) { return x; }
+#elif APQ_Q_BITS == 16
+typedef q2_13_t apq_q_t;
+static inline q16_16_t apq_q_load(apq_q_t v) { return q16_widen_q2_13(v); }
+static inline apq_q_t apq_q_store(q16_16_t x) { return q16_narrow_q2_13(x); }
+#else
+#error "APQ_Q_BITS must be 32 or 16"
+#endif
+
 /* Error codes are negative so that a non-negative return can carry a value. */
 enum { APQ_OK = 0, APQ_ERR_PARAM = -1, APQ_ERR_OBS = -2 };
 
@@ -63,14 +82,14 @@ typedef struct {
     uint64_t updates;              /* Q updates made */
     uint32_t action_mismatches;    /* sim echoed another own action than ours */
     uint32_t invalid_obs;          /* observations refused */
-    q16_16_t q[APQ_NUM_STATES][APQ_NUM_ACTIONS][APQ_NUM_ACTIONS];
+    apq_q_t q[APQ_NUM_STATES][APQ_NUM_ACTIONS][APQ_NUM_ACTIONS]; /* read with apq_q_load */
     uint16_t hist_bits[APQ_NUM_STATES];  /* newest action in the low 2 bits */
     uint8_t hist_len[APQ_NUM_STATES];
 } apq_agent_t;
 
 /* The learning state's RAM budget: the table, the histories and 128 bytes. */
 #define APQ_AGENT_BUDGET_BYTES \
-    ((size_t)APQ_NUM_STATES * (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * 4u + 3u) + 128u)
+    ((size_t)APQ_NUM_STATES * (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) + 3u) + 128u)
 _Static_assert(sizeof(apq_agent_t) <= APQ_AGENT_BUDGET_BYTES, "agent over its RAM budget");
 
 /* Single-agent Q values of equation 7, per robot, cell and action (ROM). */
@@ -86,7 +105,8 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
  * (counted, state untouched). */
 uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs);
 
-/* FNV-1a 32 of the Q table, values taken as little-endian int32. */
+/* FNV-1a 32 of the Q table, values taken as little-endian int32 Q16.16
+ * (a 16-bit table is widened first). */
 uint32_t apq_q_checksum(const apq_agent_t *agent);
 
 /* ---- the parts of apq_step, exposed for the unit tests ---- */

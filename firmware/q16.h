@@ -60,4 +60,25 @@ static inline q16_16_t q16_mul(q16_16_t a, q16_16_t b)
     return q16_sat64(q16_round_shift((int64_t)a * (int64_t)b, Q16_FRAC_BITS));
 }
 
+/* ---- 16-bit storage format (the APQ_Q_BITS=16 build's Q table) ----
+ * Q2.13 in an int16_t: value * 8192, range [-4, 4), resolution 1.2e-4
+ * (-0.04 = -328 LSB). Only storage is narrow: values are widened to Q16.16
+ * for every computation and narrowed back (nearest, ties away from zero,
+ * saturating) when stored. */
+typedef int16_t q2_13_t;
+#define Q2_13_SHIFT 3 /* Q16.16 -> Q2.13 drops 3 fraction bits */
+
+static inline q2_13_t q16_narrow_q2_13(q16_16_t x)
+{
+    int64_t v = q16_round_shift((int64_t)x, Q2_13_SHIFT);
+    if (v > INT16_MAX) { return (q2_13_t)INT16_MAX; }
+    if (v < INT16_MIN) { return (q2_13_t)INT16_MIN; }
+    return (q2_13_t)v;
+}
+
+static inline q16_16_t q16_widen_q2_13(q2_13_t v)
+{
+    return (q16_16_t)v * (1 << Q2_13_SHIFT);
+}
+
 #endif

@@ -1,0 +1,277 @@
+#!/usr/bin/env python3
+"""make size: flash, RAM and worst-case stack of the robot core.
+
+For every map and Q width, for the host build and the Cortex-M4 build:
+  flash  .text and .rodata of libapq_core.a, the ROM heuristic
+         (apq_rom_single_q) counted apart from the other rodata;
+  RAM    the agent (Q table, histories, header), the link state, and the
+         core's own .data/.bss (none: the caller owns all state);
+  stack  worst case of each core entry point: per-function frames from
+         -fstack-usage/-fcallgraph-info (.ci), summed along the deepest call
+         path; library callees on ARM (memset, 64-bit division) measured
+         from the linked image's prologues; recursion or a dynamic frame is
+         an error (exit 1).
+and for ARM the robot image linked for the part and the RAM classes
+(fit-*.txt: the result of the link attempts).
+Everything comes from the build products; nothing is hard-coded.
+"""
+import argparse
+import glob
+import os
+import re
+import subprocess
+import sys
+
+errors = []
+
+
+def run(cmd):
+    return subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+
+
+def nm_sizes(nm, path):
+    """symbol -> size (nm -S), defined symbols only."""
+    out = {}
+    for line in run([nm, "-S", path]).splitlines():
+        f = line.split()
+        if len(f) == 4:
+            out[f[3]] = int(f[1], 16)
+    return out
+
+
+def section_sizes(size_tool, path):
+    """Sum of section sizes per kind over all members of an archive/object."""
+    tot = {"text": 0, "rodata": 0, "data": 0, "bss": 0}
+    for line in run([size_tool, "-A", path]).splitlines():
+        f = line.split()
+        if len(f) < 2 or not f[1].isdigit():
+            continue
+        name, sz = f[0], int(f[1])
+        if name.startswith(".text"):
+            tot["text"] += sz
+        elif name.startswith(".rodata"):
+            tot["rodata"] += sz
+        elif name.startswith(".data"):
+            tot["data"] += sz
+        elif name.startswith(".bss"):
+            tot["bss"] += sz
+    return tot
+
+
+# ---- stack ------------------------------------------------------------------
+NODE = re.compile(r'node: \{ title: "([^"]+)" label: "([^"]*)"')
+EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+FRAME = re.compile(r'\\n(\d+) bytes \((static|dynamic|dynamic,bounded)\)')
+
+
+def read_callgraph(ci_files):
+    frames, kinds, edges = {}, {}, {}
+    for path in ci_files:
+        with open(path) as f:
+            text = f.read()
+        for title, label in NODE.findall(text):
+            m = FRAME.search(label)
+            if m:
+                frames[title] = max(frames.get(title, 0), int(m.group(1)))
+                kinds[title] = m.group(2)
+        for src, dst in EDGE.findall(text):
+            edges.setdefault(src, set()).add(dst)
+    return frames, kinds, edges
+
+
+REGLIST = re.compile(r"\{([^}]*)\}")
+
+
+def count_regs(s):
+    n = 0
+    for part in s.split(","):
+        part = part.strip()
+        m = re.match(r"r(\d+)-r(\d+)$", part)
+        n += int(m.group(2)) - int(m.group(1)) + 1 if m else (1 if part else 0)
+    return n
+
+
+def disasm_frames(objdump, elf):
+    """Conservative frame (every sp decrement in the body) and callees of
+    every function in an ARM image, from its disassembly."""
+    frames, edges = {}, {}
+    cur = None
+    for line in run([objdump, "-d", "--no-show-raw-insn", elf]).splitlines():
+        m = re.match(r"^[0-9a-f]+ <([^>]+)>:$", line)
+        if m:
+            cur = m.group(1)
+            frames[cur] = 0
+            edges[cur] = set()
+            continue
+        if cur is None or "\t" not in line:
+            continue
+        ins = line.split("\t", 1)[1].strip()
+        op = ins.split()[0] if ins.split() else ""
+        if op in ("push", "push.w") or (op.startswith("stmdb") and ins.split()[1].startswith("sp!")):
+            m = REGLIST.search(ins)
+            frames[cur] += 4 * count_regs(m.group(1)) if m else 0
+        m = re.match(r"(str|strd)(\.w)?\s+.*\[sp, #-(\d+)\]!", ins)
+        if m:
+            frames[cur] += int(m.group(3))
+        m = re.match(r"sub(\.w)?\s+sp, (sp, )?#(\d+)", ins)
+        if m:
+            frames[cur] += int(m.group(3))
+        m = re.match(r"(bl|b|b\.w|b\.n)\s+[0-9a-f]+ <([^>+]+)(\+0x[0-9a-f]+)?>", ins)
+        if m and m.group(2) != cur and (op == "bl" or m.group(3) is None):
+            edges[cur].add(m.group(2))
+    return frames, edges
+
+
+def worst_stack(fn, frames, edges, lib_frames, lib_edges, label, stack=()):
+    """(bytes, path, unmeasured callees) of the deepest call path from fn."""
+    if fn in stack:
+        errors.append(f"{label}: recursion {' -> '.join(stack + (fn,))}")
+        return 0, [fn], set()
+    if fn in frames:
+        own, callees = frames[fn], edges.get(fn, set())
+    elif fn in lib_frames:
+        own, callees = lib_frames[fn], lib_edges.get(fn, set())
+    else:
+        return 0, [fn + "?"], {fn}
+    best, best_path, unknown = 0, [], set()
+    for c in sorted(callees):
+        b, p, u = worst_stack(c, frames, edges, lib_frames, lib_edges, label, stack + (fn,))
+        unknown |= u
+        if b > best or not best_path:
+            best, best_path = b, p
+    return own + best, [fn] + best_path, unknown
+
+
+# ---- one build ----------------------------------------------------------------
+def report_build(a, m, qbits, target):
+    q = "" if qbits == 32 else "-q16"
+    if target == "host":
+        lib = f"build/maps{q}/{m}/libapq_core.a"
+        su_dir = f"build/arm-host/q{qbits}/{m}/su"
+        sizes_o = f"{su_dir}/sizes.o"
+        nm, size_tool = "nm", "size"
+        ci = [f"{su_dir}/{n}.ci" for n in ("apq", "apq_link", "rng")]
+    else:
+        d = f"build/arm{q}/{m}"
+        lib = f"{d}/libapq_core.a"
+        sizes_o = f"{d}/obj/sizes.o"
+        nm, size_tool = a.arm_prefix + "nm", a.arm_prefix + "size"
+        ci = sorted(glob.glob(f"{d}/obj/*.ci"))
+    sec = section_sizes(size_tool, lib)
+    syms = nm_sizes(nm, lib)
+    rom = syms.get("apq_rom_single_q", 0)
+    sz = nm_sizes(nm, sizes_o)
+    agent, qtab = sz["apq_sizeof_agent"], sz["apq_sizeof_q"]
+    hb, hl, link = sz["apq_sizeof_hist_bits"], sz["apq_sizeof_hist_len"], sz["apq_sizeof_link"]
+    row = dict(map=m, target=target, qbits=qbits, text=sec["text"], rodata=sec["rodata"] - rom, rom=rom,
+               core_ram=sec["data"] + sec["bss"], agent=agent, q=qtab, hist=hb + hl, header=agent - qtab - hb - hl,
+               link=link)
+
+    frames, kinds, edges = read_callgraph(ci)
+    for fn, k in kinds.items():
+        if k == "dynamic":  # unbounded: a VLA or alloca ("dynamic,bounded" is call-argument pushes)
+            errors.append(f"{m} {target} q{qbits}: {fn} has an unbounded stack frame (VLA or alloca)")
+    lib_frames, lib_edges = {}, {}
+    img5 = f"build/arm{q}/{a.vec_map}/fit/{a.part}.elf"
+    if target == "arm" and os.path.exists(img5):
+        lib_frames, lib_edges = disasm_frames(a.arm_prefix + "objdump", img5)
+    label = f"{m} {target} q{qbits}"
+    stacks = {}
+    for e in a.entries.split() + (["main", "Reset_Handler"] if target == "arm" else []):
+        if e not in frames:
+            continue
+        stacks[e] = worst_stack(e, frames, edges, lib_frames, lib_edges, label)
+    row["stacks"] = stacks
+
+    out = []
+    title = "host x86-64 (cc -O2 -mgeneral-regs-only)" if target == "host" else \
+        "ARM Cortex-M4 (arm-none-eabi-gcc -O2 -mthumb -mfloat-abi=soft)"
+    out.append(f"== {m}  {title}  Q {qbits}-bit")
+    out.append(f"  flash  core .text {row['text']:,}  .rodata {row['rodata']:,}  ROM heuristic {rom:,}"
+               f"  = {row['text'] + row['rodata'] + rom:,}")
+    out.append(f"  RAM    agent {agent:,} = Q table {qtab:,} + histories {hb + hl:,} ({hb:,} bits + {hl:,} lengths)"
+               f" + header {row['header']:,};  link {link:,};  core .data+.bss {row['core_ram']:,}")
+    parts = []
+    unknown = set()
+    for e, (b, path, u) in stacks.items():
+        parts.append(f"{e} {b}")
+        unknown |= u
+    out.append("  stack  worst case (bytes): " + ", ".join(parts))
+    deepest = max(stacks.items(), key=lambda kv: kv[1][0]) if stacks else None
+    if deepest:
+        out.append(f"         deepest path: {' > '.join(deepest[1][1])}")
+    if target == "arm" and lib_frames:
+        unknown = {u for u in unknown if u in lib_frames}  # the rest was optimised away: not in the image
+    if target == "arm" and "Reset_Handler" in stacks:
+        out.append(f"         image: Reset_Handler {stacks['Reset_Handler'][0]} + 32 (one exception frame, soft float)"
+                   f" of a {a.stack_reserve:,}-byte stack reserve")
+    if unknown:
+        out.append(f"         not counted (library, no stack data): {', '.join(sorted(unknown))}")
+
+    if target == "arm":
+        d = f"build/arm{q}/{m}"
+        fits = []
+        for ld in a.fit.split():
+            status = open(f"{d}/fit-{ld}.txt").read().strip()
+            fits.append((ld, status))
+        row["fits"] = fits
+        part_elf = f"{d}/fit/{a.part}.elf"
+        objs = [f"{d}/obj/{n}.o" for n in ("robot_fw", "startup", "port_stub")]
+        if os.path.exists(part_elf):
+            s = section_sizes(size_tool, part_elf)
+            text_img = sum(int(l.split()[1]) for l in run([size_tool, "-A", part_elf]).splitlines()
+                           if l.split() and l.split()[0] in (".isr_vector", ".text", ".rodata", ".ARM.exidx"))
+            stack_sec = [int(l.split()[1]) for l in run([size_tool, "-A", part_elf]).splitlines()
+                         if l.split() and l.split()[0] == ".stack"][0]
+            out.append(f"  image  apq_robot.elf ({a.part}): flash {text_img:,}; RAM {s['data'] + s['bss'] + stack_sec:,}"
+                       f" = .data {s['data']:,} + .bss {s['bss']:,} + stack reserve {stack_sec:,}")
+            row["img_ram"] = s["data"] + s["bss"] + stack_sec
+        else:
+            need = sum(section_sizes(size_tool, o)["bss"] + section_sizes(size_tool, o)["data"] for o in objs)
+            need += row["core_ram"] + a.stack_reserve
+            out.append(f"  image  apq_robot.elf ({a.part}): DOES NOT LINK - needs {need:,} bytes of RAM"
+                       f" (.data+.bss {need - a.stack_reserve:,} + stack reserve {a.stack_reserve:,})")
+            row["img_ram"] = need
+        out.append("  fits   " + ";  ".join(f"{ld}: {st}" for ld, st in fits))
+    else:
+        row["img_ram"] = agent + link
+    print("\n".join(out))
+    return row
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--maps", required=True)
+    p.add_argument("--part", required=True)
+    p.add_argument("--fit", required=True)
+    p.add_argument("--stack-reserve", type=int, required=True)
+    p.add_argument("--entries", required=True)
+    p.add_argument("--arm-prefix", default="arm-none-eabi-")
+    p.add_argument("--vec-map", default="5x5")
+    a = p.parse_args()
+    maps = sorted(a.maps.split(), key=lambda m: int(m.split("x")[0]))
+    rows = []
+    for m in maps:
+        for qbits in (32, 16):
+            for target in ("host", "arm"):
+                rows.append(report_build(a, m, qbits, target))
+    print()
+    print("summary (bytes; flash = core .text+.rodata+ROM; RAM = agent + link (+ .data/.bss/stack reserve on ARM);"
+          " stack = worst of apq_step/apq_link_on_step/apq_init)")
+    hdr = f"{'map':6} {'target':6} {'Q':>3} {'flash':>9} {'ROM':>8} {'Q table':>12} {'RAM':>12} {'stack':>6}  fits"
+    print(hdr)
+    for r in rows:
+        st = max((r["stacks"][e][0] for e in ("apq_step", "apq_link_on_step", "apq_init") if e in r["stacks"]),
+                 default=0)
+        fits = " ".join(f"{ld}:{'yes' if s == 'ok' else 'NO'}" for ld, s in r.get("fits", []))
+        print(f"{r['map']:6} {r['target']:6} {r['qbits']:>3} {r['text'] + r['rodata'] + r['rom']:>9,} {r['rom']:>8,}"
+              f" {r['q']:>12,} {r['img_ram']:>12,} {st:>6}  {fits}")
+    if errors:
+        for e in errors:
+            print("error:", e, file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

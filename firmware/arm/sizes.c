@@ -1,0 +1,9 @@
+/* sizes.c - the sizes make size reports, as symbol sizes nm can read.
+ * Never linked into an image: compiled alone, once per build, for nm -S. */
+#include "apq_link.h"
+
+char apq_sizeof_agent[sizeof(apq_agent_t)];
+char apq_sizeof_q[sizeof(((apq_agent_t *)0)->q)];
+char apq_sizeof_hist_bits[sizeof(((apq_agent_t *)0)->hist_bits)];
+char apq_sizeof_hist_len[sizeof(((apq_agent_t *)0)->hist_len)];
+char apq_sizeof_link[sizeof(apq_link_t)];
