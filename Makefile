@@ -125,7 +125,7 @@ build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o $(SI
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
+build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
@@ -167,7 +167,12 @@ build/maps/%/libapq_core.a: build/maps/%/obj/apq.o build/maps/%/obj/apq_link.o b
 	  if [ -n "$$bad" ]; then echo "error: firmware core uses the heap or floating point: $$bad" >&2; exit 1; fi
 	@rm -f $@ && ar rcs $@ $^
 
-build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(LCM_C_OBJ)
+ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o
+build/maps/%/obj/robot_store.o: firmware/host/robot_store.c firmware/host/robot_store.h $(wildcard firmware/*.h) build/maps/%/apq_map_config.h
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
+
+build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/obj/robot_store.o build/maps/%/libapq_core.a $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
 build/maps/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h

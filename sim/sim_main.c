@@ -20,6 +20,7 @@
 #include "apq_run_t.h"
 #include "apq_step_t.h"
 #include "apq_trial_t.h"
+#include "proc_fault.h"
 #include "proc_util.h"
 #include "sim_run.h"
 
@@ -37,6 +38,8 @@ typedef struct {
     apq_robot_report_t report[2];
     int64_t resends, dropped_undecodable, dropped_foreign, dropped_stale, dropped_bad_action;
     double last_heard[2];
+    double longest_wait[2];      /* longest a robot kept a step waiting, seconds */
+    proc_fault_t fault_tx, fault_rx;
     char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96];
 } sim_link_t;
 
@@ -59,17 +62,19 @@ static void usage(FILE *f, const char *prog)
             "  --run-id N               identifier every message carries (default 1)\n"
             "  --lcm-url URL            LCM provider (default %s)\n"
             "  --prefix P               channel prefix (default %s)\n"
-            "  --resend-ms MS           re-send an unanswered step after MS ms (default 50)\n"
+            "  --resend-ms MS           re-send an unanswered step after MS ms (default 5)\n"
             "  --timeout S              a robot silent this long ends the run (default 5)\n"
             "  --startup-timeout S      how long to wait for the robots' first answer (default 30)\n"
-            "  --progress S             progress line every S seconds, 0 for none (default 2)\n",
+            "  --progress S             progress line every S seconds, 0 for none (default 2)\n"
+            "  --drop-rate P            drop each protocol message sent or received with probability P\n"
+            "  --dup-rate P             deliver each protocol message twice with probability P\n"
+            "  --fault-seed N           seed of the fault stream (default 1)\n"
+            "SIGINT or SIGTERM ends the run cleanly: an ABORTED record, robots told to stop, exit 4.\n",
             prog, PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX);
 }
 
-static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void action_message(sim_link_t *s, const lcm_recv_buf_t *rbuf)
 {
-    (void)channel;
-    sim_link_t *s = user;
     apq_action_t msg;
     if (apq_action_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) { s->dropped_undecodable++; return; }
     if (msg.run_id != s->run_id || msg.robot_id < 0 || msg.robot_id > 1) { s->dropped_foreign++; return; }
@@ -83,10 +88,15 @@ static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     }
 }
 
-static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     (void)channel;
     sim_link_t *s = user;
+    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { action_message(s, rbuf); }
+}
+
+static void report_message(sim_link_t *s, const lcm_recv_buf_t *rbuf)
+{
     apq_robot_report_t msg;
     if (apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) { s->dropped_undecodable++; return; }
     if (msg.run_id != s->run_id || msg.robot_id < 0 || msg.robot_id > 1) { s->dropped_foreign++; return; }
@@ -94,6 +104,13 @@ static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     s->last_heard[msg.robot_id] = proc_now();
     s->reported[msg.robot_id] = 1;
     s->report[msg.robot_id] = msg;
+}
+
+static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    sim_link_t *s = user;
+    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { report_message(s, rbuf); }
 }
 
 static void publish_step(sim_link_t *s, const apq_obs_t *obs)
@@ -105,7 +122,9 @@ static void publish_step(sim_link_t *s, const apq_obs_t *obs)
         m.last_action[i] = (int8_t)obs->last_action[i];
         m.reward_q16[i] = obs->reward[i];
     }
-    apq_step_t_publish(s->lcm, s->ch_step, &m);
+    uint8_t buf[128];
+    int len = apq_step_t_encode(buf, 0, (int)sizeof buf, &m);
+    for (int n = proc_fault_copies(&s->fault_tx); n > 0; n--) { lcm_publish(s->lcm, s->ch_step, buf, (unsigned)len); }
 }
 
 static void publish_run(sim_link_t *s, int8_t status, const char *message, const sim_run_params_t *rp,
@@ -140,6 +159,8 @@ static void publish_run(sim_link_t *s, int8_t status, const char *message, const
     m.dropped_foreign = s->dropped_foreign;
     m.dropped_stale = s->dropped_stale + s->dropped_bad_action;
     m.wall_seconds = wall;
+    m.longest_wait_s[0] = s->longest_wait[0];
+    m.longest_wait_s[1] = s->longest_wait[1];
     apq_run_t_publish(s->lcm, s->ch_run, &m);
 }
 
@@ -150,18 +171,19 @@ int main(int argc, char **argv)
     sim_world_params_t wp;
     sim_world_default_params(&wp);
     sim_run_params_t rp = {.trials = 20000, .step_cap = 2000, .eval_every = 50, .stop_when_converged = 0, .seed = 1};
-    int64_t trials = rp.trials, step_cap = rp.step_cap, eval_every = rp.eval_every, stop_conv = 0, run_id = 1,
-            resend_ms = 50;
-    double timeout = 5, startup_timeout = 30, progress = 2;
+    int64_t trials = rp.trials, step_cap = rp.step_cap, eval_every = rp.eval_every, stop_conv = 0, run_id = 1;
+    double resend_ms = 5, timeout = 5, startup_timeout = 30, progress = 2, drop_rate = 0, dup_rate = 0;
+    uint64_t fault_seed = 1;
     enum { O_MAP = 1, O_TRIALS, O_SEED, O_SUCCESS, O_FOOT, O_RSTEP, O_RCOLL, O_MIST, O_CAP, O_EVAL, O_STOP, O_RUNID,
-           O_URL, O_PREFIX, O_RESEND, O_TIMEOUT, O_STARTUP, O_PROGRESS, O_HELP };
+           O_URL, O_PREFIX, O_RESEND, O_TIMEOUT, O_STARTUP, O_PROGRESS, O_DROP, O_DUP, O_FSEED, O_HELP };
     static const struct option opts[] = {
         {"map", 1, 0, O_MAP}, {"trials", 1, 0, O_TRIALS}, {"seed", 1, 0, O_SEED}, {"success", 1, 0, O_SUCCESS},
         {"footprint", 1, 0, O_FOOT}, {"reward-step", 1, 0, O_RSTEP}, {"reward-collision", 1, 0, O_RCOLL},
         {"mistime", 1, 0, O_MIST}, {"step-cap", 1, 0, O_CAP}, {"eval-every", 1, 0, O_EVAL},
         {"stop-when-converged", 1, 0, O_STOP}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
         {"prefix", 1, 0, O_PREFIX}, {"resend-ms", 1, 0, O_RESEND}, {"timeout", 1, 0, O_TIMEOUT}, {"startup-timeout", 1, 0, O_STARTUP},
-        {"progress", 1, 0, O_PROGRESS}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
+        {"progress", 1, 0, O_PROGRESS}, {"drop-rate", 1, 0, O_DROP}, {"dup-rate", 1, 0, O_DUP},
+        {"fault-seed", 1, 0, O_FSEED}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
@@ -182,10 +204,13 @@ int main(int argc, char **argv)
         case O_RUNID: ok = proc_parse_i64(prog, "run-id", optarg, 1, INT64_MAX, &run_id); break;
         case O_URL: url = optarg; break;
         case O_PREFIX: prefix = optarg; break;
-        case O_RESEND: ok = proc_parse_i64(prog, "resend-ms", optarg, 1, 60000, &resend_ms); break;
+        case O_RESEND: ok = proc_parse_double(prog, "resend-ms", optarg, 0.05, 60000, &resend_ms); break;
         case O_TIMEOUT: ok = proc_parse_double(prog, "timeout", optarg, 0.1, 86400, &timeout); break;
         case O_STARTUP: ok = proc_parse_double(prog, "startup-timeout", optarg, 0.1, 86400, &startup_timeout); break;
         case O_PROGRESS: ok = proc_parse_double(prog, "progress", optarg, 0, 86400, &progress); break;
+        case O_DROP: ok = proc_parse_double(prog, "drop-rate", optarg, 0.0, 0.9, &drop_rate); break;
+        case O_DUP: ok = proc_parse_double(prog, "dup-rate", optarg, 0.0, 0.9, &dup_rate); break;
+        case O_FSEED: ok = proc_parse_u64(prog, "fault-seed", optarg, &fault_seed); break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
         }
@@ -214,6 +239,8 @@ int main(int argc, char **argv)
 
     static sim_link_t s;
     s.run_id = run_id;
+    proc_fault_init(&s.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 100);
+    proc_fault_init(&s.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 101);
     s.lcm = lcm_create(url);
     if (!s.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, url); return 1; }
     snprintf(s.ch_step, sizeof s.ch_step, "%sSTEP", prefix);
@@ -242,19 +269,23 @@ int main(int argc, char **argv)
         s.seq++;
         s.answered[0] = s.answered[1] = 0;
         int shutdown = (obs->flags & APQ_FLAG_SHUTDOWN) != 0;
-        double sent = proc_now(), deadline_base = sent;
+        const double sent = proc_now();
+        double next_resend = sent + resend_ms / 1000.0;
         double limit = first ? startup_timeout : timeout;
         s.last_heard[0] = s.last_heard[1] = sent;
         publish_step(&s, obs);
         for (;;) {
-            int done = shutdown ? (s.reported[0] && s.reported[1]) : (s.answered[0] && s.answered[1]);
-            if (done || proc_stop_requested) { break; }
-            int rc = lcm_handle_timeout(s.lcm, (int)resend_ms);
+            int done[2];
+            for (int r = 0; r < 2; r++) { done[r] = shutdown ? s.reported[r] : s.answered[r]; }
+            if ((done[0] && done[1]) || proc_stop_requested) { break; }
             double now = proc_now();
-            if (rc < 0) { abort_reason = "LCM receive failed"; break; }
+            if (proc_lcm_wait(s.lcm, next_resend - now) < 0) { abort_reason = "LCM receive failed"; break; }
+            now = proc_now();
             for (int r = 0; r < 2; r++) {
                 int waiting = shutdown ? !s.reported[r] : !s.answered[r];
-                if (waiting && now - s.last_heard[r] > limit) {
+                if (!waiting) { continue; }
+                if (now - sent > s.longest_wait[r]) { s.longest_wait[r] = now - sent; }
+                if (now - s.last_heard[r] > limit) {
                     snprintf(abort_text, sizeof abort_text,
                              "robot %d silent for %.1f s at step %" PRId64 " (trial %u); run aborted", r,
                              now - s.last_heard[r], s.seq, run.trials_done + 1);
@@ -262,10 +293,10 @@ int main(int argc, char **argv)
                 }
             }
             if (abort_reason) { break; }
-            if (rc == 0 || now - deadline_base >= resend_ms / 1000.0) {
+            if (now >= next_resend) {
                 publish_step(&s, obs);
                 s.resends++;
-                deadline_base = now;
+                next_resend = now + resend_ms / 1000.0;
             }
         }
         if (proc_stop_requested && !abort_reason) { abort_reason = "stopped by a signal"; }
@@ -320,9 +351,11 @@ int main(int argc, char **argv)
     }
     publish_run(&s, APQ_RUN_T_STATUS_FINISHED, "", &rp, &wp, wall);
     fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
-                    "converged at trial %d, %" PRId64 " re-sends; Q checksums %08x %08x\n",
+                    "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
+                    "Q checksums %08x %08x\n",
             run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
-            sim_run_states_total(&world), run.converged_trial, s.resends, (unsigned)s.report[0].q_checksum,
+            sim_run_states_total(&world), run.converged_trial, s.resends, s.longest_wait[0], s.longest_wait[1],
+            (unsigned)s.report[0].q_checksum,
             (unsigned)s.report[1].q_checksum);
     lcm_destroy(s.lcm);
     return 0;

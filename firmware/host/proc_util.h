@@ -14,6 +14,11 @@ int proc_parse_double(const char *prog, const char *opt, const char *text, doubl
 int proc_parse_i64(const char *prog, const char *opt, const char *text, int64_t lo, int64_t hi, int64_t *out);
 int proc_parse_u64(const char *prog, const char *opt, const char *text, uint64_t *out);
 
+/* Wait up to `seconds` (sub-millisecond) for an LCM message and dispatch it:
+ * 1 dispatched, 0 timed out or interrupted, -1 error. */
+struct _lcm_t;
+int proc_lcm_wait(struct _lcm_t *lcm, double seconds);
+
 double proc_now(void);           /* monotonic seconds */
 void proc_install_stop_signals(void); /* SIGINT/SIGTERM set proc_stop_requested */
 extern volatile int proc_stop_requested;

@@ -2,36 +2,47 @@
  *
  * Subscribes to <prefix>STEP, answers on <prefix>ACTION, and on the
  * SHUTDOWN step sends its final account on <prefix>ROBOT. All protocol
- * decisions are in apq_link.c; this file only moves bytes. The map is fixed
- * at build time: this binary refuses a simulator running another map. */
+ * decisions are in apq_link.c and persistence in robot_store.c; this file
+ * moves bytes. The map is fixed at build time: this binary refuses a
+ * simulator running another map. */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <fcntl.h>
 #include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <lcm/lcm.h>
 
 #include "apq.h"
-#include "apq_link.h"
 #include "apq_action_t.h"
+#include "apq_link.h"
 #include "apq_robot_report_t.h"
 #include "apq_step_t.h"
+#include "proc_fault.h"
 #include "proc_util.h"
+#include "robot_store.h"
 
 static apq_agent_t agent; /* the robot's whole learning state: static, fixed size */
 
 typedef struct {
     lcm_t *lcm;
     apq_link_t link;
+    robot_counters_t counters;
+    robot_identity_t id;
     int64_t run_id;
-    int robot_id;
     int informed;
-    uint64_t seed;
     char ch_action[96], ch_robot[96];
-    int64_t dropped_undecodable, dropped_foreign;
+    proc_fault_t fault_tx, fault_rx;
+    const char *ckpt_path;
+    char journal_path[1100];
+    int journal_fd;
+    double ckpt_interval, last_ckpt;
     int got_step;
     int shutdown_seen;
     double last_message;
@@ -44,28 +55,46 @@ static void usage(FILE *f, const char *prog)
     fprintf(f,
             "usage: %s --id 0|1 [options]\n"
             "An Adaptive Play Q-learning robot for map '%s' (%dx%d, built in).\n"
-            "  --id N              robot index, 0 or 1 (required)\n"
-            "  --init MODE         informed (equation 6 from ROM) or uninformed (zeros); default informed\n"
-            "  --seed N            run seed; the robot derives its own stream from it (default 1)\n"
-            "  --alpha0 A          initial learning rate in (0, 1] (default 0.5)\n"
-            "  --alpha-decay D     alpha_t = alpha0 * D / (D + t), t = trials done; 0 = constant (default 2000)\n"
-            "  --epsilon0 E        initial exploration probability in [0, 1] (default 0.1)\n"
-            "  --epsilon-decay D   same schedule for epsilon (default 500)\n"
-            "  --sample L          history sample size l, 1..%d (default 4); history length p = %d\n"
-            "  --run-id N          identifier every message of the run carries (default 1)\n"
-            "  --lcm-url URL       LCM provider (default %s)\n"
-            "  --prefix P          channel prefix (default %s)\n"
-            "  --idle-timeout S    give up after S seconds without a step (default 30)\n"
-            "  --quiet             no start and end lines on stderr\n"
+            "  --id N                  robot index, 0 or 1 (required)\n"
+            "  --init MODE             informed (equation 6 from ROM) or uninformed (zeros); default informed\n"
+            "  --seed N                run seed; the robot derives its own stream from it (default 1)\n"
+            "  --alpha0 A              initial learning rate in (0, 1] (default 0.5)\n"
+            "  --alpha-decay D         alpha_t = alpha0 * D / (D + t), t = trials done; 0 = constant (default 2000)\n"
+            "  --epsilon0 E            initial exploration probability in [0, 1] (default 0.1)\n"
+            "  --epsilon-decay D       same schedule for epsilon (default 500)\n"
+            "  --sample L              history sample size l, 1..%d (default 4); history length p = %d\n"
+            "  --run-id N              identifier every message of the run carries (default 1)\n"
+            "  --lcm-url URL           LCM provider (default %s)\n"
+            "  --prefix P              channel prefix (default %s)\n"
+            "  --idle-timeout S        give up after S seconds without a step (default 30)\n"
+            "  --checkpoint FILE       keep the learning state in FILE (+ FILE.journal), as on flash\n"
+            "  --checkpoint-interval S seconds between checkpoints (default 5; also at exit and on a signal)\n"
+            "  --resume                start from FILE and its journal instead of the initial state\n"
+            "  --drop-rate P           drop each protocol message sent or received with probability P\n"
+            "  --dup-rate P            deliver each protocol message twice with probability P\n"
+            "  --fault-seed N          seed of the fault stream (default 1)\n"
+            "  --quiet                 no start and end lines on stderr\n"
             "gamma %.4f and the move success probability %.4f are fixed by the ROM build.\n",
             prog, APQ_MAP_NAME, APQ_MAP_WIDTH, APQ_MAP_HEIGHT, APQ_HISTORY_LEN, APQ_HISTORY_LEN,
             PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX, APQ_GAMMA_Q16 / 65536.0, APQ_SUCCESS_Q16 / 65536.0);
 }
 
+static robot_state_t state_of(robot_t *r)
+{
+    return (robot_state_t){.agent = &agent, .link = &r->link, .counters = &r->counters};
+}
+
+static void publish_faulty(robot_t *r, const char *channel, const void *data, int len)
+{
+    for (int n = proc_fault_copies(&r->fault_tx); n > 0; n--) { lcm_publish(r->lcm, channel, data, (unsigned)len); }
+}
+
 static void send_action(robot_t *r, int64_t seq, uint8_t action)
 {
-    apq_action_t msg = {.run_id = r->run_id, .seq = seq, .robot_id = (int8_t)r->robot_id, .action = (int8_t)action};
-    apq_action_t_publish(r->lcm, r->ch_action, &msg);
+    apq_action_t msg = {.run_id = r->run_id, .seq = seq, .robot_id = (int8_t)r->id.robot_id, .action = (int8_t)action};
+    uint8_t buf[64];
+    int len = apq_action_t_encode(buf, 0, (int)sizeof buf, &msg);
+    publish_faulty(r, r->ch_action, buf, len);
 }
 
 static void send_report(robot_t *r, int64_t seq)
@@ -74,14 +103,14 @@ static void send_report(robot_t *r, int64_t seq)
     memset(&m, 0, sizeof m);
     m.run_id = r->run_id;
     m.seq = seq;
-    m.robot_id = (int8_t)r->robot_id;
+    m.robot_id = (int8_t)r->id.robot_id;
     m.init = r->informed ? APQ_ROBOT_REPORT_T_INIT_INFORMED : APQ_ROBOT_REPORT_T_INIT_UNINFORMED;
     m.q_checksum = apq_q_checksum(&agent);
     m.updates = (int64_t)agent.updates;
     m.steps_answered = (int64_t)r->link.answered;
     m.duplicates = (int64_t)r->link.duplicates;
-    m.dropped_undecodable = r->dropped_undecodable;
-    m.dropped_foreign = r->dropped_foreign;
+    m.dropped_undecodable = (int64_t)r->counters.dropped_undecodable;
+    m.dropped_foreign = (int64_t)r->counters.dropped_foreign;
     m.dropped_stale = (int64_t)(r->link.dropped_stale + r->link.dropped_invalid);
     m.alpha0_q16 = agent.params.alpha0;
     m.epsilon0_q16 = agent.params.epsilon0;
@@ -90,27 +119,59 @@ static void send_report(robot_t *r, int64_t seq)
     m.epsilon_decay_trials = (int32_t)agent.params.epsilon_decay_trials;
     m.history_len = APQ_HISTORY_LEN;
     m.sample_len = agent.params.sample_len;
-    m.seed = (int64_t)r->seed;
-    apq_robot_report_t_publish(r->lcm, r->ch_robot, &m);
+    m.seed = (int64_t)r->id.seed;
+    uint8_t buf[256];
+    int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
+    publish_faulty(r, r->ch_robot, buf, len);
 }
 
-static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static int journal_append(robot_t *r, int64_t seq, const apq_obs_t *obs)
 {
-    (void)channel;
-    robot_t *r = user;
+    uint8_t e[STORE_JOURNAL_ENTRY];
+    store_journal_encode(e, seq, obs);
+    size_t off = 0;
+    while (off < sizeof e) {
+        ssize_t n = write(r->journal_fd, e + off, sizeof e - off);
+        if (n < 0 && errno == EINTR) { continue; }
+        if (n <= 0) { return -1; }
+        off += (size_t)n;
+    }
+    return 0;
+}
+
+/* Checkpoint, then empty the journal: the checkpoint now holds it all. */
+static int checkpoint(robot_t *r)
+{
+    if (!r->ckpt_path) { return 0; }
+    char err[400];
+    robot_state_t st = state_of(r);
+    if (store_save(r->ckpt_path, &st, &r->id, err, sizeof err) != STORE_OK) {
+        fprintf(stderr, "robot %d: checkpoint failed: %s\n", r->id.robot_id, err);
+        return -1;
+    }
+    if (ftruncate(r->journal_fd, 0) != 0 || lseek(r->journal_fd, 0, SEEK_SET) != 0) {
+        fprintf(stderr, "robot %d: cannot empty %s: %s\n", r->id.robot_id, r->journal_path, strerror(errno));
+        return -1;
+    }
+    r->last_ckpt = proc_now();
+    return 0;
+}
+
+static void on_step_message(robot_t *r, const lcm_recv_buf_t *rbuf)
+{
     apq_step_t msg;
     if (apq_step_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
-        r->dropped_undecodable++;
+        r->counters.dropped_undecodable++;
         return;
     }
     if (msg.run_id != r->run_id) {
-        r->dropped_foreign++;
+        r->counters.dropped_foreign++;
         return;
     }
     if ((uint32_t)msg.map_hash != APQ_MAP_HASH) {
         fprintf(stderr, "robot %d: the simulator runs a map with hash 0x%08x, this robot was built for map '%s' "
                         "(hash 0x%08x); rebuild with the simulator's map\n",
-                r->robot_id, (unsigned)msg.map_hash, APQ_MAP_NAME, (unsigned)APQ_MAP_HASH);
+                r->id.robot_id, (unsigned)msg.map_hash, APQ_MAP_NAME, (unsigned)APQ_MAP_HASH);
         r->fatal = 2;
         return;
     }
@@ -122,6 +183,12 @@ static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
         obs.last_action[i] = (uint8_t)msg.last_action[i];
         obs.reward[i] = msg.reward_q16[i];
     }
+    /* A new step goes to the journal before it changes anything. */
+    if (r->ckpt_path && msg.seq == r->link.last_seq + 1 && journal_append(r, msg.seq, &obs) != 0) {
+        fprintf(stderr, "robot %d: cannot write %s: %s\n", r->id.robot_id, r->journal_path, strerror(errno));
+        r->fatal = 1;
+        return;
+    }
     uint8_t action;
     if (apq_link_on_step(&r->link, &agent, msg.seq, &obs, &action) != APQ_LINK_ANSWER) { return; }
     if (obs.flags & APQ_FLAG_SHUTDOWN) {
@@ -132,28 +199,75 @@ static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     }
 }
 
+static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    robot_t *r = user;
+    for (int n = proc_fault_copies(&r->fault_rx); n > 0 && !r->fatal; n--) { on_step_message(r, rbuf); }
+}
+
+/* --resume: the checkpoint, then every journaled step after it. */
+static int resume(robot_t *r)
+{
+    char err[600];
+    robot_state_t st = state_of(r);
+    int rc = store_load(r->ckpt_path, &st, &r->id, err, sizeof err);
+    if (rc != STORE_OK) {
+        fprintf(stderr, "robot %d: refusing to resume: %s\n", r->id.robot_id, err);
+        return 2;
+    }
+    FILE *j = fopen(r->journal_path, "rb");
+    uint64_t replayed = 0;
+    long good = 0;
+    if (j) {
+        uint8_t e[STORE_JOURNAL_ENTRY];
+        int64_t seq;
+        apq_obs_t obs;
+        uint8_t action;
+        while (fread(e, 1, sizeof e, j) == sizeof e && store_journal_decode(e, &seq, &obs)) {
+            apq_link_on_step(&r->link, &agent, seq, &obs, &action);
+            replayed++;
+            good += (long)sizeof e;
+        }
+        fclose(j);
+    }
+    r->counters.restarts++;
+    /* Said even with --quiet: a restart is an event the operator must see. */
+    fprintf(stderr, "robot %d: resumed from %s at step %" PRId64 " (%" PRIu64 " journaled steps replayed)\n",
+            r->id.robot_id, r->ckpt_path, r->link.last_seq, replayed);
+    /* Drop a torn tail, then fold everything into a fresh checkpoint. */
+    if (truncate(r->journal_path, good) != 0 && errno != ENOENT) {
+        fprintf(stderr, "robot %d: cannot trim %s: %s\n", r->id.robot_id, r->journal_path, strerror(errno));
+        return 1;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     const char *prog = argv[0];
-    robot_t r;
-    memset(&r, 0, sizeof r);
-    r.robot_id = -1;
+    static robot_t r;
     r.informed = 1;
-    r.seed = 1;
+    r.id.seed = 1;
     r.run_id = 1;
-    double alpha0 = 0.5, epsilon0 = 0.1, idle_timeout = 30;
-    int64_t alpha_decay = 2000, epsilon_decay = 500, sample = 4, id = -1;
+    r.journal_fd = -1;
+    r.ckpt_interval = 5;
+    double alpha0 = 0.5, epsilon0 = 0.1, idle_timeout = 30, drop_rate = 0, dup_rate = 0;
+    int64_t alpha_decay = 2000, epsilon_decay = 500, sample = 4, id = -1, run_id = 1;
+    uint64_t fault_seed = 1;
+    int want_resume = 0;
     const char *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX;
     enum { O_ID = 1, O_INIT, O_SEED, O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_RUNID, O_URL, O_PREFIX,
-           O_IDLE, O_QUIET, O_HELP };
+           O_IDLE, O_QUIET, O_CKPT, O_CKPT_INT, O_RESUME, O_DROP, O_DUP, O_FSEED, O_HELP };
     static const struct option opts[] = {
         {"id", 1, 0, O_ID}, {"init", 1, 0, O_INIT}, {"seed", 1, 0, O_SEED}, {"alpha0", 1, 0, O_ALPHA0},
         {"alpha-decay", 1, 0, O_ADECAY}, {"epsilon0", 1, 0, O_EPS0}, {"epsilon-decay", 1, 0, O_EDECAY},
         {"sample", 1, 0, O_SAMPLE}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
         {"prefix", 1, 0, O_PREFIX}, {"idle-timeout", 1, 0, O_IDLE}, {"quiet", 0, 0, O_QUIET},
+        {"checkpoint", 1, 0, O_CKPT}, {"checkpoint-interval", 1, 0, O_CKPT_INT}, {"resume", 0, 0, O_RESUME},
+        {"drop-rate", 1, 0, O_DROP}, {"dup-rate", 1, 0, O_DUP}, {"fault-seed", 1, 0, O_FSEED},
         {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
     int c, ok = 1;
-    int64_t run_id = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
         case O_ID: ok = proc_parse_i64(prog, "id", optarg, 0, 1, &id); break;
@@ -162,7 +276,7 @@ int main(int argc, char **argv)
             else if (strcmp(optarg, "uninformed") == 0) { r.informed = 0; }
             else { fprintf(stderr, "%s: --init expects informed or uninformed, got '%s'\n", prog, optarg); ok = 0; }
             break;
-        case O_SEED: ok = proc_parse_u64(prog, "seed", optarg, &r.seed); break;
+        case O_SEED: ok = proc_parse_u64(prog, "seed", optarg, &r.id.seed); break;
         case O_ALPHA0: ok = proc_parse_double(prog, "alpha0", optarg, 1.0 / 65536, 1.0, &alpha0); break;
         case O_ADECAY: ok = proc_parse_i64(prog, "alpha-decay", optarg, 0, 1000000000, &alpha_decay); break;
         case O_EPS0: ok = proc_parse_double(prog, "epsilon0", optarg, 0.0, 1.0, &epsilon0); break;
@@ -173,6 +287,12 @@ int main(int argc, char **argv)
         case O_PREFIX: prefix = optarg; break;
         case O_IDLE: ok = proc_parse_double(prog, "idle-timeout", optarg, 0.1, 86400, &idle_timeout); break;
         case O_QUIET: r.quiet = 1; break;
+        case O_CKPT: r.ckpt_path = optarg; break;
+        case O_CKPT_INT: ok = proc_parse_double(prog, "checkpoint-interval", optarg, 0.01, 86400, &r.ckpt_interval); break;
+        case O_RESUME: want_resume = 1; break;
+        case O_DROP: ok = proc_parse_double(prog, "drop-rate", optarg, 0.0, 0.9, &drop_rate); break;
+        case O_DUP: ok = proc_parse_double(prog, "dup-rate", optarg, 0.0, 0.9, &dup_rate); break;
+        case O_FSEED: ok = proc_parse_u64(prog, "fault-seed", optarg, &fault_seed); break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
         }
@@ -181,10 +301,10 @@ int main(int argc, char **argv)
     if (optind != argc) { fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]); return 2; }
     if (id < 0) { fprintf(stderr, "%s: --id 0|1 is required\n", prog); return 2; }
     if (strlen(prefix) > 60) { fprintf(stderr, "%s: --prefix is longer than 60 characters\n", prog); return 2; }
-    r.robot_id = (int)id;
+    if (want_resume && !r.ckpt_path) { fprintf(stderr, "%s: --resume needs --checkpoint FILE\n", prog); return 2; }
+    r.id.robot_id = (uint8_t)id;
     r.run_id = run_id;
-
-    apq_params_t params = {
+    r.id.params = (apq_params_t){
         .alpha0 = (q16_16_t)lround(alpha0 * 65536.0),
         .alpha_decay_trials = (uint32_t)alpha_decay,
         .epsilon0 = (q16_16_t)lround(epsilon0 * 65536.0),
@@ -192,11 +312,27 @@ int main(int argc, char **argv)
         .sample_len = (uint8_t)sample,
         .informed = (uint8_t)r.informed,
     };
-    if (apq_init(&agent, (uint8_t)r.robot_id, &params, rng_robot_seed(r.seed, (unsigned)r.robot_id)) != APQ_OK) {
+    if (apq_init(&agent, r.id.robot_id, &r.id.params, rng_robot_seed(r.id.seed, r.id.robot_id)) != APQ_OK) {
         fprintf(stderr, "%s: learning parameters rejected\n", prog);
         return 2;
     }
     apq_link_init(&r.link);
+    proc_fault_init(&r.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
+    proc_fault_init(&r.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
+
+    if (r.ckpt_path) {
+        snprintf(r.journal_path, sizeof r.journal_path, "%s.journal", r.ckpt_path);
+        if (want_resume) {
+            int rc = resume(&r);
+            if (rc) { return rc; }
+        }
+        r.journal_fd = open(r.journal_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (r.journal_fd < 0) {
+            fprintf(stderr, "%s: cannot open %s: %s\n", prog, r.journal_path, strerror(errno));
+            return 1;
+        }
+        if (checkpoint(&r) != 0) { return 1; }
+    }
 
     r.lcm = lcm_create(url);
     if (!r.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, url); return 1; }
@@ -208,12 +344,13 @@ int main(int argc, char **argv)
     proc_install_stop_signals();
     if (!r.quiet) {
         fprintf(stderr, "robot %d: map %s, %s, seed %" PRIu64 ", %zu bytes of learning state, listening on %s\n",
-                r.robot_id, APQ_MAP_NAME, r.informed ? "informed" : "uninformed", r.seed, sizeof agent, ch_step);
+                r.id.robot_id, APQ_MAP_NAME, r.informed ? "informed" : "uninformed", r.id.seed, sizeof agent,
+                ch_step);
     }
 
     int exit_code = 0;
-    double started = proc_now(), last_hello = 0;
-    r.last_message = started;
+    double last_hello = 0;
+    r.last_message = proc_now();
     while (!proc_stop_requested && !r.fatal) {
         double now = proc_now();
         if (!r.got_step && now - last_hello >= 0.2) {
@@ -221,22 +358,28 @@ int main(int argc, char **argv)
             last_hello = now;
         }
         int rc = lcm_handle_timeout(r.lcm, 100);
-        if (rc < 0) { fprintf(stderr, "robot %d: LCM receive failed\n", r.robot_id); exit_code = 1; break; }
+        if (rc < 0 && proc_stop_requested) { break; } /* a signal interrupted the wait */
+        if (rc < 0) { fprintf(stderr, "robot %d: LCM receive failed\n", r.id.robot_id); exit_code = 1; break; }
         now = proc_now();
+        if (r.ckpt_path && now - r.last_ckpt >= r.ckpt_interval && checkpoint(&r) != 0) { exit_code = 1; break; }
         /* After SHUTDOWN, keep answering re-sends until the simulator goes quiet. */
         if (r.shutdown_seen && now - r.last_message > 1.0) { break; }
         if (now - r.last_message > idle_timeout) {
-            fprintf(stderr, "robot %d: no step from the simulator for %.1f s; giving up\n", r.robot_id, idle_timeout);
+            fprintf(stderr, "robot %d: no step from the simulator for %.1f s; giving up\n", r.id.robot_id,
+                    idle_timeout);
             exit_code = 3;
             break;
         }
     }
     if (r.fatal) { exit_code = r.fatal; }
+    if (r.ckpt_path && exit_code != 2 && checkpoint(&r) != 0 && exit_code == 0) { exit_code = 1; }
     if (!r.quiet) {
-        fprintf(stderr, "robot %d: %" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
+        fprintf(stderr, "robot %d: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
                         "Q checksum %08x\n",
-                r.robot_id, r.link.answered, r.link.duplicates, agent.updates, (unsigned)apq_q_checksum(&agent));
+                r.id.robot_id, proc_stop_requested ? "stopped by a signal; " : "", r.link.answered,
+                r.link.duplicates, agent.updates, (unsigned)apq_q_checksum(&agent));
     }
     lcm_destroy(r.lcm);
+    if (r.journal_fd >= 0) { close(r.journal_fd); }
     return exit_code;
 }

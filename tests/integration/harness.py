@@ -45,8 +45,9 @@ class Recording:
 class Listener:
     """A background LCM subscriber decoding the run's record channels."""
 
-    def __init__(self, port: int, prefix: str = "APQ_"):
+    def __init__(self, port: int, prefix: str = "APQ_", run_id: int = 1):
         self.lc = lcm.LCM(lcm_url(port))
+        self.run_id = run_id
         self.rec = Recording()
         self.prefix = prefix
         self._stop = False
@@ -63,18 +64,32 @@ class Listener:
             if ready:
                 self.lc.handle()
 
+    @staticmethod
+    def _decode(kind, data):
+        try:
+            return kind.decode(data)
+        except ValueError:  # hostile tests publish garbage on these channels too
+            return None
+
     def _trial(self, ch, data):
-        self.rec.trials.append(apq.trial_t.decode(data))
+        m = self._decode(apq.trial_t, data)
+        if m is not None and m.run_id == self.run_id:
+            self.rec.trials.append(m)
 
     def _eval(self, ch, data):
-        self.rec.evals.append(apq.eval_t.decode(data))
+        m = self._decode(apq.eval_t, data)
+        if m is not None:
+            self.rec.evals.append(m)
 
     def _robot(self, ch, data):
-        m = apq.robot_report_t.decode(data)
-        self.rec.reports[m.robot_id] = m
+        m = self._decode(apq.robot_report_t, data)
+        if m is not None and m.run_id == self.run_id:
+            self.rec.reports[m.robot_id] = m
 
     def _run(self, ch, data):
-        self.rec.runs.append(apq.run_t.decode(data))
+        m = self._decode(apq.run_t, data)
+        if m is not None:
+            self.rec.runs.append(m)
 
     def publish(self, channel: str, data: bytes):
         self.lc.publish(channel, data)
@@ -106,25 +121,26 @@ class Result:
         return [self.rec.reports[i].q_checksum for i in (0, 1)]
 
 
-def start_robots(port, map_name="5x5", init="informed", seed=1, extra=(), prefix="APQ_"):
+def start_robots(port, map_name="5x5", init="informed", seed=1, extra=(), prefix="APQ_", run_id=1):
     procs = []
     for rid in (0, 1):
         procs.append(subprocess.Popen(
             [str(robot_bin(map_name)), "--id", str(rid), "--init", init, "--seed", str(seed),
-             "--lcm-url", lcm_url(port), "--prefix", prefix, "--quiet", "--idle-timeout", "20", *extra],
+             "--lcm-url", lcm_url(port), "--prefix", prefix, "--quiet", "--idle-timeout", "20",
+             "--run-id", str(run_id), *extra],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
     return procs
 
 
 def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", seed=1, trials=500,
-               sim_extra=(), robot_extra=(), during=None, timeout=120):
+               sim_extra=(), robot_extra=(), during=None, timeout=120, run_id=1):
     """Run one experiment as three real processes; `during(listener, procs)` may
     act on the live run (kill a robot, inject traffic)."""
-    listener = Listener(port)
-    robots = start_robots(port, map_name, init, seed, robot_extra)
+    listener = Listener(port, run_id=run_id)
+    robots = start_robots(port, map_name, init, seed, robot_extra, run_id=run_id)
     sim = subprocess.Popen(
         [str(SIM), "--map", str(REPO / map_file), "--trials", str(trials), "--seed", str(seed),
-         "--lcm-url", lcm_url(port), "--progress", "0", *sim_extra],
+         "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id), *sim_extra],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         if during:

@@ -88,32 +88,65 @@ def test_killed_robot_ends_the_run_with_a_clear_error():
     assert len(res.rec.trials) > 0  # what was recorded before stays readable
 
 
-def test_garbage_and_foreign_traffic_is_dropped_and_counted():
-    clean = run_system(7908, init="uninformed", seed=5, trials=300)
+RUN_ID = 0x5EC2E7
 
-    def inject(listener, procs):
-        step_foreign = apq.step_t()
-        step_foreign.run_id = 999  # another run on the same network
-        step_foreign.seq = 1
-        act_foreign = apq.action_t()
-        act_foreign.run_id = 1
-        act_foreign.robot_id = 7  # unknown robot
-        act_foreign.seq = 1
-        for i in range(300):
-            listener.publish("APQ_STEP", b"\x00garbage" * (i % 5))
-            listener.publish("APQ_ACTION", struct.pack("<Q", i))
-            listener.publish("APQ_STEP", step_foreign.encode())
-            listener.publish("APQ_ACTION", act_foreign.encode())
-            time.sleep(0.001)
+def hostile_publisher(listener, procs):
+    """Another program on the same network, publishing on the run's channels
+    for as long as the simulator runs: garbage, wrong types, foreign runs,
+    unknown robots, stale and future sequence numbers, bad actions, floods.
+    It does not know the run's identifier (RUN_ID), except for the messages
+    whose sequence numbers are stale or from the future."""
+    def msgs(i):
+        step = apq.step_t()
+        step.run_id, step.seq = 999, i  # another run
+        spoof_step = apq.step_t()
+        spoof_step.run_id, spoof_step.seq, spoof_step.map_hash = RUN_ID, 10**9 + i, 0x164A7D03  # future seq
+        stale_step = apq.step_t()
+        stale_step.run_id, stale_step.seq, stale_step.map_hash = RUN_ID, 2, 0x164A7D03
+        unknown = apq.action_t()
+        unknown.run_id, unknown.robot_id, unknown.seq = RUN_ID, 7, i
+        spoofed = apq.action_t()
+        spoofed.run_id, spoofed.robot_id, spoofed.seq, spoofed.action = 42, 0, i, 1  # right robot, wrong run
+        stale_act = apq.action_t()
+        stale_act.run_id, stale_act.robot_id, stale_act.seq, stale_act.action = RUN_ID, 1, 2, 2
+        bad_act = apq.action_t()
+        bad_act.run_id, bad_act.robot_id, bad_act.seq, bad_act.action = RUN_ID, 0, 10**9, 77
+        wrong_type = apq.trial_t()
+        return [("APQ_STEP", b"\x00garbage" * (i % 7)), ("APQ_ACTION", struct.pack("<Q", i)),
+                ("APQ_STEP", step.encode()), ("APQ_STEP", spoof_step.encode()), ("APQ_STEP", stale_step.encode()),
+                ("APQ_ACTION", unknown.encode()), ("APQ_ACTION", spoofed.encode()),
+                ("APQ_ACTION", stale_act.encode()), ("APQ_ACTION", bad_act.encode()),
+                ("APQ_STEP", wrong_type.encode()), ("APQ_ROBOT", b"\xff" * 40)]
 
-    dirty = run_system(7909, init="uninformed", seed=5, trials=300, during=inject)
+    def flood():
+        time.sleep(0.3)  # from here on, seq 2 is stale
+        i = 0
+        while procs["sim"].poll() is None:
+            for ch, data in msgs(i):
+                listener.publish(ch, data)
+            i += 1
+            if i % 10 == 0:
+                time.sleep(0.002)
+    threading.Thread(target=flood, daemon=True).start()
+
+
+def test_hostile_traffic_is_dropped_and_counted_and_changes_nothing():
+    clean = run_system(7908, init="uninformed", seed=5, trials=1500, run_id=RUN_ID)
+    dirty = run_system(7909, init="uninformed", seed=5, trials=1500, during=hostile_publisher, run_id=RUN_ID)
     assert dirty.sim_rc == 0, dirty.sim_err
+    assert dirty.robot_rcs == [0, 0], dirty.robot_errs
     assert dirty.checksums() == clean.checksums()
-    assert [t.steps for t in dirty.rec.trials] == [t.steps for t in clean.rec.trials]
-    end = dirty.finished[0]
-    assert end.dropped_undecodable > 0 and end.dropped_foreign > 0
-    rep = dirty.rec.reports[0]
-    assert rep.dropped_undecodable > 0 and rep.dropped_foreign > 0
+    end, ref = dirty.finished[0], clean.finished[0]
+    assert (end.steps_total, end.states_explored, end.converged_trial) == \
+           (ref.steps_total, ref.states_explored, ref.converged_trial)
+    # The test's own Python listener may miss records in the flood; every one it got must match.
+    ref_steps = {t.trial: t.steps for t in clean.rec.trials}
+    assert len(dirty.rec.trials) > 100
+    assert all(ref_steps[t.trial] == t.steps for t in dirty.rec.trials)
+    assert end.dropped_undecodable > 0 and end.dropped_foreign > 0 and end.dropped_stale > 0
+    for rid in (0, 1):
+        rep = dirty.rec.reports[rid]
+        assert rep.dropped_undecodable > 0 and rep.dropped_foreign > 0 and rep.dropped_stale > 0
 
 
 def test_bad_map_is_refused_with_position(tmp_path):
