@@ -16,7 +16,6 @@ and for ARM the robot image linked for the part and the RAM classes
 Everything comes from the build products; nothing is hard-coded.
 """
 import argparse
-import glob
 import os
 import re
 import subprocess
@@ -156,7 +155,8 @@ def report_build(a, m, qbits, target):
         lib = f"{d}/libapq_core.a"
         sizes_o = f"{d}/obj/sizes.o"
         nm, size_tool = a.arm_prefix + "nm", a.arm_prefix + "size"
-        ci = sorted(glob.glob(f"{d}/obj/*.ci"))
+        # the core and the robot image only (the vector image has its own main)
+        ci = [f"{d}/obj/{n}.ci" for n in ("apq", "apq_link", "rng", "apq_rom", "robot_fw", "startup", "port_stub")]
     sec = section_sizes(size_tool, lib)
     syms = nm_sizes(nm, lib)
     rom = syms.get("apq_rom_single_q", 0)
