@@ -1,0 +1,170 @@
+"""From one run's records to numbers: the per-trial and evaluation tables and
+the run's entry in summary.json.
+
+The simulator's RUN FINISHED/ABORTED record is the authority on totals; the
+per-trial records are what the logger caught. Where they disagree (UDP
+multicast can lose datagrams) the difference is reported as
+missing_trial_records instead of being papered over."""
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from types import ModuleType
+
+from .logs import RunLog
+
+Q16 = 65536.0
+FINAL_DIVISOR = 10  # final_mean_trial_length: mean over the last 10% of the trials (at least one)
+
+TRIAL_COLUMNS = ["trial", "steps", "success", "collisions", "states_explored", "reward_sum_0", "reward_sum_1", "seq"]
+EVAL_COLUMNS = ["after_trial", "solved", "arrival_step_0", "arrival_step_1", "shortest_0", "shortest_1",
+                "collisions", "converged_trial", "solved_streak"]
+
+
+def trial_rows(log: RunLog) -> list[list]:
+    return [[t.trial, t.steps, int(t.success), t.collisions, t.states_explored,
+             t.reward_sum_q16[0] / Q16, t.reward_sum_q16[1] / Q16, t.seq] for t in log.trials]
+
+
+def eval_rows(log: RunLog) -> list[list]:
+    return [[e.after_trial, int(e.solved), e.arrival_step[0], e.arrival_step[1], e.shortest[0], e.shortest[1],
+             e.collisions, e.converged_trial, e.solved_streak] for e in log.evals]
+
+
+def format_csv(columns: list[str], rows: list[list]) -> str:
+    out = io.StringIO()
+    csv.writer(out, lineterminator="\n").writerows([columns, *rows])
+    return out.getvalue()
+
+
+def write_csv(path: Path, columns: list[str], rows: list[list]) -> None:
+    path.write_text(format_csv(columns, rows))
+
+
+def checksum_hex(report) -> str | None:
+    """The robot's FNV-1a 32-bit Q-table hash (carried in an int64)."""
+    return None if report is None else f"{report.q_checksum & 0xFFFFFFFF:08x}"
+
+
+def init_name(types: ModuleType, code: int) -> str | None:
+    return {types.robot_report_t.INIT_INFORMED: "informed",
+            types.robot_report_t.INIT_UNINFORMED: "uninformed"}.get(code)
+
+
+def _mean(values: list[int]) -> float | None:
+    return sum(values) / len(values) if values else None
+
+
+def summarize(log: RunLog, types: ModuleType, init_hint: str | None = None) -> dict:
+    """One entry of summary.json's "runs" (the file paths are added by the caller).
+
+    `init_hint` is used when no robot report says which initialisation ran
+    (sim-run knows it; `analyze` guesses it from the log's file name)."""
+    rec = log.ended or log.started  # the STARTED record still names the map and parameters
+    notes = []
+    if log.ended is None:
+        status = "incomplete"
+        notes.append("no APQ records in the log" if log.run_id is None else
+                     "no RUN FINISHED/ABORTED record: the simulator did not finish or the log is cut short")
+    elif log.ended.status == types.run_t.STATUS_FINISHED:
+        status = "finished"
+    else:
+        status = "aborted"
+        notes.append(log.ended.message or "aborted")
+    if log.framing.skipped_bytes:
+        notes.append(f"log damaged: {log.framing.skipped_bytes} corrupt bytes skipped")
+    if log.framing.truncated_tail_bytes:
+        notes.append(f"log ends in a truncated event ({log.framing.truncated_tail_bytes} bytes)")
+
+    trials = log.ended.trials_done if log.ended else (log.trials[-1].trial if log.trials else 0)
+    recorded = sum(1 for t in log.trials if t.trial <= trials)
+    missing = trials - recorded
+    if missing:
+        hint = " (lost by lcm-logger, which cannot keep up with every step's traffic on a busy machine; " \
+               "--log-steps-max-trials 0 logs only the records)" if log.counts["step_messages"] else ""
+        notes.append(f"{missing} of {trials} trial records missing from the log{hint}")
+    steps = [t.steps for t in log.trials]
+    last_k = max(1, -(-trials // FINAL_DIVISOR))  # ceil(trials / 10) in integers
+    final_steps = [t.steps for t in log.trials if t.trial > trials - last_k]
+
+    if log.ended:
+        states_explored, converged = log.ended.states_explored, log.ended.converged_trial
+        steps_total, wall = log.ended.steps_total, log.ended.wall_seconds
+    else:
+        states_explored = log.trials[-1].states_explored if log.trials else 0
+        converged = log.evals[-1].converged_trial if log.evals else -1
+        steps_total = sum(steps)
+        wall = ((log.last_timestamp - log.first_timestamp) / 1e6) if log.first_timestamp is not None else 0.0
+
+    reports = [log.reports.get(0), log.reports.get(1)]
+    inits = {init_name(types, r.init) for r in reports if r is not None}
+    if len(inits) > 1:
+        notes.append("the robots report different initialisations")
+    init = inits.pop() if len(inits) == 1 else init_hint
+    if log.run_id is not None:
+        notes += [f"no report from robot {i}" for i, r in enumerate(reports) if r is None]
+
+    return {
+        "init": init,
+        "map": _field(rec, "map_name"),
+        "seed": _field(rec, "seed"),
+        "trials": trials,
+        "states_explored": states_explored,
+        "states_total": _field(rec, "states_total"),
+        "converged_trial": converged if converged is not None and converged >= 0 else None,
+        "mean_trial_length": _mean(steps),
+        "final_mean_trial_length": _mean(final_steps),
+        "q_checksums": [checksum_hex(r) for r in reports],
+        "status": status,
+        "runner": "lcm",
+        "message": "; ".join(notes),
+        "run_id": log.run_id,
+        "steps_total": steps_total,
+        "wall_seconds": wall,
+        "evaluations": len(log.evals),
+        "evaluations_solved": sum(1 for e in log.evals if e.solved),
+        "missing_trial_records": missing,
+        "dropped": _dropped(log, reports),
+        "log_events": {"events": log.framing.events, "skipped_bytes": log.framing.skipped_bytes,
+                       "truncated_tail_bytes": log.framing.truncated_tail_bytes, **dict(sorted(log.counts.items()))},
+        "params": _params(rec, reports),
+    }
+
+
+def _dropped(log: RunLog, reports: list) -> dict:
+    """Messages the processes themselves dropped or re-sent, as they reported."""
+    sim = None
+    if log.ended is not None:
+        sim = {k: getattr(log.ended, k) for k in ("resends", "dropped_undecodable", "dropped_foreign", "dropped_stale")}
+    out = {"sim": sim}
+    for i, r in enumerate(reports):
+        out[f"robot{i}"] = None if r is None else {
+            k: getattr(r, k) for k in ("duplicates", "dropped_undecodable", "dropped_foreign", "dropped_stale")}
+    return out
+
+
+def _field(record, name: str, scale: float | None = None):
+    if record is None:
+        return None
+    value = getattr(record, name)
+    return value / scale if scale else value
+
+
+def _params(rec, reports: list) -> dict:
+    """Learning parameters as the robots report them, world parameters as the
+    simulator does: what actually ran, not what was asked for."""
+    robot = next((r for r in reports if r is not None), None)
+    return {
+        "alpha0": _field(robot, "alpha0_q16", Q16), "alpha_decay": _field(robot, "alpha_decay_trials"),
+        "epsilon0": _field(robot, "epsilon0_q16", Q16), "epsilon_decay": _field(robot, "epsilon_decay_trials"),
+        "sample": _field(robot, "sample_len"), "history_len": _field(robot, "history_len"),
+        "gamma": _field(robot, "gamma_q16", Q16),
+        "success": _field(rec, "success_prob"), "footprint": _field(rec, "footprint"),
+        "eval_every": _field(rec, "eval_every"), "step_cap": _field(rec, "step_cap"),
+        "trials_requested": _field(rec, "trials_requested"),
+        "stop_when_converged": _field(rec, "stop_when_converged"),
+        "reward_step": _field(rec, "reward_step_q16", Q16),
+        "reward_collision": _field(rec, "reward_collision_q16", Q16),
+        "reward_mistime": _field(rec, "reward_mistime_q16", Q16),
+    }

@@ -1,0 +1,134 @@
+"""The three figures of a run folder, informed and uninformed side by side.
+
+fig_trial_length.png is the paper's Fig. 3(a); the other two show what the
+paper reports in the text: states explored, and when the greedy policy first
+solves the game. Each function takes a list of `PlotRun`s so any mix of logs
+(one init, both, several seeds) can be drawn."""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; no display needed (and none on a CI box)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
+
+INIT_COLORS = {"informed": "tab:blue", "uninformed": "tab:orange"}
+SMOOTHING_POINTS = 50  # the moving window is 1/50 of the run, so long and short runs look alike
+
+
+@dataclass
+class PlotRun:
+    label: str
+    init: str | None
+    trials: list          # apq.trial_t records, by trial
+    evals: list           # apq.eval_t records, by after_trial
+    converged_trial: int | None
+    states_total: int | None
+
+
+def _colors(runs: list[PlotRun]) -> list[str]:
+    """Informed and uninformed keep their colours across figures; a second
+    run of the same init (another seed) takes a colour of its own."""
+    spare = itertools.cycle([c for c in plt.rcParams["axes.prop_cycle"].by_key()["color"]
+                             if c not in INIT_COLORS.values()])
+    colors = []
+    for run in runs:
+        color = INIT_COLORS.get(run.init or "")
+        colors.append(next(spare) if color is None or color in colors else color)
+    return colors
+
+
+def moving_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Mean of each `window` consecutive values (len(values) - window + 1 of them)."""
+    csum = np.cumsum(np.insert(values.astype(float), 0, 0.0))
+    return (csum[window:] - csum[:-window]) / window
+
+
+def _save(fig, ax, path: Path, empty: bool) -> None:
+    if empty:
+        ax.text(0.5, 0.5, "no records in the log", transform=ax.transAxes, ha="center", va="center")
+    ax.grid(True, alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best", fontsize="small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_trial_length(runs: list[PlotRun], path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for run, color in zip(runs, _colors(runs)):
+        if not run.trials:
+            continue
+        x = np.array([t.trial for t in run.trials])
+        y = np.array([t.steps for t in run.trials])
+        window = max(1, len(y) // SMOOTHING_POINTS)
+        ax.plot(x[window - 1:], moving_mean(y, window), color=color, label=f"{run.label} (window {window} trials)")
+        _mark_convergence(ax, run, color)
+    ax.set_yscale("log")
+    plain = FuncFormatter(lambda value, _pos: f"{value:g}")  # 6, 20, 40 rather than 6x10^0
+    ax.yaxis.set_major_formatter(plain)
+    ax.yaxis.set_minor_formatter(plain)
+    ax.set_xlabel("learning trials")
+    ax.set_ylabel("trial length (steps per trial, moving mean)")
+    ax.set_title("Mean length of a learning trial (cf. paper Fig. 3a)")
+    _save(fig, ax, path, empty=not any(r.trials for r in runs))
+
+
+def _mark_convergence(ax, run: PlotRun, color: str) -> None:
+    if run.converged_trial is None:
+        ax.plot([], [], linestyle="none", label=f"{run.label}: convergence not reached")
+    else:
+        ax.axvline(run.converged_trial, color=color, linestyle=":", linewidth=1.5,
+                   label=f"{run.label}: converged at trial {run.converged_trial}")
+
+
+def plot_states_explored(runs: list[PlotRun], path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for run, color in zip(runs, _colors(runs)):
+        if run.trials:
+            ax.plot([t.trial for t in run.trials], [t.states_explored for t in run.trials], color=color,
+                    label=run.label)
+    for total in sorted({r.states_total for r in runs if r.states_total}):
+        ax.axhline(total, color="black", linestyle="--", linewidth=1, label=f"all joint states ({total})")
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel("learning trials")
+    ax.set_ylabel("joint states visited (count)")
+    ax.set_title("Joint states explored during learning")
+    _save(fig, ax, path, empty=not any(r.trials for r in runs))
+
+
+def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    # A small vertical offset per run keeps coinciding markers of two runs visible.
+    offsets = np.linspace(-0.08, 0.08, len(runs)) if len(runs) > 1 else [0.0]
+    for run, color, offset in zip(runs, _colors(runs), offsets):
+        if not run.evals:
+            continue
+        x = [e.after_trial for e in run.evals]
+        y = np.array([1.0 if e.solved else 0.0 for e in run.evals]) + offset
+        ax.step(x, y, where="post", color=color, alpha=0.5, linewidth=1)
+        ax.plot(x, y, "o", color=color, markersize=3, label=run.label)
+    ax.set_yticks([0, 1], ["not solved", "solved"])
+    ax.set_ylim(-0.4, 1.4)
+    ax.set_xlabel("learning trials before the evaluation")
+    ax.set_ylabel("greedy evaluation outcome")
+    ax.set_title("Evaluations: both robots on shortest paths without collision")
+    _save(fig, ax, path, empty=not any(r.evals for r in runs))
+
+
+FIGURES = {"fig_trial_length.png": plot_trial_length, "fig_states_explored.png": plot_states_explored,
+           "fig_evaluations.png": plot_evaluations}
+
+
+def plot_all(runs: list[PlotRun], out_dir: Path) -> list[Path]:
+    paths = []
+    for name, plot in FIGURES.items():
+        plot(runs, out_dir / name)
+        paths.append(out_dir / name)
+    return paths

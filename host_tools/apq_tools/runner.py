@@ -1,0 +1,372 @@
+"""`sim-run`: one experiment end to end over LCM.
+
+For each initialisation: start the logger and prove it records, start the two
+robots and wait for their hellos (so a robot that refuses its options fails in
+a second, not after the simulator's 30 s first-step timeout), run the
+simulator with its progress lines passed through, stop everything in order,
+make sure the log is complete, then analyse all logs into the run folder.
+
+Every child runs in a process group of its own: a Ctrl-C at the terminal
+reaches only this process, which then stops the simulator with SIGINT (so it
+still publishes its ABORTED record), shuts the rest down in order and
+analyses what was logged. Not a session of its own: with the kernel's
+autogroup scheduling every session is a separate scheduling group, and on a
+busy machine the logger then loses many more of the simulator's datagrams
+(measured: about 10% of the records of a step-logged run instead of <1%)."""
+from __future__ import annotations
+
+import collections
+import os
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+
+import lcm
+
+from .capture import LogCapture, channel_regex, lcm_url
+from .repo import ToolError, import_types, map_config_header, map_file, robot_binary, sim_binary
+from .summary import LogInput, analyze_logs, format_table
+
+LOGGER_START_TIMEOUT = 10.0  # s for the logger to record its first probe
+HELLO_TIMEOUT = 10.0         # s for both robots to say they are up
+ROBOT_EXIT_GRACE = 5.0       # s; robots leave 1 s after the simulator's SHUTDOWN goes quiet
+SIM_STOP_GRACE = 5.0         # s between SIGINT and SIGKILL of the simulator
+FINAL_SYNC_TIMEOUT = 10.0    # s for the logger to write the last probe
+STDERR_TAIL_LINES = 5
+
+
+@dataclass
+class RunConfig:
+    repo: Path
+    map_name: str
+    inits: list[str]
+    trials: int
+    seed: int
+    alpha0: float
+    alpha_decay: int
+    epsilon0: float
+    epsilon_decay: int
+    sample: int
+    eval_every: int
+    step_cap: int
+    footprint: float
+    success: float
+    stop_when_converged: int
+    port: int
+    out: Path
+    log_steps_max_trials: int
+    prefix: str
+    run_id: int | None
+    timeout: float  # whole invocation, seconds; 0 = none
+
+
+@dataclass
+class Outcome:
+    init: str
+    log_path: Path
+    failures: list[str] = field(default_factory=list)
+    interrupted: bool = False
+
+
+def derive_run_id(seed: int, init: str) -> int:
+    """A reproducible run id per (seed, init): FNV-1a 64 of "seed/init",
+    kept positive for the processes' int64 option. Different inits get
+    different ids, so a straggling message of one sub-run cannot be taken
+    for the next one's."""
+    h = 0xCBF29CE484222325
+    for byte in f"{seed}/{init}".encode():
+        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return (h & 0x7FFFFFFFFFFFFFFF) or 1
+
+
+def make_run_folder(out: Path, map_name: str, seed: int) -> Path:
+    """runs/<YYYYmmdd-HHMMSS>-<map>-s<seed>/ (suffixed if that exists), and
+    runs/latest pointing at it, replaced atomically."""
+    out.mkdir(parents=True, exist_ok=True)
+    base = f"{time.strftime('%Y%m%d-%H%M%S')}-{map_name}-s{seed}"
+    folder, n = out / base, 2
+    while True:
+        try:
+            folder.mkdir()
+            break
+        except FileExistsError:
+            folder, n = out / f"{base}-{n}", n + 1
+    tmp = out / f".latest.{os.getpid()}"
+    tmp.unlink(missing_ok=True)
+    tmp.symlink_to(folder.name)
+    tmp.replace(out / "latest")
+    return folder
+
+
+def check_setup(cfg: RunConfig) -> list[str]:
+    """Fail early on a missing build; return warnings about odd but valid setups."""
+    needed = [(map_file(cfg.repo, cfg.map_name), f"map file for --map {cfg.map_name}"),
+              (sim_binary(cfg.repo), "simulator (run `make build`)"),
+              (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} (run `make build`)")]
+    for path, what in needed:
+        if not path.exists():
+            raise ToolError(f"{what} not found: {path}")
+    warnings = []
+    header = map_config_header(cfg.repo, cfg.map_name)
+    m = re.search(r"#define APQ_SUCCESS_Q16 (\d+)", header.read_text()) if header.exists() else None
+    if m and abs(int(m.group(1)) / 65536.0 - cfg.success) > 1e-4:
+        warnings.append(f"the robots' ROM heuristic was built for success {int(m.group(1)) / 65536.0:.4g} "
+                        f"but the simulator runs with --success {cfg.success:g} (rebuild with make SUCCESS=...)")
+    return warnings
+
+
+def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
+    return [str(robot_binary(cfg.repo, cfg.map_name)), "--id", str(robot_id), "--init", init,
+            "--seed", str(cfg.seed), "--alpha0", repr(cfg.alpha0), "--alpha-decay", str(cfg.alpha_decay),
+            "--epsilon0", repr(cfg.epsilon0), "--epsilon-decay", str(cfg.epsilon_decay),
+            "--sample", str(cfg.sample), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+
+
+def sim_argv(cfg: RunConfig, url: str, run_id: int) -> list[str]:
+    return [str(sim_binary(cfg.repo)), "--map", str(map_file(cfg.repo, cfg.map_name)),
+            "--trials", str(cfg.trials), "--seed", str(cfg.seed), "--success", repr(cfg.success),
+            "--footprint", repr(cfg.footprint), "--eval-every", str(cfg.eval_every),
+            "--step-cap", str(cfg.step_cap), "--stop-when-converged", str(cfg.stop_when_converged),
+            "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+
+
+class Child:
+    """A started process with its stderr saved to a file, and optionally echoed."""
+
+    def __init__(self, name: str, argv: list[str], stderr_path: Path, echo_prefix: str | None = None):
+        self.name, self.stderr_path = name, stderr_path
+        self.tail = collections.deque(maxlen=STDERR_TAIL_LINES)
+        self.stopped_by_us: str | None = None
+        self._file = open(stderr_path, "w")
+        self._echo_prefix = echo_prefix
+        try:
+            self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                         stderr=subprocess.PIPE, text=True, errors="replace",
+                                         process_group=0)  # see the module docstring
+        except OSError as e:
+            self._file.close()
+            raise ToolError(f"cannot start {name} ({argv[0]}): {e.strerror or e}") from e
+        self._reader = threading.Thread(target=self._pump, name=f"{name} stderr", daemon=True)
+        self._reader.start()
+
+    def _pump(self) -> None:
+        for line in self.proc.stderr:
+            self._file.write(line)
+            self._file.flush()
+            self.tail.append(line.rstrip("\n"))
+            if self._echo_prefix is not None:
+                print(f"{self._echo_prefix}{line}", end="", file=sys.stderr, flush=True)
+
+    def wait(self, timeout: float | None) -> int | None:
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, sig: int, grace: float, why: str) -> None:
+        """Send `sig`, then SIGKILL if it is still running after `grace` s."""
+        if self.proc.poll() is not None:
+            return
+        self.stopped_by_us = why
+        self.proc.send_signal(sig)
+        if self.wait(grace) is None:
+            self.proc.kill()
+            self.proc.wait()
+
+    def close(self) -> None:
+        self._reader.join(timeout=5)
+        self._file.close()
+
+    def failure(self) -> str | None:
+        """One line for the user when the process did not exit with 0."""
+        rc = self.proc.returncode
+        if rc == 0:
+            return None
+        how = f"killed by signal {-rc}" if rc < 0 else f"exited with code {rc}"
+        why = f" ({self.stopped_by_us})" if self.stopped_by_us else ""
+        last = " | ".join(self.tail)
+        return f"{self.name} {how}{why}" + (f"; last stderr: {last}" if last else "")
+
+
+def wait_for_hellos(url: str, prefix: str, run_id: int, types: ModuleType, robots: list[Child],
+                    deadline: float) -> str | None:
+    """Wait for both robots' hello (ACTION seq 0); an error text if one exits or stays silent."""
+    seen = set()
+
+    def on_action(_channel, data):
+        try:
+            msg = types.action_t.decode(data)
+        except ValueError:
+            return
+        if msg.run_id == run_id and msg.seq == 0:
+            seen.add(msg.robot_id)
+
+    listener = lcm.LCM(url)
+    listener.subscribe(prefix + "ACTION", on_action)
+    try:
+        while seen != {0, 1}:
+            for robot in robots:
+                if robot.proc.poll() is not None:
+                    return f"{robot.name} exited before the run started"
+            if time.monotonic() > deadline:
+                return f"robots {sorted({0, 1} - seen)} did not say hello within {HELLO_TIMEOUT:.0f} s"
+            listener.handle_timeout(100)
+        return None
+    finally:
+        del listener  # closes its socket: nothing reads it during the run
+
+
+class Deadline:
+    """The whole invocation's --timeout (0: none)."""
+
+    def __init__(self, seconds: float):
+        self.end = time.monotonic() + seconds if seconds > 0 else None
+
+    def remaining(self) -> float | None:
+        return None if self.end is None else max(0.0, self.end - time.monotonic())
+
+
+class SubRun:
+    """One initialisation's processes, from the logger's start to its stop."""
+
+    def __init__(self, cfg: RunConfig, init: str, folder: Path, types: ModuleType, deadline: Deadline):
+        self.cfg, self.init, self.folder, self.types, self.deadline = cfg, init, folder, types, deadline
+        self.url = lcm_url(cfg.port)
+        self.run_id = cfg.run_id if cfg.run_id is not None else derive_run_id(cfg.seed, init)
+        self.outcome = Outcome(init=init, log_path=folder / f"{init}.lcmlog")
+        self.capture = LogCapture(self.url, self.outcome.log_path,
+                                  channel_regex(cfg.prefix, cfg.trials <= cfg.log_steps_max_trials),
+                                  cfg.prefix, folder / f"{init}.logger.stderr")
+        self.robots: list[Child] = []
+        self.sim: Child | None = None
+
+    def write_commands(self) -> None:
+        """commands.txt: what ran, to repeat a run by hand."""
+        argvs = [self.capture.argv(), sim_argv(self.cfg, self.url, self.run_id),
+                 *(robot_argv(self.cfg, i, self.init, self.url, self.run_id) for i in (0, 1))]
+        with open(self.folder / "commands.txt", "a") as f:
+            f.write(f"# {self.init} (run id {self.run_id})\n" + "".join(shlex.join(a) + "\n" for a in argvs))
+
+    def run(self) -> Outcome:
+        self.write_commands()
+        try:
+            try:
+                self.capture.start(LOGGER_START_TIMEOUT)
+                self._run_processes()
+            except KeyboardInterrupt:
+                self.outcome.interrupted = True
+                self.outcome.failures.append("interrupted")
+                if self.sim is not None:
+                    self.sim.stop(signal.SIGINT, SIM_STOP_GRACE, "stopped: interrupted")
+            self._finish()
+        except BaseException:
+            self._kill_all()  # in their own process groups, nothing else would stop them
+            raise
+        return self.outcome
+
+    def _run_processes(self) -> None:
+        """Robots first; the simulator once both said hello; wait for it (or --timeout)."""
+        for i in (0, 1):
+            self.robots.append(Child(f"robot {i}", robot_argv(self.cfg, i, self.init, self.url, self.run_id),
+                                     self.folder / f"{self.init}.robot{i}.stderr"))
+        remaining = self.deadline.remaining()
+        hello_timeout = HELLO_TIMEOUT if remaining is None else min(HELLO_TIMEOUT, remaining)
+        problem = wait_for_hellos(self.url, self.cfg.prefix, self.run_id, self.types, self.robots,
+                                  time.monotonic() + hello_timeout)
+        if problem:
+            self.outcome.failures.append(problem + "; simulator not started")
+            return
+        self.sim = Child("simulator", sim_argv(self.cfg, self.url, self.run_id),
+                         self.folder / f"{self.init}.sim.stderr", echo_prefix=f"[{self.init}] ")
+        if self.sim.wait(self.deadline.remaining()) is None:
+            self.outcome.failures.append(f"the run exceeded --timeout {self.cfg.timeout:g} s")
+            self.sim.stop(signal.SIGINT, SIM_STOP_GRACE, "stopped: --timeout")
+
+    def _finish(self) -> None:
+        """Stop the robots, prove the log complete, stop the logger; note every failure."""
+        grace_end = time.monotonic() + ROBOT_EXIT_GRACE
+        for robot in self.robots:
+            if robot.wait(max(0.0, grace_end - time.monotonic())) is None:
+                robot.stop(signal.SIGTERM, 2.0, f"stopped: still running {ROBOT_EXIT_GRACE:.0f} s after the simulator")
+        sim_failed = self.sim is None or self.sim.failure() is not None
+        for child in ([self.sim] if self.sim else []) + self.robots:
+            child.close()
+            if child.failure():
+                self.outcome.failures.append(child.failure())
+            elif child.stopped_by_us and not sim_failed:
+                # After a failed simulator a waiting robot is expected; after a good one it is a bug.
+                self.outcome.failures.append(f"{child.name} was {child.stopped_by_us}")
+        if self.capture.proc is None:  # interrupted before the logger started
+            return
+        if not self.capture.sync(FINAL_SYNC_TIMEOUT):
+            self.outcome.failures.append(f"lcm-logger did not confirm the end of the log within "
+                                         f"{FINAL_SYNC_TIMEOUT:.0f} s; the log may lack its last messages")
+        rc = self.capture.stop(timeout=5)
+        if rc != 0:
+            self.outcome.failures.append(f"lcm-logger exited with code {rc} (see {self.capture.stderr_path.name})")
+
+    def _kill_all(self) -> None:
+        for proc in [c.proc for c in self.robots + ([self.sim] if self.sim else [])] + [self.capture.proc]:
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+
+
+def _interrupt(signum, _frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def sim_run(cfg: RunConfig) -> int:
+    """Returns the exit status: 0 when every process succeeded, 1 otherwise, 130 when interrupted.
+
+    SIGTERM and SIGHUP (a killed make, a closed terminal) get the same orderly
+    stop as Ctrl-C; SIGINT is (re)installed because a shell starts background
+    jobs with it ignored, and an ignored SIGINT would orphan the children."""
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        return _sim_run(cfg)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _sim_run(cfg: RunConfig) -> int:
+    for warning in check_setup(cfg):
+        print(f"sim-run: warning: {warning}", file=sys.stderr)
+    types = import_types(cfg.repo)
+    folder = make_run_folder(cfg.out, cfg.map_name, cfg.seed)
+    print(f"sim-run: results in {folder}", file=sys.stderr)
+    deadline = Deadline(cfg.timeout)
+    outcomes = []
+    for init in cfg.inits:
+        fatal = False
+        try:
+            outcome = SubRun(cfg, init, folder, types, deadline).run()
+        except ToolError as e:  # e.g. the logger would not start: analyse what the earlier inits left
+            outcome, fatal = Outcome(init=init, log_path=folder / f"{init}.lcmlog", failures=[str(e)]), True
+        except KeyboardInterrupt:  # a second interrupt while stopping: everything was killed
+            print(f"sim-run: interrupted again; processes killed, nothing analysed ({folder})", file=sys.stderr)
+            return 130
+        outcomes.append(outcome)
+        for failure in outcome.failures:
+            print(f"sim-run: [{init}] error: {failure}", file=sys.stderr)
+        if fatal or outcome.interrupted or deadline.remaining() == 0.0:
+            break
+    if len(outcomes) < len(cfg.inits):
+        print(f"sim-run: not run: {', '.join(cfg.inits[len(outcomes):])}", file=sys.stderr)
+    logged = [o for o in outcomes if o.log_path.exists() and o.log_path.stat().st_size > 0]
+    if not logged:
+        raise ToolError("nothing was logged; see the errors above and the *.stderr files in " + str(folder))
+    doc = analyze_logs([LogInput(o.log_path, o.init) for o in logged], folder, types, cfg.repo, cfg.prefix,
+                       annotations=[o.failures for o in logged])
+    print(format_table(doc["runs"]))
+    print(f"\nresults: {folder}/ (summary.json, fig_*.png, *.trials.csv, *.evals.csv, *.lcmlog)")
+    if any(o.interrupted for o in outcomes):
+        return 130
+    return 1 if any(o.failures for o in outcomes) or len(outcomes) < len(cfg.inits) else 0

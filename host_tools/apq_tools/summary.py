@@ -1,0 +1,134 @@
+"""Analysing a set of logs into one results folder: per-run CSVs, the three
+figures, summary.json and the side-by-side table printed to the user.
+
+summary.json is a contract other scripts rely on; its "runs" entries are
+built by analysis.summarize, this module adds the file paths and the header
+(who generated it, from which commit, when)."""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from types import ModuleType
+
+from . import __version__
+from .analysis import EVAL_COLUMNS, TRIAL_COLUMNS, eval_rows, summarize, trial_rows, write_csv
+from .logs import RunLog, read_run_log, require_records
+from .plots import PlotRun, plot_all
+from .repo import git_commit
+
+SUMMARY_NAME = "summary.json"
+
+
+@dataclass
+class LogInput:
+    path: Path
+    init_hint: str | None = None  # used only when the log holds no robot report
+
+
+def guess_init(path: Path) -> str | None:
+    """`sim-run` names its logs <init>.lcmlog; hand-made logs may say it too."""
+    name = path.name.lower()
+    return "uninformed" if "uninformed" in name else "informed" if "informed" in name else None
+
+
+def _stem(path: Path, taken: set[str]) -> str:
+    base = path.name[:-len(".lcmlog")] if path.name.endswith(".lcmlog") else path.stem
+    stem, n = base, 2
+    while stem in taken:
+        stem, n = f"{base}-{n}", n + 1
+    taken.add(stem)
+    return stem
+
+
+def _labels(runs: list[dict]) -> list[str]:
+    """The init names, made unique with the seed, then the position, if needed."""
+    labels = [r["init"] or "unknown init" for r in runs]
+    if len(set(labels)) < len(labels):
+        labels = [f"{label} (seed {r['seed']})" for label, r in zip(labels, runs)]
+    if len(set(labels)) < len(labels):
+        labels = [f"{label} #{i + 1}" for i, label in enumerate(labels)]
+    return labels
+
+
+def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo: Path,
+                 prefix: str = "APQ_", annotations: list[list[str]] | None = None, strict: bool = False) -> dict:
+    """Write CSVs, figures and summary.json for `inputs` into `out_dir`.
+
+    `annotations` adds per-run notes (e.g. a process that failed during
+    sim-run) to the run's message. With `strict`, a log without any record of
+    a run is an error (for `analyze`: probably not an APQ log at all); sim-run
+    reports such a run as incomplete instead. Returns the summary document."""
+    logs = [read_run_log(item.path, types, prefix) for item in inputs]
+    if strict:
+        for log in logs:
+            require_records(log)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs, taken = [], set()
+    for i, (item, log) in enumerate(zip(inputs, logs)):
+        run = summarize(log, types, item.init_hint or guess_init(item.path))
+        if annotations and annotations[i]:
+            run["message"] = "; ".join([*annotations[i], *([run["message"]] if run["message"] else [])])
+        stem = _stem(item.path, taken)
+        trials_csv, evals_csv = out_dir / f"{stem}.trials.csv", out_dir / f"{stem}.evals.csv"
+        write_csv(trials_csv, TRIAL_COLUMNS, trial_rows(log))
+        write_csv(evals_csv, EVAL_COLUMNS, eval_rows(log))
+        run["log"] = os.path.relpath(item.path, out_dir)
+        run["trials_csv"] = trials_csv.name
+        run["evals_csv"] = evals_csv.name
+        runs.append(run)
+    plot_all([_plot_run(label, run, log) for label, run, log in zip(_labels(runs), runs, logs)], out_dir)
+    doc = {
+        "generated_by": f"apq_tools {__version__}",
+        "commit": git_commit(repo),
+        "created": datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds"),
+        "runs": runs,
+    }
+    tmp = out_dir / f".{SUMMARY_NAME}.tmp"
+    tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    tmp.replace(out_dir / SUMMARY_NAME)  # readers never see a half-written contract file
+    return doc
+
+
+def _plot_run(label: str, run: dict, log: RunLog) -> PlotRun:
+    return PlotRun(label=label, init=run["init"], trials=log.trials, evals=log.evals,
+                   converged_trial=run["converged_trial"], states_total=run["states_total"])
+
+
+def _fmt_number(value, digits: int = 1) -> str:
+    return "-" if value is None else f"{value:,.{digits}f}"
+
+
+def format_table(runs: list[dict]) -> str:
+    """The side-by-side comparison printed at the end of sim-run and analyze."""
+    def explored(r):
+        if not r["states_total"]:
+            return f"{r['states_explored']}/?"
+        return f"{r['states_explored']}/{r['states_total']} ({100.0 * r['states_explored'] / r['states_total']:.1f}%)"
+
+    def rate(r):
+        return _fmt_number(r["steps_total"] / r["wall_seconds"], 0) if r["wall_seconds"] else "-"
+
+    rows = [
+        ("status", lambda r: r["status"]),
+        ("trials", lambda r: f"{r['trials']:,}"),
+        ("states explored", explored),
+        ("converged at trial", lambda r: "not reached" if r["converged_trial"] is None else f"{r['converged_trial']:,}"),
+        ("mean trial length", lambda r: _fmt_number(r["mean_trial_length"]) + " steps"),
+        ("final mean trial length", lambda r: _fmt_number(r["final_mean_trial_length"]) + " steps"),
+        ("evaluations solved", lambda r: f"{r['evaluations_solved']}/{r['evaluations']}"),
+        ("Q checksums", lambda r: " ".join(c or "--------" for c in r["q_checksums"])),
+        ("wall time", lambda r: _fmt_number(r["wall_seconds"]) + " s"),
+        ("steps/s", rate),
+        ("missing trial records", lambda r: str(r["missing_trial_records"])),
+    ]
+    header = ["", *_labels(runs)]
+    table = [header, *[[name, *[cell(r) for r in runs]] for name, cell in rows]]
+    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
+    lines = ["  ".join(cell.ljust(w) if i == 0 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths)))
+             for row in table]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    notes = [f"{label}: {r['message']}" for label, r in zip(header[1:], runs) if r["message"]]
+    return "\n".join(lines + notes)

@@ -1,0 +1,69 @@
+"""Shared fixtures for the host-tool tests.
+
+The expensive fixture is `both_run`: one real `sim-run --init both` on 5x5
+(a few seconds), shared by every test that checks its products. Each test
+that starts processes uses its own UDP port in 7800-7899, so these tests can
+run alongside the integration tests (79xx) and each other."""
+from __future__ import annotations
+
+import json
+import os
+import random
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+HOST_TOOLS = REPO / "host_tools"
+sys.path.insert(0, str(HOST_TOOLS))
+
+from apq_tools.repo import import_types, robot_binary, sim_binary  # noqa: E402
+
+PY = sys.executable
+BOTH_RUN_PORT = 7800
+BOTH_RUN_TRIALS = 300
+SEED = 3
+
+
+def tool(*args, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
+    """Run `python -m apq_tools ARGS` as the Makefile does."""
+    env = dict(os.environ, PYTHONPATH=str(HOST_TOOLS))
+    return subprocess.run([PY, "-m", "apq_tools", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=REPO, **kwargs)
+
+
+def random_run_id() -> int:
+    """Tests that do not check the default run id use a random one, so two
+    copies of this suite running at once cannot take each other's messages."""
+    return random.randrange(1, 2**62)
+
+
+@pytest.fixture(scope="session")
+def types():
+    if not (sim_binary(REPO).exists() and robot_binary(REPO, "5x5").exists()):
+        pytest.fail("the build is missing: run `make build` first (make test-python does)")
+    return import_types(REPO)
+
+
+@dataclass
+class Run:
+    result: subprocess.CompletedProcess
+    out: Path
+    folder: Path
+    summary: dict
+
+
+@pytest.fixture(scope="session")
+def both_run(tmp_path_factory, types) -> Run:
+    out = tmp_path_factory.mktemp("runs")
+    result = tool("sim-run", "--map", "5x5", "--init", "both", "--trials", BOTH_RUN_TRIALS, "--seed", SEED,
+                  "--alpha0", "0.5", "--alpha-decay", "2000", "--epsilon0", "0.1", "--epsilon-decay", "500",
+                  "--sample", "4", "--eval-every", "50", "--step-cap", "2000", "--footprint", "0.4",
+                  "--success", "0.9", "--stop-when-converged", "0", "--port", BOTH_RUN_PORT, "--out", out,
+                  timeout=120)
+    assert result.returncode == 0, result.stderr
+    folder = (out / "latest").resolve()
+    return Run(result, out, folder, json.loads((folder / "summary.json").read_text()))

@@ -1,0 +1,74 @@
+"""Hand-made LCM logs with exactly the records a test needs, written with
+lcm.EventLog and the generated types (the same encoding as the C side)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import lcm
+
+Q16 = 65536
+
+
+def run_record(types, status, run_id=7, trials_done=0, **fields):
+    m = types.run_t()
+    m.run_id, m.status, m.message, m.map_name = run_id, status, fields.pop("message", ""), "5x5"
+    m.seed, m.trials_requested, m.eval_every, m.step_cap = 3, 20, 10, 2000
+    m.success_prob, m.footprint, m.states_total = 0.9, 0.4, 600
+    m.trials_done, m.converged_trial, m.wall_seconds = trials_done, -1, 2.0
+    for name, value in fields.items():
+        setattr(m, name, value)
+    return m
+
+
+def trial_record(types, trial, steps, run_id=7, states=None):
+    m = types.trial_t()
+    m.run_id, m.trial, m.steps, m.success = run_id, trial, steps, True
+    m.states_explored = states if states is not None else trial
+    m.reward_sum_q16 = [-steps * 2621, -steps * 2621 - Q16 // 2]
+    m.seq = trial * 10
+    return m
+
+
+def eval_record(types, after_trial, solved, converged=-1, run_id=7):
+    m = types.eval_t()
+    m.run_id, m.after_trial, m.solved = run_id, after_trial, solved
+    m.arrival_step, m.shortest, m.final_pos = [4, 4], [4, 4], [0, 0]
+    m.converged_trial, m.solved_streak = converged, 1 if solved else 0
+    return m
+
+
+def report_record(types, robot_id, checksum, init=1, run_id=7):
+    m = types.robot_report_t()
+    m.run_id, m.robot_id, m.init, m.q_checksum = run_id, robot_id, init, checksum
+    m.alpha0_q16, m.epsilon0_q16, m.gamma_q16 = Q16 // 2, Q16 // 10, 62259
+    m.alpha_decay_trials, m.epsilon_decay_trials, m.history_len, m.sample_len = 2000, 500, 8, 4
+    return m
+
+
+CHANNELS = {"run_t": "RUN", "trial_t": "TRIAL", "eval_t": "EVAL", "robot_report_t": "ROBOT"}
+
+
+def write_log(path: Path, messages, prefix="APQ_") -> Path:
+    """messages: generated-type instances, or (channel, bytes) pairs for raw events."""
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    for i, m in enumerate(messages):
+        if isinstance(m, tuple):
+            channel, data = m
+        else:
+            channel, data = prefix + CHANNELS[type(m).__name__], m.encode()
+        log.write_event(1_000_000 + i * 1000, channel, data)
+    log.close()
+    return path
+
+
+def simple_run(types, trials=20, steps=None, finished=True, run_id=7):
+    """A complete 20-trial run: trial k took `steps[k-1]` steps (default k)."""
+    steps = steps or list(range(1, trials + 1))
+    msgs = [run_record(types, types.run_t.STATUS_STARTED, run_id)]
+    msgs += [trial_record(types, k, s, run_id) for k, s in enumerate(steps, 1)]
+    msgs += [eval_record(types, 10, False, run_id=run_id), eval_record(types, 20, True, 20, run_id=run_id)]
+    msgs += [report_record(types, 0, 0xDEADBEEF, run_id=run_id), report_record(types, 1, 0x1234, run_id=run_id)]
+    if finished:
+        msgs.append(run_record(types, types.run_t.STATUS_FINISHED, run_id, trials_done=trials,
+                               states_explored=trials, steps_total=sum(steps) + 8, converged_trial=20))
+    return msgs

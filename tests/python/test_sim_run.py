@@ -1,0 +1,277 @@
+"""`sim-run` end to end with the real simulator and robots over LCM."""
+from __future__ import annotations
+
+import collections
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import lcm
+import pytest
+
+from apq_tools.runner import derive_run_id
+from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, random_run_id, tool
+
+HEX8 = re.compile(r"[0-9a-f]{8}")
+NUMBER = (int, float)
+RUN_KEYS = {
+    "init": str, "map": str, "seed": int, "trials": int, "states_explored": int, "states_total": int,
+    "converged_trial": (int, type(None)), "mean_trial_length": NUMBER, "final_mean_trial_length": NUMBER,
+    "q_checksums": list, "status": str, "message": str, "run_id": int, "steps_total": int,
+    "wall_seconds": NUMBER, "evaluations": int, "evaluations_solved": int, "missing_trial_records": int,
+    "dropped": dict, "params": dict, "log": str, "trials_csv": str, "evals_csv": str,
+}
+PARAM_KEYS = ["alpha0", "alpha_decay", "epsilon0", "epsilon_decay", "sample", "history_len", "gamma", "success",
+              "footprint", "eval_every", "step_cap"]
+
+
+def channel_counts(path: Path) -> collections.Counter:
+    return collections.Counter(e.channel for e in lcm.EventLog(str(path)))
+
+
+def trial_records(path: Path, types) -> set[int]:
+    return {types.trial_t.decode(e.data).trial for e in lcm.EventLog(str(path)) if e.channel == "APQ_TRIAL"}
+
+
+def test_summary_json_contract(both_run):
+    s = both_run.summary
+    assert s["generated_by"].startswith("apq_tools")
+    assert re.fullmatch(r"[0-9a-f]{40}", s["commit"])
+    assert s["created"][:4].isdigit() and "T" in s["created"]
+    assert [r["init"] for r in s["runs"]] == ["uninformed", "informed"]
+    for run in s["runs"]:
+        for key, kind in RUN_KEYS.items():
+            assert isinstance(run[key], kind), (key, run[key])
+        assert run["status"] == "finished" and run["map"] == "5x5" and run["seed"] == SEED
+        assert run["trials"] == BOTH_RUN_TRIALS and run["states_total"] == 600
+        assert 0 < run["states_explored"] <= 600
+        assert len(run["q_checksums"]) == 2 and all(HEX8.fullmatch(c) for c in run["q_checksums"])
+        assert run["evaluations"] == BOTH_RUN_TRIALS // 50
+        assert run["run_id"] == derive_run_id(SEED, run["init"])  # the reproducible default
+        assert all(run["params"][k] is not None for k in PARAM_KEYS)
+        assert run["params"]["alpha0"] == 0.5 and run["params"]["sample"] == 4 and run["params"]["step_cap"] == 2000
+        assert run["steps_total"] >= run["mean_trial_length"] * (run["trials"] - run["missing_trial_records"])
+    uninformed, informed = s["runs"]
+    assert uninformed["q_checksums"] != informed["q_checksums"]
+    # The paper's claim, visible already after 300 trials: the heuristic focuses exploration.
+    assert informed["states_explored"] < uninformed["states_explored"]
+
+
+def test_run_folder_layout(both_run):
+    assert (both_run.out / "latest").is_symlink()
+    assert re.fullmatch(rf"\d{{8}}-\d{{6}}-5x5-s{SEED}", both_run.folder.name)
+    for init in ("uninformed", "informed"):
+        for suffix in ("lcmlog", "sim.stderr", "robot0.stderr", "robot1.stderr", "trials.csv", "evals.csv"):
+            assert (both_run.folder / f"{init}.{suffix}").is_file(), suffix
+        assert "sim: done" in (both_run.folder / f"{init}.sim.stderr").read_text()
+    # The simulator's progress reaches the user, labelled with the init.
+    assert "[informed] sim: done" in both_run.result.stderr
+    for row in ("states explored", "converged at trial", "final mean trial length", "Q checksums", "steps/s"):
+        assert row in both_run.result.stdout
+
+
+def test_csv_rows_match_the_logged_trial_records(both_run, types):
+    for run in both_run.summary["runs"]:
+        logged = trial_records(both_run.folder / run["log"], types)
+        with open(both_run.folder / run["trials_csv"]) as f:
+            rows = list(csv.DictReader(f))
+        assert [int(r["trial"]) for r in rows] == sorted(logged)
+        # Every trial is either a row or counted as missing, never silently dropped.
+        assert len(rows) == run["trials"] - run["missing_trial_records"]
+        assert run["missing_trial_records"] <= run["trials"] // 10
+        assert {float(r["reward_sum_0"]) for r in rows} and all(float(r["reward_sum_0"]) < 0 for r in rows)
+        with open(both_run.folder / run["evals_csv"]) as f:
+            assert len(list(csv.DictReader(f))) == run["evaluations"]
+
+
+def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
+    counts = channel_counts(both_run.folder / "informed.lcmlog")
+    assert counts["APQ_TRIAL"] > BOTH_RUN_TRIALS // 2
+    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= 2
+    assert counts["APQ_STEP"] > 0  # --trials 300 <= --log-steps-max-trials 300: steps are logged
+    assert counts["APQ_PROBE"] >= 2  # the logger was checked before and after the run
+
+
+def test_figures_are_real_pngs(both_run):
+    for name in ("fig_trial_length.png", "fig_states_explored.png", "fig_evaluations.png"):
+        data = (both_run.folder / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", name
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert width >= 600 and height >= 300 and len(data) > 15_000, name
+
+
+def test_analyze_reproduces_the_summary(both_run, tmp_path):
+    logs = [both_run.folder / r["log"] for r in both_run.summary["runs"]]
+    result = tool("analyze", *logs, "--out", tmp_path / "again")
+    assert result.returncode == 0, result.stderr
+    again = json.loads((tmp_path / "again" / "summary.json").read_text())
+    ignore = {"log", "message"}  # the path is relative to the new folder; sim-run adds process notes
+    for before, after in zip(both_run.summary["runs"], again["runs"]):
+        assert {k: v for k, v in before.items() if k not in ignore} == {k: v for k, v in after.items() if k not in ignore}
+        assert (tmp_path / "again" / after["log"]).resolve() == (both_run.folder / before["log"]).resolve()
+    assert (tmp_path / "again" / "fig_trial_length.png").stat().st_size > 15_000
+    assert "not reached" in result.stdout or "converged at trial" in result.stdout
+
+
+def test_csv_command(both_run, tmp_path):
+    log = both_run.folder / "uninformed.lcmlog"
+    out = tmp_path / "t.csv"
+    result = tool("csv", log, "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert out.read_text() == (both_run.folder / "uninformed.trials.csv").read_text()
+    to_stdout = tool("csv", log)
+    assert to_stdout.returncode == 0 and to_stdout.stdout == out.read_text()
+
+
+def test_bad_options_exit_2_before_starting_anything(tmp_path):
+    for args in (["--trials", "0"], ["--init", "half"], ["--alpha0", "1.5"], ["--port", "80"],
+                 ["--prefix", "bad prefix"], ["--map", "../etc"], ["--no-such-option"]):
+        result = tool("sim-run", "--out", tmp_path, *args)
+        assert result.returncode == 2, args
+        assert "error:" in result.stderr and "Traceback" not in result.stderr, args
+    assert not any(tmp_path.iterdir())  # no run folder was made
+    assert tool("analyze", "--out", tmp_path).returncode == 2  # LOG is required
+
+
+def test_help_documents_the_options():
+    result = tool("sim-run", "--help")
+    assert result.returncode == 0
+    text = " ".join(result.stdout.split())
+    for option in ("--map", "--init", "--trials", "--seed", "--alpha0", "--alpha-decay", "--epsilon0",
+                   "--epsilon-decay", "--sample", "--eval-every", "--step-cap", "--footprint", "--success",
+                   "--stop-when-converged", "--port", "--out", "--log-steps-max-trials", "--prefix", "--run-id",
+                   "--repo", "--timeout"):
+        assert option in text, option
+    assert "TRIAL, EVAL, ROBOT and RUN" in text
+
+
+def test_a_robot_failing_at_startup_is_reported_quickly(tmp_path):
+    start = time.monotonic()
+    result = tool("sim-run", "--init", "informed", "--trials", "50", "--sample", "200", "--port", 7801,
+                  "--out", tmp_path, "--run-id", random_run_id())
+    assert time.monotonic() - start < 15  # not the simulator's 30 s wait for a first answer
+    assert result.returncode == 1
+    assert "robot 0 exited with code 2" in result.stderr and "--sample 200 is out of range" in result.stderr
+    run = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"][0]
+    assert run["status"] == "incomplete" and "robot 0 exited with code 2" in run["message"]
+
+
+def fake_repo(tmp_path: Path, robot_script: str) -> Path:
+    """A repository whose 5x5 robot is `robot_script` around the real one."""
+    repo = tmp_path / "repo"
+    (repo / "build" / "bin").mkdir(parents=True)
+    (repo / "build" / "maps" / "5x5").mkdir(parents=True)
+    (repo / "maps").symlink_to(REPO / "maps")
+    (repo / "build" / "lcmtypes").symlink_to(REPO / "build" / "lcmtypes")
+    (repo / "build" / "bin" / "apq_sim").symlink_to(REPO / "build" / "bin" / "apq_sim")
+    robot = repo / "build" / "maps" / "5x5" / "apq_robot"
+    robot.write_text("#!/bin/bash\nREAL=" + str(REPO / "build" / "maps" / "5x5" / "apq_robot") + "\n" + robot_script)
+    robot.chmod(0o755)
+    return repo
+
+
+def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_path):
+    # Robot 1 is SIGKILLed 0.5 s into a long run and its wrapper exits 7.
+    repo = fake_repo(tmp_path, 'if [ "$2" = 1 ]; then "$REAL" "$@" & pid=$!; sleep 0.5; kill -KILL $pid; '
+                               'wait $pid; exit 7; fi\nexec "$REAL" "$@"\n')
+    result = tool("sim-run", "--repo", repo, "--init", "uninformed", "--trials", "100000", "--port", 7802,
+                  "--out", tmp_path / "runs", "--run-id", random_run_id(), timeout=60)
+    assert result.returncode == 1
+    assert "robot 1 exited with code 7" in result.stderr
+    assert "simulator exited with code 3" in result.stderr
+    doc = json.loads((tmp_path / "runs" / "latest" / "summary.json").read_text())
+    assert doc["commit"] is None  # the fake repository is no git checkout
+    run = doc["runs"][0]
+    assert run["status"] == "aborted" and "robot 1 silent" in run["message"]
+    assert "robot 1 exited with code 7" in run["message"]
+    assert 0 < run["trials"] < 100000
+    rows = (tmp_path / "runs" / "latest" / "uninformed.trials.csv").read_text().splitlines()
+    assert len(rows) - 1 == run["trials"] - run["missing_trial_records"]
+    counts = channel_counts(tmp_path / "runs" / "latest" / "uninformed.lcmlog")
+    assert counts["APQ_STEP"] == 0  # 100000 trials > 300: only the record channels are logged
+
+
+def test_timeout_stops_the_run_cleanly(tmp_path):
+    start = time.monotonic()
+    result = tool("sim-run", "--init", "informed", "--trials", "10000000", "--timeout", "2", "--port", 7803,
+                  "--out", tmp_path, "--run-id", random_run_id(), timeout=60)
+    assert time.monotonic() - start < 20
+    assert result.returncode == 1 and "exceeded --timeout 2 s" in result.stderr
+    run = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"][0]
+    assert run["status"] == "aborted" and run["trials"] > 0
+    assert "stopped by a signal" in run["message"]
+
+
+def test_sigterm_stops_everything_and_leaves_no_process_behind(tmp_path):
+    run_id = random_run_id()
+    env = dict(os.environ, PYTHONPATH=str(HOST_TOOLS))
+    proc = subprocess.Popen([PY, "-m", "apq_tools", "sim-run", "--init", "both", "--trials", "10000000",
+                             "--port", "7804", "--out", str(tmp_path), "--run-id", str(run_id)],
+                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while not any(p.name.endswith("sim.stderr") for p in tmp_path.glob("*/*")):
+            assert time.monotonic() < deadline and proc.poll() is None, "the simulator never started"
+            time.sleep(0.1)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    runs = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"]
+    assert [r["init"] for r in runs] == ["uninformed"]  # informed never started
+    assert runs[0]["status"] == "aborted"
+    assert not processes_with(str(run_id)), "children survived sim-run"
+
+
+def processes_with(text: str) -> list[int]:
+    """Processes whose command line contains `text` (read-only look at /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if text.encode() in (entry / "cmdline").read_bytes():
+                    found.append(int(entry.name))
+            except OSError:
+                continue
+    return found
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage_inside", "not_a_log", "empty", "missing"])
+def test_damaged_logs_give_a_clear_error_or_a_counted_partial_result(both_run, tmp_path, damage):
+    data = (both_run.folder / "uninformed.lcmlog").read_bytes()
+    log = tmp_path / f"{damage}.lcmlog"
+    if damage == "truncated":  # cut inside the header of an event two thirds in
+        reader, ends = lcm.EventLog(str(both_run.folder / "uninformed.lcmlog")), []
+        while reader.read_next_event() is not None:
+            ends.append(reader.tell())
+        log.write_bytes(data[: ends[len(ends) * 2 // 3] + 10])
+    elif damage == "garbage_inside":
+        log.write_bytes(data[: len(data) // 2] + os.urandom(3000) + data[len(data) // 2:])
+    elif damage == "not_a_log":
+        log.write_bytes(os.urandom(5000))
+    elif damage == "empty":
+        log.write_bytes(b"")
+    for command in (["analyze", log, "--out", tmp_path / "out"], ["csv", log]):
+        result = tool(*command)
+        assert "Traceback" not in result.stderr, result.stderr
+        if damage in ("truncated", "garbage_inside"):
+            assert result.returncode == 0, result.stderr
+        else:
+            assert result.returncode == 1 and "error:" in result.stderr
+    if damage in ("truncated", "garbage_inside"):
+        run = json.loads((tmp_path / "out" / "summary.json").read_text())["runs"][0]
+        if damage == "truncated":
+            assert run["status"] == "incomplete" and run["log_events"]["truncated_tail_bytes"] > 0
+            assert 0 < run["trials"] < BOTH_RUN_TRIALS
+        else:
+            assert run["status"] == "finished" and run["log_events"]["skipped_bytes"] >= 3000
+            assert run["trials"] == BOTH_RUN_TRIALS and run["missing_trial_records"] >= 0
+        assert "log" in run["message"]
