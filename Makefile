@@ -211,4 +211,5 @@ FORCE:
 .SECONDARY:
 
 include tests/tests.mk
+include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk

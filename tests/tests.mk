@@ -25,4 +25,4 @@ test-integration: build ## run the multi-process LCM tests (pytest)
 test-python: build ## run the host-tool tests (pytest)
 	PYTHONPATH=host_tools $(PY) -m pytest -q tests/python
 
-test: test-unit test-integration test-python ## install what is needed, build, and run every test
+test: test-unit test-fuzz-regressions test-integration test-python ## install what is needed, build, and run every test

@@ -1,0 +1,47 @@
+# tests/fuzz/fuzz.mk - coverage-guided fuzzing of every parser of outside
+# input (map files, LCM messages, checkpoints and journals) with libFuzzer,
+# and the replay of seeds and found crashes as regression tests.
+#
+#   make fuzz [FUZZ_SECONDS=60]   fuzz each target for FUZZ_SECONDS (clang, ASan, UBSan);
+#                                 crashes land in tests/fuzz/regressions/<target>/: fix the
+#                                 bug, rename the input regress-<what>, commit it
+#   make test-fuzz-regressions    replay seeds + regressions with the normal compiler (part of make test)
+
+FUZZ_TARGETS := map msgs checkpoint
+FUZZ_SECONDS ?= 30
+CLANG        ?= clang
+FUZZ_FLAGS   := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+FUZZ_SRC_map        = sim/sim_map.c
+FUZZ_SRC_msgs       = $(LCM_C_SRC)
+FUZZ_SRC_checkpoint = firmware/host/robot_store.c firmware/apq.c firmware/apq_link.c firmware/rng.c \
+                      build/maps/5x5/apq_rom.c
+FUZZ_INC := $(INC) -Ibuild/maps/5x5 $(LCM_CFLAGS)
+
+.PHONY: fuzz test-fuzz-regressions clang-deps
+
+clang-deps:
+	@command -v $(CLANG) >/dev/null && test -n "$$(ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a 2>/dev/null)" || { \
+	  echo "installing clang and libFuzzer (clang, libclang-rt-14-dev)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang libclang-rt-14-dev >/dev/null; }
+
+build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c build/maps/5x5/apq_rom.c | clang-deps build/lcmtypes/.stamp
+	@mkdir -p $(@D)
+	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_INC) $< $(FUZZ_SRC_$*) $(LCM_LIBS) -o $@
+
+build/tests/fuzz_regress_%: tests/fuzz/fuzz_%.c tests/fuzz/regress_main.c build/maps/5x5/apq_rom.c | build/lcmtypes/.stamp
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Wno-unused-parameter $(FUZZ_INC) tests/fuzz/regress_main.c $< $(FUZZ_SRC_$*) $(LCM_LIBS) -o $@
+
+fuzz: build $(patsubst %,build/fuzz/fuzz_%,$(FUZZ_TARGETS)) ## fuzz the parsers for FUZZ_SECONDS each (libFuzzer)
+	@set -e; for t in $(FUZZ_TARGETS); do \
+	  mkdir -p build/fuzz/corpus/$$t tests/fuzz/regressions/$$t; \
+	  echo "== fuzzing $$t for $(FUZZ_SECONDS) s"; \
+	  build/fuzz/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 \
+	    -artifact_prefix=tests/fuzz/regressions/$$t/ build/fuzz/corpus/$$t tests/fuzz/seeds/$$t \
+	    2>&1 | grep -E '^(#[0-9]+ +DONE|==[0-9]+==ERROR|artifact_prefix|SUMMARY|Done)' || true; \
+	done
+	@new=$$(find tests/fuzz/regressions -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' -o -name 'oom-*' \)); \
+	  if [ -n "$$new" ]; then echo "fuzzing found: $$new"; echo "fix the bug, rename each to regress-<what>, commit it"; exit 1; fi
+
+test-fuzz-regressions: $(patsubst %,build/tests/fuzz_regress_%,$(FUZZ_TARGETS)) ## replay fuzz seeds and found crashes
+	@set -e; for t in $(FUZZ_TARGETS); do build/tests/fuzz_regress_$$t tests/fuzz/seeds/$$t tests/fuzz/regressions/$$t; done
