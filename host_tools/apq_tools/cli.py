@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the simulator and two robots over LCM for each initialisation, log the traffic\n"
                     "with lcm-logger, then write CSVs, figures and summary.json into\n"
                     "OUT/<YYYYmmdd-HHMMSS>-<map>-s<seed>/ and point OUT/latest at it.",
-        epilog="Files per init in the run folder: <init>.lcmlog, <init>.trials.csv, <init>.evals.csv and each\n"
+        epilog="Files per init in the run folder: <init>.lcmlog, <init>_trials.csv, <init>_evals.csv and each\n"
                "process's stderr (<init>.sim.stderr, <init>.robot0.stderr, ...); commands.txt lists the\n"
                "exact commands. Exit status: 0 all processes succeeded, 1 a process failed (the run is\n"
                "still analysed), 2 bad options, 130 interrupted.")
@@ -146,7 +146,7 @@ def cmd_analyze(args) -> int:
     doc = analyze_logs([LogInput(p, guess_init(p)) for p in args.logs], args.out, types, args.repo, args.prefix,
                        strict=True)
     print(format_table(doc["runs"]))
-    print(f"\nresults: {args.out}/ (summary.json, fig_*.png, *.trials.csv, *.evals.csv)")
+    print(f"\nresults: {args.out}/ (summary.json, fig_*.png, *_trials.csv, *_evals.csv)")
     return 0
 
 

@@ -366,7 +366,7 @@ def _sim_run(cfg: RunConfig) -> int:
     doc = analyze_logs([LogInput(o.log_path, o.init) for o in logged], folder, types, cfg.repo, cfg.prefix,
                        annotations=[o.failures for o in logged])
     print(format_table(doc["runs"]))
-    print(f"\nresults: {folder}/ (summary.json, fig_*.png, *.trials.csv, *.evals.csv, *.lcmlog)")
+    print(f"\nresults: {folder}/ (summary.json, fig_*.png, *_trials.csv, *_evals.csv, *.lcmlog)")
     if any(o.interrupted for o in outcomes):
         return 130
     return 1 if any(o.failures for o in outcomes) or len(outcomes) < len(cfg.inits) else 0

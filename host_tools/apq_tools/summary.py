@@ -68,11 +68,11 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
     out_dir.mkdir(parents=True, exist_ok=True)
     runs, taken = [], set()
     for i, (item, log) in enumerate(zip(inputs, logs)):
-        run = summarize(log, types, item.init_hint or guess_init(item.path))
-        if annotations and annotations[i]:
-            run["message"] = "; ".join([*annotations[i], *([run["message"]] if run["message"] else [])])
+        run = summarize(log, types, item.init_hint)
+        if annotations:
+            run["message"] = "; ".join(filter(None, [*annotations[i], run["message"]]))
         stem = _stem(item.path, taken)
-        trials_csv, evals_csv = out_dir / f"{stem}.trials.csv", out_dir / f"{stem}.evals.csv"
+        trials_csv, evals_csv = out_dir / f"{stem}_trials.csv", out_dir / f"{stem}_evals.csv"
         write_csv(trials_csv, TRIAL_COLUMNS, trial_rows(log))
         write_csv(evals_csv, EVAL_COLUMNS, eval_rows(log))
         run["log"] = os.path.relpath(item.path, out_dir)

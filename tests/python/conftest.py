@@ -2,8 +2,10 @@
 
 The expensive fixture is `both_run`: one real `sim-run --init both` on 5x5
 (a few seconds), shared by every test that checks its products. Each test
-that starts processes uses its own UDP port in 7800-7899, so these tests can
-run alongside the integration tests (79xx) and each other."""
+that starts processes uses its own UDP port, `port(k)`, in 7800-7899 (the
+integration tests use 79xx). The block of five ports and the seed depend on
+the process id, so two copies of this suite running at once (two checkouts,
+two CI jobs) almost never share a port, and if they do their run ids differ."""
 from __future__ import annotations
 
 import json
@@ -23,9 +25,15 @@ sys.path.insert(0, str(HOST_TOOLS))
 from apq_tools.repo import import_types, robot_binary, sim_binary  # noqa: E402
 
 PY = sys.executable
-BOTH_RUN_PORT = 7800
+_BLOCK = os.getpid() % 20
 BOTH_RUN_TRIALS = 300
-SEED = 3
+SEED = 100 + _BLOCK  # derived, not random: a failure can be re-run with the same seed
+
+
+def port(k: int) -> int:
+    """This suite's k-th UDP port, k in 0..4."""
+    assert 0 <= k < 5
+    return 7800 + 5 * _BLOCK + k
 
 
 def tool(*args, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
@@ -62,7 +70,7 @@ def both_run(tmp_path_factory, types) -> Run:
     result = tool("sim-run", "--map", "5x5", "--init", "both", "--trials", BOTH_RUN_TRIALS, "--seed", SEED,
                   "--alpha0", "0.5", "--alpha-decay", "2000", "--epsilon0", "0.1", "--epsilon-decay", "500",
                   "--sample", "4", "--eval-every", "50", "--step-cap", "2000", "--footprint", "0.4",
-                  "--success", "0.9", "--stop-when-converged", "0", "--port", BOTH_RUN_PORT, "--out", out,
+                  "--success", "0.9", "--stop-when-converged", "0", "--port", port(0), "--out", out,
                   timeout=120)
     assert result.returncode == 0, result.stderr
     folder = (out / "latest").resolve()

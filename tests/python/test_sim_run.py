@@ -15,7 +15,7 @@ import lcm
 import pytest
 
 from apq_tools.runner import derive_run_id
-from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, random_run_id, tool
+from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, port, random_run_id, tool
 
 HEX8 = re.compile(r"[0-9a-f]{8}")
 NUMBER = (int, float)
@@ -34,8 +34,10 @@ def channel_counts(path: Path) -> collections.Counter:
     return collections.Counter(e.channel for e in lcm.EventLog(str(path)))
 
 
-def trial_records(path: Path, types) -> set[int]:
-    return {types.trial_t.decode(e.data).trial for e in lcm.EventLog(str(path)) if e.channel == "APQ_TRIAL"}
+def trial_records(path: Path, types, run_id: int) -> set[int]:
+    """Trial numbers logged for `run_id`, read independently of apq_tools."""
+    trials = (types.trial_t.decode(e.data) for e in lcm.EventLog(str(path)) if e.channel == "APQ_TRIAL")
+    return {t.trial for t in trials if t.run_id == run_id}
 
 
 def test_summary_json_contract(both_run):
@@ -66,8 +68,8 @@ def test_run_folder_layout(both_run):
     assert (both_run.out / "latest").is_symlink()
     assert re.fullmatch(rf"\d{{8}}-\d{{6}}-5x5-s{SEED}", both_run.folder.name)
     for init in ("uninformed", "informed"):
-        for suffix in ("lcmlog", "sim.stderr", "robot0.stderr", "robot1.stderr", "trials.csv", "evals.csv"):
-            assert (both_run.folder / f"{init}.{suffix}").is_file(), suffix
+        for name in (".lcmlog", ".sim.stderr", ".robot0.stderr", ".robot1.stderr", "_trials.csv", "_evals.csv"):
+            assert (both_run.folder / f"{init}{name}").is_file(), name
         assert "sim: done" in (both_run.folder / f"{init}.sim.stderr").read_text()
     # The simulator's progress reaches the user, labelled with the init.
     assert "[informed] sim: done" in both_run.result.stderr
@@ -77,7 +79,7 @@ def test_run_folder_layout(both_run):
 
 def test_csv_rows_match_the_logged_trial_records(both_run, types):
     for run in both_run.summary["runs"]:
-        logged = trial_records(both_run.folder / run["log"], types)
+        logged = trial_records(both_run.folder / run["log"], types, run["run_id"])
         with open(both_run.folder / run["trials_csv"]) as f:
             rows = list(csv.DictReader(f))
         assert [int(r["trial"]) for r in rows] == sorted(logged)
@@ -123,7 +125,7 @@ def test_csv_command(both_run, tmp_path):
     out = tmp_path / "t.csv"
     result = tool("csv", log, "--out", out)
     assert result.returncode == 0, result.stderr
-    assert out.read_text() == (both_run.folder / "uninformed.trials.csv").read_text()
+    assert out.read_text() == (both_run.folder / "uninformed_trials.csv").read_text()
     to_stdout = tool("csv", log)
     assert to_stdout.returncode == 0 and to_stdout.stdout == out.read_text()
 
@@ -152,7 +154,7 @@ def test_help_documents_the_options():
 
 def test_a_robot_failing_at_startup_is_reported_quickly(tmp_path):
     start = time.monotonic()
-    result = tool("sim-run", "--init", "informed", "--trials", "50", "--sample", "200", "--port", 7801,
+    result = tool("sim-run", "--init", "informed", "--trials", "50", "--sample", "200", "--port", port(1),
                   "--out", tmp_path, "--run-id", random_run_id())
     assert time.monotonic() - start < 15  # not the simulator's 30 s wait for a first answer
     assert result.returncode == 1
@@ -179,7 +181,7 @@ def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_pat
     # Robot 1 is SIGKILLed 0.5 s into a long run and its wrapper exits 7.
     repo = fake_repo(tmp_path, 'if [ "$2" = 1 ]; then "$REAL" "$@" & pid=$!; sleep 0.5; kill -KILL $pid; '
                                'wait $pid; exit 7; fi\nexec "$REAL" "$@"\n')
-    result = tool("sim-run", "--repo", repo, "--init", "uninformed", "--trials", "100000", "--port", 7802,
+    result = tool("sim-run", "--repo", repo, "--init", "uninformed", "--trials", "100000", "--port", port(2),
                   "--out", tmp_path / "runs", "--run-id", random_run_id(), timeout=60)
     assert result.returncode == 1
     assert "robot 1 exited with code 7" in result.stderr
@@ -190,7 +192,7 @@ def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_pat
     assert run["status"] == "aborted" and "robot 1 silent" in run["message"]
     assert "robot 1 exited with code 7" in run["message"]
     assert 0 < run["trials"] < 100000
-    rows = (tmp_path / "runs" / "latest" / "uninformed.trials.csv").read_text().splitlines()
+    rows = (tmp_path / "runs" / "latest" / "uninformed_trials.csv").read_text().splitlines()
     assert len(rows) - 1 == run["trials"] - run["missing_trial_records"]
     counts = channel_counts(tmp_path / "runs" / "latest" / "uninformed.lcmlog")
     assert counts["APQ_STEP"] == 0  # 100000 trials > 300: only the record channels are logged
@@ -198,7 +200,7 @@ def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_pat
 
 def test_timeout_stops_the_run_cleanly(tmp_path):
     start = time.monotonic()
-    result = tool("sim-run", "--init", "informed", "--trials", "10000000", "--timeout", "2", "--port", 7803,
+    result = tool("sim-run", "--init", "informed", "--trials", "10000000", "--timeout", "2", "--port", port(3),
                   "--out", tmp_path, "--run-id", random_run_id(), timeout=60)
     assert time.monotonic() - start < 20
     assert result.returncode == 1 and "exceeded --timeout 2 s" in result.stderr
@@ -211,12 +213,13 @@ def test_sigterm_stops_everything_and_leaves_no_process_behind(tmp_path):
     run_id = random_run_id()
     env = dict(os.environ, PYTHONPATH=str(HOST_TOOLS))
     proc = subprocess.Popen([PY, "-m", "apq_tools", "sim-run", "--init", "both", "--trials", "10000000",
-                             "--port", "7804", "--out", str(tmp_path), "--run-id", str(run_id)],
+                             "--port", str(port(4)), "--out", str(tmp_path), "--run-id", str(run_id)],
                             cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 20
         while not any(p.name.endswith("sim.stderr") for p in tmp_path.glob("*/*")):
-            assert time.monotonic() < deadline and proc.poll() is None, "the simulator never started"
+            assert proc.poll() is None, "sim-run ended early: " + proc.communicate()[1]
+            assert time.monotonic() < deadline, "the simulator never started"
             time.sleep(0.1)
         time.sleep(0.5)
         proc.send_signal(signal.SIGTERM)
