@@ -72,8 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="map NAME: maps/NAME.map, robot build/maps/NAME/apq_robot (default 5x5)")
     g.add_argument("--init", choices=sorted(INITS), default="both",
                    help="Q-value initialisation; both = uninformed then informed, same seed (default both)")
-    g.add_argument("--trials", type=_number(int, 1, 100_000_000, "an integer"), default=3000, metavar="N",
-                   help="learning trials (default 3000)")
+    g.add_argument("--trials", type=_number(int, 1, 100_000_000, "an integer"), default=20000, metavar="N",
+                   help="learning trials (default 20000, as the Makefile and the simulator)")
     g.add_argument("--seed", type=_number(int, 0, 2**64 - 1, "an integer"), default=1, metavar="N",
                    help="seed of the world and of both robots (default 1)")
     g.add_argument("--alpha0", type=_number(float, 1 / 65536, 1.0, "a number"), default=0.5, metavar="A",
