@@ -30,6 +30,12 @@ VENV     := .venv
 PY       := $(VENV)/bin/python
 WARN     := -Wall -Wextra -Werror -Wshadow -Wpointer-arith -Wstrict-prototypes
 CFLAGS   := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS)
+# SANITIZE=1: everything built with AddressSanitizer and UBSan (make test SANITIZE=1).
+ifeq ($(SANITIZE),1)
+CFLAGS   += -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+export ASAN_OPTIONS ?= detect_leaks=1:allocator_may_return_null=1:abort_on_error=0
+export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
+endif
 # The firmware core may not touch floating point: on x86-64 the compiler
 # enforces it with -mgeneral-regs-only (any float use is a compile error).
 ifeq ($(shell uname -m),x86_64)
@@ -62,6 +68,12 @@ help: ## list the targets and the main options
 	@echo "  STOP_WHEN_CONVERGED=$(STOP_WHEN_CONVERGED) GAMMA=$(GAMMA) SUCCESS=$(SUCCESS) REWARD_STEP=$(REWARD_STEP)"
 
 all: build ## build everything (simulator, one robot per map, tests)
+
+# Every object depends on the compiler flags: this stamp changes only when
+# they do (SANITIZE=1 on or off), and then everything is rebuilt.
+build/.cflags: FORCE
+	@mkdir -p build
+	@echo '$(CC) $(CFLAGS) $(CORE_FLAGS)' | cmp -s - $@ || echo '$(CC) $(CFLAGS) $(CORE_FLAGS)' > $@
 
 # ---- dependencies ------------------------------------------------------------
 deps: build/lcm.mk ## install what is missing: Debian packages (apt-get) and .venv
@@ -96,7 +108,7 @@ build/lcmtypes/.stamp: $(wildcard lcmtypes/*.lcm) | build/lcm.mk
 
 $(LCM_C_SRC): build/lcmtypes/.stamp
 
-build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c
+build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) -c $< -o $@
 
@@ -105,19 +117,19 @@ SIM_CORE := sim_map sim_collide sim_world sim_run
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 
-build/obj/sim/%.o: sim/%.c $(wildcard sim/*.h firmware/*.h)
+build/obj/sim/%.o: sim/%.c $(wildcard sim/*.h firmware/*.h) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(CCD_CFLAGS) -c $< -o $@
 
-build/obj/firmware/rng.o: firmware/rng.c firmware/rng.h
+build/obj/firmware/rng.o: firmware/rng.c firmware/rng.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -c $< -o $@
 
-build/obj/host/%.o: firmware/host/%.c $(wildcard firmware/host/*.h) | build/lcmtypes/.stamp
+build/obj/host/%.o: firmware/host/%.c $(wildcard firmware/host/*.h) build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
 
-build/obj/romgen/%.o: firmware/romgen/%.c $(wildcard firmware/romgen/*.h sim/*.h)
+build/obj/romgen/%.o: firmware/romgen/%.c $(wildcard firmware/romgen/*.h sim/*.h) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -c $< -o $@
 
@@ -129,7 +141,7 @@ build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o build/obj
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
-build/obj/sim/sim_main.o: sim/sim_main.c | build/lcmtypes/.stamp
+build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
 
@@ -145,19 +157,19 @@ build/maps/%/apq_map_config.h build/maps/%/apq_rom.c: maps/%.map build/bin/apq_r
 	build/bin/apq_romgen --map $< --out build/maps/$* --gamma $(GAMMA) --success $(SUCCESS) --reward-step $(REWARD_STEP)
 
 FW_CORE := apq apq_link
-build/maps/%/obj/apq.o: firmware/apq.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h
+build/maps/%/obj/apq.o: firmware/apq.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
 
-build/maps/%/obj/apq_link.o: firmware/apq_link.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h
+build/maps/%/obj/apq_link.o: firmware/apq_link.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
 
-build/maps/%/obj/apq_rom.o: build/maps/%/apq_rom.c build/maps/%/apq_map_config.h
+build/maps/%/obj/apq_rom.o: build/maps/%/apq_rom.c build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
 
-build/maps/%/obj/robot_main.o: firmware/host/robot_main.c $(wildcard firmware/*.h firmware/host/*.h) build/maps/%/apq_map_config.h | build/lcmtypes/.stamp
+build/maps/%/obj/robot_main.o: firmware/host/robot_main.c $(wildcard firmware/*.h firmware/host/*.h) build/maps/%/apq_map_config.h build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* $(LCM_CFLAGS) -c $< -o $@
 
@@ -168,14 +180,14 @@ build/maps/%/libapq_core.a: build/maps/%/obj/apq.o build/maps/%/obj/apq_link.o b
 	@rm -f $@ && ar rcs $@ $^
 
 ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o
-build/maps/%/obj/robot_store.o: firmware/host/robot_store.c firmware/host/robot_store.h $(wildcard firmware/*.h) build/maps/%/apq_map_config.h
+build/maps/%/obj/robot_store.o: firmware/host/robot_store.c firmware/host/robot_store.h $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
 
 build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/obj/robot_store.o build/maps/%/libapq_core.a $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
-build/maps/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h
+build/maps/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
 

@@ -10,7 +10,7 @@ UNIT_BINS := $(patsubst tests/unit/%.c,build/tests/%,$(UNIT_SRC))
 TEST_MAP  := 5x5
 TEST_LIBS_OBJ = $(SIM_CORE_OBJ) build/obj/romgen/heur.o build/maps/$(TEST_MAP)/libapq_core.a $(LCM_C_OBJ)
 
-build/tests/%: tests/unit/%.c $(wildcard tests/unit/*.h) $(TEST_LIBS_OBJ)
+build/tests/%: tests/unit/%.c $(wildcard tests/unit/*.h) $(TEST_LIBS_OBJ) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(INC) -Itests/unit -Ibuild/maps/$(TEST_MAP) $(LCM_CFLAGS) $(CCD_CFLAGS) \
 	  $< $(TEST_LIBS_OBJ) -lcmocka $(CCD_LIBS) $(LCM_LIBS) -lm -o $@

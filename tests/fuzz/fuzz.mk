@@ -28,7 +28,7 @@ build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c build/maps/5x5/apq_rom.c | clang-deps bui
 	@mkdir -p $(@D)
 	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_INC) $< $(FUZZ_SRC_$*) $(LCM_LIBS) -o $@
 
-build/tests/fuzz_regress_%: tests/fuzz/fuzz_%.c tests/fuzz/regress_main.c build/maps/5x5/apq_rom.c | build/lcmtypes/.stamp
+build/tests/fuzz_regress_%: tests/fuzz/fuzz_%.c tests/fuzz/regress_main.c build/maps/5x5/apq_rom.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(FUZZ_INC) tests/fuzz/regress_main.c $< $(FUZZ_SRC_$*) $(LCM_LIBS) -o $@
 
@@ -43,5 +43,5 @@ fuzz: build $(patsubst %,build/fuzz/fuzz_%,$(FUZZ_TARGETS)) ## fuzz the parsers 
 	@new=$$(find tests/fuzz/regressions -type f \( -name 'crash-*' -o -name 'leak-*' -o -name 'timeout-*' -o -name 'oom-*' \)); \
 	  if [ -n "$$new" ]; then echo "fuzzing found: $$new"; echo "fix the bug, rename each to regress-<what>, commit it"; exit 1; fi
 
-test-fuzz-regressions: $(patsubst %,build/tests/fuzz_regress_%,$(FUZZ_TARGETS)) ## replay fuzz seeds and found crashes
+test-fuzz-regressions: build $(patsubst %,build/tests/fuzz_regress_%,$(FUZZ_TARGETS)) ## replay fuzz seeds and found crashes
 	@set -e; for t in $(FUZZ_TARGETS); do build/tests/fuzz_regress_$$t tests/fuzz/seeds/$$t tests/fuzz/regressions/$$t; done
