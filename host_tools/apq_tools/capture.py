@@ -29,11 +29,15 @@ def lcm_url(port: int) -> str:
     return f"udpm://239.255.76.67:{port}?ttl=0"
 
 
-def channel_regex(prefix: str, log_steps: bool) -> str:
-    """What the logger subscribes to: everything of the run, or without the
-    per-step STEP/ACTION traffic, which dominates a long run's log."""
-    kinds = ".*" if log_steps else "(" + "|".join((*RECORD_CHANNELS, PROBE_CHANNEL)) + ")"
-    return re.escape(prefix) + kinds
+def channel_regex(prefix: str, steps: bool) -> str:
+    """What one logger subscribes to: the run's records, or its per-step
+    STEP/ACTION traffic. Two loggers, not one, because LCM queues at most 30
+    messages per subscription: a logger subscribed to the step traffic
+    (three datagrams a step) loses messages whenever it is not scheduled for
+    a millisecond, and would lose records with them. The records logger's
+    queue sees about one message per trial and loses nothing."""
+    kinds = ("STEP", "ACTION") if steps else RECORD_CHANNELS
+    return re.escape(prefix) + "(" + "|".join((*kinds, PROBE_CHANNEL)) + ")"
 
 
 class LogCapture:

@@ -101,10 +101,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="UDP port: LCM URL udpm://239.255.76.67:PORT?ttl=0 (default 7667)")
     g.add_argument("--out", type=Path, default=None, metavar="DIR", help="folder of run folders (default: runs/ in the repo)")
     g.add_argument("--log-steps-max-trials", type=_number(int, 0, None, "an integer"), default=300, metavar="N",
-                   help="log every step's STEP/ACTION traffic only when --trials <= N; longer runs log only "
-                        "the TRIAL, EVAL, ROBOT and RUN channels, which keeps their logs small (default 300). "
-                        "Under load lcm-logger drops some messages of a step-logged run; summary.json counts "
-                        "the lost trial records")
+                   help="also log every step's STEP/ACTION traffic, into <init>.steps.lcmlog, when --trials <= N "
+                        "(default 300); the records (TRIAL, EVAL, ROBOT, RUN) always go to <init>.lcmlog through "
+                        "a logger of their own, so the step traffic, which keeps long runs' logs large and can "
+                        "overflow a logger's queue, never costs a record")
     g.add_argument("--run-id", type=_number(int, 1, 2**63 - 1, "an integer"), default=None, metavar="N",
                    help="run id every message carries (default: derived from seed and init, reproducible)")
     g.add_argument("--timeout", type=_number(float, 0.0, None, "a number"), default=0.0, metavar="S",

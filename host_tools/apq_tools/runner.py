@@ -241,15 +241,20 @@ class SubRun:
         self.url = lcm_url(cfg.port)
         self.run_id = cfg.run_id if cfg.run_id is not None else derive_run_id(cfg.seed, init)
         self.outcome = Outcome(init=init, log_path=folder / f"{init}.lcmlog")
-        self.capture = LogCapture(self.url, self.outcome.log_path,
-                                  channel_regex(cfg.prefix, cfg.trials <= cfg.log_steps_max_trials),
+        self.capture = LogCapture(self.url, self.outcome.log_path, channel_regex(cfg.prefix, steps=False),
                                   cfg.prefix, folder / f"{init}.logger.stderr")
+        # Short runs also keep every step, in a log of its own (see channel_regex).
+        self.captures = [self.capture]
+        if cfg.trials <= cfg.log_steps_max_trials:
+            self.captures.append(LogCapture(self.url, folder / f"{init}.steps.lcmlog",
+                                            channel_regex(cfg.prefix, steps=True), cfg.prefix,
+                                            folder / f"{init}.steps-logger.stderr"))
         self.robots: list[Child] = []
         self.sim: Child | None = None
 
     def write_commands(self) -> None:
         """commands.txt: what ran, to repeat a run by hand."""
-        argvs = [self.capture.argv(), sim_argv(self.cfg, self.url, self.run_id),
+        argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id),
                  *(robot_argv(self.cfg, i, self.init, self.url, self.run_id) for i in (0, 1))]
         with open(self.folder / "commands.txt", "a") as f:
             f.write(f"# {self.init} (run id {self.run_id})\n" + "".join(shlex.join(a) + "\n" for a in argvs))
@@ -258,7 +263,8 @@ class SubRun:
         self.write_commands()
         try:
             try:
-                self.capture.start(LOGGER_START_TIMEOUT)
+                for capture in self.captures:
+                    capture.start(LOGGER_START_TIMEOUT)
                 self._run_processes()
             except KeyboardInterrupt:
                 self.outcome.interrupted = True
@@ -303,17 +309,18 @@ class SubRun:
             elif child.stopped_by_us and not sim_failed:
                 # After a failed simulator a waiting robot is expected; after a good one it is a bug.
                 self.outcome.failures.append(f"{child.name} was {child.stopped_by_us}")
-        if self.capture.proc is None:  # interrupted before the logger started
-            return
-        if not self.capture.sync(FINAL_SYNC_TIMEOUT):
-            self.outcome.failures.append(f"lcm-logger did not confirm the end of the log within "
-                                         f"{FINAL_SYNC_TIMEOUT:.0f} s; the log may lack its last messages")
-        rc = self.capture.stop(timeout=5)
-        if rc != 0:
-            self.outcome.failures.append(f"lcm-logger exited with code {rc} (see {self.capture.stderr_path.name})")
+        for capture in self.captures:
+            if capture.proc is None:  # interrupted before this logger started
+                continue
+            if not capture.sync(FINAL_SYNC_TIMEOUT):
+                self.outcome.failures.append(f"lcm-logger did not confirm the end of {capture.log_path.name} within "
+                                             f"{FINAL_SYNC_TIMEOUT:.0f} s; the log may lack its last messages")
+            rc = capture.stop(timeout=5)
+            if rc != 0:
+                self.outcome.failures.append(f"lcm-logger exited with code {rc} (see {capture.stderr_path.name})")
 
     def _kill_all(self) -> None:
-        for proc in [c.proc for c in self.robots + ([self.sim] if self.sim else [])] + [self.capture.proc]:
+        for proc in [c.proc for c in self.robots + ([self.sim] if self.sim else []) + self.captures]:
             if proc is not None and proc.poll() is None:
                 proc.kill()
 

@@ -85,7 +85,7 @@ def test_csv_rows_match_the_logged_trial_records(both_run, types):
         assert [int(r["trial"]) for r in rows] == sorted(logged)
         # Every trial is either a row or counted as missing, never silently dropped.
         assert len(rows) == run["trials"] - run["missing_trial_records"]
-        assert run["missing_trial_records"] <= run["trials"] // 10
+        assert run["missing_trial_records"] == 0  # the records logger loses nothing
         assert {float(r["reward_sum_0"]) for r in rows} and all(float(r["reward_sum_0"]) < 0 for r in rows)
         with open(both_run.folder / run["evals_csv"]) as f:
             assert len(list(csv.DictReader(f))) == run["evaluations"]
@@ -95,8 +95,11 @@ def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
     counts = channel_counts(both_run.folder / "informed.lcmlog")
     assert counts["APQ_TRIAL"] > BOTH_RUN_TRIALS // 2
     assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= 2
-    assert counts["APQ_STEP"] > 0  # --trials 300 <= --log-steps-max-trials 300: steps are logged
+    assert counts["APQ_STEP"] == 0  # the records log holds records only
     assert counts["APQ_PROBE"] >= 2  # the logger was checked before and after the run
+    steps = channel_counts(both_run.folder / "informed.steps.lcmlog")
+    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0  # --trials 300 <= 300: every step is logged too
+    assert steps["APQ_TRIAL"] == 0
 
 
 def test_figures_are_real_pngs(both_run):
