@@ -33,6 +33,7 @@ def arm():
         pytest.skip(f"ARM toolchain (gcc-arm-none-eabi) could not be installed: {r.stderr.strip()[-300:]}")
     make("firmware-arm")
     make("firmware-arm", "QBITS=16")
+    make("size")  # also links the RAM-budget images (fit-ram64k/32k.txt) the tests read
     return REPO / "build"
 
 
