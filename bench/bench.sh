@@ -22,3 +22,8 @@ for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --l
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')
 wait
 echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\).*/LCM, 3 processes, 5x5 uninformed, \1 trials                \2 joint steps in \3 s = \4 steps\/s/'
+faults="--drop-rate 0.2 --dup-rate 0.1"
+for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet $faults & done
+line=$(build/bin/apq_sim --map maps/5x5.map --trials 500 --seed 1 --lcm-url "$url" --progress 0 $faults --resend-ms 0.3 2>&1 | grep 'sim: done')
+wait
+echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\), .* ([0-9]+) re-sends.*/LCM, 20% drops + 10% dups each way, \1 trials         \2 joint steps in \3 s = \4 steps\/s (\5 re-sends)/'

@@ -137,6 +137,7 @@ def _dropped(log: RunLog, reports: list) -> dict:
     sim = None
     if log.ended is not None:
         sim = {k: getattr(log.ended, k) for k in ("resends", "dropped_undecodable", "dropped_foreign", "dropped_stale")}
+        sim["longest_wait_s"] = list(log.ended.longest_wait_s)  # how long each robot kept a step waiting
     out = {"sim": sim}
     for i, r in enumerate(reports):
         out[f"robot{i}"] = None if r is None else {

@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", type=Path, default=None, metavar="DIR", help="folder of run folders (default: runs/ in the repo)")
     g.add_argument("--log-steps-max-trials", type=_number(int, 0, None, "an integer"), default=300, metavar="N",
                    help="also log every step's STEP/ACTION traffic, into <init>.steps.lcmlog, when --trials <= N "
-                        "(default 300); the records (TRIAL, EVAL, ROBOT, RUN) always go to <init>.lcmlog through "
+                        "(default 300); the records (the TRIAL, EVAL, ROBOT and RUN channels) always go to <init>.lcmlog through "
                         "a logger of their own, so the step traffic, which keeps long runs' logs large and can "
                         "overflow a logger's queue, never costs a record")
     g.add_argument("--run-id", type=_number(int, 1, 2**63 - 1, "an integer"), default=None, metavar="N",
