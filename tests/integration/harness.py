@@ -53,7 +53,9 @@ class Listener:
         self._stop = False
         for name, handler in (("TRIAL", self._trial), ("EVAL", self._eval), ("ROBOT", self._robot),
                               ("RUN", self._run)):
-            self.lc.subscribe(prefix + name, handler)
+            # LCM queues 30 messages per subscription by default; a Python
+            # thread on a loaded 2-core machine can fall further behind than that.
+            self.lc.subscribe(prefix + name, handler).set_queue_capacity(1_000_000)
         self._thread = threading.Thread(target=self._loop, daemon=True)
         self._thread.start()
 
