@@ -94,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="robot footprint side in cells (default 0.4)")
     g.add_argument("--success", type=_number(float, 1e-6, 1.0, "a number"), default=0.9, metavar="P",
                    help="probability that a move succeeds; the robots' ROM is built for make SUCCESS (default 0.9)")
+    g.add_argument("--reward-step", type=_number(float, -100.0, -1e-4, "a negative number"), default=-0.04,
+                   metavar="R", help="reward of every action off the goal; the robots' ROM is built for make "
+                                     "REWARD_STEP (default -0.04)")
     g.add_argument("--stop-when-converged", type=_number(int, 0, 1_000_000, "an integer"), default=0, metavar="N",
                    help="stop after N solved evaluations in a row; 0 = never (default 0)")
     g = run.add_argument_group("running")
@@ -133,7 +136,8 @@ def cmd_sim_run(args) -> int:
         repo=args.repo.resolve(), map_name=args.map, inits=INITS[args.init], trials=args.trials, seed=args.seed,
         alpha0=args.alpha0, alpha_decay=args.alpha_decay, epsilon0=args.epsilon0, epsilon_decay=args.epsilon_decay,
         sample=args.sample, eval_every=args.eval_every, step_cap=args.step_cap, footprint=args.footprint,
-        success=args.success, stop_when_converged=args.stop_when_converged, port=args.port,
+        success=args.success, reward_step=args.reward_step, stop_when_converged=args.stop_when_converged,
+        port=args.port,
         out=(args.out or args.repo / "runs").resolve(), log_steps_max_trials=args.log_steps_max_trials,
         prefix=args.prefix, run_id=args.run_id, timeout=args.timeout)
     return sim_run(cfg)

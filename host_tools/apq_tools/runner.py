@@ -58,6 +58,7 @@ class RunConfig:
     step_cap: int
     footprint: float
     success: float
+    reward_step: float
     stop_when_converged: int
     port: int
     out: Path
@@ -115,10 +116,13 @@ def check_setup(cfg: RunConfig) -> list[str]:
             raise ToolError(f"{what} not found: {path}")
     warnings = []
     header = map_config_header(cfg.repo, cfg.map_name)
-    m = re.search(r"#define APQ_SUCCESS_Q16 (\d+)", header.read_text()) if header.exists() else None
-    if m and abs(int(m.group(1)) / 65536.0 - cfg.success) > 1e-4:
-        warnings.append(f"the robots' ROM heuristic was built for success {int(m.group(1)) / 65536.0:.4g} "
-                        f"but the simulator runs with --success {cfg.success:g} (rebuild with make SUCCESS=...)")
+    text = header.read_text() if header.exists() else ""
+    for macro, value, flag, var in (("APQ_SUCCESS_Q16", cfg.success, "--success", "SUCCESS"),
+                                    ("APQ_REWARD_STEP_Q16", cfg.reward_step, "--reward-step", "REWARD_STEP")):
+        m = re.search(rf"#define {macro} (-?\d+)", text)
+        if m and abs(int(m.group(1)) / 65536.0 - value) > 1e-4:
+            warnings.append(f"the robots' ROM heuristic was built for {flag} {int(m.group(1)) / 65536.0:.4g} "
+                            f"but the simulator runs with {flag} {value:g} (rebuild with make {var}=...)")
     return warnings
 
 
@@ -132,6 +136,7 @@ def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) 
 def sim_argv(cfg: RunConfig, url: str, run_id: int) -> list[str]:
     return [str(sim_binary(cfg.repo)), "--map", str(map_file(cfg.repo, cfg.map_name)),
             "--trials", str(cfg.trials), "--seed", str(cfg.seed), "--success", repr(cfg.success),
+            "--reward-step", repr(cfg.reward_step),
             "--footprint", repr(cfg.footprint), "--eval-every", str(cfg.eval_every),
             "--step-cap", str(cfg.step_cap), "--stop-when-converged", str(cfg.stop_when_converged),
             "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
