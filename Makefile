@@ -61,7 +61,8 @@ LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
 help: ## list the targets and the main options
 	@echo "make targets:"
-	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/  \1\t\2/' | expand -t 20
+	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/\1\t\2/' | \
+	  awk -F'\t' '{printf "  %-22s %s\n", $$1, $$2}' 
 	@echo "options (make VAR=value): MAP=$(MAP) INIT=$(INIT) TRIALS=$(TRIALS) SEED=$(SEED) ALPHA0=$(ALPHA0)"
 	@echo "  ALPHA_DECAY=$(ALPHA_DECAY) EPSILON0=$(EPSILON0) EPSILON_DECAY=$(EPSILON_DECAY) SAMPLE=$(SAMPLE)"
 	@echo "  EVAL_EVERY=$(EVAL_EVERY) STEP_CAP=$(STEP_CAP) FOOTPRINT=$(FOOTPRINT) PORT=$(PORT)"
@@ -203,7 +204,7 @@ build: deps build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simula
 RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha0 $(ALPHA0) \
   --alpha-decay $(ALPHA_DECAY) --epsilon0 $(EPSILON0) --epsilon-decay $(EPSILON_DECAY) --sample $(SAMPLE) \
   --eval-every $(EVAL_EVERY) --step-cap $(STEP_CAP) --footprint $(FOOTPRINT) --success $(SUCCESS) \
-  --stop-when-converged $(STOP_WHEN_CONVERGED) --port $(PORT)
+  --reward-step $(REWARD_STEP) --stop-when-converged $(STOP_WHEN_CONVERGED) --port $(PORT)
 
 sim-run: build ## run the 5x5 experiment (informed and uninformed) over LCM; results in runs/latest/
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
