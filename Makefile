@@ -226,3 +226,4 @@ FORCE:
 include tests/tests.mk
 include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk
+include host_tools/paper.mk

@@ -33,6 +33,9 @@ typedef struct {
     const char *out_dir;       /* NULL: print result lines only */
     const char *trials_csv;    /* legacy single-file outputs */
     const char *evals_csv;
+    int bins_per_decade;       /* > 0: DIR/<init>_s<seed>_bins.csv, log-spaced bins */
+    int no_trial_rows;         /* 1: no DIR/<init>_s<seed>_trials.csv */
+    int greedy_json;           /* 1: DIR/<init>_s<seed>_greedy.json after the run */
     apq_params_t robot;
     sim_run_params_t sim;
     sim_world_params_t world;
@@ -51,6 +54,14 @@ static void usage(FILE *f, const char *prog)
             "  --out DIR      write DIR/<init>_s<seed>_trials.csv, _evals.csv and DIR/summary.json\n"
             "  --trials-csv F write the per-trial table of the last run to F\n"
             "  --evals-csv F  write the evaluations of the last run to F\n"
+            "  --bins N       with --out: also DIR/<init>_s<seed>_bins.csv, the learning trials in\n"
+            "                 log-spaced bins (N a decade): mean length, successes, states explored\n"
+            "  --no-trial-rows with --out: no per-trial table (summary.json says trials_csv null)\n"
+            "  --greedy-json  with --out: also DIR/<init>_s<seed>_greedy.json, the greedy joint\n"
+            "                 trajectory of the learned policies from the starts (every move\n"
+            "                 succeeds, as in an evaluation) and the same with one move of one\n"
+            "                 robot failing, at each step; each step with both robots' expected\n"
+            "                 utility of each action (Q against the whole history)\n"
             "  simulator options: --trials --success --footprint --step-cap --eval-every\n"
             "                     --stop-when-converged --mistime R\n"
             "  robot options:     --alpha0 --alpha-decay --epsilon0 --epsilon-decay --sample\n"
@@ -60,14 +71,159 @@ static void usage(FILE *f, const char *prog)
             prog, APQ_MAP_NAME);
 }
 
-static FILE *open_out(const char *dir, const char *init, uint64_t seed, const char *what, char *name, size_t size)
+static FILE *open_out_ext(const char *dir, const char *init, uint64_t seed, const char *what, const char *ext,
+                          char *name, size_t size)
 {
-    snprintf(name, size, "%s_s%" PRIu64 "_%s.csv", init, seed, what);
+    snprintf(name, size, "%s_s%" PRIu64 "_%s.%s", init, seed, what, ext);
     char path[1200];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     FILE *f = fopen(path, "w");
     if (!f) { fprintf(stderr, "apq_batch: cannot write %s: %s\n", path, strerror(errno)); }
     return f;
+}
+
+static FILE *open_out(const char *dir, const char *init, uint64_t seed, const char *what, char *name, size_t size)
+{
+    return open_out_ext(dir, init, seed, what, "csv", name, size);
+}
+
+/* ---- --bins: the learning trials in log-spaced bins ---------------------- */
+typedef struct {
+    FILE *f;
+    int per_decade;
+    int k;                     /* index of the current bin */
+    int32_t first, last;       /* its first and last trial (1-based) */
+    int32_t n, max_steps, successes, collisions;
+    uint64_t steps, learning_steps;
+} bins_t;
+
+/* Bin k holds the trials from ceil(10^(k/N)) on (at least one trial a bin). */
+static void bins_next(bins_t *b)
+{
+    b->k++;
+    b->first = b->last + 1;
+    int32_t next = (int32_t)ceil(pow(10.0, (double)(b->k + 1) / b->per_decade) - 1e-9);
+    b->last = next > b->first ? next - 1 : b->first;
+    b->n = b->max_steps = b->successes = b->collisions = 0;
+    b->steps = 0;
+}
+
+static void bins_start(bins_t *b, FILE *f, int per_decade)
+{
+    memset(b, 0, sizeof *b);
+    b->f = f;
+    b->per_decade = per_decade;
+    b->k = -1;
+    bins_next(b);
+    fprintf(f, "first_trial,last_trial,trials,mean_steps,max_steps,successes,collisions,states_explored,"
+               "learning_steps\n");
+}
+
+static void bins_flush(bins_t *b, int32_t states_explored)
+{
+    if (b->n == 0) { return; }
+    fprintf(b->f, "%d,%d,%d,%.17g,%d,%d,%d,%d,%" PRIu64 "\n", b->first, b->first + b->n - 1, b->n,
+            (double)b->steps / b->n, b->max_steps, b->successes, b->collisions, states_explored, b->learning_steps);
+    bins_next(b);
+}
+
+static void bins_add(bins_t *b, const sim_trial_summary_t *ts)
+{
+    b->n++;
+    b->steps += (uint64_t)ts->steps;
+    b->learning_steps += (uint64_t)ts->steps;
+    if (ts->steps > b->max_steps) { b->max_steps = ts->steps; }
+    b->successes += ts->success;
+    b->collisions += ts->collisions;
+    if (ts->trial >= b->last) { bins_flush(b, ts->states_explored); }
+}
+
+/* ---- --greedy-json: the learned greedy joint trajectories ---------------- */
+/* A robot's evaluation-mode choice in joint state s (the whole history, ties
+ * to the lowest action: what apq_step does in an evaluation) and the expected
+ * utility of each of its actions against that history. Reads the agent only. */
+static uint8_t greedy_action(const apq_agent_t *ag, uint32_t s, double eu[APQ_NUM_ACTIONS], uint32_t *hist_len)
+{
+    uint32_t counts[APQ_NUM_ACTIONS];
+    uint32_t total = apq_history_counts(ag, s, counts);
+    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
+        int64_t sum = 0;
+        for (int b = 0; b < APQ_NUM_ACTIONS; b++) { sum += (int64_t)apq_q_load(ag->q[s][a][b]) * counts[b]; }
+        eu[a] = (double)sum / total / 65536.0;
+    }
+    *hist_len = ag->hist_len[s];
+    return apq_best_reply(ag, s, counts, NULL);
+}
+
+/* From the starts, both robots greedy, every move succeeding except robot
+ * `delayed`'s at step `fail_step` (delayed < 0: none), until both are at
+ * their goals or `cap` steps. */
+static void greedy_trajectory(FILE *f, int delayed, int fail_step, int cap)
+{
+    uint16_t pos[2] = {map.start[0], map.start[1]};
+    int arrival[2] = {-1, -1}, t = 0, collisions = 0, bumps[2] = {0, 0};
+    if (delayed < 0) { fprintf(f, "    {\"delayed_robot\": null, \"failed_step\": null, \"steps\": ["); }
+    else { fprintf(f, "    {\"delayed_robot\": %d, \"failed_step\": %d, \"steps\": [", delayed, fail_step); }
+    for (; t < cap && !(pos[0] == map.goal[0] && pos[1] == map.goal[1]); t++) {
+        uint32_t s = apq_joint_state(pos[0], pos[1]);
+        uint8_t act[2];
+        double eu[2][APQ_NUM_ACTIONS];
+        uint32_t hl[2];
+        for (int r = 0; r < 2; r++) { act[r] = greedy_action(&agents[r], s, eu[r], &hl[r]); }
+        uint8_t success[2] = {1, 1};
+        if (delayed >= 0 && t == fail_step) { success[delayed] = 0; }
+        sim_step_result_t res;
+        sim_world_outcome(&world, pos, act, success, &res);
+        fprintf(f, "%s\n      {\"step\": %d, \"pos\": [%u, %u], \"action\": [%u, %u], \"eu\": [", t ? "," : "", t,
+                pos[0], pos[1], act[0], act[1]);
+        for (int r = 0; r < 2; r++) {
+            fprintf(f, "%s[%.8g, %.8g, %.8g, %.8g]", r ? ", " : "", eu[r][0], eu[r][1], eu[r][2], eu[r][3]);
+        }
+        fprintf(f, "], \"history_len\": [%u, %u], \"next\": [%u, %u], \"failed\": [%u, %u], \"bumped\": [%u, %u], "
+                   "\"collided\": %u, \"reward\": [%.8g, %.8g]}",
+                hl[0], hl[1], res.next[0], res.next[1], res.failed[0], res.failed[1], res.bumped[0], res.bumped[1],
+                res.collided, res.reward[0] / 65536.0, res.reward[1] / 65536.0);
+        collisions += res.collided;
+        for (int r = 0; r < 2; r++) {
+            bumps[r] += res.bumped[r];
+            if (arrival[r] < 0 && res.next[r] == map.goal[r]) { arrival[r] = t + 1; }
+            pos[r] = res.next[r];
+        }
+    }
+    fprintf(f, "],\n     \"final_pos\": [%u, %u], \"arrival_step\": [%d, %d], \"bumps\": [%d, %d], "
+               "\"collisions\": %d, \"at_goals\": %s}",
+            pos[0], pos[1], arrival[0], arrival[1], bumps[0], bumps[1], collisions,
+            pos[0] == map.goal[0] && pos[1] == map.goal[1] ? "true" : "false");
+}
+
+static int write_greedy(const batch_cfg_t *cfg, const char *init, uint64_t seed)
+{
+    char name[300];
+    FILE *f = open_out_ext(cfg->out_dir, init, seed, "greedy", "json", name, sizeof name);
+    if (!f) { return 1; }
+    int shortest = world.shortest[0] > world.shortest[1] ? world.shortest[0] : world.shortest[1];
+    int cap = 2 * shortest + 8;
+    fprintf(f, "{\"map\": \"%s\", \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, "
+               "\"start\": [%u, %u], \"goal\": [%u, %u], \"shortest\": [%d, %d], \"step_cap\": %d,\n"
+               " \"reward_mistime\": ",
+            map.name, init, seed, map.width, map.height, map.start[0], map.start[1], map.goal[0], map.goal[1],
+            world.shortest[0], world.shortest[1], cap);
+    if (cfg->world.mistime_enabled) { fprintf(f, "%.17g", cfg->world.reward_mistime); }
+    else { fprintf(f, "null"); }
+    fprintf(f, ",\n \"actions\": \"NSWE\",\n \"trajectories\": [\n");
+    greedy_trajectory(f, -1, -1, cap);
+    for (int r = 0; r < 2; r++) {
+        for (int k = 0; k < world.shortest[r]; k++) {
+            fprintf(f, ",\n");
+            greedy_trajectory(f, r, k, cap);
+        }
+    }
+    fprintf(f, "\n]}\n");
+    if (fclose(f) != 0) {
+        fprintf(stderr, "apq_batch: cannot write %s/%s\n", cfg->out_dir, name);
+        return 1;
+    }
+    return 0;
 }
 
 /* One run; writes its tables, prints its line and, with an output folder,
@@ -79,12 +235,17 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     ap.informed = (uint8_t)spec->informed;
     sim_run_params_t rp = cfg->sim;
     rp.seed = spec->seed;
-    char trials_name[300] = "", evals_name[300] = "";
-    FILE *csv = NULL, *evals = NULL;
+    char trials_name[300] = "", evals_name[300] = "", bins_name[300] = "";
+    FILE *csv = NULL, *evals = NULL, *bins_f = NULL;
+    bins_t bins;
     if (cfg->out_dir) {
-        csv = open_out(cfg->out_dir, init, spec->seed, "trials", trials_name, sizeof trials_name);
+        if (!cfg->no_trial_rows) { csv = open_out(cfg->out_dir, init, spec->seed, "trials", trials_name, sizeof trials_name); }
         evals = open_out(cfg->out_dir, init, spec->seed, "evals", evals_name, sizeof evals_name);
-        if (!csv || !evals) { return 1; }
+        if ((!csv && !cfg->no_trial_rows) || !evals) { return 1; }
+        if (cfg->bins_per_decade > 0) {
+            if (!(bins_f = open_out(cfg->out_dir, init, spec->seed, "bins", bins_name, sizeof bins_name))) { return 1; }
+            bins_start(&bins, bins_f, cfg->bins_per_decade);
+        }
     } else if (is_last) {
         if (cfg->trials_csv && !(csv = fopen(cfg->trials_csv, "w"))) { perror(cfg->trials_csv); return 1; }
         if (cfg->evals_csv && !(evals = fopen(cfg->evals_csv, "w"))) { perror(cfg->evals_csv); return 1; }
@@ -128,6 +289,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
         if (ev & SIM_EVENT_TRIAL) {
             len_sum += (uint64_t)ts.steps;
             steps[ts.trial - 1] = (uint32_t)ts.steps;
+            if (bins_f) { bins_add(&bins, &ts); }
             if (csv) {
                 fprintf(csv, "%d,%d,%d,%d,%d,%.17g,%.17g,%" PRId64 "\n", ts.trial, ts.steps, ts.success,
                         ts.collisions, ts.states_explored, ts.reward_sum[0] / 65536.0, ts.reward_sum[1] / 65536.0,
@@ -137,6 +299,11 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     }
     double dt = proc_now() - t0;
     int bad = 0;
+    if (bins_f) {
+        bins_flush(&bins, (int32_t)run.states_explored);
+        bad |= fclose(bins_f) != 0;
+    }
+    if (cfg->out_dir && cfg->greedy_json) { bad |= write_greedy(cfg, init, spec->seed); }
     if (csv) { bad |= fclose(csv) != 0; }
     if (evals) { bad |= fclose(evals) != 0; }
     if (bad) { fprintf(stderr, "apq_batch: write error in %s\n", cfg->out_dir ? cfg->out_dir : "csv output"); }
@@ -153,6 +320,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     fputs(line, stdout);
     fflush(stdout);
     if (json) {
+        const char *csv_q = cfg->no_trial_rows ? "" : "\"", *csv_name = cfg->no_trial_rows ? "null" : trials_name;
         char conv[24];
         if (run.converged_trial >= 0) { snprintf(conv, sizeof conv, "%d", run.converged_trial); }
         else { snprintf(conv, sizeof conv, "null"); }
@@ -167,14 +335,15 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
                  "\"sample\": %u, \"history_len\": %d, \"gamma\": %.17g, \"success\": %.17g, \"footprint\": %.17g, "
                  "\"eval_every\": %u, \"step_cap\": %u, \"trials_requested\": %u, \"stop_when_converged\": %u, "
                  "\"reward_step\": %.17g, \"reward_collision\": %.17g, \"reward_mistime\": %.17g}, "
-                 "\"log\": null, \"trials_csv\": \"%s\", \"evals_csv\": \"%s\"}",
+                 "\"log\": null, \"trials_csv\": %s%s%s, \"evals_csv\": \"%s\"}",
                  init, map.name, spec->seed, n, run.states_explored, sim_run_states_total(&world), conv,
                  (double)len_sum / n, (double)tail / last_k, sum0, sum1, run.steps_total, dt, n_evals, n_solved,
                  ap.alpha0 / 65536.0, ap.alpha_decay_trials, ap.epsilon0 / 65536.0, ap.epsilon_decay_trials,
                  ap.sample_len, APQ_HISTORY_LEN, APQ_GAMMA_Q16 / 65536.0, cfg->world.success_prob,
                  cfg->world.footprint, rp.eval_every, rp.step_cap, rp.trials, rp.stop_when_converged,
                  world.reward_step_q16 / 65536.0, world.reward_collision_q16 / 65536.0,
-                 cfg->world.mistime_enabled ? world.reward_mistime_q16 / 65536.0 : 0.0, trials_name, evals_name);
+                 cfg->world.mistime_enabled ? world.reward_mistime_q16 / 65536.0 : 0.0, csv_q, csv_name, csv_q,
+                 evals_name);
     }
     return bad;
 }
@@ -245,14 +414,16 @@ int main(int argc, char **argv)
     int init_mask = 2; /* bit 0: uninformed, bit 1: informed */
     uint64_t seed_lo = 1, seed_hi = 1;
     enum { O_MAP = 1, O_SEEDS, O_INIT, O_CSV, O_TRIALS, O_SUCCESS, O_FOOT, O_CAP, O_EVAL, O_STOP, O_MIST,
-           O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_EVALS, O_JOBS, O_OUT, O_HELP };
+           O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_EVALS, O_JOBS, O_OUT, O_BINS, O_NOROWS, O_GREEDY,
+           O_HELP };
     static const struct option opts[] = {
         {"map", 1, 0, O_MAP}, {"seeds", 1, 0, O_SEEDS}, {"init", 1, 0, O_INIT}, {"trials-csv", 1, 0, O_CSV},
         {"trials", 1, 0, O_TRIALS}, {"success", 1, 0, O_SUCCESS}, {"footprint", 1, 0, O_FOOT},
         {"step-cap", 1, 0, O_CAP}, {"eval-every", 1, 0, O_EVAL}, {"stop-when-converged", 1, 0, O_STOP},
         {"mistime", 1, 0, O_MIST}, {"alpha0", 1, 0, O_ALPHA0}, {"alpha-decay", 1, 0, O_ADECAY},
         {"epsilon0", 1, 0, O_EPS0}, {"epsilon-decay", 1, 0, O_EDECAY}, {"sample", 1, 0, O_SAMPLE},
-        {"evals-csv", 1, 0, O_EVALS}, {"jobs", 1, 0, O_JOBS}, {"out", 1, 0, O_OUT}, {"help", 0, 0, O_HELP},
+        {"evals-csv", 1, 0, O_EVALS}, {"jobs", 1, 0, O_JOBS}, {"out", 1, 0, O_OUT}, {"bins", 1, 0, O_BINS},
+        {"no-trial-rows", 0, 0, O_NOROWS}, {"greedy-json", 0, 0, O_GREEDY}, {"help", 0, 0, O_HELP},
         {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
@@ -261,6 +432,14 @@ int main(int argc, char **argv)
         case O_EVALS: cfg.evals_csv = optarg; break;
         case O_CSV: cfg.trials_csv = optarg; break;
         case O_OUT: cfg.out_dir = optarg; break;
+        case O_BINS: {
+            int64_t nb = 0;
+            ok = proc_parse_i64(prog, "bins", optarg, 1, 1000, &nb);
+            cfg.bins_per_decade = (int)nb;
+            break;
+        }
+        case O_NOROWS: cfg.no_trial_rows = 1; break;
+        case O_GREEDY: cfg.greedy_json = 1; break;
         case O_JOBS: ok = proc_parse_i64(prog, "jobs", optarg, 1, 256, &jobs); break;
         case O_SEEDS: {
             char *dash = strchr(optarg, '-');
@@ -304,6 +483,10 @@ int main(int argc, char **argv)
     }
     if (!ok) { fprintf(stderr, "Try '%s --help'.\n", prog); return 2; }
     if (!map_path || optind != argc) { usage(stderr, prog); return 2; }
+    if (!cfg.out_dir && (cfg.bins_per_decade || cfg.no_trial_rows || cfg.greedy_json)) {
+        fprintf(stderr, "%s: --bins, --no-trial-rows and --greedy-json need --out DIR\n", prog);
+        return 2;
+    }
     rp.trials = (uint32_t)trials;
     rp.step_cap = (uint32_t)step_cap;
     rp.eval_every = (uint32_t)eval_every;

@@ -1,0 +1,94 @@
+"""Command line of `make paper`: run, report, maps."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..repo import DEFAULT_REPO
+from . import experiments, gridmaps
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m apq_tools.paper",
+                                description="The paper's experiments with several seeds: runs, figures, RESULTS.md.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def common(q, docs=True):
+        q.add_argument("--plan", choices=sorted(experiments.PLANS), default="full",
+                       help="full (make paper) or quick (tiny runs, for tests) (default full)")
+        q.add_argument("--work", type=Path, default=Path("build/paper"), metavar="DIR",
+                       help="folder of the runs (DIR/runs/<cell>/) (default build/paper)")
+        if docs:
+            q.add_argument("--docs", type=Path, default=Path("docs"), metavar="DIR",
+                           help="where RESULTS.md and figures/ go (default docs)")
+        q.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR", help="repository root")
+
+    run = sub.add_parser("run", help="run every cell of the plan, then write the report")
+    common(run)
+    run.add_argument("--jobs", type=int, default=2, metavar="N", help="batch-runner worker processes (default 2)")
+    run.add_argument("--reuse", action="store_true",
+                     help="keep finished cells whose command, binary and map are unchanged (default: rerun all)")
+    run.add_argument("--no-report", action="store_true", help="only run")
+    rep = sub.add_parser("report", help="write RESULTS.md and the figures from the runs in --work")
+    common(rep)
+    maps = sub.add_parser("maps", help="write the generated maps into maps/ (--check: only compare)")
+    maps.add_argument("--check", action="store_true")
+    maps.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR", help="repository root")
+    return p
+
+
+def _abs(repo: Path, path: Path) -> Path:
+    return path if path.is_absolute() else (repo / path)
+
+
+def cmd_run(args) -> int:
+    repo = args.repo.resolve()
+    plan = experiments.PLANS[args.plan]()
+    work = _abs(repo, args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    cells = plan.cells()
+    print(f"paper: plan {plan.name}: {len(cells)} batch-runner invocations, --jobs {args.jobs}, runs in {work}/runs/",
+          flush=True)
+    timing = experiments.run_cells(repo, work, cells, args.jobs, reuse=args.reuse,
+                                   echo=lambda m: print(m, flush=True))
+    seconds = time.monotonic() - t0
+    (work / "timing.json").write_text(json.dumps({"plan": plan.name, "jobs": args.jobs, "run_seconds": seconds,
+                                                  "machine": experiments.machine(), "cells": timing,
+                                                  "finished": time.time()}, indent=1) + "\n")
+    print(f"paper: all runs done in {seconds:.0f} s", flush=True)
+    if args.no_report:
+        return 0
+    return cmd_report(args)
+
+
+def cmd_report(args) -> int:
+    from . import report
+
+    repo = args.repo.resolve()
+    plan = experiments.PLANS[args.plan]()
+    t0 = time.monotonic()
+    path = report.write_report(repo, plan, _abs(repo, args.work), _abs(repo, args.docs))
+    print(f"paper: wrote {path} and its figures in {time.monotonic() - t0:.0f} s")
+    return 0
+
+
+def cmd_maps(args) -> int:
+    msgs = gridmaps.check_or_write(args.repo.resolve(), write=not args.check)
+    for m in msgs:
+        print(m)
+    if args.check and msgs:
+        return 1
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return {"run": cmd_run, "report": cmd_report, "maps": cmd_maps}[args.command](args)
+    except (RuntimeError, OSError, ValueError) as e:
+        print(f"apq_tools.paper {args.command}: error: {e}", file=sys.stderr)
+        return 1

@@ -1,0 +1,359 @@
+"""What `make paper` runs: the plan of batch-runner invocations ("cells"),
+running them, and reading their outputs back.
+
+A cell is one `apq_batch` invocation: one map and build, one set of
+options, a range of seeds, usually both initialisations. Its outputs go to
+WORK/runs/<cell key>/ in the batch runner's formats (summary.json,
+<init>_s<seed>_evals.csv) plus the paper options' extras
+(<init>_s<seed>_bins.csv, <init>_s<seed>_greedy.json; see
+`apq_batch --help`). Experiments that need the same cell share it."""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import gridmaps
+
+# The robots' and the simulator's defaults (README, Makefile): what every
+# cell runs unless it says otherwise.
+DEFAULTS = {"alpha0": 0.5, "alpha_decay": 2000, "epsilon0": 0.1, "epsilon_decay": 500, "sample": 4,
+            "eval_every": 50, "step_cap": 2000, "footprint": 0.4}
+ROM_DEFAULT = {"gamma": 0.95, "success": 0.9, "reward_step": -0.04}
+REWARD_COLLISION = -0.1
+BINS_PER_DECADE = 20
+PAPER_MISTIME = -0.15
+
+
+def _fmt(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+@dataclass(frozen=True)
+class Cell:
+    map: str
+    trials: int
+    seeds: tuple[int, int]
+    inits: str = "both"
+    options: tuple = ()            # (name, value) pairs that differ from DEFAULTS, sorted
+    gamma: float = ROM_DEFAULT["gamma"]
+    success: float = ROM_DEFAULT["success"]
+    mistime: float | None = None
+    greedy: bool = True
+
+    @staticmethod
+    def make(map_name: str, trials: int, seeds: tuple[int, int], inits: str = "both", gamma: float | None = None,
+             success: float | None = None, mistime: float | None = None, **options) -> "Cell":
+        for name in options:
+            if name not in DEFAULTS:
+                raise ValueError(f"unknown option {name}")
+        opts = tuple(sorted((k, v) for k, v in options.items() if v != DEFAULTS[k]))
+        return Cell(map_name, trials, tuple(seeds), inits, opts,
+                    ROM_DEFAULT["gamma"] if gamma is None else gamma,
+                    ROM_DEFAULT["success"] if success is None else success, mistime)
+
+    def param(self, name: str):
+        return dict(self.options).get(name, DEFAULTS[name])
+
+    @property
+    def rom_variant(self) -> str | None:
+        """None for the default build, else the tag of build/paper/rom/<tag>/."""
+        if self.gamma == ROM_DEFAULT["gamma"] and self.success == ROM_DEFAULT["success"]:
+            return None
+        return f"g{_fmt(self.gamma)}-s{_fmt(self.success)}"
+
+    @property
+    def key(self) -> str:
+        parts = [self.map, f"t{self.trials}", f"s{self.seeds[0]}-{self.seeds[1]}", self.inits]
+        parts += [f"{k}{_fmt(v)}" for k, v in self.options]
+        if self.rom_variant:
+            parts.append(self.rom_variant)
+        if self.mistime is not None:
+            parts.append(f"mistime{_fmt(self.mistime)}")
+        return "_".join(parts)
+
+    @property
+    def n_seeds(self) -> int:
+        return self.seeds[1] - self.seeds[0] + 1
+
+    def binary(self, repo: Path) -> Path:
+        if self.rom_variant is None:
+            return repo / "build" / "maps" / self.map / "apq_batch"
+        return repo / "build" / "paper" / "rom" / self.rom_variant / self.map / "apq_batch"
+
+    def command(self, repo: Path, out: Path, jobs: int) -> list[str]:
+        cmd = [str(self.binary(repo)), "--map", str(repo / "maps" / f"{self.map}.map"), "--init", self.inits,
+               "--seeds", f"{self.seeds[0]}-{self.seeds[1]}", "--trials", str(self.trials), "--jobs", str(jobs),
+               "--out", str(out), "--bins", str(BINS_PER_DECADE), "--no-trial-rows"]
+        if self.greedy:
+            cmd.append("--greedy-json")
+        for name in DEFAULTS:
+            cmd += [f"--{name.replace('_', '-')}", _fmt(self.param(name))]
+        cmd += ["--success", _fmt(self.success)]
+        if self.mistime is not None:
+            cmd += ["--mistime", _fmt(self.mistime)]
+        return cmd
+
+    def describe(self) -> str:
+        """The cell's parameters in words, for tables: only what differs from the defaults."""
+        bits = [f"{k}={_fmt(v)}" for k, v in self.options]
+        if self.gamma != ROM_DEFAULT["gamma"]:
+            bits.append(f"gamma={_fmt(self.gamma)}")
+        if self.success != ROM_DEFAULT["success"]:
+            bits.append(f"success={_fmt(self.success)}")
+        if self.mistime is not None:
+            bits.append(f"mistime={_fmt(self.mistime)}")
+        return ", ".join(bits) or "defaults"
+
+
+@dataclass
+class Plan:
+    """Every experiment of the report, as cells. `full` is `make paper`."""
+    name: str
+    compare: dict = field(default_factory=dict)      # map -> Cell (items 1 and 2)
+    alpha: dict = field(default_factory=dict)        # alpha0 -> Cell (item 3)
+    alpha_fine: dict = field(default_factory=dict)   # alpha0 -> Cell: informed, evaluated after every trial
+    scale: dict = field(default_factory=dict)        # side -> Cell (item 5)
+    mistime: dict = field(default_factory=dict)      # (map, R or None) -> Cell (item 4)
+    sensitivity: list = field(default_factory=list)  # (label, Cell): which parameter moves which number
+
+    def cells(self) -> list[Cell]:
+        seen, out = set(), []
+        groups = [*self.compare.values(), *self.alpha.values(), *self.alpha_fine.values(), *self.scale.values(),
+                  *self.mistime.values(),
+                  *[c for _, c in self.sensitivity]]
+        for c in groups:
+            if c not in seen:
+                seen.add(c)
+                out.append(c)
+        return out
+
+
+ALPHA0S = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+MISTIME_SWEEP = (-0.05, -0.06, -0.07, -0.08, -0.09, -0.1, -0.12, -0.15, -0.2, -0.3)
+
+
+def full_plan() -> Plan:
+    many, few = (1, 20), (1, 10)   # seeds: 20 where a run takes a second, 10 for the large grids
+    p = Plan("full")
+    # 1, 2: the paper's two grids for as many trials as the paper reports on them
+    p.compare["5x5"] = Cell.make("5x5", 450_000, many)
+    p.compare["23x23"] = Cell.make("23x23", 400_000, few)
+    # 3: Fig. 3b on 5x5, the run length of item 1
+    for a in ALPHA0S:
+        p.alpha[a] = Cell.make("5x5", 450_000, many, alpha0=a)
+        # the informed robots converge within the first evaluations: the same runs' first
+        # 20,000 trials (evaluations never change learning), evaluated after every trial
+        p.alpha_fine[a] = Cell.make("5x5", 20_000, many, inits="informed", alpha0=a, eval_every=1)
+    # 5: one trial budget, the 23x23 one, for every side
+    for side in (5, 9, 15, 23, 31):
+        p.scale[side] = Cell.make(f"{side}x{side}", 400_000, few)
+    p.scale[23] = p.compare["23x23"]
+    # 4: Fig. 2, with the paper's -0.15, a sweep of the penalty on the wall map and a control without it
+    for m in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
+        p.mistime[(m, PAPER_MISTIME)] = Cell.make(m, 100_000, many, mistime=PAPER_MISTIME)
+        p.mistime[(m, None)] = Cell.make(m, 100_000, many)
+    for r in MISTIME_SWEEP:
+        p.mistime[(gridmaps.MISTIME_WALL, r)] = Cell.make(gridmaps.MISTIME_WALL, 100_000, many, mistime=r)
+    # which of the paper's unstated parameters moves which number (5x5)
+    base = dict(map_name="5x5", trials=450_000, seeds=few)
+    p.sensitivity = [
+        ("defaults", Cell.make(**base)),
+        ("epsilon constant 0.1", Cell.make(**base, epsilon_decay=0)),
+        ("epsilon constant 0.2", Cell.make(**base, epsilon_decay=0, epsilon0=0.2)),
+        ("alpha constant 0.5", Cell.make(**base, alpha_decay=0)),
+        ("epsilon 0.1 and alpha 0.5 constant", Cell.make(**base, epsilon_decay=0, alpha_decay=0)),
+        ("slower decays (D = 20000)", Cell.make(**base, epsilon_decay=20000, alpha_decay=20000)),
+        ("success 1.0 (deterministic moves)", Cell.make(**base, success=1.0)),
+        ("success 0.8", Cell.make(**base, success=0.8)),
+        ("gamma 0.9", Cell.make(**base, gamma=0.9)),
+        ("gamma 0.99", Cell.make(**base, gamma=0.99)),
+        ("sample l = 8 (whole history)", Cell.make(**base, sample=8)),
+        ("defaults", p.compare["23x23"]),
+        ("epsilon constant 0.1", Cell.make("23x23", 400_000, few, epsilon_decay=0)),
+    ]
+    return p
+
+
+def quick_plan() -> Plan:
+    """The same experiments, tiny: for the tests and `make paper-quick`."""
+    s = (1, 3)
+    p = Plan("quick")
+    p.compare["5x5"] = Cell.make("5x5", 3000, s)
+    p.compare["23x23"] = Cell.make("23x23", 200, s)
+    for a in (0.2, 0.6):
+        p.alpha[a] = Cell.make("5x5", 3000, s, alpha0=a)
+    p.alpha[0.5] = p.compare["5x5"]
+    for a in (0.2, 0.5, 0.6):
+        p.alpha_fine[a] = Cell.make("5x5", 500, s, inits="informed", alpha0=a, eval_every=1)
+    p.scale = {5: Cell.make("5x5", 200, s), 9: Cell.make("9x9", 200, s), 23: p.compare["23x23"]}
+    for m in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
+        p.mistime[(m, PAPER_MISTIME)] = Cell.make(m, 3000, s, mistime=PAPER_MISTIME)
+        p.mistime[(m, None)] = Cell.make(m, 3000, s)
+    p.mistime[(gridmaps.MISTIME_WALL, -0.08)] = Cell.make(gridmaps.MISTIME_WALL, 3000, s, mistime=-0.08)
+    p.sensitivity = [("defaults", p.compare["5x5"]),
+                     ("epsilon constant 0.1", Cell.make("5x5", 3000, s, epsilon_decay=0)),
+                     ("success 1.0 (deterministic moves)", Cell.make("5x5", 3000, s, success=1.0))]
+    return p
+
+
+PLANS = {"full": full_plan, "quick": quick_plan}
+
+
+# ---- running ---------------------------------------------------------------------------------------------------
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def ensure_binary(repo: Path, cell: Cell) -> Path:
+    """The default builds come from `make build`; a ROM variant is built on demand."""
+    binary = cell.binary(repo)
+    if cell.rom_variant is not None:
+        rel = binary.relative_to(repo)
+        r = subprocess.run(["make", "-s", "--no-print-directory", str(rel)], cwd=repo, capture_output=True,
+                           text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"make {rel} failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
+    if not binary.is_file():
+        raise RuntimeError(f"{binary} is missing: run `make build` first")
+    return binary
+
+
+def cell_dir(work: Path, cell: Cell) -> Path:
+    return work / "runs" / cell.key
+
+
+def _fingerprint(repo: Path, cell: Cell) -> dict:
+    """What a cell's results depend on: the command (less --jobs and the
+    folder), the binary and the map."""
+    cmd = _strip_jobs(cell.command(repo, Path("WORK"), 1))
+    return {"command": [a.replace(str(repo), "REPO") for a in cmd[1:]],
+            "binary_sha256": _sha256(cell.binary(repo)),
+            "map_sha256": _sha256(repo / "maps" / f"{cell.map}.map")}
+
+
+def _strip_jobs(cmd: list[str]) -> list[str]:
+    i = cmd.index("--jobs")
+    return cmd[:i] + cmd[i + 2:]
+
+
+def run_cells(repo: Path, work: Path, cells: list[Cell], jobs: int, reuse: bool = False, echo=print) -> dict:
+    """Run every cell (or, with `reuse`, keep a finished one whose command,
+    binary and map are unchanged). Returns key -> {"seconds", "reused"}."""
+    done = {}
+    total0 = time.monotonic()
+    for i, cell in enumerate(cells, 1):
+        ensure_binary(repo, cell)
+        out = cell_dir(work, cell)
+        meta_path = out / "cell.json"
+        fp = _fingerprint(repo, cell)
+        if reuse and meta_path.is_file() and (out / "summary.json").is_file():
+            meta = json.loads(meta_path.read_text())
+            if {k: meta.get(k) for k in fp} == fp:
+                done[cell.key] = {"seconds": meta["seconds"], "reused": True}
+                echo(f"paper: [{i}/{len(cells)}] {cell.key}: reused ({meta['seconds']:.1f} s when run)")
+                continue
+        if out.exists():
+            shutil.rmtree(out)
+        out.mkdir(parents=True)
+        cmd = cell.command(repo, out, jobs)
+        t0 = time.monotonic()
+        with open(out / "stdout.txt", "w") as so, open(out / "stderr.txt", "w") as se:
+            rc = subprocess.run(cmd, cwd=repo, stdout=so, stderr=se).returncode
+        seconds = time.monotonic() - t0
+        if rc != 0:
+            raise RuntimeError(f"{' '.join(cmd)} exited {rc}:\n{(out / 'stderr.txt').read_text()[-2000:]}")
+        meta_path.write_text(json.dumps({**fp, "seconds": seconds, "jobs": jobs}, indent=1) + "\n")
+        done[cell.key] = {"seconds": seconds, "reused": False}
+        runs = cell.n_seeds * (2 if cell.inits == "both" else 1)
+        echo(f"paper: [{i}/{len(cells)}] {cell.key}: {runs} runs in {seconds:.1f} s "
+             f"(total {time.monotonic() - total0:.0f} s)")
+    return done
+
+
+# ---- reading ---------------------------------------------------------------------------------------------------
+
+@dataclass
+class Run:
+    """One seed of one init of a cell, as the batch runner wrote it."""
+    init: str
+    seed: int
+    summary: dict
+    bins: np.ndarray         # columns of BIN_COLUMNS, one row a bin
+    evals: np.ndarray        # columns after_trial, solved, arrival_step_0, arrival_step_1, collisions, converged
+    greedy: dict | None
+
+    @property
+    def converged(self) -> int | None:
+        return self.summary["converged_trial"]
+
+    @property
+    def first_solved(self) -> int | None:
+        solved = self.evals[self.evals[:, 1] == 1]
+        return int(solved[0, 0]) if len(solved) else None
+
+    @property
+    def states(self) -> int:
+        return self.summary["states_explored"]
+
+    @property
+    def states_total(self) -> int:
+        return self.summary["states_total"]
+
+
+BIN_COLUMNS = ["first_trial", "last_trial", "trials", "mean_steps", "max_steps", "successes", "collisions",
+               "states_explored", "learning_steps"]
+
+
+def _read_table(path: Path, columns: list[str] | None = None) -> np.ndarray:
+    """The named columns of a numeric CSV with a header line, as floats."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+        idx = [header.index(c) for c in columns] if columns else list(range(len(header)))
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty table is a valid answer
+            data = np.loadtxt(f, delimiter=",", usecols=idx, ndmin=2, dtype=float)
+    return data.reshape(-1, len(idx))
+
+
+def load_cell(work: Path, cell: Cell) -> list[Run]:
+    out = cell_dir(work, cell)
+    doc = json.loads((out / "summary.json").read_text())
+    runs = []
+    for rec in doc["runs"]:
+        stem = f"{rec['init']}_s{rec['seed']}"
+        bins = _read_table(out / f"{stem}_bins.csv", BIN_COLUMNS)
+        evals = _read_table(out / rec["evals_csv"], ["after_trial", "solved", "arrival_step_0", "arrival_step_1",
+                                                     "collisions", "converged_trial"])
+        g = out / f"{stem}_greedy.json"
+        runs.append(Run(rec["init"], rec["seed"], rec, bins, evals, json.loads(g.read_text()) if g.is_file() else None))
+    return runs
+
+
+def by_init(runs: list[Run]) -> dict[str, list[Run]]:
+    out: dict[str, list[Run]] = {}
+    for r in runs:
+        out.setdefault(r.init, []).append(r)
+    return out
+
+
+def machine() -> str:
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+    return f"{os.cpu_count()} cores, {model}, Python {sys.version.split()[0]}, numpy {np.__version__}"

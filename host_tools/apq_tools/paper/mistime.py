@@ -1,0 +1,140 @@
+"""The mistiming case (paper, end of section V, Fig. 2): what the learned
+greedy policies do when one robot has fallen a step behind.
+
+The delayed state: the greedy joint trajectory from the starts with the
+move of robot r failing at step shortest[r] - 2, so that the other robot
+("ahead") is one move from its goal and robot r two moves from its own.
+Arriving now costs both robots the mistiming penalty R; the robot ahead can
+only avoid it by staying put one step, which needs a wall (or the border)
+next to it: a bump. `classify` reads what the robot ahead does there.
+
+`chain_values` is the same decision in a model small enough to solve
+exactly: only the two distances to the goals, every move succeeding with
+probability p, the robot behind always moving on. It gives the penalty
+below which waiting pays (`waiting_threshold`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .gridmaps import GridMap, bump_actions, distances
+
+STEP = -0.04
+
+
+@dataclass
+class Delayed:
+    delayed_robot: int
+    ahead: int
+    state: tuple[int, int] | None   # cells (robot 0, robot 1) of the delayed state; None: not reached
+    verdict: str                    # bump | go | other | n/a
+    action: int | None              # the robot ahead's greedy action there
+    eu: list[float] | None          # its expected utility of each action there (N S W E)
+    arrivals: list[int]             # arrival steps of the whole delayed trajectory
+    bumps: list[int]
+
+
+def _xy(m: GridMap, cell: int) -> tuple[int, int]:
+    return m.cell_xy(cell)
+
+
+def classify(m: GridMap, greedy: dict) -> list[Delayed]:
+    """One Delayed per robot: what the robot ahead does in the delayed state."""
+    goal = [tuple(g) for g in m.goal]
+    dist = [distances(m, goal[0]), distances(m, goal[1])]
+    out = []
+    for traj in greedy["trajectories"]:
+        r = traj["delayed_robot"]
+        if r is None or traj["failed_step"] != greedy["shortest"][r] - 2:
+            continue
+        ahead = 1 - r
+        k = traj["failed_step"] + 1
+        steps = traj["steps"]
+        verdict, state, action, eu = "n/a", None, None, None
+        if k < len(steps):
+            st = steps[k]
+            cells = [_xy(m, c) for c in st["pos"]]
+            if dist[ahead].get(cells[ahead]) == 1 and dist[r].get(cells[r]) == 2:
+                state = tuple(st["pos"])
+                action = st["action"][ahead]
+                eu = st["eu"][ahead]
+                nxt = _xy(m, st["next"][ahead])
+                if st["bumped"][ahead] or action in bump_actions(m, cells[ahead]):
+                    verdict = "bump"
+                elif nxt == goal[ahead]:
+                    verdict = "go"
+                else:
+                    verdict = "other"
+        out.append(Delayed(r, ahead, state, verdict, action, eu, traj["arrival_step"], traj["bumps"]))
+    return out
+
+
+def go_action(m: GridMap, cell: tuple[int, int], goal: tuple[int, int]) -> int | None:
+    from .gridmaps import MOVES
+    for a, (dx, dy) in MOVES.items():
+        if (cell[0] + dx, cell[1] + dy) == goal:
+            return a
+    return None
+
+
+# ---- the two-distance chain -----------------------------------------------------------------------------
+
+def chain_values(R: float, p: float = 0.9, gamma: float = 0.95, wall: bool = True, step: float = STEP,
+                 iters: int = 2000) -> dict:
+    """Values for the robot ahead ("A") over states (a, b) = (A's distance,
+    B's distance) in 0..2 (a ≤ 2, b ≤ 2), B always moving on. With `wall`, A
+    may stay put (bump) wherever it is not at its goal. Returns Q_go and
+    Q_bump at (1, 2) and A's value function."""
+    states = [(a, b) for a in range(3) for b in range(3) if (a, b) != (0, 0)]
+    V = {s: 0.0 for s in states}
+    V[(0, 0)] = 0.0
+
+    def outcomes(a, b, a_moves):
+        pa = p if (a > 0 and a_moves) else 0.0
+        pb = p if b > 0 else 0.0
+        for da, qa in ((1, pa), (0, 1 - pa)):
+            for db, qb in ((1, pb), (0, 1 - pb)):
+                q = qa * qb
+                if q > 0:
+                    yield a - da, b - db, q
+
+    def reward(a, b, a2, b2):
+        if a == 0:
+            return 0.0
+        a_arrives, b_arrives = a2 == 0, b > 0 and b2 == 0
+        if (a_arrives and b2 > 0) or (b_arrives and a2 > 0):
+            return R
+        return step
+
+    def q(a, b, a_moves):
+        return sum(w * (reward(a, b, a2, b2) + gamma * V[(a2, b2)]) for a2, b2, w in outcomes(a, b, a_moves))
+
+    for _ in range(iters):
+        delta = 0.0
+        for (a, b) in states:
+            if a == 0:
+                v = 0.0
+            else:
+                v = q(a, b, True)
+                if wall:
+                    v = max(v, q(a, b, False))
+            delta = max(delta, abs(v - V[(a, b)]))
+            V[(a, b)] = v
+        if delta < 1e-12:
+            break
+    return {"q_go": q(1, 2, True), "q_bump": q(1, 2, False), "V": dict(V)}
+
+
+def waiting_threshold(p: float = 0.9, gamma: float = 0.95, step: float = STEP) -> float:
+    """The mistiming penalty R* at which bumping and going are worth the same
+    in the delayed state (bump is better for R < R*)."""
+    lo, hi = -2.0, step   # at R = step there is no reason to wait; far below, there is
+    f = lambda R: chain_values(R, p, gamma, True, step)["q_bump"] - chain_values(R, p, gamma, True, step)["q_go"]
+    if f(hi) > 0 or f(lo) < 0:
+        raise ValueError("no threshold in range")
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        if f(mid) > 0:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + hi) / 2
