@@ -56,7 +56,10 @@ def cmd_run(args) -> int:
     timing = experiments.run_cells(repo, work, cells, args.jobs, reuse=args.reuse,
                                    echo=lambda m: print(m, flush=True))
     seconds = time.monotonic() - t0
+    from . import report
+    prov = report.provenance(repo)
     (work / "timing.json").write_text(json.dumps({"plan": plan.name, "jobs": args.jobs, "run_seconds": seconds,
+                                                  "commit": prov["commit"], "dirty": prov["dirty"],
                                                   "machine": experiments.machine(), "cells": timing,
                                                   "finished": time.time()}, indent=1) + "\n")
     print(f"paper: all runs done in {seconds:.0f} s", flush=True)

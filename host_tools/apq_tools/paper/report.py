@@ -106,6 +106,9 @@ class Report:
                 took += f" ({reused} of {len(timing['cells'])} cells reused from an earlier run)"
         else:
             took = "runtime not recorded"
+        if timing and timing.get("commit") and (timing["commit"] != prov["commit"] or timing.get("dirty")):
+            took += (f"; the runs themselves were made at commit `{timing['commit']}`"
+                     + (" with uncommitted changes" if timing.get("dirty") else ""))
         cmd = "make paper" if self.plan.name == "full" else "make paper-quick"
         lines = [
             "# Results: the paper's experiments, with several seeds",
