@@ -492,13 +492,7 @@ int main(int argc, char **argv)
     rp.eval_every = (uint32_t)eval_every;
     rp.stop_when_converged = (uint32_t)stop_conv;
     cfg.sim = rp;
-    sim_map_error_t merr;
-    if (sim_map_load(map_path, &map, &merr) != SIM_MAP_OK) {
-        char msg[600];
-        sim_map_format_error(&merr, msg, sizeof msg);
-        fprintf(stderr, "%s: %s\n", prog, msg);
-        return 2;
-    }
+    if (sim_map_load_or_report(prog, map_path, &map) != SIM_MAP_OK) { return 2; }
     if (map.hash != APQ_MAP_HASH) {
         fprintf(stderr, "%s: %s is not the map these robots were built for (%s)\n", prog, map_path, APQ_MAP_NAME);
         return 2;

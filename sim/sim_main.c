@@ -224,13 +224,7 @@ int main(int argc, char **argv)
     rp.eval_every = (uint32_t)eval_every;
     rp.stop_when_converged = (uint32_t)stop_conv;
 
-    sim_map_error_t merr;
-    if (sim_map_load(map_path, &map, &merr) != SIM_MAP_OK) {
-        char msg[600];
-        sim_map_format_error(&merr, msg, sizeof msg);
-        fprintf(stderr, "%s: %s\n", prog, msg);
-        return 2;
-    }
+    if (sim_map_load_or_report(prog, map_path, &map) != SIM_MAP_OK) { return 2; }
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 || sim_run_check_params(&rp, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", prog, why);

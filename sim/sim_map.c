@@ -155,6 +155,18 @@ int sim_map_load(const char *path, sim_map_t *map, sim_map_error_t *err)
     return sim_map_parse(text, n, path, map, err);
 }
 
+int sim_map_load_or_report(const char *prog, const char *path, sim_map_t *map)
+{
+    sim_map_error_t err;
+    int rc = sim_map_load(path, map, &err);
+    if (rc != SIM_MAP_OK) {
+        char msg[600];
+        sim_map_format_error(&err, msg, sizeof msg);
+        fprintf(stderr, "%s: %s\n", prog, msg);
+    }
+    return rc;
+}
+
 void sim_map_format_error(const sim_map_error_t *err, char *buf, size_t size)
 {
     if (err->line > 0 && err->column > 0) {

@@ -40,6 +40,9 @@ enum { SIM_MAP_OK = 0, SIM_MAP_ERR_IO = -1, SIM_MAP_ERR_SYNTAX = -2 };
 int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map, sim_map_error_t *err);
 /* Read and parse a file. */
 int sim_map_load(const char *path, sim_map_t *map, sim_map_error_t *err);
+/* sim_map_load for a process main: on failure prints "prog: file:line:col:
+ * message" to stderr. Returns the sim_map_load result. */
+int sim_map_load_or_report(const char *prog, const char *path, sim_map_t *map);
 /* "file:line:col: message" into buf. */
 void sim_map_format_error(const sim_map_error_t *err, char *buf, size_t size);
 

@@ -64,13 +64,7 @@ int main(int argc, char **argv)
     if (!map_path || !out_dir || optind != argc) { usage(stderr); return 2; }
 
     static sim_map_t map;
-    sim_map_error_t err;
-    if (sim_map_load(map_path, &map, &err) != SIM_MAP_OK) {
-        char msg[600];
-        sim_map_format_error(&err, msg, sizeof msg);
-        fprintf(stderr, "apq_romgen: %s\n", msg);
-        return 2;
-    }
+    if (sim_map_load_or_report("apq_romgen", map_path, &map) != SIM_MAP_OK) { return 2; }
     static sim_world_t world;
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
