@@ -29,8 +29,13 @@ def batch_bin(map_name: str) -> Path:
     return REPO / "build" / "maps" / map_name / "apq_batch"
 
 
+# APQ_TEST_PORT_OFFSET shifts every test port, so that two copies of the
+# suite (two checkouts tested at once on one machine) cannot hear each other.
+PORT_OFFSET = int(os.environ.get("APQ_TEST_PORT_OFFSET", "0"))
+
+
 def lcm_url(port: int) -> str:
-    return f"udpm://239.255.76.67:{port}?ttl=0"
+    return f"udpm://239.255.76.67:{port + PORT_OFFSET}?ttl=0"
 
 
 @dataclass

@@ -33,7 +33,7 @@ SEED = 100 + _BLOCK  # derived, not random: a failure can be re-run with the sam
 def port(k: int) -> int:
     """This suite's k-th UDP port, k in 0..4."""
     assert 0 <= k < 5
-    return 7800 + 5 * _BLOCK + k
+    return 7800 + 5 * _BLOCK + k + int(os.environ.get("APQ_TEST_PORT_OFFSET", "0"))
 
 
 def tool(*args, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
