@@ -114,7 +114,7 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
-SIM_CORE := sim_map sim_collide sim_world sim_run
+SIM_CORE := sim_map sim_collide sim_world sim_run sim_json sim_summary
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 

@@ -1,0 +1,220 @@
+/* sim_summary.c - the run record of summary.json. */
+#include "sim_summary.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_json.h"
+
+int sim_summary_init(sim_summary_t *s, uint32_t trials_requested)
+{
+    memset(s, 0, sizeof *s);
+    s->converged_trial = -1;
+    snprintf(s->status, sizeof s->status, "finished");
+    /* ceil(trials / divisor) covers the last tenth of any shorter run too. */
+    s->tail_cap = (trials_requested + SIM_SUMMARY_FINAL_DIVISOR - 1u) / SIM_SUMMARY_FINAL_DIVISOR;
+    if (s->tail_cap == 0) { s->tail_cap = 1; }
+    s->tail = calloc(s->tail_cap, sizeof *s->tail);
+    return s->tail ? 0 : -1;
+}
+
+void sim_summary_free(sim_summary_t *s)
+{
+    free(s->tail);
+    s->tail = NULL;
+    s->tail_cap = 0;
+}
+
+void sim_summary_add_trial(sim_summary_t *s, const sim_trial_summary_t *trial)
+{
+    uint32_t steps = trial->steps > 0 ? (uint32_t)trial->steps : 0u;
+    s->trial_steps_sum += steps;
+    if (s->tail_cap) { s->tail[s->trials_seen % s->tail_cap] = steps; }
+    s->trials_seen++;
+}
+
+void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval)
+{
+    s->evaluations++;
+    s->evaluations_solved += eval->solved ? 1u : 0u;
+}
+
+void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run)
+{
+    s->trials = run->trials_done;
+    s->states_explored = run->states_explored;
+    s->states_total = sim_run_states_total(run->world);
+    s->converged_trial = run->converged_trial;
+    s->steps_total = run->steps_total;
+}
+
+void sim_summary_note(sim_summary_t *s, const char *note)
+{
+    size_t len = strlen(s->message);
+    snprintf(s->message + len, sizeof s->message - len, "%s%s", len ? "; " : "", note);
+}
+
+double sim_summary_mean_trial_length(const sim_summary_t *s)
+{
+    if (s->trials_seen == 0) { return NAN; }
+    return (double)s->trial_steps_sum / (double)s->trials_seen;
+}
+
+double sim_summary_final_mean_trial_length(const sim_summary_t *s)
+{
+    uint32_t n = s->trials_seen;
+    if (n == 0 || s->tail_cap == 0) { return NAN; }
+    uint32_t k = (n + SIM_SUMMARY_FINAL_DIVISOR - 1u) / SIM_SUMMARY_FINAL_DIVISOR;
+    if (k > s->tail_cap) { k = s->tail_cap; } /* more trials than requested: cannot happen */
+    uint64_t sum = 0;
+    for (uint32_t i = 0; i < k; i++) { sum += s->tail[(n - 1u - i) % s->tail_cap]; }
+    return (double)sum / (double)k;
+}
+
+static void key_double(sim_json_t *j, const char *key, double v)
+{
+    sim_json_key(j, key);
+    sim_json_double(j, v);
+}
+
+static void key_uint(sim_json_t *j, const char *key, uint64_t v)
+{
+    sim_json_key(j, key);
+    sim_json_uint(j, v);
+}
+
+static void key_int(sim_json_t *j, const char *key, int64_t v)
+{
+    sim_json_key(j, key);
+    sim_json_int(j, v);
+}
+
+static void write_drops(sim_json_t *j, const sim_summary_t *s)
+{
+    sim_json_key(j, "dropped");
+    if (!s->have_sim_drops) {
+        sim_json_null(j);
+        return;
+    }
+    sim_json_begin_object(j);
+    sim_json_key(j, "sim");
+    sim_json_begin_object(j);
+    key_int(j, "resends", s->sim_drops.resends);
+    key_int(j, "dropped_undecodable", s->sim_drops.dropped_undecodable);
+    key_int(j, "dropped_foreign", s->sim_drops.dropped_foreign);
+    key_int(j, "dropped_stale", s->sim_drops.dropped_stale);
+    sim_json_key(j, "longest_wait_s");
+    sim_json_begin_array(j);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_json_double(j, s->sim_drops.longest_wait_s[r]); }
+    sim_json_end_array(j);
+    sim_json_end_object(j);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        char key[16];
+        snprintf(key, sizeof key, "robot%d", r);
+        sim_json_key(j, key);
+        if (!s->have_robot_drops[r]) {
+            sim_json_null(j);
+            continue;
+        }
+        const sim_summary_robot_drops_t *d = &s->robot_drops[r];
+        sim_json_begin_object(j);
+        key_int(j, "duplicates", d->duplicates);
+        key_int(j, "dropped_undecodable", d->dropped_undecodable);
+        key_int(j, "dropped_foreign", d->dropped_foreign);
+        key_int(j, "dropped_stale", d->dropped_stale);
+        sim_json_end_object(j);
+    }
+    sim_json_end_object(j);
+}
+
+/* A learning parameter: null when no robot said what it ran. */
+static void key_learning_double(sim_json_t *j, const sim_summary_params_t *p, const char *key, double v)
+{
+    sim_json_key(j, key);
+    if (p->have_learning) { sim_json_double(j, v); } else { sim_json_null(j); }
+}
+
+static void key_learning_uint(sim_json_t *j, const sim_summary_params_t *p, const char *key, uint32_t v)
+{
+    sim_json_key(j, key);
+    if (p->have_learning) { sim_json_uint(j, v); } else { sim_json_null(j); }
+}
+
+static void write_params(sim_json_t *j, const sim_summary_params_t *p)
+{
+    sim_json_key(j, "params");
+    sim_json_begin_object(j);
+    key_learning_double(j, p, "alpha0", p->alpha0);
+    key_learning_uint(j, p, "alpha_decay", p->alpha_decay);
+    key_learning_double(j, p, "epsilon0", p->epsilon0);
+    key_learning_uint(j, p, "epsilon_decay", p->epsilon_decay);
+    key_learning_uint(j, p, "sample", p->sample);
+    key_learning_uint(j, p, "history_len", p->history_len);
+    key_learning_double(j, p, "gamma", p->gamma);
+    key_double(j, "success", p->success);
+    key_double(j, "footprint", p->footprint);
+    key_uint(j, "eval_every", p->eval_every);
+    key_uint(j, "step_cap", p->step_cap);
+    key_uint(j, "trials_requested", p->trials_requested);
+    key_uint(j, "stop_when_converged", p->stop_when_converged);
+    key_double(j, "reward_step", p->reward_step);
+    key_double(j, "reward_collision", p->reward_collision);
+    key_double(j, "reward_mistime", p->reward_mistime);
+    sim_json_end_object(j);
+}
+
+int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
+{
+    sim_json_t j;
+    sim_json_init(&j, buf, size);
+    sim_json_begin_object(&j);
+    sim_json_key(&j, "init");
+    sim_json_string_or_null(&j, s->init);
+    sim_json_key(&j, "map");
+    sim_json_string(&j, s->map);
+    key_uint(&j, "seed", s->seed);
+    key_uint(&j, "trials", s->trials);
+    key_uint(&j, "states_explored", s->states_explored);
+    key_uint(&j, "states_total", s->states_total);
+    sim_json_key(&j, "converged_trial");
+    if (s->converged_trial >= 0) { sim_json_int(&j, s->converged_trial); } else { sim_json_null(&j); }
+    key_double(&j, "mean_trial_length", sim_summary_mean_trial_length(s));
+    key_double(&j, "final_mean_trial_length", sim_summary_final_mean_trial_length(s));
+    sim_json_key(&j, "q_checksums");
+    sim_json_begin_array(&j);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        char hex[12];
+        snprintf(hex, sizeof hex, "%08x", (unsigned)s->q_checksum[r]);
+        if (s->have_checksum[r]) { sim_json_string(&j, hex); } else { sim_json_null(&j); }
+    }
+    sim_json_end_array(&j);
+    sim_json_key(&j, "status");
+    sim_json_string(&j, s->status);
+    sim_json_key(&j, "message");
+    sim_json_string(&j, s->message);
+    sim_json_key(&j, "runner");
+    sim_json_string(&j, s->runner);
+    sim_json_key(&j, "run_id");
+    if (s->have_run_id) { sim_json_int(&j, s->run_id); } else { sim_json_null(&j); }
+    key_uint(&j, "steps_total", s->steps_total);
+    key_double(&j, "wall_seconds", s->wall_seconds);
+    key_uint(&j, "evaluations", s->evaluations);
+    key_uint(&j, "evaluations_solved", s->evaluations_solved);
+    /* Trials the runner finished but did not record: 0 here by construction;
+     * the host tools recount it against the log they read. */
+    key_uint(&j, "missing_trial_records", 0);
+    write_drops(&j, s);
+    sim_json_key(&j, "log_events");
+    sim_json_null(&j);
+    write_params(&j, &s->params);
+    sim_json_key(&j, "log");
+    sim_json_null(&j);
+    sim_json_key(&j, "trials_csv");
+    sim_json_string_or_null(&j, s->trials_csv);
+    sim_json_key(&j, "evals_csv");
+    sim_json_string_or_null(&j, s->evals_csv);
+    sim_json_end_object(&j);
+    return sim_json_finish(&j);
+}

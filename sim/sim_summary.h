@@ -1,0 +1,98 @@
+/* sim_summary.h - a run's record in summary.json, from one producer.
+ *
+ * Both runners build the record here: the batch runner (apq_batch) for its
+ * own summary.json, and the LCM simulator (apq_sim), which publishes it on
+ * <prefix>SUMMARY at the end of a run so that it lands in the run's records
+ * log, from which the host tools copy it into their summary.json. The keys
+ * and their meaning are in host_tools/apq_tools/summary.schema.json.
+ *
+ * The caller fills the identity, parameters and accounts it knows and feeds
+ * every finished learning trial and evaluation; the means are computed here,
+ * the same way for both runners. Host-side code: the one allocation is the
+ * ring of the last trial lengths, sized from the requested trials. */
+#ifndef SIM_SUMMARY_H
+#define SIM_SUMMARY_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sim_run.h"
+
+#ifndef APQ_NUM_ROBOTS
+#define APQ_NUM_ROBOTS 2
+#endif
+
+/* final_mean_trial_length: the mean over the last 1/SIM_SUMMARY_FINAL_DIVISOR
+ * of the trials (at least one). */
+#define SIM_SUMMARY_FINAL_DIVISOR 10u
+#define SIM_SUMMARY_TEXT_MAX 8192
+
+typedef struct {
+    /* learning parameters, as the robots run them */
+    uint8_t have_learning;      /* 0: not known (no robot reported): null */
+    double alpha0, epsilon0, gamma;
+    uint32_t alpha_decay, epsilon_decay, sample, history_len;
+    /* world and run parameters, as the simulator runs them */
+    double success, footprint, reward_step, reward_collision, reward_mistime;
+    uint32_t eval_every, step_cap, trials_requested, stop_when_converged;
+} sim_summary_params_t;
+
+typedef struct {
+    int64_t resends, dropped_undecodable, dropped_foreign, dropped_stale;
+    double longest_wait_s[APQ_NUM_ROBOTS];
+} sim_summary_sim_drops_t;
+
+typedef struct {
+    int64_t duplicates, dropped_undecodable, dropped_foreign, dropped_stale;
+} sim_summary_robot_drops_t;
+
+typedef struct {
+    /* identity */
+    char init[16];              /* "informed", "uninformed"; "" unknown (null) */
+    char map[64];
+    uint64_t seed;
+    char runner[8];             /* "batch" or "lcm" */
+    uint8_t have_run_id;        /* 0: null (the batch runner has none) */
+    int64_t run_id;
+    char status[16];            /* "finished", "aborted" */
+    char message[600];          /* why it was aborted, notes; "" when none */
+    /* results */
+    uint32_t trials, states_explored, states_total;
+    int32_t converged_trial;    /* -1: null */
+    uint64_t steps_total;
+    double wall_seconds;
+    uint32_t evaluations, evaluations_solved;
+    uint8_t have_checksum[APQ_NUM_ROBOTS];
+    uint32_t q_checksum[APQ_NUM_ROBOTS];
+    /* transport accounts: LCM runs only (null in batch runs) */
+    uint8_t have_sim_drops;
+    sim_summary_sim_drops_t sim_drops;
+    uint8_t have_robot_drops[APQ_NUM_ROBOTS];
+    sim_summary_robot_drops_t robot_drops[APQ_NUM_ROBOTS];
+    sim_summary_params_t params;
+    /* output files the runner wrote next to summary.json; "" = null */
+    char trials_csv[256], evals_csv[256];
+    /* accumulated from the trials */
+    uint64_t trial_steps_sum;
+    uint32_t trials_seen;
+    uint32_t *tail;             /* ring of the last tail_cap trial lengths */
+    uint32_t tail_cap;
+} sim_summary_t;
+
+/* Zero the record and size the ring for `trials_requested`; -1 when out of memory. */
+int sim_summary_init(sim_summary_t *s, uint32_t trials_requested);
+void sim_summary_free(sim_summary_t *s);
+void sim_summary_add_trial(sim_summary_t *s, const sim_trial_summary_t *trial);
+void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval);
+/* The run's totals (trials, states, convergence, steps) from the driver. */
+void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run);
+/* Append a note to the message ("; " between notes). */
+void sim_summary_note(sim_summary_t *s, const char *note);
+
+double sim_summary_mean_trial_length(const sim_summary_t *s);       /* NaN before any trial */
+double sim_summary_final_mean_trial_length(const sim_summary_t *s); /* NaN before any trial */
+
+/* The record as one JSON object; returns its length, or -1 when it does not
+ * fit in `size` bytes. */
+int sim_summary_format(const sim_summary_t *s, char *buf, size_t size);
+
+#endif
