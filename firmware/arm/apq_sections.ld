@@ -10,7 +10,9 @@ APQ_STACK_SIZE = DEFINED(APQ_STACK_SIZE) ? APQ_STACK_SIZE : 2048;
 
 SECTIONS
 {
-  .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
+  /* The 16 system vectors (startup.c), then the device IRQs of an image
+   * that has interrupt handlers (uart_stm32.c): one table at 0x08000000. */
+  .isr_vector : { KEEP(*(.isr_vector)) KEEP(*(.isr_vector_irq)) } > FLASH
 
   .text : {
     *(.text .text.*)

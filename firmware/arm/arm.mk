@@ -198,3 +198,4 @@ test-firmware-arm: deps arm-toolchain qemu-arm-tool build/arm-host/q$(QBITS)/apq
 
 compare-qbits: build batch-q16 ## learning with 16- vs 32-bit Q tables: both maps, both inits, SEEDS (default 1-10)
 	@bash firmware/arm/compare_qbits.sh "$(or $(SEEDS),1-10)" "$(TRIALS)" "$(MAPS)"
+include firmware/arm/qemu.mk

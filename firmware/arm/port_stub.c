@@ -25,6 +25,18 @@ __attribute__((weak)) void port_send_action(int64_t seq, uint8_t action)
     (void)action;
 }
 
+__attribute__((weak)) void port_agent_ready(const apq_agent_t *agent)
+{
+    (void)agent;
+}
+
+__attribute__((weak)) void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *link)
+{
+    (void)seq;
+    (void)agent;
+    (void)link;
+}
+
 __attribute__((weak)) void port_wait(void)
 {
     __asm__ volatile("wfi");

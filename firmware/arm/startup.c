@@ -28,7 +28,8 @@ void Reset_Handler(void)
     for (;;) { __asm__ volatile("wfi"); }
 }
 
-/* The 16 Cortex-M4 system exceptions; the part's IRQs are not used. */
+/* The 16 Cortex-M4 system exceptions. The part's IRQs follow them in an
+ * image that handles any (.isr_vector_irq, uart_stm32.c). */
 __attribute__((section(".isr_vector"), used))
 const uintptr_t apq_vector_table[16] = {
     (uintptr_t)&_estack,          /* initial SP: top of RAM */

@@ -112,6 +112,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run id every message carries (default: derived from seed and init, reproducible)")
     g.add_argument("--timeout", type=_number(float, 0.0, None, "a number"), default=0.0, metavar="S",
                    help="seconds for the whole invocation before the simulator is stopped; 0 = none (default 0)")
+    for i in (0, 1):
+        g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
+                       help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
+                            f"bridge (make qemu-robot builds it) (default host)")
     _common(g)
 
     ana = sub.add_parser("analyze", help="analyse existing logs into CSVs, figures and summary.json",
@@ -139,7 +143,7 @@ def cmd_sim_run(args) -> int:
         success=args.success, reward_step=args.reward_step, stop_when_converged=args.stop_when_converged,
         port=args.port,
         out=(args.out or args.repo / "runs").resolve(), log_steps_max_trials=args.log_steps_max_trials,
-        prefix=args.prefix, run_id=args.run_id, timeout=args.timeout)
+        prefix=args.prefix, run_id=args.run_id, timeout=args.timeout, robots=(args.robot0, args.robot1))
     return sim_run(cfg)
 
 

@@ -31,6 +31,7 @@ from types import ModuleType
 import lcm
 
 from .capture import LogCapture, channel_regex, lcm_url
+from .qemu_robot import check_qemu_setup, qemu_robot_argv
 from .repo import ToolError, import_types, map_config_header, map_file, robot_binary, sim_binary
 from .summary import LogInput, analyze_logs, format_table
 
@@ -66,6 +67,7 @@ class RunConfig:
     prefix: str
     run_id: int | None
     timeout: float  # whole invocation, seconds; 0 = none
+    robots: tuple[str, str] = ("host", "host")  # per robot: "host" process or "qemu" (the ARM image)
 
 
 @dataclass
@@ -114,6 +116,8 @@ def check_setup(cfg: RunConfig) -> list[str]:
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
+    if "qemu" in cfg.robots:
+        check_qemu_setup(cfg.repo, cfg.map_name)
     warnings = []
     header = map_config_header(cfg.repo, cfg.map_name)
     text = header.read_text() if header.exists() else ""
@@ -127,10 +131,13 @@ def check_setup(cfg: RunConfig) -> list[str]:
 
 
 def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
-    return [str(robot_binary(cfg.repo, cfg.map_name)), "--id", str(robot_id), "--init", init,
+    argv = [str(robot_binary(cfg.repo, cfg.map_name)), "--id", str(robot_id), "--init", init,
             "--seed", str(cfg.seed), "--alpha0", repr(cfg.alpha0), "--alpha-decay", str(cfg.alpha_decay),
             "--epsilon0", repr(cfg.epsilon0), "--epsilon-decay", str(cfg.epsilon_decay),
             "--sample", str(cfg.sample), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+    if cfg.robots[robot_id] == "qemu":
+        return qemu_robot_argv(cfg.repo, cfg.map_name, argv)
+    return argv
 
 
 def sim_argv(cfg: RunConfig, url: str, run_id: int) -> list[str]:

@@ -1,0 +1,116 @@
+/* apq_wire.h - the robot's messages on a serial link, fixed size, little-endian.
+ *
+ * The payloads that apq_frame.h frames between the bridge (host) and the
+ * robot image (firmware). The first byte names the message; every message
+ * has one fixed length, and a payload of another length is refused. All
+ * integers are little-endian, signed ones two's complement. The bridge
+ * translates to and from the LCM messages (lcmtypes/); the firmware encodes
+ * and decodes these into plain structs without a heap.
+ *
+ *   bridge -> robot  CONFIG  'C'  the run's parameters; answered by CONFIG_ACK
+ *   robot -> bridge  ACK     'K'  status, the parameters in force, the build's map and sizes
+ *   bridge -> robot  STEP    'S'  one apq_step_t: seq and the observation
+ *   robot -> bridge  ACTION  'A'  the answer to a STEP: seq and action
+ *   robot -> bridge  REPORT  'R'  the answer to a SHUTDOWN STEP: checksum and counters
+ *
+ * Byte layouts are in apq_wire.c, next to the code that writes them. */
+#ifndef APQ_WIRE_H
+#define APQ_WIRE_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "apq_types.h"
+
+#define APQ_WIRE_VERSION 1
+
+enum {
+    APQ_WIRE_CONFIG = 'C',
+    APQ_WIRE_ACK = 'K',
+    APQ_WIRE_STEP = 'S',
+    APQ_WIRE_ACTION = 'A',
+    APQ_WIRE_REPORT = 'R'
+};
+
+/* Payload lengths, type byte included. */
+enum {
+    APQ_WIRE_CONFIG_LEN = 29,
+    APQ_WIRE_ACK_LEN = 52,
+    APQ_WIRE_STEP_LEN = 29,
+    APQ_WIRE_ACTION_LEN = 10,
+    APQ_WIRE_REPORT_LEN = 89,
+    APQ_WIRE_MAX_LEN = 89
+};
+
+/* CONFIG_ACK status. */
+enum {
+    APQ_WIRE_OK = 0,
+    APQ_WIRE_ERR_VERSION = 1, /* the bridge speaks another APQ_WIRE_VERSION */
+    APQ_WIRE_ERR_PARAMS = 2,  /* apq_params_check or the robot id refused them */
+    APQ_WIRE_ERR_BUSY = 3     /* already configured with other parameters */
+};
+
+/* The run's parameters: those of firmware/host/robot_main.c's options. */
+typedef struct {
+    uint8_t version;        /* APQ_WIRE_VERSION */
+    uint8_t robot_id;       /* 0 or 1 */
+    uint8_t informed;       /* 1: equation 6 from ROM */
+    uint8_t sample_len;     /* l */
+    int32_t alpha0_q16;
+    uint32_t alpha_decay_trials;
+    int32_t epsilon0_q16;
+    uint32_t epsilon_decay_trials;
+    uint64_t run_seed;      /* the robot derives its stream with rng_robot_seed */
+} apq_wire_config_t;
+
+/* The robot's answer to a CONFIG: its verdict and what its build is. */
+typedef struct {
+    uint8_t status;         /* APQ_WIRE_OK or an APQ_WIRE_ERR_* */
+    uint8_t history_len;    /* p, fixed at build time */
+    uint16_t map_width, map_height;
+    uint32_t map_hash;      /* APQ_MAP_HASH of the build: the bridge refuses another map's steps */
+    int32_t gamma_q16;      /* built into the ROM */
+    uint32_t agent_bytes;   /* sizeof(apq_agent_t) */
+    apq_wire_config_t config; /* the parameters in force (an echo the bridge checks) */
+    uint32_t q_checksum;    /* of the table after apq_init */
+    uint8_t q_bits;         /* 32 or 16 */
+} apq_wire_ack_t;
+
+/* Serial-link counters of the robot's receiver (apq_frame_stats_t and the
+ * message layer above it, and the UART driver's). */
+typedef struct {
+    uint32_t frames_ok, bad_crc, bad_cobs, runt, oversize;
+    uint32_t bad_type;      /* a good frame with an unknown first byte */
+    uint32_t bad_len;       /* a good frame with the wrong length for its type */
+    uint32_t uart_overrun;  /* bytes lost in the UART or its receive ring */
+    uint32_t unconfigured;  /* STEPs before a CONFIG, dropped */
+} apq_wire_counters_t;
+
+/* The robot's final account (robot_report_t without what the bridge knows). */
+typedef struct {
+    int64_t seq;            /* of the SHUTDOWN step */
+    uint32_t q_checksum;
+    uint64_t updates, steps_answered, duplicates, dropped_stale, dropped_invalid;
+    apq_wire_counters_t wire;
+} apq_wire_report_t;
+
+/* Encoders write exactly the APQ_WIRE_*_LEN bytes into buf (at least that
+ * large) and return the length. */
+size_t apq_wire_encode_config(uint8_t *buf, const apq_wire_config_t *m);
+size_t apq_wire_encode_ack(uint8_t *buf, const apq_wire_ack_t *m);
+size_t apq_wire_encode_step(uint8_t *buf, int64_t seq, const apq_obs_t *obs);
+size_t apq_wire_encode_action(uint8_t *buf, int64_t seq, uint8_t action);
+size_t apq_wire_encode_report(uint8_t *buf, const apq_wire_report_t *m);
+
+/* The message type of a payload when its length is right for it; -1 for
+ * an unknown type, -2 for a known type with the wrong length. */
+int apq_wire_type(const uint8_t *p, size_t len);
+
+/* Decoders: 0 on success, -1 when p is not a payload of that type and
+ * length. Values are not range-checked here: the agent and the link do it. */
+int apq_wire_decode_config(const uint8_t *p, size_t len, apq_wire_config_t *m);
+int apq_wire_decode_ack(const uint8_t *p, size_t len, apq_wire_ack_t *m);
+int apq_wire_decode_step(const uint8_t *p, size_t len, int64_t *seq, apq_obs_t *obs);
+int apq_wire_decode_action(const uint8_t *p, size_t len, int64_t *seq, uint8_t *action);
+int apq_wire_decode_report(const uint8_t *p, size_t len, apq_wire_report_t *m);
+
+#endif

@@ -1,0 +1,169 @@
+/* port_uart.c - the robot's transport over a serial line (port.h).
+ *
+ * Bytes from the UART ring (uart_stm32.c) go through the frame decoder
+ * (apq_frame.c) and the message codec (apq_wire.c). A CONFIG is answered
+ * with an ACK; STEPs go to robot_fw.c's apq_link loop; its answers go back
+ * as ACTION frames, and the answer to a SHUTDOWN step as a REPORT. Every
+ * frame or message that is not right is dropped and counted; the lockstep
+ * re-sends what was lost. All state is static and fixed in size. */
+#include "port.h"
+
+#include "apq_frame.h"
+#include "apq_wire.h"
+#include "uart_stm32.h"
+
+static apq_frame_dec_t rx;
+static apq_wire_counters_t counts;
+static apq_wire_config_t config;
+static int uart_up;
+static const apq_agent_t *agent_seen; /* for the ACK of a repeated CONFIG */
+
+static void up(void)
+{
+    if (!uart_up) {
+        uart_init();
+        apq_frame_dec_init(&rx);
+        uart_up = 1;
+    }
+}
+
+static void send_payload(const uint8_t *payload, size_t len)
+{
+    uint8_t wire[APQ_FRAME_MAX_WIRE];
+    size_t n = apq_frame_encode(payload, len, wire, sizeof wire);
+    uart_write(wire, n);
+}
+
+static apq_params_t params_of(const apq_wire_config_t *c)
+{
+    return (apq_params_t){.alpha0 = c->alpha0_q16, .alpha_decay_trials = c->alpha_decay_trials,
+                          .epsilon0 = c->epsilon0_q16, .epsilon_decay_trials = c->epsilon_decay_trials,
+                          .sample_len = c->sample_len, .informed = c->informed};
+}
+
+static void send_ack(uint8_t status, const apq_wire_config_t *c, uint32_t q_checksum)
+{
+    apq_wire_ack_t ack = {.status = status, .history_len = APQ_HISTORY_LEN, .map_width = APQ_MAP_WIDTH,
+                          .map_height = APQ_MAP_HEIGHT, .map_hash = APQ_MAP_HASH, .gamma_q16 = APQ_GAMMA_Q16,
+                          .agent_bytes = (uint32_t)sizeof(apq_agent_t), .config = *c,
+                          .q_checksum = q_checksum, .q_bits = APQ_Q_BITS};
+    uint8_t buf[APQ_WIRE_ACK_LEN];
+    send_payload(buf, apq_wire_encode_ack(buf, &ack));
+}
+
+static uint8_t check_config(const apq_wire_config_t *c)
+{
+    if (c->version != APQ_WIRE_VERSION) { return APQ_WIRE_ERR_VERSION; }
+    apq_params_t p = params_of(c);
+    if (c->robot_id > 1 || apq_params_check(&p) != APQ_OK) { return APQ_WIRE_ERR_PARAMS; }
+    return APQ_WIRE_OK;
+}
+
+/* A CONFIG after the first: the bridge re-sends it until it hears an ACK,
+ * so the same one is acknowledged again; another one is refused. */
+static int same_config(const apq_wire_config_t *a, const apq_wire_config_t *b)
+{
+    return a->version == b->version && a->robot_id == b->robot_id && a->informed == b->informed &&
+           a->sample_len == b->sample_len && a->alpha0_q16 == b->alpha0_q16 &&
+           a->alpha_decay_trials == b->alpha_decay_trials && a->epsilon0_q16 == b->epsilon0_q16 &&
+           a->epsilon_decay_trials == b->epsilon_decay_trials && a->run_seed == b->run_seed;
+}
+
+static void on_late_config(const apq_wire_config_t *c)
+{
+    if (same_config(c, &config)) {
+        send_ack(APQ_WIRE_OK, &config, agent_seen ? apq_q_checksum(agent_seen) : 0);
+    } else {
+        send_ack(APQ_WIRE_ERR_BUSY, c, 0);
+    }
+}
+
+/* The next good payload, 0 when the ring holds no whole frame. */
+static size_t next_payload(const uint8_t **payload)
+{
+    int b;
+    while ((b = uart_getc()) >= 0) {
+        size_t n = apq_frame_dec_push(&rx, (uint8_t)b, payload);
+        if (n == 0) { continue; }
+        int type = apq_wire_type(*payload, n);
+        if (type == -1) { counts.bad_type++; continue; }
+        if (type == -2) { counts.bad_len++; continue; }
+        return n;
+    }
+    return 0;
+}
+
+int port_get_config(uint8_t *robot_id, apq_params_t *params, uint64_t *run_seed)
+{
+    up();
+    const uint8_t *p;
+    size_t n;
+    while ((n = next_payload(&p)) != 0) {
+        apq_wire_config_t c;
+        if (apq_wire_decode_config(p, n, &c) != 0) {
+            if (p[0] == APQ_WIRE_STEP) { counts.unconfigured++; } else { counts.bad_type++; }
+            continue;
+        }
+        config = c;
+        uint8_t status = check_config(&config);
+        if (status != APQ_WIRE_OK) {
+            send_ack(status, &config, 0);
+            continue;
+        }
+        *robot_id = config.robot_id;
+        *params = params_of(&config);
+        *run_seed = config.run_seed;
+        /* The ACK goes out from port_agent_ready, once the agent exists. */
+        return 0;
+    }
+    return -1;
+}
+
+void port_agent_ready(const apq_agent_t *agent)
+{
+    agent_seen = agent;
+    send_ack(APQ_WIRE_OK, &config, apq_q_checksum(agent));
+}
+
+int port_recv_step(int64_t *seq, apq_obs_t *obs)
+{
+    const uint8_t *p;
+    size_t n;
+    while ((n = next_payload(&p)) != 0) {
+        if (apq_wire_decode_step(p, n, seq, obs) == 0) { return 1; }
+        apq_wire_config_t c;
+        if (apq_wire_decode_config(p, n, &c) == 0) {
+            on_late_config(&c);
+        } else {
+            counts.bad_type++; /* an ACK, ACTION or REPORT: only the robot sends those */
+        }
+    }
+    return 0;
+}
+
+void port_send_action(int64_t seq, uint8_t action)
+{
+    uint8_t buf[APQ_WIRE_ACTION_LEN];
+    send_payload(buf, apq_wire_encode_action(buf, seq, action));
+}
+
+void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *link)
+{
+    counts.frames_ok = rx.stats.ok;
+    counts.bad_crc = rx.stats.bad_crc;
+    counts.bad_cobs = rx.stats.bad_cobs;
+    counts.runt = rx.stats.runt;
+    counts.oversize = rx.stats.oversize;
+    counts.uart_overrun = uart_overruns();
+    apq_wire_report_t m = {.seq = seq, .q_checksum = apq_q_checksum(agent), .updates = agent->updates,
+                           .steps_answered = link->answered, .duplicates = link->duplicates,
+                           .dropped_stale = link->dropped_stale, .dropped_invalid = link->dropped_invalid,
+                           .wire = counts};
+    uint8_t buf[APQ_WIRE_REPORT_LEN];
+    send_payload(buf, apq_wire_encode_report(buf, &m));
+}
+
+void port_wait(void)
+{
+    uart_wait();
+}

@@ -1,0 +1,64 @@
+# firmware/arm/qemu.mk - the robot image on a serial line, in a live LCM run.
+# Included by firmware/arm/arm.mk. firmware/README.md ("The image in the
+# loop") explains the pieces:
+#
+#   build/arm/<map>/apq_robot_uart.elf   the robot image with the USART1 driver
+#                                        and COBS/CRC-16 framing (also arm-q16/)
+#   build/bin/apq_bridge                 host process: LCM robot <-> serial line
+#                                        (QEMU's chardev or a board's tty)
+#   build/tests/test_frame               CMocka tests of the framing and codec
+#
+#   make qemu-robot [MAP=5x5]            build both (and install QEMU if missing)
+#   make sim-run ROBOT1=qemu             robot 1 is the image under QEMU (ROBOT0 too)
+
+ROBOT0 ?= host
+ROBOT1 ?= host
+$(foreach r,ROBOT0 ROBOT1,$(if $(filter-out host qemu,$($(r))),$(error $(r) must be host or qemu, not '$($(r))')))
+QEMU_ROBOTS := $(filter qemu,$(ROBOT0) $(ROBOT1))
+RUN_ARGS += --robot0 $(ROBOT0) --robot1 $(ROBOT1)
+
+# ---- host side: the codec and the bridge ------------------------------------
+FRAME_CORE := apq_frame apq_wire
+FRAME_HOST_OBJ := $(patsubst %,build/obj/firmware/%.o,$(FRAME_CORE))
+
+# Like the agent, the codec may not touch floating point (-mgeneral-regs-only).
+build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware/%.o: firmware/%.c firmware/apq_frame.h firmware/apq_wire.h firmware/apq_types.h build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -c $< -o $@
+
+build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_util.o build/obj/host/proc_fault.o $(LCM_C_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
+
+build: build/bin/apq_bridge
+
+# The unit test links the codec too (tests/tests.mk's pattern rule does not).
+build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $< $(FRAME_HOST_OBJ) -lcmocka -o $@
+
+# ---- the serial robot image --------------------------------------------------
+# Its objects come from arm.mk's pattern rules ($(3)/obj/%.o).
+UART_IMAGE_OBJ := startup robot_fw port_uart uart_stm32 apq_frame apq_wire
+define QEMU_IMAGE_RULES
+$(1)/apq_robot_uart.elf: $(patsubst %,$(1)/obj/%.o,$(UART_IMAGE_OBJ)) $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
+	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@
+	@bad=$$$$($$(ARM_NM) $$@ | grep -E ' ($(ARM_BANNED))$$$$' || true); \
+	  if [ -n "$$$$bad" ]; then rm -f $$@; echo "error: image contains float helpers or the heap:" $$$$bad >&2; exit 1; fi
+endef
+$(foreach m,$(MAPS),$(eval $(call QEMU_IMAGE_RULES,build/arm/$(m))))
+$(foreach m,$(MAPS),$(eval $(call QEMU_IMAGE_RULES,build/arm-q16/$(m))))
+
+.PHONY: qemu-robot qemu-robot-if-possible
+qemu-robot: deps arm-toolchain qemu-arm-tool build/bin/apq_bridge $(ARM_QDIR)/$(MAP)/apq_robot_uart.elf ## build the serial robot image for MAP and the bridge (make sim-run ROBOT1=qemu)
+	@$(ARM_SIZE) $(ARM_QDIR)/$(MAP)/apq_robot_uart.elf
+
+# sim-run with a QEMU robot needs the image, the bridge and QEMU.
+ifneq ($(QEMU_ROBOTS),)
+sim-run: qemu-robot
+endif
+
+# make bench measures a run with a QEMU robot when one can be built.
+bench: qemu-robot-if-possible
+qemu-robot-if-possible:
+	@$(MAKE) -s qemu-robot MAP=$(VEC_MAP) QBITS=32 >/dev/null 2>&1 || echo "bench: no QEMU robot (make qemu-robot failed); its line will be skipped"
