@@ -27,3 +27,19 @@ for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --l
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 500 --seed 1 --lcm-url "$url" --progress 0 $faults --resend-ms 0.3 2>&1 | grep 'sim: done')
 wait
 echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\), .* ([0-9]+) re-sends.*/LCM, 20% drops + 10% dups each way, \1 trials         \2 joint steps in \3 s = \4 steps\/s (\5 re-sends)/'
+# 3. the same run with robot 1 the Cortex-M4 image under QEMU behind the serial
+#    bridge (make qemu-robot), beside the host robots on the same 200 trials.
+qemu_run() { # robot1 command...
+    build/maps/5x5/apq_robot --id 0 --init uninformed --seed 1 --lcm-url "$url" --quiet &
+    "$@" --id 1 --init uninformed --seed 1 --lcm-url "$url" --quiet &
+    build/bin/apq_sim --map maps/5x5.map --trials 200 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done'
+    wait
+}
+fmt() { sed -E "s/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\).*/$1, \1 trials  \2 joint steps in \3 s = \4 steps\/s/"; }
+image=build/arm/5x5/apq_robot_uart.elf
+if [ -x build/bin/apq_bridge ] && [ -f "$image" ] && command -v qemu-system-arm >/dev/null; then
+    qemu_run build/maps/5x5/apq_robot | fmt "LCM, 3 processes (host robots), 5x5 uninformed"
+    qemu_run build/bin/apq_bridge --image "$image" | fmt "LCM, host robot 0 + QEMU robot 1 (serial bridge), 5x5 uninformed"
+else
+    echo "LCM with a QEMU robot: skipped (needs build/bin/apq_bridge, $image and qemu-system-arm: make qemu-robot)"
+fi

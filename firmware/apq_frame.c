@@ -24,25 +24,23 @@ size_t apq_cobs_encode(const uint8_t *in, size_t len, uint8_t *out, size_t cap)
 {
     /* Each block is a code byte (1 + the non-zero bytes that follow) and
      * those bytes; a block shorter than 255 stands for a zero after it.
-     * The data is taken to end in a virtual zero, which is not sent. */
+     * The data is taken to end in a virtual zero, which is not sent; a full
+     * block (code 0xFF, no zero) that ends the data needs no block after it. */
     if (cap == 0) { return 0; }
     size_t code_at = 0, o = 1;
     uint8_t code = 1;
     for (size_t i = 0; i < len; i++) {
-        if (in[i] == 0) {
+        if (in[i] != 0) {
+            if (o >= cap) { return 0; }
+            out[o++] = in[i];
+            code++;
+        }
+        if (in[i] == 0 || (code == 0xFF && i + 1 < len)) {
+            if (o >= cap) { return 0; }
             out[code_at] = code;
             code_at = o++;
             code = 1;
-        } else {
-            if (o >= cap) { return 0; }
-            out[o++] = in[i];
-            if (++code == 0xFF) { /* a full block: no zero follows it */
-                out[code_at] = code;
-                code_at = o++;
-                code = 1;
-            }
         }
-        if (o > cap) { return 0; }
     }
     out[code_at] = code;
     return o;

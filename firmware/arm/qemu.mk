@@ -26,6 +26,8 @@ build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -c $< -o $@
 
+build/obj/host/bridge_main.o: firmware/apq_frame.h firmware/apq_wire.h firmware/apq_types.h
+
 build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_util.o build/obj/host/proc_fault.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
@@ -33,7 +35,7 @@ build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/f
 build: build/bin/apq_bridge
 
 # The unit test links the codec too (tests/tests.mk's pattern rule does not).
-build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
+build/tests/test_frame: tests/unit/test_frame.c firmware/apq_frame.h firmware/apq_wire.h $(FRAME_HOST_OBJ) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $< $(FRAME_HOST_OBJ) -lcmocka -o $@
 

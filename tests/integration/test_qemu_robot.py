@@ -1,0 +1,235 @@
+"""The Cortex-M4 robot image in a live LCM run: under qemu-system-arm, behind
+the serial bridge (firmware/host/bridge_main.c, firmware/README.md "The image
+in the loop").
+
+A run with the image as robot 1 (or both robots) gives the host-robot run's
+trial records and Q checksums, also when the bridge drops, corrupts and
+inserts bytes on the serial line; the bridge refuses a missing image or QEMU
+and a run it cannot serve with a clear message, and QEMU never outlives it.
+Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
+Ports 7960-7969."""
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from harness import REPO, SIM, Listener, Result, apq, batch_run, lcm_url, robot_bin, run_system
+
+BRIDGE = REPO / "build/bin/apq_bridge"
+IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
+
+
+@pytest.fixture(scope="module")
+def image():
+    for target, what in (("arm-toolchain", "the ARM toolchain (gcc-arm-none-eabi)"),
+                         ("qemu-arm-tool", "qemu-system-arm")):
+        r = subprocess.run(["make", "-s", target], cwd=REPO, capture_output=True, text=True, timeout=600)
+        if r.returncode != 0:
+            pytest.skip(f"{what} could not be installed: {r.stderr.strip()[-300:]}")
+    if shutil.which("qemu-system-arm") is None:
+        pytest.skip("qemu-system-arm could not be installed")
+    r = subprocess.run(["make", "-s", "qemu-robot", "MAP=5x5"], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    return IMAGE
+
+
+def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20):
+    return [str(BRIDGE), "--id", str(rid), "--init", init, "--seed", str(seed), "--image", str(image_path),
+            "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *extra]
+
+
+def host_cmd(port, rid, init, seed, run_id=1, idle=20):
+    return [str(robot_bin("5x5")), "--id", str(rid), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
+            "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
+
+
+def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1):
+    """harness.run_system with robot i a bridge+QEMU when kinds[i] == "qemu"."""
+    listener = Listener(port, run_id=run_id)
+    robots = [subprocess.Popen(bridge_cmd(port, i, init, seed, bridge_extra, run_id=run_id) if k == "qemu"
+                               else host_cmd(port, i, init, seed, run_id),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+              for i, k in enumerate(kinds)]
+    # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed", str(seed),
+                            "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _, sim_err = sim.communicate(timeout=timeout)
+        errs, rcs = [], []
+        for p in robots:
+            try:
+                _, err = p.communicate(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                _, err = p.communicate()
+            errs.append(err)
+            rcs.append(p.returncode)
+    finally:
+        for p in [sim, *robots]:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    return Result(sim.returncode, rcs, sim_err, errs, listener.close())
+
+
+def trial_key(rec):
+    return [(t.trial, t.steps, t.success, t.collisions, t.states_explored, tuple(t.reward_sum_q16), t.seq)
+            for t in rec.trials]
+
+
+def serial_counts(err):
+    """(frames the image dropped, frames the bridge dropped) from the bridge's end lines."""
+    image = re.search(r"image received \d+ frames, dropped (\d+)", err)
+    bridge = re.search(r"bridge sent \d+ frames .*?received \d+, dropped (\d+)", err)
+    assert image and bridge, err
+    return int(image.group(1)), int(bridge.group(1))
+
+
+def qemu_running_with(path):
+    """PIDs of processes whose command line names path (a per-test copy of the image)."""
+    pids = []
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            cmd = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
+        except OSError:
+            continue
+        if str(path).encode() in cmd and cmd and b"qemu" in cmd[0]:
+            pids.append(int(pid))
+    return pids
+
+
+def test_qemu_robot_gives_the_host_robots_run(image):
+    """Robot 1 is the ARM image under QEMU: the same trials, record for record,
+    and the same Q checksums as with two host robots (and as the batch runner)."""
+    init, seed, trials = "uninformed", 3, 40
+    mixed = run_mixed(7960, ("host", "qemu"), init, seed, trials)
+    assert mixed.sim_rc == 0, mixed.sim_err
+    assert mixed.robot_rcs == [0, 0], mixed.robot_errs
+    host = run_system(7961, init=init, seed=seed, trials=trials)
+    assert host.sim_rc == 0, host.sim_err
+    assert len(mixed.rec.trials) == trials
+    assert trial_key(mixed.rec) == trial_key(host.rec)
+    assert mixed.checksums() == host.checksums()
+    assert batch_run("5x5", init, seed, trials)[1] == mixed.checksums()
+    # the report is the host robot's: same run id, counts and parameters
+    q, h = mixed.rec.reports[1], host.rec.reports[1]
+    assert (q.run_id, q.init, q.updates, q.steps_answered, q.alpha0_q16, q.epsilon0_q16, q.gamma_q16,
+            q.alpha_decay_trials, q.epsilon_decay_trials, q.history_len, q.sample_len, q.seed) == \
+           (h.run_id, h.init, h.updates, h.steps_answered, h.alpha0_q16, h.epsilon0_q16, h.gamma_q16,
+            h.alpha_decay_trials, h.epsilon_decay_trials, h.history_len, h.sample_len, h.seed)
+    assert "QEMU netduinoplus2 image" in mixed.robot_errs[1]
+    assert serial_counts(mixed.robot_errs[1]) == (0, 0)  # a clean line loses nothing
+
+
+def test_sim_run_with_both_robots_under_qemu(image, tmp_path):
+    """`make sim-run ROBOT0=qemu ROBOT1=qemu`, through the host tools: two QEMU
+    images, and the summary's checksums are the batch runner's."""
+    port = 7962 + int(os.environ.get("APQ_TEST_PORT_OFFSET", "0"))
+    r = subprocess.run([sys.executable, "-m", "apq_tools", "sim-run", "--init", "informed", "--trials", "60",
+                        "--seed", "5", "--port", str(port), "--out", str(tmp_path), "--robot0", "qemu",
+                        "--robot1", "qemu", "--timeout", "240"],
+                       cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO / "host_tools")},
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    run = json.load(open(tmp_path / "latest" / "summary.json"))["runs"][0]
+    fields, sums = batch_run("5x5", "informed", 5, 60)
+    assert [int(x, 16) for x in run["q_checksums"]] == sums
+    assert run["states_explored"] == int(fields[2].split("/")[0])
+    commands = (tmp_path / "latest" / "commands.txt").read_text()
+    assert commands.count("apq_bridge --image") == 2
+
+
+def test_faults_on_the_serial_line_change_nothing(image):
+    """Bytes dropped, corrupted and inserted both ways between the bridge and
+    QEMU: bad frames are dropped and counted on both ends, the re-sends make
+    up for them, and the run ends with the clean run's trials and checksums."""
+    init, seed, trials = "uninformed", 6, 25
+    faults = ("--wire-drop-rate", "0.002", "--wire-corrupt-rate", "0.002", "--wire-noise-rate", "0.002",
+              "--wire-fault-seed", "11", "--serial-resend-ms", "5")
+    dirty = run_mixed(7963, ("host", "qemu"), init, seed, trials, bridge_extra=faults)
+    assert dirty.sim_rc == 0, dirty.sim_err
+    assert dirty.robot_rcs == [0, 0], dirty.robot_errs
+    clean_fields, clean_sums = batch_run("5x5", init, seed, trials)
+    assert dirty.checksums() == clean_sums
+    assert len(dirty.rec.trials) == trials
+    assert dirty.rec.trials[-1].states_explored == int(clean_fields[2].split("/")[0])
+    image_dropped, bridge_dropped = serial_counts(dirty.robot_errs[1])
+    assert image_dropped > 0 and bridge_dropped > 0, dirty.robot_errs[1]
+    assert dirty.rec.reports[1].duplicates > 0  # steps whose answer was lost were answered again from the cache
+
+
+def test_missing_image_or_qemu_is_a_clear_error(image, tmp_path):
+    r = subprocess.run(bridge_cmd(7964, 1, "informed", 1, image_path=tmp_path / "nope.elf"),
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2
+    assert "nope.elf is missing" in r.stderr and "make qemu-robot" in r.stderr
+    r = subprocess.run(bridge_cmd(7964, 1, "informed", 1, extra=("--qemu", str(tmp_path / "no-qemu"))),
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2
+    assert "no-qemu not found" in r.stderr and "make qemu-arm-tool" in r.stderr
+    r = subprocess.run(bridge_cmd(7964, 1, "informed", 1, extra=("--qemu", "/bin/false")),
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1
+    assert "exited with code 1 before it connected" in r.stderr
+    r = subprocess.run([str(BRIDGE), "--id", "1"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "--image ELF" in r.stderr
+
+
+def test_image_refuses_parameters_it_cannot_run(image):
+    # the image's history is 8 long: a sample of 9 is refused by the image itself
+    r = subprocess.run(bridge_cmd(7965, 0, "informed", 1, extra=("--sample", "9")),
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "refused the parameters" in r.stderr
+
+
+def test_image_built_for_another_map_refuses(image):
+    bridge = subprocess.Popen(bridge_cmd(7966, 1, "informed", 1), stderr=subprocess.PIPE, text=True)
+    robot0 = subprocess.Popen(host_cmd(7966, 0, "informed", 1, idle=5), stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "tests/maps/wall5x5.map"), "--trials", "10",
+                            "--startup-timeout", "10", "--lcm-url", lcm_url(7966), "--progress", "0"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        err = bridge.communicate(timeout=60)[1]
+        assert bridge.returncode == 2, err
+        assert "the robot image was built for a 5x5 map" in err
+    finally:
+        for p in (sim, robot0, bridge):
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+
+
+def test_qemu_never_outlives_the_bridge(image, tmp_path):
+    """The run's end, a SIGTERM and even a SIGKILL of the bridge all end QEMU."""
+    copy = tmp_path / "robot.elf"  # a path only this test's QEMU names
+    shutil.copy(IMAGE, copy)
+
+    def wait_gone(seconds=10):
+        end = time.monotonic() + seconds
+        while qemu_running_with(copy) and time.monotonic() < end:
+            time.sleep(0.05)
+        return not qemu_running_with(copy)
+
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        b = subprocess.Popen(bridge_cmd(7967, 1, "informed", 1, image_path=copy), stderr=subprocess.PIPE, text=True)
+        line = b.stderr.readline()  # the start line: QEMU is up and the image configured
+        assert "listening on" in line, line
+        assert qemu_running_with(copy)
+        b.send_signal(sig)
+        b.wait(timeout=10)
+        assert wait_gone(), f"QEMU still running after {sig.name} of the bridge"
+    # the normal end: idle timeout (exit 3), QEMU ended with it
+    r = subprocess.run(bridge_cmd(7967, 1, "informed", 1, image_path=copy, idle=0.5),
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3 and "no step from the simulator" in r.stderr
+    assert wait_gone(2)

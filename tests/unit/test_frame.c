@@ -1,0 +1,501 @@
+/* test_frame.c - the serial link's framing (apq_frame.c: COBS, CRC-16, the
+ * byte-at-a-time decoder) and message codec (apq_wire.c): the CRC's check
+ * value, COBS against published examples, every message round trip through
+ * a frame, and every kind of damage (a flipped, lost or extra byte, a
+ * truncated, oversized or runt frame, line noise) dropped and counted while
+ * the next good frame still gets through. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "apq_frame.h"
+#include "apq_wire.h"
+
+/* ---- helpers ---- */
+
+/* Feed bytes one at a time; copy out every delivered payload (at most max). */
+typedef struct {
+    int count;
+    size_t len[8];
+    uint8_t payload[8][APQ_FRAME_MAX_PAYLOAD];
+} delivered_t;
+
+static void feed(apq_frame_dec_t *dec, const uint8_t *bytes, size_t n, delivered_t *out)
+{
+    for (size_t i = 0; i < n; i++) {
+        const uint8_t *p = NULL;
+        size_t len = apq_frame_dec_push(dec, bytes[i], &p);
+        if (len > 0) {
+            assert_non_null(p);
+            assert_true(len <= APQ_FRAME_MAX_PAYLOAD);
+            if (out->count < 8) {
+                out->len[out->count] = len;
+                memcpy(out->payload[out->count], p, len);
+            }
+            out->count++;
+        }
+    }
+}
+
+static apq_obs_t sample_obs(void)
+{
+    apq_obs_t o = {.trial = 123456789u, .mode = APQ_MODE_EVAL, .flags = APQ_FLAG_TRIAL_END | APQ_FLAG_GOAL,
+                   .pos = {7, 24}, .last_action = {APQ_ACTION_W, APQ_ACTION_E},
+                   .reward = {-2621 /* -0.04 */, -6554 /* -0.1 */}};
+    return o;
+}
+
+static size_t step_frame(uint8_t *frame, int64_t seq)
+{
+    uint8_t payload[APQ_WIRE_STEP_LEN];
+    apq_obs_t o = sample_obs();
+    size_t n = apq_wire_encode_step(payload, seq, &o);
+    return apq_frame_encode(payload, n, frame, APQ_FRAME_MAX_WIRE);
+}
+
+static uint32_t xorshift(uint32_t *s)
+{
+    *s ^= *s << 13;
+    *s ^= *s >> 17;
+    *s ^= *s << 5;
+    return *s;
+}
+
+/* ---- CRC ---- */
+
+static void test_crc16_check_value(void **state)
+{
+    /* CRC-16/IBM-3740 ("CCITT-FALSE"): poly 0x1021, init 0xFFFF, no
+     * reflection, no final XOR. The catalogue's check value: */
+    assert_int_equal(apq_crc16((const uint8_t *)"123456789", 9), 0x29B1);
+    assert_int_equal(apq_crc16(NULL, 0), 0xFFFF);
+    /* one byte at a time gives the same */
+    uint16_t crc = APQ_CRC16_INIT;
+    for (const char *c = "123456789"; *c; c++) { crc = apq_crc16_update(crc, (uint8_t)*c); }
+    assert_int_equal(crc, 0x29B1);
+    /* not reflected: "A" is 0xB915 in this CRC (the reflected CRC-16/KERMIT-like ones differ) */
+    assert_int_equal(apq_crc16((const uint8_t *)"A", 1), 0xB915);
+}
+
+/* ---- COBS ---- */
+
+static void cobs_case(const uint8_t *in, size_t n, const uint8_t *want, size_t wn)
+{
+    uint8_t out[600], back[600];
+    size_t got = apq_cobs_encode(in, n, out, sizeof out);
+    assert_int_equal(got, wn);
+    assert_memory_equal(out, want, wn);
+    for (size_t i = 0; i < got; i++) { assert_int_not_equal(out[i], 0); }
+    assert_int_equal(apq_cobs_decode(out, got, back), (int)n);
+    if (n > 0) { assert_memory_equal(back, in, n); }
+}
+
+static void test_cobs_published_examples(void **state)
+{
+    /* The examples of Cheshire & Baker's scheme as usually tabulated. */
+    cobs_case((const uint8_t[]){0x00}, 1, (const uint8_t[]){0x01, 0x01}, 2);
+    cobs_case((const uint8_t[]){0x00, 0x00}, 2, (const uint8_t[]){0x01, 0x01, 0x01}, 3);
+    cobs_case((const uint8_t[]){0x00, 0x11, 0x00}, 3, (const uint8_t[]){0x01, 0x02, 0x11, 0x01}, 4);
+    cobs_case((const uint8_t[]){0x11, 0x22, 0x00, 0x33}, 4, (const uint8_t[]){0x03, 0x11, 0x22, 0x02, 0x33}, 5);
+    cobs_case((const uint8_t[]){0x11, 0x22, 0x33, 0x44}, 4, (const uint8_t[]){0x05, 0x11, 0x22, 0x33, 0x44}, 5);
+    cobs_case((const uint8_t[]){0x11, 0x00, 0x00, 0x00}, 4, (const uint8_t[]){0x02, 0x11, 0x01, 0x01, 0x01}, 5);
+    cobs_case(NULL, 0, (const uint8_t[]){0x01}, 1);
+
+    uint8_t in[256], want[260];
+    /* 01..FE (254 bytes): one full block, nothing after it */
+    for (int i = 0; i < 254; i++) { in[i] = (uint8_t)(i + 1); }
+    want[0] = 0xFF;
+    memcpy(want + 1, in, 254);
+    cobs_case(in, 254, want, 255);
+    /* 00 01..FE (255 bytes) */
+    in[0] = 0;
+    for (int i = 1; i < 255; i++) { in[i] = (uint8_t)i; }
+    want[0] = 0x01;
+    want[1] = 0xFF;
+    for (int i = 1; i < 255; i++) { want[i + 1] = (uint8_t)i; }
+    cobs_case(in, 255, want, 256);
+    /* 01..FF (255 bytes): a full block, then a block of one */
+    for (int i = 0; i < 255; i++) { in[i] = (uint8_t)(i + 1); }
+    want[0] = 0xFF;
+    for (int i = 0; i < 254; i++) { want[i + 1] = (uint8_t)(i + 1); }
+    want[255] = 0x02;
+    want[256] = 0xFF;
+    cobs_case(in, 255, want, 257);
+    /* 02..FF 00 (255 bytes): a full block, the zero, an empty last block */
+    for (int i = 0; i < 254; i++) { in[i] = (uint8_t)(i + 2); }
+    in[254] = 0;
+    want[0] = 0xFF;
+    for (int i = 0; i < 254; i++) { want[i + 1] = (uint8_t)(i + 2); }
+    want[255] = 0x01;
+    want[256] = 0x01;
+    cobs_case(in, 255, want, 257);
+}
+
+static void test_cobs_refuses_bad_input_and_small_buffers(void **state)
+{
+    uint8_t out[8];
+    /* a block running past the end: a truncated frame */
+    assert_int_equal(apq_cobs_decode((const uint8_t[]){0x05, 0x11, 0x22}, 3, out), -1);
+    /* a zero inside the encoded bytes */
+    assert_int_equal(apq_cobs_decode((const uint8_t[]){0x03, 0x11, 0x00}, 3, out), -1);
+    assert_int_equal(apq_cobs_decode((const uint8_t[]){0x00}, 1, out), -1);
+    /* encoding into a buffer one byte short fails instead of overrunning */
+    const uint8_t in[4] = {0x11, 0x22, 0x33, 0x44};
+    uint8_t small[5] = {0};
+    assert_int_equal(apq_cobs_encode(in, 4, small, 4), 0);
+    assert_int_equal(apq_cobs_encode(in, 4, small, 5), 5);
+    assert_int_equal(apq_cobs_encode((const uint8_t[]){0, 0, 0}, 3, small, 3), 0);
+}
+
+/* ---- frames ---- */
+
+static void test_frame_layout_and_limits(void **state)
+{
+    uint8_t frame[APQ_FRAME_MAX_WIRE + 8];
+    const uint8_t payload[3] = {'A', 0x00, 0x7F};
+    size_t n = apq_frame_encode(payload, 3, frame, sizeof frame);
+    /* 0x00, COBS of 'A' 00 7F crc_lo crc_hi, 0x00 */
+    assert_int_equal(n, 1 + 6 + 1);
+    assert_int_equal(frame[0], 0);
+    assert_int_equal(frame[n - 1], 0);
+    for (size_t i = 1; i + 1 < n; i++) { assert_int_not_equal(frame[i], 0); }
+    uint8_t raw[8];
+    assert_int_equal(apq_cobs_decode(frame + 1, n - 2, raw), 5);
+    uint16_t crc = apq_crc16(payload, 3);
+    assert_memory_equal(raw, payload, 3);
+    assert_int_equal(raw[3], crc & 0xFF); /* little-endian */
+    assert_int_equal(raw[4], crc >> 8);
+    /* limits: nothing empty, nothing over the largest payload, no overrun */
+    uint8_t big[APQ_FRAME_MAX_PAYLOAD + 1];
+    memset(big, 0xAA, sizeof big);
+    assert_int_equal(apq_frame_encode(big, 0, frame, sizeof frame), 0);
+    assert_int_equal(apq_frame_encode(big, APQ_FRAME_MAX_PAYLOAD + 1, frame, sizeof frame), 0);
+    assert_true(apq_frame_encode(big, APQ_FRAME_MAX_PAYLOAD, frame, APQ_FRAME_MAX_WIRE) > 0);
+    assert_int_equal(apq_frame_encode(big, APQ_FRAME_MAX_PAYLOAD, frame, APQ_FRAME_MAX_PAYLOAD), 0);
+    /* the largest payload, all non-zero, is the largest frame */
+    assert_int_equal(apq_frame_encode(big, APQ_FRAME_MAX_PAYLOAD, frame, sizeof frame) <= APQ_FRAME_MAX_WIRE, 1);
+}
+
+static void test_frames_decode_byte_at_a_time_back_to_back(void **state)
+{
+    /* Three frames, with idle zeros between, one byte at a time: each
+     * payload comes out whole exactly once, nothing counted as dropped. */
+    uint8_t stream[3 * APQ_FRAME_MAX_WIRE + 8];
+    size_t n = 0;
+    const uint8_t p1[1] = {0x42};
+    const uint8_t p2[4] = {0x00, 0x00, 0x00, 0x00};
+    uint8_t p3[APQ_FRAME_MAX_PAYLOAD];
+    for (size_t i = 0; i < sizeof p3; i++) { p3[i] = (uint8_t)(i * 7); }
+    n += apq_frame_encode(p1, sizeof p1, stream + n, APQ_FRAME_MAX_WIRE);
+    stream[n++] = 0;
+    stream[n++] = 0;
+    n += apq_frame_encode(p2, sizeof p2, stream + n, APQ_FRAME_MAX_WIRE);
+    n += apq_frame_encode(p3, sizeof p3, stream + n, APQ_FRAME_MAX_WIRE);
+    apq_frame_dec_t dec;
+    apq_frame_dec_init(&dec);
+    delivered_t d = {0};
+    feed(&dec, stream, n, &d);
+    assert_int_equal(d.count, 3);
+    assert_int_equal(d.len[0], 1);
+    assert_memory_equal(d.payload[0], p1, 1);
+    assert_int_equal(d.len[1], 4);
+    assert_memory_equal(d.payload[1], p2, 4);
+    assert_int_equal(d.len[2], sizeof p3);
+    assert_memory_equal(d.payload[2], p3, sizeof p3);
+    assert_int_equal(dec.stats.ok, 3);
+    assert_int_equal(apq_frame_dropped(&dec.stats), 0);
+}
+
+/* A damaged frame followed by a good one: the damaged one is not delivered
+ * and is counted once; the good one is delivered. */
+static void expect_dropped_then_good(const uint8_t *bad, size_t bad_len)
+{
+    uint8_t good[APQ_FRAME_MAX_WIRE];
+    size_t good_len = step_frame(good, 77);
+    apq_frame_dec_t dec;
+    apq_frame_dec_init(&dec);
+    delivered_t d = {0};
+    feed(&dec, bad, bad_len, &d);
+    assert_int_equal(d.count, 0);
+    assert_true(apq_frame_dropped(&dec.stats) >= 1);
+    feed(&dec, good, good_len, &d);
+    assert_int_equal(d.count, 1);
+    int64_t seq;
+    apq_obs_t o;
+    assert_int_equal(apq_wire_decode_step(d.payload[0], d.len[0], &seq, &o), 0);
+    assert_int_equal(seq, 77);
+}
+
+static void test_every_flipped_byte_is_caught(void **state)
+{
+    uint8_t frame[APQ_FRAME_MAX_WIRE], bad[APQ_FRAME_MAX_WIRE];
+    size_t n = step_frame(frame, 5);
+    static const uint8_t masks[] = {0x01, 0x80, 0xFF, 0x5A, 0x10};
+    int cases = 0;
+    /* every byte between the delimiters, several patterns each */
+    for (size_t i = 1; i + 1 < n; i++) {
+        for (size_t m = 0; m < sizeof masks; m++) {
+            memcpy(bad, frame, n);
+            bad[i] ^= masks[m];
+            expect_dropped_then_good(bad, n);
+            cases++;
+        }
+    }
+    assert_true(cases >= 5 * 30);
+}
+
+static void test_every_lost_or_extra_byte_is_caught(void **state)
+{
+    uint8_t frame[APQ_FRAME_MAX_WIRE], bad[APQ_FRAME_MAX_WIRE + 1];
+    size_t n = step_frame(frame, 6);
+    for (size_t i = 1; i + 1 < n; i++) {
+        /* byte i lost */
+        memcpy(bad, frame, i);
+        memcpy(bad + i, frame + i + 1, n - i - 1);
+        expect_dropped_then_good(bad, n - 1);
+        /* an extra byte before byte i */
+        memcpy(bad, frame, i);
+        bad[i] = 0x33;
+        memcpy(bad + i + 1, frame + i, n - i);
+        expect_dropped_then_good(bad, n + 1);
+    }
+}
+
+static void test_truncated_frames_are_caught(void **state)
+{
+    uint8_t frame[APQ_FRAME_MAX_WIRE], bad[APQ_FRAME_MAX_WIRE];
+    size_t n = step_frame(frame, 8);
+    /* the frame cut short at every length, then its end delimiter */
+    for (size_t keep = 2; keep + 1 < n; keep++) {
+        memcpy(bad, frame, keep);
+        bad[keep] = 0;
+        expect_dropped_then_good(bad, keep + 1);
+    }
+    /* a frame whose end delimiter was lost runs into the next one: the two
+     * are one bad frame, and the frame after them is fine again */
+    uint8_t second[APQ_FRAME_MAX_WIRE], two[2 * APQ_FRAME_MAX_WIRE];
+    size_t n2 = step_frame(second, 9);
+    memcpy(two, frame, n - 1);             /* without its end zero */
+    memcpy(two + n - 1, second + 1, n2 - 1); /* without its leading zero */
+    expect_dropped_then_good(two, n - 1 + n2 - 1);
+}
+
+static void test_oversized_and_runt_frames_are_counted(void **state)
+{
+    apq_frame_dec_t dec;
+    apq_frame_dec_init(&dec);
+    delivered_t d = {0};
+    uint8_t junk[300];
+    memset(junk, 0x5A, sizeof junk);
+    junk[0] = 0;
+    junk[sizeof junk - 1] = 0;
+    feed(&dec, junk, sizeof junk, &d);
+    assert_int_equal(d.count, 0);
+    assert_int_equal(dec.stats.oversize, 1);
+    /* a runt: valid COBS of two bytes, no room for a payload and a CRC */
+    const uint8_t runt[] = {0x00, 0x03, 0x11, 0x22, 0x00};
+    feed(&dec, runt, sizeof runt, &d);
+    assert_int_equal(dec.stats.runt, 1);
+    /* empty frames are idle line, not errors */
+    const uint8_t idle[] = {0, 0, 0, 0};
+    feed(&dec, idle, sizeof idle, &d);
+    assert_int_equal(apq_frame_dropped(&dec.stats), 2);
+    expect_dropped_then_good(junk, sizeof junk);
+}
+
+static void test_line_noise_never_delivers_and_resyncs(void **state)
+{
+    /* Seeded random garbage, then a good frame: the garbage is dropped (and
+     * counted), the frame's leading zero ends it, the frame gets through. */
+    uint32_t s = 12345;
+    for (int round = 0; round < 200; round++) {
+        uint8_t noise[400];
+        size_t n = 1 + xorshift(&s) % sizeof noise;
+        for (size_t i = 0; i < n; i++) {
+            uint32_t r = xorshift(&s);
+            noise[i] = (r & 0x300) == 0 ? 0 : (uint8_t)r; /* about one byte in four a zero */
+        }
+        uint8_t good[APQ_FRAME_MAX_WIRE];
+        size_t gl = step_frame(good, 1000 + round);
+        apq_frame_dec_t dec;
+        apq_frame_dec_init(&dec);
+        delivered_t d = {0};
+        feed(&dec, noise, n, &d);
+        assert_int_equal(d.count, 0); /* (a CRC-16 lets 1 in 65536 random frames through; not these) */
+        feed(&dec, good, gl, &d);
+        assert_int_equal(d.count, 1);
+        int64_t seq;
+        apq_obs_t o;
+        assert_int_equal(apq_wire_decode_step(d.payload[0], d.len[0], &seq, &o), 0);
+        assert_int_equal(seq, 1000 + round);
+    }
+}
+
+/* ---- messages ---- */
+
+static void roundtrip(const uint8_t *payload, size_t n, delivered_t *d)
+{
+    uint8_t frame[APQ_FRAME_MAX_WIRE];
+    size_t fl = apq_frame_encode(payload, n, frame, sizeof frame);
+    assert_true(fl > 0 && fl <= APQ_FRAME_MAX_WIRE);
+    apq_frame_dec_t dec;
+    apq_frame_dec_init(&dec);
+    *d = (delivered_t){0};
+    feed(&dec, frame, fl, d);
+    assert_int_equal(d->count, 1);
+    assert_int_equal(d->len[0], n);
+    assert_memory_equal(d->payload[0], payload, n);
+}
+
+static void test_step_and_action_round_trip(void **state)
+{
+    uint8_t buf[APQ_WIRE_MAX_LEN];
+    delivered_t d;
+    apq_obs_t o = sample_obs(), back;
+    int64_t seq;
+    size_t n = apq_wire_encode_step(buf, 0x0102030405060708LL, &o);
+    assert_int_equal(n, APQ_WIRE_STEP_LEN);
+    /* little-endian on the wire */
+    assert_int_equal(buf[0], 'S');
+    assert_int_equal(buf[1], 0x08);
+    assert_int_equal(buf[8], 0x01);
+    roundtrip(buf, n, &d);
+    assert_int_equal(apq_wire_type(d.payload[0], d.len[0]), APQ_WIRE_STEP);
+    assert_int_equal(apq_wire_decode_step(d.payload[0], d.len[0], &seq, &back), 0);
+    assert_int_equal(seq, 0x0102030405060708LL);
+    assert_int_equal(back.trial, o.trial);
+    assert_int_equal(back.mode, o.mode);
+    assert_int_equal(back.flags, o.flags);
+    for (int i = 0; i < 2; i++) {
+        assert_int_equal(back.pos[i], o.pos[i]);
+        assert_int_equal(back.last_action[i], o.last_action[i]);
+        assert_int_equal(back.reward[i], o.reward[i]); /* negative Q16.16 survives */
+    }
+    /* extremes of the signed fields */
+    o.reward[0] = INT32_MIN;
+    o.reward[1] = INT32_MAX;
+    apq_wire_encode_step(buf, INT64_MIN, &o);
+    assert_int_equal(apq_wire_decode_step(buf, APQ_WIRE_STEP_LEN, &seq, &back), 0);
+    assert_true(seq == INT64_MIN);
+    assert_int_equal(back.reward[0], INT32_MIN);
+    assert_int_equal(back.reward[1], INT32_MAX);
+
+    uint8_t action;
+    n = apq_wire_encode_action(buf, 987654321012LL, APQ_ACTION_NONE);
+    assert_int_equal(n, APQ_WIRE_ACTION_LEN);
+    roundtrip(buf, n, &d);
+    assert_int_equal(apq_wire_decode_action(d.payload[0], d.len[0], &seq, &action), 0);
+    assert_true(seq == 987654321012LL);
+    assert_int_equal(action, APQ_ACTION_NONE);
+}
+
+static void test_config_ack_report_round_trip(void **state)
+{
+    uint8_t buf[APQ_WIRE_MAX_LEN];
+    delivered_t d;
+    apq_wire_config_t c = {.version = APQ_WIRE_VERSION, .robot_id = 1, .informed = 1, .sample_len = 4,
+                           .alpha0_q16 = 32768, .alpha_decay_trials = 2000, .epsilon0_q16 = 6554,
+                           .epsilon_decay_trials = 500, .run_seed = 0xFEDCBA9876543210ull}, cb;
+    size_t n = apq_wire_encode_config(buf, &c);
+    assert_int_equal(n, APQ_WIRE_CONFIG_LEN);
+    roundtrip(buf, n, &d);
+    assert_int_equal(apq_wire_decode_config(d.payload[0], d.len[0], &cb), 0);
+    assert_int_equal(cb.version, c.version);
+    assert_int_equal(cb.robot_id, 1);
+    assert_int_equal(cb.informed, 1);
+    assert_int_equal(cb.sample_len, 4);
+    assert_int_equal(cb.alpha0_q16, 32768);
+    assert_int_equal(cb.alpha_decay_trials, 2000);
+    assert_int_equal(cb.epsilon0_q16, 6554);
+    assert_int_equal(cb.epsilon_decay_trials, 500);
+    assert_true(cb.run_seed == 0xFEDCBA9876543210ull);
+
+    apq_wire_ack_t a = {.status = APQ_WIRE_OK, .history_len = 8, .map_width = 23, .map_height = 23,
+                        .map_hash = 0x164a7d03u, .gamma_q16 = 62259, .agent_bytes = 41944, .config = c,
+                        .q_checksum = 0x094e9d3au, .q_bits = 16}, ab;
+    n = apq_wire_encode_ack(buf, &a);
+    assert_int_equal(n, APQ_WIRE_ACK_LEN);
+    roundtrip(buf, n, &d);
+    assert_int_equal(apq_wire_decode_ack(d.payload[0], d.len[0], &ab), 0);
+    assert_int_equal(ab.status, APQ_WIRE_OK);
+    assert_int_equal(ab.history_len, 8);
+    assert_int_equal(ab.map_width, 23);
+    assert_int_equal(ab.map_height, 23);
+    assert_int_equal(ab.map_hash, 0x164a7d03u);
+    assert_int_equal(ab.gamma_q16, 62259);
+    assert_int_equal(ab.agent_bytes, 41944);
+    assert_int_equal(ab.q_checksum, 0x094e9d3au);
+    assert_int_equal(ab.q_bits, 16);
+    assert_true(ab.config.run_seed == c.run_seed);
+    assert_int_equal(ab.config.epsilon0_q16, 6554);
+
+    apq_wire_report_t r = {.seq = 123456, .q_checksum = 0xb41945dau, .updates = 1ull << 40,
+                           .steps_answered = 99999, .duplicates = 7, .dropped_stale = 3, .dropped_invalid = 1,
+                           .wire = {.frames_ok = 100001, .bad_crc = 2, .bad_cobs = 3, .runt = 4, .oversize = 5,
+                                    .bad_type = 6, .bad_len = 7, .uart_overrun = 8, .unconfigured = 9}}, rb;
+    n = apq_wire_encode_report(buf, &r);
+    assert_int_equal(n, APQ_WIRE_REPORT_LEN);
+    roundtrip(buf, n, &d);
+    assert_int_equal(apq_wire_decode_report(d.payload[0], d.len[0], &rb), 0);
+    assert_int_equal(rb.seq, 123456);
+    assert_int_equal(rb.q_checksum, 0xb41945dau);
+    assert_true(rb.updates == 1ull << 40);
+    assert_int_equal(rb.steps_answered, 99999);
+    assert_int_equal(rb.duplicates, 7);
+    assert_int_equal(rb.dropped_stale, 3);
+    assert_int_equal(rb.dropped_invalid, 1);
+    assert_int_equal(rb.wire.frames_ok, 100001);
+    assert_int_equal(rb.wire.bad_crc, 2);
+    assert_int_equal(rb.wire.bad_cobs, 3);
+    assert_int_equal(rb.wire.runt, 4);
+    assert_int_equal(rb.wire.oversize, 5);
+    assert_int_equal(rb.wire.bad_type, 6);
+    assert_int_equal(rb.wire.bad_len, 7);
+    assert_int_equal(rb.wire.uart_overrun, 8);
+    assert_int_equal(rb.wire.unconfigured, 9);
+}
+
+static void test_wrong_type_or_length_is_refused(void **state)
+{
+    uint8_t buf[APQ_WIRE_MAX_LEN + 1];
+    apq_obs_t o = sample_obs();
+    int64_t seq;
+    uint8_t action;
+    apq_wire_config_t c;
+    size_t n = apq_wire_encode_step(buf, 3, &o);
+    assert_int_equal(apq_wire_type(buf, n - 1), -2);
+    assert_int_equal(apq_wire_type(buf, n + 1), -2);
+    assert_int_equal(apq_wire_decode_step(buf, n - 1, &seq, &o), -1);
+    /* a step is not an action or a config, whatever its length */
+    assert_int_equal(apq_wire_decode_action(buf, n, &seq, &action), -1);
+    assert_int_equal(apq_wire_decode_action(buf, APQ_WIRE_ACTION_LEN, &seq, &action), -1);
+    assert_int_equal(apq_wire_decode_config(buf, n, &c), -1);
+    buf[0] = 'Z';
+    assert_int_equal(apq_wire_type(buf, n), -1);
+    assert_int_equal(apq_wire_type(buf, 0), -1);
+    /* every message fits a frame */
+    assert_true(APQ_WIRE_MAX_LEN <= APQ_FRAME_MAX_PAYLOAD);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_crc16_check_value),
+        cmocka_unit_test(test_cobs_published_examples),
+        cmocka_unit_test(test_cobs_refuses_bad_input_and_small_buffers),
+        cmocka_unit_test(test_frame_layout_and_limits),
+        cmocka_unit_test(test_frames_decode_byte_at_a_time_back_to_back),
+        cmocka_unit_test(test_every_flipped_byte_is_caught),
+        cmocka_unit_test(test_every_lost_or_extra_byte_is_caught),
+        cmocka_unit_test(test_truncated_frames_are_caught),
+        cmocka_unit_test(test_oversized_and_runt_frames_are_counted),
+        cmocka_unit_test(test_line_noise_never_delivers_and_resyncs),
+        cmocka_unit_test(test_step_and_action_round_trip),
+        cmocka_unit_test(test_config_ack_report_round_trip),
+        cmocka_unit_test(test_wrong_type_or_length_is_refused),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
