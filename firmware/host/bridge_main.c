@@ -542,8 +542,8 @@ static void on_payload(bridge_t *b, const uint8_t *p, size_t n)
         b->have_report = 1;
         b->shutdown_seen = 1;
         send_report(b, &r);
-    } else {
-        b->bad_type++; /* an ACK now, or a CONFIG or STEP: the bridge sends those */
+    } else if (p[0] != APQ_WIRE_ACK) { /* a late ACK answers a re-sent CONFIG: not an error */
+        b->bad_type++; /* a CONFIG or STEP: only the bridge sends those */
     }
 }
 

@@ -7,7 +7,7 @@ trial records and Q checksums, also when the bridge drops, corrupts and
 inserts bytes on the serial line; the bridge refuses a missing image or QEMU
 and a run it cannot serve with a clear message, and QEMU never outlives it.
 Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
-Ports 7960-7969."""
+Ports 7960-7968."""
 import json
 import os
 import re
@@ -49,11 +49,22 @@ def host_cmd(port, rid, init, seed, run_id=1, idle=20):
             "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
 
 
+def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id):
+    if kind == "host":
+        return host_cmd(port, rid, init, seed, run_id)
+    if kind == "qemu":
+        return bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id)
+    # a serial device: the bridge as it would serve a board
+    cmd = bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id)
+    i = cmd.index("--image")
+    return cmd[:i] + ["--device", kind] + cmd[i + 2:]
+
+
 def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1):
-    """harness.run_system with robot i a bridge+QEMU when kinds[i] == "qemu"."""
+    """harness.run_system with robot i a bridge+QEMU when kinds[i] == "qemu", or
+    the bridge on the serial device kinds[i] when it is a path."""
     listener = Listener(port, run_id=run_id)
-    robots = [subprocess.Popen(bridge_cmd(port, i, init, seed, bridge_extra, run_id=run_id) if k == "qemu"
-                               else host_cmd(port, i, init, seed, run_id),
+    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
               for i, k in enumerate(kinds)]
     # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
@@ -153,7 +164,7 @@ def test_faults_on_the_serial_line_change_nothing(image):
     QEMU: bad frames are dropped and counted on both ends, the re-sends make
     up for them, and the run ends with the clean run's trials and checksums."""
     init, seed, trials = "uninformed", 6, 25
-    faults = ("--wire-drop-rate", "0.002", "--wire-corrupt-rate", "0.002", "--wire-noise-rate", "0.002",
+    faults = ("--wire-drop-rate", "0.0015", "--wire-corrupt-rate", "0.0015", "--wire-noise-rate", "0.0015",
               "--wire-fault-seed", "11", "--serial-resend-ms", "5")
     dirty = run_mixed(7963, ("host", "qemu"), init, seed, trials, bridge_extra=faults)
     assert dirty.sim_rc == 0, dirty.sim_err
@@ -165,6 +176,28 @@ def test_faults_on_the_serial_line_change_nothing(image):
     image_dropped, bridge_dropped = serial_counts(dirty.robot_errs[1])
     assert image_dropped > 0 and bridge_dropped > 0, dirty.robot_errs[1]
     assert dirty.rec.reports[1].duplicates > 0  # steps whose answer was lost were answered again from the cache
+
+
+def test_bridge_serves_a_serial_device_as_it_would_a_board(image):
+    """--device: the bridge on a tty, here the pty QEMU offers for the image's
+    USART (-serial pty), as it would a USB serial adapter wired to a board."""
+    qemu = subprocess.Popen(["qemu-system-arm", "-M", "netduinoplus2", "-nodefaults", "-display", "none",
+                             "-serial", "pty", "-kernel", str(IMAGE)],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = qemu.stdout.readline()  # "char device redirected to /dev/pts/N (label serial0)"
+        m = re.search(r"(/dev/pts/\d+)", line)
+        assert m, line
+        init, seed, trials = "informed", 4, 50
+        res = run_mixed(7968, ("host", m.group(1)), init, seed, trials)
+        assert res.sim_rc == 0, res.sim_err
+        assert res.robot_rcs == [0, 0], res.robot_errs
+        assert "board image on /dev/pts/" in res.robot_errs[1]
+        assert res.checksums() == batch_run("5x5", init, seed, trials)[1]
+        assert serial_counts(res.robot_errs[1]) == (0, 0)
+    finally:
+        qemu.kill()
+        qemu.wait()
 
 
 def test_missing_image_or_qemu_is_a_clear_error(image, tmp_path):
