@@ -138,7 +138,7 @@ build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o $(SI
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
+build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
@@ -188,12 +188,18 @@ build/maps/%/obj/robot_store.o: firmware/host/robot_store.c firmware/host/robot_
 build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/obj/robot_store.o build/maps/%/libapq_core.a $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
-build/maps/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
+# Simulator-side code that touches the agents (apq_agent_t's size is the
+# map's) is compiled per map: the two-agent driver and the batch runner.
+SIM_AGENT := sim_drive batch_main batch_opts batch_out
+define SIM_AGENT_RULE
+build/maps/%/obj/$(1).o: sim/$(1).c $$(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h build/.cflags
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) $$(INC) -Ibuild/maps/$$* -c $$< -o $$@
+endef
+$(foreach s,$(SIM_AGENT),$(eval $(call SIM_AGENT_RULE,$(s))))
 
 # The in-process batch runner: the same cores, no LCM, for fast sweeps.
-build/maps/%/apq_batch: build/maps/%/obj/batch_main.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(SIM_CORE_OBJ)
+build/maps/%/apq_batch: $(foreach s,$(SIM_AGENT),build/maps/%/obj/$(s).o) build/obj/sim/batch_pool.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(SIM_CORE_OBJ)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))

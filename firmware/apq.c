@@ -14,7 +14,7 @@ int apq_params_check(const apq_params_t *p)
 
 int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, uint64_t seed)
 {
-    if (robot_id > 1 || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
+    if (robot_id >= APQ_NUM_ROBOTS || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
     memset(agent, 0, sizeof(*agent));
     agent->robot_id = robot_id;
     agent->params = *params;
@@ -165,7 +165,7 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
         return APQ_ACTION_INVALID;
     }
     const unsigned me = agent->robot_id;
-    const unsigned other = 1u - me;
+    const unsigned other = (me + 1u) % APQ_NUM_ROBOTS; /* the other player */
     const uint32_t state = apq_joint_state(obs->pos[0], obs->pos[1]);
     const int learning = obs->mode == APQ_MODE_LEARN;
 

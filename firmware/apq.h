@@ -72,7 +72,7 @@ typedef struct {
 } apq_params_t;
 
 typedef struct {
-    uint8_t robot_id;      /* 0 or 1 */
+    uint8_t robot_id;      /* 0 .. APQ_NUM_ROBOTS - 1 */
     uint8_t have_prev;     /* prev_* describe the step being answered */
     uint8_t prev_action;
     uint8_t pad_;
@@ -93,7 +93,7 @@ typedef struct {
 _Static_assert(sizeof(apq_agent_t) <= APQ_AGENT_BUDGET_BYTES, "agent over its RAM budget");
 
 /* Single-agent Q values of equation 7, per robot, cell and action (ROM). */
-extern const q16_16_t apq_rom_single_q[2][APQ_NUM_CELLS][APQ_NUM_ACTIONS];
+extern const q16_16_t apq_rom_single_q[APQ_NUM_ROBOTS][APQ_NUM_CELLS][APQ_NUM_ACTIONS];
 
 int apq_params_check(const apq_params_t *params);
 

@@ -10,6 +10,13 @@
 #include <stdint.h>
 #include "q16.h"
 
+/* The number of robots: every per-robot array and loop says this name. It
+ * is a name, not a knob: Adaptive Play Q-learning here is a two-player game
+ * (joint state pos0 * cells + pos1, "the other robot"), and the wire format
+ * sizes its arrays with the NUM_ROBOTS constant of each type in lcmtypes/
+ * (tests/unit/test_msgs.c checks they agree). */
+#define APQ_NUM_ROBOTS 2
+
 enum { APQ_ACTION_N = 0, APQ_ACTION_S = 1, APQ_ACTION_W = 2, APQ_ACTION_E = 3,
        APQ_ACTION_NONE = 4, APQ_ACTION_INVALID = 0xFF };
 #define APQ_NUM_ACTIONS 4
@@ -27,9 +34,9 @@ typedef struct {
     uint32_t trial;           /* learning trials completed before this one */
     uint8_t mode;             /* APQ_MODE_* */
     uint8_t flags;            /* APQ_FLAG_* */
-    uint16_t pos[2];          /* cell index y * width + x of robot 0 and 1 */
-    uint8_t last_action[2];   /* actions of the previous step */
-    q16_16_t reward[2];       /* rewards of the previous step */
+    uint16_t pos[APQ_NUM_ROBOTS];         /* cell index y * width + x of robot 0 and 1 */
+    uint8_t last_action[APQ_NUM_ROBOTS];  /* actions of the previous step */
+    q16_16_t reward[APQ_NUM_ROBOTS];      /* rewards of the previous step */
 } apq_obs_t;
 
 #endif

@@ -53,9 +53,12 @@ build/paper/rom/%/obj/apq_rom.o: build/paper/rom/%/apq_rom.c build/paper/rom/%/a
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/paper/rom/$* -c $< -o $@
 
-build/paper/rom/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/paper/rom/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/paper/rom/$* -c $< -o $@
+define PAPER_SIM_AGENT_RULE
+build/paper/rom/%/obj/$(1).o: sim/$(1).c $$(wildcard firmware/*.h sim/*.h) build/paper/rom/%/apq_map_config.h build/.cflags
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) $$(INC) -Ibuild/paper/rom/$$* -c $$< -o $$@
+endef
+$(foreach s,$(SIM_AGENT),$(eval $(call PAPER_SIM_AGENT_RULE,$(s))))
 
-build/paper/rom/%/apq_batch: build/paper/rom/%/obj/batch_main.o build/paper/rom/%/obj/apq.o build/paper/rom/%/obj/apq_link.o build/paper/rom/%/obj/apq_rom.o build/obj/firmware/rng.o build/obj/host/proc_util.o $(SIM_CORE_OBJ)
+build/paper/rom/%/apq_batch: $(foreach s,$(SIM_AGENT),build/paper/rom/%/obj/$(s).o) build/obj/sim/batch_pool.o build/paper/rom/%/obj/apq.o build/paper/rom/%/obj/apq_link.o build/paper/rom/%/obj/apq_rom.o build/obj/firmware/rng.o build/obj/host/proc_util.o $(SIM_CORE_OBJ)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@

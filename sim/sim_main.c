@@ -4,10 +4,13 @@
  * answered seq on <prefix>ACTION, re-sending every --resend-ms; advance the
  * run; publish trial and evaluation records. A robot silent for --timeout
  * seconds ends the run (exit 3) with an ABORTED record on <prefix>RUN, so the
- * log stays complete and readable. */
+ * log stays complete and readable. Every protocol decision is sim_link's
+ * (sim/sim_link.h); this file is its LCM transport: decode, hand over,
+ * publish what it says, sleep until its next deadline. */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
 #include <inttypes.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -22,7 +25,13 @@
 #include "apq_trial_t.h"
 #include "proc_fault.h"
 #include "proc_util.h"
+#include "sim_link.h"
 #include "sim_run.h"
+
+_Static_assert(SIM_LINK_SEQ_HELLO == APQ_ACTION_T_SEQ_HELLO, "one hello seq");
+_Static_assert(APQ_STEP_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_EVAL_T_NUM_ROBOTS == APQ_NUM_ROBOTS &&
+               APQ_TRIAL_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_RUN_T_NUM_ROBOTS == APQ_NUM_ROBOTS,
+               "the messages carry APQ_NUM_ROBOTS robots");
 
 static sim_map_t map;
 static sim_world_t world;
@@ -30,18 +39,17 @@ static sim_run_t run;
 
 typedef struct {
     lcm_t *lcm;
-    int64_t run_id;
-    int64_t seq;                 /* step being answered */
-    int answered[2];
-    uint8_t action[2];
-    int reported[2];
-    apq_robot_report_t report[2];
-    int64_t resends, dropped_undecodable, dropped_foreign, dropped_stale, dropped_bad_action;
-    double last_heard[2];
-    double longest_wait[2];      /* longest a robot kept a step waiting, seconds */
+    sim_link_t link;
+    apq_robot_report_t report[APQ_NUM_ROBOTS]; /* the last counted report of each robot */
     proc_fault_t fault_tx, fault_rx;
     char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96];
-} sim_link_t;
+} sim_lcm_t;
+
+/* sim_link's clock: microseconds of the monotonic clock. */
+static int64_t now_us(void)
+{
+    return (int64_t)(proc_now() * 1e6);
+}
 
 static void usage(FILE *f, const char *prog)
 {
@@ -73,98 +81,18 @@ static void usage(FILE *f, const char *prog)
             prog, PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX);
 }
 
-static void action_message(sim_link_t *s, const lcm_recv_buf_t *rbuf)
-{
-    apq_action_t msg;
-    if (apq_action_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) { s->dropped_undecodable++; return; }
-    if (msg.run_id != s->run_id || msg.robot_id < 0 || msg.robot_id > 1) { s->dropped_foreign++; return; }
-    if (msg.seq == 0) { return; } /* hello */
-    if (msg.seq != s->seq) { s->dropped_stale++; return; }
-    if (msg.action < 0 || msg.action > APQ_ACTION_NONE) { s->dropped_bad_action++; return; }
-    s->last_heard[msg.robot_id] = proc_now();
-    if (!s->answered[msg.robot_id]) {
-        s->answered[msg.robot_id] = 1;
-        s->action[msg.robot_id] = (uint8_t)msg.action;
-    }
-}
+/* The command line (the whole of it: the parameter table will replace this). */
+typedef struct {
+    const char *map_path, *url, *prefix;
+    sim_world_params_t wp;
+    sim_run_params_t rp;
+    int64_t run_id;
+    double resend_ms, timeout, startup_timeout, progress, drop_rate, dup_rate;
+    uint64_t fault_seed;
+} sim_opts_t;
 
-static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
-{
-    (void)channel;
-    sim_link_t *s = user;
-    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { action_message(s, rbuf); }
-}
-
-static void report_message(sim_link_t *s, const lcm_recv_buf_t *rbuf)
-{
-    apq_robot_report_t msg;
-    if (apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) { s->dropped_undecodable++; return; }
-    if (msg.run_id != s->run_id || msg.robot_id < 0 || msg.robot_id > 1) { s->dropped_foreign++; return; }
-    if (msg.seq != s->seq) { s->dropped_stale++; return; }
-    s->last_heard[msg.robot_id] = proc_now();
-    s->reported[msg.robot_id] = 1;
-    s->report[msg.robot_id] = msg;
-}
-
-static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
-{
-    (void)channel;
-    sim_link_t *s = user;
-    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { report_message(s, rbuf); }
-}
-
-static void publish_step(sim_link_t *s, const apq_obs_t *obs)
-{
-    apq_step_t m = {.run_id = s->run_id, .seq = s->seq, .map_hash = (int32_t)map.hash, .trial = (int32_t)obs->trial,
-                    .mode = (int8_t)obs->mode, .flags = (int8_t)obs->flags};
-    for (int i = 0; i < 2; i++) {
-        m.pos[i] = (int16_t)obs->pos[i];
-        m.last_action[i] = (int8_t)obs->last_action[i];
-        m.reward_q16[i] = obs->reward[i];
-    }
-    uint8_t buf[128];
-    int len = apq_step_t_encode(buf, 0, (int)sizeof buf, &m);
-    for (int n = proc_fault_copies(&s->fault_tx); n > 0; n--) { lcm_publish(s->lcm, s->ch_step, buf, (unsigned)len); }
-}
-
-static void publish_run(sim_link_t *s, int8_t status, const char *message, const sim_run_params_t *rp,
-                        const sim_world_params_t *wp, double wall)
-{
-    apq_run_t m;
-    memset(&m, 0, sizeof m);
-    m.run_id = s->run_id;
-    m.status = status;
-    m.message = (char *)message;
-    m.map_name = map.name;
-    m.map_hash = (int32_t)map.hash;
-    m.width = map.width;
-    m.height = map.height;
-    m.seed = (int64_t)rp->seed;
-    m.trials_requested = (int32_t)rp->trials;
-    m.eval_every = (int32_t)rp->eval_every;
-    m.step_cap = (int32_t)rp->step_cap;
-    m.stop_when_converged = (int32_t)rp->stop_when_converged;
-    m.success_prob = wp->success_prob;
-    m.footprint = wp->footprint;
-    m.reward_step_q16 = world.reward_step_q16;
-    m.reward_collision_q16 = world.reward_collision_q16;
-    m.reward_mistime_q16 = wp->mistime_enabled ? world.reward_mistime_q16 : 0;
-    m.trials_done = (int32_t)run.trials_done;
-    m.steps_total = (int64_t)run.steps_total;
-    m.states_explored = (int32_t)run.states_explored;
-    m.states_total = (int32_t)sim_run_states_total(&world);
-    m.converged_trial = run.converged_trial;
-    m.resends = s->resends;
-    m.dropped_undecodable = s->dropped_undecodable;
-    m.dropped_foreign = s->dropped_foreign;
-    m.dropped_stale = s->dropped_stale + s->dropped_bad_action;
-    m.wall_seconds = wall;
-    m.longest_wait_s[0] = s->longest_wait[0];
-    m.longest_wait_s[1] = s->longest_wait[1];
-    apq_run_t_publish(s->lcm, s->ch_run, &m);
-}
-
-int main(int argc, char **argv)
+/* -1: run with *out; else the exit code (0 after --help, 2 for bad options). */
+static int parse_options(int argc, char **argv, sim_opts_t *out)
 {
     const char *prog = argv[0];
     const char *map_path = NULL, *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX;
@@ -224,25 +152,152 @@ int main(int argc, char **argv)
     rp.eval_every = (uint32_t)eval_every;
     rp.stop_when_converged = (uint32_t)stop_conv;
 
-    if (sim_map_load_or_report(prog, map_path, &map) != SIM_MAP_OK) { return 2; }
+    *out = (sim_opts_t){.map_path = map_path, .url = url, .prefix = prefix, .wp = wp, .rp = rp, .run_id = run_id,
+                        .resend_ms = resend_ms, .timeout = timeout, .startup_timeout = startup_timeout,
+                        .progress = progress, .drop_rate = drop_rate, .dup_rate = dup_rate, .fault_seed = fault_seed};
+    return -1;
+}
+
+static void action_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
+{
+    apq_action_t msg;
+    if (apq_action_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+        sim_link_on_undecodable(&s->link);
+        return;
+    }
+    sim_link_on_action(&s->link, msg.run_id, msg.seq, msg.robot_id, msg.action, now_us());
+}
+
+static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    sim_lcm_t *s = user;
+    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { action_message(s, rbuf); }
+}
+
+static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
+{
+    apq_robot_report_t msg;
+    if (apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+        sim_link_on_undecodable(&s->link);
+        return;
+    }
+    if (sim_link_on_report(&s->link, msg.run_id, msg.seq, msg.robot_id, now_us()) == SIM_LINK_ACCEPTED) {
+        s->report[msg.robot_id] = msg;
+    }
+}
+
+static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    sim_lcm_t *s = user;
+    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { report_message(s, rbuf); }
+}
+
+static void publish_step(sim_lcm_t *s, const apq_obs_t *obs)
+{
+    apq_step_t m = {.run_id = s->link.params.run_id, .seq = s->link.seq, .map_hash = (int32_t)map.hash,
+                    .trial = (int32_t)obs->trial, .mode = (int8_t)obs->mode, .flags = (int8_t)obs->flags};
+    for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
+        m.pos[i] = (int16_t)obs->pos[i];
+        m.last_action[i] = (int8_t)obs->last_action[i];
+        m.reward_q16[i] = obs->reward[i];
+    }
+    uint8_t buf[128];
+    int len = apq_step_t_encode(buf, 0, (int)sizeof buf, &m);
+    for (int n = proc_fault_copies(&s->fault_tx); n > 0; n--) { lcm_publish(s->lcm, s->ch_step, buf, (unsigned)len); }
+}
+
+static void publish_trial(sim_lcm_t *s, const sim_trial_summary_t *ts)
+{
+    apq_trial_t m = {.run_id = s->link.params.run_id, .trial = ts->trial, .steps = ts->steps,
+                     .success = ts->success, .collisions = ts->collisions, .states_explored = ts->states_explored,
+                     .seq = s->link.seq};
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.reward_sum_q16[r] = ts->reward_sum[r]; }
+    apq_trial_t_publish(s->lcm, s->ch_trial, &m);
+}
+
+static void publish_eval(sim_lcm_t *s, const sim_eval_summary_t *es)
+{
+    apq_eval_t m = {.run_id = s->link.params.run_id, .after_trial = es->after_trial, .solved = es->solved,
+                    .collisions = es->collisions, .converged_trial = es->converged_trial,
+                    .solved_streak = es->solved_streak};
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        m.arrival_step[r] = es->arrival_step[r];
+        m.shortest[r] = es->shortest[r];
+        m.final_pos[r] = (int16_t)es->final_pos[r];
+    }
+    apq_eval_t_publish(s->lcm, s->ch_eval, &m);
+}
+
+static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const sim_run_params_t *rp,
+                        const sim_world_params_t *wp, double wall)
+{
+    apq_run_t m;
+    memset(&m, 0, sizeof m);
+    const sim_link_t *l = &s->link;
+    m.run_id = l->params.run_id;
+    m.status = status;
+    m.message = (char *)message;
+    m.map_name = map.name;
+    m.map_hash = (int32_t)map.hash;
+    m.width = map.width;
+    m.height = map.height;
+    m.seed = (int64_t)rp->seed;
+    m.trials_requested = (int32_t)rp->trials;
+    m.eval_every = (int32_t)rp->eval_every;
+    m.step_cap = (int32_t)rp->step_cap;
+    m.stop_when_converged = (int32_t)rp->stop_when_converged;
+    m.success_prob = wp->success_prob;
+    m.footprint = wp->footprint;
+    m.reward_step_q16 = world.reward_step_q16;
+    m.reward_collision_q16 = world.reward_collision_q16;
+    m.reward_mistime_q16 = wp->mistime_enabled ? world.reward_mistime_q16 : 0;
+    m.trials_done = (int32_t)run.trials_done;
+    m.steps_total = (int64_t)run.steps_total;
+    m.states_explored = (int32_t)run.states_explored;
+    m.states_total = (int32_t)sim_run_states_total(&world);
+    m.converged_trial = run.converged_trial;
+    m.resends = l->resends;
+    m.dropped_undecodable = l->dropped_undecodable;
+    m.dropped_foreign = l->dropped_foreign;
+    m.dropped_stale = l->dropped_stale + l->dropped_bad_action;
+    m.wall_seconds = wall;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6; }
+    apq_run_t_publish(s->lcm, s->ch_run, &m);
+}
+
+int main(int argc, char **argv)
+{
+    const char *prog = argv[0];
+    sim_opts_t o;
+    int rc = parse_options(argc, argv, &o);
+    if (rc >= 0) { return rc; }
+    const sim_run_params_t rp = o.rp;
+    const sim_world_params_t wp = o.wp;
+
+    if (sim_map_load_or_report(prog, o.map_path, &map) != SIM_MAP_OK) { return 2; }
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 || sim_run_check_params(&rp, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", prog, why);
         return 2;
     }
 
-    static sim_link_t s;
-    s.run_id = run_id;
-    proc_fault_init(&s.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 100);
-    proc_fault_init(&s.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 101);
-    s.lcm = lcm_create(url);
-    if (!s.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, url); return 1; }
-    snprintf(s.ch_step, sizeof s.ch_step, "%sSTEP", prefix);
-    snprintf(s.ch_action, sizeof s.ch_action, "%sACTION", prefix);
-    snprintf(s.ch_trial, sizeof s.ch_trial, "%sTRIAL", prefix);
-    snprintf(s.ch_eval, sizeof s.ch_eval, "%sEVAL", prefix);
-    snprintf(s.ch_robot, sizeof s.ch_robot, "%sROBOT", prefix);
-    snprintf(s.ch_run, sizeof s.ch_run, "%sRUN", prefix);
+    static sim_lcm_t s;
+    const sim_link_params_t lp = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0),
+                                  .timeout_us = llround(o.timeout * 1e6),
+                                  .startup_timeout_us = llround(o.startup_timeout * 1e6)};
+    sim_link_init(&s.link, &lp);
+    proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
+    proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
+    s.lcm = lcm_create(o.url);
+    if (!s.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, o.url); return 1; }
+    snprintf(s.ch_step, sizeof s.ch_step, "%sSTEP", o.prefix);
+    snprintf(s.ch_action, sizeof s.ch_action, "%sACTION", o.prefix);
+    snprintf(s.ch_trial, sizeof s.ch_trial, "%sTRIAL", o.prefix);
+    snprintf(s.ch_eval, sizeof s.ch_eval, "%sEVAL", o.prefix);
+    snprintf(s.ch_robot, sizeof s.ch_robot, "%sROBOT", o.prefix);
+    snprintf(s.ch_run, sizeof s.ch_run, "%sRUN", o.prefix);
     lcm_subscribe(s.lcm, s.ch_action, on_action, &s);
     lcm_subscribe(s.lcm, s.ch_robot, on_report, &s);
     proc_install_stop_signals();
@@ -254,78 +309,55 @@ int main(int argc, char **argv)
             s.ch_step);
 
     const double t0 = proc_now();
-    double next_progress = t0 + progress;
+    double next_progress = t0 + o.progress;
     const char *abort_reason = NULL;
     static char abort_text[300];
     int64_t last_eval_trial = -1, last_eval_solved = 0, window_steps = 0, window_trials = 0;
-    for (int first = 1;; first = 0) {
+    for (;;) {
         const apq_obs_t *obs = sim_run_observation(&run);
-        s.seq++;
-        s.answered[0] = s.answered[1] = 0;
         int shutdown = (obs->flags & APQ_FLAG_SHUTDOWN) != 0;
-        const double sent = proc_now();
-        double next_resend = sent + resend_ms / 1000.0;
-        double limit = first ? startup_timeout : timeout;
-        s.last_heard[0] = s.last_heard[1] = sent;
+        sim_link_begin_step(&s.link, shutdown, now_us());
         publish_step(&s, obs);
-        for (;;) {
-            int done[2];
-            for (int r = 0; r < 2; r++) { done[r] = shutdown ? s.reported[r] : s.answered[r]; }
-            if ((done[0] && done[1]) || proc_stop_requested) { break; }
-            double now = proc_now();
-            if (proc_lcm_wait(s.lcm, next_resend - now) < 0) { abort_reason = "LCM receive failed"; break; }
-            now = proc_now();
-            for (int r = 0; r < 2; r++) {
-                int waiting = shutdown ? !s.reported[r] : !s.answered[r];
-                if (!waiting) { continue; }
-                if (now - sent > s.longest_wait[r]) { s.longest_wait[r] = now - sent; }
-                if (now - s.last_heard[r] > limit) {
-                    snprintf(abort_text, sizeof abort_text,
-                             "robot %d silent for %.1f s at step %" PRId64 " (trial %u); run aborted", r,
-                             now - s.last_heard[r], s.seq, run.trials_done + 1);
-                    abort_reason = abort_text;
-                }
+        while (!sim_link_step_done(&s.link) && !proc_stop_requested) {
+            if (proc_lcm_wait(s.lcm, (double)(sim_link_deadline(&s.link) - now_us()) / 1e6) < 0) {
+                abort_reason = "LCM receive failed";
+                break;
             }
-            if (abort_reason) { break; }
-            if (now >= next_resend) {
-                publish_step(&s, obs);
-                s.resends++;
-                next_resend = now + resend_ms / 1000.0;
+            int todo = sim_link_poll(&s.link, now_us());
+            if (todo == SIM_LINK_SILENT) {
+                snprintf(abort_text, sizeof abort_text,
+                         "robot %d silent for %.1f s at step %" PRId64 " (trial %u); run aborted",
+                         s.link.silent_robot, (double)s.link.silent_us / 1e6, s.link.seq, run.trials_done + 1);
+                abort_reason = abort_text;
+                break;
             }
+            if (todo == SIM_LINK_RESEND) { publish_step(&s, obs); }
         }
         if (proc_stop_requested && !abort_reason) { abort_reason = "stopped by a signal"; }
         if (abort_reason || shutdown) { break; }
 
         sim_trial_summary_t ts;
         sim_eval_summary_t es;
-        int ev = sim_run_advance(&run, s.action, &ts, &es);
+        int ev = sim_run_advance(&run, sim_link_actions(&s.link), &ts, &es);
         if (ev & SIM_EVENT_TRIAL) {
-            apq_trial_t m = {.run_id = s.run_id, .trial = ts.trial, .steps = ts.steps, .success = ts.success,
-                             .collisions = ts.collisions, .states_explored = ts.states_explored,
-                             .reward_sum_q16 = {ts.reward_sum[0], ts.reward_sum[1]}, .seq = s.seq};
-            apq_trial_t_publish(s.lcm, s.ch_trial, &m);
+            publish_trial(&s, &ts);
             window_steps += ts.steps;
             window_trials++;
         }
         if (ev & SIM_EVENT_EVAL) {
-            apq_eval_t m = {.run_id = s.run_id, .after_trial = es.after_trial, .solved = es.solved,
-                            .arrival_step = {es.arrival_step[0], es.arrival_step[1]},
-                            .shortest = {es.shortest[0], es.shortest[1]}, .collisions = es.collisions,
-                            .final_pos = {(int16_t)es.final_pos[0], (int16_t)es.final_pos[1]},
-                            .converged_trial = es.converged_trial, .solved_streak = es.solved_streak};
-            apq_eval_t_publish(s.lcm, s.ch_eval, &m);
+            publish_eval(&s, &es);
             last_eval_trial = es.after_trial;
             last_eval_solved = es.solved;
         }
         double now = proc_now();
-        if (progress > 0 && now >= next_progress) {
+        if (o.progress > 0 && now >= next_progress) {
             fprintf(stderr, "sim: trial %6u/%u  states %6u/%u  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
                     run.trials_done, rp.trials, run.states_explored, sim_run_states_total(&world),
                     window_trials ? (double)window_steps / (double)window_trials : 0.0,
                     last_eval_trial < 0 ? "-" : (last_eval_solved ? "solved" : "not solved"),
                     run.converged_trial >= 0 ? " (converged)" : "", (double)run.steps_total / (now - t0));
             window_steps = window_trials = 0;
-            next_progress = now + progress;
+            next_progress = now + o.progress;
         }
     }
     double wall = proc_now() - t0;
@@ -333,7 +365,7 @@ int main(int argc, char **argv)
         /* Tell the robots still alive that the run is over, so they exit now. */
         apq_obs_t bye = *sim_run_observation(&run);
         bye.flags = APQ_FLAG_SHUTDOWN;
-        s.seq++;
+        sim_link_begin_step(&s.link, 1, now_us());
         for (int i = 0; i < 3; i++) {
             publish_step(&s, &bye);
             lcm_handle_timeout(s.lcm, 20);
@@ -344,11 +376,13 @@ int main(int argc, char **argv)
         return proc_stop_requested ? 4 : 3;
     }
     publish_run(&s, APQ_RUN_T_STATUS_FINISHED, "", &rp, &wp, wall);
+    _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
     fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
                     "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
                     "Q checksums %08x %08x\n",
             run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
-            sim_run_states_total(&world), run.converged_trial, s.resends, s.longest_wait[0], s.longest_wait[1],
+            sim_run_states_total(&world), run.converged_trial, s.link.resends,
+            (double)s.link.longest_wait_us[0] / 1e6, (double)s.link.longest_wait_us[1] / 1e6,
             (unsigned)s.report[0].q_checksum,
             (unsigned)s.report[1].q_checksum);
     lcm_destroy(s.lcm);

@@ -45,8 +45,8 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
     set_name(map, file);
     map->hash = sim_fnv1a(text, len);
 
-    int seen_start[2] = {0, 0}, seen_goal[2] = {0, 0};
-    int start_line[2] = {0, 0}, goal_line[2] = {0, 0};
+    int seen_start[APQ_NUM_ROBOTS] = {0}, seen_goal[APQ_NUM_ROBOTS] = {0};
+    int start_line[APQ_NUM_ROBOTS] = {0}, goal_line[APQ_NUM_ROBOTS] = {0};
     int rows = 0, width = 0, grid_ended = 0, grid_ended_line = 0;
     int line = 1;
     size_t i = 0;
@@ -117,13 +117,14 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
     map->width = width;
     map->height = rows;
     if (width * rows < 4) { return fail(err, 0, 0, "grid of %d cells; at least 4 needed", width * rows); }
-    const char *names[2][2] = {{"A (robot 0's start)", "a (robot 0's goal)"},
+    _Static_assert(APQ_NUM_ROBOTS == 2, "the map format has the letters of two robots");
+    const char *names[APQ_NUM_ROBOTS][2] = {{"A (robot 0's start)", "a (robot 0's goal)"},
                                {"B (robot 1's start)", "b (robot 1's goal)"}};
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (!seen_start[r]) { return fail(err, 0, 0, "missing %s", names[r][0]); }
         if (!seen_goal[r]) { return fail(err, 0, 0, "missing %s", names[r][1]); }
     }
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (sim_map_shortest(map, r) < 0) {
             return fail(err, 0, 0, "robot %d's goal cannot be reached from its start", r);
         }

@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include "apq_types.h"
 
 #define SIM_MAP_MAX_SIDE 64
 #define SIM_MAP_MAX_CELLS (SIM_MAP_MAX_SIDE * SIM_MAP_MAX_SIDE)
@@ -21,8 +22,8 @@ typedef struct {
     int width;
     int height;
     uint8_t wall[SIM_MAP_MAX_CELLS];
-    uint16_t start[2];
-    uint16_t goal[2];
+    uint16_t start[APQ_NUM_ROBOTS];
+    uint16_t goal[APQ_NUM_ROBOTS];
     uint32_t hash;            /* FNV-1a 32 of the file's bytes */
     char name[64];            /* file name without directory and .map */
 } sim_map_t;

@@ -27,7 +27,9 @@ uint32_t sim_run_states_total(const sim_world_t *world)
     return f * (f - 1u);
 }
 
-static void visit(sim_run_t *run, const uint16_t pos[2])
+/* The joint state of the two robots, pos0 * cells + pos1, one bit each. */
+_Static_assert(APQ_NUM_ROBOTS == 2, "the visited bitmap holds pairs of cells");
+static void visit(sim_run_t *run, const uint16_t pos[APQ_NUM_ROBOTS])
 {
     uint32_t s = (uint32_t)pos[0] * (uint32_t)sim_map_cells(&run->world->map) + pos[1];
     uint8_t bit = (uint8_t)(1u << (s & 7u));
@@ -44,12 +46,13 @@ static void begin_trial(sim_run_t *run, uint8_t mode)
     run->obs.trial = run->trials_done;
     run->obs.mode = mode;
     run->obs.flags = APQ_FLAG_TRIAL_START;
-    run->obs.pos[0] = m->start[0];
-    run->obs.pos[1] = m->start[1];
     run->steps_in_trial = 0;
     run->collisions = 0;
-    run->reward_sum[0] = run->reward_sum[1] = 0;
-    run->arrival_step[0] = run->arrival_step[1] = -1;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        run->obs.pos[r] = m->start[r];
+        run->reward_sum[r] = 0;
+        run->arrival_step[r] = -1;
+    }
     if (mode == APQ_MODE_LEARN) { visit(run, run->obs.pos); }
 }
 
@@ -76,8 +79,11 @@ const apq_obs_t *sim_run_observation(const sim_run_t *run)
 
 static int eval_cap(const sim_run_t *run)
 {
-    const int *s = run->world->shortest;
-    return s[0] > s[1] ? s[0] : s[1];
+    int cap = 0;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        if (run->world->shortest[r] > cap) { cap = run->world->shortest[r]; }
+    }
+    return cap;
 }
 
 /* The trial in run->obs has ended (its TRIAL_END was answered): report it and
@@ -93,8 +99,7 @@ static int next_trial(sim_run_t *run, sim_trial_summary_t *trial, sim_eval_summa
         trial->collisions = run->collisions;
         trial->states_explored = (int32_t)run->states_explored;
         trial->success = (run->obs.flags & APQ_FLAG_GOAL) != 0;
-        trial->reward_sum[0] = run->reward_sum[0];
-        trial->reward_sum[1] = run->reward_sum[1];
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { trial->reward_sum[r] = run->reward_sum[r]; }
         events |= SIM_EVENT_TRIAL;
         if (run->trials_done % run->params.eval_every == 0 || run->trials_done == run->params.trials) {
             begin_trial(run, APQ_MODE_EVAL);
@@ -102,7 +107,7 @@ static int next_trial(sim_run_t *run, sim_trial_summary_t *trial, sim_eval_summa
         }
     } else {
         int solved = run->collisions == 0;
-        for (int r = 0; r < 2; r++) {
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
             eval->arrival_step[r] = run->arrival_step[r];
             eval->shortest[r] = w->shortest[r];
             eval->final_pos[r] = run->obs.pos[r];
@@ -134,7 +139,8 @@ static int next_trial(sim_run_t *run, sim_trial_summary_t *trial, sim_eval_summa
     return events;
 }
 
-int sim_run_advance(sim_run_t *run, const uint8_t actions[2], sim_trial_summary_t *trial, sim_eval_summary_t *eval)
+int sim_run_advance(sim_run_t *run, const uint8_t actions[APQ_NUM_ROBOTS], sim_trial_summary_t *trial,
+                    sim_eval_summary_t *eval)
 {
     if (run->finished) { return SIM_EVENT_FINISHED; }
     if (run->obs.flags & APQ_FLAG_TRIAL_END) { return next_trial(run, trial, eval); }
@@ -147,7 +153,7 @@ int sim_run_advance(sim_run_t *run, const uint8_t actions[2], sim_trial_summary_
     run->steps_total++;
     run->collisions += res.collided;
     run->obs.flags = 0;
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         run->obs.pos[r] = res.next[r];
         run->obs.last_action[r] = actions[r] < APQ_NUM_ACTIONS ? actions[r] : APQ_ACTION_N;
         run->obs.reward[r] = res.reward[r];
@@ -157,7 +163,8 @@ int sim_run_advance(sim_run_t *run, const uint8_t actions[2], sim_trial_summary_
         }
     }
     if (learning) { visit(run, run->obs.pos); }
-    int at_goals = res.next[0] == w->map.goal[0] && res.next[1] == w->map.goal[1];
+    int at_goals = 1;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { at_goals = at_goals && res.next[r] == w->map.goal[r]; }
     uint32_t cap = learning ? run->params.step_cap : (uint32_t)eval_cap(run);
     if (at_goals) {
         run->obs.flags = APQ_FLAG_TRIAL_END | APQ_FLAG_GOAL;

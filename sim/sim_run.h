@@ -34,16 +34,16 @@ typedef struct {
     int32_t collisions;
     int32_t states_explored;
     uint8_t success;
-    int64_t reward_sum[2];
+    int64_t reward_sum[APQ_NUM_ROBOTS];
 } sim_trial_summary_t;
 
 typedef struct {
     int32_t after_trial;
     uint8_t solved;
-    int32_t arrival_step[2];
-    int32_t shortest[2];
+    int32_t arrival_step[APQ_NUM_ROBOTS];
+    int32_t shortest[APQ_NUM_ROBOTS];
     int32_t collisions;
-    uint16_t final_pos[2];
+    uint16_t final_pos[APQ_NUM_ROBOTS];
     int32_t converged_trial;      /* -1 when the latest eval is not solved */
     int32_t solved_streak;
 } sim_eval_summary_t;
@@ -62,8 +62,8 @@ typedef struct {
     uint64_t steps_total;
     /* current trial's running totals */
     int32_t collisions;
-    int64_t reward_sum[2];
-    int32_t arrival_step[2];
+    int64_t reward_sum[APQ_NUM_ROBOTS];
+    int32_t arrival_step[APQ_NUM_ROBOTS];
     /* convergence */
     int32_t converged_trial;
     int32_t solved_streak;
@@ -78,7 +78,8 @@ void sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_run_param
 /* The observation both robots must answer next. */
 const apq_obs_t *sim_run_observation(const sim_run_t *run);
 /* Feed both answers; returns SIM_EVENT_* bits and fills the summaries. */
-int sim_run_advance(sim_run_t *run, const uint8_t actions[2], sim_trial_summary_t *trial, sim_eval_summary_t *eval);
+int sim_run_advance(sim_run_t *run, const uint8_t actions[APQ_NUM_ROBOTS], sim_trial_summary_t *trial,
+                    sim_eval_summary_t *eval);
 /* Joint states with the robots on two distinct free cells. */
 uint32_t sim_run_states_total(const sim_world_t *world);
 

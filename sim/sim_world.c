@@ -47,8 +47,7 @@ int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_
     w->reward_step_q16 = sim_q16_from_double(p->reward_step);
     w->reward_collision_q16 = sim_q16_from_double(p->reward_collision);
     w->reward_mistime_q16 = sim_q16_from_double(p->reward_mistime);
-    w->shortest[0] = sim_map_shortest(map, 0);
-    w->shortest[1] = sim_map_shortest(map, 1);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { w->shortest[r] = sim_map_shortest(map, r); }
     return 0;
 }
 
@@ -75,23 +74,24 @@ int sim_world_single_next(const sim_world_t *w, int cell, int action)
     return n < 0 ? cell : n;
 }
 
-void sim_world_step(const sim_world_t *w, const uint16_t pos[2], const uint8_t act[2], rng_t *rng,
-                    sim_step_result_t *out)
+void sim_world_step(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS], const uint8_t act[APQ_NUM_ROBOTS],
+                    rng_t *rng, sim_step_result_t *out)
 {
-    uint8_t success[2] = {1, 1};
-    for (int r = 0; r < 2; r++) {
+    uint8_t success[APQ_NUM_ROBOTS];
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        success[r] = 1;
         if (rng && pos[r] != w->map.goal[r]) { success[r] = (uint8_t)rng_chance_q16(rng, w->success_q16); }
     }
     sim_world_outcome(w, pos, act, success, out);
 }
 
-void sim_world_outcome(const sim_world_t *w, const uint16_t pos[2], const uint8_t act[2], const uint8_t success[2],
-                       sim_step_result_t *out)
+void sim_world_outcome(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS], const uint8_t act[APQ_NUM_ROBOTS],
+                       const uint8_t success[APQ_NUM_ROBOTS], sim_step_result_t *out)
 {
     const sim_map_t *m = &w->map;
-    int move[2], at_goal[2], xy[2][2];
+    int move[APQ_NUM_ROBOTS], at_goal[APQ_NUM_ROBOTS], xy[APQ_NUM_ROBOTS][2]; /* xy: x, y */
     memset(out, 0, sizeof *out);
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         at_goal[r] = pos[r] == m->goal[r];
         xy[r][0] = pos[r] % m->width;
         xy[r][1] = pos[r] / m->width;
@@ -103,21 +103,23 @@ void sim_world_outcome(const sim_world_t *w, const uint16_t pos[2], const uint8_
     }
     if (sim_collide_robots(&w->col, xy[0][0], xy[0][1], move[0], xy[1][0], xy[1][1], move[1])) {
         out->collided = 1;
-        for (int r = 0; r < 2; r++) {
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
             out->next[r] = pos[r];
             out->reward[r] = w->reward_collision_q16;
         }
         return;
     }
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         int dx, dy;
         sim_move_delta(move[r], &dx, &dy);
         out->next[r] = (uint16_t)((xy[r][1] + dy) * m->width + xy[r][0] + dx);
         out->reward[r] = at_goal[r] ? 0 : w->reward_step_q16;
     }
     if (w->params.mistime_enabled) {
-        int arrives[2] = {!at_goal[0] && out->next[0] == m->goal[0], !at_goal[1] && out->next[1] == m->goal[1]};
-        int away_after[2] = {out->next[0] != m->goal[0], out->next[1] != m->goal[1]};
+        _Static_assert(APQ_NUM_ROBOTS == 2, "mistiming is defined for two robots");
+        int arrives[APQ_NUM_ROBOTS] = {!at_goal[0] && out->next[0] == m->goal[0],
+                                        !at_goal[1] && out->next[1] == m->goal[1]};
+        int away_after[APQ_NUM_ROBOTS] = {out->next[0] != m->goal[0], out->next[1] != m->goal[1]};
         if ((arrives[0] && away_after[1]) || (arrives[1] && away_after[0])) {
             out->reward[0] = out->reward[1] = w->reward_mistime_q16;
         }

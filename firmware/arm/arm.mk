@@ -78,11 +78,11 @@ build/maps-q16/$(1)/libapq_core.a: build/maps-q16/$(1)/obj/apq.o build/maps-q16/
 	  if [ -n "$$$$bad" ]; then echo "error: firmware core uses the heap or floating point: $$$$bad" >&2; exit 1; fi
 	@rm -f $$@ && ar rcs $$@ $$^
 
-build/maps-q16/$(1)/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/$(1)/apq_map_config.h
+build/maps-q16/$(1)/obj/%.o: sim/%.c $(wildcard firmware/*.h sim/*.h) build/maps/$(1)/apq_map_config.h
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=16 $$(INC) -Ibuild/maps/$(1) -c $$< -o $$@
 
-build/maps-q16/$(1)/apq_batch: build/maps-q16/$(1)/obj/batch_main.o build/maps-q16/$(1)/libapq_core.a build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
+build/maps-q16/$(1)/apq_batch: $$(patsubst %,build/maps-q16/$(1)/obj/%.o,$$(SIM_AGENT)) build/obj/sim/batch_pool.o build/maps-q16/$(1)/libapq_core.a build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 endef
 $(foreach m,$(MAPS),$(eval $(call HOST_Q16_RULES,$(m))))
@@ -153,7 +153,11 @@ build/arm-host/q$(1)/obj/%.o: firmware/arm/%.c $(ARM_HDRS) firmware/arm/vec_set.
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ifirmware/arm -Ibuild/maps/$(VEC_MAP) -Itests/vectors/q$(1) -c $$< -o $$@
 
-build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ)
+build/arm-host/q$(1)/obj/sim_drive.o: sim/sim_drive.c $(wildcard firmware/*.h sim/*.h) build/maps/$(VEC_MAP)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ibuild/maps/$(VEC_MAP) -c $$< -o $$@
+
+build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o build/arm-host/q$(1)/obj/sim_drive.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
 build/arm-host/q$(1)/apq_vecrun: build/arm-host/q$(1)/obj/vec_main_host.o build/arm-host/q$(1)/obj/vec_run.o build/arm-host/q$(1)/obj/vec_data.o $(call HOST_LIB,$(1),$(VEC_MAP))

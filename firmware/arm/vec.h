@@ -17,6 +17,8 @@
 #include <stdint.h>
 #include "apq.h"
 
+_Static_assert(APQ_NUM_ROBOTS == 2, "the O, C and Q records name two robots' fields");
+
 typedef struct {
     uint8_t informed, sample;
     uint32_t seed_hi, seed_lo, alpha_decay, epsilon_decay;
@@ -25,14 +27,14 @@ typedef struct {
 
 typedef struct {
     uint32_t trial;
-    q16_16_t reward[2];
-    uint16_t pos[2];
-    uint8_t mode, flags, last[2], action[2];
+    q16_16_t reward[APQ_NUM_ROBOTS];
+    uint16_t pos[APQ_NUM_ROBOTS];
+    uint8_t mode, flags, last[APQ_NUM_ROBOTS], action[APQ_NUM_ROBOTS];
 } vec_obs_t;
 
 typedef struct {
     uint32_t steps;
-    uint32_t checksum[2];
+    uint32_t checksum[APQ_NUM_ROBOTS];
 } vec_cks_t;
 
 typedef struct {

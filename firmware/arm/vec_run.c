@@ -5,7 +5,7 @@
  * is the same text on every target, so the test can compare them. */
 #include "vec.h"
 
-static apq_agent_t agents[2];
+static apq_agent_t agents[APQ_NUM_ROBOTS];
 
 typedef struct {
     char buf[160];
@@ -51,7 +51,7 @@ static int run_set(const vec_set_t *set, void (*out)(const char *line))
                       .epsilon_decay_trials = vp->epsilon_decay, .sample_len = vp->sample, .informed = vp->informed};
     uint64_t seed = ((uint64_t)vp->seed_hi << 32) | vp->seed_lo;
     line_t l = {.n = 0};
-    for (unsigned r = 0; r < 2; r++) {
+    for (unsigned r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (apq_init(&agents[r], (uint8_t)r, &p, rng_robot_seed(seed, r)) != APQ_OK) {
             put_s(&l, set->name);
             put_s(&l, ": apq_init refused the parameters");

@@ -178,7 +178,7 @@ static void on_step_message(robot_t *r, const lcm_recv_buf_t *rbuf)
     r->got_step = 1;
     r->last_message = proc_now();
     apq_obs_t obs = {.trial = (uint32_t)msg.trial, .mode = (uint8_t)msg.mode, .flags = (uint8_t)msg.flags};
-    for (int i = 0; i < 2; i++) {
+    for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
         obs.pos[i] = (uint16_t)msg.pos[i];
         obs.last_action[i] = (uint8_t)msg.last_action[i];
         obs.reward[i] = msg.reward_q16[i];
@@ -270,7 +270,7 @@ int main(int argc, char **argv)
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
-        case O_ID: ok = proc_parse_i64(prog, "id", optarg, 0, 1, &id); break;
+        case O_ID: ok = proc_parse_i64(prog, "id", optarg, 0, APQ_NUM_ROBOTS - 1, &id); break;
         case O_INIT:
             if (strcmp(optarg, "informed") == 0) { r.informed = 1; }
             else if (strcmp(optarg, "uninformed") == 0) { r.informed = 0; }
@@ -354,7 +354,7 @@ int main(int argc, char **argv)
     while (!proc_stop_requested && !r.fatal) {
         double now = proc_now();
         if (!r.got_step && now - last_hello >= 0.2) {
-            send_action(&r, 0, APQ_ACTION_NONE); /* hello: "I am up" */
+            send_action(&r, APQ_ACTION_T_SEQ_HELLO, APQ_ACTION_NONE); /* hello: "I am up" */
             last_hello = now;
         }
         int rc = lcm_handle_timeout(r.lcm, 100);

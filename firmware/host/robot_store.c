@@ -197,6 +197,8 @@ static uint32_t get32(const uint8_t *p)
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
+_Static_assert(APQ_NUM_ROBOTS == 2, "a journal entry holds the fields of two robots");
+
 void store_journal_encode(uint8_t out[STORE_JOURNAL_ENTRY], int64_t seq, const apq_obs_t *obs)
 {
     memset(out, 0, STORE_JOURNAL_ENTRY);

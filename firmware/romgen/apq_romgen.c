@@ -14,7 +14,7 @@
 #include "sim_map.h"
 #include "sim_world.h"
 
-static heur_solution_t solution[2];
+static heur_solution_t solution[APQ_NUM_ROBOTS];
 
 static void usage(FILE *f)
 {
@@ -71,7 +71,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "apq_romgen: %s\n", why);
         return 2;
     }
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (heur_solve(&world, r, gamma, &solution[r]) != 0) {
             fprintf(stderr, "apq_romgen: value iteration for robot %d did not converge\n", r);
             return 1;
@@ -104,9 +104,9 @@ int main(int argc, char **argv)
                " * Q(c, a) = r + gamma * (p U(next) + (1 - p) U(c)) rounded to Q16.16\n"
                " * (nearest, ties away from zero). Wall cells hold 0. */\n"
                "#include \"apq.h\"\n\n#ifndef APQ_ROM_ATTR\n#define APQ_ROM_ATTR\n#endif\n\n"
-               "const q16_16_t apq_rom_single_q[2][APQ_NUM_CELLS][APQ_NUM_ACTIONS] APQ_ROM_ATTR = {\n",
+               "const q16_16_t apq_rom_single_q[APQ_NUM_ROBOTS][APQ_NUM_CELLS][APQ_NUM_ACTIONS] APQ_ROM_ATTR = {\n",
             map_path, (int)world.success_q16, (int)world.reward_step_q16, gamma_q16);
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         fprintf(f, "  { /* robot %d: %d sweeps, residual %.3g */\n", r, solution[r].iterations, solution[r].residual);
         for (int cell = 0; cell < sim_map_cells(&map); cell++) {
             if (cell % map.width == 0) { fprintf(f, "    /* y = %d */\n", cell / map.width); }

@@ -74,7 +74,7 @@ static void test_sizes_and_config(void **state)
 
 static void test_init_informed_is_equation_6(void **state)
 {
-    for (uint8_t robot = 0; robot < 2; robot++) {
+    for (uint8_t robot = 0; robot < APQ_NUM_ROBOTS; robot++) {
         init(robot, 1);
         assert_int_equal(agent.robot_id, robot);
         int nonzero = 0;

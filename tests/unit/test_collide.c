@@ -170,9 +170,9 @@ static void test_move_delta(void **state)
 
 static sim_step_result_t outcome(uint16_t pa, uint8_t aa, uint16_t pb, uint8_t ab, uint8_t sa, uint8_t sb)
 {
-    uint16_t pos[2] = {pa, pb};
-    uint8_t act[2] = {aa, ab};
-    uint8_t succ[2] = {sa, sb};
+    uint16_t pos[APQ_NUM_ROBOTS] = {pa, pb};
+    uint8_t act[APQ_NUM_ROBOTS] = {aa, ab};
+    uint8_t succ[APQ_NUM_ROBOTS] = {sa, sb};
     sim_step_result_t r;
     memset(&r, 0xAB, sizeof r);
     sim_world_outcome(&world, pos, act, succ, &r);

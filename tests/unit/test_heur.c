@@ -51,7 +51,7 @@
 
 static sim_map_t map;
 static sim_world_t world;
-static heur_solution_t heur[2];
+static heur_solution_t heur[APQ_NUM_ROBOTS];
 
 static const char *repo_path(const char *rel)
 {
@@ -76,7 +76,7 @@ static void setup_world(const char *map_rel, int mistime, double footprint)
     p.footprint = footprint;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
-    for (int j = 0; j < 2; j++) { assert_int_equal(heur_solve(&world, j, GAMMA, &heur[j]), 0); }
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) { assert_int_equal(heur_solve(&world, j, GAMMA, &heur[j]), 0); }
 }
 
 static double U_heur(int j, int cell)
@@ -91,7 +91,7 @@ static double U_heur(int j, int cell)
 static void check_single_agent_bellman(void)
 {
     const double p = world.success_q16 / 65536.0, r = world.reward_step_q16 / 65536.0;
-    for (int j = 0; j < 2; j++) {
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         const heur_solution_t *h = &heur[j];
         assert_true(h->residual < 1e-12);
         const int goal = map.goal[j];
@@ -125,7 +125,7 @@ static void test_single_agent_5x5(void **state)
     const double p = world.success_q16 / 65536.0, r = world.reward_step_q16 / 65536.0;
     double U[16] = {0};
     for (int d = 1; d < 16; d++) { U[d] = (r + GAMMA * p * U[d - 1]) / (1 - GAMMA * (1 - p)); }
-    for (int j = 0; j < 2; j++) {
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         int gx = map.goal[j] % 5, gy = map.goal[j] / 5;
         for (int c = 0; c < 25; c++) {
             int d = abs(c % 5 - gx) + abs(c / 5 - gy);
@@ -160,7 +160,7 @@ static void test_rom_5x5_is_rounded_q(void **state)
     assert_int_equal(APQ_SUCCESS_Q16, world.success_q16);
     assert_int_equal(APQ_REWARD_STEP_Q16, world.reward_step_q16);
     assert_int_equal(APQ_MAP_HASH, map.hash);
-    for (int j = 0; j < 2; j++) {
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         for (int c = 0; c < APQ_NUM_CELLS; c++) {
             for (int a = 0; a < 4; a++) {
                 assert_int_equal(apq_rom_single_q[j][c][a], sim_q16_from_double(heur[j].q[c][a]));
@@ -178,7 +178,7 @@ static int rom_text_values(const char *path, int32_t *out, int max)
     size_t n = fread(text, 1, sizeof text - 1, f);
     fclose(f);
     text[n] = '\0';
-    const char *s = strstr(text, "apq_rom_single_q[2]");
+    const char *s = strstr(text, "apq_rom_single_q[APQ_NUM_ROBOTS]");
     if (!s) { return -1; }
     s = strchr(s, '=');
     if (!s) { return -1; }
@@ -209,7 +209,7 @@ static void test_rom_23x23_text_is_rounded_q(void **state)
     int k = rom_text_values(repo_path("build/maps/23x23/apq_rom.c"), vals, 2 * 529 * 4 + 1);
     assert_int_equal(k, 2 * 529 * 4);
     int i = 0;
-    for (int j = 0; j < 2; j++) {
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         for (int c = 0; c < 529; c++) {
             for (int a = 0; a < 4; a++) { assert_int_equal(vals[i++], sim_q16_from_double(heur[j].q[c][a])); }
         }
@@ -229,28 +229,28 @@ static void test_rom_23x23_text_is_rounded_q(void **state)
 typedef struct {
     int n;
     int idx[MAX_CELLS * MAX_CELLS];   /* p0 * cells + p1 -> state, -1 */
-    uint16_t pos[MAX_STATES][2];
+    uint16_t pos[MAX_STATES][APQ_NUM_ROBOTS];
     uint8_t terminal[MAX_STATES];
     uint8_t nout[MAX_STATES][16];
     int16_t next[MAX_STATES][16][4];
     double prob[MAX_STATES][16][4];
-    double rew[MAX_STATES][16][4][2];
+    double rew[MAX_STATES][16][4][APQ_NUM_ROBOTS];
 } joint_t;
 
 static joint_t jm;
-static double V[2][MAX_STATES];
+static double V[APQ_NUM_ROBOTS][MAX_STATES];
 
 /* The outcomes of joint action (a0, a1) from pos: their probabilities,
  * results; returns how many (1, 2 or 4). */
-static int outcomes(const uint16_t pos[2], int a0, int a1, double prob[4], sim_step_result_t res[4])
+static int outcomes(const uint16_t pos[APQ_NUM_ROBOTS], int a0, int a1, double prob[4], sim_step_result_t res[4])
 {
     const double p = world.success_q16 / 65536.0;
-    const uint8_t act[2] = {(uint8_t)a0, (uint8_t)a1};
-    const int away[2] = {pos[0] != map.goal[0], pos[1] != map.goal[1]};
+    const uint8_t act[APQ_NUM_ROBOTS] = {(uint8_t)a0, (uint8_t)a1};
+    const int away[APQ_NUM_ROBOTS] = {pos[0] != map.goal[0], pos[1] != map.goal[1]};
     int n = 0;
     for (int s0 = away[0] ? 0 : 1; s0 <= 1; s0++) {
         for (int s1 = away[1] ? 0 : 1; s1 <= 1; s1++) {
-            uint8_t succ[2] = {(uint8_t)s0, (uint8_t)s1};
+            uint8_t succ[APQ_NUM_ROBOTS] = {(uint8_t)s0, (uint8_t)s1};
             double pr = 1;
             if (away[0]) { pr *= s0 ? p : 1 - p; }
             if (away[1]) { pr *= s1 ? p : 1 - p; }
@@ -352,7 +352,7 @@ static verdict_t theorem(void)
     verdict_t vd;
     memset(&vd, 0, sizeof vd);
     build_joint();
-    for (int j = 0; j < 2; j++) {
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         solve_joint(j);
         for (int s = 0; s < jm.n; s++) {
             const int cj = jm.pos[s][j];
@@ -478,7 +478,7 @@ static void test_theorem_precondition_counterexample(void **state)
     p.reward_collision = -0.07;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
-    for (int j = 0; j < 2; j++) { assert_int_equal(heur_solve(&world, j, GAMMA, &heur[j]), 0); }
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) { assert_int_equal(heur_solve(&world, j, GAMMA, &heur[j]), 0); }
     verdict_t vd = theorem();
     assert_true(vd.admissible > 0);
     assert_true(vd.monotonic > 0);
@@ -495,8 +495,8 @@ static void test_monotonic_23x23(void **state)
     setup_world("maps/23x23.map", 0, 0.4);
     check_single_agent_bellman();
     const int cells = sim_map_cells(&map);
-    static double U[2][SIM_MAP_MAX_CELLS];
-    for (int j = 0; j < 2; j++) {
+    static double U[APQ_NUM_ROBOTS][SIM_MAP_MAX_CELLS];
+    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         for (int c = 0; c < cells; c++) { U[j][c] = U_heur(j, c); }
     }
     long states = 0, checks = 0;
@@ -506,18 +506,18 @@ static void test_monotonic_23x23(void **state)
             if (p0 == p1 || map.wall[p0] || map.wall[p1]) { continue; }
             states++;
             if (p0 == map.goal[0] && p1 == map.goal[1]) { continue; } /* terminal */
-            const uint16_t pos[2] = {(uint16_t)p0, (uint16_t)p1};
+            const uint16_t pos[APQ_NUM_ROBOTS] = {(uint16_t)p0, (uint16_t)p1};
             for (int a = 0; a < 16; a++) {
                 double prob[4];
                 sim_step_result_t res[4];
                 int n = outcomes(pos, a / 4, a % 4, prob, res);
-                double backup[2] = {0, 0};
+                double backup[APQ_NUM_ROBOTS] = {0, 0};
                 for (int o = 0; o < n; o++) {
-                    for (int j = 0; j < 2; j++) {
+                    for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
                         backup[j] += prob[o] * (res[o].reward[j] / 65536.0 + GAMMA * U[j][res[o].next[j]]);
                     }
                 }
-                for (int j = 0; j < 2; j++) {
+                for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
                     const double qh = heur[j].q[pos[j]][j == 0 ? a / 4 : a % 4];
                     if (!(qh <= 0) || qh < backup[j] - TOL) {
                         print_error("robot %d at (%d,%d) joint action %d: heur %.12f, backup %.12f\n", j, p0, p1, a,

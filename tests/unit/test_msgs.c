@@ -257,7 +257,7 @@ static void test_step_round_trip(void **state)
     assert_int_equal(o->trial, i->trial);
     assert_int_equal(o->mode, i->mode);
     assert_int_equal(o->flags, i->flags);
-    for (int k = 0; k < 2; k++) {
+    for (int k = 0; k < APQ_NUM_ROBOTS; k++) {
         assert_int_equal(o->pos[k], i->pos[k]);
         assert_int_equal(o->last_action[k], i->last_action[k]);
         assert_int_equal(o->reward_q16[k], i->reward_q16[k]);
@@ -286,7 +286,7 @@ static void test_eval_round_trip(void **state)
     assert_true(o->run_id == i->run_id);
     assert_int_equal(o->after_trial, i->after_trial);
     assert_int_equal(o->solved, i->solved);
-    for (int k = 0; k < 2; k++) {
+    for (int k = 0; k < APQ_NUM_ROBOTS; k++) {
         assert_int_equal(o->arrival_step[k], i->arrival_step[k]);
         assert_int_equal(o->shortest[k], i->shortest[k]);
         assert_int_equal(o->final_pos[k], i->final_pos[k]);
@@ -508,6 +508,34 @@ static void test_run_corrupt_string_length(void **state)
     }
 }
 
+/* Every robot-sized array of the messages has APQ_NUM_ROBOTS elements: the
+ * .lcm files size them with their own NUM_ROBOTS constant (an .lcm file
+ * cannot name a C macro), and these are the places that must agree. */
+#define ROBOT_ARRAY(T, field) \
+    assert_int_equal(sizeof(((T *)0)->field) / sizeof(((T *)0)->field[0]), APQ_NUM_ROBOTS)
+
+static void test_robot_arrays_have_apq_num_robots(void **state)
+{
+    assert_int_equal(APQ_STEP_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
+    assert_int_equal(APQ_EVAL_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
+    assert_int_equal(APQ_TRIAL_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
+    assert_int_equal(APQ_RUN_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
+    ROBOT_ARRAY(apq_step_t, pos);
+    ROBOT_ARRAY(apq_step_t, last_action);
+    ROBOT_ARRAY(apq_step_t, reward_q16);
+    ROBOT_ARRAY(apq_eval_t, arrival_step);
+    ROBOT_ARRAY(apq_eval_t, shortest);
+    ROBOT_ARRAY(apq_eval_t, final_pos);
+    ROBOT_ARRAY(apq_trial_t, reward_sum_q16);
+    ROBOT_ARRAY(apq_run_t, longest_wait_s);
+    /* and the observation the robots are given */
+    ROBOT_ARRAY(apq_obs_t, pos);
+    ROBOT_ARRAY(apq_obs_t, last_action);
+    ROBOT_ARRAY(apq_obs_t, reward);
+    /* a robot id fits the messages' int8_t robot_id */
+    assert_true(APQ_NUM_ROBOTS - 1 <= INT8_MAX);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -522,6 +550,7 @@ int main(void)
         cmocka_unit_test(test_random_garbage_fails),
         cmocka_unit_test(test_garbage_after_valid_fingerprint),
         cmocka_unit_test(test_run_corrupt_string_length),
+        cmocka_unit_test(test_robot_arrays_have_apq_num_robots),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

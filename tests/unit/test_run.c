@@ -16,6 +16,7 @@
 #include <cmocka.h>
 
 #include "apq.h"
+#include "sim_drive.h"
 #include "sim_run.h"
 
 static sim_map_t map;
@@ -70,7 +71,7 @@ typedef struct {
     int eval_detour;         /* evals: robot 0 stays put, robot 1 goes N first */
 } script_t;
 
-static void policy(const script_t *sc, const apq_obs_t *o, uint32_t step_in_trial, uint8_t act[2])
+static void policy(const script_t *sc, const apq_obs_t *o, uint32_t step_in_trial, uint8_t act[APQ_NUM_ROBOTS])
 {
     act[0] = toward(0, o->pos[0], 1);
     act[1] = toward(1, o->pos[1], 0);
@@ -92,7 +93,7 @@ static void policy(const script_t *sc, const apq_obs_t *o, uint32_t step_in_tria
 /* One recorded sim_run_advance. */
 typedef struct {
     apq_obs_t before;      /* the observation answered */
-    uint8_t act[2];
+    uint8_t act[APQ_NUM_ROBOTS];
     int events;
     sim_trial_summary_t trial;
     sim_eval_summary_t eval;
@@ -233,7 +234,7 @@ static void test_full_sequence(void **state)
     /* finished: further advances do nothing */
     assert_int_equal(run.trials_done, 3);
     assert_true(run.steps_total == 20);
-    uint8_t act[2] = {0, 0};
+    uint8_t act[APQ_NUM_ROBOTS] = {0, 0};
     sim_trial_summary_t t;
     sim_eval_summary_t ev;
     assert_int_equal(sim_run_advance(&run, act, &t, &ev), SIM_EVENT_FINISHED);
@@ -523,36 +524,37 @@ static void test_same_seed_same_run(void **state)
     assert_int_equal(s3, e3);
 }
 
-/* Two real APQ agents driving the run in-process: runs, is reproducible. */
-static apq_agent_t agents[2];
+/* Two real APQ agents driving the run in-process (sim_drive): runs, is
+ * reproducible, numbers its steps like apq_sim. */
+static apq_agent_t agents[APQ_NUM_ROBOTS];
 
 static uint64_t agents_digest(uint64_t seed)
 {
     apq_params_t ap = {.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554, .epsilon_decay_trials = 500,
                        .sample_len = 4, .informed = 1};
-    for (uint8_t r = 0; r < 2; r++) {
-        assert_int_equal(apq_init(&agents[r], r, &ap, rng_robot_seed(seed, r)), APQ_OK);
-    }
     sim_run_params_t p = run_params(60, 20, 200, 0, seed);
-    sim_run_start(&run, &world, &p);
+    sim_drive_t d;
+    assert_int_equal(sim_drive_start(&d, &run, &world, &p, agents, &ap), APQ_OK);
     uint64_t h = UINT64_C(0xcbf29ce484222325);
     int guard = 0;
-    while (!run.finished) {
+    sim_drive_step_t st;
+    while (sim_drive_step(&d, &st)) {
         assert_true(guard++ < 60 * 210 + 1000);
-        const apq_obs_t *o = sim_run_observation(&run);
-        uint8_t act[2];
-        for (int r = 0; r < 2; r++) {
-            act[r] = apq_step(&agents[r], o);
-            assert_true(act[r] < APQ_NUM_ACTIONS || act[r] == APQ_ACTION_NONE);
-            assert_int_equal(act[r] == APQ_ACTION_NONE, (o->flags & APQ_FLAG_TRIAL_END) != 0);
+        assert_int_equal(st.seq, guard);
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            assert_true(st.action[r] < APQ_NUM_ACTIONS || st.action[r] == APQ_ACTION_NONE);
+            assert_int_equal(st.action[r] == APQ_ACTION_NONE, (st.obs.flags & APQ_FLAG_TRIAL_END) != 0);
         }
-        sim_trial_summary_t t;
-        sim_eval_summary_t e;
-        int ev = sim_run_advance(&run, act, &t, &e);
-        h = fnv64(h, act, 2);
-        h = fnv64(h, &ev, sizeof ev);
+        h = fnv64(h, st.action, sizeof st.action);
+        h = fnv64(h, &st.events, sizeof st.events);
     }
-    for (int r = 0; r < 2; r++) {
+    /* the SHUTDOWN step: answered, numbered, not advanced */
+    assert_true(run.finished);
+    assert_int_equal(st.seq, guard + 1);
+    assert_int_equal(st.obs.flags, APQ_FLAG_SHUTDOWN);
+    assert_int_equal(st.events, 0);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { assert_int_equal(st.action[r], APQ_ACTION_NONE); }
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         assert_true(agents[r].updates > 0);
         assert_int_equal(agents[r].invalid_obs, 0);
         assert_int_equal(agents[r].action_mismatches, 0);

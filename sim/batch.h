@@ -1,0 +1,101 @@
+/* batch.h - the parts of the batch runner apq_batch (sim/batch_*.c).
+ *
+ *   batch_main.c  one run (sim_drive and the tables it fills), main
+ *   batch_opts.c  the command line
+ *   batch_out.c   what a run writes: CSV tables, --bins, --greedy-json,
+ *                 its summary.json record and the gathered summary.json
+ *   batch_pool.c  the worker processes (batch_pool.h, map-independent)
+ * Everything here sees the agents, so it is compiled per map. */
+#ifndef BATCH_H
+#define BATCH_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "apq.h"
+#include "sim_run.h"
+
+typedef struct {
+    int informed;
+    uint64_t seed;
+} run_spec_t;
+
+typedef struct {
+    const char *out_dir;       /* NULL: print result lines only */
+    const char *trials_csv;    /* legacy single-file outputs */
+    const char *evals_csv;
+    int bins_per_decade;       /* > 0: DIR/<init>_s<seed>_bins.csv, log-spaced bins */
+    int no_trial_rows;         /* 1: no DIR/<init>_s<seed>_trials.csv */
+    int greedy_json;           /* 1: DIR/<init>_s<seed>_greedy.json after the run */
+    apq_params_t robot;
+    sim_run_params_t sim;
+    sim_world_params_t world;
+} batch_cfg_t;
+
+/* ---- batch_opts.c ---- */
+typedef struct {
+    const char *map_path;
+    batch_cfg_t cfg;           /* cfg.robot not yet checked (apq_params_check) */
+    int init_mask;             /* bit 0: uninformed, bit 1: informed */
+    uint64_t seed_lo, seed_hi;
+    int64_t jobs;
+} batch_opts_t;
+
+/* -1: run with *out; else the exit code (0 after --help, 2 for bad options). */
+int batch_parse_options(int argc, char **argv, batch_opts_t *out);
+
+/* ---- batch_out.c ---- */
+/* DIR/<init>_s<seed>_<what>.<ext> for writing; its file name into `name`.
+ * NULL (with a message) when it cannot be opened. */
+FILE *batch_open_out(const char *dir, const char *init, uint64_t seed, const char *what, const char *ext,
+                     char *name, size_t size);
+
+/* The per-trial and evaluation tables: the host tools' columns. */
+void batch_trials_header(FILE *f);
+void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq);
+void batch_evals_header(FILE *f);
+void batch_eval_row(FILE *f, const sim_eval_summary_t *es);
+
+/* --bins: the learning trials in log-spaced bins, N a decade. */
+typedef struct {
+    FILE *f;
+    int per_decade;
+    int k;                     /* index of the current bin */
+    int32_t first, last;       /* its first and last trial (1-based) */
+    int32_t n, max_steps, successes, collisions;
+    uint64_t steps, learning_steps;
+} bins_t;
+void bins_start(bins_t *b, FILE *f, int per_decade);
+void bins_add(bins_t *b, const sim_trial_summary_t *ts);
+void bins_flush(bins_t *b, int32_t states_explored);
+
+/* --greedy-json: DIR/<init>_s<seed>_greedy.json, the learned greedy joint
+ * trajectories. 0, or 1 after a message. */
+int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
+                       const char *init, uint64_t seed);
+
+/* One run's results, for its summary.json record. */
+typedef struct {
+    const char *init;
+    uint64_t seed;
+    uint32_t trials;           /* learning trials done */
+    uint32_t states_explored, states_total;
+    int32_t converged_trial;   /* -1: null */
+    double mean_trial_length, final_mean_trial_length, wall_seconds;
+    unsigned q_checksum[APQ_NUM_ROBOTS];
+    uint64_t steps_total;
+    int evaluations, evaluations_solved;
+    const char *trials_csv, *evals_csv; /* file names in the output folder */
+} batch_record_t;
+
+#define BATCH_RECORD_MAX 4096
+/* The run's summary.json record, one JSON object, into json. */
+void batch_summary_record(char *json, size_t json_size, const batch_cfg_t *cfg, const sim_world_t *world,
+                          const apq_params_t *ap, const sim_run_params_t *rp, const batch_record_t *rec);
+/* A worker's record of run `idx`, kept in DIR until the summary gathers it. */
+int batch_write_part(const char *dir, size_t idx, const char *json);
+/* Gather the records, in run order, into DIR/summary.json. 0, or 1 after a message. */
+int batch_write_summary(const char *dir, const char *map_name, size_t nruns);
+
+#endif

@@ -1,0 +1,266 @@
+/* batch_out.c - what a batch run writes: the CSV tables, --bins,
+ * --greedy-json, its summary.json record, and the gathered summary.json. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "batch.h"
+
+_Static_assert(APQ_NUM_ROBOTS == 2, "the tables and JSON files name two robots' fields");
+
+FILE *batch_open_out(const char *dir, const char *init, uint64_t seed, const char *what, const char *ext,
+                     char *name, size_t size)
+{
+    snprintf(name, size, "%s_s%" PRIu64 "_%s.%s", init, seed, what, ext);
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "w");
+    if (!f) { fprintf(stderr, "apq_batch: cannot write %s: %s\n", path, strerror(errno)); }
+    return f;
+}
+
+/* ---- the tables: the columns of the host tools' tables decoded from LCM logs ---- */
+void batch_trials_header(FILE *f)
+{
+    fprintf(f, "trial,steps,success,collisions,states_explored,reward_sum_0,reward_sum_1,seq\n");
+}
+
+void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq)
+{
+    fprintf(f, "%d,%d,%d,%d,%d,%.17g,%.17g,%" PRId64 "\n", ts->trial, ts->steps, ts->success, ts->collisions,
+            ts->states_explored, ts->reward_sum[0] / 65536.0, ts->reward_sum[1] / 65536.0, seq);
+}
+
+void batch_evals_header(FILE *f)
+{
+    fprintf(f, "after_trial,solved,arrival_step_0,arrival_step_1,shortest_0,shortest_1,collisions,"
+               "converged_trial,solved_streak\n");
+}
+
+void batch_eval_row(FILE *f, const sim_eval_summary_t *es)
+{
+    fprintf(f, "%d,%d,%d,%d,%d,%d,%d,%d,%d\n", es->after_trial, es->solved, es->arrival_step[0], es->arrival_step[1],
+            es->shortest[0], es->shortest[1], es->collisions, es->converged_trial, es->solved_streak);
+}
+
+/* ---- --bins: the learning trials in log-spaced bins ---------------------- */
+/* Bin k holds the trials from ceil(10^(k/N)) on (at least one trial a bin). */
+static void bins_next(bins_t *b)
+{
+    b->k++;
+    b->first = b->last + 1;
+    int32_t next = (int32_t)ceil(pow(10.0, (double)(b->k + 1) / b->per_decade) - 1e-9);
+    b->last = next > b->first ? next - 1 : b->first;
+    b->n = b->max_steps = b->successes = b->collisions = 0;
+    b->steps = 0;
+}
+
+void bins_start(bins_t *b, FILE *f, int per_decade)
+{
+    memset(b, 0, sizeof *b);
+    b->f = f;
+    b->per_decade = per_decade;
+    b->k = -1;
+    bins_next(b);
+    fprintf(f, "first_trial,last_trial,trials,mean_steps,max_steps,successes,collisions,states_explored,"
+               "learning_steps\n");
+}
+
+void bins_flush(bins_t *b, int32_t states_explored)
+{
+    if (b->n == 0) { return; }
+    fprintf(b->f, "%d,%d,%d,%.17g,%d,%d,%d,%d,%" PRIu64 "\n", b->first, b->first + b->n - 1, b->n,
+            (double)b->steps / b->n, b->max_steps, b->successes, b->collisions, states_explored, b->learning_steps);
+    bins_next(b);
+}
+
+void bins_add(bins_t *b, const sim_trial_summary_t *ts)
+{
+    b->n++;
+    b->steps += (uint64_t)ts->steps;
+    b->learning_steps += (uint64_t)ts->steps;
+    if (ts->steps > b->max_steps) { b->max_steps = ts->steps; }
+    b->successes += ts->success;
+    b->collisions += ts->collisions;
+    if (ts->trial >= b->last) { bins_flush(b, ts->states_explored); }
+}
+
+/* ---- --greedy-json: the learned greedy joint trajectories ---------------- */
+/* A robot's evaluation-mode choice in joint state s (the whole history, ties
+ * to the lowest action: what apq_step does in an evaluation) and the expected
+ * utility of each of its actions against that history. Reads the agent only. */
+static uint8_t greedy_action(const apq_agent_t *ag, uint32_t s, double eu[APQ_NUM_ACTIONS], uint32_t *hist_len)
+{
+    uint32_t counts[APQ_NUM_ACTIONS];
+    uint32_t total = apq_history_counts(ag, s, counts);
+    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
+        int64_t sum = 0;
+        for (int b = 0; b < APQ_NUM_ACTIONS; b++) { sum += (int64_t)apq_q_load(ag->q[s][a][b]) * counts[b]; }
+        eu[a] = (double)sum / total / 65536.0;
+    }
+    *hist_len = ag->hist_len[s];
+    return apq_best_reply(ag, s, counts, NULL);
+}
+
+static int at_goals(const sim_map_t *m, const uint16_t pos[APQ_NUM_ROBOTS])
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        if (pos[r] != m->goal[r]) { return 0; }
+    }
+    return 1;
+}
+
+/* From the starts, both robots greedy, every move succeeding except robot
+ * `delayed`'s at step `fail_step` (delayed < 0: none), until both are at
+ * their goals or `cap` steps. */
+static void greedy_trajectory(FILE *f, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
+                              int delayed, int fail_step, int cap)
+{
+    const sim_map_t *m = &world->map;
+    uint16_t pos[APQ_NUM_ROBOTS];
+    int arrival[APQ_NUM_ROBOTS], t = 0, collisions = 0, bumps[APQ_NUM_ROBOTS];
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        pos[r] = m->start[r];
+        arrival[r] = -1;
+        bumps[r] = 0;
+    }
+    if (delayed < 0) { fprintf(f, "    {\"delayed_robot\": null, \"failed_step\": null, \"steps\": ["); }
+    else { fprintf(f, "    {\"delayed_robot\": %d, \"failed_step\": %d, \"steps\": [", delayed, fail_step); }
+    for (; t < cap && !at_goals(m, pos); t++) {
+        uint32_t s = apq_joint_state(pos[0], pos[1]);
+        uint8_t act[APQ_NUM_ROBOTS], success[APQ_NUM_ROBOTS];
+        double eu[APQ_NUM_ROBOTS][APQ_NUM_ACTIONS];
+        uint32_t hl[APQ_NUM_ROBOTS];
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            act[r] = greedy_action(&agents[r], s, eu[r], &hl[r]);
+            success[r] = 1;
+        }
+        if (delayed >= 0 && t == fail_step) { success[delayed] = 0; }
+        sim_step_result_t res;
+        sim_world_outcome(world, pos, act, success, &res);
+        fprintf(f, "%s\n      {\"step\": %d, \"pos\": [%u, %u], \"action\": [%u, %u], \"eu\": [", t ? "," : "", t,
+                pos[0], pos[1], act[0], act[1]);
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            fprintf(f, "%s[%.8g, %.8g, %.8g, %.8g]", r ? ", " : "", eu[r][0], eu[r][1], eu[r][2], eu[r][3]);
+        }
+        fprintf(f, "], \"history_len\": [%u, %u], \"next\": [%u, %u], \"failed\": [%u, %u], \"bumped\": [%u, %u], "
+                   "\"collided\": %u, \"reward\": [%.8g, %.8g]}",
+                hl[0], hl[1], res.next[0], res.next[1], res.failed[0], res.failed[1], res.bumped[0], res.bumped[1],
+                res.collided, res.reward[0] / 65536.0, res.reward[1] / 65536.0);
+        collisions += res.collided;
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            bumps[r] += res.bumped[r];
+            if (arrival[r] < 0 && res.next[r] == m->goal[r]) { arrival[r] = t + 1; }
+            pos[r] = res.next[r];
+        }
+    }
+    fprintf(f, "],\n     \"final_pos\": [%u, %u], \"arrival_step\": [%d, %d], \"bumps\": [%d, %d], "
+               "\"collisions\": %d, \"at_goals\": %s}",
+            pos[0], pos[1], arrival[0], arrival[1], bumps[0], bumps[1], collisions,
+            at_goals(m, pos) ? "true" : "false");
+}
+
+int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
+                       const char *init, uint64_t seed)
+{
+    const sim_map_t *m = &world->map;
+    char name[300];
+    FILE *f = batch_open_out(cfg->out_dir, init, seed, "greedy", "json", name, sizeof name);
+    if (!f) { return 1; }
+    int shortest = 0;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        if (world->shortest[r] > shortest) { shortest = world->shortest[r]; }
+    }
+    int cap = 2 * shortest + 8;
+    fprintf(f, "{\"map\": \"%s\", \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, "
+               "\"start\": [%u, %u], \"goal\": [%u, %u], \"shortest\": [%d, %d], \"step_cap\": %d,\n"
+               " \"reward_mistime\": ",
+            m->name, init, seed, m->width, m->height, m->start[0], m->start[1], m->goal[0], m->goal[1],
+            world->shortest[0], world->shortest[1], cap);
+    if (cfg->world.mistime_enabled) { fprintf(f, "%.17g", cfg->world.reward_mistime); }
+    else { fprintf(f, "null"); }
+    fprintf(f, ",\n \"actions\": \"NSWE\",\n \"trajectories\": [\n");
+    greedy_trajectory(f, world, agents, -1, -1, cap);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        for (int k = 0; k < world->shortest[r]; k++) {
+            fprintf(f, ",\n");
+            greedy_trajectory(f, world, agents, r, k, cap);
+        }
+    }
+    fprintf(f, "\n]}\n");
+    if (fclose(f) != 0) {
+        fprintf(stderr, "apq_batch: cannot write %s/%s\n", cfg->out_dir, name);
+        return 1;
+    }
+    return 0;
+}
+
+/* ---- summary.json ---------------------------------------------------------- */
+/* The one place that knows a batch run's summary.json record. */
+void batch_summary_record(char *json, size_t json_size, const batch_cfg_t *cfg, const sim_world_t *world,
+                          const apq_params_t *ap, const sim_run_params_t *rp, const batch_record_t *rec)
+{
+    const char *csv_q = cfg->no_trial_rows ? "" : "\"", *csv_name = cfg->no_trial_rows ? "null" : rec->trials_csv;
+    char conv[24];
+    if (rec->converged_trial >= 0) { snprintf(conv, sizeof conv, "%d", rec->converged_trial); }
+    else { snprintf(conv, sizeof conv, "null"); }
+    snprintf(json, json_size,
+             "{\"init\": \"%s\", \"map\": \"%s\", \"seed\": %" PRIu64 ", \"trials\": %u, "
+             "\"states_explored\": %u, \"states_total\": %u, \"converged_trial\": %s, "
+             "\"mean_trial_length\": %.17g, \"final_mean_trial_length\": %.17g, "
+             "\"q_checksums\": [\"%08x\", \"%08x\"], \"status\": \"finished\", \"message\": \"\", "
+             "\"runner\": \"batch\", \"run_id\": null, \"steps_total\": %" PRIu64 ", \"wall_seconds\": %.6f, "
+             "\"evaluations\": %d, \"evaluations_solved\": %d, \"missing_trial_records\": 0, "
+             "\"params\": {\"alpha0\": %.17g, \"alpha_decay\": %u, \"epsilon0\": %.17g, \"epsilon_decay\": %u, "
+             "\"sample\": %u, \"history_len\": %d, \"gamma\": %.17g, \"success\": %.17g, \"footprint\": %.17g, "
+             "\"eval_every\": %u, \"step_cap\": %u, \"trials_requested\": %u, \"stop_when_converged\": %u, "
+             "\"reward_step\": %.17g, \"reward_collision\": %.17g, \"reward_mistime\": %.17g}, "
+             "\"log\": null, \"trials_csv\": %s%s%s, \"evals_csv\": \"%s\"}",
+             rec->init, world->map.name, rec->seed, rec->trials, rec->states_explored, rec->states_total, conv,
+             rec->mean_trial_length, rec->final_mean_trial_length, rec->q_checksum[0], rec->q_checksum[1],
+             rec->steps_total, rec->wall_seconds, rec->evaluations, rec->evaluations_solved,
+             ap->alpha0 / 65536.0, ap->alpha_decay_trials, ap->epsilon0 / 65536.0, ap->epsilon_decay_trials,
+             ap->sample_len, APQ_HISTORY_LEN, APQ_GAMMA_Q16 / 65536.0, cfg->world.success_prob,
+             cfg->world.footprint, rp->eval_every, rp->step_cap, rp->trials, rp->stop_when_converged,
+             world->reward_step_q16 / 65536.0, world->reward_collision_q16 / 65536.0,
+             cfg->world.mistime_enabled ? world->reward_mistime_q16 / 65536.0 : 0.0, csv_q, csv_name, csv_q,
+             rec->evals_csv);
+}
+
+int batch_write_part(const char *dir, size_t idx, const char *json)
+{
+    char path[1200];
+    snprintf(path, sizeof path, "%s/.part-%06zu.json", dir, idx);
+    FILE *f = fopen(path, "w");
+    if (!f) { return 1; }
+    fputs(json, f);
+    return fclose(f) != 0;
+}
+
+int batch_write_summary(const char *dir, const char *map_name, size_t nruns)
+{
+    char path[1200], tmp[1200];
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    snprintf(tmp, sizeof tmp, "%s/summary.json.tmp", dir);
+    FILE *out = fopen(tmp, "w");
+    if (!out) { fprintf(stderr, "apq_batch: cannot write %s: %s\n", tmp, strerror(errno)); return 1; }
+    fprintf(out, "{\"generated_by\": \"apq_batch\", \"map\": \"%s\", \"runs\": [\n", map_name);
+    for (size_t i = 0; i < nruns; i++) {
+        char part[1200], rec[BATCH_RECORD_MAX];
+        snprintf(part, sizeof part, "%s/.part-%06zu.json", dir, i);
+        FILE *f = fopen(part, "r");
+        size_t len = f ? fread(rec, 1, sizeof rec - 1, f) : 0;
+        if (f) { fclose(f); }
+        if (!f || len == 0) { fprintf(stderr, "apq_batch: run %zu left no record\n", i); fclose(out); return 1; }
+        rec[len] = '\0';
+        fprintf(out, "  %s%s\n", rec, i + 1 < nruns ? "," : "");
+        remove(part);
+    }
+    fprintf(out, "]}\n");
+    if (fclose(out) != 0 || rename(tmp, path) != 0) { fprintf(stderr, "apq_batch: cannot write %s\n", path); return 1; }
+    return 0;
+}
+
