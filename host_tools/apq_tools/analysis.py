@@ -13,6 +13,7 @@ from pathlib import Path
 from types import ModuleType
 
 from .logs import RunLog
+from .repo import num_robots
 
 Q16 = 65536.0
 FINAL_DIVISOR = 10  # final_mean_trial_length: mean over the last 10% of the trials (at least one)
@@ -97,7 +98,7 @@ def summarize(log: RunLog, types: ModuleType, init_hint: str | None = None) -> d
         steps_total = sum(steps)
         wall = ((log.last_timestamp - log.first_timestamp) / 1e6) if log.first_timestamp is not None else 0.0
 
-    reports = [log.reports.get(0), log.reports.get(1)]
+    reports = [log.reports.get(r) for r in range(num_robots(types))]
     inits = {init_name(types, r.init) for r in reports if r is not None}
     if len(inits) > 1:
         notes.append("the robots report different initialisations")

@@ -21,7 +21,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Iterator
 
-from .repo import ToolError
+from .repo import ToolError, num_robots
 
 SYNC = b"\xed\xa1\xda\x01"
 _HEADER = struct.Struct(">4sqqii")
@@ -182,7 +182,7 @@ def read_run_log(path: Path, types: ModuleType, prefix: str = "APQ_") -> RunLog:
                 log.counts["duplicate_records"] += 1
             else:
                 evals[msg.after_trial] = msg
-        elif msg.robot_id in (0, 1):
+        elif 0 <= msg.robot_id < num_robots(types):
             log.reports[msg.robot_id] = msg  # re-sent while the simulator repeats SHUTDOWN
         else:
             log.counts["undecodable"] += 1

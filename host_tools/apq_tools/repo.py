@@ -56,6 +56,13 @@ def import_types(repo: Path) -> ModuleType:
     return importlib.import_module("apq")
 
 
+def num_robots(types: ModuleType | None = None) -> int:
+    """The number of robots, APQ_NUM_ROBOTS of firmware/apq_types.h: the
+    NUM_ROBOTS constant of the generated LCM types (`types`, by default this
+    checkout's), the one place the Python side learns it."""
+    return (types if types is not None else import_types(DEFAULT_REPO)).step_t.NUM_ROBOTS
+
+
 def git_commit(repo: Path) -> str | None:
     """HEAD of the repository, or None outside a git checkout."""
     try:

@@ -31,7 +31,7 @@ from types import ModuleType
 import lcm
 
 from .capture import LogCapture, channel_regex, lcm_url
-from .repo import ToolError, import_types, map_config_header, map_file, robot_binary, sim_binary
+from .repo import ToolError, import_types, map_config_header, map_file, num_robots, robot_binary, sim_binary
 from .summary import LogInput, analyze_logs, format_table
 
 LOGGER_START_TIMEOUT = 10.0  # s for the logger to record its first probe
@@ -202,26 +202,26 @@ class Child:
 
 def wait_for_hellos(url: str, prefix: str, run_id: int, types: ModuleType, robots: list[Child],
                     deadline: float) -> str | None:
-    """Wait for both robots' hello (ACTION seq 0); an error text if one exits or stays silent."""
-    seen = set()
+    """Wait for every robot's hello (ACTION seq SEQ_HELLO); an error text if one exits or stays silent."""
+    seen, everyone = set(), set(range(num_robots(types)))
 
     def on_action(_channel, data):
         try:
             msg = types.action_t.decode(data)
         except ValueError:
             return
-        if msg.run_id == run_id and msg.seq == 0:
+        if msg.run_id == run_id and msg.seq == types.action_t.SEQ_HELLO:
             seen.add(msg.robot_id)
 
     listener = lcm.LCM(url)
     listener.subscribe(prefix + "ACTION", on_action)
     try:
-        while seen != {0, 1}:
+        while seen != everyone:
             for robot in robots:
                 if robot.proc.poll() is not None:
                     return f"{robot.name} exited before the run started"
             if time.monotonic() > deadline:
-                return f"robots {sorted({0, 1} - seen)} did not say hello within {HELLO_TIMEOUT:.0f} s"
+                return f"robots {sorted(everyone - seen)} did not say hello within {HELLO_TIMEOUT:.0f} s"
             listener.handle_timeout(100)
         return None
     finally:
@@ -260,7 +260,8 @@ class SubRun:
     def write_commands(self) -> None:
         """commands.txt: what ran, to repeat a run by hand."""
         argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id),
-                 *(robot_argv(self.cfg, i, self.init, self.url, self.run_id) for i in (0, 1))]
+                 *(robot_argv(self.cfg, i, self.init, self.url, self.run_id)
+                   for i in range(num_robots(self.types)))]
         with open(self.folder / "commands.txt", "a") as f:
             f.write(f"# {self.init} (run id {self.run_id})\n" + "".join(shlex.join(a) + "\n" for a in argvs))
 
@@ -284,7 +285,7 @@ class SubRun:
 
     def _run_processes(self) -> None:
         """Robots first; the simulator once both said hello; wait for it (or --timeout)."""
-        for i in (0, 1):
+        for i in range(num_robots(self.types)):
             self.robots.append(Child(f"robot {i}", robot_argv(self.cfg, i, self.init, self.url, self.run_id),
                                      self.folder / f"{self.init}.robot{i}.stderr"))
         remaining = self.deadline.remaining()

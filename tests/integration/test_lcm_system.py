@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from harness import (REPO, SIM, apq, batch_run, kill_after, lcm_url, robot_bin, run_system,
+from harness import (REPO, ROBOTS, SIM, apq, batch_run, kill_after, lcm_url, robot_bin, run_system,
                      start_robots)
 
 
@@ -144,7 +144,7 @@ def test_hostile_traffic_is_dropped_and_counted_and_changes_nothing():
     assert len(dirty.rec.trials) > 100
     assert all(ref_steps[t.trial] == t.steps for t in dirty.rec.trials)
     assert end.dropped_undecodable > 0 and end.dropped_foreign > 0 and end.dropped_stale > 0
-    for rid in (0, 1):
+    for rid in ROBOTS:
         rep = dirty.rec.reports[rid]
         assert rep.dropped_undecodable > 0 and rep.dropped_foreign > 0 and rep.dropped_stale > 0
 

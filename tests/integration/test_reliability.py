@@ -7,7 +7,7 @@ import signal
 import subprocess
 import time
 
-from harness import REPO, SIM, Listener, batch_run, lcm_url, robot_bin, run_system
+from harness import REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, robot_bin, run_system
 
 FAULTS = ["--drop-rate", "0.2", "--dup-rate", "0.1"]
 
@@ -35,11 +35,11 @@ def test_lossy_duplicating_network_gives_exactly_the_same_run():
 
 def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
     port, trials, seed, init = 7933, 4000, 8, "uninformed"
-    ckpt = [tmp_path / f"robot{i}.ckpt" for i in (0, 1)]
+    ckpt = [tmp_path / f"robot{i}.ckpt" for i in ROBOTS]
     extra = lambda i: ["--checkpoint", str(ckpt[i]), "--checkpoint-interval", "0.3"]
     listener = Listener(port)
     robots = [subprocess.Popen(robot_cmd(port, i, init, seed, extra(i)), stderr=subprocess.PIPE, text=True)
-              for i in (0, 1)]
+              for i in ROBOTS]
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed",
                             str(seed), "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15"],
                            stderr=subprocess.PIPE, text=True)
@@ -65,7 +65,7 @@ def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
     assert sim.returncode == 0, sim_err
     assert sum("resumed from" in e for e in errs) >= 1, errs
     fields, sums = batch_run("5x5", init, seed, trials)
-    assert [rec.reports[i].q_checksum for i in (0, 1)] == sums
+    assert [rec.reports[i].q_checksum for i in ROBOTS] == sums
     assert len(rec.trials) == trials
     assert rec.trials[-1].states_explored == int(fields[2].split("/")[0])
 
@@ -115,7 +115,7 @@ def test_sigterm_ends_every_process_cleanly(tmp_path):
     port = 7935
     listener = Listener(port)
     robots = [subprocess.Popen(robot_cmd(port, i, "uninformed", 2, ["--checkpoint", str(tmp_path / f"r{i}")]),
-                               stderr=subprocess.PIPE, text=True) for i in (0, 1)]
+                               stderr=subprocess.PIPE, text=True) for i in ROBOTS]
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--lcm-url",
                             lcm_url(port), "--seed", "2", "--progress", "0"], stderr=subprocess.PIPE, text=True)
     time.sleep(1.0)
@@ -124,8 +124,8 @@ def test_sigterm_ends_every_process_cleanly(tmp_path):
     errs = [p.communicate(timeout=10)[1] for p in robots]
     rec = listener.close()
     assert sim.returncode == 4 and "stopped by a signal" in sim_err
-    assert [p.returncode for p in robots] == [0, 0], errs
+    assert [p.returncode for p in robots] == [0 for _ in ROBOTS], errs
     aborted = [r for r in rec.runs if r.message == "stopped by a signal"]
     assert aborted and aborted[0].trials_done == len(rec.trials) > 0
-    for i in (0, 1):  # final checkpoints were written and are loadable
+    for i in ROBOTS:  # final checkpoints were written and are loadable
         assert (tmp_path / f"r{i}").stat().st_size > 40000

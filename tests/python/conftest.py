@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[2]
 HOST_TOOLS = REPO / "host_tools"
 sys.path.insert(0, str(HOST_TOOLS))
 
-from apq_tools.repo import import_types, robot_binary, sim_binary  # noqa: E402
+from apq_tools.repo import import_types, num_robots, robot_binary, sim_binary  # noqa: E402
 
 PY = sys.executable
 _BLOCK = os.getpid() % 20
@@ -41,6 +41,11 @@ def tool(*args, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(HOST_TOOLS))
     return subprocess.run([PY, "-m", "apq_tools", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=REPO, **kwargs)
+
+
+def robots() -> range:
+    """The robots' ids, range(APQ_NUM_ROBOTS) as the generated LCM types say."""
+    return range(num_robots(import_types(REPO)))
 
 
 def random_run_id() -> int:

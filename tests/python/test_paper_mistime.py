@@ -16,7 +16,7 @@ import subprocess
 
 import pytest
 
-from conftest import HOST_TOOLS, REPO  # noqa: F401  (puts host_tools on sys.path)
+from conftest import HOST_TOOLS, REPO, robots  # noqa: F401  (puts host_tools on sys.path)
 from apq_tools.paper import gridmaps, mistime
 
 TRIALS = 100_000
@@ -37,7 +37,7 @@ def learn(tmp_path, map_name: str, mistime_penalty: float | None = -0.15) -> dic
 def delayed_states(map_name: str, greedy: dict) -> list[mistime.Delayed]:
     m = gridmaps.load_map(REPO, map_name)
     found = mistime.classify(m, greedy)
-    assert [d.delayed_robot for d in found] == [0, 1]
+    assert [d.delayed_robot for d in found] == list(robots())
     for d in found:
         assert d.state is not None, f"the delayed state of robot {d.delayed_robot} was not reached: {greedy}"
     return found

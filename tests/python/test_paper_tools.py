@@ -10,7 +10,7 @@ import subprocess
 
 import pytest
 
-from conftest import PY, REPO, HOST_TOOLS
+from conftest import PY, REPO, HOST_TOOLS, robots
 from apq_tools.paper import analysis as an
 from apq_tools.paper import experiments as ex
 from apq_tools.paper import gridmaps
@@ -42,7 +42,7 @@ def test_scale_grids_share_the_5x5_block():
 def test_mistime_maps_differ_only_by_walls_next_to_the_goals():
     o, w = gridmaps.load_map(REPO, gridmaps.MISTIME_OPEN), gridmaps.load_map(REPO, gridmaps.MISTIME_WALL)
     assert (o.start, o.goal) == (w.start, w.goal) and not o.walls
-    for r in range(2):
+    for r in robots():
         # every cell one move from a goal on a shortest path has a wall next to it on the wall map only
         dist_goal, dist_start = gridmaps.distances(o, o.goal[r]), gridmaps.distances(o, o.start[r])
         cells = [c for c, d in dist_goal.items() if d == 1 and dist_start.get(c, 99) == dist_goal[o.start[r]] - 1]
@@ -110,7 +110,7 @@ def test_greedy_json_starts_with_the_final_evaluation(tmp_path):
             assert st["failed"][t["delayed_robot"]] == 1
             assert st["next"][t["delayed_robot"]] == st["pos"][t["delayed_robot"]]
         for st in traj["steps"]:
-            for r in range(2):
+            for r in robots():
                 eu = st["eu"][r]
                 assert eu[st["action"][r]] == max(eu)  # greedy: a best reply, lowest action on ties
                 assert st["action"][r] == eu.index(max(eu))

@@ -15,7 +15,7 @@ import lcm
 import pytest
 
 from apq_tools.runner import derive_run_id
-from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, port, random_run_id, tool
+from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, port, random_run_id, robots, tool
 
 HEX8 = re.compile(r"[0-9a-f]{8}")
 NUMBER = (int, float)
@@ -52,7 +52,7 @@ def test_summary_json_contract(both_run):
         assert run["status"] == "finished" and run["map"] == "5x5" and run["seed"] == SEED
         assert run["trials"] == BOTH_RUN_TRIALS and run["states_total"] == 600
         assert 0 < run["states_explored"] <= 600
-        assert len(run["q_checksums"]) == 2 and all(HEX8.fullmatch(c) for c in run["q_checksums"])
+        assert len(run["q_checksums"]) == len(robots()) and all(HEX8.fullmatch(c) for c in run["q_checksums"])
         assert run["evaluations"] == BOTH_RUN_TRIALS // 50
         assert run["run_id"] == derive_run_id(SEED, run["init"])  # the reproducible default
         assert all(run["params"][k] is not None for k in PARAM_KEYS)
@@ -96,7 +96,7 @@ def test_csv_rows_match_the_logged_trial_records(both_run, types):
 def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
     counts = channel_counts(both_run.folder / "informed.lcmlog")
     assert counts["APQ_TRIAL"] > BOTH_RUN_TRIALS // 2
-    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= 2
+    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= len(robots())
     assert counts["APQ_STEP"] == 0  # the records log holds records only
     assert counts["APQ_PROBE"] >= 2  # the logger was checked before and after the run
     steps = channel_counts(both_run.folder / "informed.steps.lcmlog")

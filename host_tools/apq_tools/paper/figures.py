@@ -16,6 +16,7 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ..plots import INIT_COLORS  # the sim-run figures' colours: informed blue, uninformed orange  # noqa: E402
+from ..repo import num_robots  # noqa: E402
 from . import analysis as an  # noqa: E402
 from .experiments import Run  # noqa: E402
 from .gridmaps import MOVES, GridMap  # noqa: E402
@@ -290,7 +291,7 @@ def draw_grid(ax, m: GridMap, zoom: tuple | None = None):
     ax.add_patch(Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0 + 1, y1 - y0 + 1, fill=False, edgecolor="0.25",
                            linewidth=2.5, zorder=1))
     fs = 13 if (x1 - x0) < 12 else 8
-    for r in range(2):
+    for r in range(num_robots()):
         sx, sy = m.start[r]
         gx, gy = m.goal[r]
         ax.add_patch(Rectangle((sx - 0.42, sy - 0.42), 0.84, 0.84, fill=False, edgecolor=ROBOT_COLORS[r],
@@ -307,8 +308,8 @@ def draw_trajectory(ax, m: GridMap, traj: dict, label_steps: bool = True):
     (a robot that stays has two numbers), a bump as a red bar against the wall,
     a forced failure as a black cross."""
     off = [(-0.12, -0.12), (0.12, 0.12)]
-    times = [{}, {}]
-    for r in range(2):
+    times = [{} for _ in range(num_robots())]
+    for r in range(num_robots()):
         pts = [m.cell_xy(s["pos"][r]) for s in traj["steps"]]
         pts.append(m.cell_xy(traj["final_pos"][r]))
         for t, p in enumerate(pts):
@@ -333,7 +334,7 @@ def draw_trajectory(ax, m: GridMap, traj: dict, label_steps: bool = True):
             if s["failed"][r]:
                 ax.plot([x + off[r][0]], [y + off[r][1]], marker="X", color="black", markersize=11, zorder=7)
     if label_steps:
-        for r in range(2):
+        for r in range(num_robots()):
             for (x, y), ts in times[r].items():
                 ax.text(x + off[r][0] * 2.6, y + off[r][1] * 2.6 + (0.0 if r else 0.0), ",".join(map(str, ts)),
                         color=ROBOT_COLORS[r], fontsize=8, ha="center", va="center", zorder=8,
@@ -374,7 +375,7 @@ def _zoom_box(m: GridMap, trajs: list[dict], margin: int = 2) -> tuple[int, int,
                 x, y = m.cell_xy(c)
                 xs.append(x)
                 ys.append(y)
-    for r in range(2):
+    for r in range(num_robots()):
         for p in (m.start[r], m.goal[r]):
             xs.append(p[0])
             ys.append(p[1])

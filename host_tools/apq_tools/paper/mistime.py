@@ -40,7 +40,7 @@ def _xy(m: GridMap, cell: int) -> tuple[int, int]:
 def classify(m: GridMap, greedy: dict) -> list[Delayed]:
     """One Delayed per robot: what the robot ahead does in the delayed state."""
     goal = [tuple(g) for g in m.goal]
-    dist = [distances(m, goal[0]), distances(m, goal[1])]
+    dist = [distances(m, g) for g in goal]
     out = []
     for traj in greedy["trajectories"]:
         r = traj["delayed_robot"]
