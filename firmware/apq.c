@@ -3,6 +3,8 @@
 
 #include <string.h>
 
+_Static_assert(APQ_NUM_ROBOTS == 2, "a two-player game: the joint state (pos0, pos1) and the other robot");
+
 int apq_params_check(const apq_params_t *p)
 {
     if (p->alpha0 <= 0 || p->alpha0 > Q16_ONE) { return APQ_ERR_PARAM; }

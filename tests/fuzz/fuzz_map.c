@@ -16,7 +16,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (sim_map_parse((const char *)data, size, "fuzz.map", &map, &err) == SIM_MAP_OK) {
         int cells = sim_map_cells(&map);
         if (map.width < 1 || map.height < 1 || map.width > SIM_MAP_MAX_SIDE || map.height > SIM_MAP_MAX_SIDE) { abort(); }
-        for (int r = 0; r < 2; r++) {
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
             if (map.start[r] >= cells || map.goal[r] >= cells || map.wall[map.start[r]] || map.wall[map.goal[r]]) {
                 abort();
             }
