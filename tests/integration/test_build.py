@@ -47,7 +47,7 @@ def test_romgen_writes_config_of_the_map(tmp_path):
     assert "#define APQ_MAP_WIDTH 3" in cfg and "#define APQ_MAP_HEIGHT 3" in cfg
     assert "#define APQ_GAMMA_Q16 58982" in cfg  # round(0.9 * 65536)
     rom = (tmp_path / "apq_rom.c").read_text()
-    assert "const q16_16_t apq_rom_single_q[2][APQ_NUM_CELLS][APQ_NUM_ACTIONS]" in rom
+    assert "const q16_16_t apq_rom_single_q[APQ_NUM_ROBOTS][APQ_NUM_CELLS][APQ_NUM_ACTIONS]" in rom
     assert rom.count("{0, 0, 0, 0}") >= 3  # the wall and the two goal cells
 
 
