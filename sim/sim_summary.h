@@ -17,10 +17,6 @@
 #include <stdint.h>
 #include "sim_run.h"
 
-#ifndef APQ_NUM_ROBOTS
-#define APQ_NUM_ROBOTS 2
-#endif
-
 /* final_mean_trial_length: the mean over the last 1/SIM_SUMMARY_FINAL_DIVISOR
  * of the trials (at least one). */
 #define SIM_SUMMARY_FINAL_DIVISOR 10u
