@@ -114,7 +114,7 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
-SIM_CORE := sim_map sim_collide sim_world sim_run
+SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 
@@ -141,6 +141,11 @@ build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o $(SI
 build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
+
+# The joint optimum of a map (sim_joint.h) and its timing, for make bench.
+build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
@@ -198,7 +203,7 @@ build/maps/%/apq_batch: build/maps/%/obj/batch_main.o build/maps/%/libapq_core.a
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
-build: deps build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simulator, the ROM generator and a robot per map
+build: deps build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map
 
 # ---- running ---------------------------------------------------------------
 RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha0 $(ALPHA0) \

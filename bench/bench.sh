@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # bench/bench.sh - joint steps per second, the figure the README quotes.
 #  1. the in-process batch runner on one core (--jobs 1), 5x5 and 23x23;
-#  2. the three LCM processes (simulator + two robots) in lockstep on 5x5.
+#  2. the three LCM processes (simulator + two robots) in lockstep on 5x5;
+#  3. the joint optimum of a map (apq_joint, solved at every world init): the
+#     search as run, and the same over every reachable joint state (--full).
 # Usage: bench/bench.sh [PORT]   (run by `make bench`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,6 +19,15 @@ batch 5x5 uninformed 1-10 20000
 batch 5x5 informed 1-10 20000
 batch 23x23 uninformed 1-3 3000
 batch 23x23 informed 1-10 20000
+joint() { # map
+    build/bin/apq_joint --map maps/$1.map --full | awk -v m="$1" '
+        /joint states, footprint/ {states = $(NF - 4)}
+        /^search:/ {t = $8; tc = $10}
+        /^full search:/ {n = $3; f = $7; fc = $9}
+        END {printf "joint optimum, %s (%s joint states): %.3f s (%.3f CPU) as run; full search, %s states: %.3f s (%.3f CPU)\n", m, states, t, tc, n, f, fc}'
+}
+joint 23x23
+joint 31x31
 url="udpm://239.255.76.67:${port}?ttl=0"
 for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')

@@ -14,6 +14,10 @@ int sim_run_check_params(const sim_run_params_t *p, char *why, int why_size)
         snprintf(why, (size_t)why_size, "step cap must be in 1..10000000");
         return -1;
     }
+    if (p->eval_cap > 10000000u) {
+        snprintf(why, (size_t)why_size, "evaluation cap must be in 0..10000000 (0: the map's)");
+        return -1;
+    }
     if (p->eval_every < 1) {
         snprintf(why, (size_t)why_size, "eval-every must be at least 1");
         return -1;
@@ -74,10 +78,9 @@ const apq_obs_t *sim_run_observation(const sim_run_t *run)
     return &run->obs;
 }
 
-static int eval_cap(const sim_run_t *run)
+uint32_t sim_run_eval_cap(const sim_run_t *run)
 {
-    const int *s = run->world->shortest;
-    return s[0] > s[1] ? s[0] : s[1];
+    return run->params.eval_cap ? run->params.eval_cap : (uint32_t)run->world->joint.eval_cap;
 }
 
 /* The trial in run->obs has ended (its TRIAL_END was answered): report it and
@@ -101,16 +104,21 @@ static int next_trial(sim_run_t *run, sim_trial_summary_t *trial, sim_eval_summa
             return events;
         }
     } else {
-        int solved = run->collisions == 0;
         for (int r = 0; r < 2; r++) {
             eval->arrival_step[r] = run->arrival_step[r];
             eval->shortest[r] = w->shortest[r];
             eval->final_pos[r] = run->obs.pos[r];
-            solved = solved && run->arrival_step[r] == w->shortest[r];
         }
+        const int solved = sim_joint_is_optimal(&w->joint, run->arrival_step, run->collisions);
         eval->after_trial = (int32_t)run->trials_done;
         eval->collisions = run->collisions;
         eval->solved = (uint8_t)solved;
+        eval->steps = (int32_t)run->steps_in_trial;
+        eval->cap = (int32_t)sim_run_eval_cap(run);
+        eval->arrival_sum = run->arrival_step[0] >= 0 && run->arrival_step[1] >= 0
+                                ? run->arrival_step[0] + run->arrival_step[1] : -1;
+        eval->optimal_sum = w->joint.optimal_sum;
+        eval->optimal_makespan = w->joint.optimal_makespan;
         if (solved) {
             if (run->solved_streak == 0) { run->converged_trial = (int32_t)run->trials_done; }
             run->solved_streak++;
@@ -158,7 +166,7 @@ int sim_run_advance(sim_run_t *run, const uint8_t actions[2], sim_trial_summary_
     }
     if (learning) { visit(run, run->obs.pos); }
     int at_goals = res.next[0] == w->map.goal[0] && res.next[1] == w->map.goal[1];
-    uint32_t cap = learning ? run->params.step_cap : (uint32_t)eval_cap(run);
+    uint32_t cap = learning ? run->params.step_cap : sim_run_eval_cap(run);
     if (at_goals) {
         run->obs.flags = APQ_FLAG_TRIAL_END | APQ_FLAG_GOAL;
     } else if (run->steps_in_trial >= cap) {

@@ -49,7 +49,7 @@ int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_
     w->reward_mistime_q16 = sim_q16_from_double(p->reward_mistime);
     w->shortest[0] = sim_map_shortest(map, 0);
     w->shortest[1] = sim_map_shortest(map, 1);
-    return 0;
+    return sim_joint_solve(w, 0, &w->joint, why, why_size);
 }
 
 /* Does the swept footprint of `move` from `cell` touch a wall or the border? */

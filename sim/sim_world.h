@@ -15,6 +15,7 @@
 #include "q16.h"
 #include "rng.h"
 #include "sim_collide.h"
+#include "sim_joint.h"
 #include "sim_map.h"
 
 typedef struct {
@@ -26,13 +27,14 @@ typedef struct {
     double reward_mistime; /* -0.15 in the paper's mistiming case */
 } sim_world_params_t;
 
-typedef struct {
+typedef struct sim_world {
     sim_map_t map;
     sim_collide_t col;
     sim_world_params_t params;
     int32_t success_q16;
     q16_16_t reward_step_q16, reward_collision_q16, reward_mistime_q16;
     int shortest[2];
+    sim_joint_t joint;     /* the map's joint optimum, solved by sim_world_init */
 } sim_world_t;
 
 typedef struct {
@@ -44,7 +46,10 @@ typedef struct {
 } sim_step_result_t;
 
 void sim_world_default_params(sim_world_params_t *p);
-/* 0, or -1 with a message in `why` when a parameter is out of range. */
+/* 0, or -1 with a message in `why` when a parameter is out of range (or the
+ * joint search finds no memory). Also solves the map's joint optimum into
+ * w->joint (sim_joint.h; milliseconds on the shipped maps). A map without any
+ * joint plan is accepted: w->joint.exists says so, the mains refuse it. */
 int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_t *p, char *why, int why_size);
 
 /* One joint step from pos with actions act (APQ_ACTION_N..E; anything else

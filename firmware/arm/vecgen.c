@@ -29,8 +29,12 @@ static int record(const char *out_dir, int informed)
     const uint64_t seed = 1;
     apq_params_t p = {.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554, .epsilon_decay_trials = 500,
                       .sample_len = 4, .informed = (uint8_t)informed};
+    /* The vectors pin the core's answers to a fixed observation stream; they
+     * were recorded when an evaluation stopped after max(shortest) steps, so
+     * that cap stays here (sim_run's own default is now longer). */
+    const int legacy_eval_cap = world.shortest[0] > world.shortest[1] ? world.shortest[0] : world.shortest[1];
     sim_run_params_t rp = {.trials = 1000000, .step_cap = 2000, .eval_every = 10, .stop_when_converged = 0,
-                           .seed = seed};
+                           .eval_cap = (uint32_t)legacy_eval_cap, .seed = seed};
     for (unsigned r = 0; r < 2; r++) {
         if (apq_init(&agents[r], (uint8_t)r, &p, rng_robot_seed(seed, r)) != APQ_OK) { return 1; }
     }

@@ -5,7 +5,9 @@
  * "shortest" policy moves robot 0 vertically first (N, N, E, E from 16 to
  * 8) and robot 1 horizontally first (W, W, N, N from 18 to 6); these two
  * paths never touch (the closest L-inf distance of the centres is 1), so
- * with success probability 1 every trial takes exactly 4 steps. */
+ * with success probability 1 every trial takes exactly 4 steps. The map's
+ * joint optimum is 4 + 4 = 8 with makespan 4, so an evaluation may take up
+ * to 4 x 4 = 16 steps. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -16,13 +18,14 @@
 #include <cmocka.h>
 
 #include "apq.h"
+#include "sim_joint.h"
 #include "sim_run.h"
 
 static sim_map_t map;
 static sim_world_t world;
 static sim_run_t run;
 
-static void load_world(const char *text, double success)
+static void load_world_file(const char *text, const char *rel, double success)
 {
     sim_map_error_t err;
     if (text) {
@@ -30,7 +33,7 @@ static void load_world(const char *text, double success)
     } else {
         char path[1024];
         const char *root = getenv("APQ_REPO");
-        snprintf(path, sizeof path, "%s/maps/5x5.map", root ? root : ".");
+        snprintf(path, sizeof path, "%s/%s", root ? root : ".", rel);
         assert_int_equal(sim_map_load(path, &map, &err), SIM_MAP_OK);
     }
     sim_world_params_t p;
@@ -38,6 +41,11 @@ static void load_world(const char *text, double success)
     p.success_prob = success;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
+}
+
+static void load_world(const char *text, double success)
+{
+    load_world_file(text, "maps/5x5.map", success);
 }
 
 static sim_run_params_t run_params(uint32_t trials, uint32_t eval_every, uint32_t step_cap, uint32_t stop, uint64_t seed)
@@ -68,10 +76,18 @@ typedef struct {
     int learn_stay;          /* learning trials: both robots answer APQ_ACTION_NONE */
     int eval_collide;        /* evals: first step both into cell 17 (5x5) */
     int eval_detour;         /* evals: robot 0 stays put, robot 1 goes N first */
+    int eval_stay0;          /* evals: robot 0 never moves */
+    const uint8_t *table;    /* non-NULL: both robots play table[(pos0 * cells + pos1) * 2 + r] */
 } script_t;
 
 static void policy(const script_t *sc, const apq_obs_t *o, uint32_t step_in_trial, uint8_t act[2])
 {
+    if (sc->table) {
+        uint32_t s = (uint32_t)o->pos[0] * (uint32_t)sim_map_cells(&map) + o->pos[1];
+        act[0] = sc->table[s * 2];
+        act[1] = sc->table[s * 2 + 1];
+        return;
+    }
     act[0] = toward(0, o->pos[0], 1);
     act[1] = toward(1, o->pos[1], 0);
     if (o->mode == APQ_MODE_LEARN) {
@@ -82,6 +98,7 @@ static void policy(const script_t *sc, const apq_obs_t *o, uint32_t step_in_tria
         act[0] = APQ_ACTION_NONE;
         act[1] = toward(1, o->pos[1], 1);
     }
+    if (sc->eval_stay0) { act[0] = APQ_ACTION_NONE; }
     if (step_in_trial == 0 && o->trial < 64 && (sc->bad_evals >> o->trial) & 1u) { act[0] = APQ_ACTION_NONE; }
     if (step_in_trial == 0 && sc->eval_collide) {
         act[0] = APQ_ACTION_E;
@@ -225,6 +242,11 @@ static void test_full_sequence(void **state)
     assert_int_equal(e->final_pos[1], 6);
     assert_int_equal(e->converged_trial, 2);
     assert_int_equal(e->solved_streak, 1);
+    assert_int_equal(e->steps, 4);
+    assert_int_equal(e->cap, 16);
+    assert_int_equal(e->arrival_sum, 8);
+    assert_int_equal(e->optimal_sum, 8);
+    assert_int_equal(e->optimal_makespan, 4);
     e = &recs[24].eval;
     assert_int_equal(e->after_trial, 3);
     assert_int_equal(e->solved, 1);
@@ -269,24 +291,64 @@ static void test_step_cap(void **state)
 
 static void test_eval_cap_and_unsolved(void **state)
 {
-    /* an eval lasts at most max(shortest) = 4 steps: robot 0 waiting its
-     * first step cannot arrive */
+    /* robot 0 waiting its first step arrives one step late (5): the eval goes
+     * on past max(shortest) = 4 and sees it, but 5 + 4 = 9 > the optimum 8 */
     load_world(NULL, 1.0);
     sim_run_params_t p = run_params(1, 1, 100, 0, 1);
     sim_run_start(&run, &world, &p);
+    assert_int_equal(sim_run_eval_cap(&run), 16);
     script_t sc = {.bad_evals = 1u << 1};
     int n = drive(&sc);
-    assert_int_equal(n, 10);
-    assert_int_equal(recs[8].after.flags, APQ_FLAG_TRIAL_END); /* cap, not goal */
-    const sim_eval_summary_t *e = &recs[9].eval;
-    assert_int_equal(recs[9].events, SIM_EVENT_EVAL | SIM_EVENT_FINISHED);
+    assert_int_equal(n, 11);
+    assert_int_equal(recs[9].after.flags, APQ_FLAG_TRIAL_END | APQ_FLAG_GOAL);
+    const sim_eval_summary_t *e = &recs[10].eval;
+    assert_int_equal(recs[10].events, SIM_EVENT_EVAL | SIM_EVENT_FINISHED);
     assert_int_equal(e->solved, 0);
-    assert_int_equal(e->arrival_step[0], -1);
+    assert_int_equal(e->arrival_step[0], 5);
     assert_int_equal(e->arrival_step[1], 4);
-    assert_int_equal(e->final_pos[0], 7); /* one short of 8 */
+    assert_int_equal(e->arrival_sum, 9);
+    assert_int_equal(e->optimal_sum, 8);
+    assert_int_equal(e->steps, 5);
+    assert_int_equal(e->final_pos[0], 8);
     assert_int_equal(e->final_pos[1], 6);
     assert_int_equal(e->converged_trial, -1);
     assert_int_equal(e->solved_streak, 0);
+
+    /* robot 0 never moving: the eval ends at its cap, 4 x makespan 4 = 16
+     * (robot 1, W W N N, runs into robot 0 on its start 16 and stays stuck) */
+    sim_run_start(&run, &world, &p);
+    script_t stay = {.eval_stay0 = 1};
+    n = drive(&stay);
+    assert_int_equal(n, 5 + 16 + 1);
+    assert_int_equal(recs[n - 2].after.flags, APQ_FLAG_TRIAL_END); /* cap, not goal */
+    e = &recs[n - 1].eval;
+    assert_int_equal(e->steps, 16);
+    assert_int_equal(e->cap, 16);
+    assert_int_equal(e->solved, 0);
+    assert_int_equal(e->arrival_step[0], -1);
+    assert_int_equal(e->arrival_step[1], -1);
+    assert_int_equal(e->collisions, 15);
+    assert_int_equal(e->arrival_sum, -1);
+    assert_int_equal(e->final_pos[0], 16);
+    assert_int_equal(e->final_pos[1], 17);
+
+    /* params.eval_cap overrides the world's cap (4: the old max(shortest)) */
+    sim_run_params_t p4 = p;
+    p4.eval_cap = 4;
+    char why[200];
+    assert_int_equal(sim_run_check_params(&p4, why, sizeof why), 0);
+    sim_run_start(&run, &world, &p4);
+    assert_int_equal(sim_run_eval_cap(&run), 4);
+    n = drive(&sc);
+    assert_int_equal(n, 10);
+    assert_int_equal(recs[8].after.flags, APQ_FLAG_TRIAL_END);
+    e = &recs[9].eval;
+    assert_int_equal(e->arrival_step[0], -1);
+    assert_int_equal(e->final_pos[0], 7); /* one short of 8 */
+    assert_int_equal(e->cap, 4);
+    p4.eval_cap = 10000001;
+    assert_int_equal(sim_run_check_params(&p4, why, sizeof why), -1);
+    assert_non_null(strstr(why, "evaluation cap"));
 
     /* a collision in the eval: counted, unsolved */
     sim_run_start(&run, &world, &p);
@@ -297,11 +359,93 @@ static void test_eval_cap_and_unsolved(void **state)
     assert_int_equal(e2->solved, 0);
 }
 
+/* Policy table from the world's optimal joint plan (its joint states are
+ * all distinct); other states: N. */
+static uint8_t plan_table[2 * 64 * 64];
+
+static void table_from_plan(void)
+{
+    memset(plan_table, APQ_ACTION_N, sizeof plan_table);
+    const sim_joint_t *j = &world.joint;
+    int cells = sim_map_cells(&map);
+    assert_true(cells * cells * 2 <= (int)sizeof plan_table);
+    for (int k = 0; k < j->plan_len; k++) {
+        int s = j->plan[k].pos[0] * cells + j->plan[k].pos[1];
+        for (int r = 0; r < 2; r++) {
+            plan_table[s * 2 + r] = j->plan[k].act[r] < APQ_NUM_ACTIONS ? j->plan[k].act[r] : APQ_ACTION_N;
+        }
+    }
+}
+
+static uint8_t table_policy(void *ctx, int robot, uint16_t p0, uint16_t p1)
+{
+    (void)ctx;
+    return plan_table[((int)p0 * sim_map_cells(&map) + p1) * 2 + robot];
+}
+
+static void test_yielding_robot_is_solved(void **state)
+{
+    /* tests/maps/joint_bay.map: a corridor with a passing bay, solo paths of
+     * 5 moves that conflict (see test_joint.c): the best joint plan has one
+     * robot yield into the bay, arrivals 6 and 7, sum 13. An eval playing
+     * it is solved; under the old rule (each robot in exactly its shortest
+     * number of moves, within max(shortest) = 5 steps) nothing could be. */
+    load_world_file(NULL, "tests/maps/joint_bay.map", 1.0);
+    assert_int_equal(world.joint.optimal_sum, 13);
+    table_from_plan();
+    sim_run_params_t p = run_params(2, 1, 100, 0, 1);
+    sim_run_start(&run, &world, &p);
+    assert_int_equal(sim_run_eval_cap(&run), 28);
+    script_t sc = {.table = plan_table};
+    int n = drive(&sc);
+    int evals = 0;
+    sim_eval_summary_t last;
+    for (int i = 0; i < n; i++) {
+        if (!(recs[i].events & SIM_EVENT_EVAL)) { continue; }
+        last = recs[i].eval;
+        evals++;
+        assert_int_equal(last.solved, 1);
+        assert_int_equal(last.collisions, 0);
+        assert_int_equal(last.arrival_sum, 13);
+        assert_int_equal(last.optimal_sum, 13);
+        assert_int_equal(last.optimal_makespan, 7);
+        assert_int_equal(last.steps, 7);
+        assert_int_equal(last.arrival_step[0], world.joint.plan_arrival[0]);
+        assert_int_equal(last.arrival_step[1], world.joint.plan_arrival[1]);
+        assert_int_equal(last.shortest[0], 5); /* still the single-agent shortest */
+    }
+    assert_int_equal(evals, 2);
+    assert_int_equal(run.converged_trial, 1);
+
+    /* the same pair judged by sim_joint_nash: the same arrivals as the eval */
+    sim_joint_nash_t nash;
+    assert_int_equal(sim_joint_nash(&world, table_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
+    assert_int_equal(nash.arrival[0], last.arrival_step[0]);
+    assert_int_equal(nash.arrival[1], last.arrival_step[1]);
+    assert_int_equal(nash.collisions, last.collisions);
+    assert_int_equal(nash.steps, last.steps);
+    assert_int_equal(nash.optimal, 1);
+    for (int r = 0; r < 2; r++) { assert_true(nash.best_response[r] <= nash.arrival[r]); }
+
+    /* both robots straight down the corridor: they meet head-on, collide
+     * and stay stuck until the cap */
+    sim_run_start(&run, &world, &p);
+    memset(plan_table, APQ_ACTION_E, sizeof plan_table);
+    for (size_t s = 0; s < sizeof plan_table / 2; s++) { plan_table[s * 2 + 1] = APQ_ACTION_W; }
+    n = drive(&sc);
+    const sim_eval_summary_t *e = &recs[n - 1].eval;
+    assert_int_equal(recs[n - 1].events & SIM_EVENT_EVAL, SIM_EVENT_EVAL);
+    assert_int_equal(e->solved, 0);
+    assert_true(e->collisions > 0);
+    assert_int_equal(e->steps, 28);
+    assert_int_equal(e->arrival_sum, -1);
+}
+
 static void test_solved_needs_exact_arrival(void **state)
 {
     /* robot 0 needs 2 moves (A (4,2) -> a (4,0)), robot 1 needs 3
-     * (B (0,3) -> b (0,0)); eval cap 3. Robot 0 waiting one step arrives at
-     * step 3, within the cap but later than its shortest path. */
+     * (B (0,3) -> b (0,0)); joint optimum 2 + 3 = 5, makespan 3, eval cap
+     * 12. Robot 0 waiting one step arrives at step 3: sum 6, not optimal. */
     load_world("b...a\n.....\n....A\nB....\n", 1.0);
     assert_int_equal(world.shortest[0], 2);
     assert_int_equal(world.shortest[1], 3);
@@ -571,6 +715,59 @@ static void test_agents_in_the_loop_reproducible(void **state)
     assert_true(agents_digest(6) != a);
 }
 
+/* What the batch runner gives sim_joint_nash: robot r's evaluation-mode
+ * choice in a joint state (best reply to the whole history, ties to the
+ * lowest action, exactly what apq_step answers in an evaluation). */
+static uint8_t greedy_policy(void *ctx, int robot, uint16_t p0, uint16_t p1)
+{
+    (void)ctx;
+    uint32_t counts[APQ_NUM_ACTIONS], s = apq_joint_state(p0, p1);
+    apq_history_counts(&agents[robot], s, counts);
+    return apq_best_reply(&agents[robot], s, counts, NULL);
+}
+
+static void test_nash_of_the_agents_matches_their_eval(void **state)
+{
+    /* learning agents; at every eval, the pair's trajectory replayed by
+     * sim_joint_nash from their greedy choices equals the eval sim_run ran */
+    load_world(NULL, 0.9);
+    int evals = 0, solved = 0, unsolved = 0;
+    for (uint64_t seed = 1; seed <= 3; seed++) {
+        apq_params_t ap = {.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554, .epsilon_decay_trials = 500,
+                           .sample_len = 4, .informed = (uint8_t)(seed != 1)};
+        for (uint8_t r = 0; r < 2; r++) {
+            assert_int_equal(apq_init(&agents[r], r, &ap, rng_robot_seed(seed, r)), APQ_OK);
+        }
+        sim_run_params_t p = run_params(200, 10, 200, 0, seed);
+        sim_run_start(&run, &world, &p);
+        while (!run.finished) {
+            const apq_obs_t *o = sim_run_observation(&run);
+            uint8_t act[2] = {apq_step(&agents[0], o), apq_step(&agents[1], o)};
+            sim_trial_summary_t t;
+            sim_eval_summary_t e;
+            if (!(sim_run_advance(&run, act, &t, &e) & SIM_EVENT_EVAL)) { continue; }
+            sim_joint_nash_t nash;
+            assert_int_equal(sim_joint_nash(&world, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
+            assert_int_equal(nash.arrival[0], e.arrival_step[0]);
+            assert_int_equal(nash.arrival[1], e.arrival_step[1]);
+            assert_int_equal(nash.collisions, e.collisions);
+            assert_int_equal(nash.steps, e.steps);
+            assert_int_equal(nash.optimal, e.solved);
+            if (e.solved) { assert_int_equal(nash.nash, 1); } /* both on shortest paths: nobody can do better */
+            for (int r = 0; r < 2; r++) {
+                if (nash.arrival[r] >= 0) { assert_true(nash.best_response[r] <= nash.arrival[r]); }
+                if (nash.best_response[r] >= 0) { assert_true(nash.best_response[r] >= world.shortest[r]); }
+            }
+            evals++;
+            solved += e.solved;
+            unsolved += !e.solved;
+        }
+    }
+    assert_int_equal(evals, 60);
+    assert_true(solved > 0);
+    assert_true(unsolved > 0); /* the uninformed seed starts unsolved */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -580,12 +777,14 @@ int main(void)
         cmocka_unit_test(test_step_cap),
         cmocka_unit_test(test_eval_cap_and_unsolved),
         cmocka_unit_test(test_solved_needs_exact_arrival),
+        cmocka_unit_test(test_yielding_robot_is_solved),
         cmocka_unit_test(test_eval_schedule),
         cmocka_unit_test(test_converged_trial_resets),
         cmocka_unit_test(test_stop_when_converged),
         cmocka_unit_test(test_states_explored_learning_only),
         cmocka_unit_test(test_same_seed_same_run),
         cmocka_unit_test(test_agents_in_the_loop_reproducible),
+        cmocka_unit_test(test_nash_of_the_agents_matches_their_eval),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,341 @@
+/* sim_joint.c - joint optimum (BFS over joint states) and equilibrium check.
+ *
+ * Every transition is asked of sim_world_outcome with both moves
+ * succeeding: walls, the border, collisions and "at its goal, stays" are the
+ * world's decisions, never re-derived here. */
+#include "sim_joint.h"
+
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim_world.h"
+
+static void step(const sim_world_t *w, int p0, int p1, int a0, int a1, uint16_t next[2], uint8_t *collided)
+{
+    static const uint8_t all_succeed[2] = {1, 1};
+    uint16_t pos[2] = {(uint16_t)p0, (uint16_t)p1};
+    uint8_t act[2] = {(uint8_t)a0, (uint8_t)a1};
+    sim_step_result_t res;
+    sim_world_outcome(w, pos, act, all_succeed, &res);
+    next[0] = res.next[0];
+    next[1] = res.next[1];
+    if (collided) { *collided = res.collided; }
+}
+
+/* R[c]: steps robot q = 1 - r needs from cell c to its goal while robot r
+ * is parked at its goal (-1: never), by a BFS backwards from q's goal over
+ * the reversed transitions (a CSR edge list). 0, or -1 without memory. */
+static int parked_table(const sim_world_t *w, int r, int no_collide, int32_t *R)
+{
+    const sim_map_t *m = &w->map;
+    const int cells = sim_map_cells(m), q = 1 - r, gr = m->goal[r], gq = m->goal[q];
+    int32_t *first = calloc((size_t)cells + 1, sizeof *first); /* edges into t: src[first[t] .. first[t + 1]) */
+    int32_t *fill = calloc((size_t)cells + 1, sizeof *fill);
+    int32_t *src = malloc(sizeof *src * 4 * (size_t)cells);
+    int32_t *dst = malloc(sizeof *dst * 4 * (size_t)cells);
+    int32_t *queue = malloc(sizeof *queue * (size_t)cells);
+    int ok = first && fill && src && dst && queue;
+    if (ok) {
+        for (int c = 0; c < cells; c++) {
+            for (int a = 0; a < 4; a++) {
+                dst[c * 4 + a] = -1;
+                if (m->wall[c] || c == gr || c == gq) { continue; }
+                uint16_t nx[2];
+                uint8_t col;
+                if (r == 0) { step(w, gr, c, SIM_JOINT_AT_GOAL, a, nx, &col); }
+                else { step(w, c, gr, a, SIM_JOINT_AT_GOAL, nx, &col); }
+                if (nx[q] != c && !(no_collide && col)) {
+                    dst[c * 4 + a] = nx[q];
+                    first[nx[q] + 1]++;
+                }
+            }
+        }
+        for (int t = 0; t < cells; t++) { first[t + 1] += first[t]; }
+        for (int e = 0; e < 4 * cells; e++) {
+            if (dst[e] >= 0) { src[first[dst[e]] + fill[dst[e]]++] = e / 4; }
+        }
+        for (int c = 0; c < cells; c++) { R[c] = -1; }
+        int head = 0, tail = 0;
+        R[gq] = 0;
+        queue[tail++] = gq;
+        while (head < tail) {
+            int t = queue[head++];
+            for (int e = first[t]; e < first[t + 1]; e++) {
+                if (R[src[e]] < 0) {
+                    R[src[e]] = R[t] + 1;
+                    queue[tail++] = src[e];
+                }
+            }
+        }
+    }
+    free(first); free(fill); free(src); free(dst); free(queue);
+    return ok ? 0 : -1;
+}
+
+int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size)
+{
+    const sim_map_t *m = &w->map;
+    const uint32_t cells = (uint32_t)sim_map_cells(m);
+    const size_t n = (size_t)cells * cells;
+    const int g0 = m->goal[0], g1 = m->goal[1];
+    memset(out, 0, offsetof(sim_joint_t, plan));
+    out->optimal_sum = out->optimal_makespan = -1;
+    out->plan_arrival[0] = out->plan_arrival[1] = -1;
+    for (int r = 0; r < 2; r++) { out->shortest[r] = sim_map_shortest(m, r); }
+
+    uint32_t *parent = calloc(n, sizeof *parent); /* parent state + 1; 0: not reached (calloc: untouched pages stay free) */
+    uint8_t *pact = malloc(n);
+    uint32_t *queue = malloc(n * sizeof *queue);
+    int32_t *R = malloc(sizeof(int32_t) * 2 * cells);
+    const int nc = (flags & SIM_JOINT_NO_COLLIDE) != 0;
+    /* R[c]: robot 0 parked, robot 1's remaining steps; R[cells + c]: robot 1 parked, robot 0's */
+    if (!parent || !pact || !queue || !R || parked_table(w, 0, nc, R) != 0 || parked_table(w, 1, nc, R + cells) != 0) {
+        free(parent); free(pact); free(queue); free(R);
+        snprintf(why, (size_t)why_size, "no memory for the joint search of %s (%zu joint cell pairs)", m->name, n);
+        return -1;
+    }
+
+    const uint32_t start = m->start[0] * cells + m->start[1];
+    parent[start] = start + 1;
+    size_t head = 0, tail = 0;
+    queue[tail++] = start;
+    /* best plan: minimum sum, then minimum makespan; its exit transition */
+    int32_t best_sum = -1, best_sum_mk = -1, best_mk = -1;
+    uint32_t exit_state = 0;
+    int exit_a0 = 0, exit_a1 = 0, exit_depth = 0;
+    uint16_t exit_next[2] = {0, 0};
+    int32_t depth = 0;
+    while (head < tail) {
+        /* Exits taken from depth d have first arrival t1 = d + 1, makespan
+         * >= t1 and sum >= 2 t1. Once t1 > best makespan, neither can be
+         * matched: 2 t1 > 2 x best makespan >= the sum of that plan >= best
+         * sum (so not even a tie in sum, which would have a smaller makespan). */
+        const int32_t t1 = depth + 1;
+        if (!(flags & SIM_JOINT_FULL) && best_mk >= 0 && t1 > best_mk) { break; }
+        const size_t layer_end = tail;
+        for (; head < layer_end; head++) {
+            const uint32_t s = queue[head];
+            const int p0 = (int)(s / cells), p1 = (int)(s % cells);
+            out->states_expanded++;
+            for (int a0 = 0; a0 < 4; a0++) {
+                for (int a1 = 0; a1 < 4; a1++) {
+                    uint16_t nx[2];
+                    uint8_t col;
+                    step(w, p0, p1, a0, a1, nx, &col);
+                    if (nc && col) { continue; }
+                    const int in0 = nx[0] == g0, in1 = nx[1] == g1;
+                    if (!in0 && !in1) {
+                        const uint32_t ns = nx[0] * cells + nx[1];
+                        if (!parent[ns]) {
+                            parent[ns] = s + 1;
+                            pact[ns] = (uint8_t)(a0 * 4 + a1);
+                            queue[tail++] = ns;
+                        }
+                        continue;
+                    }
+                    int32_t rest = in0 && in1 ? 0 : in0 ? R[nx[1]] : R[cells + nx[0]];
+                    if (rest < 0) { continue; }
+                    const int32_t sum = 2 * t1 + rest, mk = t1 + rest;
+                    if (best_mk < 0 || mk < best_mk) { best_mk = mk; }
+                    if (best_sum < 0 || sum < best_sum || (sum == best_sum && mk < best_sum_mk)) {
+                        best_sum = sum;
+                        best_sum_mk = mk;
+                        exit_state = s;
+                        exit_a0 = a0;
+                        exit_a1 = a1;
+                        exit_depth = depth;
+                        exit_next[0] = nx[0];
+                        exit_next[1] = nx[1];
+                    }
+                }
+            }
+        }
+        out->depth_reached = (uint32_t)depth;
+        depth++;
+    }
+    out->optimal_sum = best_sum;
+    out->optimal_makespan = best_mk;
+    out->exists = best_sum >= 0;
+
+    if (out->exists) {
+        /* the plan: back from the exit state to the start, then the exit
+         * step, then the late robot alone down its parked table */
+        const int32_t len = best_sum_mk;
+        out->plan_len = len;
+        out->plan_truncated = len > SIM_JOINT_PLAN_MAX;
+        uint32_t s = exit_state;
+        for (int32_t k = exit_depth; k >= 0; k--) {
+            if (k < SIM_JOINT_PLAN_MAX) {
+                out->plan[k].pos[0] = (uint16_t)(s / cells);
+                out->plan[k].pos[1] = (uint16_t)(s % cells);
+            }
+            if (k == exit_depth) {
+                if (k < SIM_JOINT_PLAN_MAX) {
+                    out->plan[k].act[0] = (uint8_t)exit_a0;
+                    out->plan[k].act[1] = (uint8_t)exit_a1;
+                }
+            }
+            if (k > 0 && k - 1 < SIM_JOINT_PLAN_MAX) {
+                out->plan[k - 1].act[0] = (uint8_t)(pact[s] / 4);
+                out->plan[k - 1].act[1] = (uint8_t)(pact[s] % 4);
+            }
+            s = parent[s] - 1;
+        }
+        const int t1 = exit_depth + 1;
+        const int in0 = exit_next[0] == g0, in1 = exit_next[1] == g1;
+        out->plan_arrival[0] = out->plan_arrival[1] = t1;
+        uint16_t pos[2] = {exit_next[0], exit_next[1]};
+        if (!(in0 && in1)) {
+            const int parked = in0 ? 0 : 1, q = 1 - parked;
+            const int32_t *Rq = R + (size_t)parked * cells;
+            int k = t1;
+            while (pos[q] != m->goal[q]) {
+                int a = 0;
+                uint16_t nx[2] = {pos[0], pos[1]};
+                for (; a < 4; a++) {
+                    if (q == 1) { step(w, pos[0], pos[1], SIM_JOINT_AT_GOAL, a, nx, NULL); }
+                    else { step(w, pos[0], pos[1], a, SIM_JOINT_AT_GOAL, nx, NULL); }
+                    if (Rq[nx[q]] == Rq[pos[q]] - 1) { break; }
+                }
+                if (a == 4) { break; } /* cannot happen: R is a BFS distance */
+                if (k < SIM_JOINT_PLAN_MAX) {
+                    out->plan[k].pos[0] = pos[0];
+                    out->plan[k].pos[1] = pos[1];
+                    out->plan[k].act[parked] = SIM_JOINT_AT_GOAL;
+                    out->plan[k].act[q] = (uint8_t)a;
+                }
+                pos[0] = nx[0];
+                pos[1] = nx[1];
+                k++;
+            }
+            out->plan_arrival[q] = k;
+        }
+        out->plan_final[0] = pos[0];
+        out->plan_final[1] = pos[1];
+    }
+    out->eval_cap = sim_joint_eval_cap(out);
+    free(parent); free(pact); free(queue); free(R);
+    return 0;
+}
+
+int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size)
+{
+    if (j->exists) { return 1; }
+    for (int r = 0; r < 2; r++) {
+        if (j->shortest[r] < 0) {
+            snprintf(why, (size_t)why_size, "no joint plan: robot %d's goal cannot be reached from its start", r);
+            return 0;
+        }
+    }
+    snprintf(why, (size_t)why_size,
+             "no joint plan: each goal can be reached alone, but the two robots can never both reach "
+             "their goals (they cannot pass each other, or one's goal blocks the other's way)");
+    return 0;
+}
+
+int32_t sim_joint_eval_cap(const sim_joint_t *j)
+{
+    if (j->exists) { return 4 * (j->optimal_makespan > 0 ? j->optimal_makespan : 1); }
+    int32_t s = j->shortest[0] > j->shortest[1] ? j->shortest[0] : j->shortest[1];
+    return 4 * (s > 0 ? s : 1);
+}
+
+int sim_joint_is_optimal(const sim_joint_t *j, const int32_t arrival[2], int32_t collisions)
+{
+    return j->exists && collisions == 0 && arrival[0] >= 0 && arrival[1] >= 0 &&
+           arrival[0] + arrival[1] == j->optimal_sum;
+}
+
+/* ---- equilibrium ----------------------------------------------------------- */
+
+typedef struct {
+    sim_joint_policy_fn fn;
+    void *ctx;
+    uint8_t *memo; /* memo[s * 2 + r] = action + 1, 0 not asked yet */
+    uint32_t cells;
+    const sim_map_t *map;
+} policy_cache_t;
+
+static int ask(policy_cache_t *pc, int r, int p0, int p1)
+{
+    if ((r == 0 ? p0 : p1) == pc->map->goal[r]) { return SIM_JOINT_AT_GOAL; } /* stays whatever it says */
+    size_t k = ((size_t)p0 * pc->cells + (size_t)p1) * 2 + (size_t)r;
+    if (!pc->memo[k]) {
+        uint8_t a = pc->fn(pc->ctx, r, (uint16_t)p0, (uint16_t)p1);
+        pc->memo[k] = (uint8_t)((a > 3 ? SIM_JOINT_AT_GOAL : a) + 1);
+    }
+    return pc->memo[k] - 1;
+}
+
+/* Earliest arrival of robot r within cap, the other robot following its policy. */
+static int32_t best_response(const sim_world_t *w, policy_cache_t *pc, int r, int32_t cap, uint8_t *seen,
+                             uint32_t *queue)
+{
+    const sim_map_t *m = &w->map;
+    const uint32_t cells = pc->cells;
+    const int q = 1 - r;
+    const uint32_t start = m->start[0] * cells + m->start[1];
+    size_t head = 0, tail = 0;
+    seen[start] = 1;
+    queue[tail++] = start;
+    for (int32_t depth = 0; depth < cap && head < tail; depth++) {
+        const size_t layer_end = tail;
+        for (; head < layer_end; head++) {
+            const uint32_t s = queue[head];
+            const int p[2] = {(int)(s / cells), (int)(s % cells)};
+            const int other = ask(pc, q, p[0], p[1]);
+            for (int a = 0; a < 4; a++) {
+                uint16_t nx[2];
+                if (r == 0) { step(w, p[0], p[1], a, other, nx, NULL); }
+                else { step(w, p[0], p[1], other, a, nx, NULL); }
+                if (nx[r] == m->goal[r]) { return depth + 1; }
+                const uint32_t ns = nx[0] * cells + nx[1];
+                if (!seen[ns]) {
+                    seen[ns] = 1;
+                    queue[tail++] = ns;
+                }
+            }
+        }
+    }
+    return -1;
+}
+
+int sim_joint_nash(const sim_world_t *w, sim_joint_policy_fn policy, void *ctx, int32_t cap, sim_joint_nash_t *out)
+{
+    const sim_map_t *m = &w->map;
+    const uint32_t cells = (uint32_t)sim_map_cells(m);
+    const size_t n = (size_t)cells * cells;
+    memset(out, 0, sizeof *out);
+    policy_cache_t pc = {policy, ctx, calloc(n, 2), cells, m};
+    uint8_t *seen = calloc(n, 1);
+    uint32_t *queue = malloc(n * sizeof *queue);
+    if (!pc.memo || !seen || !queue) {
+        free(pc.memo); free(seen); free(queue);
+        return -1;
+    }
+    /* the pair's own evaluation trajectory */
+    int p[2] = {m->start[0], m->start[1]};
+    out->arrival[0] = out->arrival[1] = -1;
+    int32_t t = 0;
+    for (; t < cap && !(p[0] == m->goal[0] && p[1] == m->goal[1]); t++) {
+        uint16_t nx[2];
+        uint8_t collided;
+        step(w, p[0], p[1], ask(&pc, 0, p[0], p[1]), ask(&pc, 1, p[0], p[1]), nx, &collided);
+        out->collisions += collided;
+        for (int r = 0; r < 2; r++) {
+            if (out->arrival[r] < 0 && nx[r] == m->goal[r]) { out->arrival[r] = t + 1; }
+            p[r] = nx[r];
+        }
+    }
+    out->steps = t;
+    for (int r = 0; r < 2; r++) {
+        if (r == 1) { memset(seen, 0, n); }
+        out->best_response[r] = best_response(w, &pc, r, cap, seen, queue);
+    }
+    out->nash = out->arrival[0] == out->best_response[0] && out->arrival[1] == out->best_response[1];
+    out->optimal = (uint8_t)sim_joint_is_optimal(&w->joint, out->arrival, out->collisions);
+    free(pc.memo); free(seen); free(queue);
+    return 0;
+}

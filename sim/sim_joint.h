@@ -1,0 +1,117 @@
+/* sim_joint.h - the joint optimum of a map under the evaluation's dynamics,
+ * and the equilibrium check of a pair of fixed policies.
+ *
+ * The evaluation game: both robots start at their starts, every move
+ * succeeds, the world decides bumps and collisions (sim_world_outcome, the
+ * simulator's own code: libccd's decisions cached in the collide table), a
+ * robot at its goal stays there for good, and there is no stay action: a
+ * robot waits only by bumping a wall or the border, or by a collision (which
+ * holds both robots). A robot's arrival step is the first step after which
+ * it is at its goal.
+ *
+ * Search. Since an arrived robot never leaves its goal, the joint state
+ * (both cells) says who has arrived, and the sum of the arrival steps is the
+ * number of (step, robot still away) pairs: each step costs 2 while both are
+ * away and 1 after the first arrival. So the search is one BFS over the
+ * joint states with both robots away (there every plan costs 2 a step, so
+ * BFS depth is optimal), plus, for each robot r, a single-robot BFS table
+ * R_r(c): the other robot's remaining steps from cell c to its goal with r
+ * parked at its goal. Every complete plan leaves the both-away states by
+ * exactly one transition, at depth d: one robot arrives at step d+1 and the
+ * other at d+1+R (R = 0 when both arrive together), so
+ *   sum = 2(d+1) + R and makespan = d+1 + R,
+ * minimised over those transitions. The BFS stops at the depth past which
+ * neither can improve (see sim_joint.c), or explores every reachable state
+ * with SIM_JOINT_FULL. Memory: 9 bytes per joint cell pair, freed on return.
+ *
+ * Collisions are allowed as waits, yet no optimal plan has one: a collision
+ * leaves the joint state unchanged, and the dynamics do not depend on time,
+ * so deleting that step gives a valid plan in which every robot still away
+ * arrives one step sooner. Hence the optimum is reachable without a
+ * collision, as "solved" requires (test_joint.c checks it against the search
+ * with SIM_JOINT_NO_COLLIDE). */
+#ifndef SIM_JOINT_H
+#define SIM_JOINT_H
+
+#include <stdint.h>
+
+struct sim_world;
+
+/* The stored optimal plan: at most this many steps (longer: truncated). */
+#define SIM_JOINT_PLAN_MAX 4096
+/* Plan action of a robot already at its goal (it stays whatever it does). */
+#define SIM_JOINT_AT_GOAL 4
+
+typedef struct {
+    uint16_t pos[2];   /* both cells before the step */
+    uint8_t act[2];    /* APQ_ACTION_N..E, or SIM_JOINT_AT_GOAL */
+} sim_joint_step_t;
+
+typedef struct {
+    int exists;               /* 1: some joint plan brings both robots to their goals */
+    int32_t optimal_sum;      /* minimum arrival[0] + arrival[1]; -1 when none exists */
+    int32_t optimal_makespan; /* minimum max(arrival[0], arrival[1]); -1 when none exists */
+    int32_t shortest[2];      /* each robot alone (sim_map_shortest), -1 unreachable */
+    int32_t eval_cap;         /* steps an evaluation may take (see sim_joint_eval_cap) */
+    /* one plan of minimum sum (the shortest of those): plan_len steps and
+     * the final cells in plan_final; plan_arrival its two arrival steps */
+    int32_t plan_len;
+    int32_t plan_arrival[2];
+    uint8_t plan_truncated;   /* the plan was longer than SIM_JOINT_PLAN_MAX: only its start kept */
+    uint16_t plan_final[2];
+    sim_joint_step_t plan[SIM_JOINT_PLAN_MAX];
+    /* what the search did */
+    uint32_t states_expanded; /* both-away joint states taken from the queue */
+    uint32_t depth_reached;   /* BFS depth of the last one */
+} sim_joint_t;
+
+/* flags: SIM_JOINT_FULL explores every reachable state (for measuring);
+ * SIM_JOINT_NO_COLLIDE leaves out the collisions (waits by bumping only) */
+enum { SIM_JOINT_FULL = 1, SIM_JOINT_NO_COLLIDE = 2 };
+
+/* Solve the map of world `w` (its map and collide table must be set up; the
+ * world's own `joint` field is not read). 0, or -1 with a message in `why`
+ * when memory for the search cannot be had. A map without any joint plan is
+ * not an error: out->exists == 0. */
+int sim_joint_solve(const struct sim_world *w, int flags, sim_joint_t *out, char *why, int why_size);
+
+/* 1 when some joint plan exists; otherwise 0 with the reason in `why`
+ * (a goal unreachable alone, or robots that can never pass each other). */
+int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size);
+
+/* The evaluation's step cap: 4 x the optimal makespan. Every plan of minimum
+ * sum is at most optimal_sum <= 2 x optimal_makespan steps long, so the cap
+ * is twice the longest optimal plan: a robot may yield and still be seen to
+ * arrive. Without a joint plan: 4 x the longer single-agent shortest path. */
+int32_t sim_joint_eval_cap(const sim_joint_t *j);
+
+/* Jointly optimal: both arrived (arrival >= 0), no collision, and the sum
+ * of the arrival steps equals the optimum. */
+int sim_joint_is_optimal(const sim_joint_t *j, const int32_t arrival[2], int32_t collisions);
+
+/* ---- equilibrium of fixed policies ---------------------------------------- */
+
+/* Robot `robot`'s action (APQ_ACTION_N..E) in joint state (pos0, pos1); a
+ * value above 3 means stay. Called at most once per robot and joint state
+ * per sim_joint_nash call (the answers are cached). */
+typedef uint8_t (*sim_joint_policy_fn)(void *ctx, int robot, uint16_t pos0, uint16_t pos1);
+
+typedef struct {
+    int32_t arrival[2];       /* the pair's own arrival steps, -1 when not within the cap */
+    int32_t collisions;       /* in the pair's own trajectory */
+    int32_t steps;            /* length of that trajectory (both at goals, or the cap) */
+    int32_t best_response[2]; /* each robot's earliest arrival against the other's policy, -1: none within the cap */
+    uint8_t nash;             /* 1: arrival[r] == best_response[r] for both robots */
+    uint8_t optimal;          /* 1: the pair's trajectory is jointly optimal (sim_joint_is_optimal) */
+} sim_joint_nash_t;
+
+/* Play the pair of policies from the starts for at most `cap` steps, and
+ * for each robot find by BFS over joint states (the other robot's action
+ * always its policy's) the earliest step at which it could be at its goal,
+ * within `cap`. The pair is a Nash equilibrium of the evaluation game when
+ * neither robot could arrive earlier by deviating. Uses w->joint for
+ * `optimal`. 0, or -1 when memory cannot be had. */
+int sim_joint_nash(const struct sim_world *w, sim_joint_policy_fn policy, void *ctx, int32_t cap,
+                   sim_joint_nash_t *out);
+
+#endif
