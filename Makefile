@@ -147,7 +147,7 @@ build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_util.o $(SIM
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
+build/obj/sim/sim_main.o: sim/sim_main.c $(wildcard sim/*.h firmware/*.h firmware/host/*.h) build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
 

@@ -149,7 +149,7 @@ $(eval $(call ARM_VEC_RULES,16))
 # ---- host tools: vectors and stack analysis of the host core --------------------
 HOST_LIB = $(if $(filter 16,$(1)),build/maps-q16/$(2)/libapq_core.a,build/maps/$(2)/libapq_core.a)
 define HOST_ARM_TOOLS
-build/arm-host/q$(1)/obj/%.o: firmware/arm/%.c $(ARM_HDRS) firmware/arm/vec_set.inc build/maps/$(VEC_MAP)/apq_map_config.h $(wildcard tests/vectors/q$(1)/*.vec)
+build/arm-host/q$(1)/obj/%.o: firmware/arm/%.c $(ARM_HDRS) $(wildcard sim/*.h) firmware/arm/vec_set.inc build/maps/$(VEC_MAP)/apq_map_config.h $(wildcard tests/vectors/q$(1)/*.vec)
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ifirmware/arm -Ibuild/maps/$(VEC_MAP) -Itests/vectors/q$(1) -c $$< -o $$@
 
