@@ -15,6 +15,7 @@
 
 #include "apq.h"
 #include "sim_run.h"
+#include "sim_summary.h"
 
 typedef struct {
     int informed;
@@ -75,24 +76,9 @@ void bins_flush(bins_t *b, int32_t states_explored);
 int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
                        const char *init, uint64_t seed);
 
-/* One run's results, for its summary.json record. */
-typedef struct {
-    const char *init;
-    uint64_t seed;
-    uint32_t trials;           /* learning trials done */
-    uint32_t states_explored, states_total;
-    int32_t converged_trial;   /* -1: null */
-    double mean_trial_length, final_mean_trial_length, wall_seconds;
-    unsigned q_checksum[APQ_NUM_ROBOTS];
-    uint64_t steps_total;
-    int evaluations, evaluations_solved;
-    const char *trials_csv, *evals_csv; /* file names in the output folder */
-} batch_record_t;
-
-#define BATCH_RECORD_MAX 4096
-/* The run's summary.json record, one JSON object, into json. */
-void batch_summary_record(char *json, size_t json_size, const batch_cfg_t *cfg, const sim_world_t *world,
-                          const apq_params_t *ap, const sim_run_params_t *rp, const batch_record_t *rec);
+/* A run's record is sim_summary's (sim/sim_summary.h): the one producer of
+ * summary.json records, shared with the LCM simulator. */
+#define BATCH_RECORD_MAX SIM_SUMMARY_TEXT_MAX
 /* A worker's record of run `idx`, kept in DIR until the summary gathers it. */
 int batch_write_part(const char *dir, size_t idx, const char *json);
 /* Gather the records, in run order, into DIR/summary.json. 0, or 1 after a message. */

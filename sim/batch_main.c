@@ -58,21 +58,17 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
         fprintf(stderr, "apq_batch: learning parameters rejected\n");
         return 2;
     }
-    uint32_t *steps = malloc(sizeof(uint32_t) * rp.trials); /* host-side bookkeeping, not the core */
-    if (!steps) { fprintf(stderr, "apq_batch: out of memory\n"); return 1; }
+    sim_summary_t sum;
+    if (sim_summary_init(&sum, rp.trials) != 0) { fprintf(stderr, "apq_batch: out of memory\n"); return 1; }
     double t0 = proc_now();
-    uint64_t len_sum = 0;
-    int n_evals = 0, n_solved = 0;
     sim_drive_step_t st;
     while (sim_drive_step(&drive, &st)) {
         if (st.events & SIM_EVENT_EVAL) {
-            n_evals++;
-            n_solved += st.eval.solved;
+            sim_summary_add_eval(&sum, &st.eval);
             if (evals) { batch_eval_row(evals, &st.eval); }
         }
         if (st.events & SIM_EVENT_TRIAL) {
-            len_sum += (uint64_t)st.trial.steps;
-            steps[st.trial.trial - 1] = (uint32_t)st.trial.steps;
+            sim_summary_add_trial(&sum, &st.trial);
             if (bins_f) { bins_add(&bins, &st.trial); }
             if (csv) { batch_trial_row(csv, &st.trial, st.seq); }
         }
@@ -87,31 +83,43 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     if (csv) { bad |= fclose(csv) != 0; }
     if (evals) { bad |= fclose(evals) != 0; }
     if (bad) { fprintf(stderr, "apq_batch: write error in %s\n", cfg->out_dir ? cfg->out_dir : "csv output"); }
-    uint32_t n = run.trials_done;
-    uint32_t last_k = (n + 9) / 10; /* the last 10% of the trials, at least one */
-    uint64_t tail = 0;
-    for (uint32_t i = n - last_k; i < n; i++) { tail += steps[i]; }
-    free(steps);
+
+    /* The run's record: the same producer as the LCM simulator's. */
+    snprintf(sum.init, sizeof sum.init, "%s", init);
+    snprintf(sum.runner, sizeof sum.runner, "batch");
+    sim_summary_set_world(&sum, &world, &rp);
+    sim_summary_take_run(&sum, &run);
+    sum.wall_seconds = dt;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        sum.have_checksum[r] = 1;
+        sum.q_checksum[r] = apq_q_checksum(&agents[r]);
+    }
+    sim_summary_params_t *sp = &sum.params;
+    sp->have_learning = 1;
+    sp->alpha0 = ap.alpha0 / 65536.0;
+    sp->alpha_decay = ap.alpha_decay_trials;
+    sp->epsilon0 = ap.epsilon0 / 65536.0;
+    sp->epsilon_decay = ap.epsilon_decay_trials;
+    sp->sample = ap.sample_len;
+    sp->history_len = APQ_HISTORY_LEN;
+    sp->gamma = APQ_GAMMA_Q16 / 65536.0;
+    if (!cfg->no_trial_rows) { snprintf(sum.trials_csv, sizeof sum.trials_csv, "%s", trials_name); }
+    snprintf(sum.evals_csv, sizeof sum.evals_csv, "%s", evals_name);
+
     _Static_assert(APQ_NUM_ROBOTS == 2, "the result line names two checksums");
-    unsigned sum0 = (unsigned)apq_q_checksum(&agents[0]), sum1 = (unsigned)apq_q_checksum(&agents[1]);
     char line[300];
-    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed, n,
-             run.states_explored, sim_run_states_total(&world), run.converged_trial, (double)len_sum / n, sum0, sum1,
-             run.steps_total, (double)run.steps_total / (dt > 0 ? dt : 1e-9), init);
+    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed,
+             sum.trials, sum.states_explored, sum.states_total, sum.converged_trial,
+             sim_summary_mean_trial_length(&sum), (unsigned)sum.q_checksum[0], (unsigned)sum.q_checksum[1],
+             sum.steps_total, (double)sum.steps_total / (dt > 0 ? dt : 1e-9), init);
     fputs(line, stdout);
     fflush(stdout);
-    if (json) {
-        const batch_record_t rec = {.init = init, .seed = spec->seed, .trials = n,
-                                    .states_explored = run.states_explored,
-                                    .states_total = sim_run_states_total(&world),
-                                    .converged_trial = run.converged_trial,
-                                    .mean_trial_length = (double)len_sum / n,
-                                    .final_mean_trial_length = (double)tail / last_k, .wall_seconds = dt,
-                                    .q_checksum = {sum0, sum1}, .steps_total = run.steps_total,
-                                    .evaluations = n_evals, .evaluations_solved = n_solved,
-                                    .trials_csv = trials_name, .evals_csv = evals_name};
-        batch_summary_record(json, json_size, cfg, &world, &ap, &rp, &rec);
+    if (json && sim_summary_format(&sum, json, json_size) < 0) {
+        fprintf(stderr, "apq_batch: the summary record of seed %" PRIu64 " does not fit %zu bytes\n", spec->seed,
+                json_size);
+        bad = 1;
     }
+    sim_summary_free(&sum);
     return bad;
 }
 

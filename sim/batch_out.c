@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "batch.h"
+#include "sim_json.h"
 
 _Static_assert(APQ_NUM_ROBOTS == 2, "the tables and JSON files name two robots' fields");
 
@@ -200,36 +201,6 @@ int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const a
 
 /* ---- summary.json ---------------------------------------------------------- */
 /* The one place that knows a batch run's summary.json record. */
-void batch_summary_record(char *json, size_t json_size, const batch_cfg_t *cfg, const sim_world_t *world,
-                          const apq_params_t *ap, const sim_run_params_t *rp, const batch_record_t *rec)
-{
-    const char *csv_q = cfg->no_trial_rows ? "" : "\"", *csv_name = cfg->no_trial_rows ? "null" : rec->trials_csv;
-    char conv[24];
-    if (rec->converged_trial >= 0) { snprintf(conv, sizeof conv, "%d", rec->converged_trial); }
-    else { snprintf(conv, sizeof conv, "null"); }
-    snprintf(json, json_size,
-             "{\"init\": \"%s\", \"map\": \"%s\", \"seed\": %" PRIu64 ", \"trials\": %u, "
-             "\"states_explored\": %u, \"states_total\": %u, \"converged_trial\": %s, "
-             "\"mean_trial_length\": %.17g, \"final_mean_trial_length\": %.17g, "
-             "\"q_checksums\": [\"%08x\", \"%08x\"], \"status\": \"finished\", \"message\": \"\", "
-             "\"runner\": \"batch\", \"run_id\": null, \"steps_total\": %" PRIu64 ", \"wall_seconds\": %.6f, "
-             "\"evaluations\": %d, \"evaluations_solved\": %d, \"missing_trial_records\": 0, "
-             "\"params\": {\"alpha0\": %.17g, \"alpha_decay\": %u, \"epsilon0\": %.17g, \"epsilon_decay\": %u, "
-             "\"sample\": %u, \"history_len\": %d, \"gamma\": %.17g, \"success\": %.17g, \"footprint\": %.17g, "
-             "\"eval_every\": %u, \"step_cap\": %u, \"trials_requested\": %u, \"stop_when_converged\": %u, "
-             "\"reward_step\": %.17g, \"reward_collision\": %.17g, \"reward_mistime\": %.17g}, "
-             "\"log\": null, \"trials_csv\": %s%s%s, \"evals_csv\": \"%s\"}",
-             rec->init, world->map.name, rec->seed, rec->trials, rec->states_explored, rec->states_total, conv,
-             rec->mean_trial_length, rec->final_mean_trial_length, rec->q_checksum[0], rec->q_checksum[1],
-             rec->steps_total, rec->wall_seconds, rec->evaluations, rec->evaluations_solved,
-             ap->alpha0 / 65536.0, ap->alpha_decay_trials, ap->epsilon0 / 65536.0, ap->epsilon_decay_trials,
-             ap->sample_len, APQ_HISTORY_LEN, APQ_GAMMA_Q16 / 65536.0, cfg->world.success_prob,
-             cfg->world.footprint, rp->eval_every, rp->step_cap, rp->trials, rp->stop_when_converged,
-             world->reward_step_q16 / 65536.0, world->reward_collision_q16 / 65536.0,
-             cfg->world.mistime_enabled ? world->reward_mistime_q16 / 65536.0 : 0.0, csv_q, csv_name, csv_q,
-             rec->evals_csv);
-}
-
 int batch_write_part(const char *dir, size_t idx, const char *json)
 {
     char path[1200];
@@ -247,7 +218,12 @@ int batch_write_summary(const char *dir, const char *map_name, size_t nruns)
     snprintf(tmp, sizeof tmp, "%s/summary.json.tmp", dir);
     FILE *out = fopen(tmp, "w");
     if (!out) { fprintf(stderr, "apq_batch: cannot write %s: %s\n", tmp, strerror(errno)); return 1; }
-    fprintf(out, "{\"generated_by\": \"apq_batch\", \"map\": \"%s\", \"runs\": [\n", map_name);
+    char name[200];
+    sim_json_t j;
+    sim_json_init(&j, name, sizeof name);
+    sim_json_string(&j, map_name);
+    if (sim_json_finish(&j) < 0) { snprintf(name, sizeof name, "null"); }
+    fprintf(out, "{\"generated_by\": \"apq_batch\", \"map\": %s, \"runs\": [\n", name);
     for (size_t i = 0; i < nruns; i++) {
         char part[1200], rec[BATCH_RECORD_MAX];
         snprintf(part, sizeof part, "%s/.part-%06zu.json", dir, i);

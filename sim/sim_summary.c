@@ -41,6 +41,23 @@ void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval)
     s->evaluations_solved += eval->solved ? 1u : 0u;
 }
 
+void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_run_params_t *run_params)
+{
+    snprintf(s->map, sizeof s->map, "%s", world->map.name);
+    s->seed = run_params->seed;
+    s->states_total = sim_run_states_total(world);
+    sim_summary_params_t *p = &s->params;
+    p->success = world->params.success_prob;
+    p->footprint = world->params.footprint;
+    p->reward_step = world->reward_step_q16 / 65536.0;
+    p->reward_collision = world->reward_collision_q16 / 65536.0;
+    p->reward_mistime = world->params.mistime_enabled ? world->reward_mistime_q16 / 65536.0 : 0.0;
+    p->eval_every = run_params->eval_every;
+    p->step_cap = run_params->step_cap;
+    p->trials_requested = run_params->trials;
+    p->stop_when_converged = run_params->stop_when_converged;
+}
+
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run)
 {
     s->trials = run->trials_done;

@@ -79,6 +79,9 @@ int sim_summary_init(sim_summary_t *s, uint32_t trials_requested);
 void sim_summary_free(sim_summary_t *s);
 void sim_summary_add_trial(sim_summary_t *s, const sim_trial_summary_t *trial);
 void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval);
+/* The map, seed, world and run parameters as the world runs them (rewards
+ * as their Q16.16 values, the mistiming penalty 0 when it is off). */
+void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_run_params_t *run_params);
 /* The run's totals (trials, states, convergence, steps) from the driver. */
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run);
 /* Append a note to the message ("; " between notes). */
