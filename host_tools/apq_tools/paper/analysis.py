@@ -128,3 +128,75 @@ def solved_fraction(runs: list[Run], edges: np.ndarray) -> np.ndarray:
 def first_where(x: np.ndarray, mask: np.ndarray) -> float | None:
     hits = np.nonzero(mask)[0]
     return float(x[hits[0]]) if len(hits) else None
+
+
+def steps_until(run: Run, trial: int | None) -> float:
+    """Learning steps done by the end of `trial` (inf when None: not reached),
+    from the cumulative column of the bins (exact at bin ends, interpolated inside)."""
+    from .experiments import BIN_COLUMNS
+    last = run.bins[:, BIN_COLUMNS.index("last_trial")]
+    cum = run.bins[:, BIN_COLUMNS.index("learning_steps")]
+    if trial is None:
+        return math.inf
+    return float(np.interp(trial, last, cum))
+
+
+# ---- shapes of a measure against a parameter ----------------------------------------------------------------
+
+def lowest(xs: list[float], vals: list[float], rise: float) -> tuple[list[float], float, bool]:
+    """Where a measure is lowest: the x's of its minimum, the minimum, and
+    whether some value beyond the last of them exceeds the minimum `rise` times."""
+    best = min(vals)
+    at = [x for x, v in zip(xs, vals) if v == best]
+    after = [v for x, v in zip(xs, vals) if x > max(at)]
+    return at, best, bool(after) and max(after) > best * rise
+
+
+def rise_above(xs: list[float], vals: list[float], x0: float) -> tuple[float, float] | None:
+    """(largest value at x <= x0, smallest value at x > x0) when every value
+    beyond x0 exceeds every value up to it, else None."""
+    lo = [v for x, v in zip(xs, vals) if x <= x0 + 1e-9]
+    hi = [v for x, v in zip(xs, vals) if x > x0 + 1e-9]
+    if lo and hi and min(hi) > max(lo):
+        return max(lo), min(hi)
+    return None
+
+
+def steps_up(vals: list[float]) -> int:
+    """How many consecutive pairs rise or stay level."""
+    return sum(1 for x, y in zip(vals, vals[1:]) if y >= x)
+
+
+def trend_up(xs: list[float], vals: list[float]) -> bool:
+    """The values at the larger half of xs are larger on the whole (medians of the two halves)."""
+    order = [v for _, v in sorted(zip(xs, vals))]
+    h = len(order) // 2
+    return bool(h) and float(np.median(order[-h:])) > float(np.median(order[:h]))
+
+
+def levels_off_from(xs: list[float], vals: list[float], tolerance: float) -> float | None:
+    """The smallest x from which every later value is within `tolerance`
+    (relative) of each other; None when only the last one is."""
+    for i, x in enumerate(xs[:-1]):
+        rest = [v for v in vals[i:] if math.isfinite(v)]
+        if len(rest) == len(vals) - i and rest and max(rest) <= (1 + tolerance) * min(rest):
+            return x
+    return None
+
+
+def solved_stretch(run: Run) -> tuple[int, int | None] | None:
+    """The longest stretch of solved evaluations of a run: (its first
+    evaluation's trial, the trial of the unsolved evaluation that ends it, or
+    None when it lasts to the end)."""
+    ev = run.evals
+    best, start, out = 0, None, None
+    for i in range(len(ev) + 1):
+        solved = i < len(ev) and ev[i, 1] == 1
+        if solved and start is None:
+            start = i
+        if not solved and start is not None:
+            if i - start > best:
+                best = i - start
+                out = (int(ev[start, 0]), int(ev[i, 0]) if i < len(ev) else None)
+            start = None
+    return out

@@ -28,8 +28,10 @@ DEFAULTS = {"alpha0": 0.5, "alpha_decay": 2000, "epsilon0": 0.1, "epsilon_decay"
             "eval_every": 50, "step_cap": 2000, "footprint": 0.4}
 ROM_DEFAULT = {"gamma": 0.95, "success": 0.9, "reward_step": -0.04}
 REWARD_COLLISION = -0.1
+REWARD_GOAL = 0.0
 BINS_PER_DECADE = 20
 PAPER_MISTIME = -0.15
+FINAL_SHARE = 0.1    # final_mean_trial_length: the mean over the last 10% of the trials (sim/batch_main.c)
 
 
 def _fmt(v) -> str:

@@ -17,7 +17,9 @@ from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ..plots import INIT_COLORS  # the sim-run figures' colours: informed blue, uninformed orange  # noqa: E402
 from . import analysis as an  # noqa: E402
-from .experiments import Run  # noqa: E402
+from . import reference as ref  # noqa: E402
+from .analysis import steps_until  # noqa: E402
+from .experiments import BINS_PER_DECADE, Run  # noqa: E402
 from .gridmaps import MOVES, GridMap  # noqa: E402
 
 ROBOT_COLORS = ["tab:green", "tab:purple"]
@@ -47,9 +49,10 @@ def _seeds(runs: list[Run]) -> str:
 # ---- Fig. 3a: trial length against trials ---------------------------------------------------------------------
 
 def plot_trial_length(runs_by_init: dict, map_name: str, trials: int, paper: dict, path: Path,
-                      title_note: str = "") -> Path:
+                      title_note: str = "", shortest: int | None = None) -> Path:
     """Top: median trial length per bin (IQR shaded). Bottom: share of seeds converged.
-    paper: {"converged": {init: trial}} (drawn as lines), {"note": text} (written in the bottom panel)."""
+    paper: {"converged": {init: trial}} (drawn as lines), {"note": text} (written in the bottom panel).
+    shortest: the map's shortest trial (steps), for the title."""
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True, gridspec_kw={"height_ratios": [3, 1.6]})
     n = len(next(iter(runs_by_init.values())))
     for init in INITS:
@@ -92,12 +95,13 @@ def plot_trial_length(runs_by_init: dict, map_name: str, trials: int, paper: dic
     ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _p: ""))
     ax.set_ylabel("learning trial length (steps per trial,\nmean over a bin of trials, log scale)")
     ax.set_title(f"{map_name}: mean length of a learning trial, informed vs uninformed{title_note}\n"
-                 f"({n} seeds, {trials:,} trials each; the shortest possible trial is 4 steps)")
+                 f"({n} seeds, {trials:,} trials each"
+                 + (f"; the shortest possible trial is {shortest} steps)" if shortest else ")"))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     bx.set_ylim(-0.05, 1.05)
     bx.set_ylabel("share of seeds")
-    bx.set_xlabel("learning trials (log scale; bins of 1/20 decade)")
+    bx.set_xlabel(f"learning trials (log scale; bins of 1/{BINS_PER_DECADE} decade)")
     bx.xaxis.set_major_formatter(PLAIN)
     bx.grid(True, which="both", alpha=0.3)
     bx.legend(loc="center left", fontsize=7.5)
@@ -153,8 +157,9 @@ def _errorbar(ax, xs, spreads, color, label, bound=None, marker="o", linestyle="
         ax.plot(xs[inf], [top] * inf.sum(), marker="^", color=color, markersize=10, linestyle="none")
 
 
-def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, path: Path) -> Path:
-    """alpha_runs: alpha0 -> runs_by_init (long runs, evaluations every 50 trials);
+def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, path: Path, map_name: str,
+                eval_every: int) -> Path:
+    """alpha_runs: alpha0 -> runs_by_init (long runs, evaluations every `eval_every` trials);
     fine: alpha0 -> runs_by_init, informed only, evaluated after every trial."""
     alphas = sorted(alpha_runs)
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(19, 5.6))
@@ -168,7 +173,7 @@ def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, pat
             label=f"uninformed: {', '.join(map(str, un))} of {total} at every α0 (off this scale)")
     ax.set_xlabel("initial learning rate α0")
     ax.set_ylabel("joint states explored (count)")
-    ax.set_title(f"(a) 5x5: states explored vs α0\n({n} seeds, {trials:,} trials; median, bars = quartiles)")
+    ax.set_title(f"(a) {map_name}: states explored vs α0\n({n} seeds, {trials:,} trials; median, bars = quartiles)")
     ax.legend(fontsize=8, loc="upper left")
     for k, init in enumerate(INITS):
         c = INIT_COLORS[init]
@@ -178,7 +183,7 @@ def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, pat
                   offset=(k - 0.5) * 0.012)
         _errorbar(bx, alphas, first, c, f"{init}: first solved evaluation", bound=trials, marker="s",
                   linestyle=":", offset=(k - 0.5) * 0.012 + 0.006)
-    bx.set_title(f"(b) 5x5: trials until the equilibrium vs α0, evaluated every {50} trials\n"
+    bx.set_title(f"(b) {map_name}: trials until the equilibrium vs α0, evaluated every {eval_every} trials\n"
                  f"({n} seeds, {trials:,} trials; median, bars = quartiles; ▲ median not reached)")
     if fine:
         fa = sorted(fine)
@@ -187,17 +192,18 @@ def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, pat
                   "informed: converged (every later evaluation solved)", bound=fine_trials)
         _errorbar(cx, fa, [an.spread([r.first_solved for r in fine[a]["informed"]]) for a in fa], "tab:cyan",
                   "informed: first solved evaluation", bound=fine_trials, marker="s", linestyle=":", offset=0.008)
-        cx.set_title(f"(c) 5x5, informed: the same runs' first {fine_trials:,} trials,\n"
+        cx.set_title(f"(c) {map_name}, informed: the same runs' first {fine_trials:,} trials,\n"
                      f"evaluated after every trial ({nf} seeds; median, bars = quartiles)")
     for a in (bx, cx):
         a.set_yscale("log")
         a.yaxis.set_major_formatter(PLAIN)
         a.set_ylabel("learning trials (log scale)")
         a.set_xlabel("initial learning rate α0")
-        a.text(0.6, 0.98 if a is bx else 0.45, " paper: fewest trials\n near α0 ≈ 0.6,\n rapid rise above",
+        a.text(ref.ALPHA0_BEST, 0.98 if a is bx else 0.45,
+               f" paper: fewest trials\n near α0 ≈ {ref.ALPHA0_BEST:g},\n rapid rise above",
                transform=a.get_xaxis_transform(), fontsize=8, va="top", color="0.35")
     for a in (ax, bx, cx):
-        a.axvline(0.6, color="grey", linestyle="--", linewidth=1)
+        a.axvline(ref.ALPHA0_BEST, color="grey", linestyle="--", linewidth=1)
         a.grid(True, which="both", alpha=0.3)
         a.set_xticks(alphas)
     bx.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
@@ -208,7 +214,8 @@ def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, pat
 # ---- scale -----------------------------------------------------------------------------------------------------
 
 def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path) -> Path:
-    """scale_runs: side -> runs_by_init. paper: {'states': {(side, init): v}, 'converged': {(side, init): v or None}}."""
+    """scale_runs: side -> runs_by_init. paper: {'states': {(side, init): v}, 'converged': {(side, init): v,
+    None (no equilibrium within paper['trials']) or "within" (one within paper['trials'])}}."""
     sides = sorted(scale_runs)
     fig, axes = plt.subplots(1, 3, figsize=(18, 6.4))
     ax, bx, cx = axes
@@ -252,25 +259,14 @@ def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path) -> Path:
         a.grid(True, which="both", alpha=0.3)
     handles = [Line2D([], [], **PAPER_STYLE, label="the paper's value (colour: init)"),
                Line2D([], [], **{**PAPER_STYLE, "marker": "X", "markersize": 10},
-                      label="paper: no equilibrium within 400,000"),
+                      label=f"paper: no equilibrium within {paper['trials']:,}"),
                Line2D([], [], **{**PAPER_STYLE, "marker": "v", "markersize": 10},
-                      label="paper: converged within 400,000")]
+                      label=f"paper: converged within {paper['trials']:,}")]
     below = dict(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles[:1], **below)
     bx.legend(handles=bx.get_legend_handles_labels()[0] + handles, **below)
     cx.legend(**below)
     return _finish(fig, path)
-
-
-def steps_until(run: Run, trial: int | None) -> float:
-    """Learning steps done by the end of `trial` (all the run's steps when None),
-    from the cumulative column of the bins (exact at bin ends, interpolated inside)."""
-    from .experiments import BIN_COLUMNS
-    last = run.bins[:, BIN_COLUMNS.index("last_trial")]
-    cum = run.bins[:, BIN_COLUMNS.index("learning_steps")]
-    if trial is None:
-        return math.inf
-    return float(np.interp(trial, last, cum))
 
 
 # ---- grids and trajectories ------------------------------------------------------------------------------------
@@ -435,7 +431,7 @@ def plot_mistime(panels: list[tuple[GridMap, dict, str]], penalty: float, trials
 
 
 def plot_mistime_threshold(sweep: dict, chain: dict, threshold: float, paper_penalty: float, learned: dict,
-                           path: Path) -> Path:
+                           path: Path, map_name: str, success: float, gamma: float) -> Path:
     """sweep: penalty -> {init: {"bump": (k, n), "clear": (k, n), "together": (k, n)}};
     chain: penalty -> (q_go, q_bump) of the model; learned: penalty -> (median Q(go), median Q(bump))
     of the informed robots in path-clear delayed states."""
@@ -458,10 +454,10 @@ def plot_mistime_threshold(sweep: dict, chain: dict, threshold: float, paper_pen
         a.set_xlabel("mistiming penalty R (reward for both robots when they arrive at different steps)")
         a.invert_xaxis()
         a.text(threshold, 0.02, f" model R* = {threshold:.3f}", transform=a.get_xaxis_transform(), fontsize=8)
-        a.text(paper_penalty, 0.10, " paper: -0.15", transform=a.get_xaxis_transform(), fontsize=8, color="0.4")
+        a.text(paper_penalty, 0.10, f" paper: {paper_penalty:g}", transform=a.get_xaxis_transform(), fontsize=8, color="0.4")
     ax.set_ylim(-0.05, 1.05)
     ax.set_ylabel("share of delayed states")
-    ax.set_title("5x5_mistime_wall: does the robot ahead wait (bump once)?\n(seeds x 2 delayed robots per point)")
+    ax.set_title(f"{map_name}: does the robot ahead wait (bump once)?\n(seeds x 2 delayed robots per point)")
     ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     cr = sorted(chain)
     bx.plot(cr, [chain[r][0] for r in cr], color="tab:red", label="model Q(go): arrive now, both take R")
@@ -472,6 +468,7 @@ def plot_mistime_threshold(sweep: dict, chain: dict, threshold: float, paper_pen
     bx.plot(lr, [learned[r][1] for r in lr], "s", color="tab:green", markerfacecolor="none",
             label="learned Q(bump), informed (median, path-clear states)")
     bx.set_ylabel("value for the robot ahead (expected discounted reward)")
-    bx.set_title("The delayed state in a two-distance model (success 0.9, γ 0.95)\nand the values the robots learned")
+    bx.set_title(f"The delayed state in a two-distance model (success {success:g}, γ {gamma:g})\n"
+                 "and the values the robots learned")
     bx.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     return _finish(fig, path)

@@ -138,3 +138,62 @@ def waiting_threshold(p: float = 0.9, gamma: float = 0.95, step: float = STEP) -
         else:
             hi = mid
     return (lo + hi) / 2
+
+
+# ---- the delayed states of a cell, counted -------------------------------------------------------------
+
+def behind_on_goal(m: GridMap, d: Delayed) -> bool:
+    """The delayed robot stands on the other robot's goal in the delayed state."""
+    cells = [m.cell_xy(c) for c in d.state]
+    return tuple(cells[d.delayed_robot]) == tuple(m.goal[d.ahead])
+
+
+def delayed_stats(m: GridMap, runs: list) -> dict:
+    """What the robot ahead does in the delayed states of some runs (their
+    greedy json): counts of each verdict, of bumps where the path is clear and
+    where the delayed robot stands on the other's goal, of arriving together,
+    and the median expected utilities of going on and of the best bump."""
+    from . import analysis as an
+    ds = [d for r in runs for d in classify(m, r.greedy)]
+    n = len(ds)
+    st = {"n": n, **{v: sum(1 for d in ds if d.verdict == v) for v in ("bump", "go", "other", "n/a")}}
+    clear = [d for d in ds if d.state and not behind_on_goal(m, d)]
+    ongoal = [d for d in ds if d.state and behind_on_goal(m, d)]
+    st["clear"] = (sum(1 for d in clear if d.verdict == "bump"), len(clear))
+    st["ongoal"] = (sum(1 for d in ongoal if d.verdict == "bump"), len(ongoal))
+    st["together"] = (sum(1 for d in ds if d.arrivals[0] == d.arrivals[1] and d.arrivals[0] > 0), n)
+    st["delayed_bumps"] = sum(1 for d in ds if d.bumps[d.delayed_robot] > 0)
+    eg, eb, egc, ebc = [], [], [], []
+    for d in ds:
+        if not d.state:
+            continue
+        cxy = [m.cell_xy(c) for c in d.state]
+        g = go_action(m, cxy[d.ahead], m.goal[d.ahead])
+        bs = bump_actions(m, cxy[d.ahead])
+        if g is not None:
+            eg.append(d.eu[g])
+        if bs:
+            eb.append(max(d.eu[b] for b in bs))
+        if g is not None and bs and d in clear:
+            egc.append(d.eu[g])
+            ebc.append(max(d.eu[b] for b in bs))
+    st["eu_go"] = an.spread(eg).median if eg else None
+    st["eu_bump"] = an.spread(eb).median if eb else None
+    st["eu_clear"] = (an.spread(egc).median, an.spread(ebc).median) if egc else None
+    return st
+
+
+def figure_run(m: GridMap, runs: list):
+    """The lowest seed whose delayed states all have the path clear (else the lowest seed)."""
+    runs = sorted(runs, key=lambda r: r.seed)
+    return next((r for r in runs if all(d.state and not behind_on_goal(m, d) for d in classify(m, r.greedy))),
+                runs[0])
+
+
+def single_agent_values(d_max: int, p: float = 0.9, gamma: float = 0.95, step: float = STEP) -> list[float]:
+    """U_d, d = 0..d_max: one robot's value d moves from its goal, every move
+    succeeding with probability p (the ROM heuristic on an open path)."""
+    u = [0.0]
+    for _ in range(d_max):
+        u.append((step + gamma * p * u[-1]) / (1 - gamma * (1 - p)))
+    return u
