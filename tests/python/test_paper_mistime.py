@@ -17,13 +17,16 @@ import subprocess
 import pytest
 
 from conftest import HOST_TOOLS, REPO  # noqa: F401  (puts host_tools on sys.path)
+from apq_tools.paper import experiments as ex
 from apq_tools.paper import gridmaps, mistime
 
-TRIALS = 100_000
-SEED = 1
+# the first seed and the trial count of the report's mistiming runs (docs/RESULTS.md, section 4, says so)
+_CELL = ex.full_plan().mistime[(gridmaps.MISTIME_WALL, ex.PAPER_MISTIME)]
+TRIALS = _CELL.trials
+SEED = _CELL.seeds[0]
 
 
-def learn(tmp_path, map_name: str, mistime_penalty: float | None = -0.15) -> dict:
+def learn(tmp_path, map_name: str, mistime_penalty: float | None = ex.PAPER_MISTIME) -> dict:
     out = tmp_path / map_name
     cmd = [str(REPO / "build/maps" / map_name / "apq_batch"), "--map", str(REPO / "maps" / f"{map_name}.map"),
            "--init", "informed", "--seeds", str(SEED), "--trials", str(TRIALS), "--jobs", "1", "--out", str(out),

@@ -454,7 +454,8 @@ def plot_mistime_threshold(sweep: dict, chain: dict, threshold: float, paper_pen
         a.set_xlabel("mistiming penalty R (reward for both robots when they arrive at different steps)")
         a.invert_xaxis()
         a.text(threshold, 0.02, f" model R* = {threshold:.3f}", transform=a.get_xaxis_transform(), fontsize=8)
-        a.text(paper_penalty, 0.10, f" paper: {paper_penalty:g}", transform=a.get_xaxis_transform(), fontsize=8, color="0.4")
+        a.text(paper_penalty, 0.10, f" paper: {paper_penalty:g}", transform=a.get_xaxis_transform(), fontsize=8,
+               color="0.4")
     ax.set_ylim(-0.05, 1.05)
     ax.set_ylabel("share of delayed states")
     ax.set_title(f"{map_name}: does the robot ahead wait (bump once)?\n(seeds x 2 delayed robots per point)")

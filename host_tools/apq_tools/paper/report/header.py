@@ -42,7 +42,8 @@ def _took(prov: dict, timing: dict | None) -> str:
 def render(ctx: Context) -> list[str]:
     prov, timing = ctx.prov, ctx.timing
     c = prov["commit"] or "unknown (not a git checkout)"
-    state = "clean" if not prov["dirty"] else "with uncommitted changes to " + ", ".join(f"`{d}`" for d in prov["dirty"])
+    state = ("clean" if not prov["dirty"]
+             else "with uncommitted changes to " + ", ".join(f"`{d}`" for d in prov["dirty"]))
     cmd = "make paper" if ctx.plan.name == "full" else "make paper-quick"
     lines = [
         "# Results: the paper's experiments, with several seeds",

@@ -151,8 +151,8 @@ def why_lines(ctx: Context) -> list[str]:
         ctx.runs(c)
     get = lambda c: ctx.runs(c) if c else None  # noqa: E731
     d5c, e5c, a5c = ctx.variant(m5), ctx.variant(m5, epsilon_decay=0), ctx.variant(m5, alpha_decay=0)
-    const5 = sorted(ctx.variants(m5, lambda ch: set(ch) <= {"epsilon_decay", "epsilon0"} and ch.get("epsilon_decay") == 0),
-                    key=lambda c: c.param("epsilon0"))
+    held = lambda ch: set(ch) <= {"epsilon_decay", "epsilon0"} and ch.get("epsilon_decay") == 0  # noqa: E731
+    const5 = sorted(ctx.variants(m5, held), key=lambda c: c.param("epsilon0"))   # epsilon held constant
     s1c = ctx.variant(m5, success=1.0)   # deterministic moves
     d23c, e23c = ctx.variant(m23), ctx.variant(m23, epsilon_decay=0)
     d5, e5, a5, s1, d23, e23 = map(get, (d5c, e5c, a5c, s1c, d23c, e23c))
@@ -170,7 +170,8 @@ def why_lines(ctx: Context) -> list[str]:
             "greedy policy keeps flipping between evaluations (exploratory actions of the other robot keep "
             "entering the Adaptive Play histories, and a constant α keeps moving the Q values), so the last "
             f"unsolved evaluation comes late: converged after {q(conv(e5['uninformed']), e5c.trials)} "
-            f"(uninformed) and {q(conv(e5['informed']), e5c.trials)} (informed) trials with ε = {e5c.param('epsilon0'):g} "
+            f"(uninformed) and {q(conv(e5['informed']), e5c.trials)} (informed) trials "
+            f"with ε = {e5c.param('epsilon0'):g} "
             + (f"and {q(conv(a5['uninformed']), a5c.trials)} / "
                f"{q(conv(a5['informed']), a5c.trials)} with α = {a5c.param('alpha0'):g} constant " if a5 else "")
             + ("— the paper's order of magnitude" if same_order else "— not the paper's order of magnitude")

@@ -104,7 +104,7 @@ def render(ctx: Context) -> list[str]:
     why_fine = ("the informed robots converge within the first evaluations" if 2 * conv_first > len(alphas)
                 else "the informed robots' convergence falls between evaluations")
     lines = [
-        f"## 3. The paper's Fig. 3b: the initial learning rate α0", "",
+        "## 3. The paper's Fig. 3b: the initial learning rate α0", "",
         f"{c0.map}, α0 from {alphas[0]:g} to {alphas[-1]:g}, {c0.n_seeds} seeds each, {trials:,} trials; {why_fine}, "
         f"so the same runs' first {fine_trials:,} trials were also evaluated after every trial "
         "(evaluations do not change learning: those runs are the same runs)." if fine else "", "",
@@ -172,7 +172,8 @@ def _low_alpha(ctx: Context, alphas, ar, fine) -> str:
         stable = [med(fine[a]["informed"], "converged") for a in fa]
         if min(first) == max(first):
             after = f"after {words(first[0])} learning trial{'s' if first[0] != 1 else ''} (median"
-            after += "; the two heuristic paths collide at first, and one trial separates them)" if first[0] == 1 else ")"
+            after += ("; the two heuristic paths collide at first, and one trial separates them)" if first[0] == 1
+                      else ")")
         else:
             after = f"after {an.fmt_count(min(first))} to {an.fmt_count(max(first))} learning trials (median)"
         span = few(min(stable)) if few(min(stable)) == few(max(stable)) else f"{few(min(stable))} to {few(max(stable))}"

@@ -237,7 +237,8 @@ def _switch(sweep: dict, other: dict, threshold: float, model, learned: dict) ->
     else:
         where = "at"
     # the model's values at the swept penalties either side of the threshold
-    side = [min((R for R in sweep if R > threshold), default=None), max((R for R in sweep if R < threshold), default=None)]
+    side = [min((R for R in sweep if R > threshold), default=None),
+            max((R for R in sweep if R < threshold), default=None)]
     gaps = [abs(model(R)["q_go"] - model(R)["q_bump"]) for R in side if R is not None]
     errs = [model(R)["q_bump"] - learned[R][1] for R in learned if abs(R - threshold) <= NEAR_THRESHOLD]
     text = ("In path-clear delayed states the learned choice switches between those penalties ("

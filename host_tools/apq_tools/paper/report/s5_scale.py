@@ -78,7 +78,8 @@ def render(ctx: Context) -> list[str]:
         fig("scale.png", "states explored, trials and learning steps until convergence against the grid side"), "",
         table(["grid", "joint states", "informed: states explored (share)", "informed: converged",
                "informed: learning steps until converged", "uninformed: states explored (share)",
-               "uninformed: converged (seeds)", "uninformed: first solved", "uninformed: learning steps until converged"],
+               "uninformed: converged (seeds)", "uninformed: first solved",
+               "uninformed: learning steps until converged"],
               rows), "",
         "The paper's central claim, measured: the informed robots' exploration "
         + ("does not grow" if flat else "grows") + " with the grid "
