@@ -6,6 +6,7 @@ several seeds, summarised in docs/RESULTS.md and docs/figures/.
   python -m apq_tools.paper maps   [--check]
 
 experiments.py says what runs (the cells: batch-runner invocations),
-analysis.py turns runs into numbers, figures.py and report.py write the
-results, gridmaps.py reads and generates the maps, mistime.py reads the
+analysis.py turns runs into numbers, figures.py draws them, report/ writes
+docs/RESULTS.md (one module per section), reference.py holds the paper's
+own numbers, gridmaps.py reads and generates the maps, mistime.py reads the
 learned behaviour of the mistiming case."""

@@ -77,7 +77,9 @@ def render(ctx: Context) -> list[str]:
     why23 = " (the paper's run length there)" if c23.trials == pu23.trials else ""
     # what agrees
     every = all(med(states(u)) == u[0].states_total for u in (u5, u23))
-    visit = "visit every joint state" if every else "visit most joint states"
+    most = all(med(states(u)) > 0.5 * u[0].states_total for u in (u5, u23))
+    visit = ("visit every joint state" if every else "visit most joint states" if most
+             else "do not visit every joint state")
     small = all(med(states(i)) < 0.5 * i[0].states_total for i in (i5, i23))
     part = "a small part of them" if small else "a large part of them too"
     curve = an.bin_curve(u23, "mean_steps")
