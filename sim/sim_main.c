@@ -22,11 +22,13 @@
 #include "apq_robot_report_t.h"
 #include "apq_run_t.h"
 #include "apq_step_t.h"
+#include "apq_summary_t.h"
 #include "apq_trial_t.h"
 #include "proc_fault.h"
 #include "proc_util.h"
 #include "sim_link.h"
 #include "sim_run.h"
+#include "sim_summary.h"
 
 _Static_assert(SIM_LINK_SEQ_HELLO == APQ_ACTION_T_SEQ_HELLO, "one hello seq");
 _Static_assert(APQ_STEP_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_EVAL_T_NUM_ROBOTS == APQ_NUM_ROBOTS &&
@@ -41,8 +43,10 @@ typedef struct {
     lcm_t *lcm;
     sim_link_t link;
     apq_robot_report_t report[APQ_NUM_ROBOTS]; /* the last counted report of each robot */
+    uint8_t have_report[APQ_NUM_ROBOTS];
     proc_fault_t fault_tx, fault_rx;
-    char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96];
+    char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96], ch_summary[96];
+    sim_summary_t summary;      /* the run's summary.json record, built as it goes */
 } sim_lcm_t;
 
 /* sim_link's clock: microseconds of the monotonic clock. */
@@ -184,6 +188,7 @@ static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
     }
     if (sim_link_on_report(&s->link, msg.run_id, msg.seq, msg.robot_id, now_us()) == SIM_LINK_ACCEPTED) {
         s->report[msg.robot_id] = msg;
+        s->have_report[msg.robot_id] = 1;
     }
 }
 
@@ -267,6 +272,67 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
     apq_run_t_publish(s->lcm, s->ch_run, &m);
 }
 
+/* The run's record of summary.json (sim_summary.c, the batch runner's too),
+ * completed with what the robots reported, on <prefix>SUMMARY. */
+static void publish_summary(sim_lcm_t *s, const char *status, const char *message, double wall)
+{
+    sim_summary_t *sum = &s->summary;
+    const sim_link_t *l = &s->link;
+    sim_summary_take_run(sum, &run);
+    snprintf(sum->status, sizeof sum->status, "%s", status);
+    if (message && message[0]) { sim_summary_note(sum, message); }
+    sum->wall_seconds = wall;
+    sum->have_sim_drops = 1;
+    sum->sim_drops = (sim_summary_sim_drops_t){.resends = l->resends, .dropped_undecodable = l->dropped_undecodable,
+                                               .dropped_foreign = l->dropped_foreign,
+                                               .dropped_stale = l->dropped_stale + l->dropped_bad_action};
+    int init_code = -1, inits_differ = 0;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        sum->sim_drops.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6;
+        if (!s->have_report[r]) {
+            char note[40];
+            snprintf(note, sizeof note, "no report from robot %d", r);
+            sim_summary_note(sum, note);
+            continue;
+        }
+        const apq_robot_report_t *rep = &s->report[r];
+        sum->have_checksum[r] = 1;
+        sum->q_checksum[r] = (uint32_t)rep->q_checksum;
+        sum->have_robot_drops[r] = 1;
+        sum->robot_drops[r] = (sim_summary_robot_drops_t){.duplicates = rep->duplicates,
+                                                          .dropped_undecodable = rep->dropped_undecodable,
+                                                          .dropped_foreign = rep->dropped_foreign,
+                                                          .dropped_stale = rep->dropped_stale};
+        if (init_code >= 0 && init_code != rep->init) { inits_differ = 1; }
+        if (init_code < 0) {
+            init_code = rep->init;
+            /* The learning parameters as the (first reporting) robot runs them. */
+            sim_summary_params_t *p = &sum->params;
+            p->have_learning = 1;
+            p->alpha0 = rep->alpha0_q16 / 65536.0;
+            p->alpha_decay = (uint32_t)rep->alpha_decay_trials;
+            p->epsilon0 = rep->epsilon0_q16 / 65536.0;
+            p->epsilon_decay = (uint32_t)rep->epsilon_decay_trials;
+            p->sample = (uint32_t)rep->sample_len;
+            p->history_len = (uint32_t)rep->history_len;
+            p->gamma = rep->gamma_q16 / 65536.0;
+        }
+    }
+    if (inits_differ) {
+        sim_summary_note(sum, "the robots report different initialisations");
+    } else if (init_code == APQ_ROBOT_REPORT_T_INIT_INFORMED || init_code == APQ_ROBOT_REPORT_T_INIT_UNINFORMED) {
+        snprintf(sum->init, sizeof sum->init, "%s",
+                 init_code == APQ_ROBOT_REPORT_T_INIT_INFORMED ? "informed" : "uninformed");
+    }
+    static char text[SIM_SUMMARY_TEXT_MAX];
+    if (sim_summary_format(sum, text, sizeof text) < 0) {
+        fprintf(stderr, "sim: error: the run's summary record does not fit %zu bytes; not published\n", sizeof text);
+        return;
+    }
+    apq_summary_t m = {.run_id = l->params.run_id, .json = text};
+    apq_summary_t_publish(s->lcm, s->ch_summary, &m);
+}
+
 int main(int argc, char **argv)
 {
     const char *prog = argv[0];
@@ -298,6 +364,12 @@ int main(int argc, char **argv)
     snprintf(s.ch_eval, sizeof s.ch_eval, "%sEVAL", o.prefix);
     snprintf(s.ch_robot, sizeof s.ch_robot, "%sROBOT", o.prefix);
     snprintf(s.ch_run, sizeof s.ch_run, "%sRUN", o.prefix);
+    snprintf(s.ch_summary, sizeof s.ch_summary, "%sSUMMARY", o.prefix);
+    if (sim_summary_init(&s.summary, rp.trials) != 0) { fprintf(stderr, "%s: out of memory\n", prog); return 1; }
+    snprintf(s.summary.runner, sizeof s.summary.runner, "lcm");
+    s.summary.have_run_id = 1;
+    s.summary.run_id = o.run_id;
+    sim_summary_set_world(&s.summary, &world, &rp);
     lcm_subscribe(s.lcm, s.ch_action, on_action, &s);
     lcm_subscribe(s.lcm, s.ch_robot, on_report, &s);
     proc_install_stop_signals();
@@ -340,11 +412,13 @@ int main(int argc, char **argv)
         sim_eval_summary_t es;
         int ev = sim_run_advance(&run, sim_link_actions(&s.link), &ts, &es);
         if (ev & SIM_EVENT_TRIAL) {
+            sim_summary_add_trial(&s.summary, &ts);
             publish_trial(&s, &ts);
             window_steps += ts.steps;
             window_trials++;
         }
         if (ev & SIM_EVENT_EVAL) {
+            sim_summary_add_eval(&s.summary, &es);
             publish_eval(&s, &es);
             last_eval_trial = es.after_trial;
             last_eval_solved = es.solved;
@@ -370,11 +444,14 @@ int main(int argc, char **argv)
             publish_step(&s, &bye);
             lcm_handle_timeout(s.lcm, 20);
         }
+        publish_summary(&s, "aborted", abort_reason, wall);
         publish_run(&s, APQ_RUN_T_STATUS_ABORTED, abort_reason, &rp, &wp, wall);
         fprintf(stderr, "sim: error: %s\n", abort_reason);
+        sim_summary_free(&s.summary);
         lcm_destroy(s.lcm);
         return proc_stop_requested ? 4 : 3;
     }
+    publish_summary(&s, "finished", "", wall);
     publish_run(&s, APQ_RUN_T_STATUS_FINISHED, "", &rp, &wp, wall);
     _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
     fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
@@ -385,6 +462,7 @@ int main(int argc, char **argv)
             (double)s.link.longest_wait_us[0] / 1e6, (double)s.link.longest_wait_us[1] / 1e6,
             (unsigned)s.report[0].q_checksum,
             (unsigned)s.report[1].q_checksum);
+    sim_summary_free(&s.summary);
     lcm_destroy(s.lcm);
     return 0;
 }

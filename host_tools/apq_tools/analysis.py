@@ -1,14 +1,20 @@
 """From one run's records to numbers: the per-trial and evaluation tables and
 the run's entry in summary.json.
 
-The simulator's RUN FINISHED/ABORTED record is the authority on totals; the
-per-trial records are what the logger caught. Where they disagree (UDP
-multicast can lose datagrams) the difference is reported as
-missing_trial_records instead of being papered over."""
+The run's entry is the simulator's own: sim/sim_summary.c, the code that also
+writes the batch runner's entries, publishes it on <prefix>SUMMARY at the end
+of the run, and `summarize` copies it from the log. What only the reader of
+the log knows is added here: how many trial records the log lacks
+(missing_trial_records, with a note: UDP multicast can lose datagrams), the
+log's events and damage (log_events), and the file names. A log without the
+SUMMARY record (a simulator killed before its end, or a log of processes
+older than the record) gets an entry rebuilt from its RUN, TRIAL, EVAL and
+ROBOT records, with a note saying so."""
 from __future__ import annotations
 
 import csv
 import io
+import json
 from pathlib import Path
 from types import ModuleType
 
@@ -62,6 +68,51 @@ def summarize(log: RunLog, types: ModuleType, init_hint: str | None = None) -> d
 
     `init_hint` is used when no robot report says which initialisation ran
     (sim-run knows it; `analyze` guesses it from the log's file name)."""
+    run = None
+    if log.summary is not None:
+        try:
+            run = json.loads(log.summary.json)
+        except ValueError:
+            log.counts["undecodable"] += 1
+    if run is None:
+        return _rebuilt_record(log, types, init_hint)
+    notes = [run["message"]] if run["message"] else []
+    notes += _log_notes(log)
+    recorded = sum(1 for t in log.trials if t.trial <= run["trials"])
+    missing = run["trials"] - recorded
+    if missing:
+        notes.append(_missing_note(log, missing, run["trials"]))
+    if run["init"] is None:
+        run["init"] = init_hint
+    run["message"] = "; ".join(notes)
+    run["missing_trial_records"] = missing
+    run["log_events"] = _log_events(log)
+    return run
+
+
+def _log_notes(log: RunLog) -> list[str]:
+    notes = []
+    if log.framing.skipped_bytes:
+        notes.append(f"log damaged: {log.framing.skipped_bytes} corrupt bytes skipped")
+    if log.framing.truncated_tail_bytes:
+        notes.append(f"log ends in a truncated event ({log.framing.truncated_tail_bytes} bytes)")
+    return notes
+
+
+def _missing_note(log: RunLog, missing: int, trials: int) -> str:
+    hint = " (lost by lcm-logger, which cannot keep up with every step's traffic on a busy machine; " \
+           "--log-steps-max-trials 0 logs only the records)" if log.counts["step_messages"] else ""
+    return f"{missing} of {trials} trial records missing from the log{hint}"
+
+
+def _log_events(log: RunLog) -> dict:
+    return {"events": log.framing.events, "skipped_bytes": log.framing.skipped_bytes,
+            "truncated_tail_bytes": log.framing.truncated_tail_bytes, **dict(sorted(log.counts.items()))}
+
+
+def _rebuilt_record(log: RunLog, types: ModuleType, init_hint: str | None) -> dict:
+    """The entry of a log without the simulator's SUMMARY record, from the
+    records it does hold (same keys; the schema checks both kinds)."""
     rec = log.ended or log.started  # the STARTED record still names the map and parameters
     notes = []
     if log.ended is None:
@@ -73,18 +124,15 @@ def summarize(log: RunLog, types: ModuleType, init_hint: str | None = None) -> d
     else:
         status = "aborted"
         notes.append(log.ended.message or "aborted")
-    if log.framing.skipped_bytes:
-        notes.append(f"log damaged: {log.framing.skipped_bytes} corrupt bytes skipped")
-    if log.framing.truncated_tail_bytes:
-        notes.append(f"log ends in a truncated event ({log.framing.truncated_tail_bytes} bytes)")
+    if log.run_id is not None:
+        notes.append("no SUMMARY record in the log: this entry is rebuilt from the log's other records")
+    notes += _log_notes(log)
 
     trials = log.ended.trials_done if log.ended else (log.trials[-1].trial if log.trials else 0)
     recorded = sum(1 for t in log.trials if t.trial <= trials)
     missing = trials - recorded
     if missing:
-        hint = " (lost by lcm-logger, which cannot keep up with every step's traffic on a busy machine; " \
-               "--log-steps-max-trials 0 logs only the records)" if log.counts["step_messages"] else ""
-        notes.append(f"{missing} of {trials} trial records missing from the log{hint}")
+        notes.append(_missing_note(log, missing, trials))
     steps = [t.steps for t in log.trials]
     last_k = max(1, -(-trials // FINAL_DIVISOR))  # ceil(trials / 10) in integers
     final_steps = [t.steps for t in log.trials if t.trial > trials - last_k]
@@ -127,9 +175,9 @@ def summarize(log: RunLog, types: ModuleType, init_hint: str | None = None) -> d
         "evaluations_solved": sum(1 for e in log.evals if e.solved),
         "missing_trial_records": missing,
         "dropped": _dropped(log, reports),
-        "log_events": {"events": log.framing.events, "skipped_bytes": log.framing.skipped_bytes,
-                       "truncated_tail_bytes": log.framing.truncated_tail_bytes, **dict(sorted(log.counts.items()))},
+        "log_events": _log_events(log),
         "params": _params(rec, reports),
+        "log": None, "trials_csv": None, "evals_csv": None,  # the caller's files
     }
 
 

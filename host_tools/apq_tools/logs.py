@@ -104,7 +104,7 @@ def iter_events(path: Path, stats: FramingStats) -> Iterator[Event]:
 
 # ---- one run's records -------------------------------------------------------
 
-RECORD_CHANNELS = ("RUN", "TRIAL", "EVAL", "ROBOT")  # decoded: the analysis works from these alone
+RECORD_CHANNELS = ("RUN", "TRIAL", "EVAL", "ROBOT", "SUMMARY")  # decoded: the analysis works from these alone
 TRAFFIC_CHANNELS = ("STEP", "ACTION")  # counted, not decoded: analysis needs only the records
 PROBE_CHANNEL = "PROBE"                # written by `sim-run` to check the logger, ignored here
 
@@ -120,6 +120,7 @@ class RunLog:
     trials: list = field(default_factory=list)   # apq.trial_t, unique, by trial
     evals: list = field(default_factory=list)    # apq.eval_t, unique, by after_trial
     reports: dict = field(default_factory=dict)  # robot_id -> latest apq.robot_report_t
+    summary: object | None = None   # apq.summary_t: the simulator's summary.json record of the run
     counts: Counter = field(default_factory=Counter)
     first_timestamp: int | None = None  # of this run's records, microseconds
     last_timestamp: int | None = None
@@ -134,7 +135,7 @@ def read_run_log(path: Path, types: ModuleType, prefix: str = "APQ_") -> RunLog:
     as foreign and ignored; events on unknown channels and events that fail
     to decode are counted as well."""
     log = RunLog(path=Path(path), framing=FramingStats())
-    record_types = (types.run_t, types.trial_t, types.eval_t, types.robot_report_t)
+    record_types = (types.run_t, types.trial_t, types.eval_t, types.robot_report_t, types.summary_t)
     decoders = {prefix + kind: t for kind, t in zip(RECORD_CHANNELS, record_types)}
     traffic = {prefix + name for name in TRAFFIC_CHANNELS}
     decoded = []
@@ -182,6 +183,10 @@ def read_run_log(path: Path, types: ModuleType, prefix: str = "APQ_") -> RunLog:
                 log.counts["duplicate_records"] += 1
             else:
                 evals[msg.after_trial] = msg
+        elif kind == "SUMMARY":
+            if log.summary is not None:
+                log.counts["duplicate_records"] += 1
+            log.summary = msg
         elif 0 <= msg.robot_id < num_robots(types):
             log.reports[msg.robot_id] = msg  # re-sent while the simulator repeats SHUTDOWN
         else:

@@ -1,13 +1,16 @@
 """Analysing a set of logs into one results folder: per-run CSVs, the three
 figures, summary.json and the side-by-side table printed to the user.
 
-summary.json is a contract other scripts rely on; its "runs" entries are
-built by analysis.summarize, this module adds the file paths and the header
-(who generated it, from which commit, when)."""
+summary.json is a contract other scripts rely on, described by
+summary.schema.json next to this file. Its "runs" entries are the
+simulator's own records (sim/sim_summary.c, the batch runner's producer
+too), completed by analysis.summarize; this module adds the file paths and
+the header (who generated it, from which commit, when)."""
 from __future__ import annotations
 
 import json
 import os
+import sys
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -20,6 +23,16 @@ from .plots import PlotRun, plot_all
 from .repo import git_commit
 
 SUMMARY_NAME = "summary.json"
+SCHEMA_PATH = Path(__file__).with_name("summary.schema.json")
+
+
+def schema_errors(doc: dict) -> list[str]:
+    """Where `doc` breaks summary.schema.json (empty when it does not)."""
+    import jsonschema  # only here: the other commands do not need it
+
+    validator = jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text()))
+    return [f"{'/'.join(map(str, e.absolute_path)) or '(document)'}: {e.message}"
+            for e in sorted(validator.iter_errors(doc), key=lambda e: list(map(str, e.absolute_path)))]
 
 
 @dataclass
@@ -86,6 +99,8 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
         "created": datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds"),
         "runs": runs,
     }
+    for error in schema_errors(doc)[:5]:  # a bug of ours, said loudly; the document is still written
+        print(f"apq_tools: warning: {SUMMARY_NAME} does not match {SCHEMA_PATH.name}: {error}", file=sys.stderr)
     tmp = out_dir / f".{SUMMARY_NAME}.tmp"
     tmp.write_text(json.dumps(doc, indent=2) + "\n")
     tmp.replace(out_dir / SUMMARY_NAME)  # readers never see a half-written contract file

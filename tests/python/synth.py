@@ -2,6 +2,7 @@
 lcm.EventLog and the generated types (the same encoding as the C side)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import lcm
@@ -45,7 +46,33 @@ def report_record(types, robot_id, checksum, init=1, run_id=7):
     return m
 
 
-CHANNELS = {"run_t": "RUN", "trial_t": "TRIAL", "eval_t": "EVAL", "robot_report_t": "ROBOT"}
+def summary_record(types, run_id=7, **fields):
+    """The simulator's SUMMARY record of simple_run, as sim_summary.c would
+    write it (the host tools copy it; its producer is tested in C)."""
+    rec = {"init": "informed", "map": "5x5", "seed": 3, "trials": 20, "states_explored": 20, "states_total": 600,
+           "converged_trial": 20, "mean_trial_length": 10.5, "final_mean_trial_length": 19.5,
+           "q_checksums": ["deadbeef", "00001234"], "status": "finished", "message": "", "runner": "lcm",
+           "run_id": run_id, "steps_total": 218, "wall_seconds": 2.0, "evaluations": 2, "evaluations_solved": 1,
+           "missing_trial_records": 0,
+           "dropped": {"sim": {"resends": 0, "dropped_undecodable": 0, "dropped_foreign": 0, "dropped_stale": 0,
+                               "longest_wait_s": [0.0, 0.0]},
+                       "robot0": {"duplicates": 0, "dropped_undecodable": 0, "dropped_foreign": 0, "dropped_stale": 0},
+                       "robot1": {"duplicates": 0, "dropped_undecodable": 0, "dropped_foreign": 0, "dropped_stale": 0}},
+           "log_events": None,
+           "params": {"alpha0": 0.5, "alpha_decay": 2000, "epsilon0": 0.100006103515625, "epsilon_decay": 500,
+                      "sample": 4, "history_len": 8, "gamma": 0.9499969482421875, "success": 0.9, "footprint": 0.4,
+                      "eval_every": 10, "step_cap": 2000, "trials_requested": 20, "stop_when_converged": 0,
+                      "reward_step": -0.0399932861328125, "reward_collision": -0.100006103515625,
+                      "reward_mistime": 0.0},
+           "log": None, "trials_csv": None, "evals_csv": None}
+    rec.update(fields)
+    m = types.summary_t()
+    m.run_id, m.json = run_id, json.dumps(rec)
+    return m
+
+
+CHANNELS = {"run_t": "RUN", "trial_t": "TRIAL", "eval_t": "EVAL", "robot_report_t": "ROBOT",
+            "summary_t": "SUMMARY"}
 
 
 def write_log(path: Path, messages, prefix="APQ_") -> Path:
@@ -61,13 +88,18 @@ def write_log(path: Path, messages, prefix="APQ_") -> Path:
     return path
 
 
-def simple_run(types, trials=20, steps=None, finished=True, run_id=7):
-    """A complete 20-trial run: trial k took `steps[k-1]` steps (default k)."""
+def simple_run(types, trials=20, steps=None, finished=True, run_id=7, summary=True):
+    """A complete 20-trial run: trial k took `steps[k-1]` steps (default k);
+    with `summary`, the simulator's SUMMARY record before its FINISHED record."""
     steps = steps or list(range(1, trials + 1))
     msgs = [run_record(types, types.run_t.STATUS_STARTED, run_id)]
     msgs += [trial_record(types, k, s, run_id) for k, s in enumerate(steps, 1)]
     msgs += [eval_record(types, 10, False, run_id=run_id), eval_record(types, 20, True, 20, run_id=run_id)]
     msgs += [report_record(types, 0, 0xDEADBEEF, run_id=run_id), report_record(types, 1, 0x1234, run_id=run_id)]
+    if finished and summary:
+        msgs.append(summary_record(types, run_id, trials=trials, mean_trial_length=sum(steps) / trials,
+                                   final_mean_trial_length=sum(steps[-max(1, -(-trials // 10)):]) / max(1, -(-trials // 10)),
+                                   steps_total=sum(steps) + 8))
     if finished:
         msgs.append(run_record(types, types.run_t.STATUS_FINISHED, run_id, trials_done=trials,
                                states_explored=trials, steps_total=sum(steps) + 8, converged_trial=20))

@@ -8,7 +8,7 @@ from apq_tools.analysis import eval_rows, summarize, trial_rows
 from apq_tools.logs import read_run_log
 from apq_tools.plots import moving_mean
 from apq_tools.runner import derive_run_id
-from synth import simple_run, write_log
+from synth import simple_run, summary_record, write_log
 
 
 def analyse(tmp_path, types, msgs, init_hint=None):
@@ -36,10 +36,24 @@ def test_lost_trial_records_are_reported_not_hidden(tmp_path, types):
     msgs = simple_run(types)
     del msgs[5], msgs[10]  # trials 5 and 11
     _, run = analyse(tmp_path, types, msgs)
-    assert run["trials"] == 20  # from the FINISHED record
-    assert run["missing_trial_records"] == 2
+    assert run["trials"] == 20  # the simulator's record
+    assert run["missing_trial_records"] == 2  # counted against the log by the host tools
     assert "2 of 20 trial records missing" in run["message"]
-    assert run["mean_trial_length"] == pytest.approx((210 - 5 - 11) / 18)
+    assert run["mean_trial_length"] == pytest.approx(210 / 20)  # the simulator's, over every trial
+
+
+def test_log_without_summary_record_is_rebuilt_from_its_records(tmp_path, types):
+    """A log of processes older than the SUMMARY record still gives every key."""
+    for sub in ("a", "b"):
+        (tmp_path / sub).mkdir()
+    _, with_summary = analyse(tmp_path / "a", types, simple_run(types))
+    _, run = analyse(tmp_path / "b", types, simple_run(types, summary=False))
+    assert run["status"] == "finished"
+    assert "no SUMMARY record in the log" in run["message"]
+    assert set(run) == set(with_summary)
+    for key in ("trials", "states_explored", "converged_trial", "mean_trial_length", "q_checksums",
+                "evaluations", "evaluations_solved", "init"):
+        assert run[key] == with_summary[key], key
 
 
 def test_run_without_end_record_is_incomplete(tmp_path, types):
@@ -54,12 +68,13 @@ def test_run_without_end_record_is_incomplete(tmp_path, types):
 def test_aborted_run_carries_the_simulators_reason(tmp_path, types):
     msgs = simple_run(types)
     msgs[-1].status, msgs[-1].message = types.run_t.STATUS_ABORTED, "robot 1 silent for 5.0 s"
+    msgs[-2] = summary_record(types, status="aborted", message="robot 1 silent for 5.0 s")
     _, run = analyse(tmp_path, types, msgs)
     assert run["status"] == "aborted" and "robot 1 silent" in run["message"]
 
 
 def test_converged_trial_is_null_when_never_reached(tmp_path, types):
-    msgs = simple_run(types)
+    msgs = simple_run(types, summary=False)
     msgs[-1].converged_trial = -1
     _, run = analyse(tmp_path, types, msgs)
     assert run["converged_trial"] is None

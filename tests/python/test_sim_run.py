@@ -64,6 +64,37 @@ def test_summary_json_contract(both_run):
     assert informed["states_explored"] < uninformed["states_explored"]
 
 
+def test_summary_json_matches_its_schema(both_run):
+    from apq_tools.summary import schema_errors
+    assert schema_errors(both_run.summary) == []
+    broken = json.loads(json.dumps(both_run.summary))
+    del broken["runs"][0]["q_checksums"]
+    broken["runs"][1]["status"] = "done"
+    assert len(schema_errors(broken)) == 2  # the schema can fail
+
+
+def test_batch_runner_gives_the_same_summary_records(both_run, tmp_path):
+    """One producer (sim/sim_summary.c): the batch runner's records of the same
+    runs validate and agree with sim-run's, but for what only a transport has."""
+    from apq_tools.summary import schema_errors
+    out = tmp_path / "batch"
+    cmd = [str(REPO / "build/maps/5x5/apq_batch"), "--map", str(REPO / "maps/5x5.map"), "--init", "both",
+           "--seeds", str(SEED), "--trials", str(BOTH_RUN_TRIALS), "--jobs", "1", "--out", str(out)]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=60)
+    batch = json.loads((out / "summary.json").read_text())
+    assert schema_errors(batch) == []
+    transport = {"runner", "run_id", "wall_seconds", "dropped", "log_events", "log", "trials_csv", "evals_csv",
+                 "message", "missing_trial_records"}
+    by_init = {r["init"]: r for r in batch["runs"]}
+    for lcm_run in both_run.summary["runs"]:
+        b = by_init[lcm_run["init"]]
+        assert set(b) == set(lcm_run)
+        assert {k: v for k, v in b.items() if k not in transport} == \
+               {k: v for k, v in lcm_run.items() if k not in transport}
+        assert b["runner"] == "batch" and lcm_run["runner"] == "lcm"
+        assert b["dropped"] is None and lcm_run["dropped"]["sim"]["resends"] >= 0
+
+
 def test_run_folder_layout(both_run):
     assert (both_run.out / "latest").is_symlink()
     assert re.fullmatch(rf"\d{{8}}-\d{{6}}-5x5-s{SEED}", both_run.folder.name)
