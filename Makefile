@@ -5,24 +5,15 @@
 SHELL := /bin/bash
 
 # ---- run options (also accepted by `make sim-run`) -------------------------
-MAP          ?= 5x5
-INIT         ?= both
-TRIALS       ?= 20000
-SEED         ?= 1
-ALPHA0       ?= 0.5
-ALPHA_DECAY  ?= 2000
-EPSILON0     ?= 0.1
-EPSILON_DECAY ?= 500
-SAMPLE       ?= 4
-EVAL_EVERY   ?= 50
-STEP_CAP     ?= 2000
-FOOTPRINT    ?= 0.4
-STOP_WHEN_CONVERGED ?= 0
-PORT         ?= 7667
-# Built into each map's ROM heuristic (a change rebuilds the robot):
-GAMMA        ?= 0.95
-SUCCESS      ?= 0.9
-REWARD_STEP  ?= -0.04
+# MAP, INIT, TRIALS, SEED, ALPHA0, ..., GAMMA, SUCCESS, REWARD_STEP (the last
+# three built into each map's ROM: a change rebuilds the robot), PORT: their
+# defaults come from the parameter table (firmware/host/proc_params.c), as
+# `VAR ?= value` lines in build/apq_params.mk; `make help` lists them. GNU
+# make remakes an included makefile first and restarts, so they are set
+# before any rule needs them; make clean needs none.
+ifneq ($(if $(MAKECMDGOALS),$(filter-out clean distclean,$(MAKECMDGOALS)),all),)
+-include build/apq_params.mk
+endif
 
 # ---- toolchain -------------------------------------------------------------
 CC       ?= cc
@@ -63,10 +54,8 @@ help: ## list the targets and the main options
 	@echo "make targets:"
 	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/\1\t\2/' | \
 	  awk -F'\t' '{printf "  %-22s %s\n", $$1, $$2}' 
-	@echo "options (make VAR=value): MAP=$(MAP) INIT=$(INIT) TRIALS=$(TRIALS) SEED=$(SEED) ALPHA0=$(ALPHA0)"
-	@echo "  ALPHA_DECAY=$(ALPHA_DECAY) EPSILON0=$(EPSILON0) EPSILON_DECAY=$(EPSILON_DECAY) SAMPLE=$(SAMPLE)"
-	@echo "  EVAL_EVERY=$(EVAL_EVERY) STEP_CAP=$(STEP_CAP) FOOTPRINT=$(FOOTPRINT) PORT=$(PORT)"
-	@echo "  STOP_WHEN_CONVERGED=$(STOP_WHEN_CONVERGED) GAMMA=$(GAMMA) SUCCESS=$(SUCCESS) REWARD_STEP=$(REWARD_STEP)"
+	@echo "options (make VAR=value), defaults from the parameter table (firmware/host/proc_params.c):"
+	@printf '  %-28s %s\n' $(foreach v,$(APQ_PARAM_VARS),'$(v)=$($(v))' '$(APQ_HELP.$(v))')
 
 all: build ## build everything (simulator, one robot per map, tests)
 
@@ -99,6 +88,21 @@ build/lcm.mk: $(VENV)/.installed
 	@site=$$($(PY) -c 'import lcm, os; print(os.path.dirname(os.path.dirname(lcm.__file__)))') && \
 	  test -f $$site/include/lcm/lcm.h && test -f $$site/lib/liblcm.so && \
 	  echo "LCM_SITE := $$site" > $@
+
+# ---- the parameter table ---------------------------------------------------
+# build/bin/apq_params writes the table as build/apq_params.mk (included
+# above) and build/apq_params.json (the Python tools). It needs only a C
+# compiler, so the Makefile can remake it before it knows anything else.
+PARAMS_SRC := firmware/host/params_main.c firmware/host/proc_params.c firmware/host/proc_util.c
+build/bin/apq_params: $(PARAMS_SRC) $(wildcard firmware/host/*.h sim/*.h firmware/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC) $(PARAMS_SRC) -lm -o $@
+
+build/apq_params.mk: build/bin/apq_params
+	build/bin/apq_params --mk $@
+
+build/apq_params.json: build/bin/apq_params
+	build/bin/apq_params --json $@
 
 # ---- generated LCM types ---------------------------------------------------
 build/lcmtypes/.stamp: $(wildcard lcmtypes/*.lcm) | build/lcm.mk
@@ -134,7 +138,7 @@ build/obj/romgen/%.o: firmware/romgen/%.c $(wildcard firmware/romgen/*.h sim/*.h
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -c $< -o $@
 
-build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o build/obj/host/proc_params.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
@@ -142,7 +146,7 @@ build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o build/obj
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
-build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
+build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
 
@@ -151,11 +155,10 @@ build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
 # when they do, so a new GAMMA/SUCCESS/REWARD_STEP rebuilds just that.
 build/maps/%/rom.params: FORCE
 	@mkdir -p $(@D)
-	@echo "gamma=$(GAMMA) success=$(SUCCESS) reward_step=$(REWARD_STEP)" | cmp -s - $@ || \
-	  echo "gamma=$(GAMMA) success=$(SUCCESS) reward_step=$(REWARD_STEP)" > $@
+	@echo "$(APQ_ROM_ARGS)" | cmp -s - $@ || echo "$(APQ_ROM_ARGS)" > $@
 
 build/maps/%/apq_map_config.h build/maps/%/apq_rom.c: maps/%.map build/bin/apq_romgen build/maps/%/rom.params
-	build/bin/apq_romgen --map $< --out build/maps/$* --gamma $(GAMMA) --success $(SUCCESS) --reward-step $(REWARD_STEP)
+	build/bin/apq_romgen --map $< --out build/maps/$* $(APQ_ROM_ARGS)
 
 FW_CORE := apq apq_link
 build/maps/%/obj/apq.o: firmware/apq.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
@@ -170,7 +173,7 @@ build/maps/%/obj/apq_rom.o: build/maps/%/apq_rom.c build/maps/%/apq_map_config.h
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
 
-build/maps/%/obj/robot_main.o: firmware/host/robot_main.c $(wildcard firmware/*.h firmware/host/*.h) build/maps/%/apq_map_config.h build/.cflags | build/lcmtypes/.stamp
+build/maps/%/obj/robot_main.o: firmware/host/robot_main.c $(wildcard firmware/*.h firmware/host/*.h) build/maps/%/apq_map_config.h build/.cflags build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* $(LCM_CFLAGS) -c $< -o $@
 
@@ -180,7 +183,7 @@ build/maps/%/libapq_core.a: build/maps/%/obj/apq.o build/maps/%/obj/apq_link.o b
 	  if [ -n "$$bad" ]; then echo "error: firmware core uses the heap or floating point: $$bad" >&2; exit 1; fi
 	@rm -f $@ && ar rcs $@ $^
 
-ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o
+ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o build/obj/host/proc_params.o
 build/maps/%/obj/robot_store.o: firmware/host/robot_store.c firmware/host/robot_store.h $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
@@ -198,13 +201,10 @@ build/maps/%/apq_batch: build/maps/%/obj/batch_main.o build/maps/%/libapq_core.a
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
-build: deps build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simulator, the ROM generator and a robot per map
+build: deps build/apq_params.json build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simulator, the ROM generator and a robot per map
 
 # ---- running ---------------------------------------------------------------
-RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha0 $(ALPHA0) \
-  --alpha-decay $(ALPHA_DECAY) --epsilon0 $(EPSILON0) --epsilon-decay $(EPSILON_DECAY) --sample $(SAMPLE) \
-  --eval-every $(EVAL_EVERY) --step-cap $(STEP_CAP) --footprint $(FOOTPRINT) --success $(SUCCESS) \
-  --reward-step $(REWARD_STEP) --stop-when-converged $(STOP_WHEN_CONVERGED) --port $(PORT)
+RUN_ARGS = $(APQ_RUN_ARGS)
 
 sim-run: build ## run the 5x5 experiment (informed and uninformed) over LCM; results in runs/latest/
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)

@@ -153,7 +153,7 @@ build/arm-host/q$(1)/obj/%.o: firmware/arm/%.c $(ARM_HDRS) firmware/arm/vec_set.
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ifirmware/arm -Ibuild/maps/$(VEC_MAP) -Itests/vectors/q$(1) -c $$< -o $$@
 
-build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ)
+build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ) build/obj/host/proc_params.o build/obj/host/proc_util.o
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
 build/arm-host/q$(1)/apq_vecrun: build/arm-host/q$(1)/obj/vec_main_host.o build/arm-host/q$(1)/obj/vec_run.o build/arm-host/q$(1)/obj/vec_data.o $(call HOST_LIB,$(1),$(VEC_MAP))

@@ -3,12 +3,13 @@
 
 __attribute__((weak)) int port_get_config(uint8_t *robot_id, apq_params_t *params, uint64_t *run_seed)
 {
-    /* The defaults of the paper's experiment (Makefile): alpha0 0.5 with
-     * D = 2000, epsilon0 0.1 with D = 500, l = 4, informed, robot 0, seed 1. */
+    /* The parameter table's defaults (firmware/host/proc_params.c), which
+     * apq_romgen writes into apq_map_config.h as integers: informed, robot 0. */
     *robot_id = 0;
-    *params = (apq_params_t){.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554,
-                             .epsilon_decay_trials = 500, .sample_len = 4, .informed = 1};
-    *run_seed = 1;
+    *params = (apq_params_t){.alpha0 = APQ_DEFAULT_ALPHA0_Q16, .alpha_decay_trials = APQ_DEFAULT_ALPHA_DECAY,
+                             .epsilon0 = APQ_DEFAULT_EPSILON0_Q16, .epsilon_decay_trials = APQ_DEFAULT_EPSILON_DECAY,
+                             .sample_len = APQ_DEFAULT_SAMPLE, .informed = 1};
+    *run_seed = APQ_DEFAULT_SEED;
     return 0;
 }
 

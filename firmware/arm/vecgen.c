@@ -2,7 +2,8 @@
  *
  * usage: apq_vecgen MAP_FILE OUT_DIR
  * Drives the simulator (sim_run) and two robots for VEC_STEPS joint steps,
- * informed and uninformed, seed 1, the Makefile's default parameters, and
+ * informed and uninformed, seed 1, the parameter table's defaults (but an
+ * evaluation every 10 trials, so that the vectors hold some), and
  * writes OUT_DIR/<map>_<init>.vec: every observation with both actions,
  * the Q checksums every VEC_CHECK_EVERY steps, and at the end all 16 Q
  * values of both robots in the joint states of every 100th observation. */
@@ -10,6 +11,7 @@
 #include <string.h>
 
 #include "apq.h"
+#include "proc_params_apq.h"
 #include "sim_run.h"
 
 #define VEC_STEPS 1500
@@ -26,11 +28,16 @@ static int record(const char *out_dir, int informed)
     snprintf(path, sizeof path, "%s/%s_%s.vec", out_dir, APQ_MAP_NAME, informed ? "informed" : "uninformed");
     FILE *f = fopen(path, "w");
     if (!f) { perror(path); return 1; }
+    proc_values_t v;
+    proc_params_defaults(0, &v);
     const uint64_t seed = 1;
-    apq_params_t p = {.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554, .epsilon_decay_trials = 500,
-                      .sample_len = 4, .informed = (uint8_t)informed};
-    sim_run_params_t rp = {.trials = 1000000, .step_cap = 2000, .eval_every = 10, .stop_when_converged = 0,
-                           .seed = seed};
+    apq_params_t p;
+    proc_params_to_agent(&v, informed, &p);
+    sim_run_params_t rp;
+    proc_params_to_run(&v, &rp);
+    rp.trials = 1000000; /* never the limit: VEC_STEPS is */
+    rp.eval_every = 10;
+    rp.seed = seed;
     for (unsigned r = 0; r < 2; r++) {
         if (apq_init(&agents[r], (uint8_t)r, &p, rng_robot_seed(seed, r)) != APQ_OK) { return 1; }
     }
@@ -87,7 +94,7 @@ int main(int argc, char **argv)
         return 2;
     }
     sim_world_params_t wp;
-    sim_world_default_params(&wp);
+    proc_params_world_defaults(&wp);
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", argv[0], why);

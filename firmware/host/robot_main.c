@@ -8,7 +8,6 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
-#include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -25,6 +24,8 @@
 #include "apq_robot_report_t.h"
 #include "apq_step_t.h"
 #include "proc_fault.h"
+#include "proc_params.h"
+#include "proc_params_apq.h"
 #include "proc_util.h"
 #include "robot_store.h"
 
@@ -47,6 +48,7 @@ typedef struct {
     int shutdown_seen;
     double last_message;
     int fatal;
+    int refused_rom; /* the world differs from the ROM: say so in a hello before leaving */
     int quiet;
 } robot_t;
 
@@ -54,30 +56,22 @@ static void usage(FILE *f, const char *prog)
 {
     fprintf(f,
             "usage: %s --id 0|1 [options]\n"
-            "An Adaptive Play Q-learning robot for map '%s' (%dx%d, built in).\n"
-            "  --id N                  robot index, 0 or 1 (required)\n"
-            "  --init MODE             informed (equation 6 from ROM) or uninformed (zeros); default informed\n"
-            "  --seed N                run seed; the robot derives its own stream from it (default 1)\n"
-            "  --alpha0 A              initial learning rate in (0, 1] (default 0.5)\n"
-            "  --alpha-decay D         alpha_t = alpha0 * D / (D + t), t = trials done; 0 = constant (default 2000)\n"
-            "  --epsilon0 E            initial exploration probability in [0, 1] (default 0.1)\n"
-            "  --epsilon-decay D       same schedule for epsilon (default 500)\n"
-            "  --sample L              history sample size l, 1..%d (default 4); history length p = %d\n"
-            "  --run-id N              identifier every message of the run carries (default 1)\n"
-            "  --lcm-url URL           LCM provider (default %s)\n"
-            "  --prefix P              channel prefix (default %s)\n"
-            "  --idle-timeout S        give up after S seconds without a step (default 30)\n"
-            "  --checkpoint FILE       keep the learning state in FILE (+ FILE.journal), as on flash\n"
-            "  --checkpoint-interval S seconds between checkpoints (default 5; also at exit and on a signal)\n"
-            "  --resume                start from FILE and its journal instead of the initial state\n"
-            "  --drop-rate P           drop each protocol message sent or received with probability P\n"
-            "  --dup-rate P            deliver each protocol message twice with probability P\n"
-            "  --fault-seed N          seed of the fault stream (default 1)\n"
-            "  --quiet                 no start and end lines on stderr\n"
-            "gamma %.4f and the move success probability %.4f are fixed by the ROM build.\n",
-            prog, APQ_MAP_NAME, APQ_MAP_WIDTH, APQ_MAP_HEIGHT, APQ_HISTORY_LEN, APQ_HISTORY_LEN,
-            PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX, APQ_GAMMA_Q16 / 65536.0, APQ_SUCCESS_Q16 / 65536.0);
+            "An Adaptive Play Q-learning robot for map '%s' (%dx%d, built in); history length p = %d.\n",
+            prog, APQ_MAP_NAME, APQ_MAP_WIDTH, APQ_MAP_HEIGHT, APQ_HISTORY_LEN);
+    static const proc_limit_t limits[] = {{PP_SAMPLE, 1, APQ_HISTORY_LEN}};
+    proc_params_help(f, &(proc_cli_t){.scope = PROC_ROBOT, .limits = limits, .n_limits = 1});
+    char g[32], p[32], r[32];
+    proc_q16_text(APQ_GAMMA_Q16, g, sizeof g);
+    proc_q16_text(APQ_SUCCESS_Q16, p, sizeof p);
+    proc_q16_text(APQ_REWARD_STEP_Q16, r, sizeof r);
+    fprintf(f,
+            "Built into the ROM: gamma %s, move success probability %s, step reward %s. A simulator\n"
+            "whose world has other values is refused (exit 2); lcmtypes/README.md says how they are told.\n",
+            g, p, r);
 }
+
+/* The world values this robot's ROM was built for (apq_map_config.h). */
+static const proc_rom_t rom_values = PROC_ROM_OF_BUILD;
 
 static robot_state_t state_of(robot_t *r)
 {
@@ -91,7 +85,9 @@ static void publish_faulty(robot_t *r, const char *channel, const void *data, in
 
 static void send_action(robot_t *r, int64_t seq, uint8_t action)
 {
-    apq_action_t msg = {.run_id = r->run_id, .seq = seq, .robot_id = (int8_t)r->id.robot_id, .action = (int8_t)action};
+    apq_action_t msg = {.run_id = r->run_id, .seq = seq, .robot_id = (int8_t)r->id.robot_id, .action = (int8_t)action,
+                        .rom_gamma_q16 = rom_values.gamma_q16, .rom_success_q16 = rom_values.success_q16,
+                        .rom_reward_step_q16 = rom_values.reward_step_q16};
     uint8_t buf[64];
     int len = apq_action_t_encode(buf, 0, (int)sizeof buf, &msg);
     publish_faulty(r, r->ch_action, buf, len);
@@ -175,6 +171,19 @@ static void on_step_message(robot_t *r, const lcm_recv_buf_t *rbuf)
         r->fatal = 2;
         return;
     }
+    /* A new step's world must be the one the ROM was built for; checked
+     * before anything is learned from it (re-sends, stale and future steps
+     * are the link's to drop). */
+    if (msg.seq == r->link.last_seq + 1) {
+        const proc_rom_t world = {msg.gamma_q16, msg.success_q16, msg.reward_step_q16};
+        char why[600];
+        if (proc_rom_mismatch(&rom_values, &world, why, sizeof why)) {
+            fprintf(stderr, "robot %d: refusing the simulator's world: %s\n", r->id.robot_id, why);
+            r->fatal = 2;
+            r->refused_rom = 1;
+            return;
+        }
+    }
     r->got_step = 1;
     r->last_message = proc_now();
     apq_obs_t obs = {.trial = (uint32_t)msg.trial, .mode = (uint8_t)msg.mode, .flags = (uint8_t)msg.flags};
@@ -247,76 +256,35 @@ int main(int argc, char **argv)
 {
     const char *prog = argv[0];
     static robot_t r;
-    r.informed = 1;
-    r.id.seed = 1;
-    r.run_id = 1;
-    r.journal_fd = -1;
-    r.ckpt_interval = 5;
-    double alpha0 = 0.5, epsilon0 = 0.1, idle_timeout = 30, drop_rate = 0, dup_rate = 0;
-    int64_t alpha_decay = 2000, epsilon_decay = 500, sample = 4, id = -1, run_id = 1;
-    uint64_t fault_seed = 1;
-    int want_resume = 0;
-    const char *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX;
-    enum { O_ID = 1, O_INIT, O_SEED, O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_RUNID, O_URL, O_PREFIX,
-           O_IDLE, O_QUIET, O_CKPT, O_CKPT_INT, O_RESUME, O_DROP, O_DUP, O_FSEED, O_HELP };
-    static const struct option opts[] = {
-        {"id", 1, 0, O_ID}, {"init", 1, 0, O_INIT}, {"seed", 1, 0, O_SEED}, {"alpha0", 1, 0, O_ALPHA0},
-        {"alpha-decay", 1, 0, O_ADECAY}, {"epsilon0", 1, 0, O_EPS0}, {"epsilon-decay", 1, 0, O_EDECAY},
-        {"sample", 1, 0, O_SAMPLE}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
-        {"prefix", 1, 0, O_PREFIX}, {"idle-timeout", 1, 0, O_IDLE}, {"quiet", 0, 0, O_QUIET},
-        {"checkpoint", 1, 0, O_CKPT}, {"checkpoint-interval", 1, 0, O_CKPT_INT}, {"resume", 0, 0, O_RESUME},
-        {"drop-rate", 1, 0, O_DROP}, {"dup-rate", 1, 0, O_DUP}, {"fault-seed", 1, 0, O_FSEED},
-        {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
-    int c, ok = 1;
-    while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        switch (c) {
-        case O_ID: ok = proc_parse_i64(prog, "id", optarg, 0, 1, &id); break;
-        case O_INIT:
-            if (strcmp(optarg, "informed") == 0) { r.informed = 1; }
-            else if (strcmp(optarg, "uninformed") == 0) { r.informed = 0; }
-            else { fprintf(stderr, "%s: --init expects informed or uninformed, got '%s'\n", prog, optarg); ok = 0; }
-            break;
-        case O_SEED: ok = proc_parse_u64(prog, "seed", optarg, &r.id.seed); break;
-        case O_ALPHA0: ok = proc_parse_double(prog, "alpha0", optarg, 1.0 / 65536, 1.0, &alpha0); break;
-        case O_ADECAY: ok = proc_parse_i64(prog, "alpha-decay", optarg, 0, 1000000000, &alpha_decay); break;
-        case O_EPS0: ok = proc_parse_double(prog, "epsilon0", optarg, 0.0, 1.0, &epsilon0); break;
-        case O_EDECAY: ok = proc_parse_i64(prog, "epsilon-decay", optarg, 0, 1000000000, &epsilon_decay); break;
-        case O_SAMPLE: ok = proc_parse_i64(prog, "sample", optarg, 1, APQ_HISTORY_LEN, &sample); break;
-        case O_RUNID: ok = proc_parse_i64(prog, "run-id", optarg, 1, INT64_MAX, &run_id); break;
-        case O_URL: url = optarg; break;
-        case O_PREFIX: prefix = optarg; break;
-        case O_IDLE: ok = proc_parse_double(prog, "idle-timeout", optarg, 0.1, 86400, &idle_timeout); break;
-        case O_QUIET: r.quiet = 1; break;
-        case O_CKPT: r.ckpt_path = optarg; break;
-        case O_CKPT_INT: ok = proc_parse_double(prog, "checkpoint-interval", optarg, 0.01, 86400, &r.ckpt_interval); break;
-        case O_RESUME: want_resume = 1; break;
-        case O_DROP: ok = proc_parse_double(prog, "drop-rate", optarg, 0.0, 0.9, &drop_rate); break;
-        case O_DUP: ok = proc_parse_double(prog, "dup-rate", optarg, 0.0, 0.9, &dup_rate); break;
-        case O_FSEED: ok = proc_parse_u64(prog, "fault-seed", optarg, &fault_seed); break;
-        case O_HELP: case 'h': usage(stdout, prog); return 0;
-        default: ok = 0; break;
-        }
+    static const proc_limit_t limits[] = {{PP_SAMPLE, 1, APQ_HISTORY_LEN}};
+    const proc_cli_t cli = {.scope = PROC_ROBOT, .prog = prog, .usage = usage, .limits = limits, .n_limits = 1};
+    proc_values_t v;
+    int prc = proc_params_parse(&cli, argc, argv, &v);
+    if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
+    if (v.v[PP_RESUME].flag && !v.v[PP_CHECKPOINT].given) {
+        fprintf(stderr, "%s: --resume needs --checkpoint FILE\n", prog);
+        return 2;
     }
-    if (!ok) { fprintf(stderr, "Try '%s --help'.\n", prog); return 2; }
-    if (optind != argc) { fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]); return 2; }
-    if (id < 0) { fprintf(stderr, "%s: --id 0|1 is required\n", prog); return 2; }
-    if (strlen(prefix) > 60) { fprintf(stderr, "%s: --prefix is longer than 60 characters\n", prog); return 2; }
-    if (want_resume && !r.ckpt_path) { fprintf(stderr, "%s: --resume needs --checkpoint FILE\n", prog); return 2; }
+    const int64_t id = v.v[PP_ID].i64;
+    const char *url = v.v[PP_LCM_URL].text, *prefix = v.v[PP_PREFIX].text;
+    const double idle_timeout = v.v[PP_IDLE_TIMEOUT].real;
+    r.informed = v.v[PP_INIT_ROBOT].choice == 0; /* informed|uninformed */
+    r.id.seed = v.v[PP_SEED].u64;
     r.id.robot_id = (uint8_t)id;
-    r.run_id = run_id;
-    r.id.params = (apq_params_t){
-        .alpha0 = (q16_16_t)lround(alpha0 * 65536.0),
-        .alpha_decay_trials = (uint32_t)alpha_decay,
-        .epsilon0 = (q16_16_t)lround(epsilon0 * 65536.0),
-        .epsilon_decay_trials = (uint32_t)epsilon_decay,
-        .sample_len = (uint8_t)sample,
-        .informed = (uint8_t)r.informed,
-    };
+    r.run_id = v.v[PP_RUN_ID].i64;
+    r.journal_fd = -1;
+    r.ckpt_path = v.v[PP_CHECKPOINT].given ? v.v[PP_CHECKPOINT].text : NULL;
+    r.ckpt_interval = v.v[PP_CHECKPOINT_INTERVAL].real;
+    r.quiet = v.v[PP_QUIET].flag;
+    const int want_resume = v.v[PP_RESUME].flag;
+    proc_params_to_agent(&v, r.informed, &r.id.params);
     if (apq_init(&agent, r.id.robot_id, &r.id.params, rng_robot_seed(r.id.seed, r.id.robot_id)) != APQ_OK) {
         fprintf(stderr, "%s: learning parameters rejected\n", prog);
         return 2;
     }
     apq_link_init(&r.link);
+    const double drop_rate = v.v[PP_DROP_RATE].real, dup_rate = v.v[PP_DUP_RATE].real;
+    const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64;
     proc_fault_init(&r.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
     proc_fault_init(&r.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
 
@@ -372,6 +340,14 @@ int main(int argc, char **argv)
         }
     }
     if (r.fatal) { exit_code = r.fatal; }
+    if (r.refused_rom) {
+        /* Hellos carry the ROM's values: the simulator learns why this robot
+         * leaves, instead of waiting for it to time out. */
+        for (int i = 0; i < 3; i++) {
+            send_action(&r, 0, APQ_ACTION_NONE);
+            lcm_handle_timeout(r.lcm, 20);
+        }
+    }
     if (r.ckpt_path && exit_code != 2 && checkpoint(&r) != 0 && exit_code == 0) { exit_code = 1; }
     if (!r.quiet) {
         fprintf(stderr, "robot %d: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "

@@ -4,64 +4,38 @@
  * compiled with) and <out>/apq_rom.c (equation 7's single-agent Q values of
  * both robots as a const Q16.16 table). One firmware build per map. */
 #include <errno.h>
-#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "heur.h"
+#include "proc_params.h"
 #include "sim_map.h"
 #include "sim_world.h"
 
 static heur_solution_t solution[2];
 
-static void usage(FILE *f)
+static void usage(FILE *f, const char *prog)
 {
     fprintf(f,
-            "usage: apq_romgen --map FILE --out DIR [--gamma G] [--success P] [--reward-step R]\n"
+            "usage: %s --map FILE --out DIR [options]\n"
             "Solve the single-agent MDP of each robot on FILE by value iteration and\n"
-            "write DIR/apq_map_config.h and DIR/apq_rom.c for the firmware build.\n"
-            "  --gamma G        discount factor in (0, 1] (default 0.95)\n"
-            "  --success P      probability that a move succeeds (default 0.9)\n"
-            "  --reward-step R  reward of every action off the goal (default -0.04)\n");
-}
-
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    errno = 0;
-    *out = strtod(s, &end);
-    return errno == 0 && end != s && *end == '\0' && isfinite(*out);
+            "write DIR/apq_map_config.h and DIR/apq_rom.c for the firmware build.\n",
+            prog);
+    proc_params_help(f, &(proc_cli_t){.scope = PROC_ROMGEN});
 }
 
 int main(int argc, char **argv)
 {
-    const char *map_path = NULL, *out_dir = NULL;
-    double gamma = 0.95;
+    const proc_cli_t cli = {.scope = PROC_ROMGEN, .prog = "apq_romgen", .usage = usage};
+    proc_values_t v;
+    int prc = proc_params_parse(&cli, argc, argv, &v);
+    if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
+    const char *map_path = v.v[PP_MAP_FILE].text, *out_dir = v.v[PP_OUT_ROMGEN].text;
+    const double gamma = v.v[PP_GAMMA].real;
     sim_world_params_t wp;
-    sim_world_default_params(&wp);
-    static const struct option opts[] = {{"map", 1, 0, 'm'}, {"out", 1, 0, 'o'}, {"gamma", 1, 0, 'g'},
-                                         {"success", 1, 0, 's'}, {"reward-step", 1, 0, 'r'},
-                                         {"help", 0, 0, 'h'}, {0, 0, 0, 0}};
-    int c;
-    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        int ok = 1;
-        switch (c) {
-        case 'm': map_path = optarg; break;
-        case 'o': out_dir = optarg; break;
-        case 'g': ok = parse_double(optarg, &gamma) && gamma > 0 && gamma <= 1; break;
-        case 's': ok = parse_double(optarg, &wp.success_prob); break;
-        case 'r': ok = parse_double(optarg, &wp.reward_step); break;
-        case 'h': usage(stdout); return 0;
-        default: usage(stderr); return 2;
-        }
-        if (!ok) {
-            fprintf(stderr, "apq_romgen: bad value '%s' for --%s\n", optarg, opts[c == 'g' ? 2 : c == 's' ? 3 : 4].name);
-            return 2;
-        }
-    }
-    if (!map_path || !out_dir || optind != argc) { usage(stderr); return 2; }
+    proc_params_to_world(&v, &wp);
 
     static sim_map_t map;
     if (sim_map_load_or_report("apq_romgen", map_path, &map) != SIM_MAP_OK) { return 2; }
@@ -89,9 +63,17 @@ int main(int argc, char **argv)
                "/* discount factor %.6g and move success probability %.6g, Q16.16 */\n"
                "#define APQ_GAMMA_Q16 %d\n#define APQ_SUCCESS_Q16 %d\n"
                "#define APQ_REWARD_STEP_Q16 %d\n"
+               "/* The default learning parameters of the parameter table\n"
+               " * (firmware/host/proc_params.c), for an image with no host to set them. */\n"
+               "#define APQ_DEFAULT_ALPHA0_Q16 %d\n#define APQ_DEFAULT_ALPHA_DECAY %u\n"
+               "#define APQ_DEFAULT_EPSILON0_Q16 %d\n#define APQ_DEFAULT_EPSILON_DECAY %u\n"
+               "#define APQ_DEFAULT_SAMPLE %u\n#define APQ_DEFAULT_SEED %llu\n"
                "#endif\n",
             map_path, map.name, (unsigned)map.hash, map.width, map.height, gamma, wp.success_prob,
-            gamma_q16, (int)world.success_q16, (int)world.reward_step_q16);
+            gamma_q16, (int)world.success_q16, (int)world.reward_step_q16,
+            (int)proc_q16(v.v[PP_ALPHA0].real), (unsigned)v.v[PP_ALPHA_DECAY].i64,
+            (int)proc_q16(v.v[PP_EPSILON0].real), (unsigned)v.v[PP_EPSILON_DECAY].i64,
+            (unsigned)v.v[PP_SAMPLE].i64, (unsigned long long)v.v[PP_SEED].u64);
     if (fclose(f) != 0) { fprintf(stderr, "apq_romgen: write error on %s\n", path); return 1; }
 
     snprintf(path, sizeof path, "%s/apq_rom.c", out_dir);

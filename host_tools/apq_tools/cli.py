@@ -1,10 +1,11 @@
 """Command line: `sim-run`, `analyze` and `csv`.
 
-Option ranges repeat the C programs' own checks, so a bad value is an
-argparse error (exit 2) before any process starts, rather than a simulator
-that exits 2 in the middle of a half-started run. The commands' modules are
-imported only when a command runs: matplotlib takes a second to import, and
---help or a typo should not wait for it."""
+sim-run's run parameters, their ranges and defaults come from the C
+programs' parameter table (build/apq_params.json, written by `make build`),
+so a bad value is an argparse error (exit 2) before any process starts,
+rather than a simulator that exits 2 in the middle of a half-started run.
+The commands' modules are imported only when a command runs: matplotlib
+takes a second to import, and --help or a typo should not wait for it."""
 from __future__ import annotations
 
 import argparse
@@ -14,6 +15,7 @@ from pathlib import Path
 
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
+from .params import SIM_RUN, Param, Params, load_params
 from .repo import DEFAULT_REPO, ToolError, import_types
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
@@ -45,13 +47,34 @@ def _map_name(text: str) -> str:
     return text
 
 
-def _common(p) -> None:
-    p.add_argument("--prefix", type=_prefix, default="APQ_", metavar="P", help="LCM channel prefix (default APQ_)")
+def _argument(p: Param):
+    """argparse's type, choices and help for one entry of the table."""
+    kw = {"metavar": p.metavar, "default": p.default}
+    if p.type == "real":
+        kw["type"] = _number(float, p.min, p.max, "a number")
+    elif p.type in ("int", "u64"):
+        kw["type"] = _number(int, p.min, p.max, "an integer")
+    elif p.type == "choice":
+        kw["choices"] = list(p.choices)
+    elif p.id == "MAP_NAME":
+        kw["type"] = _map_name
+    elif p.id == "PREFIX":
+        kw["type"] = _prefix
+    rng = f"; [{p.min:g}, {p.max:g}]" if p.type == "real" else f"; {p.min}..{p.max}" if p.type == "int" else ""
+    choices = f"; {', '.join(p.choices)}" if p.choices else ""
+    rom = "; built into the robots' ROM (make " + p.make_var + "=...)" if p.rom else ""
+    kw["help"] = f"{p.help}{rng}{choices}{rom} (default {p.default})".replace("%", "%%")
+    return kw
+
+
+def _common(p, params: Params) -> None:
+    p.add_argument("--prefix", **_argument(params["PREFIX"]))
     p.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR",
                    help="repository root with build/ and maps/ (default: %(default)s)")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
+    params = params or load_params()
     parser = argparse.ArgumentParser(
         prog="python -m apq_tools",
         description="Run and analyse the APQ two-robot grid experiment (Burkov & Chaib-draa, section V).")
@@ -66,80 +89,49 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Files per init in the run folder: <init>.lcmlog, <init>_trials.csv, <init>_evals.csv and each\n"
                "process's stderr (<init>.sim.stderr, <init>.robot0.stderr, ...); commands.txt lists the\n"
                "exact commands. Exit status: 0 all processes succeeded, 1 a process failed (the run is\n"
-               "still analysed), 2 bad options, 130 interrupted.")
-    g = run.add_argument_group("experiment")
-    g.add_argument("--map", type=_map_name, default="5x5", metavar="NAME",
-                   help="map NAME: maps/NAME.map, robot build/maps/NAME/apq_robot (default 5x5)")
-    g.add_argument("--init", choices=sorted(INITS), default="both",
-                   help="Q-value initialisation; both = uninformed then informed, same seed (default both)")
-    g.add_argument("--trials", type=_number(int, 1, 100_000_000, "an integer"), default=20000, metavar="N",
-                   help="learning trials (default 20000, as the Makefile and the simulator)")
-    g.add_argument("--seed", type=_number(int, 0, 2**64 - 1, "an integer"), default=1, metavar="N",
-                   help="seed of the world and of both robots (default 1)")
-    g.add_argument("--alpha0", type=_number(float, 1 / 65536, 1.0, "a number"), default=0.5, metavar="A",
-                   help="initial learning rate, (0, 1] (default 0.5)")
-    g.add_argument("--alpha-decay", type=_number(int, 0, 1_000_000_000, "an integer"), default=2000, metavar="D",
-                   help="alpha_t = alpha0*D/(D+t) for t trials done; 0 = constant (default 2000)")
-    g.add_argument("--epsilon0", type=_number(float, 0.0, 1.0, "a number"), default=0.1, metavar="E",
-                   help="initial exploration probability, [0, 1] (default 0.1)")
-    g.add_argument("--epsilon-decay", type=_number(int, 0, 1_000_000_000, "an integer"), default=500, metavar="D",
-                   help="same schedule for epsilon (default 500)")
-    g.add_argument("--sample", type=_number(int, 1, 255, "an integer"), default=4, metavar="L",
-                   help="Adaptive Play history sample size l, at most the robot's history length (default 4)")
-    g.add_argument("--eval-every", type=_number(int, 1, 100_000_000, "an integer"), default=50, metavar="K",
-                   help="learning trials between greedy evaluations (default 50)")
-    g.add_argument("--step-cap", type=_number(int, 1, 10_000_000, "an integer"), default=2000, metavar="N",
-                   help="steps before a learning trial fails (default 2000)")
-    g.add_argument("--footprint", type=_number(float, 0.01, 0.99, "a number"), default=0.4, metavar="F",
-                   help="robot footprint side in cells (default 0.4)")
-    g.add_argument("--success", type=_number(float, 1e-6, 1.0, "a number"), default=0.9, metavar="P",
-                   help="probability that a move succeeds; the robots' ROM is built for make SUCCESS (default 0.9)")
-    g.add_argument("--reward-step", type=_number(float, -100.0, -1e-4, "a negative number"), default=-0.04,
-                   metavar="R", help="reward of every action off the goal; the robots' ROM is built for make "
-                                     "REWARD_STEP (default -0.04)")
-    g.add_argument("--stop-when-converged", type=_number(int, 0, 1_000_000, "an integer"), default=0, metavar="N",
-                   help="stop after N solved evaluations in a row; 0 = never (default 0)")
+               "still analysed), 2 bad options or robots built for another world, 130 interrupted.")
+    g = run.add_argument_group("experiment (defaults: the parameter table, build/apq_params.json)")
+    for p in params.of(SIM_RUN):
+        if not p.process:
+            g.add_argument(p.option, dest=p.dest, **_argument(p))
     g = run.add_argument_group("running")
-    g.add_argument("--port", type=_number(int, 1024, 65535, "a port number"), default=7667, metavar="PORT",
-                   help="UDP port: LCM URL udpm://239.255.76.67:PORT?ttl=0 (default 7667)")
+    g.add_argument("--port", **_argument(params["PORT"]))
     g.add_argument("--out", type=Path, default=None, metavar="DIR", help="folder of run folders (default: runs/ in the repo)")
     g.add_argument("--log-steps-max-trials", type=_number(int, 0, None, "an integer"), default=300, metavar="N",
                    help="also log every step's STEP/ACTION traffic, into <init>.steps.lcmlog, when --trials <= N "
                         "(default 300); the records (the TRIAL, EVAL, ROBOT and RUN channels) always go to <init>.lcmlog through "
                         "a logger of their own, so the step traffic, which keeps long runs' logs large and can "
                         "overflow a logger's queue, never costs a record")
-    g.add_argument("--run-id", type=_number(int, 1, 2**63 - 1, "an integer"), default=None, metavar="N",
+    run_id = params["RUN_ID"]
+    g.add_argument("--run-id", type=_number(int, run_id.min, run_id.max, "an integer"), default=None, metavar="N",
                    help="run id every message carries (default: derived from seed and init, reproducible)")
     g.add_argument("--timeout", type=_number(float, 0.0, None, "a number"), default=0.0, metavar="S",
                    help="seconds for the whole invocation before the simulator is stopped; 0 = none (default 0)")
-    _common(g)
+    _common(g, params)
 
     ana = sub.add_parser("analyze", help="analyse existing logs into CSVs, figures and summary.json",
                          description="Analyse LCM logs of APQ runs (any mix of inits and seeds) the way sim-run "
                                      "does, e.g. logs of processes started by hand.")
     ana.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="lcm-logger file of one run")
     ana.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the results (created)")
-    _common(ana)
+    _common(ana, params)
 
     table = sub.add_parser("csv", help="write a log's per-trial table as CSV",
                            description="Write the per-trial table (" + ", ".join(TRIAL_COLUMNS) + ") of one log.")
     table.add_argument("log", type=Path, metavar="LOG", help="lcm-logger file of one run")
     table.add_argument("--out", type=Path, default=None, metavar="FILE", help="CSV file (default: stdout)")
-    _common(table)
+    _common(table, params)
     return parser
 
 
 def cmd_sim_run(args) -> int:
     from .runner import RunConfig, sim_run
 
+    values = {p.id: getattr(args, p.dest) for p in load_params().of(SIM_RUN) if not p.process}
     cfg = RunConfig(
-        repo=args.repo.resolve(), map_name=args.map, inits=INITS[args.init], trials=args.trials, seed=args.seed,
-        alpha0=args.alpha0, alpha_decay=args.alpha_decay, epsilon0=args.epsilon0, epsilon_decay=args.epsilon_decay,
-        sample=args.sample, eval_every=args.eval_every, step_cap=args.step_cap, footprint=args.footprint,
-        success=args.success, reward_step=args.reward_step, stop_when_converged=args.stop_when_converged,
-        port=args.port,
-        out=(args.out or args.repo / "runs").resolve(), log_steps_max_trials=args.log_steps_max_trials,
-        prefix=args.prefix, run_id=args.run_id, timeout=args.timeout)
+        repo=args.repo.resolve(), map_name=values.pop("MAP_NAME"), inits=INITS[values.pop("INIT_RUN")],
+        values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
+        log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout)
     return sim_run(cfg)
 
 
@@ -173,12 +165,17 @@ COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv}
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        parser = build_parser()
+    except ToolError as e:  # no build/apq_params.json: not built yet
+        print(f"apq_tools: error: {e}", file=sys.stderr)
+        return 2
+    args = parser.parse_args(argv)
     try:
         return COMMANDS[args.command](args)
     except ToolError as e:
         print(f"apq_tools {args.command}: error: {e}", file=sys.stderr)
-        return 1
+        return e.exit_code
     except OSError as e:  # e.g. an --out folder that cannot be written
         print(f"apq_tools {args.command}: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
         return 1

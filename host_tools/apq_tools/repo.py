@@ -17,6 +17,12 @@ DEFAULT_REPO = PACKAGE_DIR.parents[1]
 
 class ToolError(Exception):
     """A failure the user can act on; printed as one line, never a traceback."""
+    exit_code = 1
+
+
+class SetupError(ToolError):
+    """A setup the command refuses before it starts anything (exit 2, like a bad option)."""
+    exit_code = 2
 
 
 def sim_binary(repo: Path) -> Path:

@@ -31,7 +31,8 @@ from types import ModuleType
 import lcm
 
 from .capture import LogCapture, channel_regex, lcm_url
-from .repo import ToolError, import_types, map_config_header, map_file, robot_binary, sim_binary
+from .params import SIM_RUN, format_value, load_params, q16
+from .repo import SetupError, ToolError, import_types, map_config_header, map_file, robot_binary, sim_binary
 from .summary import LogInput, analyze_logs, format_table
 
 LOGGER_START_TIMEOUT = 10.0  # s for the logger to record its first probe
@@ -47,25 +48,23 @@ class RunConfig:
     repo: Path
     map_name: str
     inits: list[str]
-    trials: int
-    seed: int
-    alpha0: float
-    alpha_decay: int
-    epsilon0: float
-    epsilon_decay: int
-    sample: int
-    eval_every: int
-    step_cap: int
-    footprint: float
-    success: float
-    reward_step: float
-    stop_when_converged: int
+    # The run parameters by table id (TRIALS, SEED, ALPHA0, ..., GAMMA, SUCCESS, REWARD_STEP):
+    # sim-run's entries of build/apq_params.json other than the map and the init.
+    values: dict
     port: int
     out: Path
     log_steps_max_trials: int
     prefix: str
     run_id: int | None
     timeout: float  # whole invocation, seconds; 0 = none
+
+    @property
+    def trials(self) -> int:
+        return self.values["TRIALS"]
+
+    @property
+    def seed(self) -> int:
+        return self.values["SEED"]
 
 
 @dataclass
@@ -107,39 +106,59 @@ def make_run_folder(out: Path, map_name: str, seed: int) -> Path:
 
 
 def check_setup(cfg: RunConfig) -> list[str]:
-    """Fail early on a missing build; return warnings about odd but valid setups."""
+    """Fail early on a missing build or on robots whose ROM was built for another
+    world (SetupError, exit 2); return warnings about odd but valid setups."""
     needed = [(map_file(cfg.repo, cfg.map_name), f"map file for --map {cfg.map_name}"),
               (sim_binary(cfg.repo), "simulator (run `make build`)"),
               (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} (run `make build`)")]
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
-    warnings = []
     header = map_config_header(cfg.repo, cfg.map_name)
     text = header.read_text() if header.exists() else ""
-    for macro, value, flag, var in (("APQ_SUCCESS_Q16", cfg.success, "--success", "SUCCESS"),
-                                    ("APQ_REWARD_STEP_Q16", cfg.reward_step, "--reward-step", "REWARD_STEP")):
-        m = re.search(rf"#define {macro} (-?\d+)", text)
-        if m and abs(int(m.group(1)) / 65536.0 - value) > 1e-4:
-            warnings.append(f"the robots' ROM heuristic was built for {flag} {int(m.group(1)) / 65536.0:.4g} "
-                            f"but the simulator runs with {flag} {value:g} (rebuild with make {var}=...)")
-    return warnings
+    problems = []
+    for p in load_params().of(SIM_RUN):
+        if not p.rom:
+            continue
+        m = re.search(rf"#define APQ_{p.id}_Q16 (-?\d+)", text)
+        world = q16(cfg.values[p.id])
+        if m and int(m.group(1)) != world:
+            rom = int(m.group(1))
+            problems.append(f"the robots' ROM ({header.parent}) was built for {p.summary_key} {_q16_text(rom)} "
+                            f"(Q16 {rom}) but the world has {p.summary_key} {format_value(cfg.values[p.id])} "
+                            f"(Q16 {world}): rebuild with make {p.make_var}={format_value(cfg.values[p.id])} or "
+                            f"run with {p.option} {_q16_text(rom)}")
+    if problems:
+        raise SetupError("; ".join(problems))
+    return []
+
+
+def _q16_text(q: int) -> str:
+    """The shortest decimal with the same Q16.16 value (-2621 -> -0.04)."""
+    for digits in range(1, 11):
+        text = f"{q / 65536.0:.{digits}g}"
+        if q16(float(text)) == q:
+            return text
+    return repr(q / 65536.0)
+
+
+def _table_args(cfg: RunConfig, program: str) -> list[str]:
+    """The run parameters sim-run hands to `program`: those both take, per the table."""
+    args = []
+    for p in load_params().shared(SIM_RUN, program):
+        if not p.process and p.id in cfg.values:
+            args += [p.option, format_value(cfg.values[p.id])]
+    return args
 
 
 def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
     return [str(robot_binary(cfg.repo, cfg.map_name)), "--id", str(robot_id), "--init", init,
-            "--seed", str(cfg.seed), "--alpha0", repr(cfg.alpha0), "--alpha-decay", str(cfg.alpha_decay),
-            "--epsilon0", repr(cfg.epsilon0), "--epsilon-decay", str(cfg.epsilon_decay),
-            "--sample", str(cfg.sample), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+            *_table_args(cfg, "apq_robot"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
 
 
 def sim_argv(cfg: RunConfig, url: str, run_id: int) -> list[str]:
     return [str(sim_binary(cfg.repo)), "--map", str(map_file(cfg.repo, cfg.map_name)),
-            "--trials", str(cfg.trials), "--seed", str(cfg.seed), "--success", repr(cfg.success),
-            "--reward-step", repr(cfg.reward_step),
-            "--footprint", repr(cfg.footprint), "--eval-every", str(cfg.eval_every),
-            "--step-cap", str(cfg.step_cap), "--stop-when-converged", str(cfg.stop_when_converged),
-            "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+            *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
 
 
 class Child:

@@ -7,11 +7,12 @@ import sys
 import time
 from pathlib import Path
 
-from ..repo import DEFAULT_REPO
-from . import experiments, gridmaps
+from ..repo import DEFAULT_REPO, ToolError
+from . import gridmaps
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import experiments
     p = argparse.ArgumentParser(prog="python -m apq_tools.paper",
                                 description="The paper's experiments with several seeds: runs, figures, RESULTS.md.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -45,6 +46,7 @@ def _abs(repo: Path, path: Path) -> Path:
 
 
 def cmd_run(args) -> int:
+    from . import experiments
     repo = args.repo.resolve()
     plan = experiments.PLANS[args.plan]()
     work = _abs(repo, args.work)
@@ -69,7 +71,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from . import report
+    from . import experiments, report
 
     repo = args.repo.resolve()
     plan = experiments.PLANS[args.plan]()
@@ -89,7 +91,12 @@ def cmd_maps(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        parser = build_parser()  # the experiments' defaults need build/apq_params.json
+    except ToolError as e:
+        print(f"apq_tools.paper: error: {e}", file=sys.stderr)
+        return 2
+    args = parser.parse_args(argv)
     try:
         return {"run": cmd_run, "report": cmd_report, "maps": cmd_maps}[args.command](args)
     except (RuntimeError, OSError, ValueError) as e:

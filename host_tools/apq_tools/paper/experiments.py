@@ -20,14 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import load_params
 from . import gridmaps
 
-# The robots' and the simulator's defaults (README, Makefile): what every
-# cell runs unless it says otherwise.
-DEFAULTS = {"alpha0": 0.5, "alpha_decay": 2000, "epsilon0": 0.1, "epsilon_decay": 500, "sample": 4,
-            "eval_every": 50, "step_cap": 2000, "footprint": 0.4}
-ROM_DEFAULT = {"gamma": 0.95, "success": 0.9, "reward_step": -0.04}
-REWARD_COLLISION = -0.1
+_PARAMS = load_params()  # build/apq_params.json; a clear ToolError ("run make build") without it
+# The options a cell may vary, by summary.json key, at the parameter table's
+# defaults: what every cell runs unless it says otherwise.
+CELL_OPTIONS = ("alpha0", "alpha_decay", "epsilon0", "epsilon_decay", "sample", "eval_every", "step_cap", "footprint")
+DEFAULTS = {k: _PARAMS.default(k, "apq_batch") for k in CELL_OPTIONS}
+ROM_DEFAULT = {p.summary_key: p.default for p in _PARAMS.entries if p.rom}
+REWARD_COLLISION = _PARAMS.default("reward_collision")
 BINS_PER_DECADE = 20
 PAPER_MISTIME = -0.15
 

@@ -1,0 +1,111 @@
+"""The parameter table of the C programs (firmware/host/proc_params.c), as
+`make build` exports it to build/apq_params.json: every option's name, type,
+range, default, help, which programs take it, its make variable and its
+summary.json key. The tools read their defaults and ranges from here instead
+of keeping their own."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from .repo import DEFAULT_REPO, ToolError
+
+SIM_RUN = "sim-run"
+
+
+@dataclass(frozen=True)
+class Param:
+    id: str
+    name: str
+    type: str           # real, int, u64, text, choice, flag, seeds
+    min: float | int | None
+    max: float | int | None
+    default: object
+    choices: tuple | None
+    max_len: int | None
+    metavar: str | None
+    rom: bool
+    required: bool
+    process: bool
+    unset: str | None
+    scopes: tuple
+    make_var: str | None
+    summary_key: str | None
+    help: str
+
+    @property
+    def option(self) -> str:
+        return "--" + self.name
+
+    @property
+    def dest(self) -> str:
+        """The argparse attribute of the option: alpha-decay -> alpha_decay."""
+        return self.name.replace("-", "_")
+
+
+class Params:
+    def __init__(self, entries: list[Param]):
+        self.entries = entries
+        self._by_id = {p.id: p for p in entries}
+
+    def __getitem__(self, param_id: str) -> Param:
+        return self._by_id[param_id]
+
+    def of(self, scope: str) -> list[Param]:
+        """The entries a program takes, in the table's order."""
+        return [p for p in self.entries if scope in p.scopes]
+
+    def shared(self, *scopes: str) -> list[Param]:
+        """The entries every one of `scopes` takes (e.g. what sim-run hands to apq_sim)."""
+        return [p for p in self.entries if all(s in p.scopes for s in scopes)]
+
+    def by_summary_key(self, key: str, scope: str | None = None) -> Param:
+        for p in self.entries:
+            if p.summary_key == key and (scope is None or scope in p.scopes):
+                return p
+        raise KeyError(key)
+
+    def default(self, key: str, scope: str | None = None):
+        """The default of the entry with summary.json key `key`."""
+        return self.by_summary_key(key, scope).default
+
+
+def params_path(repo: Path = DEFAULT_REPO) -> Path:
+    return repo / "build" / "apq_params.json"
+
+
+@lru_cache(maxsize=None)
+def _load(path: Path) -> Params:
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ToolError(f"{path} not found: the parameter table is exported by the build; run `make build`") from None
+    except (OSError, ValueError) as e:
+        raise ToolError(f"{path} is unreadable ({e}); run `make build`") from None
+    entries = []
+    for e in doc["params"]:
+        entries.append(Param(
+            id=e["id"], name=e["name"], type=e["type"], min=e["min"], max=e["max"], default=e["default"],
+            choices=tuple(e["choices"]) if e["choices"] is not None else None, max_len=e["max_len"],
+            metavar=e["metavar"], rom=e["rom"], required=e["required"], process=e["process"], unset=e["unset"],
+            scopes=tuple(e["scopes"]), make_var=e["make_var"], summary_key=e["summary_key"], help=e["help"]))
+    return Params(entries)
+
+
+def load_params(repo: Path = DEFAULT_REPO) -> Params:
+    """The table of the repository the tools come from (ToolError when it is missing)."""
+    return _load(params_path(repo).resolve())
+
+
+def q16(value: float) -> int:
+    """Q16.16 as the ROM and the world store it: nearest, ties away from zero."""
+    scaled = abs(value) * 65536.0
+    n = int(scaled + 0.5)
+    return -n if value < 0 else n
+
+
+def format_value(value) -> str:
+    """A value as a command-line word: repr for floats (exact), str otherwise."""
+    return repr(value) if isinstance(value, float) else str(value)
