@@ -136,13 +136,43 @@ def test_csv_command(both_run, tmp_path):
 
 
 def test_bad_options_exit_2_before_starting_anything(tmp_path):
-    for args in (["--trials", "0"], ["--init", "half"], ["--alpha0", "1.5"], ["--port", "80"],
+    for args in (["--trials", "0"], ["--init", "half"], ["--alpha0", "1.5"], ["--port", "80"], ["--gamma", "0"],
                  ["--prefix", "bad prefix"], ["--map", "../etc"], ["--no-such-option"]):
         result = tool("sim-run", "--out", tmp_path, *args)
         assert result.returncode == 2, args
         assert "error:" in result.stderr and "Traceback" not in result.stderr, args
     assert not any(tmp_path.iterdir())  # no run folder was made
     assert tool("analyze", "--out", tmp_path).returncode == 2  # LOG is required
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--success", "0.8"], ["success 0.9 (Q16 58982)", "success 0.8 (Q16 52429)", "make SUCCESS=0.8"]),
+    (["--reward-step", "-0.05"], ["reward_step -0.04 (Q16 -2621)", "reward_step -0.05", "--reward-step -0.04"]),
+    (["--gamma", "0.9"], ["gamma 0.95 (Q16 62259)", "gamma 0.9 (Q16 58982)", "make GAMMA=0.9"]),
+])
+def test_robots_built_for_another_world_are_refused_before_anything_starts(tmp_path, args, words):
+    result = tool("sim-run", "--out", tmp_path, "--port", port(4), *args)
+    assert result.returncode == 2, result.stderr
+    for w in words:
+        assert w in result.stderr, (w, result.stderr)
+    assert not any(tmp_path.iterdir())  # no run folder, no process
+
+
+def test_the_parameter_table_is_required_with_a_clear_error(tmp_path):
+    from apq_tools.params import _load
+    from apq_tools.repo import ToolError
+    with pytest.raises(ToolError, match="run `make build`"):
+        _load(tmp_path / "apq_params.json")
+
+
+def test_sim_run_defaults_and_ranges_are_the_tables():
+    from apq_tools.cli import build_parser
+    from apq_tools.params import load_params
+    params = load_params()
+    args = build_parser(params).parse_args(["sim-run"])
+    for p in params.of("sim-run"):
+        assert getattr(args, p.dest) == p.default, p.name
+    assert args.trials == 20000 and args.alpha0 == 0.5 and args.init == "both" and args.port == 7667
 
 
 def test_help_documents_the_options():

@@ -64,6 +64,9 @@ static void fill_action(void *m)
     a->seq = INT64_MAX;
     a->robot_id = 1;
     a->action = APQ_ACTION_T_ACTION_NONE;
+    a->rom_gamma_q16 = 62259;
+    a->rom_success_q16 = INT32_MAX;
+    a->rom_reward_step_q16 = INT32_MIN;
 }
 
 static void fill_step(void *m)
@@ -82,6 +85,9 @@ static void fill_step(void *m)
     s->last_action[1] = -128;
     s->reward_q16[0] = -2621;
     s->reward_q16[1] = INT32_MIN;
+    s->gamma_q16 = 62259;
+    s->success_q16 = 0;
+    s->reward_step_q16 = -2621;
 }
 
 static void fill_eval(void *m)
@@ -228,13 +234,16 @@ static void test_action_round_trip(void **state)
 {
     const codec_t *c = &codecs[0];
     int size = encode_sample(c);
-    assert_int_equal(size, 8 + 8 + 8 + 1 + 1); /* fingerprint + fields */
+    assert_int_equal(size, 8 + 8 + 8 + 1 + 1 + 3 * 4); /* fingerprint + fields */
     decode_and_reencode(c, size);
     const apq_action_t *i = &msg_in.a, *o = &msg_out.a;
     assert_true(o->run_id == i->run_id);
     assert_true(o->seq == i->seq);
     assert_int_equal(o->robot_id, i->robot_id);
     assert_int_equal(o->action, i->action);
+    assert_int_equal(o->rom_gamma_q16, i->rom_gamma_q16);
+    assert_int_equal(o->rom_success_q16, i->rom_success_q16);
+    assert_int_equal(o->rom_reward_step_q16, i->rom_reward_step_q16);
     /* the constants agree with the firmware's */
     assert_int_equal(APQ_ACTION_T_ACTION_N, APQ_ACTION_N);
     assert_int_equal(APQ_ACTION_T_ACTION_S, APQ_ACTION_S);
@@ -248,7 +257,7 @@ static void test_step_round_trip(void **state)
 {
     const codec_t *c = &codecs[1];
     int size = encode_sample(c);
-    assert_int_equal(size, 8 + 8 + 8 + 4 + 4 + 1 + 1 + 2 * 2 + 2 * 1 + 2 * 4);
+    assert_int_equal(size, 8 + 8 + 8 + 4 + 4 + 1 + 1 + 2 * 2 + 2 * 1 + 2 * 4 + 3 * 4);
     decode_and_reencode(c, size);
     const apq_step_t *i = &msg_in.s, *o = &msg_out.s;
     assert_true(o->run_id == i->run_id);
@@ -262,6 +271,9 @@ static void test_step_round_trip(void **state)
         assert_int_equal(o->last_action[k], i->last_action[k]);
         assert_int_equal(o->reward_q16[k], i->reward_q16[k]);
     }
+    assert_int_equal(o->gamma_q16, i->gamma_q16);
+    assert_int_equal(o->success_q16, i->success_q16);
+    assert_int_equal(o->reward_step_q16, i->reward_step_q16);
     assert_int_equal(APQ_STEP_T_MODE_LEARN, APQ_MODE_LEARN);
     assert_int_equal(APQ_STEP_T_MODE_EVAL, APQ_MODE_EVAL);
     assert_int_equal(APQ_STEP_T_FLAG_TRIAL_START, APQ_FLAG_TRIAL_START);

@@ -1,0 +1,145 @@
+"""The parameter table (firmware/host/proc_params.c, exported as
+build/apq_params.json) against the real programs, and the robots' refusal of
+a world their ROM was not built for, over real LCM (its own port, 7951)."""
+import json
+import re
+import subprocess
+import time
+
+import lcm
+import pytest
+
+from harness import REPO, SIM, apq, batch_bin, lcm_url, robot_bin
+
+PARAMS = json.loads((REPO / "build" / "apq_params.json").read_text())["params"]
+ROMGEN = REPO / "build" / "bin" / "apq_romgen"
+PROGRAMS = {"apq_sim": SIM, "apq_robot": robot_bin("5x5"), "apq_batch": batch_bin("5x5"), "apq_romgen": ROMGEN}
+MAP_HASH_5X5 = 0x164A7D03
+PORT = 7951
+
+
+def sample_value(p):
+    """A valid value of an entry, as a command-line word."""
+    if p["default"] is not None and p["type"] != "flag":
+        return str(p["default"])
+    if p["type"] == "choice":
+        return p["choices"][0]
+    return {"real": str(p["max"]), "int": str(p["min"]), "u64": "1", "seeds": "1", "text": "x"}.get(p["type"])
+
+
+@pytest.mark.parametrize("program", sorted(PROGRAMS))
+def test_every_program_takes_exactly_the_options_the_table_gives_it(program):
+    """Each option of the program's scope is accepted (a valid value, then --help: exit 0) and
+    documented; an option of the table that the program does not take is refused (exit 2)."""
+    binary = str(PROGRAMS[program])
+    help_text = subprocess.run([binary, "--help"], capture_output=True, text=True, check=True).stdout
+    mine = [p for p in PARAMS if program in p["scopes"]]
+    assert mine
+    for p in mine:
+        assert re.search(rf"--{re.escape(p['name'])}\b", help_text), (program, p["name"])
+        value = [] if p["type"] == "flag" else [sample_value(p)]
+        r = subprocess.run([binary, f"--{p['name']}", *value, "--help"], capture_output=True, text=True)
+        assert r.returncode == 0, (program, p["name"], r.stderr)
+    names = {p["name"] for p in mine}
+    for p in PARAMS:
+        # getopt_long takes an unambiguous abbreviation: --seed is apq_batch's --seeds
+        if not any(n.startswith(p["name"]) for n in names):
+            value = [] if p["type"] == "flag" else [sample_value(p)]
+            r = subprocess.run([binary, f"--{p['name']}", *value, "--help"], capture_output=True, text=True)
+            assert r.returncode == 2, (program, p["name"])
+
+
+def test_out_of_range_values_name_the_option_and_the_range():
+    r = subprocess.run([str(robot_bin("5x5")), "--id", "0", "--epsilon0", "1.5"], capture_output=True, text=True)
+    assert r.returncode == 2 and "--epsilon0 1.5 is out of range [0, 1]" in r.stderr
+    r = subprocess.run([str(ROMGEN), "--map", str(REPO / "maps/5x5.map"), "--out", "/nonexistent",
+                        "--success", "1.5"], capture_output=True, text=True)
+    assert r.returncode == 2 and "--success 1.5 is out of range [1e-06, 1]" in r.stderr
+    r = subprocess.run([str(ROMGEN), "--out", "/nonexistent"], capture_output=True, text=True)
+    assert r.returncode == 2 and "--map FILE is required" in r.stderr
+
+
+def test_make_takes_its_defaults_from_the_table():
+    mk = (REPO / "build" / "apq_params.mk").read_text()
+    for p in PARAMS:
+        if p["make_var"]:
+            default = p["default"]
+            assert f"\n{p['make_var']} ?= {default}\n" in mk, p["make_var"]
+    out = subprocess.run(["make", "-s", "--no-print-directory", "help"], cwd=REPO, capture_output=True, text=True,
+                         check=True).stdout
+    assert "ALPHA0=0.5" in out and "REWARD_STEP=-0.04" in out and "MAP=5x5" in out
+
+
+class FakeSimulator:
+    """Publishes one robot's first step with the given world values and
+    records the robot's answers and hellos."""
+
+    def __init__(self, port, world):
+        self.lc = lcm.LCM(lcm_url(port))
+        self.actions = []
+        self.lc.subscribe("APQ_ACTION", lambda ch, data: self.actions.append(apq.action_t.decode(data)))
+        self.step = apq.step_t()
+        self.step.run_id, self.step.seq, self.step.map_hash = 1, 1, MAP_HASH_5X5
+        self.step.mode, self.step.flags = apq.step_t.MODE_LEARN, apq.step_t.FLAG_TRIAL_START
+        self.step.pos = [16, 18]
+        self.step.gamma_q16, self.step.success_q16, self.step.reward_step_q16 = world
+
+    def drive(self, robot, until, timeout=15.0):
+        """Re-send the step every 50 ms until until(self) or the robot exits."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and robot.poll() is None and not until(self):
+            self.lc.publish("APQ_STEP", self.step.encode())
+            self.lc.handle_timeout(50)
+        for _ in range(10):  # what the robot said just before it left
+            self.lc.handle_timeout(20)
+
+
+def start_robot(port):
+    return subprocess.Popen([str(robot_bin("5x5")), "--id", "0", "--lcm-url", lcm_url(port), "--idle-timeout", "20"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+ROM_5X5 = (62259, 58982, -2621)  # gamma 0.95, success 0.9, reward -0.04: the default build
+
+
+@pytest.mark.parametrize("world,words", [
+    ((62259, 52429, -2621), ["success 0.9 (Q16 58982)", "success 0.8 (Q16 52429)", "make SUCCESS=0.8"]),
+    ((62259, 58982, -3277), ["reward_step -0.04 (Q16 -2621)", "reward_step -0.05 (Q16 -3277)",
+                             "make REWARD_STEP=-0.05"]),
+    ((64881, 58982, -2621), ["gamma 0.95 (Q16 62259)", "gamma 0.99 (Q16 64881)", "--gamma 0.95"]),
+])
+def test_robot_refuses_a_world_its_rom_was_not_built_for(world, words):
+    fake = FakeSimulator(PORT, world)
+    robot = start_robot(PORT)
+    try:
+        fake.drive(robot, until=lambda f: False)
+        _, err = robot.communicate(timeout=10)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.wait()
+    assert robot.returncode == 2, err
+    for w in words:
+        assert w in err, (w, err)
+    assert not any(a.seq == 1 for a in fake.actions)  # nothing answered, nothing learned
+    hellos = [a for a in fake.actions if a.seq == 0]
+    assert hellos, "the robot tells the simulator why it leaves"
+    assert all((h.rom_gamma_q16, h.rom_success_q16, h.rom_reward_step_q16) == ROM_5X5 for h in hellos)
+
+
+@pytest.mark.parametrize("world", [ROM_5X5, (0, 0, 0)], ids=["same world", "world not stated"])
+def test_robot_answers_a_world_its_rom_was_built_for(world):
+    fake = FakeSimulator(PORT + 1, world)
+    robot = start_robot(PORT + 1)
+    try:
+        fake.drive(robot, until=lambda f: any(a.seq == 1 for a in f.actions))
+        robot.terminate()
+        _, err = robot.communicate(timeout=10)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.wait()
+    answers = [a for a in fake.actions if a.seq == 1]
+    assert answers, err
+    assert (answers[0].rom_gamma_q16, answers[0].rom_success_q16, answers[0].rom_reward_step_q16) == ROM_5X5
+    assert robot.returncode == 0, err
