@@ -93,15 +93,18 @@ build/lcm.mk: $(VENV)/.installed
 # build/bin/apq_params writes the table as build/apq_params.mk (included
 # above) and build/apq_params.json (the Python tools). It needs only a C
 # compiler, so the Makefile can remake it before it knows anything else.
+# Each output compiles the tool itself (a second): after `make clean build`
+# the json is made after the clean, from a tool make already saw up to date.
 PARAMS_SRC := firmware/host/params_main.c firmware/host/proc_params.c firmware/host/proc_util.c
-build/bin/apq_params: $(PARAMS_SRC) $(wildcard firmware/host/*.h sim/*.h firmware/*.h)
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(PARAMS_SRC) -lm -o $@
+PARAMS_DEPS := $(PARAMS_SRC) $(wildcard firmware/host/*.h sim/*.h firmware/*.h)
+PARAMS_TOOL = mkdir -p build/bin && $(CC) $(CFLAGS) $(INC) $(PARAMS_SRC) -lm -o build/bin/apq_params
 
-build/apq_params.mk: build/bin/apq_params
+build/apq_params.mk: $(PARAMS_DEPS)
+	$(PARAMS_TOOL)
 	build/bin/apq_params --mk $@
 
-build/apq_params.json: build/bin/apq_params
+build/apq_params.json: $(PARAMS_DEPS)
+	$(PARAMS_TOOL)
 	build/bin/apq_params --json $@
 
 # ---- generated LCM types ---------------------------------------------------
