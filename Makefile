@@ -42,7 +42,7 @@ LCM_C_SRC  := $(patsubst %,build/lcmtypes/c/%.c,$(LCM_TYPES))
 LCM_C_OBJ  := $(patsubst %,build/obj/lcmtypes/%.o,$(LCM_TYPES))
 
 # LCM comes from the pinned PyPI wheel in .venv; build/lcm.mk records where.
-ifeq ($(filter help clean distclean,$(MAKECMDGOALS)),)
+ifneq ($(if $(MAKECMDGOALS),$(filter-out help clean distclean,$(MAKECMDGOALS)),all),)
 -include build/lcm.mk
 endif
 LCM_CFLAGS = -I$(LCM_SITE)/include -Ibuild/lcmtypes/c
