@@ -157,7 +157,7 @@ build/arm-host/q$(1)/obj/sim_drive.o: sim/sim_drive.c $(wildcard firmware/*.h si
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ibuild/maps/$(VEC_MAP) -c $$< -o $$@
 
-build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o build/arm-host/q$(1)/obj/sim_drive.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ)
+build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o build/arm-host/q$(1)/obj/sim_drive.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ) build/obj/host/proc_params.o build/obj/host/proc_util.o
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
 build/arm-host/q$(1)/apq_vecrun: build/arm-host/q$(1)/obj/vec_main_host.o build/arm-host/q$(1)/obj/vec_run.o build/arm-host/q$(1)/obj/vec_data.o $(call HOST_LIB,$(1),$(VEC_MAP))
