@@ -227,3 +227,4 @@ include tests/tests.mk
 include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk
 include host_tools/paper.mk
+include host_tools/live.mk

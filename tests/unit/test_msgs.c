@@ -19,6 +19,7 @@
 #include "apq_eval_t.h"
 #include "apq_robot_report_t.h"
 #include "apq_run_t.h"
+#include "apq_sample_t.h"
 #include "apq_step_t.h"
 #include "apq_trial_t.h"
 #include "apq_types.h"
@@ -50,6 +51,7 @@ CODEC_FUNCS(apq_action_t)
 CODEC_FUNCS(apq_eval_t)
 CODEC_FUNCS(apq_robot_report_t)
 CODEC_FUNCS(apq_run_t)
+CODEC_FUNCS(apq_sample_t)
 CODEC_FUNCS(apq_step_t)
 CODEC_FUNCS(apq_trial_t)
 
@@ -175,6 +177,26 @@ static void fill_run(void *m)
     r->wall_seconds = 1234.5678e-3;
 }
 
+static void fill_sample(void *m)
+{
+    apq_sample_t *p = m;
+    memset(p, 0xA5, sizeof *p);
+    p->run_id = INT64_C(0x0123456789abcdef);
+    p->sample_seq = 77;
+    p->map_hash = (int32_t)0x9e3779b9u;
+    p->trial = 19999;
+    p->trials_requested = 20000;
+    p->mode = APQ_STEP_T_MODE_EVAL;
+    p->trial_step = 1999;
+    p->pos[0] = 528;
+    p->pos[1] = 0;
+    p->steps_total = INT64_C(123456789012);
+    p->states_explored = 279311;
+    p->steps_per_s = 15467.25;
+    p->elapsed_s = 12.5;
+    p->resends = -1;
+}
+
 #define CODEC(T, fillfn, strings) \
     {#T, sizeof(T), T##_enc, T##_dec, T##_sz, T##_clean, fillfn, strings}
 
@@ -182,11 +204,12 @@ static const codec_t codecs[] = {
     CODEC(apq_action_t, fill_action, 0), CODEC(apq_step_t, fill_step, 0),
     CODEC(apq_eval_t, fill_eval, 0),     CODEC(apq_trial_t, fill_trial, 0),
     CODEC(apq_robot_report_t, fill_report, 0), CODEC(apq_run_t, fill_run, 1),
+    CODEC(apq_sample_t, fill_sample, 0),
 };
 #define NUM_CODECS (sizeof codecs / sizeof codecs[0])
 
 static union {
-    apq_action_t a; apq_step_t s; apq_eval_t e; apq_trial_t t; apq_robot_report_t r; apq_run_t u;
+    apq_action_t a; apq_step_t s; apq_eval_t e; apq_trial_t t; apq_robot_report_t r; apq_run_t u; apq_sample_t p;
 } msg_in, msg_out;
 
 /* Free what a failed run_t decode may have allocated (out starts zeroed). */

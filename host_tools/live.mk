@@ -1,0 +1,47 @@
+# host_tools/live.mk - looking at a running system from another terminal.
+# Included by the top-level Makefile.
+#
+#   make spy      lcm-spy (LCM's Java traffic inspector) on SPY_URL, with our
+#                 types decoded: lcm-gen -j, javac, a jar in build/java/
+#   make watch    the live view: python -m apq_tools watch on WATCH_URL
+#
+# Both default to the URL of `make sim-run` (PORT). lcm-spy is a Swing window:
+# it needs a display (a desktop, or ssh -X). The jar of our types alone is
+# `make java-types`; a headless JDK is installed from Debian when javac is
+# missing, as the Makefile installs its other Debian packages.
+
+SPY_URL    ?= udpm://239.255.76.67:$(PORT)?ttl=0
+WATCH_URL  ?= $(SPY_URL)
+WATCH_ARGS ?=
+JAVA_TYPES_JAR := build/java/apq_types.jar
+LCM_JAR     = $(LCM_SITE)/share/java/lcm.jar
+JDK_PACKAGE := openjdk-17-jdk-headless
+
+.PHONY: spy watch java-types java-deps
+
+java-deps:
+	@if ! command -v javac >/dev/null || ! command -v jar >/dev/null; then \
+	  echo "installing Debian package: $(JDK_PACKAGE) (javac and jar, for make spy)"; \
+	  if [ "$$(id -u)" != 0 ]; then echo "error: need root (or sudo) for apt-get install $(JDK_PACKAGE)" >&2; exit 1; fi; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(JDK_PACKAGE) >/dev/null; \
+	fi
+
+# One class per LCM type (apq/<type>.class), compiled against the lcm.jar of
+# the pinned wheel, so lcm-spy's class discovery finds them by fingerprint.
+$(JAVA_TYPES_JAR): $(wildcard lcmtypes/*.lcm) | build/lcm.mk java-deps
+	@rm -rf build/java && mkdir -p build/java/src build/java/classes
+	$(VENV)/bin/lcm-gen -j --jpath build/java/src $(wildcard lcmtypes/*.lcm)
+	javac -nowarn -encoding UTF-8 -cp $(LCM_JAR) -d build/java/classes $$(find build/java/src -name '*.java' | sort)
+	jar cf $@ -C build/java/classes .
+
+java-types: $(JAVA_TYPES_JAR) ## the Java classes of our LCM types in a jar, build/java/apq_types.jar
+
+spy: $(JAVA_TYPES_JAR) ## lcm-spy on SPY_URL (default: the sim-run URL) with our types decoded
+	@if [ -z "$$DISPLAY$$WAYLAND_DISPLAY" ]; then \
+	  echo "make spy: lcm-spy is a window (Java Swing) and no display is set: run it on a desktop or over ssh -X" >&2; \
+	  echo "          (the jar is $(JAVA_TYPES_JAR): CLASSPATH=$(abspath $(JAVA_TYPES_JAR)) lcm-spy --lcm-url=URL)" >&2; \
+	  exit 1; fi
+	CLASSPATH=$(abspath $(JAVA_TYPES_JAR)) $(LCM_SITE)/bin/lcm-spy --lcm-url='$(SPY_URL)'
+
+watch: build/lcmtypes/.stamp ## live view of a running system on WATCH_URL (WATCH_ARGS: --prefix P, --map FILE)
+	PYTHONPATH=host_tools $(PY) -m apq_tools watch --lcm-url '$(WATCH_URL)' $(WATCH_ARGS)
