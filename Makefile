@@ -228,3 +228,4 @@ include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk
 include host_tools/paper.mk
 include host_tools/live.mk
+include bench/bench.mk

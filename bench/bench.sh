@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # bench/bench.sh - joint steps per second, the figure the README quotes.
 #  1. the in-process batch runner on one core (--jobs 1), 5x5 and 23x23;
-#  2. the three LCM processes (simulator + two robots) in lockstep on 5x5.
-# Usage: bench/bench.sh [PORT]   (run by `make bench`)
+#  2. the three LCM processes (simulator + two robots) in lockstep on 5x5;
+#  3. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
+#     two layouts, the processes alone and the sim-run pipeline, interleaved
+#     repetitions, medians with min-max and the ratios between them.
+# Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
@@ -27,3 +30,4 @@ for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --l
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 500 --seed 1 --lcm-url "$url" --progress 0 $faults --resend-ms 0.3 2>&1 | grep 'sim: done')
 wait
 echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\), .* ([0-9]+) re-sends.*/LCM, 20% drops + 10% dups each way, \1 trials         \2 joint steps in \3 s = \4 steps\/s (\5 re-sends)/'
+bench/lockstep.sh "$port"

@@ -1,0 +1,24 @@
+# bench/bench.mk - the benchmark's own programs. Included by the top-level
+# Makefile; `make bench` runs bench/bench.sh.
+#
+#   make bench           joint steps/s: batch runner, LCM processes, and the
+#                        lockstep comparison (bare C LCM lockstep in two layouts,
+#                        the processes alone, the sim-run pipeline; BENCH_REPS
+#                        interleaved repetitions, medians with min-max)
+#   make bench-strace    datagrams received per process (strace -c -f), both
+#                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
+# Options (environment or make VAR=...): BENCH_REPS (5), BENCH_TRIALS (5000),
+# BENCH_ROUNDS (30000), BENCH_INIT (informed), BENCH_STRACE_TRIALS (2000).
+
+.PHONY: bench-strace
+
+# A benchmark, not part of the system: linked against LCM and the generated
+# step_t/action_t only.
+build/bench/lcm_lockstep: bench/lcm_lockstep.c build/obj/lcmtypes/apq_step_t.o build/obj/lcmtypes/apq_action_t.o build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(LCM_CFLAGS) $< build/obj/lcmtypes/apq_step_t.o build/obj/lcmtypes/apq_action_t.o $(LCM_LIBS) -o $@
+
+bench: build/bench/lcm_lockstep
+
+bench-strace: build build/bench/lcm_lockstep ## count the datagrams each process receives (strace -c -f), both layouts
+	bench/strace_count.sh $(PORT)

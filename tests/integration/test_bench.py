@@ -1,0 +1,81 @@
+"""The benchmark's bare C LCM lockstep (bench/lcm_lockstep.c) does what
+`make bench` relies on: it completes its rounds in both layouts, and with a
+port per direction the answers stay off the steps' port (a listener there
+hears the steps only), so the answerers never receive each other's answers.
+No speed is asserted; speeds come from `make bench` only."""
+from __future__ import annotations
+
+import subprocess
+import threading
+
+import lcm
+import pytest
+
+from harness import REPO, lcm_url
+
+BARE = REPO / "build" / "bench" / "lcm_lockstep"
+
+
+@pytest.fixture(scope="module")
+def bare():
+    r = subprocess.run(["make", "-s", "build/bench/lcm_lockstep"], cwd=REPO, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return BARE
+
+
+def run_lockstep(bare, rounds, steps_url, answers_url=None):
+    extra = ["--answers-url", answers_url] if answers_url else []
+    answerers = [subprocess.Popen([str(bare), "--role", "answerer", "--id", str(i), "--steps-url", steps_url, *extra],
+                                  stderr=subprocess.PIPE, text=True) for i in (0, 1)]
+    try:
+        pub = subprocess.run([str(bare), "--role", "publisher", "--rounds", str(rounds), "--steps-url", steps_url,
+                              *extra], capture_output=True, text=True, timeout=120)
+        rcs = [p.wait(timeout=30) for p in answerers]
+    finally:
+        for p in answerers:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    return pub, rcs
+
+
+def channels_heard(url, during):
+    """Channel names a subscriber on `url` hears while `during()` runs."""
+    lc = lcm.LCM(url)
+    heard = set()
+    lc.subscribe(".*", lambda ch, _data: heard.add(ch))
+    stop = threading.Event()
+
+    def loop():
+        while not stop.is_set():
+            lc.handle_timeout(50)
+    t = threading.Thread(target=loop, daemon=True)
+    t.start()
+    try:
+        result = during()
+    finally:
+        stop.set()
+        t.join(timeout=5)
+    return heard, result
+
+
+@pytest.mark.parametrize("layout", ["one", "split"])
+def test_bare_lockstep_completes_in_both_layouts(bare, layout):
+    steps = lcm_url(7961 if layout == "one" else 7962)
+    answers = lcm_url(7963) if layout == "split" else None
+    heard, (pub, rcs) = channels_heard(steps, lambda: run_lockstep(bare, 500, steps, answers))
+    assert pub.returncode == 0, pub.stderr
+    assert rcs == [0, 0]
+    assert "500 rounds in" in pub.stdout
+    assert ("a port per direction" if layout == "split" else "one group/port") in pub.stdout
+    # On the steps' port: the steps always, the answers only when they share it.
+    assert "BENCH_STEP" in heard
+    assert ("BENCH_ACTION" in heard) == (layout == "one")
+
+
+def test_bare_lockstep_refuses_bad_options(bare):
+    for args in (["--role", "referee"], ["--role", "answerer"], ["--role", "publisher", "--rounds", "0"]):
+        r = subprocess.run([str(bare), *args], capture_output=True, text=True, timeout=10)
+        assert r.returncode == 2, args
+        assert r.stderr.strip()
