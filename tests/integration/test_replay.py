@@ -1,0 +1,113 @@
+"""Replay, tested: the records log of a real `sim-run` (<init>.lcmlog),
+played with `lcm-logplayer` onto a fresh bus into a fresh `lcm-logger` (the
+one sim-run uses, proven to record by probes before the replay starts and
+after it ends), gives the same tables from the host tools: every CSV byte for
+byte, summary.json equal except what names the file or the moment
+(`created`, `log`) and the logger's own bookkeeping of probes, which each
+capture publishes for itself (`log_events`: the events that are not probes
+must be the same number).
+
+The speed is one the bus can carry: chosen from the log so that the replay
+sends at most REPLAY_BURST events in any 10 ms, well under the 30 messages
+LCM queues per subscription, so a logger that is not scheduled for a few
+milliseconds still loses nothing (issue 11 measured 9% lost when a log was
+replayed at high speed)."""
+from __future__ import annotations
+
+import bisect
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import lcm
+import pytest
+
+from harness import PORT_OFFSET, REPO
+
+sys.path.insert(0, str(REPO / "host_tools"))
+from apq_tools.capture import LogCapture, channel_regex, lcm_url  # noqa: E402
+
+PY = sys.executable
+PLAYER = Path(lcm.__file__).resolve().parents[1] / "bin" / "lcm-logplayer"  # the native one, as for the logger
+RECORDS = "APQ_(RUN|TRIAL|EVAL|ROBOT)"
+REPLAY_BURST = 10  # events per 10 ms at most
+TRIALS = 400
+
+
+def tool(*args, timeout=180):
+    env = dict(os.environ, PYTHONPATH=str(REPO / "host_tools"))
+    return subprocess.run([PY, "-m", "apq_tools", *map(str, args)], capture_output=True, text=True, cwd=REPO,
+                          env=env, timeout=timeout)
+
+
+def replay_speed(path: Path) -> float:
+    """A playback speed at which no 10 ms of replay holds more than REPLAY_BURST records."""
+    times = sorted(e.timestamp for e in lcm.EventLog(str(path)) if e.channel[len("APQ_"):] in
+                   ("RUN", "TRIAL", "EVAL", "ROBOT"))
+    window_us, worst = 10_000, 1
+    for i, t in enumerate(times):  # the most events in any window_us / speed of log time, at speed 1
+        worst = max(worst, bisect.bisect_right(times, t + window_us) - i)
+    return min(1.0, REPLAY_BURST / worst)
+
+
+def replay(log: Path, out: Path, port: int) -> float:
+    """Play `log`'s records into a fresh logger writing `out`; returns the speed used."""
+    url = lcm_url(port)
+    speed = replay_speed(log)
+    capture = LogCapture(url, out, channel_regex("APQ_", steps=False), "APQ_", out.with_suffix(".logger.stderr"))
+    capture.start(10)
+    try:
+        r = subprocess.run([str(PLAYER), "-s", f"{speed:.4f}", "-e", RECORDS, "-l", url, str(log)],
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        assert capture.sync(10), "the logger did not confirm the end of the replay"
+    finally:
+        assert capture.stop(5) == 0
+    return speed
+
+
+def without_probes(log_events: dict) -> dict:
+    d = dict(log_events)
+    d["events"] -= d.pop("probes", 0)
+    return d
+
+
+@pytest.fixture(scope="module")
+def original(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    r = tool("sim-run", "--map", "5x5", "--init", "both", "--trials", TRIALS, "--seed", 9,
+             "--log-steps-max-trials", 0, "--port", 7966 + PORT_OFFSET, "--out", out)
+    assert r.returncode == 0, r.stderr
+    return (out / "latest").resolve()
+
+
+def test_replayed_records_give_the_same_tables(original, tmp_path):
+    logs = [original / "uninformed.lcmlog", original / "informed.lcmlog"]
+    replayed = tmp_path / "replayed"
+    replayed.mkdir()
+    speeds = [replay(log, replayed / log.name, 7967) for log in logs]
+    assert all(0 < s <= 1 for s in speeds)
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    for logs_, out in ((logs, a), ([replayed / log.name for log in logs], b)):
+        r = tool("analyze", *logs_, "--out", out)
+        assert r.returncode == 0, r.stderr
+    csvs = sorted(p.name for p in a.glob("*.csv"))
+    assert csvs == ["informed_evals.csv", "informed_trials.csv", "uninformed_evals.csv", "uninformed_trials.csv"]
+    for name in csvs:
+        assert (b / name).read_bytes() == (a / name).read_bytes(), name
+    assert len((a / "informed_trials.csv").read_text().splitlines()) == TRIALS + 1  # nothing was lost originally
+
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    for s in (sa, sb):
+        del s["created"]
+    for ra, rb in zip(sa["runs"], sb["runs"]):
+        assert ra["missing_trial_records"] == rb["missing_trial_records"] == 0
+        assert ra["status"] == "finished"
+        assert rb["log_events"]["probes"] > 0 and "unknown_channel" not in rb["log_events"]
+        assert without_probes(rb.pop("log_events")) == without_probes(ra.pop("log_events"))
+        assert ra.pop("log") != rb.pop("log")
+    assert sa == sb
+    assert len(sa["runs"]) == 2
