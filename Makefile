@@ -209,7 +209,7 @@ RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha
 sim-run: build ## run the 5x5 experiment (informed and uninformed) over LCM; results in runs/latest/
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
 
-bench: build ## measure joint steps per second (batch runner per core, LCM processes)
+bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
 	bench/bench.sh $(PORT)
 
 clean: ## remove build/ (keeps .venv and runs/)

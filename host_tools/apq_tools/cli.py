@@ -1,4 +1,4 @@
-"""Command line: `sim-run`, `analyze` and `csv`.
+"""Command line: `sim-run`, `analyze`, `csv` and `watch`.
 
 Option ranges repeat the C programs' own checks, so a bad value is an
 argparse error (exit 2) before any process starts, rather than a simulator
@@ -126,6 +126,36 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("log", type=Path, metavar="LOG", help="lcm-logger file of one run")
     table.add_argument("--out", type=Path, default=None, metavar="FILE", help="CSV file (default: stdout)")
     _common(table)
+
+    w = sub.add_parser(
+        "watch", help="live view of a running system (or of a replay) from another terminal",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Attach to a running system and redraw, a few times a second: the map with walls, goals\n"
+                    "and both robots' cells (from the simulator's SAMPLE snapshot), the trial, states explored,\n"
+                    "the last evaluations, convergence and a sparkline of recent trial lengths (from the RUN,\n"
+                    "TRIAL and EVAL records). Listens to those channels only, never to the step traffic.\n"
+                    "Works the same on a replay: lcm-logplayer -l URL runs/latest/informed.lcmlog",
+        epilog="The map is maps/<name>.map of --repo, named by the RUN record (attach before the run starts,\n"
+               "or give --map FILE), drawn only when its hash is the run's. Exit status: 0; 1 when --frames or\n"
+               "--until-end heard nothing or --timeout came first; 2 bad options. Ctrl-C ends it.")
+    w.add_argument("--lcm-url", default=None, metavar="URL",
+                   help="LCM URL of the run (default: the sim-run URL of --port)")
+    w.add_argument("--port", type=_number(int, 1024, 65535, "a port number"), default=7667, metavar="PORT",
+                   help="the run's port when no --lcm-url: udpm://239.255.76.67:PORT?ttl=0 (default 7667)")
+    w.add_argument("--map", type=Path, default=None, metavar="FILE", dest="map_file",
+                   help="the map file to draw (default: maps/<the RUN record's map_name>.map)")
+    w.add_argument("--rate", type=_number(float, 0.2, 30.0, "a number"), default=4.0, metavar="HZ",
+                   help="frames per second (default 4)")
+    w.add_argument("--frames", type=_number(int, 1, None, "an integer"), default=None, metavar="N",
+                   help="stop after N frames")
+    w.add_argument("--until-end", action="store_true", help="stop after the frame that shows the run's end")
+    w.add_argument("--timeout", type=_number(float, 0.0, None, "a number"), default=0.0, metavar="S",
+                   help="stop after S seconds; 0 = never (default 0)")
+    w.add_argument("--plain", action="store_true",
+                   help="print each frame as text after a '---- frame N' line, no screen control "
+                        "(the default when stdout is not a terminal)")
+    w.add_argument("--ascii", action="store_true", help="ASCII only (the default when stdout is not UTF-8)")
+    _common(w)
     return parser
 
 
@@ -169,7 +199,20 @@ def cmd_csv(args) -> int:
     return 0
 
 
-COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv}
+def cmd_watch(args) -> int:
+    from .capture import lcm_url
+    from .watch import watch
+
+    types = import_types(args.repo)
+    if not hasattr(types, "sample_t"):
+        raise ToolError("the generated LCM types lack sample_t (lcmtypes/apq_sample_t.lcm): run `make build`")
+    plain = args.plain or not sys.stdout.isatty()
+    ascii_only = args.ascii or (sys.stdout.encoding or "").lower().replace("-", "") != "utf8"
+    return watch(args.lcm_url or lcm_url(args.port), args.prefix, types, args.repo.resolve(), args.map_file,
+                 args.rate, args.frames, args.until_end, plain, ascii_only, args.timeout)
+
+
+COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch}
 
 
 def main(argv: list[str] | None = None) -> int:

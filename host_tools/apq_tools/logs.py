@@ -105,7 +105,9 @@ def iter_events(path: Path, stats: FramingStats) -> Iterator[Event]:
 # ---- one run's records -------------------------------------------------------
 
 RECORD_CHANNELS = ("RUN", "TRIAL", "EVAL", "ROBOT")  # decoded: the analysis works from these alone
-TRAFFIC_CHANNELS = ("STEP", "ACTION")  # counted, not decoded: analysis needs only the records
+# Counted, not decoded: analysis needs only the records. SAMPLE is the live
+# view's low-rate snapshot (lcmtypes/apq_sample_t.lcm), which a log may hold.
+TRAFFIC_CHANNELS = ("STEP", "ACTION", "SAMPLE")
 PROBE_CHANNEL = "PROBE"                # written by `sim-run` to check the logger, ignored here
 
 

@@ -7,32 +7,25 @@ byte, summary.json equal except what names the file or the moment
 capture publishes for itself (`log_events`: the events that are not probes
 must be the same number).
 
-The speed is one the bus can carry: chosen from the log so that the replay
-sends at most REPLAY_BURST events in any 10 ms, well under the 30 messages
-LCM queues per subscription, so a logger that is not scheduled for a few
-milliseconds still loses nothing (issue 11 measured 9% lost when a log was
-replayed at high speed)."""
+The speed is one the bus can carry, chosen from the log (replay.py)."""
 from __future__ import annotations
 
-import bisect
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import lcm
 import pytest
 
 from harness import PORT_OFFSET, REPO
+from replay import PLAYER, replay_speed
 
 sys.path.insert(0, str(REPO / "host_tools"))
 from apq_tools.capture import LogCapture, channel_regex, lcm_url  # noqa: E402
 
 PY = sys.executable
-PLAYER = Path(lcm.__file__).resolve().parents[1] / "bin" / "lcm-logplayer"  # the native one, as for the logger
 RECORDS = "APQ_(RUN|TRIAL|EVAL|ROBOT)"
-REPLAY_BURST = 10  # events per 10 ms at most
 TRIALS = 400
 
 
@@ -42,20 +35,10 @@ def tool(*args, timeout=180):
                           env=env, timeout=timeout)
 
 
-def replay_speed(path: Path) -> float:
-    """A playback speed at which no 10 ms of replay holds more than REPLAY_BURST records."""
-    times = sorted(e.timestamp for e in lcm.EventLog(str(path)) if e.channel[len("APQ_"):] in
-                   ("RUN", "TRIAL", "EVAL", "ROBOT"))
-    window_us, worst = 10_000, 1
-    for i, t in enumerate(times):  # the most events in any window_us / speed of log time, at speed 1
-        worst = max(worst, bisect.bisect_right(times, t + window_us) - i)
-    return min(1.0, REPLAY_BURST / worst)
-
-
 def replay(log: Path, out: Path, port: int) -> float:
     """Play `log`'s records into a fresh logger writing `out`; returns the speed used."""
     url = lcm_url(port)
-    speed = replay_speed(log)
+    speed = replay_speed(log, {"APQ_" + k for k in ("RUN", "TRIAL", "EVAL", "ROBOT")})
     capture = LogCapture(url, out, channel_regex("APQ_", steps=False), "APQ_", out.with_suffix(".logger.stderr"))
     capture.start(10)
     try:

@@ -53,7 +53,8 @@ def test_other_runs_unknown_channels_and_undecodable_events_are_counted(tmp_path
     msgs = simple_run(types, run_id=7)
     foreign = [run_record(types, types.run_t.STATUS_STARTED, run_id=99), trial_record(types, 1, 500, run_id=99),
                eval_record(types, 10, True, 10, run_id=99)]
-    noise = [("APQ_TRIAL", b"not a trial"), ("OTHER_CHANNEL", b"x"), ("APQ_STEP", b"s"), ("APQ_PROBE", b"p")]
+    noise = [("APQ_TRIAL", b"not a trial"), ("OTHER_CHANNEL", b"x"), ("APQ_STEP", b"s"), ("APQ_PROBE", b"p"),
+             ("APQ_SAMPLE", b"a live view's snapshot")]
     path = write_log(tmp_path / "mixed.lcmlog", msgs[:3] + foreign + noise + msgs[3:])
     log = read_run_log(path, types)
     assert log.run_id == 7
@@ -61,6 +62,7 @@ def test_other_runs_unknown_channels_and_undecodable_events_are_counted(tmp_path
     assert log.counts["undecodable"] == 1
     assert log.counts["unknown_channel"] == 1
     assert log.counts["step_messages"] == 1 and log.counts["probes"] == 1
+    assert log.counts["sample_messages"] == 1  # counted, never decoded: the analysis needs only the records
     assert [t.steps for t in log.trials] == list(range(1, 21))  # the foreign 500-step trial is not among them
 
 
