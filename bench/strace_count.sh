@@ -15,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
 trials=${BENCH_STRACE_TRIALS:-2000}
-init=${BENCH_STRACE_INIT:-uninformed}
+init=${BENCH_STRACE_INIT:-informed}
 bare=build/bench/lcm_lockstep
 if ! command -v strace >/dev/null; then
     if [ "$(id -u)" != 0 ]; then echo "error: strace is missing; need root (or sudo) for apt-get install strace" >&2; exit 1; fi
