@@ -223,7 +223,7 @@ RUN_ARGS = $(APQ_RUN_ARGS)
 sim-run: build ## run the 5x5 experiment (informed and uninformed) over LCM; results in runs/latest/
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
 
-bench: build ## measure joint steps per second (batch runner per core, LCM processes)
+bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
 	bench/bench.sh $(PORT)
 
 clean: ## remove build/ (keeps .venv and runs/)
@@ -241,3 +241,5 @@ include tests/tests.mk
 include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk
 include host_tools/paper.mk
+include host_tools/live.mk
+include bench/bench.mk

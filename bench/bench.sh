@@ -4,7 +4,10 @@
 #  2. the three LCM processes (simulator + two robots) in lockstep on 5x5;
 #  3. the joint optimum of a map (apq_joint, solved at every world init): the
 #     search as run, and the same over every reachable joint state (--full).
-# Usage: bench/bench.sh [PORT]   (run by `make bench`)
+#  4. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
+#     two layouts, the processes alone and the sim-run pipeline, interleaved
+#     repetitions, medians with min-max and the ratios between them.
+# Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
@@ -54,3 +57,4 @@ if [ -x build/bin/apq_bridge ] && [ -f "$image" ] && command -v qemu-system-arm 
 else
     echo "LCM with a QEMU robot: skipped (needs build/bin/apq_bridge, $image and qemu-system-arm: make qemu-robot)"
 fi
+bench/lockstep.sh "$port"
