@@ -23,9 +23,10 @@ from replay import PLAYER, replay_speed
 
 sys.path.insert(0, str(REPO / "host_tools"))
 from apq_tools.capture import LogCapture, channel_regex, lcm_url  # noqa: E402
+from apq_tools.logs import RECORD_CHANNELS  # noqa: E402
 
 PY = sys.executable
-RECORDS = "APQ_(RUN|TRIAL|EVAL|ROBOT)"
+RECORDS = "APQ_(" + "|".join(RECORD_CHANNELS) + ")"
 TRIALS = 400
 
 
@@ -38,7 +39,7 @@ def tool(*args, timeout=180):
 def replay(log: Path, out: Path, port: int) -> float:
     """Play `log`'s records into a fresh logger writing `out`; returns the speed used."""
     url = lcm_url(port)
-    speed = replay_speed(log, {"APQ_" + k for k in ("RUN", "TRIAL", "EVAL", "ROBOT")})
+    speed = replay_speed(log, {"APQ_" + k for k in RECORD_CHANNELS})
     capture = LogCapture(url, out, channel_regex("APQ_", steps=False), "APQ_", out.with_suffix(".logger.stderr"))
     capture.start(10)
     try:
