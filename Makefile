@@ -1,5 +1,26 @@
 # Makefile - builds, runs and tests the APQ robots and the grid simulator.
-# `make help` lists the targets. Everything generated goes to build/.
+# `make help` lists the targets and the options. Everything generated goes to
+# build/ (never committed), laid out as:
+#
+#   build/bin/                  apq_sim (the simulator), apq_romgen (the ROM generator)
+#   build/obj/                  their objects (sim/ host/ romgen/ lcmtypes/) and firmware/rng.o,
+#                               the RNG object every host core shares
+#   build/lcmtypes/             lcm-gen output: c/ (compiled into the processes) and python/
+#   build/maps/<map>/           one robot build per map: its ROM (rom.params, apq_map_config.h,
+#                               apq_rom.c), obj/, libapq_core.a, apq_robot, apq_batch
+#   build/maps-q16/<map>/       the same core with 16-bit Q values: libapq_core.a, apq_batch
+#   build/paper/rom/<tag>/<map>/  a ROM for another gamma and success (tag g<G>-s<P>): its core
+#                               and apq_batch, built on demand by make paper (runs in build/paper/runs/)
+#   build/arm/<map>/            the Cortex-M4 core, 32-bit Q: libapq_core.a, images, fit-*.txt
+#   build/arm-q16/<map>/        the same, 16-bit Q
+#   build/arm-host/q<B>/        host vector tools; <map>/su/: the host core with stack-usage data
+#   build/tests/                CMocka binaries, fuzz regression runners (objects in obj/fuzz/)
+#   build/fuzz/                 libFuzzer binaries (objects in obj/) and their corpora
+#
+# Each of the core's variants (maps, maps-q16, paper/rom, arm, arm-q16) is one
+# call of the VARIANT macro (section "build variants"). Every object has its
+# dependency file next to it (x.o and x.d, from -MMD -MP), so editing a header
+# rebuilds exactly the objects that include it.
 
 .DEFAULT_GOAL := all
 SHELL := /bin/bash
@@ -23,6 +44,9 @@ PORT         ?= 7667
 GAMMA        ?= 0.95
 SUCCESS      ?= 0.9
 REWARD_STEP  ?= -0.04
+# A map whose robot's dense agent (APQ_AGENT_BYTES in firmware/apq_types.h)
+# needs more host RAM than this is not built: bytes, or with K, M, G (KiB...).
+HOST_RAM_BUDGET ?= 1G
 
 # ---- toolchain -------------------------------------------------------------
 CC       ?= cc
@@ -30,6 +54,8 @@ VENV     := .venv
 PY       := $(VENV)/bin/python
 WARN     := -Wall -Wextra -Werror -Wshadow -Wpointer-arith -Wstrict-prototypes
 CFLAGS   := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS)
+# Every compile writes x.d next to x.o: the headers x.o was made from.
+DEPFLAGS := -MMD -MP
 # SANITIZE=1: everything built with AddressSanitizer and UBSan (make test SANITIZE=1).
 ifeq ($(SANITIZE),1)
 CFLAGS   += -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
@@ -45,42 +71,59 @@ CCD_CFLAGS = $(shell pkg-config --cflags ccd)
 CCD_LIBS   = $(shell pkg-config --libs ccd)
 APT_PACKAGES := libccd-dev libcmocka-dev libglib2.0-dev pkg-config
 
-MAPS       := $(basename $(notdir $(wildcard maps/*.map)))
 LCM_TYPES  := $(basename $(notdir $(wildcard lcmtypes/*.lcm)))
 LCM_C_SRC  := $(patsubst %,build/lcmtypes/c/%.c,$(LCM_TYPES))
+LCM_C_HDR  := $(patsubst %,build/lcmtypes/c/%.h,$(LCM_TYPES))
 LCM_C_OBJ  := $(patsubst %,build/obj/lcmtypes/%.o,$(LCM_TYPES))
 
 # LCM comes from the pinned PyPI wheel in .venv; build/lcm.mk records where.
 ifeq ($(filter help clean distclean,$(MAKECMDGOALS)),)
 -include build/lcm.mk
 endif
+
 LCM_CFLAGS = -I$(LCM_SITE)/include -Ibuild/lcmtypes/c
 LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
-.PHONY: all help deps apt-deps build bench sim-run test test-unit test-integration test-python clean FORCE
+.PHONY: all help deps apt-deps build robot map-notes bench sim-run test test-unit test-integration test-python \
+  clean distclean FORCE
 
+HELP_FILES = $(filter-out build/% %.d,$(MAKEFILE_LIST))
 help: ## list the targets and the main options
 	@echo "make targets:"
-	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([^:]+):.*## (.*)/\1\t\2/' | \
-	  awk -F'\t' '{printf "  %-22s %s\n", $$1, $$2}' 
-	@echo "options (make VAR=value): MAP=$(MAP) INIT=$(INIT) TRIALS=$(TRIALS) SEED=$(SEED) ALPHA0=$(ALPHA0)"
-	@echo "  ALPHA_DECAY=$(ALPHA_DECAY) EPSILON0=$(EPSILON0) EPSILON_DECAY=$(EPSILON_DECAY) SAMPLE=$(SAMPLE)"
-	@echo "  EVAL_EVERY=$(EVAL_EVERY) STEP_CAP=$(STEP_CAP) FOOTPRINT=$(FOOTPRINT) PORT=$(PORT)"
-	@echo "  STOP_WHEN_CONVERGED=$(STOP_WHEN_CONVERGED) GAMMA=$(GAMMA) SUCCESS=$(SUCCESS) REWARD_STEP=$(REWARD_STEP)"
+	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(HELP_FILES) | sed -E 's/^([^:]+):.*## (.*)/\1\t\2/' | \
+	  awk -F'\t' '{printf "  %-22s %s\n", $$1, $$2}'
+	@echo "options (make VAR=value): MAP=$(MAP) (a name in maps/ or the path of a .map file) INIT=$(INIT)"
+	@echo "  TRIALS=$(TRIALS) SEED=$(SEED) ALPHA0=$(ALPHA0) ALPHA_DECAY=$(ALPHA_DECAY) EPSILON0=$(EPSILON0)"
+	@echo "  EPSILON_DECAY=$(EPSILON_DECAY) SAMPLE=$(SAMPLE) EVAL_EVERY=$(EVAL_EVERY) STEP_CAP=$(STEP_CAP)"
+	@echo "  FOOTPRINT=$(FOOTPRINT) PORT=$(PORT) STOP_WHEN_CONVERGED=$(STOP_WHEN_CONVERGED)"
+	@echo "  built into the ROM: GAMMA=$(GAMMA) SUCCESS=$(SUCCESS) REWARD_STEP=$(REWARD_STEP)"
+	@echo "  build: HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) QBITS=$(QBITS) SANITIZE=$(or $(SANITIZE),0)" \
+	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
 
 all: build ## build everything (simulator, one robot per map, tests)
 
+# Stamps: $(call stamp,FILE,TEXT) writes TEXT into FILE while make reads the
+# makefiles, and only if it differs, so FILE's date is when TEXT last changed.
+# As a prerequisite it rebuilds what was made from an older TEXT. Being no
+# FORCE target, it keeps make -n exact; under make -n a changed TEXT is not
+# written but FILE's own rule (which writes it) is forced instead.
+NO_BUILD := $(filter help clean distclean,$(MAKECMDGOALS))
+DRY_RUN  := $(findstring n,$(firstword -$(MAKEFLAGS)))
+stamp_differs = $(shell echo '$(2)' | cmp -s - $(1) || echo yes)
+stamp = $(if $(NO_BUILD),,$(if $(DRY_RUN),$(if $(call stamp_differs,$(1),$(2)),$(eval $(1): FORCE)),\
+  $(shell mkdir -p $(dir $(1)) && { echo '$(2)' | cmp -s - $(1) || echo '$(2)' > $(1); })))
+
 # Every object depends on the compiler flags: this stamp changes only when
 # they do (SANITIZE=1 on or off), and then everything is rebuilt.
-build/.cflags: FORCE
-	@mkdir -p build
-	@echo '$(CC) $(CFLAGS) $(CORE_FLAGS)' | cmp -s - $@ || echo '$(CC) $(CFLAGS) $(CORE_FLAGS)' > $@
+$(call stamp,build/.cflags,$(CC) $(CFLAGS) $(CORE_FLAGS))
+build/.cflags:
+	@mkdir -p $(@D) && echo '$(CC) $(CFLAGS) $(CORE_FLAGS)' > $@
 
 # ---- dependencies ------------------------------------------------------------
 deps: build/lcm.mk ## install what is missing: Debian packages (apt-get) and .venv
 	@true
 
-apt-deps:
+apt-deps: ## install the missing Debian packages the host build needs (as root)
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:" $$missing; \
@@ -100,41 +143,121 @@ build/lcm.mk: $(VENV)/.installed
 	  test -f $$site/include/lcm/lcm.h && test -f $$site/lib/liblcm.so && \
 	  echo "LCM_SITE := $$site" > $@
 
+# ---- maps ----------------------------------------------------------------------
+# A map is known by its name, the file name without .map, and its robot is
+# built into build/maps/<name>/. The build knows the maps in maps/, and MAP
+# when that is the path of a map file elsewhere (make sim-run MAP=dir/any.map).
+# A name is made of A-Z a-z 0-9 _ . - (it names directories and targets); a
+# file in maps/ with another name is skipped with a note (make map-notes).
+MAP_NAME_RE := [A-Za-z0-9_.-]+
+MAPS_IN_DIR := $(sort $(patsubst %.map,%,$(shell ls -1 maps 2>/dev/null | LC_ALL=C grep -xE '$(MAP_NAME_RE)\.map')))
+$(foreach m,$(MAPS_IN_DIR),$(eval map_file.$(m) := maps/$(m).map))
+
+# MAP is a path when it has a / or ends in .map, else a name in maps/. Two
+# files cannot share a name: one in maps/ owns it, and a map elsewhere with
+# that name is refused. (Another file elsewhere of the same name as one used
+# before replaces it in build/maps/<name>/, with a note: see ROM.)
+ifneq ($(findstring /,$(MAP))$(filter %.map,$(MAP)),)
+MAP_NAME := $(basename $(notdir $(MAP)))
+ifneq ($(words $(MAP)),1)
+$(error MAP='$(MAP)': the path of a map file may not contain spaces)
+endif
+ifeq ($(wildcard $(MAP)),)
+$(error MAP=$(MAP): no such map file)
+endif
+ifeq ($(shell echo '$(MAP_NAME)' | LC_ALL=C grep -xE '$(MAP_NAME_RE)'),)
+$(error MAP=$(MAP): a map's file name may use only A-Z a-z 0-9 _ . - (it names build/maps/<name>/))
+endif
+ifneq ($(filter $(MAP_NAME),$(MAPS_IN_DIR)),)
+ifneq ($(realpath $(MAP)),$(realpath maps/$(MAP_NAME).map))
+$(error MAP=$(MAP): maps/$(MAP_NAME).map has the same name and owns build/maps/$(MAP_NAME)/; rename your map file)
+endif
+else
+map_file.$(MAP_NAME) := $(MAP)
+MAP_EXTRA := $(MAP_NAME)
+endif
+else
+MAP_NAME := $(MAP)
+endif
+ALL_MAPS := $(MAPS_IN_DIR) $(MAP_EXTRA)
+
+# Each map's dense agent, APQ_AGENT_BYTES(cells^2, 4) of firmware/apq_types.h,
+# read from the map files without building anything (grid rows: the lines
+# that are neither empty nor start with ';'). apq_romgen --max-agent-bytes
+# refuses a map over the budget with the same numbers; test_any_map.py checks
+# that they agree with apq_romgen --info.
+MAP_BYTES := $(if $(ALL_MAPS),$(shell awk -v budget='$(HOST_RAM_BUDGET)' ' \
+  FNR == 1 { f = FILENAME; rows[f] = 0 } { sub(/\r$$/, "") } $$0 == "" || /^;/ { next } \
+  { if (!rows[f]++) width[f] = length($$0) } \
+  END { b = budget; if (b ~ /K$$/) b *= 1024; if (b ~ /M$$/) b *= 1048576; if (b ~ /G$$/) b *= 1073741824; \
+        for (f in rows) { c = rows[f] * width[f]; n = c * c * 67 + 128; \
+          printf "%s:%.0f:%s\n", f, n, (n > b + 0 ? "over" : "fits") } }' \
+  $(foreach m,$(ALL_MAPS),$(map_file.$(m)))))
+map_bytes = $(word 2,$(subst :, ,$(filter $(map_file.$(1)):%,$(MAP_BYTES))))
+MAPS_OVER_BUDGET := $(foreach m,$(ALL_MAPS),$(if $(filter $(map_file.$(m)):%:over,$(MAP_BYTES)),$(m)))
+# The maps every "all maps" target builds (build, size, firmware-arm, ...).
+MAPS := $(filter-out $(MAPS_OVER_BUDGET),$(MAPS_IN_DIR))
+
+# Asked for by name, a map over the budget is refused before anything runs.
+ifneq ($(filter sim-run robot,$(MAKECMDGOALS)),)
+ifeq ($(map_file.$(MAP_NAME)),)
+$(error MAP=$(MAP): no maps/$(MAP).map; give a map in maps/ or the path of a .map file)
+endif
+ifneq ($(filter $(MAP_NAME),$(MAPS_OVER_BUDGET)),)
+$(error MAP=$(MAP): the robot's dense agent of this map needs $(call map_bytes,$(MAP_NAME)) bytes, \
+  over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) (make HOST_RAM_BUDGET=... to allow more))
+endif
+endif
+
+map-notes: ## say which files in maps/ the all-maps targets skip, and why
+	@$(foreach m,$(filter $(MAPS_OVER_BUDGET),$(MAPS_IN_DIR)),echo "note: skipping maps/$(m).map: its robot's dense agent" \
+	  "needs $(call map_bytes,$(m)) bytes, over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET)";)
+	@ls -1 maps 2>/dev/null | grep '\.map$$' | LC_ALL=C grep -vxE '$(MAP_NAME_RE)\.map' | \
+	  while read -r f; do echo "note: skipping maps/$$f: a map's file name may use only A-Z a-z 0-9 _ . -"; done; true
+
 # ---- generated LCM types ---------------------------------------------------
 build/lcmtypes/.stamp: $(wildcard lcmtypes/*.lcm) | build/lcm.mk
 	@rm -rf build/lcmtypes && mkdir -p build/lcmtypes/c build/lcmtypes/python
 	$(VENV)/bin/lcm-gen -c --c-cpath build/lcmtypes/c --c-hpath build/lcmtypes/c \
 	  -p --ppath build/lcmtypes/python $(wildcard lcmtypes/*.lcm)
-	@touch $@
+	@touch $@ && touch -r $@ $(LCM_C_SRC) $(LCM_C_HDR)
 
-$(LCM_C_SRC): build/lcmtypes/.stamp
+# Made by the stamp's recipe, with the stamp's date (so never out of date after it).
+$(LCM_C_SRC) $(LCM_C_HDR): build/lcmtypes/.stamp ;
 
 build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
 SIM_CORE := sim_map sim_collide sim_world sim_run
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 
-build/obj/sim/%.o: sim/%.c $(wildcard sim/*.h firmware/*.h) build/.cflags
+build/obj/sim/%.o: sim/%.c build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(CCD_CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(INC) $(CCD_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
-build/obj/firmware/rng.o: firmware/rng.c firmware/rng.h build/.cflags
+# The simulator's main: the one sim object that speaks LCM.
+build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
-build/obj/host/%.o: firmware/host/%.c $(wildcard firmware/host/*.h) build/.cflags | build/lcmtypes/.stamp
+build/obj/firmware/rng.o: firmware/rng.c build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(CORE_FLAGS) $(DEPFLAGS) -c $< -o $@
 
-build/obj/romgen/%.o: firmware/romgen/%.c $(wildcard firmware/romgen/*.h sim/*.h) build/.cflags
+build/obj/host/%.o: firmware/host/%.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -c $< -o $@
+	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
-build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+build/obj/romgen/%.o: firmware/romgen/%.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC) $(DEPFLAGS) -c $< -o $@
+
+# The ROM generator needs the map and the world model, not the run loop.
+build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o build/obj/sim/sim_map.o \
+    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/firmware/rng.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
@@ -142,63 +265,130 @@ build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/host/proc_util.o build/obj
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
-build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
-
-# ---- one robot build per map -----------------------------------------------
-# The ROM depends on the parameters baked into it; rom.params changes only
-# when they do, so a new GAMMA/SUCCESS/REWARD_STEP rebuilds just that.
-build/maps/%/rom.params: FORCE
-	@mkdir -p $(@D)
-	@echo "gamma=$(GAMMA) success=$(SUCCESS) reward_step=$(REWARD_STEP)" | cmp -s - $@ || \
-	  echo "gamma=$(GAMMA) success=$(SUCCESS) reward_step=$(REWARD_STEP)" > $@
-
-build/maps/%/apq_map_config.h build/maps/%/apq_rom.c: maps/%.map build/bin/apq_romgen build/maps/%/rom.params
-	build/bin/apq_romgen --map $< --out build/maps/$* --gamma $(GAMMA) --success $(SUCCESS) --reward-step $(REWARD_STEP)
-
-FW_CORE := apq apq_link
-build/maps/%/obj/apq.o: firmware/apq.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
-
-build/maps/%/obj/apq_link.o: firmware/apq_link.c $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
-
-build/maps/%/obj/apq_rom.o: build/maps/%/apq_rom.c build/maps/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/maps/$* -c $< -o $@
-
-build/maps/%/obj/robot_main.o: firmware/host/robot_main.c $(wildcard firmware/*.h firmware/host/*.h) build/maps/%/apq_map_config.h build/.cflags | build/lcmtypes/.stamp
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* $(LCM_CFLAGS) -c $< -o $@
-
-# The core is checked, not reviewed: no heap and no floating point helpers.
-build/maps/%/libapq_core.a: build/maps/%/obj/apq.o build/maps/%/obj/apq_link.o build/maps/%/obj/apq_rom.o build/obj/firmware/rng.o
-	@bad=$$(nm -u $^ | grep -E '\b(malloc|calloc|realloc|free|__(add|sub|mul|div)[sdt]f3|__float[a-z]*|__fix[a-z]*)\b' || true); \
-	  if [ -n "$$bad" ]; then echo "error: firmware core uses the heap or floating point: $$bad" >&2; exit 1; fi
-	@rm -f $@ && ar rcs $@ $^
-
 ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o
-build/maps/%/obj/robot_store.o: firmware/host/robot_store.c firmware/host/robot_store.h $(wildcard firmware/*.h) build/maps/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
 
-build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/obj/robot_store.o build/maps/%/libapq_core.a $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
-	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
+# ---- a map's ROM -----------------------------------------------------------------
+# $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP): DIR/apq_map_config.h and
+# DIR/apq_rom.c, written by apq_romgen for map MAP (a name of ALL_MAPS).
+# DIR/rom.params, a stamp, records the inputs, so a new GAMMA, or another file
+# of the same name (MAP=elsewhere/name.map, with a note), rebuilds just this
+# ROM; so does a new apq_romgen. apq_romgen refuses a map over
+# HOST_RAM_BUDGET (exit 2) before anything of it is compiled.
+rom_params = map=$(abspath $(map_file.$(2))) gamma=$(3) success=$(4) reward_step=$(5)
+# $(call rom_stamp,DIR,MAPFILE,TEXT): the stamp DIR/rom.params, with a note
+# when the map file is another one than the one DIR was built from.
+rom_stamp = $(if $(NO_BUILD)$(DRY_RUN),$(call stamp,$(1)/rom.params,$(3)),$(shell mkdir -p $(1) && \
+  new='$(3)'; if ! echo "$$new" | cmp -s - $(1)/rom.params; then \
+    old=$$(sed -n 's/^map=\([^ ]*\) .*/\1/p' $(1)/rom.params 2>/dev/null); \
+    if [ -n "$$old" ] && [ "$$old" != '$(abspath $(2))' ]; then \
+      echo "note: $(1)/ was built from $$old; rebuilding it from $(2)" >&2; fi; \
+    echo "$$new" > $(1)/rom.params; fi))
 
-build/maps/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/$* -c $< -o $@
+define ROM
+$(call rom_stamp,$(1),$(map_file.$(2)),$(rom_params))
+$(1)/rom.params:
+	@mkdir -p $$(@D) && echo '$(rom_params)' > $$@
 
+$(1)/apq_map_config.h: $(map_file.$(2)) build/bin/apq_romgen $(1)/rom.params
+	build/bin/apq_romgen --map $(map_file.$(2)) --out $(1) --gamma $(3) --success $(4) --reward-step $(5) \
+	  --max-agent-bytes $(HOST_RAM_BUDGET)
+
+# Written by the same command, after the header (so never older than it).
+$(1)/apq_rom.c: $(1)/apq_map_config.h ;
+endef
+
+# ---- build variants -------------------------------------------------------------
+# A variant is the firmware core compiled one way for one map, in a directory
+# of its own, and the programs linked with it:
+#
+#   $(eval $(call VARIANT,DIR,ROMDIR,TOOLCHAIN,DEFINES,PROGRAMS))
+#
+#   DIR        the build directory: DIR/obj/*.o, DIR/libapq_core.a, the programs
+#   ROMDIR     the directory of the map's apq_map_config.h and apq_rom.c
+#              (build/maps/<map> unless the variant has a ROM of its own: $(call ROM,...))
+#   TOOLCHAIN  host or arm: the *_host and *_arm variables below
+#   DEFINES    -D flags of every object of the variant, e.g. -DAPQ_Q_BITS=16
+#   PROGRAMS   what to link, each a macro LINK_<program>(DIR,ROMDIR,DEFINES):
+#              host: apq_batch apq_robot; arm (arm.mk): arm_images arm_vectors
+#
+# It defines DIR/obj/{apq,apq_link,apq_rom}.o, DIR/libapq_core.a with the
+# RNG after the nm check that the core uses no heap and no floating point,
+# and the programs. VARIANTS_PER_MAP calls it for every map, ROM from
+# build/maps/<map>. A new variant is one line and its target, e.g.
+#   $(call VARIANTS_PER_MAP,build/maps-sparse,host,-DAPQ_QSTORE=APQ_QSTORE_SPARSE,apq_batch)
+#   batch-sparse: $(patsubst %,build/maps-sparse/%/apq_batch,$(MAPS)) ## ...
+
+# How each toolchain compiles the core, archives it and lists what it may not use.
+CORE_CC_host = $(CC) $(CFLAGS) $(CORE_FLAGS)
+AR_host      = ar
+FLAGS_host   = build/.cflags
+rng_host     = build/obj/firmware/rng.o
+banned_host  = nm -u $(1) | grep -E '\b(malloc|calloc|realloc|free|__(add|sub|mul|div)[sdt]f3|__float[a-z]*|__fix[a-z]*)\b'
+# (arm: arm.mk; no flags stamp, its flags are fixed; the RNG is compiled per variant.)
+
+# Recipe line: fail when FILES (default: the rule's prerequisites) use the heap
+# or floating-point helpers. The core is checked, not reviewed.
+forbid_heap_and_float = @bad=$$($(call banned_$(1),$(or $(2),$^)) || true); \
+  if [ -n "$$bad" ]; then $(if $(2),rm -f $(2);) \
+    echo "error: $@: the firmware core uses the heap or floating point:" $$bad >&2; exit 1; fi
+
+define VARIANT
+$(1)/obj/%.o: firmware/%.c $$(FLAGS_$(3)) | $(2)/apq_map_config.h $$(TOOL_$(3))
+	@mkdir -p $$(@D)
+	$$(CORE_CC_$(3)) $(4) -Ifirmware -I$(2) $$(DEPFLAGS) -c $$< -o $$@
+
+$(1)/obj/apq_rom.o: $(2)/apq_rom.c $$(FLAGS_$(3)) | $(2)/apq_map_config.h $$(TOOL_$(3))
+	@mkdir -p $$(@D)
+	$$(CORE_CC_$(3)) $(4) -Ifirmware -I$(2) $$(DEPFLAGS) -c $$< -o $$@
+
+$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
+	$$(call forbid_heap_and_float,$(3))
+	@rm -f $$@ && $$(AR_$(3)) rcs $$@ $$^
+
+$(foreach p,$(5),$(call LINK_$(p),$(1),$(2),$(4)))
+endef
+VARIANTS_PER_MAP = $(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,$(1)/$(m),build/maps/$(m),$(2),$(3),$(4))))
+
+# ---- host programs --------------------------------------------------------------
 # The in-process batch runner: the same cores, no LCM, for fast sweeps.
-build/maps/%/apq_batch: build/maps/%/obj/batch_main.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(SIM_CORE_OBJ)
-	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
+define LINK_apq_batch
+$(1)/obj/batch_main.o: sim/batch_main.c build/.cflags | $(2)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
+
+$(1)/apq_batch: $(1)/obj/batch_main.o $(1)/libapq_core.a build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
+	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
+
+endef
+
+# The robot process: the core behind LCM, with its checkpoint store.
+define LINK_apq_robot
+$(1)/obj/robot_main.o: firmware/host/robot_main.c build/.cflags | $(2)/apq_map_config.h build/lcmtypes/.stamp
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(LCM_CFLAGS) $$(DEPFLAGS) -c $$< -o $$@
+
+$(1)/obj/robot_store.o: firmware/host/robot_store.c build/.cflags | $(2)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
+
+$(1)/apq_robot: $(1)/obj/robot_main.o $(1)/obj/robot_store.o $(1)/libapq_core.a $$(ROBOT_HOST_OBJ) $$(LCM_C_OBJ)
+	$$(CC) $$(CFLAGS) $$^ $$(LCM_LIBS) -lm -o $$@
+
+endef
+
+# ---- the host variants (the ARM ones are in firmware/arm/arm.mk, the paper's
+# ROMs in host_tools/paper.mk) ------------------------------------------------------
+# build/maps/<map>: the ROM built for GAMMA, SUCCESS, REWARD_STEP; the robot and the batch runner.
+$(foreach m,$(ALL_MAPS),$(eval $(call ROM,build/maps/$(m),$(m),$(GAMMA),$(SUCCESS),$(REWARD_STEP))))
+$(call VARIANTS_PER_MAP,build/maps,host,,apq_batch apq_robot)
+# build/maps-q16/<map>: 16-bit Q values (the ROM stays Q16.16; the agent rounds it when it loads it).
+$(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
-build: deps build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simulator, the ROM generator and a robot per map
+build: deps map-notes build/bin/apq_sim build/bin/apq_romgen $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
+
+robot: deps build/maps/$(MAP_NAME)/apq_robot build/maps/$(MAP_NAME)/apq_batch ## build the robot and batch runner of MAP only (a name in maps/ or a path)
 
 # ---- running ---------------------------------------------------------------
 RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha0 $(ALPHA0) \
@@ -206,7 +396,7 @@ RUN_ARGS = --map $(MAP) --init $(INIT) --trials $(TRIALS) --seed $(SEED) --alpha
   --eval-every $(EVAL_EVERY) --step-cap $(STEP_CAP) --footprint $(FOOTPRINT) --success $(SUCCESS) \
   --reward-step $(REWARD_STEP) --stop-when-converged $(STOP_WHEN_CONVERGED) --port $(PORT)
 
-sim-run: build ## run the 5x5 experiment (informed and uninformed) over LCM; results in runs/latest/
+sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uninformed) over LCM; results in runs/latest/
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
 
 bench: build ## measure joint steps per second (batch runner per core, LCM processes)
@@ -227,3 +417,8 @@ include tests/tests.mk
 include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk
 include host_tools/paper.mk
+
+# The headers each object was built from (see DEPFLAGS).
+ifeq ($(filter help clean distclean,$(MAKECMDGOALS)),)
+-include $(shell find build -name '*.d' -type f 2>/dev/null)
+endif

@@ -88,8 +88,7 @@ typedef struct {
 } apq_agent_t;
 
 /* The learning state's RAM budget: the table, the histories and 128 bytes. */
-#define APQ_AGENT_BUDGET_BYTES \
-    ((size_t)APQ_NUM_STATES * (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) + 3u) + 128u)
+#define APQ_AGENT_BUDGET_BYTES APQ_AGENT_BYTES(APQ_NUM_STATES, sizeof(apq_q_t))
 _Static_assert(sizeof(apq_agent_t) <= APQ_AGENT_BUDGET_BYTES, "agent over its RAM budget");
 
 /* Single-agent Q values of equation 7, per robot, cell and action (ROM). */

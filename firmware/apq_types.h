@@ -14,6 +14,13 @@ enum { APQ_ACTION_N = 0, APQ_ACTION_S = 1, APQ_ACTION_W = 2, APQ_ACTION_E = 3,
        APQ_ACTION_NONE = 4, APQ_ACTION_INVALID = 0xFF };
 #define APQ_NUM_ACTIONS 4
 
+/* RAM an agent may take (apq.h applies it to the build's map; apq_romgen
+ * refuses a map over a host budget with it before anything is compiled):
+ * the joint Q table of `states` states at `q_bytes` a value, the per-state
+ * histories (2 + 1 bytes) and 128 bytes for the rest. */
+#define APQ_AGENT_BYTES(states, q_bytes) \
+    ((uint64_t)(states) * (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * (uint64_t)(q_bytes) + 3u) + 128u)
+
 enum { APQ_MODE_LEARN = 0, APQ_MODE_EVAL = 1 };
 
 enum {

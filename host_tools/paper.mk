@@ -28,34 +28,25 @@ paper-maps: deps ## regenerate the scale and mistiming maps in maps/ (then make 
 	$(PAPER_PY) maps
 
 # ---- batch runners with another ROM (gamma, success) for the sensitivity runs -----
-# build/paper/rom/g<GAMMA>-s<SUCCESS>/<map>/apq_batch: the same sources as
-# build/maps/<map>/apq_batch, only the ROM heuristic and APQ_GAMMA_Q16 differ.
-# Built on demand by the paper tool (make build/paper/rom/g0.99-s0.9/5x5/apq_batch).
-paper_tag   = $(firstword $(subst /, ,$(1)))
+# build/paper/rom/g<GAMMA>-s<SUCCESS>/<map>/: the build/maps/<map>/ variant
+# with a ROM of its own (the heuristic and APQ_GAMMA_Q16 differ) and its
+# batch runner. Any gamma and success may be asked for, so the rules exist for
+# the variants named on the command line: the paper tool runs
+# make build/paper/rom/g0.99-s0.9/5x5/apq_batch.
+paper_words = $(subst /, ,$(1))
+paper_tag   = $(word 4,$(call paper_words,$(1)))
+paper_map   = $(word 5,$(call paper_words,$(1)))
 paper_gamma = $(patsubst g%,%,$(word 1,$(subst -, ,$(call paper_tag,$(1)))))
 paper_succ  = $(patsubst s%,%,$(word 2,$(subst -, ,$(call paper_tag,$(1)))))
-paper_map   = $(lastword $(subst /, ,$(1)))
+PAPER_ROM_DIRS := $(sort $(foreach g,$(filter build/paper/rom/%,$(MAKECMDGOALS)),\
+  build/paper/rom/$(call paper_tag,$(g))/$(call paper_map,$(g))))
 
-build/paper/rom/%/apq_map_config.h build/paper/rom/%/apq_rom.c: build/bin/apq_romgen $(wildcard maps/*.map)
-	@mkdir -p build/paper/rom/$*
-	build/bin/apq_romgen --map maps/$(call paper_map,$*).map --out build/paper/rom/$* \
-	  --gamma $(call paper_gamma,$*) --success $(call paper_succ,$*) --reward-step $(REWARD_STEP)
-
-build/paper/rom/%/obj/apq.o: firmware/apq.c $(wildcard firmware/*.h) build/paper/rom/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/paper/rom/$* -c $< -o $@
-
-build/paper/rom/%/obj/apq_link.o: firmware/apq_link.c $(wildcard firmware/*.h) build/paper/rom/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/paper/rom/$* -c $< -o $@
-
-build/paper/rom/%/obj/apq_rom.o: build/paper/rom/%/apq_rom.c build/paper/rom/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -Ibuild/paper/rom/$* -c $< -o $@
-
-build/paper/rom/%/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/paper/rom/%/apq_map_config.h build/.cflags
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/paper/rom/$* -c $< -o $@
-
-build/paper/rom/%/apq_batch: build/paper/rom/%/obj/batch_main.o build/paper/rom/%/obj/apq.o build/paper/rom/%/obj/apq_link.o build/paper/rom/%/obj/apq_rom.o build/obj/firmware/rng.o build/obj/host/proc_util.o $(SIM_CORE_OBJ)
-	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
+define PAPER_ROM_VARIANT
+$(if $(and $(call paper_gamma,$(1)),$(call paper_succ,$(1)),\
+  $(filter g$(call paper_gamma,$(1))-s$(call paper_succ,$(1)),$(call paper_tag,$(1)))),,\
+  $(error $(1): a paper ROM variant is build/paper/rom/g<GAMMA>-s<SUCCESS>/<map>/))
+$(if $(map_file.$(call paper_map,$(1))),,$(error $(1): no map $(call paper_map,$(1)) in maps/))
+$(eval $(call ROM,$(1),$(call paper_map,$(1)),$(call paper_gamma,$(1)),$(call paper_succ,$(1)),$(REWARD_STEP)))
+$(eval $(call VARIANT,$(1),$(1),host,,apq_batch))
+endef
+$(foreach d,$(PAPER_ROM_DIRS),$(call PAPER_ROM_VARIANT,$(d)))

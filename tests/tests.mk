@@ -10,10 +10,11 @@ UNIT_BINS := $(patsubst tests/unit/%.c,build/tests/%,$(UNIT_SRC))
 TEST_MAP  := 5x5
 TEST_LIBS_OBJ = $(SIM_CORE_OBJ) build/obj/romgen/heur.o build/maps/$(TEST_MAP)/libapq_core.a $(LCM_C_OBJ)
 
-build/tests/%: tests/unit/%.c $(wildcard tests/unit/*.h) $(TEST_LIBS_OBJ) build/.cflags
+# One source each, compiled and linked in one step: its headers go to build/tests/test_<module>.d.
+build/tests/test_%: tests/unit/test_%.c $(TEST_LIBS_OBJ) build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(INC) -Itests/unit -Ibuild/maps/$(TEST_MAP) $(LCM_CFLAGS) $(CCD_CFLAGS) \
-	  $< $(TEST_LIBS_OBJ) -lcmocka $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
+	  $(DEPFLAGS) $< $(TEST_LIBS_OBJ) -lcmocka $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
 test-unit: build $(UNIT_BINS) ## run the CMocka unit tests
 	@fail=0; for t in $(UNIT_BINS); do echo "== $$t"; APQ_REPO=$(CURDIR) $$t || fail=1; done; \

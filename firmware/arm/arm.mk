@@ -41,117 +41,76 @@ ARM_LDFLAGS := $(ARM_ARCH) -nostartfiles --specs=nano.specs -Wl,--gc-sections -L
 ARM_BANNED := __aeabi_[fd][a-z0-9]*|__aeabi_u?[il]2[fd]|__(add|sub|mul|div)[sd]f3|__float[a-z]*|__fix[a-z]*|malloc|calloc|realloc|free|_sbrk|_sbrk_r|_malloc_r
 CORE_ENTRY := apq_init apq_step apq_link_on_step apq_link_init apq_q_checksum apq_params_check
 
-ARM_HDRS   := $(wildcard firmware/*.h firmware/arm/*.h)
-ARM_CORE_MAPS := $(MAPS)
 VEC_MAP    := 5x5
 
 .PHONY: arm-toolchain qemu-arm-tool firmware-arm size vectors test-firmware-arm batch-q16 compare-qbits
 
-arm-toolchain:
+arm-toolchain: ## install the ARM cross toolchain if missing (as root)
 	@if ! command -v $(ARM_CC) >/dev/null 2>&1 || ! test -f /usr/lib/arm-none-eabi/include/string.h; then \
 	  echo "installing the ARM toolchain:" $(ARM_PKGS); \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root for apt-get install $(ARM_PKGS)" >&2; exit 1; fi; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(ARM_PKGS) >/dev/null; \
 	fi
 
-qemu-arm-tool:
+qemu-arm-tool: ## install qemu-system-arm if missing (as root)
 	@if ! command -v $(QEMU_ARM) >/dev/null 2>&1; then \
 	  echo "installing" $(QEMU_PKGS); \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root for apt-get install $(QEMU_PKGS)" >&2; exit 1; fi; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(QEMU_PKGS) >/dev/null; \
 	fi
 
-# ---- host 16-bit build (batch runner) ---------------------------------------
-# $(1) map. The ROM and map config are the 32-bit build's (the ROM stays
-# Q16.16; the 16-bit agent rounds it when it loads it).
-define HOST_Q16_RULES
-build/maps-q16/$(1)/obj/%.o: firmware/%.c $(wildcard firmware/*.h) build/maps/$(1)/apq_map_config.h
-	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $$(CORE_FLAGS) -DAPQ_Q_BITS=16 -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
-
-build/maps-q16/$(1)/obj/apq_rom.o: build/maps/$(1)/apq_rom.c build/maps/$(1)/apq_map_config.h
-	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $$(CORE_FLAGS) -DAPQ_Q_BITS=16 -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
-
-build/maps-q16/$(1)/libapq_core.a: build/maps-q16/$(1)/obj/apq.o build/maps-q16/$(1)/obj/apq_link.o build/maps-q16/$(1)/obj/apq_rom.o build/obj/firmware/rng.o
-	@bad=$$$$(nm -u $$^ | grep -E '\b(malloc|calloc|realloc|free|__(add|sub|mul|div)[sdt]f3|__float[a-z]*|__fix[a-z]*)\b' || true); \
-	  if [ -n "$$$$bad" ]; then echo "error: firmware core uses the heap or floating point: $$$$bad" >&2; exit 1; fi
-	@rm -f $$@ && ar rcs $$@ $$^
-
-build/maps-q16/$(1)/obj/batch_main.o: sim/batch_main.c $(wildcard firmware/*.h sim/*.h) build/maps/$(1)/apq_map_config.h
-	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=16 $$(INC) -Ibuild/maps/$(1) -c $$< -o $$@
-
-build/maps-q16/$(1)/apq_batch: build/maps-q16/$(1)/obj/batch_main.o build/maps-q16/$(1)/libapq_core.a build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
-	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
-endef
-$(foreach m,$(MAPS),$(eval $(call HOST_Q16_RULES,$(m))))
-
-batch-q16: deps $(patsubst %,build/maps-q16/%/apq_batch,$(MAPS)) ## build the 16-bit-Q batch runners build/maps-q16/<map>/apq_batch
-
 # ---- ARM builds ----------------------------------------------------------------
-# $(1) map, $(2) Q bits, $(3) build directory.
-define ARM_RULES
-$(3)/obj/%.o: firmware/%.c $(ARM_HDRS) build/maps/$(1)/apq_map_config.h | arm-toolchain
-	@mkdir -p $$(@D)
-	$$(ARM_CC) $$(ARM_CFLAGS) -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
+# The ARM toolchain for the VARIANT macro (Makefile, "build variants").
+CORE_CC_arm = $(ARM_CC) $(ARM_CFLAGS)
+AR_arm      = $(ARM_PREFIX)ar
+TOOL_arm    = arm-toolchain
+rng_arm     = $(1)/obj/rng.o
+banned_arm  = $(ARM_NM) $(1) | grep -E ' ($(ARM_BANNED))$$'
+arm_qbits   = $(patsubst -DAPQ_Q_BITS=%,%,$(filter -DAPQ_Q_BITS=%,$(1)))
 
-$(3)/obj/%.o: firmware/arm/%.c $(ARM_HDRS) firmware/arm/vec_set.inc build/maps/$(1)/apq_map_config.h $(wildcard tests/vectors/q$(2)/*.vec) | arm-toolchain
+# The images of a core: $(1) DIR, $(2) ROMDIR, $(3) DEFINES (with -DAPQ_Q_BITS=B).
+define LINK_arm_images
+$(1)/obj/%.o: firmware/arm/%.c | $(2)/apq_map_config.h arm-toolchain
 	@mkdir -p $$(@D)
-	$$(ARM_CC) $$(ARM_CFLAGS) -DAPQ_Q_BITS=$(2) -Ifirmware -Ifirmware/arm -Ibuild/maps/$(1) -Itests/vectors/q$(2) -c $$< -o $$@
-
-$(3)/obj/apq_rom.o: build/maps/$(1)/apq_rom.c build/maps/$(1)/apq_map_config.h | arm-toolchain
-	@mkdir -p $$(@D)
-	$$(ARM_CC) $$(ARM_CFLAGS) -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
-
-# The core: the agent, the fixed-point code, the RNG, the ROM heuristic.
-$(3)/libapq_core.a: $(3)/obj/apq.o $(3)/obj/apq_link.o $(3)/obj/apq_rom.o $(3)/obj/rng.o
-	@bad=$$$$($$(ARM_NM) $$^ | grep -E ' ($(ARM_BANNED))$$$$' || true); \
-	  if [ -n "$$$$bad" ]; then echo "error: ARM core uses floating point or the heap:" $$$$bad >&2; exit 1; fi
-	@rm -f $$@ && $(ARM_PREFIX)ar rcs $$@ $$^
-	@echo "built $$@"
+	$$(ARM_CC) $$(ARM_CFLAGS) $(3) -Ifirmware -Ifirmware/arm -I$(2) -Itests/vectors/q$(call arm_qbits,$(3)) $$(DEPFLAGS) -c $$< -o $$@
 
 # The robot image for the part; for a map whose agent does not fit the
-# link fails with "region RAM overflowed" (see $(3)/fit-*.txt, make size).
-$(3)/apq_robot.elf: $(3)/obj/startup.o $(3)/obj/robot_fw.o $(3)/obj/port_stub.o $(3)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
+# link fails with "region RAM overflowed" (see $(1)/fit-*.txt, make size).
+$(1)/apq_robot.elf: $(1)/obj/startup.o $(1)/obj/robot_fw.o $(1)/obj/port_stub.o $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
 	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@
-	@bad=$$$$($$(ARM_NM) $$@ | grep -E ' ($(ARM_BANNED))$$$$' || true); \
-	  if [ -n "$$$$bad" ]; then rm -f $$@; echo "error: image contains float helpers or the heap:" $$$$bad >&2; exit 1; fi
+	$$(call forbid_heap_and_float,arm,$$@)
 
 # Link attempts against each RAM budget: never fail, record the outcome.
-$(3)/fit-%.txt: $(3)/obj/startup.o $(3)/obj/robot_fw.o $(3)/obj/port_stub.o $(3)/libapq_core.a firmware/arm/%.ld firmware/arm/apq_sections.ld
-	@mkdir -p $(3)/fit
-	@if $$(ARM_CC) $$(ARM_LDFLAGS) -T$$*.ld $$(filter %.o %.a,$$^) -o $(3)/fit/$$*.elf 2>$(3)/fit/$$*.log; then \
-	  echo "ok" > $$@; else echo "no $$$$(grep -oE "region .RAM. overflowed by [0-9]+ bytes" $(3)/fit/$$*.log | head -1)" > $$@; fi
+$(1)/fit-%.txt: $(1)/obj/startup.o $(1)/obj/robot_fw.o $(1)/obj/port_stub.o $(1)/libapq_core.a firmware/arm/%.ld firmware/arm/apq_sections.ld
+	@mkdir -p $(1)/fit
+	@if $$(ARM_CC) $$(ARM_LDFLAGS) -T$$*.ld $$(filter %.o %.a,$$^) -o $(1)/fit/$$*.elf 2>$(1)/fit/$$*.log; then \
+	  echo "ok" > $$@; else echo "no $$$$(grep -oE "region .RAM. overflowed by [0-9]+ bytes" $(1)/fit/$$*.log | head -1)" > $$@; fi
 
-# Sizes of the agent's parts for nm -S (never linked).
-$(3)/obj/sizes.o: firmware/arm/sizes.c $(ARM_HDRS) build/maps/$(1)/apq_map_config.h | arm-toolchain
-	@mkdir -p $$(@D)
-	$$(ARM_CC) $$(ARM_CFLAGS) -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
-
-ARM_SIZE_INPUTS += $(3)/libapq_core.a $(3)/obj/sizes.o $(3)/obj/robot_fw.o $(3)/obj/startup.o $(3)/obj/port_stub.o $(patsubst %,$(3)/fit-%.txt,$(ARM_FIT_LDS))
 endef
-$(foreach m,$(MAPS),$(eval $(call ARM_RULES,$(m),32,build/arm/$(m))))
-$(foreach m,$(MAPS),$(eval $(call ARM_RULES,$(m),16,build/arm-q16/$(m))))
+
+# The vector image: the core replaying tests/vectors/q<B>/ (QEMU); VEC_MAP only.
+define LINK_arm_vectors
+$(1)/apq_vectors.elf: $(patsubst %,$(1)/obj/%.o,startup vec_main_arm vec_run vec_data semihost) $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld
+	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@
+	$$(call forbid_heap_and_float,arm,$$@)
+
+endef
+
+ARM_PROGRAMS = arm_images $(if $(filter $(VEC_MAP),$(1)),arm_vectors)
+# build/arm/<map>, build/arm-q16/<map>: the Cortex-M4 core, 32- and 16-bit Q; ROM from build/maps/<map>.
+$(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,build/arm/$(m),build/maps/$(m),arm,-DAPQ_Q_BITS=32,$(call ARM_PROGRAMS,$(m)))))
+$(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,build/arm-q16/$(m),build/maps/$(m),arm,-DAPQ_Q_BITS=16,$(call ARM_PROGRAMS,$(m)))))
 
 ARM_DIR = build/arm$(if $(filter 16,$(1)),-q16)
 
-# The vector image: the 5x5 core replaying tests/vectors/q<B>/ (QEMU).
-define ARM_VEC_RULES
-$(call ARM_DIR,$(1))/$(VEC_MAP)/apq_vectors.elf: $(patsubst %,$(call ARM_DIR,$(1))/$(VEC_MAP)/obj/%.o,startup vec_main_arm vec_run vec_data semihost) $(call ARM_DIR,$(1))/$(VEC_MAP)/libapq_core.a firmware/arm/$(ARM_PART).ld
-	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@
-	@bad=$$$$($$(ARM_NM) $$@ | grep -E ' ($(ARM_BANNED))$$$$' || true); \
-	  if [ -n "$$$$bad" ]; then rm -f $$@; echo "error: image contains float helpers or the heap:" $$$$bad >&2; exit 1; fi
-endef
-$(eval $(call ARM_VEC_RULES,32))
-$(eval $(call ARM_VEC_RULES,16))
+batch-q16: deps map-notes $(patsubst %,build/maps-q16/%/apq_batch,$(MAPS)) ## build the 16-bit-Q batch runners build/maps-q16/<map>/apq_batch
 
 # ---- host tools: vectors and stack analysis of the host core --------------------
 HOST_LIB = $(if $(filter 16,$(1)),build/maps-q16/$(2)/libapq_core.a,build/maps/$(2)/libapq_core.a)
 define HOST_ARM_TOOLS
-build/arm-host/q$(1)/obj/%.o: firmware/arm/%.c $(ARM_HDRS) firmware/arm/vec_set.inc build/maps/$(VEC_MAP)/apq_map_config.h $(wildcard tests/vectors/q$(1)/*.vec)
+build/arm-host/q$(1)/obj/%.o: firmware/arm/%.c build/.cflags | build/maps/$(VEC_MAP)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ifirmware/arm -Ibuild/maps/$(VEC_MAP) -Itests/vectors/q$(1) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=$(1) $$(INC) -Ifirmware/arm -Ibuild/maps/$(VEC_MAP) -Itests/vectors/q$(1) $$(DEPFLAGS) -c $$< -o $$@
 
 build/arm-host/q$(1)/apq_vecgen: build/arm-host/q$(1)/obj/vecgen.o $(call HOST_LIB,$(1),$(VEC_MAP)) $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
@@ -164,27 +123,36 @@ $(eval $(call HOST_ARM_TOOLS,16))
 
 # The host core again with the stack-usage flags, for make size only.
 define HOST_SU_RULES
-build/arm-host/q$(2)/$(1)/su/%.o: firmware/%.c $(wildcard firmware/*.h) build/maps/$(1)/apq_map_config.h
+build/arm-host/q$(2)/$(1)/su/%.o: firmware/%.c build/.cflags | build/maps/$(1)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $$(CORE_FLAGS) $(SU_FLAGS) -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) $$(CORE_FLAGS) $(SU_FLAGS) -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
 
-build/arm-host/q$(2)/$(1)/su/sizes.o: firmware/arm/sizes.c $(wildcard firmware/*.h) build/maps/$(1)/apq_map_config.h
+build/arm-host/q$(2)/$(1)/su/sizes.o: firmware/arm/sizes.c build/.cflags | build/maps/$(1)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) -fno-common -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) -fno-common -DAPQ_Q_BITS=$(2) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
 
-HOST_SIZE_INPUTS += $(patsubst %,build/arm-host/q$(2)/$(1)/su/%.o,apq apq_link rng sizes) $(call HOST_LIB,$(2),$(1))
 endef
-$(foreach m,$(MAPS),$(eval $(call HOST_SU_RULES,$(m),32)))
-$(foreach m,$(MAPS),$(eval $(call HOST_SU_RULES,$(m),16)))
+$(foreach m,$(ALL_MAPS),$(eval $(call HOST_SU_RULES,$(m),32)))
+$(foreach m,$(ALL_MAPS),$(eval $(call HOST_SU_RULES,$(m),16)))
 
 # ---- targets ------------------------------------------------------------------
 ARM_QDIR := $(call ARM_DIR,$(QBITS))
 
-firmware-arm: deps arm-toolchain $(patsubst %,$(ARM_QDIR)/%/libapq_core.a,$(MAPS)) $(ARM_QDIR)/$(VEC_MAP)/apq_robot.elf $(patsubst %,$(ARM_QDIR)/%/fit-$(ARM_PART).txt,$(MAPS)) ## build the core for a Cortex-M4 (QBITS=32|16) and the 5x5 image for the STM32F407VG
-	@$(ARM_SIZE) $(ARM_QDIR)/$(VEC_MAP)/apq_robot.elf
+# The image of VEC_MAP (5x5), when maps/ has it, as the example.
+ARM_IMAGE := $(if $(filter $(VEC_MAP),$(MAPS)),$(ARM_QDIR)/$(VEC_MAP)/apq_robot.elf)
+
+firmware-arm: deps map-notes arm-toolchain $(patsubst %,$(ARM_QDIR)/%/libapq_core.a,$(MAPS)) $(ARM_IMAGE) $(patsubst %,$(ARM_QDIR)/%/fit-$(ARM_PART).txt,$(MAPS)) ## build the core of every map for a Cortex-M4 (QBITS=32|16), its link for the STM32F407VG and the 5x5 image
+	@$(if $(ARM_IMAGE),$(ARM_SIZE) $(ARM_IMAGE))
 	@for m in $(MAPS); do echo "$$m: image for $(ARM_PART): $$(cat $(ARM_QDIR)/$$m/fit-$(ARM_PART).txt)"; done
 
-size: deps arm-toolchain $(ARM_SIZE_INPUTS) $(HOST_SIZE_INPUTS) ## print flash, RAM and worst-case stack of the core, host and ARM, 5x5 and 23x23, Q 32 and 16 bits
+# What make size reads, per map: the ARM cores, sizes.o (the agent's parts for
+# nm -S, never linked), the image objects and link attempts; the host cores
+# and their stack-usage objects.
+SIZE_INPUTS = $(foreach m,$(MAPS),$(foreach d,build/arm/$(m) build/arm-q16/$(m),$(d)/libapq_core.a \
+    $(patsubst %,$(d)/obj/%.o,sizes robot_fw startup port_stub) $(patsubst %,$(d)/fit-%.txt,$(ARM_FIT_LDS))) \
+  $(foreach q,32 16,$(patsubst %,build/arm-host/q$(q)/$(m)/su/%.o,apq apq_link rng sizes) $(call HOST_LIB,$(q),$(m))))
+
+size: deps map-notes arm-toolchain $(SIZE_INPUTS) ## print flash, RAM and worst-case stack of the core of every map: host and ARM, Q 32 and 16 bits
 	@python3 firmware/arm/size_report.py --maps "$(MAPS)" --part $(ARM_PART) --fit "$(ARM_FIT_LDS)" --stack-reserve $(ARM_STACK) \
 	  --entries "$(CORE_ENTRY)" --arm-prefix $(ARM_PREFIX)
 

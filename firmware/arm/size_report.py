@@ -141,6 +141,12 @@ def worst_stack(fn, frames, edges, lib_frames, lib_edges, label, stack=()):
     return own + best, [fn] + best_path, unknown
 
 
+def map_order(name):
+    """Sort key of a map name: its runs of digits by value, so 5x5 < 9x9 <
+    23x23 and any name (corridor, my-map.v2) sorts too."""
+    return [(0, int(part), "") if part.isdigit() else (1, 0, part) for part in re.split(r"(\d+)", name) if part]
+
+
 # ---- one build ----------------------------------------------------------------
 def report_build(a, m, qbits, target):
     q = "" if qbits == 32 else "-q16"
@@ -249,7 +255,7 @@ def main():
     p.add_argument("--arm-prefix", default="arm-none-eabi-")
     p.add_argument("--vec-map", default="5x5")
     a = p.parse_args()
-    maps = sorted(a.maps.split(), key=lambda m: int(m.split("x")[0]))
+    maps = sorted(a.maps.split(), key=map_order)
     rows = []
     for m in maps:
         for qbits in (32, 16):
@@ -258,13 +264,14 @@ def main():
     print()
     print("summary (bytes; flash = core .text+.rodata+ROM; RAM = agent + link (+ .data/.bss/stack reserve on ARM);"
           " stack = worst of apq_step/apq_link_on_step/apq_init)")
-    hdr = f"{'map':6} {'target':6} {'Q':>3} {'flash':>9} {'ROM':>8} {'Q table':>12} {'RAM':>12} {'stack':>6}  fits"
+    w = max([6] + [len(m) for m in maps])
+    hdr = f"{'map':{w}} {'target':6} {'Q':>3} {'flash':>9} {'ROM':>8} {'Q table':>12} {'RAM':>12} {'stack':>6}  fits"
     print(hdr)
     for r in rows:
         st = max((r["stacks"][e][0] for e in ("apq_step", "apq_link_on_step", "apq_init") if e in r["stacks"]),
                  default=0)
         fits = " ".join(f"{ld}:{'yes' if s == 'ok' else 'NO'}" for ld, s in r.get("fits", []))
-        print(f"{r['map']:6} {r['target']:6} {r['qbits']:>3} {r['text'] + r['rodata'] + r['rom']:>9,} {r['rom']:>8,}"
+        print(f"{r['map']:{w}} {r['target']:6} {r['qbits']:>3} {r['text'] + r['rodata'] + r['rom']:>9,} {r['rom']:>8,}"
               f" {r['q']:>12,} {r['img_ram']:>12,} {st:>6}  {fits}")
     if errors:
         for e in errors:

@@ -2,7 +2,11 @@
  *
  * Writes <out>/apq_map_config.h (the sizes and constants the firmware is
  * compiled with) and <out>/apq_rom.c (equation 7's single-agent Q values of
- * both robots as a const Q16.16 table). One firmware build per map. */
+ * both robots as a const Q16.16 table). One firmware build per map.
+ *
+ * The build asks it first about every map (--info: the sizes, and whether
+ * the robot's dense agent fits the host RAM budget), and it refuses to write
+ * a map whose agent is over --max-agent-bytes, before anything is compiled. */
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -10,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "apq_types.h"
 #include "heur.h"
 #include "sim_map.h"
 #include "sim_world.h"
@@ -20,11 +25,47 @@ static void usage(FILE *f)
 {
     fprintf(f,
             "usage: apq_romgen --map FILE --out DIR [--gamma G] [--success P] [--reward-step R]\n"
+            "                  [--max-agent-bytes N]\n"
+            "       apq_romgen --map FILE --info [--max-agent-bytes N]\n"
             "Solve the single-agent MDP of each robot on FILE by value iteration and\n"
             "write DIR/apq_map_config.h and DIR/apq_rom.c for the firmware build.\n"
             "  --gamma G        discount factor in (0, 1] (default 0.95)\n"
             "  --success P      probability that a move succeeds (default 0.9)\n"
-            "  --reward-step R  reward of every action off the goal (default -0.04)\n");
+            "  --reward-step R  reward of every action off the goal (default -0.04)\n"
+            "  --max-agent-bytes N  refuse (exit 2, nothing written) a map whose robot's dense\n"
+            "                   agent (32-bit joint Q table and histories) needs more than N\n"
+            "                   bytes; N may end in K, M or G (KiB, MiB, GiB) (default: no limit)\n"
+            "  --info           only print the map's name, sizes and agent bytes (and\n"
+            "                   fits=yes|no with --max-agent-bytes) on one line; exit 0\n");
+}
+
+/* A byte count: decimal digits, optionally K, M or G (powers of 1024). */
+static int parse_bytes(const char *s, uint64_t *out)
+{
+    char *end;
+    if (*s < '0' || *s > '9') { return 0; }
+    errno = 0;
+    unsigned long long v = strtoull(s, &end, 10);
+    int shift = 0;
+    if (*end == 'K') { shift = 10; end++; }
+    else if (*end == 'M') { shift = 20; end++; }
+    else if (*end == 'G') { shift = 30; end++; }
+    if (errno != 0 || *end != '\0' || v > (UINT64_MAX >> shift)) { return 0; }
+    *out = (uint64_t)v << shift;
+    return 1;
+}
+
+/* n with thousands separators, for messages. */
+static const char *with_commas(uint64_t n, char buf[32])
+{
+    char digits[24];
+    int len = snprintf(digits, sizeof digits, "%llu", (unsigned long long)n), o = 0;
+    for (int i = 0; i < len; i++) {
+        if (i > 0 && (len - i) % 3 == 0) { buf[o++] = ','; }
+        buf[o++] = digits[i];
+    }
+    buf[o] = '\0';
+    return buf;
 }
 
 static int parse_double(const char *s, double *out)
@@ -39,10 +80,13 @@ int main(int argc, char **argv)
 {
     const char *map_path = NULL, *out_dir = NULL;
     double gamma = 0.95;
+    uint64_t max_agent_bytes = UINT64_MAX;
+    int info = 0;
     sim_world_params_t wp;
     sim_world_default_params(&wp);
     static const struct option opts[] = {{"map", 1, 0, 'm'}, {"out", 1, 0, 'o'}, {"gamma", 1, 0, 'g'},
                                          {"success", 1, 0, 's'}, {"reward-step", 1, 0, 'r'},
+                                         {"max-agent-bytes", 1, 0, 'b'}, {"info", 0, 0, 'i'},
                                          {"help", 0, 0, 'h'}, {0, 0, 0, 0}};
     int c;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
@@ -53,18 +97,42 @@ int main(int argc, char **argv)
         case 'g': ok = parse_double(optarg, &gamma) && gamma > 0 && gamma <= 1; break;
         case 's': ok = parse_double(optarg, &wp.success_prob); break;
         case 'r': ok = parse_double(optarg, &wp.reward_step); break;
+        case 'b': ok = parse_bytes(optarg, &max_agent_bytes); break;
+        case 'i': info = 1; break;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
         }
         if (!ok) {
-            fprintf(stderr, "apq_romgen: bad value '%s' for --%s\n", optarg, opts[c == 'g' ? 2 : c == 's' ? 3 : 4].name);
+            fprintf(stderr, "apq_romgen: bad value '%s' for --%s\n", optarg,
+                    opts[c == 'g' ? 2 : c == 's' ? 3 : c == 'r' ? 4 : 5].name);
             return 2;
         }
     }
-    if (!map_path || !out_dir || optind != argc) { usage(stderr); return 2; }
+    if (!map_path || (!out_dir && !info) || optind != argc) { usage(stderr); return 2; }
 
     static sim_map_t map;
     if (sim_map_load_or_report("apq_romgen", map_path, &map) != SIM_MAP_OK) { return 2; }
+    /* The dense agent of the 32-bit build (the 16-bit one is smaller). */
+    const uint64_t cells = (uint64_t)sim_map_cells(&map);
+    const uint64_t agent_bytes = APQ_AGENT_BYTES(cells * cells, 4);
+    const int fits = agent_bytes <= max_agent_bytes;
+    if (info) {
+        printf("name=%s width=%d height=%d cells=%llu agent_bytes=%llu", map.name, map.width, map.height,
+               (unsigned long long)cells, (unsigned long long)agent_bytes);
+        if (max_agent_bytes != UINT64_MAX) { printf(" fits=%s", fits ? "yes" : "no"); }
+        printf("\n");
+        return 0;
+    }
+    if (!fits) {
+        char need[32], have[32];
+        fprintf(stderr,
+                "apq_romgen: %s: the robot's dense agent for this %dx%d map (%llu joint states) needs %s bytes"
+                " (%.1f MiB), over the host RAM budget of %s bytes (%.1f MiB, --max-agent-bytes)\n",
+                map_path, map.width, map.height, (unsigned long long)(cells * cells), with_commas(agent_bytes, need),
+                (double)agent_bytes / 1048576.0, with_commas(max_agent_bytes, have),
+                (double)max_agent_bytes / 1048576.0);
+        return 2;
+    }
     static sim_world_t world;
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {

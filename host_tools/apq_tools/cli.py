@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
-from .repo import DEFAULT_REPO, ToolError, import_types
+from .repo import DEFAULT_REPO, MAP_NAME, ToolError, import_types, is_map_path
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
 
@@ -39,9 +39,22 @@ def _prefix(text: str) -> str:
     return text
 
 
-def _map_name(text: str) -> str:
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", text) or text.startswith("."):
-        raise argparse.ArgumentTypeError(f"a map name like 5x5 (maps/NAME.map), got {text!r}")
+def _map(text: str) -> str:
+    """A map name (maps/NAME.map) or the path of a .map file elsewhere."""
+    if not is_map_path(text):
+        if not MAP_NAME.fullmatch(text) or text.startswith("."):
+            raise argparse.ArgumentTypeError(f"a map name like 5x5 (maps/NAME.map) or the path of a .map file, "
+                                             f"got {text!r}")
+        return text
+    path = Path(text)
+    name = path.name[:-len(".map")] if path.name.endswith(".map") else ""
+    if not name:
+        raise argparse.ArgumentTypeError(f"{text}: a map file's name ends in .map")
+    if not MAP_NAME.fullmatch(name):
+        raise argparse.ArgumentTypeError(f"{text}: a map's file name may use only A-Z a-z 0-9 _ . - "
+                                         f"(it names build/maps/<name>/)")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text}: no such map file")
     return text
 
 
@@ -68,8 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
                "exact commands. Exit status: 0 all processes succeeded, 1 a process failed (the run is\n"
                "still analysed), 2 bad options, 130 interrupted.")
     g = run.add_argument_group("experiment")
-    g.add_argument("--map", type=_map_name, default="5x5", metavar="NAME",
-                   help="map NAME: maps/NAME.map, robot build/maps/NAME/apq_robot (default 5x5)")
+    g.add_argument("--map", type=_map, default="5x5", metavar="MAP",
+                   help="a map NAME, maps/NAME.map, or the path of any DIR/NAME.map; the robot is "
+                        "build/maps/NAME/apq_robot (make robot MAP=... builds it) (default 5x5)")
     g.add_argument("--init", choices=sorted(INITS), default="both",
                    help="Q-value initialisation; both = uninformed then informed, same seed (default both)")
     g.add_argument("--trials", type=_number(int, 1, 100_000_000, "an integer"), default=20000, metavar="N",
@@ -130,10 +144,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_sim_run(args) -> int:
+    from .repo import resolve_map
     from .runner import RunConfig, sim_run
 
+    repo = args.repo.resolve()
+    try:
+        map_name, map_path = resolve_map(repo, args.map)
+    except ToolError as e:  # a bad --map: an option error, before anything starts
+        print(f"apq_tools sim-run: error: {e}", file=sys.stderr)
+        return 2
     cfg = RunConfig(
-        repo=args.repo.resolve(), map_name=args.map, inits=INITS[args.init], trials=args.trials, seed=args.seed,
+        repo=repo, map_name=map_name, map_path=map_path, inits=INITS[args.init], trials=args.trials, seed=args.seed,
         alpha0=args.alpha0, alpha_decay=args.alpha_decay, epsilon0=args.epsilon0, epsilon_decay=args.epsilon_decay,
         sample=args.sample, eval_every=args.eval_every, step_cap=args.step_cap, footprint=args.footprint,
         success=args.success, reward_step=args.reward_step, stop_when_converged=args.stop_when_converged,

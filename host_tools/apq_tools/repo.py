@@ -4,6 +4,7 @@ so a run is reproducible from a checkout plus `make build`."""
 from __future__ import annotations
 
 import importlib
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +31,39 @@ def robot_binary(repo: Path, map_name: str) -> Path:
 
 def map_file(repo: Path, map_name: str) -> Path:
     return repo / "maps" / f"{map_name}.map"
+
+
+# A map's name is its file name without .map: it names build/maps/<name>/
+# (the Makefile accepts the same characters).
+MAP_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+def is_map_path(text: str) -> bool:
+    """--map / MAP=: a path when it has a / or ends in .map, else a name in maps/."""
+    return "/" in text or text.endswith(".map")
+
+
+def resolve_map(repo: Path, text: str) -> tuple[str, Path]:
+    """(name, file) of --map TEXT: a name in maps/ or the path of a .map file
+    anywhere. A file elsewhere may not take the name of one in maps/: that
+    name's robot, build/maps/<name>/, is built from maps/<name>.map."""
+    if not is_map_path(text):
+        return text, map_file(repo, text)
+    path = Path(text).resolve()
+    name = path.name[:-len(".map")]
+    own = map_file(repo, name)
+    if own.exists() and own.resolve() != path:
+        raise ToolError(f"{text}: maps/{name}.map has the same name, and build/maps/{name}/ is built from it; "
+                        f"rename your map file")
+    return name, path
+
+
+def fnv1a32(data: bytes) -> int:
+    """The map hash the simulator and the robots compare (sim_fnv1a)."""
+    h = 0x811C9DC5
+    for byte in data:
+        h = ((h ^ byte) * 0x01000193) & 0xFFFFFFFF
+    return h
 
 
 def map_config_header(repo: Path, map_name: str) -> Path:

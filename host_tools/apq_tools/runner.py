@@ -31,7 +31,7 @@ from types import ModuleType
 import lcm
 
 from .capture import LogCapture, channel_regex, lcm_url
-from .repo import ToolError, import_types, map_config_header, map_file, robot_binary, sim_binary
+from .repo import ToolError, fnv1a32, import_types, map_config_header, robot_binary, sim_binary
 from .summary import LogInput, analyze_logs, format_table
 
 LOGGER_START_TIMEOUT = 10.0  # s for the logger to record its first probe
@@ -45,7 +45,8 @@ STDERR_TAIL_LINES = 5
 @dataclass
 class RunConfig:
     repo: Path
-    map_name: str
+    map_name: str        # names the robot build, build/maps/<map_name>/
+    map_path: Path       # the map file: maps/<map_name>.map or anywhere
     inits: list[str]
     trials: int
     seed: int
@@ -108,15 +109,20 @@ def make_run_folder(out: Path, map_name: str, seed: int) -> Path:
 
 def check_setup(cfg: RunConfig) -> list[str]:
     """Fail early on a missing build; return warnings about odd but valid setups."""
-    needed = [(map_file(cfg.repo, cfg.map_name), f"map file for --map {cfg.map_name}"),
+    make_robot = f"run `make robot MAP={cfg.map_path}`"
+    needed = [(cfg.map_path, f"map file for --map {cfg.map_name}"),
               (sim_binary(cfg.repo), "simulator (run `make build`)"),
-              (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} (run `make build`)")]
+              (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} ({make_robot})")]
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
     warnings = []
     header = map_config_header(cfg.repo, cfg.map_name)
     text = header.read_text() if header.exists() else ""
+    m = re.search(r"#define APQ_MAP_HASH 0x([0-9a-f]+)u", text)
+    if m and int(m.group(1), 16) != fnv1a32(cfg.map_path.read_bytes()):
+        raise ToolError(f"{robot_binary(cfg.repo, cfg.map_name)} was built for another {cfg.map_name}.map than "
+                        f"{cfg.map_path} ({make_robot})")
     for macro, value, flag, var in (("APQ_SUCCESS_Q16", cfg.success, "--success", "SUCCESS"),
                                     ("APQ_REWARD_STEP_Q16", cfg.reward_step, "--reward-step", "REWARD_STEP")):
         m = re.search(rf"#define {macro} (-?\d+)", text)
@@ -134,7 +140,7 @@ def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) 
 
 
 def sim_argv(cfg: RunConfig, url: str, run_id: int) -> list[str]:
-    return [str(sim_binary(cfg.repo)), "--map", str(map_file(cfg.repo, cfg.map_name)),
+    return [str(sim_binary(cfg.repo)), "--map", str(cfg.map_path),
             "--trials", str(cfg.trials), "--seed", str(cfg.seed), "--success", repr(cfg.success),
             "--reward-step", repr(cfg.reward_step),
             "--footprint", repr(cfg.footprint), "--eval-every", str(cfg.eval_every),

@@ -19,18 +19,35 @@ FUZZ_INC := $(INC) -Ibuild/maps/5x5 $(LCM_CFLAGS)
 
 .PHONY: fuzz test-fuzz-regressions clang-deps
 
-clang-deps:
+clang-deps: ## install clang and libFuzzer if missing (as root; for make fuzz)
 	@command -v $(CLANG) >/dev/null && test -n "$$(ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a 2>/dev/null)" || { \
 	  echo "installing clang and libFuzzer (clang, libclang-rt-14-dev)"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang libclang-rt-14-dev >/dev/null; }
 
-build/fuzz/fuzz_%: tests/fuzz/fuzz_%.c build/maps/5x5/apq_rom.c | clang-deps build/lcmtypes/.stamp
-	@mkdir -p $(@D)
-	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_INC) $< $(FUZZ_SRC_$*) $(LCM_LIBS) -o $@
+# Each source is one object, so each has its dependency file: the libFuzzer
+# builds (clang, instrumented) in build/fuzz/obj/, the regression runners
+# (the normal compiler) in build/tests/obj/fuzz/, both named after the
+# source's path (sim/sim_map.c -> .../sim/sim_map.o).
+fuzz_objs = $(patsubst %.c,$(1)/%.o,tests/fuzz/fuzz_$(2).c $(FUZZ_SRC_$(2)))
+FUZZ_PRE := build/lcmtypes/.stamp build/maps/5x5/apq_map_config.h
 
-build/tests/fuzz_regress_%: tests/fuzz/fuzz_%.c tests/fuzz/regress_main.c build/maps/5x5/apq_rom.c build/.cflags | build/lcmtypes/.stamp
+build/fuzz/obj/%.o: %.c | clang-deps $(FUZZ_PRE)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter $(FUZZ_INC) tests/fuzz/regress_main.c $< $(FUZZ_SRC_$*) $(LCM_LIBS) -o $@
+	$(CLANG) $(FUZZ_FLAGS) $(FUZZ_INC) $(DEPFLAGS) -c $< -o $@
+
+build/tests/obj/fuzz/%.o: %.c build/.cflags | $(FUZZ_PRE)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Wno-unused-parameter $(FUZZ_INC) $(DEPFLAGS) -c $< -o $@
+
+# $(1): a target of FUZZ_TARGETS.
+define FUZZ_RULES
+build/fuzz/fuzz_$(1): $(call fuzz_objs,build/fuzz/obj,$(1)) | clang-deps
+	$$(CLANG) $$(FUZZ_FLAGS) $$^ $$(LCM_LIBS) -o $$@
+
+build/tests/fuzz_regress_$(1): build/tests/obj/fuzz/tests/fuzz/regress_main.o $(call fuzz_objs,build/tests/obj/fuzz,$(1))
+	$$(CC) $$(CFLAGS) $$^ $$(LCM_LIBS) -o $$@
+endef
+$(foreach t,$(FUZZ_TARGETS),$(eval $(call FUZZ_RULES,$(t))))
 
 fuzz: build $(patsubst %,build/fuzz/fuzz_%,$(FUZZ_TARGETS)) ## fuzz the parsers for FUZZ_SECONDS each (libFuzzer)
 	@set -e; for t in $(FUZZ_TARGETS); do \
