@@ -134,7 +134,8 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                       .metavar = "DIR", .unset_help = "result lines only",
                       .help = "write DIR/<init>_s<seed>_trials.csv, _evals.csv and DIR/summary.json"},
     [PP_OUT_ROMGEN] = {.name = "out", .kind = PROC_TEXT, .scopes = ROMGEN,
-                       .flags = PROC_F_PROCESS | PROC_F_REQUIRED, .metavar = "DIR",
+                       .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "DIR",
+                       .unset_help = "required, but with --info",
                        .help = "write DIR/apq_map_config.h and DIR/apq_rom.c"},
     [PP_TRIALS_CSV] = {.name = "trials-csv", .kind = PROC_TEXT, .scopes = BATCH,
                        .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "F", .unset_help = "none",
@@ -153,6 +154,14 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 "the learned policies from the starts (every move succeeds, as in an evaluation) "
                                 "and the same with one move of one robot failing, at each step; each step with "
                                 "both robots' expected utility of each action (Q against the whole history)"},
+    [PP_MAX_AGENT_BYTES] = {.name = "max-agent-bytes", .kind = PROC_TEXT, .scopes = ROMGEN,
+                            .flags = PROC_F_PROCESS | PROC_F_UNSET, .max_len = 24, .metavar = "N",
+                            .unset_help = "no limit",
+                            .help = "refuse (exit 2, nothing written) a map whose robot's dense agent (32-bit joint "
+                                    "Q table and histories) needs more than N bytes; N may end in K, M or G"},
+    [PP_INFO] = {.name = "info", .kind = PROC_FLAG, .scopes = ROMGEN, .flags = PROC_F_PROCESS,
+                 .help = "only print the map's name, sizes and agent bytes (and fits=yes|no with "
+                         "--max-agent-bytes) on one line"},
 };
 
 #define PROC_PARAM_NAME_(id) #id,
