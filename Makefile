@@ -103,10 +103,12 @@ stamp = $(if $(NO_BUILD),,$(if $(DRY_RUN),$(if $(call stamp_differs,$(1),$(2)),$
   $(shell mkdir -p $(dir $(1)) && { echo '$(2)' | cmp -s - $(1) || echo '$(2)' > $(1); })))
 
 # Every object depends on the compiler flags: this stamp changes only when
-# they do (SANITIZE=1 on or off), and then everything is rebuilt.
-$(call stamp,build/.cflags,$(CC) $(CFLAGS) $(CORE_FLAGS))
+# they do (SANITIZE=1 on or off), and then everything is rebuilt. DEPFLAGS is
+# in it so that a build/ from before the dependency files is rebuilt once:
+# an object without its .d would not know its headers.
+$(call stamp,build/.cflags,$(CC) $(CFLAGS) $(CORE_FLAGS) $(DEPFLAGS))
 build/.cflags:
-	@mkdir -p $(@D) && echo '$(CC) $(CFLAGS) $(CORE_FLAGS)' > $@
+	@mkdir -p $(@D) && echo '$(CC) $(CFLAGS) $(CORE_FLAGS) $(DEPFLAGS)' > $@
 
 # ---- dependencies ------------------------------------------------------------
 deps: build/lcm.mk ## install what is missing: Debian packages (apt-get) and .venv

@@ -64,13 +64,18 @@ qemu-arm-tool: ## install qemu-system-arm if missing (as root)
 CORE_CC_arm = $(ARM_CC) $(ARM_CFLAGS)
 AR_arm      = $(ARM_PREFIX)ar
 TOOL_arm    = arm-toolchain
+# The ARM objects' flags stamp, like build/.cflags for the host ones.
+$(call stamp,build/.armflags,$(ARM_CC) $(ARM_CFLAGS) $(DEPFLAGS))
+build/.armflags:
+	@mkdir -p $(@D) && echo '$(ARM_CC) $(ARM_CFLAGS) $(DEPFLAGS)' > $@
+FLAGS_arm   = build/.armflags
 rng_arm     = $(1)/obj/rng.o
 banned_arm  = $(ARM_NM) $(1) | grep -E ' ($(ARM_BANNED))$$'
 arm_qbits   = $(patsubst -DAPQ_Q_BITS=%,%,$(filter -DAPQ_Q_BITS=%,$(1)))
 
 # The images of a core: $(1) DIR, $(2) ROMDIR, $(3) DEFINES (with -DAPQ_Q_BITS=B).
 define LINK_arm_images
-$(1)/obj/%.o: firmware/arm/%.c | $(2)/apq_map_config.h arm-toolchain
+$(1)/obj/%.o: firmware/arm/%.c build/.armflags | $(2)/apq_map_config.h arm-toolchain
 	@mkdir -p $$(@D)
 	$$(ARM_CC) $$(ARM_CFLAGS) $(3) -Ifirmware -Ifirmware/arm -I$(2) -Itests/vectors/q$(call arm_qbits,$(3)) $$(DEPFLAGS) -c $$< -o $$@
 
