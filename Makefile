@@ -226,4 +226,5 @@ FORCE:
 include tests/tests.mk
 include tests/fuzz/fuzz.mk
 include firmware/arm/arm.mk
+include firmware/qstore.mk
 include host_tools/paper.mk

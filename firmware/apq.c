@@ -12,6 +12,132 @@ int apq_params_check(const apq_params_t *p)
     return APQ_OK;
 }
 
+/* ---- the store seam ------------------------------------------------------
+ * The learning algorithm below sees a joint state only through these two
+ * calls, so both stores share every line of it:
+ *   store_read(agent, s, &tmp)  the state's Q row and history, for reading;
+ *                               never inserts (tmp holds the initial values
+ *                               of a state the sparse store does not hold);
+ *   store_write(agent, s, &rec) the state's Q row and history, for writing;
+ *                               inserts a new state; 0 when it does not fit.
+ * The dense versions are plain indexing that the compiler inlines away. */
+#define APQ_ROW (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS)
+
+typedef struct {           /* a state, read-only */
+    const apq_q_t *q;      /* Q[own * APQ_NUM_ACTIONS + other] */
+    uint16_t hist_bits;
+    uint8_t hist_len;
+} apq_view_t;
+
+typedef struct {           /* a state, writable */
+    apq_q_t *q;
+    uint16_t *hist_bits;
+    uint8_t *hist_len;
+} apq_rec_t;
+
+/* The initial Q row of joint state s: equation 6, Q(s, <a_j, a_-j>) =
+ * Q_single(s_j, a_j) for every a_-j (informed), or zeros. */
+static void initial_row(const apq_agent_t *agent, uint32_t s, apq_q_t row[APQ_ROW])
+{
+    if (!agent->params.informed) {
+        for (int i = 0; i < APQ_ROW; i++) { row[i] = apq_q_store(0); }
+        return;
+    }
+    const uint32_t own_cell = agent->robot_id == 0 ? s / APQ_NUM_CELLS : s % APQ_NUM_CELLS;
+    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
+        const apq_q_t v = apq_q_store(apq_rom_single_q[agent->robot_id][own_cell][a]);
+        for (int b = 0; b < APQ_NUM_ACTIONS; b++) { row[a * APQ_NUM_ACTIONS + b] = v; }
+    }
+}
+
+#if APQ_QSTORE_SPARSE
+/* Fibonacci hashing (Knuth, multiplicative): the top APQ_SLOT_BITS bits of
+ * key * 2^32/phi. Probing: triangular numbers, slot h + k(k+1)/2 at probe
+ * k, which visits every slot of a power-of-two table once in APQ_SLOTS
+ * probes; at most APQ_PROBE_MAX of them. */
+#define APQ_PROBES (APQ_PROBE_MAX < APQ_SLOTS ? APQ_PROBE_MAX : APQ_SLOTS)
+
+static inline uint32_t slot_home(uint32_t key)
+{
+    return (key * 2654435769u) >> (32 - APQ_SLOT_BITS);
+}
+
+/* The slot holding state s, or -1 with *free_slot the first free slot of
+ * its probe sequence (-1 when none within the bound). */
+static inline int32_t slot_find(const apq_agent_t *agent, uint32_t s, int32_t *free_slot)
+{
+    const uint32_t key = s + 1u;
+    uint32_t i = slot_home(key);
+    for (uint32_t k = 0; k < APQ_PROBES; k++) {
+        const uint32_t got = agent->slot_key[i];
+        if (got == key) { return (int32_t)i; }
+        if (got == 0) {
+            *free_slot = (int32_t)i;
+            return -1;
+        }
+        i = (i + k + 1u) & (APQ_SLOTS - 1u);
+    }
+    *free_slot = -1;
+    return -1;
+}
+
+static inline apq_view_t store_read(const apq_agent_t *agent, uint32_t s, apq_q_t tmp[APQ_ROW])
+{
+    int32_t free_slot;
+    const int32_t i = slot_find(agent, s, &free_slot);
+    if (i >= 0) {
+        return (apq_view_t){&agent->slot_q[i][0][0], agent->slot_hist_bits[i], agent->slot_hist_len[i]};
+    }
+    initial_row(agent, s, tmp);
+    return (apq_view_t){tmp, 0, 0};
+}
+
+static inline int store_write(apq_agent_t *agent, uint32_t s, apq_rec_t *rec)
+{
+    int32_t free_slot;
+    int32_t i = slot_find(agent, s, &free_slot);
+    if (i < 0) {
+        if (free_slot < 0) {
+            agent->skipped_updates++;
+            return 0;
+        }
+        i = free_slot;
+        agent->slot_key[i] = s + 1u;
+        agent->slots_used++;
+        initial_row(agent, s, &agent->slot_q[i][0][0]);
+        agent->slot_hist_bits[i] = 0;
+        agent->slot_hist_len[i] = 0;
+    }
+    *rec = (apq_rec_t){&agent->slot_q[i][0][0], &agent->slot_hist_bits[i], &agent->slot_hist_len[i]};
+    return 1;
+}
+
+static void store_reset(apq_agent_t *agent)
+{
+    (void)agent; /* all slots free: apq_init zeroed the keys */
+}
+#else
+static inline apq_view_t store_read(const apq_agent_t *agent, uint32_t s, apq_q_t tmp[APQ_ROW])
+{
+    (void)tmp;
+    return (apq_view_t){&agent->q[s][0][0], agent->hist_bits[s], agent->hist_len[s]};
+}
+
+static inline int store_write(apq_agent_t *agent, uint32_t s, apq_rec_t *rec)
+{
+    *rec = (apq_rec_t){&agent->q[s][0][0], &agent->hist_bits[s], &agent->hist_len[s]};
+    return 1;
+}
+
+static void store_reset(apq_agent_t *agent)
+{
+    if (!agent->params.informed) { return; } /* zeros: apq_init cleared the table */
+    for (uint32_t s = 0; s < APQ_NUM_STATES; s++) { initial_row(agent, s, &agent->q[s][0][0]); }
+}
+#endif
+
+/* ---- the learning algorithm (one code for both stores) ------------------ */
+
 int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, uint64_t seed)
 {
     if (robot_id > 1 || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
@@ -19,20 +145,7 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
     agent->robot_id = robot_id;
     agent->params = *params;
     rng_seed(&agent->rng, seed);
-    if (params->informed) {
-        /* Equation 6: Q(s, <a_j, a_-j>) = Q_single(s_j, a_j) for every a_-j. */
-        for (uint32_t p0 = 0; p0 < APQ_NUM_CELLS; p0++) {
-            for (uint32_t p1 = 0; p1 < APQ_NUM_CELLS; p1++) {
-                uint32_t own_cell = robot_id == 0 ? p0 : p1;
-                uint32_t s = apq_joint_state((uint16_t)p0, (uint16_t)p1);
-                for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
-                    for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
-                        agent->q[s][a][b] = apq_q_store(apq_rom_single_q[robot_id][own_cell][a]);
-                    }
-                }
-            }
-        }
-    }
+    store_reset(agent);
     return APQ_OK;
 }
 
@@ -47,61 +160,59 @@ q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial)
     return (q16_16_t)q16_div_round((int64_t)x0 * decay_trials, (int64_t)decay_trials + trial);
 }
 
-void apq_history_push(apq_agent_t *agent, uint32_t state, uint8_t other_action)
+static void history_push(const apq_rec_t *r, uint8_t other_action)
 {
-    agent->hist_bits[state] = (uint16_t)((agent->hist_bits[state] << 2) | (other_action & 3u));
-    if (agent->hist_len[state] < APQ_HISTORY_LEN) { agent->hist_len[state]++; }
+    *r->hist_bits = (uint16_t)((*r->hist_bits << 2) | (other_action & 3u));
+    if (*r->hist_len < APQ_HISTORY_LEN) { (*r->hist_len)++; }
 }
 
-static uint8_t history_entry(const apq_agent_t *agent, uint32_t state, unsigned k)
+static uint8_t history_entry(const apq_view_t *v, unsigned k)
 {
-    return (uint8_t)((agent->hist_bits[state] >> (2u * k)) & 3u);
+    return (uint8_t)((v->hist_bits >> (2u * k)) & 3u);
 }
 
-uint32_t apq_history_counts(const apq_agent_t *agent, uint32_t state, uint32_t counts[APQ_NUM_ACTIONS])
+static uint32_t history_counts(const apq_view_t *v, uint32_t counts[APQ_NUM_ACTIONS])
 {
-    unsigned n = agent->hist_len[state];
+    unsigned n = v->hist_len;
     for (int b = 0; b < APQ_NUM_ACTIONS; b++) { counts[b] = n == 0 ? 1u : 0u; }
-    for (unsigned k = 0; k < n; k++) { counts[history_entry(agent, state, k)]++; }
+    for (unsigned k = 0; k < n; k++) { counts[history_entry(v, k)]++; }
     return n == 0 ? APQ_NUM_ACTIONS : n;
 }
 
-uint32_t apq_history_sample(apq_agent_t *agent, uint32_t state, uint32_t counts[APQ_NUM_ACTIONS])
+static uint32_t history_sample(const apq_view_t *v, unsigned l, rng_t *rng, uint32_t counts[APQ_NUM_ACTIONS])
 {
-    unsigned n = agent->hist_len[state];
-    unsigned l = agent->params.sample_len;
-    if (n <= l) { return apq_history_counts(agent, state, counts); }
+    unsigned n = v->hist_len;
+    if (n <= l) { return history_counts(v, counts); }
     /* Partial Fisher-Yates over entry indices: l draws, no replacement. */
     uint8_t idx[APQ_HISTORY_LEN];
     for (unsigned k = 0; k < n; k++) { idx[k] = (uint8_t)k; }
     for (int b = 0; b < APQ_NUM_ACTIONS; b++) { counts[b] = 0; }
     for (unsigned i = 0; i < l; i++) {
-        unsigned j = i + rng_below(&agent->rng, n - i);
+        unsigned j = i + rng_below(rng, n - i);
         uint8_t t = idx[i];
         idx[i] = idx[j];
         idx[j] = t;
-        counts[history_entry(agent, state, idx[i])]++;
+        counts[history_entry(v, idx[i])]++;
     }
     return l;
 }
 
 /* Expected utility of each own action, scaled by the count total. */
-static void expected_utilities(const apq_agent_t *agent, uint32_t state,
-                               const uint32_t counts[APQ_NUM_ACTIONS], int64_t eu[APQ_NUM_ACTIONS])
+static void expected_utilities(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], int64_t eu[APQ_NUM_ACTIONS])
 {
     for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
         int64_t sum = 0;
         for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
-            sum += (int64_t)apq_q_load(agent->q[state][a][b]) * counts[b];
+            sum += (int64_t)apq_q_load(q[a * APQ_NUM_ACTIONS + b]) * counts[b];
         }
         eu[a] = sum;
     }
 }
 
-uint8_t apq_best_reply(const apq_agent_t *agent, uint32_t state, const uint32_t counts[APQ_NUM_ACTIONS], rng_t *rng)
+static uint8_t best_reply(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], rng_t *rng)
 {
     int64_t eu[APQ_NUM_ACTIONS];
-    expected_utilities(agent, state, counts, eu);
+    expected_utilities(q, counts, eu);
     int64_t best = eu[0];
     for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
         if (eu[a] > best) { best = eu[a]; }
@@ -115,12 +226,12 @@ uint8_t apq_best_reply(const apq_agent_t *agent, uint32_t state, const uint32_t 
     return ties[rng_below(rng, nties)];
 }
 
-q16_16_t apq_state_value(const apq_agent_t *agent, uint32_t state)
+static q16_16_t state_value(const apq_view_t *v)
 {
     uint32_t counts[APQ_NUM_ACTIONS];
-    uint32_t total = apq_history_counts(agent, state, counts);
+    uint32_t total = history_counts(v, counts);
     int64_t eu[APQ_NUM_ACTIONS];
-    expected_utilities(agent, state, counts, eu);
+    expected_utilities(v->q, counts, eu);
     int64_t best = eu[0];
     for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
         if (eu[a] > best) { best = eu[a]; }
@@ -128,19 +239,79 @@ q16_16_t apq_state_value(const apq_agent_t *agent, uint32_t state)
     return q16_sat64(q16_div_round(best, total));
 }
 
-void apq_update(apq_agent_t *agent, uint32_t state, uint8_t own, uint8_t other,
-                q16_16_t reward, uint32_t next_state, int terminal, q16_16_t alpha)
+/* r + gamma * V(s'), V(terminal) = 0. */
+static q16_16_t td_target(const apq_agent_t *agent, q16_16_t reward, uint32_t next_state, int terminal)
 {
-    q16_16_t target = reward;
-    if (!terminal) {
-        target = q16_add(reward, q16_mul(APQ_GAMMA_Q16, apq_state_value(agent, next_state)));
-    }
-    apq_q_t *q = &agent->q[state][own][other];
+    if (terminal) { return reward; }
+    apq_q_t tmp[APQ_ROW];
+    const apq_view_t next = store_read(agent, next_state, tmp);
+    return q16_add(reward, q16_mul(APQ_GAMMA_Q16, state_value(&next)));
+}
+
+static void q_learn(apq_agent_t *agent, apq_q_t *q, q16_16_t target, q16_16_t alpha)
+{
     const q16_16_t old = apq_q_load(*q);
     int64_t diff = (int64_t)target - old;
     int64_t delta = q16_round_shift(diff * alpha, Q16_FRAC_BITS);
     *q = apq_q_store(q16_sat64((int64_t)old + delta));
     agent->updates++;
+}
+
+/* ---- the exposed parts, each one store lookup around the shared code ---- */
+
+void apq_history_push(apq_agent_t *agent, uint32_t state, uint8_t other_action)
+{
+    apq_rec_t r;
+    if (store_write(agent, state, &r)) { history_push(&r, other_action); }
+}
+
+uint32_t apq_history_counts(const apq_agent_t *agent, uint32_t state, uint32_t counts[APQ_NUM_ACTIONS])
+{
+    apq_q_t tmp[APQ_ROW];
+    const apq_view_t v = store_read(agent, state, tmp);
+    return history_counts(&v, counts);
+}
+
+uint32_t apq_history_sample(apq_agent_t *agent, uint32_t state, uint32_t counts[APQ_NUM_ACTIONS])
+{
+    apq_q_t tmp[APQ_ROW];
+    const apq_view_t v = store_read(agent, state, tmp);
+    return history_sample(&v, agent->params.sample_len, &agent->rng, counts);
+}
+
+uint8_t apq_best_reply(const apq_agent_t *agent, uint32_t state, const uint32_t counts[APQ_NUM_ACTIONS], rng_t *rng)
+{
+    apq_q_t tmp[APQ_ROW];
+    const apq_view_t v = store_read(agent, state, tmp);
+    return best_reply(v.q, counts, rng);
+}
+
+q16_16_t apq_state_value(const apq_agent_t *agent, uint32_t state)
+{
+    apq_q_t tmp[APQ_ROW];
+    const apq_view_t v = store_read(agent, state, tmp);
+    return state_value(&v);
+}
+
+void apq_update(apq_agent_t *agent, uint32_t state, uint8_t own, uint8_t other,
+                q16_16_t reward, uint32_t next_state, int terminal, q16_16_t alpha)
+{
+    const q16_16_t target = td_target(agent, reward, next_state, terminal);
+    apq_rec_t r;
+    if (store_write(agent, state, &r)) { q_learn(agent, &r.q[own * APQ_NUM_ACTIONS + other], target, alpha); }
+}
+
+q16_16_t apq_q_value(const apq_agent_t *agent, uint32_t state, unsigned own, unsigned other)
+{
+    apq_q_t tmp[APQ_ROW];
+    const apq_view_t v = store_read(agent, state, tmp);
+    return apq_q_load(v.q[(own % APQ_NUM_ACTIONS) * APQ_NUM_ACTIONS + other % APQ_NUM_ACTIONS]);
+}
+
+unsigned apq_history_len(const apq_agent_t *agent, uint32_t state)
+{
+    apq_q_t tmp[APQ_ROW];
+    return store_read(agent, state, tmp).hist_len;
 }
 
 static int obs_valid(const apq_obs_t *obs)
@@ -172,25 +343,31 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
     if (learning && !(obs->flags & APQ_FLAG_TRIAL_START) && agent->have_prev) {
         if (obs->last_action[me] != agent->prev_action) { agent->action_mismatches++; }
         q16_16_t alpha = apq_schedule(agent->params.alpha0, agent->params.alpha_decay_trials, obs->trial);
-        apq_update(agent, agent->prev_state, agent->prev_action, obs->last_action[other],
-                   obs->reward[me], state, (obs->flags & APQ_FLAG_GOAL) != 0, alpha);
-        apq_history_push(agent, agent->prev_state, obs->last_action[other]);
+        const q16_16_t target = td_target(agent, obs->reward[me], state, (obs->flags & APQ_FLAG_GOAL) != 0);
+        apq_rec_t r; /* one write lookup for the update and the history (a full table skips both) */
+        if (store_write(agent, agent->prev_state, &r)) {
+            q_learn(agent, &r.q[agent->prev_action * APQ_NUM_ACTIONS + obs->last_action[other]], target, alpha);
+            history_push(&r, obs->last_action[other]);
+        }
     }
     agent->have_prev = 0;
     if (obs->flags & APQ_FLAG_TRIAL_END) { return APQ_ACTION_NONE; }
 
     uint8_t action;
     uint32_t counts[APQ_NUM_ACTIONS];
+    apq_q_t tmp[APQ_ROW];
     if (!learning) {
-        apq_history_counts(agent, state, counts);
-        action = apq_best_reply(agent, state, counts, NULL);
+        const apq_view_t v = store_read(agent, state, tmp);
+        history_counts(&v, counts);
+        action = best_reply(v.q, counts, NULL);
     } else {
         q16_16_t eps = apq_schedule(agent->params.epsilon0, agent->params.epsilon_decay_trials, obs->trial);
         if (rng_chance_q16(&agent->rng, eps)) {
             action = (uint8_t)rng_below(&agent->rng, APQ_NUM_ACTIONS);
         } else {
-            apq_history_sample(agent, state, counts);
-            action = apq_best_reply(agent, state, counts, &agent->rng);
+            const apq_view_t v = store_read(agent, state, tmp);
+            history_sample(&v, agent->params.sample_len, &agent->rng, counts);
+            action = best_reply(v.q, counts, &agent->rng);
         }
         agent->have_prev = 1;
         agent->prev_state = state;
@@ -202,14 +379,53 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 uint32_t apq_q_checksum(const apq_agent_t *agent)
 {
     uint32_t h = 2166136261u;
-    const apq_q_t *v = &agent->q[0][0][0];
-    size_t n = sizeof(agent->q) / sizeof(agent->q[0][0][0]);
-    for (size_t i = 0; i < n; i++) {
-        uint32_t x = (uint32_t)apq_q_load(v[i]);
-        for (int k = 0; k < 4; k++) {
-            h ^= (x >> (8 * k)) & 0xFFu;
-            h *= 16777619u;
+    for (uint32_t st = 0; st < APQ_NUM_STATES; st++) {
+        apq_q_t tmp[APQ_ROW];
+        const apq_view_t v = store_read(agent, st, tmp);
+        for (int i = 0; i < APQ_ROW; i++) {
+            uint32_t x = (uint32_t)apq_q_load(v.q[i]);
+            for (int k = 0; k < 4; k++) {
+                h ^= (x >> (8 * k)) & 0xFFu;
+                h *= 16777619u;
+            }
         }
     }
     return h;
+}
+
+void apq_store_stats(const apq_agent_t *agent, apq_store_stats_t *stats)
+{
+    stats->kind = APQ_STORE_KIND;
+    stats->capacity = APQ_STORE_CAPACITY;
+#if APQ_QSTORE_SPARSE
+    stats->used = agent->slots_used;
+    stats->skipped_updates = agent->skipped_updates;
+#else
+    uint32_t used = 0;
+    for (uint32_t s = 0; s < APQ_NUM_STATES; s++) { used += agent->hist_len[s] != 0; }
+    stats->used = used;
+    stats->skipped_updates = 0;
+#endif
+}
+
+int apq_state_check(const apq_agent_t *agent)
+{
+#if APQ_QSTORE_SPARSE
+    uint32_t used = 0;
+    for (uint32_t i = 0; i < APQ_SLOTS; i++) {
+        const uint32_t key = agent->slot_key[i];
+        if (agent->slot_hist_len[i] > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
+        if (key == 0) { continue; }
+        int32_t free_slot;
+        if (key > APQ_NUM_STATES || slot_find(agent, key - 1u, &free_slot) != (int32_t)i) { return APQ_ERR_PARAM; }
+        used++;
+    }
+    if (used != agent->slots_used) { return APQ_ERR_PARAM; }
+#else
+    for (uint32_t s = 0; s < APQ_NUM_STATES; s++) {
+        if (agent->hist_len[s] > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
+    }
+#endif
+    if (agent->robot_id > 1 || apq_params_check(&agent->params) != APQ_OK) { return APQ_ERR_PARAM; }
+    return APQ_OK;
 }

@@ -71,6 +71,100 @@ typedef struct {
     uint8_t informed;              /* 1: equation 6 from ROM; 0: all zeros */
 } apq_params_t;
 
+/* ---- the Q store: QSTORE=dense (default) or QSTORE=sparse -------------------
+ * Dense (APQ_QSTORE_SPARSE 0): a row of Q values and a history for every
+ * joint state, APQ_NUM_STATES of them, initialised at apq_init.
+ * Sparse (APQ_QSTORE_SPARSE 1): an open-addressing table of APQ_SLOTS joint
+ * states, each slot the state's key, its Q row and its history. A state is
+ * stored when it is first learned in; a state that is not stored reads as
+ * its initial values (equation 6 from ROM when informed, zeros otherwise)
+ * and an empty history. When a new state finds no free slot within
+ * APQ_PROBE_MAX probes (the table is full) its update is skipped and counted
+ * (skipped_updates) and the robot keeps acting from the initial values
+ * there. Hash and probing: firmware/README.md, "The sparse Q store". */
+#ifndef APQ_QSTORE_SPARSE
+#define APQ_QSTORE_SPARSE 0
+#endif
+enum { APQ_STORE_DENSE = 0, APQ_STORE_SPARSE = 1 };
+
+#if APQ_QSTORE_SPARSE
+/* Capacity rule (per map, overridable with make APQ_SLOTS=N): 512, the
+ * smallest power of two above twice the most joint states informed robots
+ * were measured to learn in (224 to 242, 5x5 to 31x31), and the largest
+ * whose agent fits 64 KiB of RAM with 32-bit Q and 32 KiB with 16-bit Q;
+ * fewer when the map has fewer joint states (the next power of two above
+ * APQ_NUM_STATES). Uninformed robots learn in far more states: they fill
+ * the table and their further new states are skipped and counted. */
+#ifndef APQ_SLOTS
+#if APQ_NUM_STATES <= 2
+#define APQ_SLOTS 2
+#elif APQ_NUM_STATES <= 4
+#define APQ_SLOTS 4
+#elif APQ_NUM_STATES <= 8
+#define APQ_SLOTS 8
+#elif APQ_NUM_STATES <= 16
+#define APQ_SLOTS 16
+#elif APQ_NUM_STATES <= 32
+#define APQ_SLOTS 32
+#elif APQ_NUM_STATES <= 64
+#define APQ_SLOTS 64
+#elif APQ_NUM_STATES <= 128
+#define APQ_SLOTS 128
+#elif APQ_NUM_STATES <= 256
+#define APQ_SLOTS 256
+#else
+#define APQ_SLOTS 512
+#endif
+#endif
+/* log2(APQ_SLOTS), for the hash's shift. */
+#if APQ_SLOTS == 2
+#define APQ_SLOT_BITS 1
+#elif APQ_SLOTS == 4
+#define APQ_SLOT_BITS 2
+#elif APQ_SLOTS == 8
+#define APQ_SLOT_BITS 3
+#elif APQ_SLOTS == 16
+#define APQ_SLOT_BITS 4
+#elif APQ_SLOTS == 32
+#define APQ_SLOT_BITS 5
+#elif APQ_SLOTS == 64
+#define APQ_SLOT_BITS 6
+#elif APQ_SLOTS == 128
+#define APQ_SLOT_BITS 7
+#elif APQ_SLOTS == 256
+#define APQ_SLOT_BITS 8
+#elif APQ_SLOTS == 512
+#define APQ_SLOT_BITS 9
+#elif APQ_SLOTS == 1024
+#define APQ_SLOT_BITS 10
+#elif APQ_SLOTS == 2048
+#define APQ_SLOT_BITS 11
+#elif APQ_SLOTS == 4096
+#define APQ_SLOT_BITS 12
+#elif APQ_SLOTS == 8192
+#define APQ_SLOT_BITS 13
+#elif APQ_SLOTS == 16384
+#define APQ_SLOT_BITS 14
+#elif APQ_SLOTS == 32768
+#define APQ_SLOT_BITS 15
+#elif APQ_SLOTS == 65536
+#define APQ_SLOT_BITS 16
+#else
+#error "APQ_SLOTS must be a power of two from 2 to 65536"
+#endif
+/* Probes before a new state counts as not fitting: bounds the work of a
+ * step (three lookups) however full the table is. */
+#ifndef APQ_PROBE_MAX
+#define APQ_PROBE_MAX 32
+#endif
+_Static_assert(APQ_PROBE_MAX >= 1, "at least one probe");
+#define APQ_STORE_KIND APQ_STORE_SPARSE
+#define APQ_STORE_CAPACITY ((uint32_t)APQ_SLOTS)
+#else
+#define APQ_STORE_KIND APQ_STORE_DENSE
+#define APQ_STORE_CAPACITY ((uint32_t)APQ_NUM_STATES)
+#endif
+
 typedef struct {
     uint8_t robot_id;      /* 0 or 1 */
     uint8_t have_prev;     /* prev_* describe the step being answered */
@@ -82,15 +176,42 @@ typedef struct {
     uint64_t updates;              /* Q updates made */
     uint32_t action_mismatches;    /* sim echoed another own action than ours */
     uint32_t invalid_obs;          /* observations refused */
+#if APQ_QSTORE_SPARSE
+    uint64_t skipped_updates;      /* updates of states that found no slot */
+    uint32_t slots_used;
+    uint32_t pad2_;
+    /* Struct of arrays: probing reads only the keys (APQ_SLOTS * 4 bytes). */
+    uint32_t slot_key[APQ_SLOTS];  /* joint state + 1; 0: free */
+    apq_q_t slot_q[APQ_SLOTS][APQ_NUM_ACTIONS][APQ_NUM_ACTIONS]; /* read with apq_q_load */
+    uint16_t slot_hist_bits[APQ_SLOTS];
+    uint8_t slot_hist_len[APQ_SLOTS];
+#else
     apq_q_t q[APQ_NUM_STATES][APQ_NUM_ACTIONS][APQ_NUM_ACTIONS]; /* read with apq_q_load */
     uint16_t hist_bits[APQ_NUM_STATES];  /* newest action in the low 2 bits */
     uint8_t hist_len[APQ_NUM_STATES];
+#endif
 } apq_agent_t;
 
 /* The learning state's RAM budget: the table, the histories and 128 bytes. */
+#if APQ_QSTORE_SPARSE
+#define APQ_AGENT_BUDGET_BYTES \
+    ((size_t)APQ_SLOTS * (4u + APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) + 3u) + 128u)
+#else
 #define APQ_AGENT_BUDGET_BYTES \
     ((size_t)APQ_NUM_STATES * (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) + 3u) + 128u)
+#endif
 _Static_assert(sizeof(apq_agent_t) <= APQ_AGENT_BUDGET_BYTES, "agent over its RAM budget");
+
+/* How full the store is (make it part of every report). Dense: capacity
+ * APQ_NUM_STATES, used = states learned in (a non-empty history), never a
+ * skip. Sparse: capacity APQ_SLOTS, used = slots taken. With enough slots
+ * both stores give the same `used` for the same run. */
+typedef struct {
+    uint8_t kind;              /* APQ_STORE_DENSE or APQ_STORE_SPARSE */
+    uint32_t capacity;
+    uint32_t used;
+    uint64_t skipped_updates;
+} apq_store_stats_t;
 
 /* Single-agent Q values of equation 7, per robot, cell and action (ROM). */
 extern const q16_16_t apq_rom_single_q[2][APQ_NUM_CELLS][APQ_NUM_ACTIONS];
@@ -105,9 +226,23 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
  * (counted, state untouched). */
 uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs);
 
-/* FNV-1a 32 of the Q table, values taken as little-endian int32 Q16.16
- * (a 16-bit table is widened first). */
+/* FNV-1a 32 of the whole Q table, every joint state in order, values taken
+ * as little-endian int32 Q16.16 (a 16-bit table is widened first). A state
+ * the sparse store does not hold counts with its initial values, so both
+ * stores give the same checksum for the same Q function. */
 uint32_t apq_q_checksum(const apq_agent_t *agent);
+
+/* Q(state, own, other) in Q16.16 and the history length of a state, from
+ * either store (initial values for a state not stored). Read-only. */
+q16_16_t apq_q_value(const apq_agent_t *agent, uint32_t state, unsigned own, unsigned other);
+unsigned apq_history_len(const apq_agent_t *agent, uint32_t state);
+
+void apq_store_stats(const apq_agent_t *agent, apq_store_stats_t *stats);
+
+/* Consistency of a learning state read from outside (a checkpoint): 0 when
+ * every history length is in range and, sparse, every key is a joint state
+ * stored where its probe sequence finds it and slots_used counts them. */
+int apq_state_check(const apq_agent_t *agent);
 
 /* ---- the parts of apq_step, exposed for the unit tests ---- */
 uint32_t apq_joint_state(uint16_t pos0, uint16_t pos1);

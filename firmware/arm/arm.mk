@@ -180,6 +180,7 @@ $(foreach m,$(MAPS),$(eval $(call HOST_SU_RULES,$(m),16)))
 # ---- targets ------------------------------------------------------------------
 ARM_QDIR := $(call ARM_DIR,$(QBITS))
 
+ifneq ($(QSTORE),sparse) # QSTORE=sparse: these four are firmware/qstore.mk's
 firmware-arm: deps arm-toolchain $(patsubst %,$(ARM_QDIR)/%/libapq_core.a,$(MAPS)) $(ARM_QDIR)/$(VEC_MAP)/apq_robot.elf $(patsubst %,$(ARM_QDIR)/%/fit-$(ARM_PART).txt,$(MAPS)) ## build the core for a Cortex-M4 (QBITS=32|16) and the 5x5 image for the STM32F407VG
 	@$(ARM_SIZE) $(ARM_QDIR)/$(VEC_MAP)/apq_robot.elf
 	@for m in $(MAPS); do echo "$$m: image for $(ARM_PART): $$(cat $(ARM_QDIR)/$$m/fit-$(ARM_PART).txt)"; done
@@ -195,6 +196,7 @@ vectors: deps build/arm-host/q$(QBITS)/apq_vecgen ## regenerate tests/vectors/q$
 test-firmware-arm: deps arm-toolchain qemu-arm-tool build/arm-host/q$(QBITS)/apq_vecrun $(ARM_QDIR)/$(VEC_MAP)/apq_vectors.elf ## replay the core's vectors on the host and on the Cortex-M4 under QEMU
 	build/arm-host/q$(QBITS)/apq_vecrun
 	timeout 60 $(QEMU_ARM) $(QEMU_ARGS) -kernel $(ARM_QDIR)/$(VEC_MAP)/apq_vectors.elf
+endif
 
 compare-qbits: build batch-q16 ## learning with 16- vs 32-bit Q tables: both maps, both inits, SEEDS (default 1-10)
 	@bash firmware/arm/compare_qbits.sh "$(or $(SEEDS),1-10)" "$(TRIALS)" "$(MAPS)"

@@ -144,14 +144,15 @@ def worst_stack(fn, frames, edges, lib_frames, lib_edges, label, stack=()):
 # ---- one build ----------------------------------------------------------------
 def report_build(a, m, qbits, target):
     q = "" if qbits == 32 else "-q16"
+    sp = "-sparse" if a.store == "sparse" else ""  # build/maps-sparse[-q16], build/arm-sparse[-q16]
     if target == "host":
-        lib = f"build/maps{q}/{m}/libapq_core.a"
-        su_dir = f"build/arm-host/q{qbits}/{m}/su"
+        lib = f"build/maps{sp}{q}/{m}/libapq_core.a"
+        su_dir = f"build/arm-host/{'sparse-' if sp else ''}q{qbits}/{m}/su"
         sizes_o = f"{su_dir}/sizes.o"
         nm, size_tool = "nm", "size"
         ci = [f"{su_dir}/{n}.ci" for n in ("apq", "apq_link", "rng")]
     else:
-        d = f"build/arm{q}/{m}"
+        d = f"build/arm{sp}{q}/{m}"
         lib = f"{d}/libapq_core.a"
         sizes_o = f"{d}/obj/sizes.o"
         nm, size_tool = a.arm_prefix + "nm", a.arm_prefix + "size"
@@ -163,16 +164,20 @@ def report_build(a, m, qbits, target):
     sz = nm_sizes(nm, sizes_o)
     agent, qtab = sz["apq_sizeof_agent"], sz["apq_sizeof_q"]
     hb, hl, link = sz["apq_sizeof_hist_bits"], sz["apq_sizeof_hist_len"], sz["apq_sizeof_link"]
+    keys, slots = sz.get("apq_sizeof_keys", 0), sz.get("apq_sizeof_slots", 0)  # sparse store only
     row = dict(map=m, target=target, qbits=qbits, text=sec["text"], rodata=sec["rodata"] - rom, rom=rom,
-               core_ram=sec["data"] + sec["bss"], agent=agent, q=qtab, hist=hb + hl, header=agent - qtab - hb - hl,
-               link=link)
+               core_ram=sec["data"] + sec["bss"], agent=agent, q=qtab, hist=hb + hl,
+               header=agent - qtab - hb - hl - keys, link=link, slots=slots)
 
     frames, kinds, edges = read_callgraph(ci)
     for fn, k in kinds.items():
         if k == "dynamic":  # unbounded: a VLA or alloca ("dynamic,bounded" is call-argument pushes)
             errors.append(f"{m} {target} q{qbits}: {fn} has an unbounded stack frame (VLA or alloca)")
     lib_frames, lib_edges = {}, {}
-    img5 = f"build/arm{q}/{a.vec_map}/fit/{a.part}.elf"
+    # library frames from a linked image: the build's own, else the vector map's
+    img5 = f"build/arm{sp}{q}/{m}/fit/{a.part}.elf"
+    if not os.path.exists(img5):
+        img5 = f"build/arm{sp}{q}/{a.vec_map}/fit/{a.part}.elf"
     if target == "arm" and os.path.exists(img5):
         lib_frames, lib_edges = disasm_frames(a.arm_prefix + "objdump", img5)
     label = f"{m} {target} q{qbits}"
@@ -186,11 +191,16 @@ def report_build(a, m, qbits, target):
     out = []
     title = "host x86-64 (cc -O2 -mgeneral-regs-only)" if target == "host" else \
         "ARM Cortex-M4 (arm-none-eabi-gcc -O2 -mthumb -mfloat-abi=soft)"
-    out.append(f"== {m}  {title}  Q {qbits}-bit")
+    out.append(f"== {m}  {title}  Q {qbits}-bit" + (f"  sparse store, {slots:,} slots" if sp else ""))
     out.append(f"  flash  core .text {row['text']:,}  .rodata {row['rodata']:,}  ROM heuristic {rom:,}"
                f"  = {row['text'] + row['rodata'] + rom:,}")
-    out.append(f"  RAM    agent {agent:,} = Q table {qtab:,} + histories {hb + hl:,} ({hb:,} bits + {hl:,} lengths)"
-               f" + header {row['header']:,};  link {link:,};  core .data+.bss {row['core_ram']:,}")
+    if sp:
+        out.append(f"  RAM    agent {agent:,} = {slots:,} slots x {(qtab + hb + hl + keys) // max(slots, 1)}"
+                   f" (keys {keys:,} + Q {qtab:,} + histories {hb + hl:,}) + header {row['header']:,};"
+                   f"  link {link:,};  core .data+.bss {row['core_ram']:,}")
+    else:
+        out.append(f"  RAM    agent {agent:,} = Q table {qtab:,} + histories {hb + hl:,} ({hb:,} bits + {hl:,} lengths)"
+                   f" + header {row['header']:,};  link {link:,};  core .data+.bss {row['core_ram']:,}")
     parts = []
     unknown = set()
     for e, (b, path, u) in stacks.items():
@@ -209,7 +219,7 @@ def report_build(a, m, qbits, target):
         out.append(f"         not counted (library, no stack data): {', '.join(sorted(unknown))}")
 
     if target == "arm":
-        d = f"build/arm{q}/{m}"
+        d = f"build/arm{sp}{q}/{m}"
         fits = []
         for ld in a.fit.split():
             status = open(f"{d}/fit-{ld}.txt").read().strip()
@@ -248,6 +258,7 @@ def main():
     p.add_argument("--entries", required=True)
     p.add_argument("--arm-prefix", default="arm-none-eabi-")
     p.add_argument("--vec-map", default="5x5")
+    p.add_argument("--store", choices=("dense", "sparse"), default="dense")
     a = p.parse_args()
     maps = sorted(a.maps.split(), key=lambda m: int(m.split("x")[0]))
     rows = []
@@ -257,7 +268,8 @@ def main():
                 rows.append(report_build(a, m, qbits, target))
     print()
     print("summary (bytes; flash = core .text+.rodata+ROM; RAM = agent + link (+ .data/.bss/stack reserve on ARM);"
-          " stack = worst of apq_step/apq_link_on_step/apq_init)")
+          " stack = worst of apq_step/apq_link_on_step/apq_init)" +
+          ("; sparse store: Q table = the slots' Q rows" if a.store == "sparse" else ""))
     hdr = f"{'map':6} {'target':6} {'Q':>3} {'flash':>9} {'ROM':>8} {'Q table':>12} {'RAM':>12} {'stack':>6}  fits"
     print(hdr)
     for r in rows:

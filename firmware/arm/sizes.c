@@ -3,7 +3,16 @@
 #include "apq_link.h"
 
 char apq_sizeof_agent[sizeof(apq_agent_t)];
+#if APQ_QSTORE_SPARSE
+/* The sparse store: the same parts per slot, plus the keys. */
+char apq_sizeof_q[sizeof(((apq_agent_t *)0)->slot_q)];
+char apq_sizeof_hist_bits[sizeof(((apq_agent_t *)0)->slot_hist_bits)];
+char apq_sizeof_hist_len[sizeof(((apq_agent_t *)0)->slot_hist_len)];
+char apq_sizeof_keys[sizeof(((apq_agent_t *)0)->slot_key)];
+char apq_sizeof_slots[APQ_SLOTS];
+#else
 char apq_sizeof_q[sizeof(((apq_agent_t *)0)->q)];
 char apq_sizeof_hist_bits[sizeof(((apq_agent_t *)0)->hist_bits)];
 char apq_sizeof_hist_len[sizeof(((apq_agent_t *)0)->hist_len)];
+#endif
 char apq_sizeof_link[sizeof(apq_link_t)];

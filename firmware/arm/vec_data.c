@@ -2,11 +2,20 @@
  * The include path picks the directory of the build's Q width. */
 #include "vec.h"
 
-#define VEC_FILE "5x5_informed.vec"
+/* The file names: the 5x5 sets unless the build names others (the sparse
+ * 23x23 build: firmware/qstore.mk). */
+#ifndef VEC_FILE_INFORMED
+#define VEC_FILE_INFORMED "5x5_informed.vec"
+#endif
+#ifndef VEC_FILE_UNINFORMED
+#define VEC_FILE_UNINFORMED "5x5_uninformed.vec"
+#endif
+
+#define VEC_FILE VEC_FILE_INFORMED
 #define VEC_ID informed
 #include "vec_set.inc"
 
-#define VEC_FILE "5x5_uninformed.vec"
+#define VEC_FILE VEC_FILE_UNINFORMED
 #define VEC_ID uninformed
 #include "vec_set.inc"
 
@@ -14,7 +23,7 @@
     id##_cks, sizeof id##_cks / sizeof id##_cks[0], id##_q, sizeof id##_q / sizeof id##_q[0]}
 
 const vec_set_t vec_sets[] = {
-    VEC_SET(informed, "5x5 informed"),
-    VEC_SET(uninformed, "5x5 uninformed"),
+    VEC_SET(informed, APQ_MAP_NAME " informed"),
+    VEC_SET(uninformed, APQ_MAP_NAME " uninformed"),
 };
 const size_t vec_n_sets = sizeof vec_sets / sizeof vec_sets[0];

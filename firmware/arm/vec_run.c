@@ -81,7 +81,7 @@ static int run_set(const vec_set_t *set, void (*out)(const char *line))
     }
     for (size_t i = 0; i < set->n_q; i++) {
         const vec_q_t *q = &set->q[i];
-        q16_16_t got = apq_q_load(agents[q->robot].q[q->state][q->own][q->other]);
+        q16_16_t got = apq_q_value(&agents[q->robot], q->state, q->own, q->other);
         digest = fnv(digest, (uint32_t)got);
         q_ok += got == q->value;
     }
@@ -105,6 +105,19 @@ static int run_set(const vec_set_t *set, void (*out)(const char *line))
     put_x(&l, apq_q_checksum(&agents[1]));
     put_s(&l, " digest ");
     put_x(&l, digest);
+#if APQ_QSTORE_SPARSE
+    /* The store's account: overflow must happen identically everywhere. */
+    for (unsigned r = 0; r < 2; r++) {
+        apq_store_stats_t ss;
+        apq_store_stats(&agents[r], &ss);
+        put_s(&l, r ? " " : " slots ");
+        put_u(&l, ss.used);
+        put_s(&l, "/");
+        put_u(&l, ss.capacity);
+        put_s(&l, " skipped ");
+        put_u(&l, (uint32_t)ss.skipped_updates);
+    }
+#endif
     if (!ok && first_bad) {
         put_s(&l, " first_bad_step ");
         put_u(&l, first_bad);
@@ -122,6 +135,11 @@ int vec_run_all(void (*out)(const char *line))
     put_s(&l, " agent ");
     put_u(&l, (uint32_t)sizeof(apq_agent_t));
     put_s(&l, " bytes");
+#if APQ_QSTORE_SPARSE
+    put_s(&l, " sparse store ");
+    put_u(&l, APQ_SLOTS);
+    put_s(&l, " slots");
+#endif
     out(l.buf);
     int ok = 1;
     for (size_t s = 0; s < vec_n_sets; s++) { ok &= run_set(&vec_sets[s], out); }

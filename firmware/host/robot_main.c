@@ -120,6 +120,12 @@ static void send_report(robot_t *r, int64_t seq)
     m.history_len = APQ_HISTORY_LEN;
     m.sample_len = agent.params.sample_len;
     m.seed = (int64_t)r->id.seed;
+    apq_store_stats_t ss;
+    apq_store_stats(&agent, &ss);
+    m.store = ss.kind == APQ_STORE_SPARSE ? APQ_ROBOT_REPORT_T_STORE_SPARSE : APQ_ROBOT_REPORT_T_STORE_DENSE;
+    m.store_capacity = (int32_t)ss.capacity;
+    m.store_used = (int32_t)ss.used;
+    m.skipped_updates = (int64_t)ss.skipped_updates;
     uint8_t buf[256];
     int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
     publish_faulty(r, r->ch_robot, buf, len);
@@ -343,9 +349,10 @@ int main(int argc, char **argv)
     lcm_subscribe(r.lcm, ch_step, on_step, &r);
     proc_install_stop_signals();
     if (!r.quiet) {
-        fprintf(stderr, "robot %d: map %s, %s, seed %" PRIu64 ", %zu bytes of learning state, listening on %s\n",
+        fprintf(stderr, "robot %d: map %s, %s, seed %" PRIu64 ", %zu bytes of learning state (%s store, %u states), "
+                        "listening on %s\n",
                 r.id.robot_id, APQ_MAP_NAME, r.informed ? "informed" : "uninformed", r.id.seed, sizeof agent,
-                ch_step);
+                APQ_STORE_KIND == APQ_STORE_SPARSE ? "sparse" : "dense", (unsigned)APQ_STORE_CAPACITY, ch_step);
     }
 
     int exit_code = 0;
@@ -374,10 +381,13 @@ int main(int argc, char **argv)
     if (r.fatal) { exit_code = r.fatal; }
     if (r.ckpt_path && exit_code != 2 && checkpoint(&r) != 0 && exit_code == 0) { exit_code = 1; }
     if (!r.quiet) {
+        apq_store_stats_t ss;
+        apq_store_stats(&agent, &ss);
         fprintf(stderr, "robot %d: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
-                        "Q checksum %08x\n",
+                        "Q checksum %08x, store %u/%u states, %" PRIu64 " updates skipped\n",
                 r.id.robot_id, proc_stop_requested ? "stopped by a signal; " : "", r.link.answered,
-                r.link.duplicates, agent.updates, (unsigned)apq_q_checksum(&agent));
+                r.link.duplicates, agent.updates, (unsigned)apq_q_checksum(&agent), (unsigned)ss.used,
+                (unsigned)ss.capacity, ss.skipped_updates);
     }
     lcm_destroy(r.lcm);
     if (r.journal_fd >= 0) { close(r.journal_fd); }

@@ -20,6 +20,10 @@ typedef struct {
     uint32_t map_hash;
     uint32_t agent_size, link_size, counters_size;
     uint32_t robot_id;
+    uint32_t store_kind;       /* since version 2: APQ_STORE_DENSE or APQ_STORE_SPARSE */
+    uint32_t store_capacity;   /* joint states (dense) or slots (sparse) */
+    uint32_t q_bits;           /* APQ_Q_BITS */
+    uint32_t pad;
     uint64_t seed;
     uint64_t payload_fnv;
     uint64_t header_fnv;       /* over every byte above */
@@ -70,6 +74,9 @@ int store_save(const char *path, const robot_state_t *st, const robot_identity_t
     h.link_size = (uint32_t)sizeof *st->link;
     h.counters_size = (uint32_t)sizeof *st->counters;
     h.robot_id = id->robot_id;
+    h.store_kind = APQ_STORE_KIND;
+    h.store_capacity = APQ_STORE_CAPACITY;
+    h.q_bits = APQ_Q_BITS;
     h.seed = id->seed;
     h.payload_fnv = payload_fnv(st);
     h.header_fnv = store_fnv64(&h, offsetof(store_header_t, header_fnv), FNV64_INIT);
@@ -105,21 +112,48 @@ int store_parse(const uint8_t *buf, size_t len, robot_state_t *st, const robot_i
                 size_t err_size)
 {
     store_header_t h;
+    /* The magic and the version come first in every version's header: read
+     * them before anything whose layout depends on the version. */
+    const size_t head = offsetof(store_header_t, version) + sizeof h.version;
+    if (len < head) {
+        snprintf(err, err_size, "truncated: %zu bytes, shorter than the %zu-byte header", len, sizeof h);
+        return STORE_ERR_FORMAT;
+    }
+    memset(&h, 0, sizeof h);
+    memcpy(&h, buf, head);
+    if (memcmp(h.magic, STORE_MAGIC, sizeof h.magic) != 0) {
+        snprintf(err, err_size, "not an APQ checkpoint (bad magic)");
+        return STORE_ERR_FORMAT;
+    }
+    if (h.version != STORE_VERSION) {
+        snprintf(err, err_size, "format version %u, this robot reads version %u%s", h.version, STORE_VERSION,
+                 h.version < STORE_VERSION ? " (written by an older build; it cannot be converted)" : "");
+        return STORE_ERR_MISMATCH;
+    }
     if (len < sizeof h) {
         snprintf(err, err_size, "truncated: %zu bytes, shorter than the %zu-byte header", len, sizeof h);
         return STORE_ERR_FORMAT;
     }
     memcpy(&h, buf, sizeof h);
-    if (memcmp(h.magic, STORE_MAGIC, sizeof h.magic) != 0) {
-        snprintf(err, err_size, "not an APQ checkpoint (bad magic)");
-        return STORE_ERR_FORMAT;
-    }
     if (h.header_fnv != store_fnv64(&h, offsetof(store_header_t, header_fnv), FNV64_INIT)) {
         snprintf(err, err_size, "header checksum mismatch (corrupt file)");
         return STORE_ERR_FORMAT;
     }
-    if (h.version != STORE_VERSION) {
-        snprintf(err, err_size, "format version %u, this robot reads version %u", h.version, STORE_VERSION);
+    if (h.store_kind != APQ_STORE_KIND || h.store_capacity != APQ_STORE_CAPACITY) {
+        char theirs[64], ours[64];
+        snprintf(theirs, sizeof theirs, h.store_kind == APQ_STORE_SPARSE ? "the sparse Q store with %u slots"
+                 : h.store_kind == APQ_STORE_DENSE ? "the dense Q store (%u states)" : "an unknown Q store (%u)",
+                 h.store_capacity);
+        snprintf(ours, sizeof ours, APQ_STORE_KIND == APQ_STORE_SPARSE ? "the sparse Q store with %u slots"
+                 : "the dense Q store (%u states)", (unsigned)APQ_STORE_CAPACITY);
+        snprintf(err, err_size, "written by a robot with %s; this robot has %s (QSTORE=%s): resume with the "
+                                "build that wrote it", theirs, ours,
+                 APQ_STORE_KIND == APQ_STORE_SPARSE ? "sparse" : "dense");
+        return STORE_ERR_MISMATCH;
+    }
+    if (h.q_bits != APQ_Q_BITS) {
+        snprintf(err, err_size, "written by a robot with %u-bit Q values; this robot has %d-bit ones", h.q_bits,
+                 APQ_Q_BITS);
         return STORE_ERR_MISMATCH;
     }
     if (h.map_hash != APQ_MAP_HASH || h.agent_size != sizeof *st->agent || h.link_size != sizeof *st->link ||
@@ -154,6 +188,21 @@ int store_parse(const uint8_t *buf, size_t len, robot_state_t *st, const robot_i
         ap.sample_len != want_p->sample_len || ap.informed != want_p->informed) {
         snprintf(err, err_size, "saved with other learning parameters than this command line's");
         return STORE_ERR_MISMATCH;
+    }
+    /* The learning state itself must be one this core can run on (history
+     * lengths, sparse keys where their probes find them): check an aligned
+     * copy before anything reaches the caller. */
+    apq_agent_t *check = malloc(sizeof *check); /* host side; the firmware core stays heap-free */
+    if (!check) {
+        snprintf(err, err_size, "out of memory");
+        return STORE_ERR_IO;
+    }
+    memcpy(check, p, h.agent_size);
+    int bad_state = apq_state_check(check) != APQ_OK;
+    free(check);
+    if (bad_state) {
+        snprintf(err, err_size, "inconsistent learning state (corrupt file)");
+        return STORE_ERR_FORMAT;
     }
     memcpy(st->agent, p, h.agent_size);
     memcpy(st->link, p + h.agent_size, h.link_size);

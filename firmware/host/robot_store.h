@@ -6,7 +6,10 @@
  * map hash, the sizes, the robot id and seed, and FNV-1a 64 checksums of the
  * header and of the payload. Written atomically: a temporary file, fsync,
  * rename, fsync of the folder. The payload is the structs' bytes, so a
- * checkpoint is valid only for the same build (the header checks it).
+ * checkpoint is valid only for the same build (the header checks it): the
+ * same map, Q width and Q store (dense, or sparse with the same number of
+ * slots). Version 2 added the store to the header; a version 1 checkpoint
+ * (dense only, before QSTORE) is refused, as is one of the other store.
  *
  * Journal: every new step the robot accepts is appended (36 bytes, with its
  * own checksum) before the robot acts on it, with write(2): it survives the
@@ -22,7 +25,7 @@
 #include "apq.h"
 #include "apq_link.h"
 
-#define STORE_VERSION 1u
+#define STORE_VERSION 2u
 #define STORE_JOURNAL_ENTRY 36u
 
 typedef struct {
