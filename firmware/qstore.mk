@@ -66,7 +66,7 @@ $(4)/obj/batch_main.o: $(4)/batch_main.c $(SPARSE_HDRS) $(wildcard sim/*.h) buil
 $(4)/apq_batch: $(4)/obj/batch_main.o $(4)/libapq_core.a build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
-$(4)/obj/robot_main.o: firmware/host/robot_main.c $(SPARSE_HDRS) $(wildcard firmware/host/*.h) build/maps/$(1)/apq_map_config.h build/.cflags | build/lcmtypes/.stamp
+$(4)/obj/robot_main.o: firmware/host/robot_main.c $(SPARSE_HDRS) $(wildcard firmware/host/*.h) build/maps/$(1)/apq_map_config.h build/.cflags build/lcmtypes/.stamp
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) $(call SPARSE_DEFS,$(2),$(3)) $$(INC) -Ibuild/maps/$(1) $$(LCM_CFLAGS) -c $$< -o $$@
 
@@ -98,6 +98,14 @@ SPARSE_TEST_BINS := $(foreach b,apq_batch apq_robot,build/maps-sparse-s1024/5x5/
 build-sparse-tests: build $(SPARSE_TEST_BINS)
 	@true
 
+# Objects compiled from sources that include the generated LCM headers must
+# be rebuilt when the types change (robot_report_t grew the store fields); the
+# Makefile orders them after the generation only (| build/lcmtypes/.stamp),
+# and sim_main.o did not depend on the headers it includes. To move into the
+# Makefile's rules.
+build/obj/sim/sim_main.o $(patsubst %,build/maps/%/obj/robot_main.o,$(MAPS)) build/tests/fuzz_regress_msgs: build/lcmtypes/.stamp
+build/obj/sim/sim_main.o: $(wildcard sim/*.h firmware/*.h firmware/host/*.h)
+
 # ---- the unit test of the store (5x5, 16 slots: overflow is reachable) --------
 SPARSE_UNIT_DIR := build/maps-sparse-s16/5x5
 build/tests/test_qstore: tests/unit/sparse/test_qstore.c $(SPARSE_UNIT_DIR)/libapq_core.a build/.cflags
@@ -123,10 +131,11 @@ $(foreach n,$(SPARSE_SLOT_SET),$(eval build/arm-sparse-q16-s$(n)/%: ARM_CFLAGS +
 
 # ---- vectors: 23x23, host and ARM ---------------------------------------------
 # tests/vectors/sparse-q<B>/23x23_{informed,uninformed}.vec: written by the
-# same apq_vecgen built against the sparse 23x23 core (default slots), with a
-# Q checksum every 500 steps (a checksum covers all 279,841 joint states).
+# same apq_vecgen built against the sparse 23x23 core (default slots): 3000
+# steps, so that the uninformed robots fill their 512 slots and skip updates,
+# with a Q checksum every 500 (a checksum covers all 279,841 joint states).
 SPARSE_VEC_MAP := 23x23
-SPARSE_VEC_DEFS := -DVEC_CHECK_EVERY=500 -DVEC_FILE_INFORMED='"$(SPARSE_VEC_MAP)_informed.vec"' \
+SPARSE_VEC_DEFS := -DVEC_STEPS=3000 -DVEC_CHECK_EVERY=500 -DVEC_FILE_INFORMED='"$(SPARSE_VEC_MAP)_informed.vec"' \
   -DVEC_FILE_UNINFORMED='"$(SPARSE_VEC_MAP)_uninformed.vec"'
 define SPARSE_VEC_RULES
 # $(1) Q bits

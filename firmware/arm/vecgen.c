@@ -12,8 +12,12 @@
 #include "apq.h"
 #include "sim_run.h"
 
+/* The sparse 23x23 build records 3000 steps (its uninformed robots fill
+ * the table and skip updates) with a checksum every 500 (firmware/qstore.mk). */
+#ifndef VEC_STEPS
 #define VEC_STEPS 1500
-#ifndef VEC_CHECK_EVERY /* the sparse 23x23 build checks every 500 (firmware/qstore.mk) */
+#endif
+#ifndef VEC_CHECK_EVERY
 #define VEC_CHECK_EVERY 50
 #endif
 
