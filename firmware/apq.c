@@ -154,13 +154,25 @@ uint32_t apq_joint_state(uint16_t pos0, uint16_t pos1)
     return (uint32_t)pos0 * APQ_NUM_CELLS + pos1;
 }
 
+/* q16_div_round(num, den) for num >= 0, den > 0, with a 32-bit division
+ * when the operands fit (the schedules' always do with the default decays):
+ * one UDIV on the Cortex-M4 instead of a call to __aeabi_ldivmod, and a
+ * cheaper division on x86-64. Same result. */
+static inline int64_t div_round_nonneg(int64_t num, int64_t den)
+{
+    const int64_t n = num + den / 2;
+    if (n <= (int64_t)UINT32_MAX && den <= (int64_t)UINT32_MAX) { return (int64_t)((uint32_t)n / (uint32_t)den); }
+    return n / den;
+}
+
 q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial)
 {
     if (decay_trials == 0) { return x0; }
-    return (q16_16_t)q16_div_round((int64_t)x0 * decay_trials, (int64_t)decay_trials + trial);
+    const int64_t num = (int64_t)x0 * decay_trials, den = (int64_t)decay_trials + trial;
+    return (q16_16_t)(num >= 0 ? div_round_nonneg(num, den) : q16_div_round(num, den));
 }
 
-static void history_push(const apq_rec_t *r, uint8_t other_action)
+static inline void history_push(const apq_rec_t *r, uint8_t other_action)
 {
     *r->hist_bits = (uint16_t)((*r->hist_bits << 2) | (other_action & 3u));
     if (*r->hist_len < APQ_HISTORY_LEN) { (*r->hist_len)++; }
@@ -171,15 +183,34 @@ static uint8_t history_entry(const apq_view_t *v, unsigned k)
     return (uint8_t)((v->hist_bits >> (2u * k)) & 3u);
 }
 
-static uint32_t history_counts(const apq_view_t *v, uint32_t counts[APQ_NUM_ACTIONS])
+/* Set bits of a 16-bit word whose set bits are all at even positions. */
+static inline uint32_t popcount_even16(uint32_t x)
 {
-    unsigned n = v->hist_len;
-    for (int b = 0; b < APQ_NUM_ACTIONS; b++) { counts[b] = n == 0 ? 1u : 0u; }
-    for (unsigned k = 0; k < n; k++) { counts[history_entry(v, k)]++; }
-    return n == 0 ? APQ_NUM_ACTIONS : n;
+    x = (x + (x >> 2)) & 0x3333u; /* pairs of entries: 0..2 in each nibble */
+    x = (x + (x >> 4)) & 0x0F0Fu; /* 0..4 in each byte */
+    return (x + (x >> 8)) & 0x1Fu;
 }
 
-static uint32_t history_sample(const apq_view_t *v, unsigned l, rng_t *rng, uint32_t counts[APQ_NUM_ACTIONS])
+/* counts[b] over the whole history (uniform 1s when it is empty), without
+ * a loop or a branch: the entries are 2-bit fields, so among the n newest
+ * the 1s, 2s and 3s are popcounts of the fields' low and high bits and the
+ * 0s are the rest of n. Branch-free because the length was just loaded,
+ * often from a cache miss: a mispredicted branch on it would hold back the
+ * load of the Q row. */
+static inline uint32_t history_counts(const apq_view_t *v, uint32_t counts[APQ_NUM_ACTIONS])
+{
+    const uint32_t n = v->hist_len, empty = n == 0;
+    const uint32_t bits = v->hist_bits & ((1u << (2u * n)) - 1u); /* n <= 8: the shift is at most 16 */
+    const uint32_t lo = bits & 0x5555u, hi = (bits >> 1) & 0x5555u;
+    const uint32_t c3 = popcount_even16(lo & hi), c2 = popcount_even16(hi) - c3, c1 = popcount_even16(lo) - c3;
+    counts[0] = n - c1 - c2 - c3 + empty;
+    counts[1] = c1 + empty;
+    counts[2] = c2 + empty;
+    counts[3] = c3 + empty;
+    return n + APQ_NUM_ACTIONS * empty;
+}
+
+static inline uint32_t history_sample(const apq_view_t *v, unsigned l, rng_t *rng, uint32_t counts[APQ_NUM_ACTIONS])
 {
     unsigned n = v->hist_len;
     if (n <= l) { return history_counts(v, counts); }
@@ -197,22 +228,22 @@ static uint32_t history_sample(const apq_view_t *v, unsigned l, rng_t *rng, uint
     return l;
 }
 
-/* Expected utility of each own action, scaled by the count total. */
-static void expected_utilities(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], int64_t eu[APQ_NUM_ACTIONS])
+/* Expected utility of each own action, scaled by the count total (written
+ * out: the hottest loop of a step). */
+_Static_assert(APQ_NUM_ACTIONS == 4, "expected_utilities is written for 4 actions");
+static inline void expected_utilities(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], int64_t eu[APQ_NUM_ACTIONS])
 {
+    const int64_t c0 = counts[0], c1 = counts[1], c2 = counts[2], c3 = counts[3];
     for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
-        int64_t sum = 0;
-        for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
-            sum += (int64_t)apq_q_load(q[a * APQ_NUM_ACTIONS + b]) * counts[b];
-        }
-        eu[a] = sum;
+        const apq_q_t *r = q + a * APQ_NUM_ACTIONS;
+        eu[a] = apq_q_load(r[0]) * c0 + apq_q_load(r[1]) * c1 + apq_q_load(r[2]) * c2 + apq_q_load(r[3]) * c3;
     }
 }
 
-static uint8_t best_reply(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], rng_t *rng)
+/* The action of the best expected utility; random ties when rng != NULL,
+ * else the lowest action. */
+static inline uint8_t choose_best(const int64_t eu[APQ_NUM_ACTIONS], rng_t *rng)
 {
-    int64_t eu[APQ_NUM_ACTIONS];
-    expected_utilities(q, counts, eu);
     int64_t best = eu[0];
     for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
         if (eu[a] > best) { best = eu[a]; }
@@ -226,29 +257,42 @@ static uint8_t best_reply(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTION
     return ties[rng_below(rng, nties)];
 }
 
-static q16_16_t state_value(const apq_view_t *v)
+static inline uint8_t best_reply(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], rng_t *rng)
+{
+    int64_t eu[APQ_NUM_ACTIONS];
+    expected_utilities(q, counts, eu);
+    return choose_best(eu, rng);
+}
+
+/* V(s) of a state; eu gets its expected utilities against the whole history. */
+static inline q16_16_t state_value(const apq_view_t *v, int64_t eu[APQ_NUM_ACTIONS])
 {
     uint32_t counts[APQ_NUM_ACTIONS];
     uint32_t total = history_counts(v, counts);
-    int64_t eu[APQ_NUM_ACTIONS];
     expected_utilities(v->q, counts, eu);
     int64_t best = eu[0];
     for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
         if (eu[a] > best) { best = eu[a]; }
     }
-    return q16_sat64(q16_div_round(best, total));
+    /* q16_div_round(best, total), total 1..APQ_HISTORY_LEN, the magnitude
+     * divided unsigned (32-bit when it fits) and the sign put back. */
+    const uint64_t mag = (best >= 0 ? (uint64_t)best : -(uint64_t)best) + total / 2u;
+    const uint64_t quo = mag <= UINT32_MAX ? (uint32_t)mag / total : mag / total;
+    return q16_sat64(best >= 0 ? (int64_t)quo : -(int64_t)quo);
 }
 
-/* r + gamma * V(s'), V(terminal) = 0. */
-static q16_16_t td_target(const apq_agent_t *agent, q16_16_t reward, uint32_t next_state, int terminal)
+/* r + gamma * V(s'), V(terminal) = 0; eu as state_value's (untouched when
+ * terminal). */
+static inline q16_16_t td_target(const apq_agent_t *agent, q16_16_t reward, uint32_t next_state, int terminal,
+                                 int64_t eu[APQ_NUM_ACTIONS])
 {
     if (terminal) { return reward; }
     apq_q_t tmp[APQ_ROW];
     const apq_view_t next = store_read(agent, next_state, tmp);
-    return q16_add(reward, q16_mul(APQ_GAMMA_Q16, state_value(&next)));
+    return q16_add(reward, q16_mul(APQ_GAMMA_Q16, state_value(&next, eu)));
 }
 
-static void q_learn(apq_agent_t *agent, apq_q_t *q, q16_16_t target, q16_16_t alpha)
+static inline void q_learn(apq_agent_t *agent, apq_q_t *q, q16_16_t target, q16_16_t alpha)
 {
     const q16_16_t old = apq_q_load(*q);
     int64_t diff = (int64_t)target - old;
@@ -290,13 +334,15 @@ q16_16_t apq_state_value(const apq_agent_t *agent, uint32_t state)
 {
     apq_q_t tmp[APQ_ROW];
     const apq_view_t v = store_read(agent, state, tmp);
-    return state_value(&v);
+    int64_t eu[APQ_NUM_ACTIONS];
+    return state_value(&v, eu);
 }
 
 void apq_update(apq_agent_t *agent, uint32_t state, uint8_t own, uint8_t other,
                 q16_16_t reward, uint32_t next_state, int terminal, q16_16_t alpha)
 {
-    const q16_16_t target = td_target(agent, reward, next_state, terminal);
+    int64_t eu[APQ_NUM_ACTIONS];
+    const q16_16_t target = td_target(agent, reward, next_state, terminal, eu);
     apq_rec_t r;
     if (store_write(agent, state, &r)) { q_learn(agent, &r.q[own * APQ_NUM_ACTIONS + other], target, alpha); }
 }
@@ -339,11 +385,19 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
     const unsigned other = 1u - me;
     const uint32_t state = apq_joint_state(obs->pos[0], obs->pos[1]);
     const int learning = obs->mode == APQ_MODE_LEARN;
+    /* V(s') is the value of the best reply to the whole history of s', the
+     * state the robot now acts in: when it samples that whole history (it
+     * holds no more than sample_len entries) and the update did not touch
+     * s', it acts on the very expected utilities V(s') was taken from. */
+    int64_t eu_next[APQ_NUM_ACTIONS];
+    int eu_next_valid = 0;
 
     if (learning && !(obs->flags & APQ_FLAG_TRIAL_START) && agent->have_prev) {
         if (obs->last_action[me] != agent->prev_action) { agent->action_mismatches++; }
         q16_16_t alpha = apq_schedule(agent->params.alpha0, agent->params.alpha_decay_trials, obs->trial);
-        const q16_16_t target = td_target(agent, obs->reward[me], state, (obs->flags & APQ_FLAG_GOAL) != 0);
+        const int terminal = (obs->flags & APQ_FLAG_GOAL) != 0;
+        const q16_16_t target = td_target(agent, obs->reward[me], state, terminal, eu_next);
+        eu_next_valid = !terminal && agent->prev_state != state;
         apq_rec_t r; /* one write lookup for the update and the history (a full table skips both) */
         if (store_write(agent, agent->prev_state, &r)) {
             q_learn(agent, &r.q[agent->prev_action * APQ_NUM_ACTIONS + obs->last_action[other]], target, alpha);
@@ -366,8 +420,12 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
             action = (uint8_t)rng_below(&agent->rng, APQ_NUM_ACTIONS);
         } else {
             const apq_view_t v = store_read(agent, state, tmp);
-            history_sample(&v, agent->params.sample_len, &agent->rng, counts);
-            action = best_reply(v.q, counts, &agent->rng);
+            if (eu_next_valid && v.hist_len <= agent->params.sample_len) {
+                action = choose_best(eu_next, &agent->rng); /* the sample is the whole history: no draw */
+            } else {
+                history_sample(&v, agent->params.sample_len, &agent->rng, counts);
+                action = best_reply(v.q, counts, &agent->rng);
+            }
         }
         agent->have_prev = 1;
         agent->prev_state = state;
@@ -408,13 +466,20 @@ void apq_store_stats(const apq_agent_t *agent, apq_store_stats_t *stats)
 #endif
 }
 
+/* A history the core can run on: at most APQ_HISTORY_LEN entries. */
+static int history_ok(uint16_t bits, uint8_t len)
+{
+    (void)bits; /* any bits: entries past the length are ignored */
+    return len <= APQ_HISTORY_LEN;
+}
+
 int apq_state_check(const apq_agent_t *agent)
 {
 #if APQ_QSTORE_SPARSE
     uint32_t used = 0;
     for (uint32_t i = 0; i < APQ_SLOTS; i++) {
         const uint32_t key = agent->slot_key[i];
-        if (agent->slot_hist_len[i] > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
+        if (!history_ok(agent->slot_hist_bits[i], agent->slot_hist_len[i])) { return APQ_ERR_PARAM; }
         if (key == 0) { continue; }
         int32_t free_slot;
         if (key > APQ_NUM_STATES || slot_find(agent, key - 1u, &free_slot) != (int32_t)i) { return APQ_ERR_PARAM; }
@@ -423,7 +488,7 @@ int apq_state_check(const apq_agent_t *agent)
     if (used != agent->slots_used) { return APQ_ERR_PARAM; }
 #else
     for (uint32_t s = 0; s < APQ_NUM_STATES; s++) {
-        if (agent->hist_len[s] > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
+        if (!history_ok(agent->hist_bits[s], agent->hist_len[s])) { return APQ_ERR_PARAM; }
     }
 #endif
     if (agent->robot_id > 1 || apq_params_check(&agent->params) != APQ_OK) { return APQ_ERR_PARAM; }

@@ -205,7 +205,7 @@ test-firmware-arm: test-firmware-arm-sparse
 endif
 
 # ---- bench: the sparse runners and the plain float baseline --------------------
-build/bench/apq_float_baseline: bench/float_baseline.c build/maps/23x23/apq_map_config.h build/maps/23x23/apq_rom.c build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/.cflags
+build/bench/apq_float_baseline: bench/float_baseline.c build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) -Ibuild/maps/23x23 bench/float_baseline.c build/obj/host/proc_util.o $(SIM_CORE_OBJ) $(CCD_LIBS) -lm -o $@
+	$(CC) $(CFLAGS) $(INC) bench/float_baseline.c build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(CCD_LIBS) -lm -o $@
 bench: build/bench/apq_float_baseline
