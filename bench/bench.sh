@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # bench/bench.sh - joint steps per second, the figure the README quotes.
 #  1. the in-process batch runner on one core (--jobs 1), 5x5 and 23x23;
-#  2. the three LCM processes (simulator + two robots) in lockstep on 5x5.
-# Usage: bench/bench.sh [PORT]   (run by `make bench`)
+#  2. the sparse Q store against the dense one (QSTORE=sparse), 23x23 informed
+#     and uninformed, and the dense runner against the plain float baseline
+#     (bench/float_baseline.c), 23x23 uninformed: interleaved repetitions
+#     (REPS, default 5), medians and spread (bench/interleave.py);
+#  3. the three LCM processes (simulator + two robots) in lockstep on 5x5.
+# Usage: bench/bench.sh [PORT]   (run by `make bench`; REPS=N for more repetitions)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
@@ -17,6 +21,19 @@ batch 5x5 uninformed 1-10 20000
 batch 5x5 informed 1-10 20000
 batch 23x23 uninformed 1-3 3000
 batch 23x23 informed 1-10 20000
+# The Q stores and the float baseline, each pair interleaved (bench/interleave.py).
+# "wall" is the runners' own figure (the step loop); "cpu" counts the whole
+# process (start, table initialisation, final checksums) in user+system time.
+b23() { echo "$1/23x23/apq_batch --map maps/23x23.map --jobs 1 ${*:2}"; }
+python3 bench/interleave.py --label "23x23 informed, seeds 1-10 x 20000 trials, 1 core: sparse vs dense store" \
+    sparse "$(b23 build/maps-sparse --init informed --seeds 1-10 --trials 20000)" \
+    dense "$(b23 build/maps --init informed --seeds 1-10 --trials 20000)"
+python3 bench/interleave.py --label "23x23 uninformed, seed 1 x 1000 trials, 1 core: sparse (512 slots, full) vs dense" \
+    sparse "$(b23 build/maps-sparse --init uninformed --seeds 1 --trials 1000)" \
+    dense "$(b23 build/maps --init uninformed --seeds 1 --trials 1000)"
+python3 bench/interleave.py --label "23x23 uninformed, seeds 1-2 x 1500 trials, 1 core: dense runner vs plain float baseline" \
+    dense "$(b23 build/maps --init uninformed --seeds 1-2 --trials 1500)" \
+    "float baseline" "build/bench/apq_float_baseline --map maps/23x23.map --seeds 1-2 --trials 1500"
 url="udpm://239.255.76.67:${port}?ttl=0"
 for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')

@@ -15,9 +15,9 @@
  *
  * Uninformed robots only (Q starts at zero): the benchmark's case.
  *
- * usage: apq_float_baseline --map FILE [--seed N] [--trials N]
- * Prints: seed trials states_explored/total converged_trial mean_trial_length
- *         joint_steps steps_per_second uninformed
+ * usage: apq_float_baseline --map FILE [--seeds A[-B]] [--trials N]
+ * Prints per seed: seed trials states_explored/total converged_trial
+ *         mean_trial_length joint_steps steps_per_second uninformed
  * (the batch runner's line without the Q checksums), timing the step loop only. */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
@@ -156,44 +156,12 @@ static int agent_step(fagent_t *a, const apq_obs_t *o)
     return action;
 }
 
-int main(int argc, char **argv)
+static sim_map_t map;
+static sim_world_t world;
+static sim_run_t run;
+
+static void run_seed(uint64_t seed, long trials)
 {
-    const char *map_path = NULL;
-    uint64_t seed = 1;
-    long trials = 3000;
-    static const struct option opts[] = {{"map", 1, 0, 'm'}, {"seed", 1, 0, 's'}, {"trials", 1, 0, 't'},
-                                         {"help", 0, 0, 'h'}, {0, 0, 0, 0}};
-    int c;
-    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        switch (c) {
-        case 'm': map_path = optarg; break;
-        case 's': seed = strtoull(optarg, NULL, 10); break;
-        case 't': trials = strtol(optarg, NULL, 10); break;
-        case 'h':
-            printf("usage: %s --map FILE [--seed N] [--trials N]\n"
-                   "The benchmark's plain double-precision APQ baseline (bench/float_baseline.c):\n"
-                   "two uninformed robots, the batch runner's world and default parameters.\n"
-                   "Prints: seed trials states_explored/total converged_trial mean_trial_length\n"
-                   "joint_steps steps_per_second uninformed\n", argv[0]);
-            return 0;
-        default: fprintf(stderr, "Try '%s --help'.\n", argv[0]); return 2;
-        }
-    }
-    if (!map_path || trials < 1 || trials > 100000000) {
-        fprintf(stderr, "%s: --map FILE is required and --trials must be 1 to 100000000\n", argv[0]);
-        return 2;
-    }
-    static sim_map_t map;
-    static sim_world_t world;
-    static sim_run_t run;
-    if (sim_map_load_or_report(argv[0], map_path, &map) != SIM_MAP_OK) { return 2; }
-    sim_world_params_t wp;
-    sim_world_default_params(&wp);
-    char why[200];
-    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
-        fprintf(stderr, "%s: %s\n", argv[0], why);
-        return 2;
-    }
     int cells = map.width * map.height;
     static fagent_t agents[2];
     for (int r = 0; r < 2; r++) {
@@ -216,5 +184,57 @@ int main(int argc, char **argv)
     printf("%llu %u %u/%u %d %.2f %llu %.0f uninformed\n", (unsigned long long)seed, run.trials_done,
            run.states_explored, sim_run_states_total(&world), run.converged_trial, (double)len_sum / run.trials_done,
            (unsigned long long)run.steps_total, (double)run.steps_total / (dt > 0 ? dt : 1e-9));
+    fflush(stdout);
+    for (int r = 0; r < 2; r++) {
+        free(agents[r].q);
+        free(agents[r].hist);
+        free(agents[r].hist_len);
+    }
+}
+
+int main(int argc, char **argv)
+{
+    const char *map_path = NULL;
+    unsigned long long seed_a = 1, seed_b = 1;
+    long trials = 3000;
+    static const struct option opts[] = {{"map", 1, 0, 'm'}, {"seeds", 1, 0, 's'}, {"trials", 1, 0, 't'},
+                                         {"help", 0, 0, 'h'}, {0, 0, 0, 0}};
+    int c, n;
+    char tail;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'm': map_path = optarg; break;
+        case 's':
+            n = sscanf(optarg, "%llu-%llu%c", &seed_a, &seed_b, &tail);
+            if (n == 1) { seed_b = seed_a; }
+            if ((n != 1 && n != 2) || seed_b < seed_a) {
+                fprintf(stderr, "%s: --seeds expects A or A-B with A <= B, got '%s'\n", argv[0], optarg);
+                return 2;
+            }
+            break;
+        case 't': trials = strtol(optarg, NULL, 10); break;
+        case 'h':
+            printf("usage: %s --map FILE [--seeds A[-B]] [--trials N]\n"
+                   "The benchmark's plain double-precision APQ baseline (bench/float_baseline.c):\n"
+                   "two uninformed robots, the batch runner's world and default parameters.\n"
+                   "Prints per seed: seed trials states_explored/total converged_trial\n"
+                   "mean_trial_length joint_steps steps_per_second uninformed\n", argv[0]);
+            return 0;
+        default: fprintf(stderr, "Try '%s --help'.\n", argv[0]); return 2;
+        }
+    }
+    if (!map_path || trials < 1 || trials > 100000000) {
+        fprintf(stderr, "%s: --map FILE is required and --trials must be 1 to 100000000\n", argv[0]);
+        return 2;
+    }
+    if (sim_map_load_or_report(argv[0], map_path, &map) != SIM_MAP_OK) { return 2; }
+    sim_world_params_t wp;
+    sim_world_default_params(&wp);
+    char why[200];
+    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", argv[0], why);
+        return 2;
+    }
+    for (unsigned long long seed = seed_a; seed <= seed_b; seed++) { run_seed(seed, trials); }
     return 0;
 }

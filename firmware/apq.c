@@ -281,15 +281,21 @@ static inline q16_16_t state_value(const apq_view_t *v, int64_t eu[APQ_NUM_ACTIO
     return q16_sat64(best >= 0 ? (int64_t)quo : -(int64_t)quo);
 }
 
-/* r + gamma * V(s'), V(terminal) = 0; eu as state_value's (untouched when
- * terminal). */
+/* r + gamma * V(s'), V(terminal) = 0, with s' already looked up; eu as
+ * state_value's (untouched when terminal). */
+static inline q16_16_t td_target_of(const apq_view_t *next, q16_16_t reward, int terminal, int64_t eu[APQ_NUM_ACTIONS])
+{
+    if (terminal) { return reward; }
+    return q16_add(reward, q16_mul(APQ_GAMMA_Q16, state_value(next, eu)));
+}
+
 static inline q16_16_t td_target(const apq_agent_t *agent, q16_16_t reward, uint32_t next_state, int terminal,
                                  int64_t eu[APQ_NUM_ACTIONS])
 {
     if (terminal) { return reward; }
     apq_q_t tmp[APQ_ROW];
     const apq_view_t next = store_read(agent, next_state, tmp);
-    return q16_add(reward, q16_mul(APQ_GAMMA_Q16, state_value(&next, eu)));
+    return td_target_of(&next, reward, terminal, eu);
 }
 
 static inline void q_learn(apq_agent_t *agent, apq_q_t *q, q16_16_t target, q16_16_t alpha)
@@ -385,19 +391,24 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
     const unsigned other = 1u - me;
     const uint32_t state = apq_joint_state(obs->pos[0], obs->pos[1]);
     const int learning = obs->mode == APQ_MODE_LEARN;
-    /* V(s') is the value of the best reply to the whole history of s', the
-     * state the robot now acts in: when it samples that whole history (it
-     * holds no more than sample_len entries) and the update did not touch
-     * s', it acts on the very expected utilities V(s') was taken from. */
+    /* s' is the state the robot now acts in. When the update does not touch
+     * s' (it is another state), the robot acts on the s' it looked up for
+     * V(s'); and when it samples the whole history of s' (which holds no
+     * more than sample_len entries), on the very expected utilities V(s')
+     * was taken from. */
+    apq_q_t tmp_next[APQ_ROW];
+    apq_view_t next;
     int64_t eu_next[APQ_NUM_ACTIONS];
-    int eu_next_valid = 0;
+    int next_valid = 0, eu_next_valid = 0;
 
     if (learning && !(obs->flags & APQ_FLAG_TRIAL_START) && agent->have_prev) {
         if (obs->last_action[me] != agent->prev_action) { agent->action_mismatches++; }
         q16_16_t alpha = apq_schedule(agent->params.alpha0, agent->params.alpha_decay_trials, obs->trial);
         const int terminal = (obs->flags & APQ_FLAG_GOAL) != 0;
-        const q16_16_t target = td_target(agent, obs->reward[me], state, terminal, eu_next);
-        eu_next_valid = !terminal && agent->prev_state != state;
+        next = store_read(agent, state, tmp_next);
+        const q16_16_t target = td_target_of(&next, obs->reward[me], terminal, eu_next);
+        next_valid = agent->prev_state != state;
+        eu_next_valid = next_valid && !terminal;
         apq_rec_t r; /* one write lookup for the update and the history (a full table skips both) */
         if (store_write(agent, agent->prev_state, &r)) {
             q_learn(agent, &r.q[agent->prev_action * APQ_NUM_ACTIONS + obs->last_action[other]], target, alpha);
@@ -419,7 +430,7 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
         if (rng_chance_q16(&agent->rng, eps)) {
             action = (uint8_t)rng_below(&agent->rng, APQ_NUM_ACTIONS);
         } else {
-            const apq_view_t v = store_read(agent, state, tmp);
+            const apq_view_t v = next_valid ? next : store_read(agent, state, tmp);
             if (eu_next_valid && v.hist_len <= agent->params.sample_len) {
                 action = choose_best(eu_next, &agent->rng); /* the sample is the whole history: no draw */
             } else {
