@@ -18,7 +18,7 @@ ifeq ($(filter $(QSTORE),dense sparse),)
 $(error QSTORE must be dense or sparse, not '$(QSTORE)')
 endif
 ifneq ($(APQ_SLOTS),)
-ifneq ($(shell n=$(APQ_SLOTS); case $$n in *[!0-9]*|'') echo bad;; *) [ $$n -ge 2 ] && [ $$n -le 65536 ] && [ $$(( n & (n - 1) )) = 0 ] || echo bad;; esac),)
+ifneq ($(shell n='$(APQ_SLOTS)'; [ "$$n" -ge 2 ] 2>/dev/null && [ "$$n" -le 65536 ] && [ $$(( n & (n - 1) )) -eq 0 ] && echo ok),ok)
 $(error APQ_SLOTS must be a power of two from 2 to 65536, not '$(APQ_SLOTS)')
 endif
 endif
