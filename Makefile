@@ -285,12 +285,14 @@ build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_util.o $(SIM
 ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o build/obj/host/proc_params.o
 
 # ---- a map's ROM -----------------------------------------------------------------
-# $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP): DIR/apq_map_config.h and
+# $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP[,ANY_SIZE]): DIR/apq_map_config.h and
 # DIR/apq_rom.c, written by apq_romgen for map MAP (a name of ALL_MAPS).
 # DIR/rom.params, a stamp, records the inputs, so a new GAMMA, or another file
 # of the same name (MAP=elsewhere/name.map, with a note), rebuilds just this
 # ROM; so does a new apq_romgen. apq_romgen refuses a map over
-# HOST_RAM_BUDGET (exit 2) before anything of it is compiled.
+# HOST_RAM_BUDGET (exit 2) before anything of it is compiled, unless ANY_SIZE
+# is given: the ROM of build/maps/<map> of a map over the budget, which only
+# the sparse variants use (firmware/qstore.mk; the dense ones are refused below).
 rom_params = map=$(abspath $(map_file.$(2))) gamma=$(3) success=$(4) reward_step=$(5)
 # $(call rom_stamp,DIR,MAPFILE,TEXT): the stamp DIR/rom.params, with a note
 # when the map file is another one than the one DIR was built from.
@@ -308,7 +310,7 @@ $(1)/rom.params:
 
 $(1)/apq_map_config.h: $(map_file.$(2)) build/bin/apq_romgen $(1)/rom.params
 	build/bin/apq_romgen --map $(map_file.$(2)) --out $(1) --gamma $(3) --success $(4) --reward-step $(5) \
-	  --max-agent-bytes $(HOST_RAM_BUDGET)
+	  $(if $(6),,--max-agent-bytes $(HOST_RAM_BUDGET))
 
 # Written by the same command, after the header (so never older than it).
 $(1)/apq_rom.c: $(1)/apq_map_config.h ;
@@ -404,10 +406,18 @@ endef
 # ---- the host variants (the ARM ones are in firmware/arm/arm.mk, the paper's
 # ROMs in host_tools/paper.mk) ------------------------------------------------------
 # build/maps/<map>: the ROM built for GAMMA, SUCCESS, REWARD_STEP; the robot and the batch runner.
-$(foreach m,$(ALL_MAPS),$(eval $(call ROM,build/maps/$(m),$(m),$(GAMMA),$(SUCCESS),$(REWARD_STEP))))
+$(foreach m,$(ALL_MAPS),$(eval $(call ROM,build/maps/$(m),$(m),$(GAMMA),$(SUCCESS),$(REWARD_STEP),$(filter $(m),$(MAPS_OVER_BUDGET)))))
 $(call VARIANTS_PER_MAP,build/maps,host,,apq_batch apq_robot)
 # build/maps-q16/<map>: 16-bit Q values (the ROM stays Q16.16; the agent rounds it when it loads it).
 $(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
+# A map over HOST_RAM_BUDGET has its ROM in build/maps/<map>/, for the sparse
+# variants, but no dense host build: asked for by file name, its objects are
+# refused before one is compiled.
+$(foreach m,$(MAPS_OVER_BUDGET),$(foreach d,build/maps/$(m) build/maps-q16/$(m),\
+  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_link apq_rom $(SIM_AGENT) robot_main robot_store): | over-budget.$(m))))
+over-budget.%:
+	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
+	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); its sparse variants (firmware/qstore.mk) build" >&2; exit 2
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
@@ -437,6 +447,7 @@ FORCE:
 
 include tests/tests.mk
 include tests/fuzz/fuzz.mk
+include firmware/qstore.mk
 include firmware/arm/arm.mk
 include host_tools/paper.mk
 include host_tools/live.mk

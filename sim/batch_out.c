@@ -92,17 +92,20 @@ void bins_add(bins_t *b, const sim_trial_summary_t *ts)
 /* ---- --greedy-json: the learned greedy joint trajectories ---------------- */
 /* A robot's evaluation-mode choice in joint state s (the whole history, ties
  * to the lowest action: what apq_step does in an evaluation) and the expected
- * utility of each of its actions against that history. Reads the agent only. */
+ * utility of each of its actions against that history. Reads the agent only,
+ * through apq.h's accessors, so either Q store (QSTORE) serves. */
 static uint8_t greedy_action(const apq_agent_t *ag, uint32_t s, double eu[APQ_NUM_ACTIONS], uint32_t *hist_len)
 {
     uint32_t counts[APQ_NUM_ACTIONS];
     uint32_t total = apq_history_counts(ag, s, counts);
     for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
         int64_t sum = 0;
-        for (int b = 0; b < APQ_NUM_ACTIONS; b++) { sum += (int64_t)apq_q_load(ag->q[s][a][b]) * counts[b]; }
+        for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
+            sum += (int64_t)apq_q_value(ag, s, (unsigned)a, (unsigned)b) * counts[b];
+        }
         eu[a] = (double)sum / total / 65536.0;
     }
-    *hist_len = ag->hist_len[s];
+    *hist_len = apq_history_len(ag, s);
     return apq_best_reply(ag, s, counts, NULL);
 }
 

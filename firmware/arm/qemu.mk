@@ -50,8 +50,10 @@ $(foreach m,$(MAPS),$(eval $(call QEMU_IMAGE_RULES,build/arm/$(m))))
 $(foreach m,$(MAPS),$(eval $(call QEMU_IMAGE_RULES,build/arm-q16/$(m))))
 
 .PHONY: qemu-robot qemu-robot-if-possible
-qemu-robot: deps arm-toolchain qemu-arm-tool build/bin/apq_bridge $(ARM_QDIR)/$(MAP)/apq_robot_uart.elf ## build the serial robot image for MAP and the bridge (make sim-run ROBOT1=qemu)
-	@$(ARM_SIZE) $(ARM_QDIR)/$(MAP)/apq_robot_uart.elf
+# The serial image has the dense store (the wire's REPORT carries no store account).
+QEMU_QDIR := $(call ARM_DIR,$(QBITS))
+qemu-robot: deps arm-toolchain qemu-arm-tool build/bin/apq_bridge $(QEMU_QDIR)/$(MAP)/apq_robot_uart.elf ## build the serial robot image for MAP and the bridge (make sim-run ROBOT1=qemu)
+	@$(ARM_SIZE) $(QEMU_QDIR)/$(MAP)/apq_robot_uart.elf
 
 # sim-run with a QEMU robot needs the image, the bridge and QEMU.
 ifneq ($(QEMU_ROBOTS),)
@@ -61,4 +63,4 @@ endif
 # make bench measures a run with a QEMU robot when one can be built.
 bench: qemu-robot-if-possible
 qemu-robot-if-possible:
-	@$(MAKE) -s qemu-robot MAP=$(VEC_MAP) QBITS=32 >/dev/null 2>&1 || echo "bench: no QEMU robot (make qemu-robot failed); its line will be skipped"
+	@$(MAKE) -s qemu-robot MAP=$(VEC_MAP_dense) QBITS=32 QSTORE=dense >/dev/null 2>&1 || echo "bench: no QEMU robot (make qemu-robot failed); its line will be skipped"
