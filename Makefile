@@ -37,7 +37,10 @@ ifneq ($(if $(MAKECMDGOALS),$(filter-out clean distclean,$(MAKECMDGOALS)),all),)
 endif
 # A map whose robot's dense agent (APQ_AGENT_BYTES in firmware/apq_types.h)
 # needs more host RAM than this is not built: bytes, or with K, M, G (KiB...).
-HOST_RAM_BUDGET ?= 1G
+# A run holds two agents (the batch runner, or sim-run's two robots on one
+# host), so 512 MiB each keeps a run within 1 GiB; 63x63's dense agent
+# (1.05 GB) is over it and only its sparse variants are built (firmware/qstore.mk).
+HOST_RAM_BUDGET ?= 512M
 
 # ---- toolchain -------------------------------------------------------------
 CC       ?= cc

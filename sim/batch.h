@@ -76,6 +76,9 @@ void bins_flush(bins_t *b, int32_t states_explored);
 int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
                        const char *init, uint64_t seed);
 
+/* A robot's Q store account for its summary.json record (apq_store_stats). */
+void batch_store_record(const apq_agent_t *agent, sim_summary_store_t *out);
+
 /* A run's record is sim_summary's (sim/sim_summary.h): the one producer of
  * summary.json records, shared with the LCM simulator. */
 #define BATCH_RECORD_MAX SIM_SUMMARY_TEXT_MAX

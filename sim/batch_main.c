@@ -93,6 +93,8 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         sum.have_checksum[r] = 1;
         sum.q_checksum[r] = apq_q_checksum(&agents[r]);
+        batch_store_record(&agents[r], &sum.store[r]);
+        sum.have_store[r] = 1;
     }
     sim_summary_params_t *sp = &sum.params;
     sp->have_learning = 1;

@@ -203,6 +203,17 @@ int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const a
 }
 
 /* ---- summary.json ---------------------------------------------------------- */
+void batch_store_record(const apq_agent_t *agent, sim_summary_store_t *out)
+{
+    apq_store_stats_t ss;
+    apq_store_stats(agent, &ss);
+    snprintf(out->kind, sizeof out->kind, "%s", ss.kind == APQ_STORE_SPARSE ? "sparse" : "dense");
+    out->capacity = ss.capacity;
+    out->used = ss.used;
+    out->skipped_updates = ss.skipped_updates;
+    out->agent_bytes = sizeof *agent;
+}
+
 /* The one place that knows a batch run's summary.json record. */
 int batch_write_part(const char *dir, size_t idx, const char *json)
 {

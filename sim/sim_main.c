@@ -268,7 +268,15 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
     m.dropped_foreign = l->dropped_foreign;
     m.dropped_stale = l->dropped_stale + l->dropped_bad_action;
     m.wall_seconds = wall;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6; }
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        m.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6;
+        /* the Q stores as the robots reported them (none yet when the run starts) */
+        const apq_robot_report_t *rep = s->have_report[r] ? &s->report[r] : NULL;
+        m.store[r] = rep ? rep->store : APQ_RUN_T_STORE_UNKNOWN;
+        m.store_capacity[r] = rep ? rep->store_capacity : 0;
+        m.store_used[r] = rep ? rep->store_used : 0;
+        m.skipped_updates[r] = rep ? rep->skipped_updates : 0;
+    }
     apq_run_t_publish(s->lcm, s->ch_run, &m);
 }
 
@@ -303,6 +311,16 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
                                                           .dropped_undecodable = rep->dropped_undecodable,
                                                           .dropped_foreign = rep->dropped_foreign,
                                                           .dropped_stale = rep->dropped_stale};
+        if (rep->store == APQ_ROBOT_REPORT_T_STORE_DENSE || rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE) {
+            sim_summary_store_t *st = &sum->store[r];
+            sum->have_store[r] = 1;
+            snprintf(st->kind, sizeof st->kind, "%s",
+                     rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE ? "sparse" : "dense");
+            st->capacity = (uint32_t)rep->store_capacity;
+            st->used = (uint32_t)rep->store_used;
+            st->skipped_updates = (uint64_t)rep->skipped_updates;
+            st->agent_bytes = (uint64_t)rep->agent_bytes;
+        }
         if (init_code >= 0 && init_code != rep->init) { inits_differ = 1; }
         if (init_code < 0) {
             init_code = rep->init;

@@ -146,6 +146,28 @@ static void write_drops(sim_json_t *j, const sim_summary_t *s)
     sim_json_end_object(j);
 }
 
+static void write_store(sim_json_t *j, const sim_summary_t *s)
+{
+    sim_json_key(j, "store");
+    sim_json_begin_array(j);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        if (!s->have_store[r]) {
+            sim_json_null(j);
+            continue;
+        }
+        const sim_summary_store_t *st = &s->store[r];
+        sim_json_begin_object(j);
+        sim_json_key(j, "kind");
+        sim_json_string(j, st->kind);
+        key_uint(j, "capacity", st->capacity);
+        key_uint(j, "used", st->used);
+        key_uint(j, "skipped_updates", st->skipped_updates);
+        key_uint(j, "agent_bytes", st->agent_bytes);
+        sim_json_end_object(j);
+    }
+    sim_json_end_array(j);
+}
+
 /* A learning parameter: null when no robot said what it ran. */
 static void key_learning_double(sim_json_t *j, const sim_summary_params_t *p, const char *key, double v)
 {
@@ -207,6 +229,7 @@ int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
         if (s->have_checksum[r]) { sim_json_string(&j, hex); } else { sim_json_null(&j); }
     }
     sim_json_end_array(&j);
+    write_store(&j, s);
     sim_json_key(&j, "status");
     sim_json_string(&j, s->status);
     sim_json_key(&j, "message");

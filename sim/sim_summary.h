@@ -41,6 +41,15 @@ typedef struct {
     int64_t duplicates, dropped_undecodable, dropped_foreign, dropped_stale;
 } sim_summary_robot_drops_t;
 
+/* A robot's Q store (apq_store_stats, robot_report_t): which store, the
+ * joint states it can hold, those it holds, the updates it skipped because a
+ * new state found no slot, and the bytes of its learning state. */
+typedef struct {
+    char kind[8];               /* "dense" or "sparse" */
+    uint32_t capacity, used;
+    uint64_t skipped_updates, agent_bytes;
+} sim_summary_store_t;
+
 typedef struct {
     /* identity */
     char init[16];              /* "informed", "uninformed"; "" unknown (null) */
@@ -59,6 +68,8 @@ typedef struct {
     uint32_t evaluations, evaluations_solved;
     uint8_t have_checksum[APQ_NUM_ROBOTS];
     uint32_t q_checksum[APQ_NUM_ROBOTS];
+    uint8_t have_store[APQ_NUM_ROBOTS];       /* 0: null (the robot did not say) */
+    sim_summary_store_t store[APQ_NUM_ROBOTS];
     /* transport accounts: LCM runs only (null in batch runs) */
     uint8_t have_sim_drops;
     sim_summary_sim_drops_t sim_drops;

@@ -465,6 +465,7 @@ static void send_report(bridge_t *b, const apq_wire_report_t *r)
     m.history_len = b->ack.history_len;
     m.sample_len = b->ack.config.sample_len;
     m.seed = (int64_t)b->ack.config.run_seed;
+    m.store = APQ_ROBOT_REPORT_T_STORE_UNKNOWN; /* the wire's REPORT has no store account */
     uint8_t buf[256];
     int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
     publish_faulty(b, b->ch_robot, buf, len);

@@ -122,6 +122,7 @@ static void send_report(robot_t *r, int64_t seq)
     m.store_capacity = (int32_t)ss.capacity;
     m.store_used = (int32_t)ss.used;
     m.skipped_updates = (int64_t)ss.skipped_updates;
+    m.agent_bytes = (int64_t)sizeof agent;
     uint8_t buf[256];
     int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
     publish_faulty(r, r->ch_robot, buf, len);

@@ -165,6 +165,7 @@ def _rebuilt_record(log: RunLog, types: ModuleType, init_hint: str | None) -> di
         "mean_trial_length": _mean(steps),
         "final_mean_trial_length": _mean(final_steps),
         "q_checksums": [checksum_hex(r) for r in reports],
+        "store": [_store(types, r) for r in reports],
         "status": status,
         "runner": "lcm",
         "message": "; ".join(notes),
@@ -179,6 +180,15 @@ def _rebuilt_record(log: RunLog, types: ModuleType, init_hint: str | None) -> di
         "params": _params(rec, reports),
         "log": None, "trials_csv": None, "evals_csv": None,  # the caller's files
     }
+
+
+def _store(types: ModuleType, report) -> dict | None:
+    """A robot's Q store account as it reported it; None when it did not (or could not tell)."""
+    kinds = {types.robot_report_t.STORE_DENSE: "dense", types.robot_report_t.STORE_SPARSE: "sparse"}
+    if report is None or report.store not in kinds:
+        return None
+    return {"kind": kinds[report.store], "capacity": report.store_capacity, "used": report.store_used,
+            "skipped_updates": report.skipped_updates, "agent_bytes": report.agent_bytes}
 
 
 def _dropped(log: RunLog, reports: list) -> dict:

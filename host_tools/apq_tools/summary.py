@@ -126,6 +126,9 @@ def format_table(runs: list[dict]) -> str:
     def rate(r):
         return _fmt_number(r["steps_total"] / r["wall_seconds"], 0) if r["wall_seconds"] else "-"
 
+    def stores(r, cell):  # each robot's Q store, "-" for one that did not say
+        return " ".join("-" if s is None else cell(s) for s in r.get("store") or [None, None])
+
     rows = [
         ("status", lambda r: r["status"]),
         ("trials", lambda r: f"{r['trials']:,}"),
@@ -135,6 +138,8 @@ def format_table(runs: list[dict]) -> str:
         ("final mean trial length", lambda r: _fmt_number(r["final_mean_trial_length"]) + " steps"),
         ("evaluations solved", lambda r: f"{r['evaluations_solved']}/{r['evaluations']}"),
         ("Q checksums", lambda r: " ".join(c or "--------" for c in r["q_checksums"])),
+        ("Q store used", lambda r: stores(r, lambda s: f"{s['kind']} {s['used']:,}/{s['capacity']:,}")),
+        ("updates skipped", lambda r: stores(r, lambda s: f"{s['skipped_updates']:,}")),
         ("wall time", lambda r: _fmt_number(r["wall_seconds"]) + " s"),
         ("steps/s", rate),
         ("missing trial records", lambda r: str(r["missing_trial_records"])),

@@ -2,6 +2,7 @@
 listen to the run with a real LCM subscriber, for the integration tests."""
 from __future__ import annotations
 
+import json
 import os
 import select
 import signal
@@ -50,6 +51,7 @@ class Recording:
     evals: list = field(default_factory=list)
     reports: dict = field(default_factory=dict)
     runs: list = field(default_factory=list)
+    summaries: list = field(default_factory=list)  # the SUMMARY records' JSON, decoded
 
 
 class Listener:
@@ -62,7 +64,7 @@ class Listener:
         self.prefix = prefix
         self._stop = False
         for name, handler in (("TRIAL", self._trial), ("EVAL", self._eval), ("ROBOT", self._robot),
-                              ("RUN", self._run)):
+                              ("RUN", self._run), ("SUMMARY", self._summary)):
             # LCM queues 30 messages per subscription by default; a Python
             # thread on a loaded 2-core machine can fall further behind than that.
             self.lc.subscribe(prefix + name, handler).set_queue_capacity(1_000_000)
@@ -102,6 +104,11 @@ class Listener:
         m = self._decode(apq.run_t, data)
         if m is not None:
             self.rec.runs.append(m)
+
+    def _summary(self, ch, data):
+        m = self._decode(apq.summary_t, data)
+        if m is not None and m.run_id == self.run_id:
+            self.rec.summaries.append(json.loads(m.json))
 
     def publish(self, channel: str, data: bytes):
         self.lc.publish(channel, data)

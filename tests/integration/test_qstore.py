@@ -14,6 +14,7 @@ states), build/maps-sparse-s1024/ has 1024 slots (all 625 of 5x5)."""
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -53,6 +54,11 @@ def summary_runs(out):
     return sorted(runs, key=lambda r: (r["init"], r["seed"]))
 
 
+def without_store(runs):
+    """The records less their Q store accounts (which name the store), and those accounts."""
+    return [{k: v for k, v in r.items() if k != "store"} for r in runs], [r["store"] for r in runs]
+
+
 # ---- batch runner: sparse with enough slots == dense ------------------------------
 @pytest.mark.parametrize("map_name,sparse,dense,init,trials", [
     ("5x5", "maps-sparse-s1024", "maps", "informed", 20000),
@@ -70,7 +76,21 @@ def test_sparse_batch_runner_equals_dense(tmp_path, map_name, sparse, dense, ini
         for what in ("trials", "evals"):
             name = f"{init}_s{seed}_{what}.csv"
             assert (tmp_path / "dense" / name).read_text() == (tmp_path / "sparse" / name).read_text(), name
-    assert summary_runs(tmp_path / "dense") == summary_runs(tmp_path / "sparse")
+    (dense_runs, dense_stores), (sparse_runs, sparse_stores) = (without_store(summary_runs(tmp_path / d))
+                                                                for d in ("dense", "sparse"))
+    assert dense_runs == sparse_runs
+    cells = {"5x5": 25, "23x23": 529}[map_name]
+    slots = int(re.search(r"-s(\d+)$", sparse).group(1)) if re.search(r"-s\d+$", sparse) else 512
+    for d, sp, run in zip(dense_stores, sparse_stores, dense_runs):
+        for r in (0, 1):
+            assert (d[r]["kind"], d[r]["capacity"], sp[r]["kind"], sp[r]["capacity"]) == \
+                   ("dense", cells * cells, "sparse", slots)
+            # the same states learned in (dense: a non-empty history; sparse: a slot), nothing skipped
+            assert d[r]["used"] == sp[r]["used"] <= run["states_explored"]
+            assert d[r]["skipped_updates"] == sp[r]["skipped_updates"] == 0
+            # the dense agent holds every joint state's row (16 Q values and 3 bytes of history)
+            assert d[r]["agent_bytes"] >= cells ** 2 * (16 * (2 if "q16" in dense else 4) + 3)
+            assert sp[r]["agent_bytes"] >= slots * (4 + 16 * (2 if "q16" in sparse else 4) + 3)
 
 
 def test_too_few_slots_change_the_run_but_not_its_determinism():
@@ -168,11 +188,20 @@ def test_full_table_over_lcm_is_counted_and_equals_the_batch_runner(tmp_path, mo
     learning_steps = sum(v[0] for v in csv_trials(tmp_path / "uninformed_s2_trials.csv").values())
     assert [int(x, 16) for x in fields[5:7]] == res.checksums()
     assert int(fields[1]) == res.finished[0].trials_done == 8
+    batch_stores = json.load(open(tmp_path / "summary.json"))["runs"][0]["store"]
+    lcm_stores = res.rec.summaries[-1]["store"]  # apq_sim's summary.json record (SUMMARY)
+    end = res.finished[0]
     for rid in (0, 1):
         rep = res.rec.reports[rid]
         assert rep.store_used == rep.store_capacity == 512
         assert rep.skipped_updates > 1000
         assert rep.updates + rep.skipped_updates == learning_steps  # each learning step: one or the other
+        # the skips reach the RUN record and summary.json, the same from both runners
+        assert (end.store[rid], end.store_capacity[rid], end.store_used[rid], end.skipped_updates[rid]) == \
+               (apq.robot_report_t.STORE_SPARSE, 512, 512, rep.skipped_updates)
+        want = {"kind": "sparse", "capacity": 512, "used": 512, "skipped_updates": rep.skipped_updates,
+                "agent_bytes": rep.agent_bytes}
+        assert lcm_stores[rid] == batch_stores[rid] == want
 
 
 # ---- checkpoints ------------------------------------------------------------------------

@@ -46,7 +46,8 @@ def test_sparse_images_link_and_are_float_and_heap_free(arm):
             assert (arm / d / m / "fit-stm32f407vg.txt").read_text().strip() == "ok"
 
 
-def test_23x23_informed_robot_fits_64k_with_32_bit_q_and_32k_with_16_bit_q(arm):
+def test_23x23_informed_robot_fits_64k_with_32_bit_q_and_32k_with_16_bit_q(arm, size_out):
+    # make size links the RAM-budget images (fit-ram64k/32k.txt)
     assert (arm / "arm-sparse/23x23/fit-ram64k.txt").read_text().strip() == "ok"
     assert (arm / "arm-sparse-q16/23x23/fit-ram32k.txt").read_text().strip() == "ok"
     # and the check has teeth: the 32-bit table does not fit 32 KiB

@@ -58,6 +58,10 @@ def test_summary_json_contract(both_run):
         assert all(run["params"][k] is not None for k in PARAM_KEYS)
         assert run["params"]["alpha0"] == 0.5 and run["params"]["sample"] == 4 and run["params"]["step_cap"] == 2000
         assert run["steps_total"] >= run["mean_trial_length"] * (run["trials"] - run["missing_trial_records"])
+        # each robot's Q store as it reported it: the dense 5x5 table, learned in fewer states than visited
+        for store in run["store"]:
+            assert (store["kind"], store["capacity"], store["skipped_updates"]) == ("dense", 625, 0)
+            assert 0 < store["used"] <= run["states_explored"] and store["agent_bytes"] > 625 * 64
     uninformed, informed = s["runs"]
     assert uninformed["q_checksums"] != informed["q_checksums"]
     # The paper's claim, visible already after 300 trials: the heuristic focuses exploration.
@@ -104,7 +108,8 @@ def test_run_folder_layout(both_run):
         assert "sim: done" in (both_run.folder / f"{init}.sim.stderr").read_text()
     # The simulator's progress reaches the user, labelled with the init.
     assert "[informed] sim: done" in both_run.result.stderr
-    for row in ("states explored", "converged at trial", "final mean trial length", "Q checksums", "steps/s"):
+    for row in ("states explored", "converged at trial", "final mean trial length", "Q checksums", "Q store used",
+                "updates skipped", "steps/s"):
         assert row in both_run.result.stdout
 
 

@@ -148,6 +148,11 @@ static void fill_report(void *m)
     r->history_len = 8;
     r->sample_len = -4;
     r->seed = INT64_C(-0x5a5a5a5a5a5a5a5a);
+    r->store = APQ_ROBOT_REPORT_T_STORE_SPARSE;
+    r->store_capacity = 512;
+    r->store_used = 511;
+    r->skipped_updates = INT64_C(0x123456789);
+    r->agent_bytes = 36432;
 }
 
 static void fill_run(void *m)
@@ -181,6 +186,12 @@ static void fill_run(void *m)
     r->dropped_foreign = 13;
     r->dropped_stale = 14;
     r->wall_seconds = 1234.5678e-3;
+    for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
+        r->store[i] = i ? APQ_RUN_T_STORE_UNKNOWN : APQ_ROBOT_REPORT_T_STORE_DENSE;
+        r->store_capacity[i] = 279841 + i;
+        r->store_used[i] = 212 - i;
+        r->skipped_updates[i] = INT64_C(1) << (33 + i);
+    }
 }
 
 static void fill_sample(void *m)
@@ -375,6 +386,11 @@ static void test_robot_report_round_trip(void **state)
     assert_int_equal(o->history_len, i->history_len);
     assert_int_equal(o->sample_len, i->sample_len);
     assert_true(o->seed == i->seed);
+    assert_int_equal(o->store, i->store);
+    assert_int_equal(o->store_capacity, i->store_capacity);
+    assert_int_equal(o->store_used, i->store_used);
+    assert_true(o->skipped_updates == i->skipped_updates);
+    assert_true(o->agent_bytes == i->agent_bytes);
     c->cleanup(&msg_out);
 }
 
@@ -413,6 +429,12 @@ static void test_run_round_trip(void **state)
     assert_true(o->dropped_foreign == i->dropped_foreign);
     assert_true(o->dropped_stale == i->dropped_stale);
     assert_memory_equal(&o->wall_seconds, &i->wall_seconds, sizeof(double));
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        assert_int_equal(o->store[r], i->store[r]);
+        assert_int_equal(o->store_capacity[r], i->store_capacity[r]);
+        assert_int_equal(o->store_used[r], i->store_used[r]);
+        assert_true(o->skipped_updates[r] == i->skipped_updates[r]);
+    }
     c->cleanup(&msg_out);
     /* empty strings round-trip too */
     fill_run(&msg_in);
@@ -563,6 +585,10 @@ static void test_robot_arrays_have_apq_num_robots(void **state)
     ROBOT_ARRAY(apq_eval_t, final_pos);
     ROBOT_ARRAY(apq_trial_t, reward_sum_q16);
     ROBOT_ARRAY(apq_run_t, longest_wait_s);
+    ROBOT_ARRAY(apq_run_t, store);
+    ROBOT_ARRAY(apq_run_t, store_capacity);
+    ROBOT_ARRAY(apq_run_t, store_used);
+    ROBOT_ARRAY(apq_run_t, skipped_updates);
     /* and the observation the robots are given */
     ROBOT_ARRAY(apq_obs_t, pos);
     ROBOT_ARRAY(apq_obs_t, last_action);

@@ -4,7 +4,7 @@ generated ones (run once; the .map files are committed as inputs).
   python -m apq_tools.paper maps [--check]
 
 writes maps/<N>x<N>.map for the scale sides that are not shipped (9, 15,
-31: the 3x3 start/goal block of 5x5.map in the centre of an open N x N
+31, 63: the 3x3 start/goal block of 5x5.map in the centre of an open N x N
 grid) and the two mistiming maps of the paper's Fig. 2. With --check it
 writes nothing and fails if a file differs from what it would write (the
 shipped 5x5.map and 23x23.map are compared grid for grid)."""
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 LEGEND = "; Legend: . free  # wall  A/B starts  a/b goals. Top line is north."
-SCALE_SIDES = (5, 9, 15, 23, 31)
+SCALE_SIDES = (5, 9, 15, 23, 31, 63)
 SHIPPED = {5: "5x5", 23: "23x23"}
 MISTIME_OPEN = "5x5_mistime_open"
 MISTIME_WALL = "5x5_mistime_wall"
