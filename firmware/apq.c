@@ -450,7 +450,21 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 uint32_t apq_q_checksum(const apq_agent_t *agent)
 {
     uint32_t h = 2166136261u;
+#if APQ_QSTORE_SPARSE
+    /* An uninformed robot's state that is not stored reads as 64 zero bytes,
+     * over which FNV-1a is h *= prime^64 (xor with 0 changes nothing): one
+     * multiply for each of the (mostly absent) states instead of 64. */
+    uint32_t zero_row = 1u;
+    for (int k = 0; k < APQ_ROW * 4; k++) { zero_row *= 16777619u; }
+#endif
     for (uint32_t st = 0; st < APQ_NUM_STATES; st++) {
+#if APQ_QSTORE_SPARSE
+        int32_t free_slot;
+        if (!agent->params.informed && slot_find(agent, st, &free_slot) < 0) {
+            h *= zero_row;
+            continue;
+        }
+#endif
         apq_q_t tmp[APQ_ROW];
         const apq_view_t v = store_read(agent, st, tmp);
         for (int i = 0; i < APQ_ROW; i++) {

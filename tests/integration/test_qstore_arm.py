@@ -1,7 +1,7 @@
 """The sparse Q store as Cortex-M4 firmware (QSTORE=sparse, firmware/README.md).
 
-`make firmware-arm QSTORE=sparse` links the 23x23 and 31x31 robot images for
-the STM32F407VG; the 23x23 robot fits 64 KiB of RAM with 32-bit Q and 32 KiB
+`make firmware-arm QSTORE=sparse` links the 23x23, 31x31 and 63x63 robot
+images for the STM32F407VG; the 23x23 robot fits 64 KiB of RAM with 32-bit Q and 32 KiB
 with 16-bit Q, stack reserve included; `make size QSTORE=sparse` reports it;
 and the 23x23 sparse build computes on the Cortex-M4 under QEMU exactly what
 it computes on the host (tests/vectors/sparse-q<B>/, whose uninformed robots
@@ -37,7 +37,7 @@ def size_out(arm):
 
 def test_sparse_images_link_and_are_float_and_heap_free(arm):
     for d in ("arm-sparse", "arm-sparse-q16"):
-        for m in ("23x23", "31x31"):
+        for m in ("23x23", "31x31", "63x63"):  # 63x63: 15.7 million joint states, no dense robot anywhere
             for p in (arm / d / m / "apq_robot.elf", arm / d / m / "libapq_core.a"):
                 assert p.exists(), p
                 assert not BANNED.findall(nm(p)), p
@@ -60,9 +60,10 @@ def test_make_size_reports_the_sparse_images(size_out):
         f = line.split()
         if len(f) >= 8 and f[1] in ("host", "arm") and f[2] in ("32", "16"):
             rows[(f[0], f[1], f[2])] = (int(f[6].replace(",", "")), line)
-    for m in ("23x23", "31x31"):
+    for m in ("23x23", "31x31", "63x63"):
         for q in ("32", "16"):
             assert (m, "arm", q) in rows and (m, "host", q) in rows, f"no summary row {m} {q}"
+    assert rows[("63x63", "arm", "32")][0] == rows[("23x23", "arm", "32")][0]  # the same RAM on any map
     ram32, line32 = rows[("23x23", "arm", "32")]
     ram16, line16 = rows[("23x23", "arm", "16")]
     assert ram32 <= 64 * 1024 and "ram64k:yes" in line32, line32  # RAM includes the stack reserve

@@ -36,12 +36,14 @@ SHRINK = 100
 
 @functools.lru_cache(maxsize=1)
 def small_plan() -> ex.Plan:
-    """The full plan with every trial count divided by SHRINK (the same cells otherwise)."""
+    """The full plan with every trial count divided by SHRINK (the same cells otherwise), at least
+    1,000 (the 63x63 uninformed cell's 2,000: the synthetic runs want a few evaluations)."""
     full = ex.full_plan()
-    c = lambda cell: dataclasses.replace(cell, trials=cell.trials // SHRINK)  # noqa: E731
+    c = lambda cell: dataclasses.replace(cell, trials=max(cell.trials // SHRINK, 1000))  # noqa: E731
     return ex.Plan("full", {k: c(v) for k, v in full.compare.items()}, {k: c(v) for k, v in full.alpha.items()},
                    {k: c(v) for k, v in full.alpha_fine.items()}, {k: c(v) for k, v in full.scale.items()},
-                   {k: c(v) for k, v in full.mistime.items()}, [(label, c(v)) for label, v in full.sensitivity])
+                   {k: c(v) for k, v in full.mistime.items()}, [(label, c(v)) for label, v in full.sensitivity],
+                   {k: c(v) for k, v in full.scale_sparse.items()}, {k: c(v) for k, v in full.scale_overflow.items()})
 
 
 # ---- synthetic runs ----------------------------------------------------------------------------------------
@@ -86,6 +88,23 @@ def _between(rng: np.random.Generator, lo: int, hi: int) -> int:
 def _late(cell: ex.Cell) -> bool:
     """Cells whose convergence comes late in the real runs: constant schedules, small alpha0 (uninformed)."""
     return cell.param("epsilon_decay") == 0 or cell.param("alpha_decay") == 0
+
+
+def synthetic_store(cell: ex.Cell, states: int, learning_steps: float, salt: int) -> list[dict]:
+    """Made-up Q store accounts of both robots: the dense table of every joint state, or a sparse one of
+    a few hundred slots that the uninformed robots fill and overflow; every number moves with the salt."""
+    m = gridmaps.load_map(REPO, cell.map)
+    if cell.store == "dense":
+        cap = (m.width * m.height) ** 2
+        one = {"kind": "dense", "capacity": cap, "used": states - salt, "skipped_updates": 0,
+               "agent_bytes": m.dense_agent_bytes() + 8 * salt}
+    else:
+        cap = 256 * (1 + salt)
+        use = min(cap, states - salt)
+        one = {"kind": "sparse", "capacity": cap, "used": use,
+               "skipped_updates": 0 if use < cap else int(learning_steps * (0.9 + 0.01 * salt)),
+               "agent_bytes": 71 * cap + 80 + 8 * salt}
+    return [dict(one), dict(one)]
 
 
 def synthetic_runs(cell: ex.Cell, salt: int) -> list[ex.Run]:
@@ -160,7 +179,8 @@ def synthetic_runs(cell: ex.Cell, salt: int) -> list[ex.Run]:
                        "states_explored": states, "states_total": total,
                        "final_mean_trial_length": float(mean[-1] + rng.uniform(0, 0.5) + 0.05 * salt),
                        "steps_total": int(bins[-1, col["learning_steps"]]), "q_checksums": ["0", "0"],
-                       "wall_seconds": 0.1, "params": {"history_len": 8 - 2 * (salt % 2)}}
+                       "wall_seconds": 0.1, "params": {"history_len": 8 - 2 * (salt % 2)},
+                       "store": synthetic_store(cell, states, bins[-1, col["learning_steps"]], salt)}
             greedy = {"seed": seed}
             if cell.map in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
                 greedy["stats"] = _mistime_stats(cell, init, salt)
@@ -240,7 +260,7 @@ def allowed_numbers() -> list[float]:
         if cell.mistime is not None:
             vals.add(cell.mistime)
         m = gridmaps.load_map(REPO, cell.map)
-        vals |= {m.width, m.height}
+        vals |= {m.width, m.height, m.dense_agent_bytes()}  # what a dense robot of the map needs (apq_types.h)
     vals |= set(ex.DEFAULTS.values()) | set(ex.ROM_DEFAULT.values())
     vals |= {ex.REWARD_COLLISION, ex.REWARD_GOAL, ex.PAPER_MISTIME, ex.BINS_PER_DECADE, 100 * ex.FINAL_SHARE}
     vals |= set(ex.ALPHA0S) | set(ex.MISTIME_SWEEP)
@@ -302,6 +322,12 @@ def test_each_section_follows_its_runs(tmp_path, no_figures):
         assert f"{synthetic_total(f'{side}x{side}', salt):,} on {side}x{side}" in text
         level = 15 if salt % 2 else 23
         assert f"levels off from {level}x{level} on" in text
+        # the sparse Q store: the robots' RAM and the uninformed overflow, from the runs' store accounts
+        cap = 256 * (1 + salt)
+        assert f"a fixed table of {cap} slots: {71 * cap + 80 + 8 * salt:,} bytes on every grid" in text
+        big = max(plan.scale_overflow)
+        over = ctx.runs(plan.scale_overflow[big])["uninformed"]
+        assert f"{s5_scale.pct(s5_scale.med([s5_scale.not_fitted(r) for r in over]), 2)} of the states" in text
         assert t23 != gridmaps.load_map(REPO, "23x23").states_total()
 
 

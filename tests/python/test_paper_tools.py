@@ -39,6 +39,15 @@ def test_scale_grids_share_the_5x5_block():
         assert m.states_total() == side * side * (side * side - 1)
 
 
+def test_dense_agent_bytes_are_apq_romgens(tmp_path):
+    """The report's "a dense robot would need" (63x63: no dense robot is built) is the C build's number."""
+    for name in ("5x5", "63x63"):
+        info = subprocess.run([str(REPO / "build/bin/apq_romgen"), "--map", str(REPO / "maps" / f"{name}.map"),
+                               "--info"], capture_output=True, text=True, check=True).stdout
+        fields = dict(f.split("=", 1) for f in info.split())
+        assert int(fields["agent_bytes"]) == gridmaps.load_map(REPO, name).dense_agent_bytes(), info
+
+
 def test_mistime_maps_differ_only_by_walls_next_to_the_goals():
     o, w = gridmaps.load_map(REPO, gridmaps.MISTIME_OPEN), gridmaps.load_map(REPO, gridmaps.MISTIME_WALL)
     assert (o.start, o.goal) == (w.start, w.goal) and not o.walls

@@ -30,6 +30,7 @@ CELL_OPTIONS = ("alpha0", "alpha_decay", "epsilon0", "epsilon_decay", "sample", 
 DEFAULTS = {k: _PARAMS.default(k, "apq_batch") for k in CELL_OPTIONS}
 ROM_DEFAULT = {p.summary_key: p.default for p in _PARAMS.entries if p.rom}
 REWARD_COLLISION = _PARAMS.default("reward_collision")
+STORES = ("dense", "sparse")
 REWARD_GOAL = 0.0
 BINS_PER_DECADE = 20
 PAPER_MISTIME = -0.15
@@ -51,17 +52,24 @@ class Cell:
     success: float = ROM_DEFAULT["success"]
     mistime: float | None = None
     greedy: bool = True
+    store: str = "dense"           # the robots' Q store: "dense", or "sparse" (build/maps-sparse/, QSTORE=sparse)
 
     @staticmethod
     def make(map_name: str, trials: int, seeds: tuple[int, int], inits: str = "both", gamma: float | None = None,
-             success: float | None = None, mistime: float | None = None, **options) -> "Cell":
+             success: float | None = None, mistime: float | None = None, store: str = "dense",
+             **options) -> "Cell":
         for name in options:
             if name not in DEFAULTS:
                 raise ValueError(f"unknown option {name}")
+        if store not in STORES:
+            raise ValueError(f"unknown store {store}")
         opts = tuple(sorted((k, v) for k, v in options.items() if v != DEFAULTS[k]))
-        return Cell(map_name, trials, tuple(seeds), inits, opts,
+        cell = Cell(map_name, trials, tuple(seeds), inits, opts,
                     ROM_DEFAULT["gamma"] if gamma is None else gamma,
-                    ROM_DEFAULT["success"] if success is None else success, mistime)
+                    ROM_DEFAULT["success"] if success is None else success, mistime, store=store)
+        if store != "dense" and cell.rom_variant is not None:
+            raise ValueError("a sparse-store cell runs the default ROM")  # build/paper/rom/ is dense only
+        return cell
 
     def param(self, name: str):
         return dict(self.options).get(name, DEFAULTS[name])
@@ -81,6 +89,8 @@ class Cell:
             parts.append(self.rom_variant)
         if self.mistime is not None:
             parts.append(f"mistime{_fmt(self.mistime)}")
+        if self.store != "dense":
+            parts.append(self.store)
         return "_".join(parts)
 
     @property
@@ -88,6 +98,8 @@ class Cell:
         return self.seeds[1] - self.seeds[0] + 1
 
     def binary(self, repo: Path) -> Path:
+        if self.store == "sparse":
+            return repo / "build" / "maps-sparse" / self.map / "apq_batch"
         if self.rom_variant is None:
             return repo / "build" / "maps" / self.map / "apq_batch"
         return repo / "build" / "paper" / "rom" / self.rom_variant / self.map / "apq_batch"
@@ -116,6 +128,8 @@ class Cell:
             bits.append(f"success={_fmt(self.success)}")
         if self.mistime is not None:
             bits.append(f"mistime={_fmt(self.mistime)}")
+        if self.store != "dense":
+            bits.append(f"{self.store} Q store")
         return ", ".join(bits) or "defaults"
 
 
@@ -129,12 +143,16 @@ class Plan:
     scale: dict = field(default_factory=dict)        # side -> Cell (item 5)
     mistime: dict = field(default_factory=dict)      # (map, R or None) -> Cell (item 4)
     sensitivity: list = field(default_factory=list)  # (label, Cell): which parameter moves which number
+    # item 5 with the sparse Q store (issue 10): side -> Cell, informed robots on every scale grid and
+    # 63x63 (no dense robot fits the host budget there), and the uninformed robots' overflow
+    scale_sparse: dict = field(default_factory=dict)
+    scale_overflow: dict = field(default_factory=dict)
 
     def cells(self) -> list[Cell]:
         seen, out = set(), []
         groups = [*self.compare.values(), *self.alpha.values(), *self.alpha_fine.values(), *self.scale.values(),
                   *self.mistime.values(),
-                  *[c for _, c in self.sensitivity]]
+                  *[c for _, c in self.sensitivity], *self.scale_sparse.values(), *self.scale_overflow.values()]
         for c in groups:
             if c not in seen:
                 seen.add(c)
@@ -162,6 +180,13 @@ def full_plan() -> Plan:
     for side in (5, 9, 15, 23, 31):
         p.scale[side] = Cell.make(f"{side}x{side}", 400_000, few)
     p.scale[23] = p.compare["23x23"]
+    # 5 with the sparse Q store: the informed robots on every side (their runs are the dense ones)
+    # and on 63x63, whose dense robot (about 1 GB) is not built; a 63x63 informed run spends ~2 s
+    # on the Q checksums of 15.7 million joint states. The uninformed ones on 63x63 fill their
+    # table at once and take ~1,700 steps a trial: fewer trials (about 2 s a run).
+    for side in (*p.scale, 63):
+        p.scale_sparse[side] = Cell.make(f"{side}x{side}", 400_000, few, inits="informed", store="sparse")
+    p.scale_overflow[63] = Cell.make("63x63", 2_000, few, inits="uninformed", store="sparse")
     # 4: Fig. 2, with the paper's -0.15, a sweep of the penalty on the wall map and a control without it
     for m in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
         p.mistime[(m, PAPER_MISTIME)] = Cell.make(m, 100_000, many, mistime=PAPER_MISTIME)
@@ -200,6 +225,10 @@ def quick_plan() -> Plan:
     for a in (0.2, 0.5, 0.6):
         p.alpha_fine[a] = Cell.make("5x5", 500, s, inits="informed", alpha0=a, eval_every=1)
     p.scale = {5: Cell.make("5x5", 200, s), 9: Cell.make("9x9", 200, s), 23: p.compare["23x23"]}
+    for side in (5, 23):
+        p.scale_sparse[side] = Cell.make(f"{side}x{side}", 200, s, inits="informed", store="sparse")
+    p.scale_sparse[63] = Cell.make("63x63", 200, (1, 2), inits="informed", store="sparse")  # ~2 s a run
+    p.scale_overflow[63] = Cell.make("63x63", 20, (1, 2), inits="uninformed", store="sparse")
     for m in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
         p.mistime[(m, PAPER_MISTIME)] = Cell.make(m, 3000, s, mistime=PAPER_MISTIME)
         p.mistime[(m, None)] = Cell.make(m, 3000, s)
@@ -220,9 +249,9 @@ def _sha256(path: Path) -> str:
 
 
 def ensure_binary(repo: Path, cell: Cell) -> Path:
-    """The default builds come from `make build`; a ROM variant is built on demand."""
+    """The default builds come from `make build`; a ROM variant and a sparse-store build on demand."""
     binary = cell.binary(repo)
-    if cell.rom_variant is not None:
+    if cell.rom_variant is not None or cell.store != "dense":
         rel = binary.relative_to(repo)
         r = subprocess.run(["make", "-s", "--no-print-directory", str(rel)], cwd=repo, capture_output=True,
                            text=True)

@@ -214,15 +214,28 @@ def plot_alpha0(alpha_runs: dict, trials: int, fine: dict, fine_trials: int, pat
 
 # ---- scale -----------------------------------------------------------------------------------------------------
 
-def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path) -> Path:
+def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path, sparse: dict | None = None,
+               memory: dict | None = None) -> Path:
     """scale_runs: side -> runs_by_init. paper: {'states': {(side, init): v}, 'converged': {(side, init): v,
-    None (no equilibrium within paper['trials']) or "within" (one within paper['trials'])}}."""
+    None (no equilibrium within paper['trials']) or "within" (one within paper['trials'])}}.
+    sparse (the sparse Q store): {'informed': {side: runs}} with the same trials, drawn where no dense run
+    is, and {'uninformed': {side: runs}, 'uninformed_trials': T}, their states explored only (another
+    trial budget). memory: {'dense': {side: [bytes]}, 'dense_needed': {side: bytes}, 'sparse': {side: [bytes]}},
+    a robot's learning state, a fourth panel."""
     sides = sorted(scale_runs)
-    fig, axes = plt.subplots(1, 3, figsize=(18, 6.4))
-    ax, bx, cx = axes
+    sparse = sparse or {}
+    s_inf = {s: r for s, r in sparse.get("informed", {}).items() if s not in scale_runs}
+    s_un = sparse.get("uninformed", {})
+    all_sides = sorted({*sides, *s_inf, *s_un, *(memory or {}).get("sparse", {})})
+    fig, grid = plt.subplots(2, 2, figsize=(15, 12.5)) if memory else plt.subplots(1, 3, figsize=(18, 6.4))
+    axes = list(np.ravel(grid))
+    ax, bx, cx = axes[:3]
     n = len(scale_runs[sides[0]]["informed"])
-    totals = [scale_runs[s]["informed"][0].states_total for s in sides]
-    ax.plot(sides, totals, color="0.5", linestyle="-", linewidth=6, alpha=0.35, label="all joint states F(F-1)")
+    totals = {s: scale_runs[s]["informed"][0].states_total for s in sides}
+    for s, runs in [*s_inf.items(), *s_un.items()]:
+        totals.setdefault(s, runs[0].states_total)
+    ax.plot(sorted(totals), [totals[s] for s in sorted(totals)], color="0.5", linestyle="-", linewidth=6, alpha=0.35,
+            label="all joint states F(F-1)")
     for k, init in enumerate(INITS):
         col = INIT_COLORS[init]
         _errorbar(ax, sides, [an.spread([r.states for r in scale_runs[s][init]]) for s in sides], col, init)
@@ -232,6 +245,19 @@ def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path) -> Path:
                   f"{init}: first solved evaluation", bound=trials, marker="s", linestyle=":")
         _errorbar(cx, sides, [an.spread([steps_until(r, r.converged) for r in scale_runs[s][init]]) for s in sides],
                   col, f"{init}", bound=None)
+    if s_inf:  # the informed curve goes on with the sparse robots (the dense ones' runs, where both exist)
+        xs, col = sorted(s_inf), INIT_COLORS["informed"]
+        label = "informed, sparse Q store (no dense robot fits)"
+        _errorbar(ax, xs, [an.spread([r.states for r in s_inf[s]]) for s in xs], col, label, marker="D",
+                  linestyle="none")
+        _errorbar(bx, xs, [an.spread([r.converged for r in s_inf[s]]) for s in xs], col, label + ": converged",
+                  bound=trials, marker="D", linestyle="none")
+        _errorbar(cx, xs, [an.spread([steps_until(r, r.converged) for r in s_inf[s]]) for s in xs], col, label,
+                  marker="D", linestyle="none")
+    if s_un:
+        xs = sorted(s_un)
+        _errorbar(ax, xs, [an.spread([r.states for r in s_un[s]]) for s in xs], INIT_COLORS["uninformed"],
+                  f"uninformed, sparse Q store, {sparse['uninformed_trials']:,} trials", marker="D", linestyle="none")
     for (side, init), v in paper.get("states", {}).items():
         ax.plot([side], [v], **{**PAPER_STYLE, "color": INIT_COLORS[init]}, markeredgecolor="black")
     for (side, init), v in paper.get("converged", {}).items():
@@ -253,9 +279,27 @@ def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path) -> Path:
     cx.set_yscale("log")
     cx.set_ylabel("joint steps of learning until convergence (log scale)")
     cx.set_title("Learning work until convergence vs grid size\n(▲ = not converged: all steps of the run)")
+    if memory:
+        dx = axes[3]
+        dense = memory.get("dense", {})
+        xs = sorted(dense)
+        dx.plot(xs, [max(dense[s]) for s in xs], color="0.3", marker="o", label="dense Q store (the runs above)")
+        need = memory.get("dense_needed", {})
+        if need:
+            xs2 = sorted(need)
+            dx.plot(xs2, [need[s] for s in xs2], color="0.3", marker="o", markerfacecolor="white", linestyle="none",
+                    markersize=9, label="dense Q store, not built: over the host RAM budget")
+        sp = memory.get("sparse", {})
+        xs3 = sorted(sp)
+        dx.plot(xs3, [max(sp[s]) for s in xs3], color="tab:green", marker="D",
+                label="sparse Q store (the informed runs of every grid)")
+        dx.set_yscale("log")
+        dx.set_ylabel("learning state of one robot (bytes, log scale)")
+        dx.set_title("Memory per robot vs grid size")
+        dx.legend(loc="upper left", fontsize=8)
     for a in axes:
         a.set_xlabel("grid side N (N x N cells, the same 3x3 start/goal block)")
-        a.set_xticks(sides)
+        a.set_xticks(all_sides)
         a.yaxis.set_major_formatter(PLAIN)
         a.grid(True, which="both", alpha=0.3)
     handles = [Line2D([], [], **PAPER_STYLE, label="the paper's value (colour: init)"),
@@ -263,7 +307,9 @@ def plot_scale(scale_runs: dict, trials: int, paper: dict, path: Path) -> Path:
                       label=f"paper: no equilibrium within {paper['trials']:,}"),
                Line2D([], [], **{**PAPER_STYLE, "marker": "v", "markersize": 10},
                       label=f"paper: converged within {paper['trials']:,}")]
-    below = dict(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2)
+    # below each panel in one row; inside them in the 2x2 layout (a legend below would cover the next row)
+    below = dict(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2) if not memory else \
+        dict(loc="best", fontsize=7)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles[:1], **below)
     bx.legend(handles=bx.get_legend_handles_labels()[0] + handles, **below)
     cx.legend(**below)

@@ -45,6 +45,13 @@ class GridMap:
         f = self.free_cells()
         return f * (f - 1)
 
+    def dense_agent_bytes(self, q_bytes: int = 4) -> int:
+        """A dense-store robot's learning state: APQ_AGENT_BYTES of firmware/apq_types.h, a row of
+        4 x 4 Q values and a history (3 bytes) for each of the (W*H)^2 joint states, and 128 bytes
+        (the Makefile's HOST_RAM_BUDGET check and apq_romgen --info compute the same)."""
+        states = (self.width * self.height) ** 2
+        return states * (16 * q_bytes + 3) + 128
+
     def cell_xy(self, cell: int) -> tuple[int, int]:
         return cell % self.width, cell // self.width
 

@@ -36,7 +36,8 @@ class Context:
                 "runs": [{"init": r.init, "seed": r.seed, "states_explored": r.states, "states_total": r.states_total,
                           "converged_trial": r.converged, "first_solved": r.first_solved,
                           "final_mean_trial_length": r.summary["final_mean_trial_length"],
-                          "q_checksums": r.summary["q_checksums"], "wall_seconds": r.summary["wall_seconds"]}
+                          "q_checksums": r.summary["q_checksums"], "wall_seconds": r.summary["wall_seconds"],
+                          "store": r.summary.get("store")}
                          for r in runs]}
         return self._cache[cell.key]
 

@@ -44,6 +44,8 @@ def render(ctx: Context) -> list[str]:
                         ("3: α0 sweep, informed, every trial evaluated", list(p.alpha_fine.values())),
                         ("4: mistiming", list(p.mistime.values())),
                         ("5: scale", list(p.scale.values())),
+                        ("5: scale, sparse Q store, informed", list(p.scale_sparse.values())),
+                        ("5: scale, sparse Q store, uninformed", list(p.scale_overflow.values())),
                         ("6: sensitivity", [c for _, c in p.sensitivity])):
         if not cells:
             continue

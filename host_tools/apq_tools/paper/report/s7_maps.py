@@ -17,11 +17,13 @@ def _greedy(rb: dict) -> dict:
 def render(ctx: Context) -> list[str]:
     plan = ctx.plan
     names = []
-    for cell in [*plan.scale.values(), *plan.compare.values()]:
+    for cell in [*plan.scale.values(), *plan.compare.values(), *plan.scale_sparse.values()]:
         if cell.map not in names:
             names.append(cell.map)
     names.sort(key=lambda n: (gridmaps.load_map(ctx.repo, n).width, n))
-    shown = [plan.compare.get(n) or next(c for c in plan.scale.values() if c.map == n) for n in names]
+    # a map only the sparse Q store runs (63x63): its informed cell, and the uninformed overflow cell's runs
+    shown = [plan.compare.get(n) or next((c for c in plan.scale.values() if c.map == n), None)
+             or next(c for c in plan.scale_sparse.values() if c.map == n) for n in names]
     mist = [plan.mistime[(m, ex.PAPER_MISTIME)] for m in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL)]
     seeds = sorted({c.seeds[0] for c in shown + mist})
     seed = f"seed {seeds[0]}" if len(seeds) == 1 else "the lowest seed"
@@ -30,8 +32,13 @@ def render(ctx: Context) -> list[str]:
              "of that map above; every move succeeds, as in an evaluation). Starts are squares (A robot 0, "
              "B robot 1), goals circles (a, b).", ""]
     for name, cell in zip(names, shown):
-        fg.plot_map(ctx.gmap(name), _greedy(ctx.runs(cell)), ctx.figdir / f"map_{name}.png",
-                    f" ({cell.trials:,} trials)")
+        greedy, note = _greedy(ctx.runs(cell)), f" ({cell.trials:,} trials)"
+        if cell.store != "dense":
+            more = [c for c in plan.scale_overflow.values() if c.map == name]
+            for c in more:
+                greedy = {**_greedy(ctx.runs(c)), **greedy}
+            note = f" with the sparse Q store ({', '.join(f'{c.inits} {c.trials:,}' for c in [cell, *more])} trials)"
+        fg.plot_map(ctx.gmap(name), greedy, ctx.figdir / f"map_{name}.png", note)
         lines += [fig(f"map_{name}.png", f"map {name} with the greedy joint trajectories"), ""]
     for cell in mist:
         fg.plot_map(ctx.gmap(cell.map), _greedy(ctx.runs(cell)), ctx.figdir / f"map_{cell.map}.png",

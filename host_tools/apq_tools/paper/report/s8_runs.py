@@ -16,7 +16,9 @@ def render(ctx: Context) -> list[str]:
     jobs = timing["jobs"] if timing else "J"
     cmd = (f"build/maps/<map>/apq_batch --map maps/<map>.map --init both --seeds A-B --trials N --jobs {jobs} "
            f"--out DIR --bins {ex.BINS_PER_DECADE} --no-trial-rows --greedy-json [--mistime R] [parameters]")
+    sparse = " (`build/maps-sparse/<map>/apq_batch` for the cells with the sparse Q store)" \
+        if any(c.store == "sparse" for c in ctx.plan.cells()) else ""
     return ["## The runs", "",
-            f"Every batch-runner invocation (`{cmd}`), with its wall time in seconds:", "",
+            f"Every batch-runner invocation (`{cmd}`){sparse}, with its wall time in seconds:", "",
             table(["cell (folder in build/paper/runs/)", "map", "trials", "seeds", "inits", "parameters",
                    "seconds"], rows), ""]
