@@ -89,7 +89,8 @@ help: ## list the targets and the main options
 	@echo "options (make VAR=value), defaults from the parameter table (firmware/host/proc_params.c);"
 	@echo "MAP is a name in maps/ or the path of a .map file:"
 	@printf '  %-28s %s\n' $(foreach v,$(APQ_PARAM_VARS),'$(v)=$($(v))' '$(APQ_HELP.$(v))')
-	@echo "  build: HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) QBITS=$(QBITS) SANITIZE=$(or $(SANITIZE),0)" \
+	@echo "  build: HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) QBITS=$(QBITS) QSTORE=$(QSTORE) APQ_SLOTS=$(or $(APQ_SLOTS),per-map)" \
+	  "SANITIZE=$(or $(SANITIZE),0)" \
 	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
 
 all: build ## build everything (simulator, one robot per map, tests)

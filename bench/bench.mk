@@ -1,10 +1,12 @@
 # bench/bench.mk - the benchmark's own programs. Included by the top-level
 # Makefile; `make bench` runs bench/bench.sh.
 #
-#   make bench           joint steps/s: batch runner, LCM processes, and the
-#                        lockstep comparison (bare C LCM lockstep in two layouts,
-#                        the processes alone, the sim-run pipeline; BENCH_REPS
-#                        interleaved repetitions, medians with min-max)
+#   make bench           joint steps/s: batch runner, the sparse against the dense
+#                        Q store and the dense runner against a plain float
+#                        baseline (23x23), LCM processes, and the lockstep
+#                        comparison (bare C LCM lockstep in two layouts, the
+#                        processes alone, the sim-run pipeline); BENCH_REPS
+#                        interleaved repetitions, medians with min-max
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
 # Options (environment or make VAR=...): BENCH_REPS (5), BENCH_TRIALS (5000),
@@ -20,6 +22,16 @@ build/bench/lcm_lockstep: bench/lcm_lockstep.c build/obj/lcmtypes/apq_step_t.o b
 	$(CC) $(CFLAGS) $(LCM_CFLAGS) $< build/obj/lcmtypes/apq_step_t.o build/obj/lcmtypes/apq_action_t.o $(LCM_LIBS) -o $@
 
 bench: build/bench/lcm_lockstep
+
+# The plain float implementation of the algorithm the dense batch runner is
+# measured against (bench/float_baseline.c: the benchmark's, not a robot), and
+# the sparse 23x23 batch runner it compares with the dense one.
+build/bench/apq_float_baseline: bench/float_baseline.c build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC) $(DEPFLAGS) $< build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o \
+	  $(CCD_LIBS) -lm -o $@
+
+bench: build/bench/apq_float_baseline build/maps-sparse/23x23/apq_batch
 
 bench-strace: build build/bench/lcm_lockstep ## count the datagrams each process receives (strace -c -f), both layouts
 	bench/strace_count.sh $(PORT)

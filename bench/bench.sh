@@ -4,17 +4,18 @@
 #  2. the sparse Q store against the dense one (QSTORE=sparse), 23x23 informed
 #     and uninformed, and the dense runner against the plain float baseline
 #     (bench/float_baseline.c), 23x23 uninformed: interleaved repetitions
-#     (REPS, default 5), medians and spread (bench/interleave.py);
+#     (BENCH_REPS, default 5), medians and spread (bench/interleave.py);
 #  3. the three LCM processes (simulator + two robots) in lockstep on 5x5;
 #  4. the joint optimum of a map (apq_joint, solved at every world init): the
 #     search as run, and the same over every reachable joint state (--full).
 #  5. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
 #     two layouts, the processes alone and the sim-run pipeline, interleaved
 #     repetitions, medians with min-max and the ratios between them.
-# Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+3; REPS=N)
+# Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+3; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
+export REPS=${BENCH_REPS:-${REPS:-5}}  # bench/interleave.py's repetitions, as lockstep.sh's
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
 echo "commit:  $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
 batch() { # map init seeds trials
