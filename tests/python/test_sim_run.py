@@ -218,11 +218,12 @@ def test_help_documents_the_options():
     assert "TRIAL, EVAL, ROBOT and RUN" in text
 
 
-def test_a_robot_failing_at_startup_is_reported_quickly(tmp_path):
-    start = time.monotonic()
+def test_a_robot_failing_at_startup_is_reported_without_starting_the_simulator(tmp_path):
     result = tool("sim-run", "--init", "informed", "--trials", "50", "--sample", "200", "--port", port(1),
                   "--out", tmp_path, "--run-id", random_run_id())
-    assert time.monotonic() - start < 15  # not the simulator's 30 s wait for a first answer
+    # Noticed while waiting for the robots' hellos: no simulator waits 30 s for a first answer.
+    assert "simulator not started" in result.stderr
+    assert not (tmp_path / "latest" / "informed.sim.stderr").exists()
     assert result.returncode == 1
     assert "robot 0 exited with code 2" in result.stderr and "--sample 200 is out of range" in result.stderr
     run = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"][0]
@@ -265,10 +266,9 @@ def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_pat
 
 
 def test_timeout_stops_the_run_cleanly(tmp_path):
-    start = time.monotonic()
+    # 10,000,000 trials would take hours: only --timeout ends this run (timeout=60 guards a hang).
     result = tool("sim-run", "--init", "informed", "--trials", "10000000", "--timeout", "2", "--port", port(3),
                   "--out", tmp_path, "--run-id", random_run_id(), timeout=60)
-    assert time.monotonic() - start < 20
     assert result.returncode == 1 and "exceeded --timeout 2 s" in result.stderr
     run = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"][0]
     assert run["status"] == "aborted" and run["trials"] > 0
