@@ -145,12 +145,12 @@ build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o buil
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
+build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_params.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
 # The joint optimum of a map (sim_joint.h) and its timing, for make bench.
-build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_params.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
@@ -210,7 +210,7 @@ endef
 $(foreach s,$(SIM_AGENT),$(eval $(call SIM_AGENT_RULE,$(s))))
 
 # The in-process batch runner: the same cores, no LCM, for fast sweeps.
-build/maps/%/apq_batch: $(foreach s,$(SIM_AGENT),build/maps/%/obj/$(s).o) build/obj/sim/batch_pool.o build/maps/%/libapq_core.a build/obj/host/proc_util.o $(SIM_CORE_OBJ)
+build/maps/%/apq_batch: $(foreach s,$(SIM_AGENT),build/maps/%/obj/$(s).o) build/obj/sim/batch_pool.o build/maps/%/libapq_core.a build/obj/host/proc_params.o build/obj/host/proc_util.o $(SIM_CORE_OBJ)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))

@@ -60,5 +60,5 @@ build/paper/rom/%/obj/$(1).o: sim/$(1).c $$(wildcard firmware/*.h sim/*.h) build
 endef
 $(foreach s,$(SIM_AGENT),$(eval $(call PAPER_SIM_AGENT_RULE,$(s))))
 
-build/paper/rom/%/apq_batch: $(foreach s,$(SIM_AGENT),build/paper/rom/%/obj/$(s).o) build/obj/sim/batch_pool.o build/paper/rom/%/obj/apq.o build/paper/rom/%/obj/apq_link.o build/paper/rom/%/obj/apq_rom.o build/obj/firmware/rng.o build/obj/host/proc_util.o $(SIM_CORE_OBJ)
+build/paper/rom/%/apq_batch: $(foreach s,$(SIM_AGENT),build/paper/rom/%/obj/$(s).o) build/obj/sim/batch_pool.o build/paper/rom/%/obj/apq.o build/paper/rom/%/obj/apq_link.o build/paper/rom/%/obj/apq_rom.o build/obj/firmware/rng.o build/obj/host/proc_params.o build/obj/host/proc_util.o $(SIM_CORE_OBJ)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@

@@ -41,6 +41,7 @@ typedef struct {
     int init_mask;             /* bit 0: uninformed, bit 1: informed */
     uint64_t seed_lo, seed_hi;
     int64_t jobs;
+    int32_t gamma_q16;         /* --gamma: the world's discount factor, for the ROM check */
 } batch_opts_t;
 
 /* -1: run with *out; else the exit code (0 after --help, 2 for bad options). */

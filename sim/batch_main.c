@@ -16,6 +16,7 @@
 
 #include "batch.h"
 #include "batch_pool.h"
+#include "proc_params_apq.h"
 #include "proc_util.h"
 #include "sim_drive.h"
 
@@ -156,10 +157,17 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %s is not the map these robots were built for (%s)\n", prog, o.map_path, APQ_MAP_NAME);
         return 2;
     }
-    char why[200];
+    char why[800];
     if (sim_world_init(&world, &map, &cfg->world, why, sizeof why) != 0 ||
         sim_run_check_params(&cfg->sim, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    /* The agents' ROM (equation 7's heuristic) was built for one world. */
+    const proc_rom_t rom = PROC_ROM_OF_BUILD;
+    const proc_rom_t world_rom = {o.gamma_q16, world.success_q16, world.reward_step_q16};
+    if (proc_rom_mismatch(&rom, &world_rom, why, sizeof why)) {
+        fprintf(stderr, "%s: refusing a world this build's ROM was not made for: %s\n", prog, why);
         return 2;
     }
     if (apq_params_check(&cfg->robot) != APQ_OK) {

@@ -11,6 +11,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "proc_params.h"
 #include "proc_util.h"
 #include "sim_joint.h"
 #include "sim_world.h"
@@ -31,9 +32,9 @@ static void usage(FILE *f, const char *prog)
             "  --json         one JSON object instead of text\n"
             "  --full         also time the search over every reachable joint state (no early\n"
             "                 stop): the worst case of the map's size\n"
-            "  --footprint F  robot footprint in cells (default 0.4, as the simulator)\n"
+            "  --footprint F  robot footprint in cells (default %g, as the simulator)\n"
             "Exit status: 0 a joint plan exists, 1 none exists, 2 bad input.\n",
-            prog);
+            prog, proc_params_table[PP_FOOTPRINT].def);
 }
 
 static char act_char(uint8_t a) { return a < 4 ? "NSWE"[a] : '-'; }
@@ -43,7 +44,8 @@ int main(int argc, char **argv)
     const char *prog = argv[0], *map_path = NULL;
     int json = 0, do_full = 0, ok = 1, c;
     sim_world_params_t wp;
-    sim_world_default_params(&wp);
+    proc_params_world_defaults(&wp);
+    const proc_param_t *foot = &proc_params_table[PP_FOOTPRINT];
     enum { O_MAP = 1, O_JSON, O_FULL, O_FOOT, O_HELP };
     static const struct option opts[] = {{"map", 1, 0, O_MAP}, {"json", 0, 0, O_JSON}, {"full", 0, 0, O_FULL},
                                          {"footprint", 1, 0, O_FOOT}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
@@ -52,7 +54,7 @@ int main(int argc, char **argv)
         case O_MAP: map_path = optarg; break;
         case O_JSON: json = 1; break;
         case O_FULL: do_full = 1; break;
-        case O_FOOT: ok = proc_parse_double(prog, "footprint", optarg, 0.01, 0.99, &wp.footprint); break;
+        case O_FOOT: ok = proc_parse_double(prog, foot->name, optarg, foot->lo, foot->hi, &wp.footprint); break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
         }

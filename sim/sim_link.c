@@ -1,6 +1,7 @@
 /* sim_link.c - the simulator's side of the lockstep protocol. */
 #include "sim_link.h"
 
+#include <stdio.h>
 #include <string.h>
 
 void sim_link_init(sim_link_t *link, const sim_link_params_t *params)
@@ -8,6 +9,7 @@ void sim_link_init(sim_link_t *link, const sim_link_params_t *params)
     memset(link, 0, sizeof *link);
     link->params = *params;
     link->silent_robot = -1;
+    link->refused_robot = -1;
 }
 
 int64_t sim_link_begin_step(sim_link_t *link, int shutdown, int64_t now)
@@ -34,9 +36,24 @@ static int foreign(const sim_link_t *link, int64_t run_id, int robot_id)
     return run_id != link->params.run_id || robot_id < 0 || robot_id >= APQ_NUM_ROBOTS;
 }
 
-int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action, int64_t now)
+/* 1 when the ROM values `rom` states differ from the world's; the first
+ * such robot and why are kept. */
+static int wrong_rom(sim_link_t *link, int robot_id, const proc_rom_t *rom)
+{
+    char why[sizeof link->refusal - 16];
+    if (!rom || !proc_rom_mismatch(rom, &link->params.world, why, sizeof why)) { return 0; }
+    if (link->refused_robot < 0) {
+        link->refused_robot = robot_id;
+        snprintf(link->refusal, sizeof link->refusal, "robot %d: %s", robot_id, why);
+    }
+    return 1;
+}
+
+int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
+                       const proc_rom_t *rom, int64_t now)
 {
     if (foreign(link, run_id, robot_id)) { link->dropped_foreign++; return SIM_LINK_DROP_FOREIGN; }
+    if (wrong_rom(link, robot_id, rom)) { return SIM_LINK_WRONG_ROM; }
     if (seq == SIM_LINK_SEQ_HELLO) { return SIM_LINK_HELLO; }
     if (seq != link->seq) { link->dropped_stale++; return SIM_LINK_DROP_STALE; }
     if (action < 0 || action > APQ_ACTION_NONE) { link->dropped_bad_action++; return SIM_LINK_DROP_BAD_ACTION; }
@@ -63,6 +80,7 @@ static int waiting(const sim_link_t *link, int r)
 
 int sim_link_step_done(const sim_link_t *link)
 {
+    if (link->refused_robot >= 0) { return 0; }
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (waiting(link, r)) { return 0; }
     }
@@ -81,6 +99,7 @@ int64_t sim_link_deadline(const sim_link_t *link)
 
 int sim_link_poll(sim_link_t *link, int64_t now)
 {
+    if (link->refused_robot >= 0) { return SIM_LINK_REFUSED; }
     const int64_t limit = link->seq == 1 ? link->params.startup_timeout_us : link->params.timeout_us;
     int silent = 0;
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {

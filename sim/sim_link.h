@@ -10,7 +10,10 @@
  *     last publication, while a robot has not answered,
  *   - when a robot is silent: nothing that counted from it for longer than
  *     the startup timeout (step 1) or the timeout (every later step),
- *   - how long each robot kept a step waiting at most.
+ *   - how long each robot kept a step waiting at most,
+ *   - whether a robot's ROM was built for this world: every action and hello
+ *     states the robot's ROM values (action_t.rom_*); one that differs from
+ *     the world's (sim_link_params_t.world, what step_t states) ends the run.
  * A SHUTDOWN step is completed by each robot's report (robot_report_t)
  * instead of an action.
  *
@@ -23,6 +26,9 @@
  *   undecodable                      the transport says so: dropped_undecodable
  *   other run id, robot id outside
  *   0 .. APQ_NUM_ROBOTS - 1          DROP_FOREIGN, dropped_foreign
+ *   action or hello whose stated ROM values differ from the world's
+ *                                    WRONG_ROM: the link is refused (see
+ *                                    sim_link_poll), whatever its seq
  *   action with seq SIM_LINK_SEQ_HELLO
  *                                    HELLO: ignored, not counted, and the
  *                                    robot's silence timer keeps running
@@ -40,6 +46,7 @@
 
 #include <stdint.h>
 #include "apq_types.h"
+#include "proc_params.h" /* proc_rom_t, proc_rom_mismatch */
 
 /* The seq of a robot's hello, never a step's (lcmtypes: action_t.SEQ_HELLO). */
 #define SIM_LINK_SEQ_HELLO 0
@@ -49,6 +56,10 @@ typedef struct {
     int64_t resend_us;          /* re-send an unanswered step after this long, > 0 */
     int64_t timeout_us;         /* a robot silent this long ends the run */
     int64_t startup_timeout_us; /* the same for step 1, while the robots start */
+    /* The world's gamma, success probability and step reward, Q16.16, as
+     * step_t states them: the values the robots' ROMs must have been built
+     * for (a 0, here or in a message, is "not stated" and not compared). */
+    proc_rom_t world;
 } sim_link_params_t;
 
 enum {
@@ -57,11 +68,12 @@ enum {
     SIM_LINK_HELLO,             /* a robot's hello: ignored */
     SIM_LINK_DROP_FOREIGN,
     SIM_LINK_DROP_STALE,
-    SIM_LINK_DROP_BAD_ACTION
+    SIM_LINK_DROP_BAD_ACTION,
+    SIM_LINK_WRONG_ROM          /* the robot's ROM was built for another world */
 };
 
 /* What sim_link_poll asks the owner to do. */
-enum { SIM_LINK_WAIT = 0, SIM_LINK_RESEND, SIM_LINK_SILENT };
+enum { SIM_LINK_WAIT = 0, SIM_LINK_RESEND, SIM_LINK_SILENT, SIM_LINK_REFUSED };
 
 typedef struct {
     sim_link_params_t params;
@@ -76,6 +88,8 @@ typedef struct {
     int64_t longest_wait_us[APQ_NUM_ROBOTS]; /* longest a robot kept one step waiting */
     int silent_robot;           /* after SIM_LINK_SILENT: who, for how long */
     int64_t silent_us;
+    int refused_robot;          /* the first robot whose ROM differed, or -1 */
+    char refusal[720];          /* why: "robot 0: the ROM was built for ..." */
     int64_t resends;
     int64_t dropped_undecodable, dropped_foreign, dropped_stale, dropped_bad_action;
 } sim_link_t;
@@ -88,10 +102,13 @@ int64_t sim_link_begin_step(sim_link_t *link, int shutdown, int64_t now);
 
 /* Incoming messages; the verdicts are SIM_LINK_ACCEPTED .. DROP_BAD_ACTION. */
 void sim_link_on_undecodable(sim_link_t *link);
-int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action, int64_t now);
+/* rom: the ROM values the action or hello states (NULL: none stated). */
+int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
+                       const proc_rom_t *rom, int64_t now);
 int sim_link_on_report(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int64_t now);
 
-/* Every robot has answered the current step (reported, for a SHUTDOWN step). */
+/* Every robot has answered the current step (reported, for a SHUTDOWN step);
+ * never once the link is refused. */
 int sim_link_step_done(const sim_link_t *link);
 /* The counted answers of the current step, one per robot, once it is done. */
 const uint8_t *sim_link_actions(const sim_link_t *link);
@@ -99,7 +116,9 @@ const uint8_t *sim_link_actions(const sim_link_t *link);
 /* When the owner must call sim_link_poll at the latest (the next re-send). */
 int64_t sim_link_deadline(const sim_link_t *link);
 /* Account the time up to `now` for the robots still waiting and decide:
- * SIM_LINK_SILENT when one has been silent for longer than the timeout
+ * SIM_LINK_REFUSED once a robot's ROM differed from the world (refused_robot
+ * and refusal say which and why, with both values; the run should end, exit
+ * 2), else SIM_LINK_SILENT when one has been silent for longer than the timeout
  * (silent_robot, the highest such id, and silent_us say which and how long;
  * the run should end), else SIM_LINK_RESEND when the deadline has come (the
  * owner publishes the step again; the next deadline counts from `now`),

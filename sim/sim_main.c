@@ -4,11 +4,13 @@
  * answered seq on <prefix>ACTION, re-sending every --resend-ms; advance the
  * run; publish trial and evaluation records. A robot silent for --timeout
  * seconds ends the run (exit 3) with an ABORTED record on <prefix>RUN, so the
- * log stays complete and readable. Every protocol decision is sim_link's
- * (sim/sim_link.h); this file is its LCM transport: decode, hand over,
- * publish what it says, sleep until its next deadline. */
+ * log stays complete and readable. A robot whose ROM was built for another
+ * gamma, success probability or step reward ends the run the same way (exit
+ * 2): each step states the world's values, each answer and hello the ROM's.
+ * Every protocol decision is sim_link's (sim/sim_link.h); this file is its
+ * LCM transport: decode, hand over, publish what it says, sleep until its
+ * next deadline. The options come from the parameter table (proc_params.h). */
 #define _POSIX_C_SOURCE 200809L
-#include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -25,6 +27,7 @@
 #include "apq_summary_t.h"
 #include "apq_trial_t.h"
 #include "proc_fault.h"
+#include "proc_params.h"
 #include "proc_util.h"
 #include "sim_link.h"
 #include "sim_run.h"
@@ -57,39 +60,20 @@ static int64_t now_us(void)
 
 static void usage(FILE *f, const char *prog)
 {
-    fprintf(f,
-            "usage: %s --map FILE [options]\n"
-            "The two-robot grid world simulator; robots talk to it over LCM.\n"
-            "  --map FILE               map file (see maps/)\n"
-            "  --trials N               learning trials (default 20000)\n"
-            "  --seed N                 seed of the world's random stream (default 1)\n"
-            "  --success P              probability that a move succeeds, (0, 1] (default 0.9)\n"
-            "  --footprint F            robot footprint side in cells, (0, 1) (default 0.4)\n"
-            "  --reward-step R          reward off the goal (default -0.04)\n"
-            "  --reward-collision R     reward of a collision (default -0.1)\n"
-            "  --mistime R              enable the mistiming penalty R (the paper: -0.15)\n"
-            "  --step-cap N             steps before a learning trial fails (default 2000)\n"
-            "  --eval-every K           learning trials between greedy evaluations (default 50)\n"
-            "  --stop-when-converged N  stop after N solved evaluations in a row (default 0: never)\n"
-            "  --run-id N               identifier every message carries (default 1)\n"
-            "  --lcm-url URL            LCM provider (default %s)\n"
-            "  --prefix P               channel prefix (default %s)\n"
-            "  --resend-ms MS           re-send an unanswered step after MS ms (default 5)\n"
-            "  --timeout S              a robot silent this long ends the run (default 5)\n"
-            "  --startup-timeout S      how long to wait for the robots' first answer (default 30)\n"
-            "  --progress S             progress line every S seconds, 0 for none (default 2)\n"
-            "  --drop-rate P            drop each protocol message sent or received with probability P\n"
-            "  --dup-rate P             deliver each protocol message twice with probability P\n"
-            "  --fault-seed N           seed of the fault stream (default 1)\n"
-            "SIGINT or SIGTERM ends the run cleanly: an ABORTED record, robots told to stop, exit 4.\n",
-            prog, PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX);
+    fprintf(f, "usage: %s --map FILE [options]\n"
+               "The two-robot grid world simulator; robots talk to it over LCM.\n", prog);
+    proc_params_help(f, &(proc_cli_t){.scope = PROC_SIM});
+    fprintf(f, "SIGINT or SIGTERM ends the run cleanly: an ABORTED record, robots told to stop, exit 4.\n"
+               "A robot whose ROM was built for another gamma, success probability or step reward\n"
+               "ends the run the same way, with exit 2.\n");
 }
 
-/* The command line (the whole of it: the parameter table will replace this). */
+/* The command line, from the parameter table (scope PROC_SIM). */
 typedef struct {
     const char *map_path, *url, *prefix;
     sim_world_params_t wp;
     sim_run_params_t rp;
+    int32_t gamma_q16;          /* the world's discount factor: only for the robots' ROM check */
     int64_t run_id;
     double resend_ms, timeout, startup_timeout, progress, drop_rate, dup_rate;
     uint64_t fault_seed;
@@ -98,67 +82,18 @@ typedef struct {
 /* -1: run with *out; else the exit code (0 after --help, 2 for bad options). */
 static int parse_options(int argc, char **argv, sim_opts_t *out)
 {
-    const char *prog = argv[0];
-    const char *map_path = NULL, *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX;
-    sim_world_params_t wp;
-    sim_world_default_params(&wp);
-    sim_run_params_t rp = {.trials = 20000, .step_cap = 2000, .eval_every = 50, .stop_when_converged = 0, .seed = 1};
-    int64_t trials = rp.trials, step_cap = rp.step_cap, eval_every = rp.eval_every, stop_conv = 0, run_id = 1;
-    double resend_ms = 5, timeout = 5, startup_timeout = 30, progress = 2, drop_rate = 0, dup_rate = 0;
-    uint64_t fault_seed = 1;
-    enum { O_MAP = 1, O_TRIALS, O_SEED, O_SUCCESS, O_FOOT, O_RSTEP, O_RCOLL, O_MIST, O_CAP, O_EVAL, O_STOP, O_RUNID,
-           O_URL, O_PREFIX, O_RESEND, O_TIMEOUT, O_STARTUP, O_PROGRESS, O_DROP, O_DUP, O_FSEED, O_HELP };
-    static const struct option opts[] = {
-        {"map", 1, 0, O_MAP}, {"trials", 1, 0, O_TRIALS}, {"seed", 1, 0, O_SEED}, {"success", 1, 0, O_SUCCESS},
-        {"footprint", 1, 0, O_FOOT}, {"reward-step", 1, 0, O_RSTEP}, {"reward-collision", 1, 0, O_RCOLL},
-        {"mistime", 1, 0, O_MIST}, {"step-cap", 1, 0, O_CAP}, {"eval-every", 1, 0, O_EVAL},
-        {"stop-when-converged", 1, 0, O_STOP}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
-        {"prefix", 1, 0, O_PREFIX}, {"resend-ms", 1, 0, O_RESEND}, {"timeout", 1, 0, O_TIMEOUT}, {"startup-timeout", 1, 0, O_STARTUP},
-        {"progress", 1, 0, O_PROGRESS}, {"drop-rate", 1, 0, O_DROP}, {"dup-rate", 1, 0, O_DUP},
-        {"fault-seed", 1, 0, O_FSEED}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
-    int c, ok = 1;
-    while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        switch (c) {
-        case O_MAP: map_path = optarg; break;
-        case O_TRIALS: ok = proc_parse_i64(prog, "trials", optarg, 1, 100000000, &trials); break;
-        case O_SEED: ok = proc_parse_u64(prog, "seed", optarg, &rp.seed); break;
-        case O_SUCCESS: ok = proc_parse_double(prog, "success", optarg, 1e-6, 1.0, &wp.success_prob); break;
-        case O_FOOT: ok = proc_parse_double(prog, "footprint", optarg, 0.01, 0.99, &wp.footprint); break;
-        case O_RSTEP: ok = proc_parse_double(prog, "reward-step", optarg, -100, -1e-4, &wp.reward_step); break;
-        case O_RCOLL: ok = proc_parse_double(prog, "reward-collision", optarg, -100, -1e-4, &wp.reward_collision); break;
-        case O_MIST:
-            ok = proc_parse_double(prog, "mistime", optarg, -100, -1e-4, &wp.reward_mistime);
-            wp.mistime_enabled = 1;
-            break;
-        case O_CAP: ok = proc_parse_i64(prog, "step-cap", optarg, 1, 10000000, &step_cap); break;
-        case O_EVAL: ok = proc_parse_i64(prog, "eval-every", optarg, 1, 100000000, &eval_every); break;
-        case O_STOP: ok = proc_parse_i64(prog, "stop-when-converged", optarg, 0, 1000000, &stop_conv); break;
-        case O_RUNID: ok = proc_parse_i64(prog, "run-id", optarg, 1, INT64_MAX, &run_id); break;
-        case O_URL: url = optarg; break;
-        case O_PREFIX: prefix = optarg; break;
-        case O_RESEND: ok = proc_parse_double(prog, "resend-ms", optarg, 0.05, 60000, &resend_ms); break;
-        case O_TIMEOUT: ok = proc_parse_double(prog, "timeout", optarg, 0.1, 86400, &timeout); break;
-        case O_STARTUP: ok = proc_parse_double(prog, "startup-timeout", optarg, 0.1, 86400, &startup_timeout); break;
-        case O_PROGRESS: ok = proc_parse_double(prog, "progress", optarg, 0, 86400, &progress); break;
-        case O_DROP: ok = proc_parse_double(prog, "drop-rate", optarg, 0.0, 0.9, &drop_rate); break;
-        case O_DUP: ok = proc_parse_double(prog, "dup-rate", optarg, 0.0, 0.9, &dup_rate); break;
-        case O_FSEED: ok = proc_parse_u64(prog, "fault-seed", optarg, &fault_seed); break;
-        case O_HELP: case 'h': usage(stdout, prog); return 0;
-        default: ok = 0; break;
-        }
-    }
-    if (!ok) { fprintf(stderr, "Try '%s --help'.\n", prog); return 2; }
-    if (optind != argc) { fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]); return 2; }
-    if (!map_path) { fprintf(stderr, "%s: --map FILE is required\n", prog); return 2; }
-    if (strlen(prefix) > 60) { fprintf(stderr, "%s: --prefix is longer than 60 characters\n", prog); return 2; }
-    rp.trials = (uint32_t)trials;
-    rp.step_cap = (uint32_t)step_cap;
-    rp.eval_every = (uint32_t)eval_every;
-    rp.stop_when_converged = (uint32_t)stop_conv;
-
-    *out = (sim_opts_t){.map_path = map_path, .url = url, .prefix = prefix, .wp = wp, .rp = rp, .run_id = run_id,
-                        .resend_ms = resend_ms, .timeout = timeout, .startup_timeout = startup_timeout,
-                        .progress = progress, .drop_rate = drop_rate, .dup_rate = dup_rate, .fault_seed = fault_seed};
+    const proc_cli_t cli = {.scope = PROC_SIM, .prog = argv[0], .usage = usage};
+    proc_values_t v;
+    int rc = proc_params_parse(&cli, argc, argv, &v);
+    if (rc != PROC_PARSE_OK) { return rc == PROC_PARSE_HELP ? 0 : 2; }
+    *out = (sim_opts_t){.map_path = v.v[PP_MAP_FILE].text, .url = v.v[PP_LCM_URL].text,
+                        .prefix = v.v[PP_PREFIX].text, .gamma_q16 = sim_q16_from_double(v.v[PP_GAMMA].real),
+                        .run_id = v.v[PP_RUN_ID].i64, .resend_ms = v.v[PP_RESEND_MS].real,
+                        .timeout = v.v[PP_TIMEOUT].real, .startup_timeout = v.v[PP_STARTUP_TIMEOUT].real,
+                        .progress = v.v[PP_PROGRESS].real, .drop_rate = v.v[PP_DROP_RATE].real,
+                        .dup_rate = v.v[PP_DUP_RATE].real, .fault_seed = v.v[PP_FAULT_SEED].u64};
+    proc_params_to_world(&v, &out->wp);
+    proc_params_to_run(&v, &out->rp);
     return -1;
 }
 
@@ -169,7 +104,8 @@ static void action_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
         sim_link_on_undecodable(&s->link);
         return;
     }
-    sim_link_on_action(&s->link, msg.run_id, msg.seq, msg.robot_id, msg.action, now_us());
+    const proc_rom_t rom = {msg.rom_gamma_q16, msg.rom_success_q16, msg.rom_reward_step_q16};
+    sim_link_on_action(&s->link, msg.run_id, msg.seq, msg.robot_id, msg.action, &rom, now_us());
 }
 
 static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
@@ -202,7 +138,9 @@ static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *use
 static void publish_step(sim_lcm_t *s, const apq_obs_t *obs)
 {
     apq_step_t m = {.run_id = s->link.params.run_id, .seq = s->link.seq, .map_hash = (int32_t)map.hash,
-                    .trial = (int32_t)obs->trial, .mode = (int8_t)obs->mode, .flags = (int8_t)obs->flags};
+                    .trial = (int32_t)obs->trial, .mode = (int8_t)obs->mode, .flags = (int8_t)obs->flags,
+                    .gamma_q16 = s->link.params.world.gamma_q16, .success_q16 = s->link.params.world.success_q16,
+                    .reward_step_q16 = s->link.params.world.reward_step_q16};
     for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
         m.pos[i] = (int16_t)obs->pos[i];
         m.last_action[i] = (int8_t)obs->last_action[i];
@@ -352,7 +290,8 @@ int main(int argc, char **argv)
     static sim_lcm_t s;
     const sim_link_params_t lp = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0),
                                   .timeout_us = llround(o.timeout * 1e6),
-                                  .startup_timeout_us = llround(o.startup_timeout * 1e6)};
+                                  .startup_timeout_us = llround(o.startup_timeout * 1e6),
+                                  .world = {o.gamma_q16, world.success_q16, world.reward_step_q16}};
     sim_link_init(&s.link, &lp);
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
@@ -383,7 +322,7 @@ int main(int argc, char **argv)
     const double t0 = proc_now();
     double next_progress = t0 + o.progress;
     const char *abort_reason = NULL;
-    static char abort_text[300];
+    static char abort_text[800];
     int64_t last_eval_trial = -1, last_eval_solved = 0, window_steps = 0, window_trials = 0;
     for (;;) {
         const apq_obs_t *obs = sim_run_observation(&run);
@@ -396,6 +335,12 @@ int main(int argc, char **argv)
                 break;
             }
             int todo = sim_link_poll(&s.link, now_us());
+            if (todo == SIM_LINK_REFUSED) {
+                snprintf(abort_text, sizeof abort_text, "refusing a robot built for another world: %s",
+                         s.link.refusal);
+                abort_reason = abort_text;
+                break;
+            }
             if (todo == SIM_LINK_SILENT) {
                 snprintf(abort_text, sizeof abort_text,
                          "robot %d silent for %.1f s at step %" PRId64 " (trial %u); run aborted",
@@ -438,6 +383,13 @@ int main(int argc, char **argv)
     if (abort_reason) {
         /* Tell the robots still alive that the run is over, so they exit now. */
         apq_obs_t bye = *sim_run_observation(&run);
+        if (s.link.refused_robot >= 0) {
+            /* The step once more first: a robot that came up after it was
+             * published takes the SHUTDOWN for a future step; from this one
+             * it learns the world (and refuses it, or answers and then leaves). */
+            publish_step(&s, &bye);
+            lcm_handle_timeout(s.lcm, 20);
+        }
         bye.flags = APQ_FLAG_SHUTDOWN;
         sim_link_begin_step(&s.link, 1, now_us());
         for (int i = 0; i < 3; i++) {
@@ -449,7 +401,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "sim: error: %s\n", abort_reason);
         sim_summary_free(&s.summary);
         lcm_destroy(s.lcm);
-        return proc_stop_requested ? 4 : 3;
+        return s.link.refused_robot >= 0 ? 2 : proc_stop_requested ? 4 : 3;
     }
     publish_summary(&s, "finished", "", wall);
     publish_run(&s, APQ_RUN_T_STATUS_FINISHED, "", &rp, &wp, wall);

@@ -14,16 +14,6 @@ q16_16_t sim_q16_from_double(double v)
     return (q16_16_t)s;
 }
 
-void sim_world_default_params(sim_world_params_t *p)
-{
-    p->success_prob = 0.9;
-    p->footprint = 0.4;
-    p->reward_step = -0.04;
-    p->reward_collision = -0.1;
-    p->mistime_enabled = 0;
-    p->reward_mistime = -0.15;
-}
-
 int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_t *p, char *why, int why_size)
 {
     memset(w, 0, sizeof *w);

@@ -18,6 +18,8 @@
 #include "sim_joint.h"
 #include "sim_map.h"
 
+/* The defaults (the paper's values) are the parameter table's:
+ * proc_params_world_defaults() in firmware/host/proc_params.h. */
 typedef struct {
     double success_prob;   /* (0, 1] */
     double footprint;      /* (0, 1) */
@@ -45,7 +47,6 @@ typedef struct {
     uint8_t failed[APQ_NUM_ROBOTS];     /* move did not succeed (stochastic) */
 } sim_step_result_t;
 
-void sim_world_default_params(sim_world_params_t *p);
 /* 0, or -1 with a message in `why` when a parameter is out of range (or the
  * joint search finds no memory). Also solves the map's joint optimum into
  * w->joint (sim_joint.h; milliseconds on the shipped maps). A map without any

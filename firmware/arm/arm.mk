@@ -82,7 +82,7 @@ build/maps-q16/$(1)/obj/%.o: sim/%.c $(wildcard firmware/*.h sim/*.h) build/maps
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) -DAPQ_Q_BITS=16 $$(INC) -Ibuild/maps/$(1) -c $$< -o $$@
 
-build/maps-q16/$(1)/apq_batch: $$(patsubst %,build/maps-q16/$(1)/obj/%.o,$$(SIM_AGENT)) build/obj/sim/batch_pool.o build/maps-q16/$(1)/libapq_core.a build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
+build/maps-q16/$(1)/apq_batch: $$(patsubst %,build/maps-q16/$(1)/obj/%.o,$$(SIM_AGENT)) build/obj/sim/batch_pool.o build/maps-q16/$(1)/libapq_core.a build/obj/host/proc_params.o build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 endef
 $(foreach m,$(MAPS),$(eval $(call HOST_Q16_RULES,$(m))))

@@ -1,6 +1,7 @@
 """The parameter table (firmware/host/proc_params.c, exported as
-build/apq_params.json) against the real programs, and the robots' refusal of
-a world their ROM was not built for, over real LCM (its own port, 7951)."""
+build/apq_params.json) against the real programs, and the refusal of a world
+a ROM was not built for: by the robots and by the simulator over real LCM
+(ports 7951-7953, one per test), and by the batch runner."""
 import json
 import re
 import subprocess
@@ -30,11 +31,14 @@ def sample_value(p):
 @pytest.mark.parametrize("program", sorted(PROGRAMS))
 def test_every_program_takes_exactly_the_options_the_table_gives_it(program):
     """Each option of the program's scope is accepted (a valid value, then --help: exit 0) and
-    documented; an option of the table that the program does not take is refused (exit 2)."""
+    documented; --help documents no other; an option of the table that the program does not
+    take is refused (exit 2)."""
     binary = str(PROGRAMS[program])
     help_text = subprocess.run([binary, "--help"], capture_output=True, text=True, check=True).stdout
     mine = [p for p in PARAMS if program in p["scopes"]]
     assert mine
+    documented = set(re.findall(r"^  --([a-z0-9-]+)", help_text, re.M))
+    assert documented == {p["name"] for p in mine} | {"help"}, program
     for p in mine:
         assert re.search(rf"--{re.escape(p['name'])}\b", help_text), (program, p["name"])
         value = [] if p["type"] == "flag" else [sample_value(p)]
@@ -143,3 +147,68 @@ def test_robot_answers_a_world_its_rom_was_built_for(world):
     assert answers, err
     assert (answers[0].rom_gamma_q16, answers[0].rom_success_q16, answers[0].rom_reward_step_q16) == ROM_5X5
     assert robot.returncode == 0, err
+
+
+def test_batch_runner_takes_every_world_option_of_the_simulator():
+    def world(program):
+        return {p["name"] for p in PARAMS if program in p["scopes"] and not p["process"]}
+    assert world("apq_sim") - world("apq_batch") == {"seed"}  # apq_batch: --seeds A[-B]
+    assert {"gamma", "success", "reward-step", "reward-collision", "mistime", "footprint"} <= world("apq_batch")
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--success", "0.8"], ["success 0.9 (Q16 58982)", "success 0.8 (Q16 52429)", "make SUCCESS=0.8"]),
+    (["--gamma", "0.99"], ["gamma 0.95 (Q16 62259)", "gamma 0.99 (Q16 64881)", "--gamma 0.95"]),
+    (["--reward-step", "-0.05"], ["reward_step -0.04 (Q16 -2621)", "reward_step -0.05 (Q16 -3277)"]),
+])
+def test_batch_runner_refuses_a_world_its_rom_was_not_built_for(args, words, tmp_path):
+    r = subprocess.run([str(batch_bin("5x5")), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--jobs", "1",
+                        "--out", str(tmp_path / "out"), *args], capture_output=True, text=True)
+    assert r.returncode == 2 and not r.stdout, (args, r.stderr)
+    for w in words:
+        assert w in r.stderr, (w, r.stderr)
+    assert not (tmp_path / "out").exists()  # refused before anything ran or was written
+
+
+def test_batch_runner_runs_the_world_its_rom_was_built_for():
+    r = subprocess.run([str(batch_bin("5x5")), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--jobs", "1",
+                        "--gamma", "0.95", "--success", "0.9", "--reward-step", "-0.04", "--reward-collision", "-0.2"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[:2] == ["1", "10"]
+
+
+def test_simulator_and_robots_refuse_each_other_when_the_rom_was_built_for_another_world():
+    """apq_sim told success 0.8, robots built for 0.9: each side names both values; the
+    simulator ends the run (ABORTED run_t, aborted summary_t, SHUTDOWN) with exit 2."""
+    from harness import Listener, start_robots
+    port = PORT + 2
+    summaries = []
+    lc = lcm.LCM(lcm_url(port))
+    lc.subscribe("APQ_SUMMARY", lambda ch, data: summaries.append(apq.summary_t.decode(data)))
+    listener = Listener(port)
+    robots = start_robots(port)
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
+                            "--lcm-url", lcm_url(port), "--progress", "0"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _, sim_err = sim.communicate(timeout=60)
+        robot_errs = [p.communicate(timeout=40)[1] for p in robots]
+    finally:
+        for p in [sim, *robots]:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    rec = listener.close()
+    while lc.handle_timeout(100) > 0:  # what the socket kept while the processes ran
+        pass
+    assert sim.returncode == 2, sim_err
+    assert "success 0.9 (Q16 58982)" in sim_err and "success 0.8 (Q16 52429)" in sim_err, sim_err
+    assert [p.returncode for p in robots] == [2, 2], robot_errs
+    assert all("success 0.8 (Q16 52429)" in e for e in robot_errs), robot_errs
+    aborted = [r for r in rec.runs if r.status == apq.run_t.STATUS_ABORTED]
+    assert aborted and "success 0.8 (Q16 52429)" in aborted[0].message
+    assert not rec.trials  # nothing was learned
+    docs = [json.loads(m.json) for m in summaries]
+    assert docs and docs[-1]["status"] == "aborted", docs
+    assert "success 0.8 (Q16 52429)" in docs[-1]["message"], docs[-1]

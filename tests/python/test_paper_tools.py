@@ -142,6 +142,11 @@ def test_cells_name_what_they_run():
     assert ex.Cell.make("5x5", 100, (1, 3), alpha0=0.5) == ex.Cell.make("5x5", 100, (1, 3))  # defaults drop out
     cmd = c.command(REPO, REPO / "x", 2)
     assert cmd[cmd.index("--alpha0") + 1] == "0.6" and cmd[cmd.index("--success") + 1] == "1"
+    assert cmd[cmd.index("--gamma") + 1] == "0.95"  # the ROM's world, which apq_batch checks
+    g = ex.Cell.make("5x5", 100, (1, 3), gamma=0.99)
+    gcmd = g.command(REPO, REPO / "x", 2)
+    assert gcmd[0] == str(REPO / "build/paper/rom/g0.99-s0.9/5x5/apq_batch")
+    assert gcmd[gcmd.index("--gamma") + 1] == "0.99"
     full = ex.full_plan()
     assert all(c.n_seeds >= 10 for c in full.cells())  # at least ten seeds behind every number
     assert len(full.cells()) == len(set(full.cells()))

@@ -16,6 +16,7 @@
 #include <cmocka.h>
 
 #include "apq_types.h"
+#include "proc_params.h"
 #include "sim_collide.h"
 #include "sim_world.h"
 
@@ -41,7 +42,7 @@ static void world_for(double footprint)
     sim_map_error_t err;
     assert_int_equal(sim_map_parse(MAP_TEXT, strlen(MAP_TEXT), "collide.map", &map, &err), SIM_MAP_OK);
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     p.footprint = footprint;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);

@@ -26,7 +26,7 @@
  * The model is the one the robots meet, as it goes over the wire: success
  * probability p = success_q16 / 65536 and Q16.16-rounded rewards (that is
  * also what heur_solve uses). gamma 0.95, p 0.9, rewards from
- * sim_world_default_params: -0.04 a step, -0.1 a collision, -0.15 mistiming.
+ * proc_params_world_defaults: -0.04 a step, -0.1 a collision, -0.15 mistiming.
  * Each joint step has up to four outcomes (each robot not at its goal
  * succeeds or fails; probability p^k (1-p)^(2-k)); a robot at its goal never
  * draws. The joint goal state is terminal with value 0; a robot at its own
@@ -44,6 +44,7 @@
 
 #include "apq.h"
 #include "heur.h"
+#include "proc_params.h"
 #include "sim_world.h"
 
 #define GAMMA 0.95
@@ -71,7 +72,7 @@ static void setup_world(const char *map_rel, int mistime, double footprint)
         fail();
     }
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     p.mistime_enabled = mistime;
     p.footprint = footprint;
     char why[200];
@@ -474,7 +475,7 @@ static void test_theorem_precondition_counterexample(void **state)
     sim_map_error_t err;
     assert_int_equal(sim_map_load(repo_path("maps/5x5.map"), &map, &err), SIM_MAP_OK);
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     p.reward_collision = -0.07;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);

@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "apq_types.h"
+#include "proc_params.h"
 #include "sim_joint.h"
 #include "sim_world.h"
 
@@ -30,7 +31,7 @@ static void load_text(const char *text)
     sim_map_error_t err;
     assert_int_equal(sim_map_parse(text, strlen(text), "t.map", &map, &err), SIM_MAP_OK);
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     char why[300];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
 }
@@ -43,7 +44,7 @@ static void load_file(const char *rel)
     sim_map_error_t err;
     if (sim_map_load(path, &map, &err) != SIM_MAP_OK) { fail_msg("cannot load %s: %s", path, err.message); }
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     char why[300];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
 }
@@ -236,7 +237,7 @@ static void test_no_joint_plan(void **state)
     map.wall[cell(1, 0)] = 1;
     map.wall[cell(2, 1)] = 1;
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
     assert_int_equal(sim_joint_plan_exists(&world.joint, why, sizeof why), 0);
     assert_non_null(strstr(why, "robot 0's goal cannot be reached"));
@@ -337,7 +338,7 @@ static void test_against_reference_search(void **state)
         sim_map_error_t err;
         if (sim_map_parse(text, (size_t)k, "r.map", &map, &err) != SIM_MAP_OK) { continue; } /* a goal walled off */
         sim_world_params_t p;
-        sim_world_default_params(&p);
+        proc_params_world_defaults(&p);
         char why[300];
         assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
         int sum, mk;

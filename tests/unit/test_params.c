@@ -84,22 +84,6 @@ static void test_defaults_are_the_experiment_of_the_readme(void **state)
     assert_true(proc_params_table[PP_GAMMA].def == 0.95);
 }
 
-/* Until sim_main.c and batch_main.c take their world from the table, the
- * world core's own defaults must be the table's. */
-static void test_world_defaults_agree_with_the_world_core(void **state)
-{
-    (void)state;
-    sim_world_params_t t, w;
-    proc_params_world_defaults(&t);
-    sim_world_default_params(&w);
-    assert_true(t.success_prob == w.success_prob);
-    assert_true(t.footprint == w.footprint);
-    assert_true(t.reward_step == w.reward_step);
-    assert_true(t.reward_collision == w.reward_collision);
-    assert_int_equal(t.mistime_enabled, w.mistime_enabled);
-    assert_true(t.reward_mistime == w.reward_mistime);
-}
-
 static void test_values_and_conversions(void **state)
 {
     (void)state;
@@ -223,7 +207,6 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_table_is_complete_and_consistent),
         cmocka_unit_test(test_defaults_are_the_experiment_of_the_readme),
-        cmocka_unit_test(test_world_defaults_agree_with_the_world_core),
         cmocka_unit_test(test_values_and_conversions),
         cmocka_unit_test(test_bad_command_lines_are_refused),
         cmocka_unit_test(test_number_texts),

@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "apq.h"
+#include "proc_params.h"
 #include "sim_drive.h"
 #include "sim_joint.h"
 #include "sim_run.h"
@@ -38,7 +39,7 @@ static void load_world_file(const char *text, const char *rel, double success)
         assert_int_equal(sim_map_load(path, &map, &err), SIM_MAP_OK);
     }
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     p.success_prob = success;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);

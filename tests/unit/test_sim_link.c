@@ -3,9 +3,10 @@
  * silence timeouts (startup and normal), which answers count (first answer
  * per robot and seq; duplicates, stale and future seqs, hellos, foreign run
  * ids, unknown robot ids and bad actions do not), reports completing a
- * SHUTDOWN step, the longest wait per robot; and sim_link paired with
- * apq_link over a lossy, duplicating, reordering fake network giving the
- * run that the in-process driver gives. */
+ * SHUTDOWN step, the longest wait per robot, the refusal of a robot whose
+ * ROM was built for another world (its actions and hellos state it); and
+ * sim_link paired with apq_link over a lossy, duplicating, reordering fake
+ * network giving the run that the in-process driver gives. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -16,15 +17,22 @@
 #include "apq_action_t.h"
 #include "apq_link.h"
 #include "sim_drive.h"
+#include "proc_params_apq.h"
 #include "sim_link.h"
 
 #define RUN 77
 #define MS 1000           /* the fake clock counts microseconds */
 #define S (1000 * MS)
 
+/* The world's gamma 0.95, success 0.9 and step reward -0.04, Q16.16. */
+#define GAMMA_Q16 62259
+#define SUCCESS_Q16 58982
+#define REWARD_STEP_Q16 (-2621)
+
 static sim_link_t lk;
 static const sim_link_params_t params = {
-    .run_id = RUN, .resend_us = 5 * MS, .timeout_us = 2 * S, .startup_timeout_us = 30 * S};
+    .run_id = RUN, .resend_us = 5 * MS, .timeout_us = 2 * S, .startup_timeout_us = 30 * S,
+    .world = {GAMMA_Q16, SUCCESS_Q16, REWARD_STEP_Q16}};
 
 /* A link whose step 1 was published at t0 (and, with step2, step 2 at t0 too). */
 static void start(int64_t t0, int step2)
@@ -32,8 +40,8 @@ static void start(int64_t t0, int step2)
     sim_link_init(&lk, &params);
     assert_int_equal(sim_link_begin_step(&lk, 0, t0), 1);
     if (step2) {
-        assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, t0), SIM_LINK_ACCEPTED);
-        assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_N, t0), SIM_LINK_ACCEPTED);
+        assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, NULL, t0), SIM_LINK_ACCEPTED);
+        assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_N, NULL, t0), SIM_LINK_ACCEPTED);
         assert_int_equal(sim_link_begin_step(&lk, 0, t0), 2);
     }
 }
@@ -41,7 +49,7 @@ static void start(int64_t t0, int step2)
 static void answer_both(int64_t seq, int64_t now)
 {
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
-        assert_int_equal(sim_link_on_action(&lk, RUN, seq, r, APQ_ACTION_E, now), SIM_LINK_ACCEPTED);
+        assert_int_equal(sim_link_on_action(&lk, RUN, seq, r, APQ_ACTION_E, NULL, now), SIM_LINK_ACCEPTED);
     }
 }
 
@@ -76,11 +84,11 @@ static void test_resend_every_interval(void **state)
     assert_int_equal(sim_link_poll(&lk, 1017 * MS), SIM_LINK_WAIT);
     assert_int_equal(lk.resends, 2);
     /* one robot answered: the step is still re-sent for the other */
-    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_S, 1017 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_S, NULL, 1017 * MS), SIM_LINK_ACCEPTED);
     assert_false(sim_link_step_done(&lk));
     assert_int_equal(sim_link_poll(&lk, 1018 * MS), SIM_LINK_RESEND);
     /* the next step starts a fresh interval */
-    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_W, 1019 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_W, NULL, 1019 * MS), SIM_LINK_ACCEPTED);
     assert_true(sim_link_step_done(&lk));
     sim_link_begin_step(&lk, 0, 1020 * MS);
     assert_int_equal(sim_link_deadline(&lk), 1025 * MS);
@@ -93,7 +101,7 @@ static void test_startup_timeout_for_the_first_step(void **state)
     start(0, 0);
     /* only the startup timeout applies to step 1: 2 s of silence is fine */
     assert_int_not_equal(sim_link_poll(&lk, 10 * S), SIM_LINK_SILENT);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, 10 * S), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, NULL, 10 * S), SIM_LINK_ACCEPTED);
     assert_int_not_equal(sim_link_poll(&lk, 30 * S), SIM_LINK_SILENT); /* exactly the limit: not yet */
     assert_int_equal(sim_link_poll(&lk, 30 * S + 1), SIM_LINK_SILENT);
     assert_int_equal(lk.silent_robot, 1);
@@ -109,24 +117,24 @@ static void test_normal_timeout_after_the_first_step(void **state)
     assert_int_equal(lk.silent_us, 2 * S + 1);
     /* an answer restarts nothing for the other robot, which is still silent */
     start(100 * S, 1);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_N, 101 * S), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_N, NULL, 101 * S), SIM_LINK_ACCEPTED);
     assert_int_equal(sim_link_poll(&lk, 102 * S + 1), SIM_LINK_SILENT);
     assert_int_equal(lk.silent_robot, 0);
     /* a robot that answered is never silent */
     start(100 * S, 1);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_N, 100 * S), SIM_LINK_ACCEPTED);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_N, 100 * S), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_N, NULL, 100 * S), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_N, NULL, 100 * S), SIM_LINK_ACCEPTED);
     assert_int_not_equal(sim_link_poll(&lk, 500 * S), SIM_LINK_SILENT);
 }
 
 static void test_duplicate_answers_keep_the_first(void **state)
 {
     start(0, 1);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_W, 1 * MS), SIM_LINK_ACCEPTED);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_E, 2 * MS), SIM_LINK_DUPLICATE);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_W, 3 * MS), SIM_LINK_DUPLICATE);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_W, NULL, 1 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_E, NULL, 2 * MS), SIM_LINK_DUPLICATE);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_W, NULL, 3 * MS), SIM_LINK_DUPLICATE);
     assert_false(sim_link_step_done(&lk)); /* robot 0 twice is not both robots */
-    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_S, 4 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_S, NULL, 4 * MS), SIM_LINK_ACCEPTED);
     assert_true(sim_link_step_done(&lk));
     assert_int_equal(sim_link_actions(&lk)[0], APQ_ACTION_W);
     assert_int_equal(sim_link_actions(&lk)[1], APQ_ACTION_S);
@@ -139,7 +147,7 @@ static void test_stale_and_future_answers_are_dropped(void **state)
     /* seq 1 is stale now, 3 and far beyond are from the future */
     static const int64_t seqs[] = {1, 3, 4, INT64_MAX, -5};
     for (size_t i = 0; i < sizeof seqs / sizeof seqs[0]; i++) {
-        assert_int_equal(sim_link_on_action(&lk, RUN, seqs[i], 0, APQ_ACTION_N, 1 * MS), SIM_LINK_DROP_STALE);
+        assert_int_equal(sim_link_on_action(&lk, RUN, seqs[i], 0, APQ_ACTION_N, NULL, 1 * MS), SIM_LINK_DROP_STALE);
         assert_int_equal(sim_link_on_report(&lk, RUN, seqs[i], 1, 1 * MS), SIM_LINK_DROP_STALE);
     }
     assert_int_equal(lk.dropped_stale, 10);
@@ -148,7 +156,7 @@ static void test_stale_and_future_answers_are_dropped(void **state)
     assert_int_equal(sim_link_poll(&lk, 2 * S + 1), SIM_LINK_SILENT);
     /* a stale seq with a bad action counts as stale (seq is checked first) */
     start(0, 1);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, 77, 0), SIM_LINK_DROP_STALE);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, 77, NULL, 0), SIM_LINK_DROP_STALE);
     assert_int_equal(lk.dropped_stale, 1);
     assert_int_equal(lk.dropped_bad_action, 0);
 }
@@ -157,7 +165,8 @@ static void test_hello_is_ignored(void **state)
 {
     start(0, 0);
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
-        assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, r, APQ_ACTION_NONE, 29 * S), SIM_LINK_HELLO);
+        assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, r, APQ_ACTION_NONE, NULL, 29 * S),
+                         SIM_LINK_HELLO);
     }
     /* ignored: not an answer, not a drop, and not heard (the robot that only
      * says hello is still silent at the startup timeout) */
@@ -166,8 +175,8 @@ static void test_hello_is_ignored(void **state)
     assert_int_equal(sim_link_poll(&lk, 30 * S + 1), SIM_LINK_SILENT);
     /* a hello's action is not looked at; one from another run is foreign */
     start(0, 1);
-    assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, 0, -3, 0), SIM_LINK_HELLO);
-    assert_int_equal(sim_link_on_action(&lk, RUN + 1, SIM_LINK_SEQ_HELLO, 0, APQ_ACTION_NONE, 0),
+    assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, 0, -3, NULL, 0), SIM_LINK_HELLO);
+    assert_int_equal(sim_link_on_action(&lk, RUN + 1, SIM_LINK_SEQ_HELLO, 0, APQ_ACTION_NONE, NULL, 0),
                      SIM_LINK_DROP_FOREIGN);
     assert_int_equal(lk.dropped_foreign, 1);
 }
@@ -177,7 +186,7 @@ static void test_foreign_run_id_is_dropped(void **state)
     start(0, 1);
     static const int64_t runs[] = {RUN + 1, RUN - 1, 0, -RUN, INT64_MAX};
     for (size_t i = 0; i < sizeof runs / sizeof runs[0]; i++) {
-        assert_int_equal(sim_link_on_action(&lk, runs[i], 2, 0, APQ_ACTION_N, 0), SIM_LINK_DROP_FOREIGN);
+        assert_int_equal(sim_link_on_action(&lk, runs[i], 2, 0, APQ_ACTION_N, NULL, 0), SIM_LINK_DROP_FOREIGN);
         assert_int_equal(sim_link_on_report(&lk, runs[i], 2, 1, 0), SIM_LINK_DROP_FOREIGN);
     }
     assert_int_equal(lk.dropped_foreign, 10);
@@ -190,7 +199,7 @@ static void test_unknown_robot_id_is_dropped(void **state)
     start(0, 1);
     static const int ids[] = {APQ_NUM_ROBOTS, APQ_NUM_ROBOTS + 5, -1, 127, -128};
     for (size_t i = 0; i < sizeof ids / sizeof ids[0]; i++) {
-        assert_int_equal(sim_link_on_action(&lk, RUN, 2, ids[i], APQ_ACTION_N, 0), SIM_LINK_DROP_FOREIGN);
+        assert_int_equal(sim_link_on_action(&lk, RUN, 2, ids[i], APQ_ACTION_N, NULL, 0), SIM_LINK_DROP_FOREIGN);
         assert_int_equal(sim_link_on_report(&lk, RUN, 2, ids[i], 0), SIM_LINK_DROP_FOREIGN);
     }
     assert_int_equal(lk.dropped_foreign, 10);
@@ -204,7 +213,7 @@ static void test_bad_action_is_dropped(void **state)
     start(0, 1);
     static const int bad[] = {-1, APQ_ACTION_NONE + 1, 77, -128, 127};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
-        assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, bad[i], 1 * MS), SIM_LINK_DROP_BAD_ACTION);
+        assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, bad[i], NULL, 1 * MS), SIM_LINK_DROP_BAD_ACTION);
     }
     assert_int_equal(lk.dropped_bad_action, 5);
     assert_int_equal(lk.dropped_stale, 0);
@@ -214,7 +223,7 @@ static void test_bad_action_is_dropped(void **state)
     /* every action 0 .. NONE counts (NONE answers a TRIAL_END step) */
     for (int a = 0; a <= APQ_ACTION_NONE; a++) {
         start(0, 1);
-        assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, a, 0), SIM_LINK_ACCEPTED);
+        assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, a, NULL, 0), SIM_LINK_ACCEPTED);
         assert_int_equal(sim_link_actions(&lk)[1], a);
     }
 }
@@ -234,8 +243,8 @@ static void test_reports_complete_a_shutdown_step(void **state)
     answer_both(2, 1 * MS);
     assert_int_equal(sim_link_begin_step(&lk, 1, 2 * MS), 3);
     /* actions do not complete a SHUTDOWN step, but the robot is heard */
-    assert_int_equal(sim_link_on_action(&lk, RUN, 3, 0, APQ_ACTION_NONE, 1 * S), SIM_LINK_ACCEPTED);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 3, 1, APQ_ACTION_NONE, 1 * S), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 3, 0, APQ_ACTION_NONE, NULL, 1 * S), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 3, 1, APQ_ACTION_NONE, NULL, 1 * S), SIM_LINK_ACCEPTED);
     assert_false(sim_link_step_done(&lk));
     assert_int_not_equal(sim_link_poll(&lk, 3 * S), SIM_LINK_SILENT);
     assert_int_equal(sim_link_on_report(&lk, RUN, 3, 1, 3 * S), SIM_LINK_ACCEPTED);
@@ -261,10 +270,10 @@ static void test_longest_wait_per_robot(void **state)
 {
     start(0, 0);
     assert_int_equal(sim_link_poll(&lk, 5 * MS), SIM_LINK_RESEND);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, 7 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, NULL, 7 * MS), SIM_LINK_ACCEPTED);
     assert_int_equal(sim_link_poll(&lk, 7 * MS), SIM_LINK_WAIT);
     assert_int_equal(sim_link_poll(&lk, 9 * MS), SIM_LINK_WAIT);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_N, 9 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_N, NULL, 9 * MS), SIM_LINK_ACCEPTED);
     /* measured at the polls, while a robot was still waiting */
     assert_int_equal(lk.longest_wait_us[0], 5 * MS);
     assert_int_equal(lk.longest_wait_us[1], 9 * MS);
@@ -276,10 +285,86 @@ static void test_longest_wait_per_robot(void **state)
     assert_int_equal(lk.longest_wait_us[1], 9 * MS);
     /* a longer one replaces it, for the robot that waited */
     sim_link_begin_step(&lk, 0, 200 * MS);
-    assert_int_equal(sim_link_on_action(&lk, RUN, 3, 1, APQ_ACTION_N, 200 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 3, 1, APQ_ACTION_N, NULL, 200 * MS), SIM_LINK_ACCEPTED);
     assert_int_equal(sim_link_poll(&lk, 230 * MS), SIM_LINK_RESEND);
     assert_int_equal(lk.longest_wait_us[0], 30 * MS);
     assert_int_equal(lk.longest_wait_us[1], 9 * MS);
+}
+
+static void test_a_rom_built_for_another_world_refuses_the_link(void **state)
+{
+    static const proc_rom_t same = {GAMMA_Q16, SUCCESS_Q16, REWARD_STEP_Q16}, unstated = {0, 0, 0},
+                            part = {GAMMA_Q16, 0, 0}, other = {GAMMA_Q16, 52429, REWARD_STEP_Q16}, /* success 0.8 */
+                            other2 = {64881, SUCCESS_Q16, REWARD_STEP_Q16};                   /* gamma 0.99 */
+    start(0, 1);
+    /* the same world, or values not stated (0), are not refused */
+    assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, 0, APQ_ACTION_NONE, &same, 0), SIM_LINK_HELLO);
+    assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, 1, APQ_ACTION_NONE, &unstated, 0),
+                     SIM_LINK_HELLO);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 0, APQ_ACTION_N, &part, 0), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_poll(&lk, 1 * MS), SIM_LINK_WAIT);
+    assert_int_equal(lk.refused_robot, -1);
+    /* a hello from robot 1, built for success 0.8: refused, and the step is never done */
+    assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, 1, APQ_ACTION_NONE, &other, 2 * MS),
+                     SIM_LINK_WRONG_ROM);
+    assert_int_equal(lk.refused_robot, 1);
+    assert_non_null(strstr(lk.refusal, "robot 1: "));
+    assert_non_null(strstr(lk.refusal, "success 0.9 (Q16 58982)"));
+    assert_non_null(strstr(lk.refusal, "success 0.8 (Q16 52429)"));
+    assert_null(strstr(lk.refusal, "gamma"));
+    /* its answer does not count; the other robot's does, but the step stays undone */
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_S, &other, 3 * MS), SIM_LINK_WRONG_ROM);
+    assert_false(lk.answered[1]);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, APQ_ACTION_S, &same, 3 * MS), SIM_LINK_ACCEPTED);
+    assert_false(sim_link_step_done(&lk));
+    /* poll says so first: before a re-send is due and before a silence */
+    assert_int_equal(sim_link_poll(&lk, 3 * MS), SIM_LINK_REFUSED);
+    assert_int_equal(sim_link_poll(&lk, 100 * S), SIM_LINK_REFUSED);
+    assert_int_equal(lk.resends, 0);
+    /* the first refusal is the one kept */
+    assert_int_equal(sim_link_on_action(&lk, RUN, SIM_LINK_SEQ_HELLO, 0, APQ_ACTION_NONE, &other2, 4 * MS),
+                     SIM_LINK_WRONG_ROM);
+    assert_int_equal(lk.refused_robot, 1);
+    assert_null(strstr(lk.refusal, "gamma"));
+    /* also a SHUTDOWN step (the robots are told to stop) is never done */
+    sim_link_begin_step(&lk, 1, 5 * MS);
+    assert_int_equal(sim_link_on_report(&lk, RUN, 3, 0, 5 * MS), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_report(&lk, RUN, 3, 1, 5 * MS), SIM_LINK_ACCEPTED);
+    assert_false(sim_link_step_done(&lk));
+    assert_int_equal(sim_link_poll(&lk, 5 * MS), SIM_LINK_REFUSED);
+}
+
+static void test_rom_is_compared_for_every_message_of_a_known_robot(void **state)
+{
+    static const proc_rom_t other = {GAMMA_Q16, SUCCESS_Q16, -3277}; /* step reward -0.05 */
+    /* stale, future and bad actions of the run's robots are compared too */
+    static const int64_t seqs[] = {1, 3, INT64_MAX};
+    for (size_t i = 0; i < sizeof seqs / sizeof seqs[0]; i++) {
+        start(0, 1);
+        assert_int_equal(sim_link_on_action(&lk, RUN, seqs[i], 0, APQ_ACTION_N, &other, 0), SIM_LINK_WRONG_ROM);
+        assert_int_equal(lk.refused_robot, 0);
+        assert_non_null(strstr(lk.refusal, "reward_step -0.04 (Q16 -2621)"));
+        assert_non_null(strstr(lk.refusal, "reward_step -0.05 (Q16 -3277)"));
+        assert_int_equal(lk.dropped_stale, 0);
+    }
+    start(0, 1);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, 1, 77, &other, 0), SIM_LINK_WRONG_ROM);
+    assert_int_equal(lk.refused_robot, 1);
+    /* not a stranger's: another run's or an unknown robot's message is foreign, not a refusal */
+    start(0, 1);
+    assert_int_equal(sim_link_on_action(&lk, RUN + 1, 2, 0, APQ_ACTION_N, &other, 0), SIM_LINK_DROP_FOREIGN);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 2, APQ_NUM_ROBOTS, APQ_ACTION_N, &other, 0),
+                     SIM_LINK_DROP_FOREIGN);
+    assert_int_equal(lk.refused_robot, -1);
+    answer_both(2, 0);
+    assert_true(sim_link_step_done(&lk));
+    /* a world that states nothing refuses nothing */
+    sim_link_params_t unstated = params;
+    unstated.world = (proc_rom_t){0, 0, 0};
+    sim_link_init(&lk, &unstated);
+    sim_link_begin_step(&lk, 0, 0);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, &other, 0), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_poll(&lk, 0), SIM_LINK_WAIT);
 }
 
 /* ---- sim_link and apq_link through a hostile fake network ---------------------- */
@@ -358,7 +443,9 @@ static uint32_t lossy_run(const sim_run_params_t *rp, const apq_params_t *ap, ui
                     net_send(&ans);
                 }
             } else if (p.kind == 1) {
-                sim_link_on_action(&lk, p.run_id, p.seq, p.robot, p.action, now);
+                static const proc_rom_t rom = PROC_ROM_OF_BUILD; /* as apq_robot states it */
+                assert_int_not_equal(sim_link_on_action(&lk, p.run_id, p.seq, p.robot, p.action, &rom, now),
+                                     SIM_LINK_WRONG_ROM);
             } else {
                 sim_link_on_report(&lk, p.run_id, p.seq, p.robot, now);
             }
@@ -383,7 +470,7 @@ static void test_lossy_network_gives_the_driven_run(void **state)
     sim_map_error_t err;
     assert_int_equal(sim_map_parse("A...a\n.....\n.....\n.....\nB...b\n", 30, "t.map", &map, &err), SIM_MAP_OK);
     sim_world_params_t wp;
-    sim_world_default_params(&wp);
+    proc_params_world_defaults(&wp);
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &wp, why, sizeof why), 0);
     const sim_run_params_t rp = {.trials = 40, .step_cap = 60, .eval_every = 10, .seed = 3};
@@ -420,6 +507,8 @@ int main(void)
         cmocka_unit_test(test_undecodable_is_counted),
         cmocka_unit_test(test_reports_complete_a_shutdown_step),
         cmocka_unit_test(test_longest_wait_per_robot),
+        cmocka_unit_test(test_a_rom_built_for_another_world_refuses_the_link),
+        cmocka_unit_test(test_rom_is_compared_for_every_message_of_a_known_robot),
         cmocka_unit_test(test_lossy_network_gives_the_driven_run),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

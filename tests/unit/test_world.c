@@ -14,6 +14,7 @@
 #include <cmocka.h>
 
 #include "apq_types.h"
+#include "proc_params.h"
 #include "sim_world.h"
 
 static sim_map_t map;
@@ -29,7 +30,7 @@ static void load_world(int mistime)
     sim_map_error_t err;
     assert_int_equal(sim_map_load(path, &map, &err), SIM_MAP_OK);
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     p.mistime_enabled = mistime;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
@@ -49,7 +50,7 @@ static sim_step_result_t outcome(uint16_t p0, uint16_t p1, uint8_t a0, uint8_t a
 static void test_defaults_and_rounding(void **state)
 {
     sim_world_params_t p;
-    sim_world_default_params(&p);
+    proc_params_world_defaults(&p);
     assert_true(p.success_prob == 0.9);
     assert_true(p.footprint == 0.4);
     assert_true(p.reward_step == -0.04);
@@ -81,7 +82,7 @@ static void test_init_rejects_bad_params(void **state)
 {
     load_world(0);
     sim_world_params_t good, p;
-    sim_world_default_params(&good);
+    proc_params_world_defaults(&good);
     char why[200];
     static sim_world_t w;
 #define REJECT(field, value, needle)                                            \

@@ -100,9 +100,8 @@ class Cell:
             cmd.append("--greedy-json")
         for name in DEFAULTS:
             cmd += [f"--{name.replace('_', '-')}", _fmt(self.param(name))]
-        cmd += ["--success", _fmt(self.success)]
-        if "apq_batch" in _PARAMS["GAMMA"].scopes:  # then it refuses a ROM built for another gamma
-            cmd += ["--gamma", _fmt(self.gamma)]
+        # The ROM's world: apq_batch refuses to run a world its ROM was not built for.
+        cmd += ["--success", _fmt(self.success), "--gamma", _fmt(self.gamma)]
         if self.mistime is not None:
             cmd += ["--mistime", _fmt(self.mistime)]
         return cmd
