@@ -21,7 +21,6 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
-#include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <poll.h>
@@ -46,6 +45,7 @@
 #include "apq_step_t.h"
 #include "apq_wire.h"
 #include "proc_fault.h"
+#include "proc_params.h"
 #include "proc_util.h"
 #include "rng.h"
 
@@ -96,38 +96,14 @@ static void usage(FILE *f, const char *prog)
             "usage: %s --id 0|1 --image ELF [options]\n"
             "       %s --id 0|1 --device TTY [options]\n"
             "One robot of the LCM run, played by the Cortex-M4 robot image on a serial line: under\n"
-            "qemu-system-arm (started and ended by the bridge) or on a board (--device).\n"
-            "The robot's options, as build/maps/<map>/apq_robot:\n"
-            "  --id N                  robot index, 0 or 1 (required)\n"
-            "  --init MODE             informed or uninformed (default informed)\n"
-            "  --seed N                run seed; the image derives the robot's stream from it (default 1)\n"
-            "  --alpha0 A              initial learning rate in (0, 1] (default 0.5)\n"
-            "  --alpha-decay D         alpha schedule D; 0 = constant (default 2000)\n"
-            "  --epsilon0 E            initial exploration probability in [0, 1] (default 0.1)\n"
-            "  --epsilon-decay D       epsilon schedule D (default 500)\n"
-            "  --sample L              history sample size l; the image checks it against its p (default 4)\n"
-            "  --run-id N              identifier every message of the run carries (default 1)\n"
-            "  --lcm-url URL           LCM provider (default %s)\n"
-            "  --prefix P              channel prefix (default %s)\n"
-            "  --idle-timeout S        give up after S seconds without a step (default 30)\n"
-            "  --drop-rate P           drop each LCM protocol message sent or received with probability P\n"
-            "  --dup-rate P            deliver each LCM protocol message twice with probability P\n"
-            "  --fault-seed N          seed of the LCM fault stream (default 1)\n"
-            "  --quiet                 no start and end lines on stderr\n"
-            "The serial line:\n"
-            "  --image ELF             robot image to run under QEMU (build/arm/<map>/apq_robot_uart.elf)\n"
-            "  --qemu PROG             QEMU system emulator (default qemu-system-arm, from PATH)\n"
-            "  --device TTY            a board on a serial device instead of QEMU (e.g. /dev/ttyUSB0)\n"
-            "  --baud N                baud rate of --device: 9600..921600 (default 115200, the image's)\n"
-            "  --boot-timeout S        seconds for the image to answer its configuration (default 10)\n"
-            "  --serial-resend-ms MS   send the step in flight again after MS ms without an answer (default 20)\n"
-            "  --wire-drop-rate P      drop each byte on the line with probability P (both ways)\n"
-            "  --wire-corrupt-rate P   flip bits of each byte with probability P\n"
-            "  --wire-noise-rate P     insert a random byte after each byte with probability P\n"
-            "  --wire-fault-seed N     seed of the line's fault streams (default 1)\n"
-            "Exit status: 0 the run ended, 1 QEMU or the line failed, 2 bad options, a missing image\n"
-            "or QEMU, or a robot image that refuses the run; 3 no step for --idle-timeout.\n",
-            prog, prog, PROC_DEFAULT_LCM_URL, PROC_DEFAULT_PREFIX);
+            "qemu-system-arm (started and ended by the bridge) or on a board (--device). It takes\n"
+            "the options of build/maps/<map>/apq_robot (the image checks --sample against its p;\n"
+            "the run seed goes to the image, which derives the robot's stream from it), then the\n"
+            "serial line's.\n",
+            prog, prog);
+    proc_params_help(f, &(proc_cli_t){.scope = PROC_BRIDGE});
+    fprintf(f, "Exit status: 0 the run ended, 1 QEMU or the line failed, 2 bad options, a missing image\n"
+               "or QEMU, or a robot image that refuses the run; 3 no step for --idle-timeout.\n");
 }
 
 /* ---- the line ---------------------------------------------------------------- */
@@ -630,68 +606,20 @@ int main(int argc, char **argv)
     b.prog = prog;
     b.qemu_err_fd = -1;
     b.fd = -1;
-    double alpha0 = 0.5, epsilon0 = 0.1, idle_timeout = 30, drop_rate = 0, dup_rate = 0, boot_timeout = 10;
-    double resend_ms = 20, wire_drop = 0, wire_corrupt = 0, wire_noise = 0;
-    int64_t alpha_decay = 2000, epsilon_decay = 500, sample = 4, id = -1, run_id = 1, baud = 115200;
-    uint64_t seed = 1, fault_seed = 1, wire_seed = 1;
-    int informed = 1;
-    const char *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX, *image = NULL, *qemu = "qemu-system-arm";
-    const char *device = NULL;
-    enum { O_ID = 1, O_INIT, O_SEED, O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_RUNID, O_URL, O_PREFIX,
-           O_IDLE, O_QUIET, O_DROP, O_DUP, O_FSEED, O_IMAGE, O_QEMU, O_DEVICE, O_BAUD, O_BOOT, O_RESEND,
-           O_WDROP, O_WCORRUPT, O_WNOISE, O_WSEED, O_HELP };
-    static const struct option opts[] = {
-        {"id", 1, 0, O_ID}, {"init", 1, 0, O_INIT}, {"seed", 1, 0, O_SEED}, {"alpha0", 1, 0, O_ALPHA0},
-        {"alpha-decay", 1, 0, O_ADECAY}, {"epsilon0", 1, 0, O_EPS0}, {"epsilon-decay", 1, 0, O_EDECAY},
-        {"sample", 1, 0, O_SAMPLE}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
-        {"prefix", 1, 0, O_PREFIX}, {"idle-timeout", 1, 0, O_IDLE}, {"quiet", 0, 0, O_QUIET},
-        {"drop-rate", 1, 0, O_DROP}, {"dup-rate", 1, 0, O_DUP}, {"fault-seed", 1, 0, O_FSEED},
-        {"image", 1, 0, O_IMAGE}, {"qemu", 1, 0, O_QEMU}, {"device", 1, 0, O_DEVICE}, {"baud", 1, 0, O_BAUD},
-        {"boot-timeout", 1, 0, O_BOOT}, {"serial-resend-ms", 1, 0, O_RESEND},
-        {"wire-drop-rate", 1, 0, O_WDROP}, {"wire-corrupt-rate", 1, 0, O_WCORRUPT},
-        {"wire-noise-rate", 1, 0, O_WNOISE}, {"wire-fault-seed", 1, 0, O_WSEED},
-        {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
-    int c, ok = 1;
-    while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
-        switch (c) {
-        case O_ID: ok = proc_parse_i64(prog, "id", optarg, 0, 1, &id); break;
-        case O_INIT:
-            if (strcmp(optarg, "informed") == 0) { informed = 1; }
-            else if (strcmp(optarg, "uninformed") == 0) { informed = 0; }
-            else { fprintf(stderr, "%s: --init expects informed or uninformed, got '%s'\n", prog, optarg); ok = 0; }
-            break;
-        case O_SEED: ok = proc_parse_u64(prog, "seed", optarg, &seed); break;
-        case O_ALPHA0: ok = proc_parse_double(prog, "alpha0", optarg, 1.0 / 65536, 1.0, &alpha0); break;
-        case O_ADECAY: ok = proc_parse_i64(prog, "alpha-decay", optarg, 0, 1000000000, &alpha_decay); break;
-        case O_EPS0: ok = proc_parse_double(prog, "epsilon0", optarg, 0.0, 1.0, &epsilon0); break;
-        case O_EDECAY: ok = proc_parse_i64(prog, "epsilon-decay", optarg, 0, 1000000000, &epsilon_decay); break;
-        case O_SAMPLE: ok = proc_parse_i64(prog, "sample", optarg, 1, 255, &sample); break;
-        case O_RUNID: ok = proc_parse_i64(prog, "run-id", optarg, 1, INT64_MAX, &run_id); break;
-        case O_URL: url = optarg; break;
-        case O_PREFIX: prefix = optarg; break;
-        case O_IDLE: ok = proc_parse_double(prog, "idle-timeout", optarg, 0.1, 86400, &idle_timeout); break;
-        case O_QUIET: b.quiet = 1; break;
-        case O_DROP: ok = proc_parse_double(prog, "drop-rate", optarg, 0.0, 0.9, &drop_rate); break;
-        case O_DUP: ok = proc_parse_double(prog, "dup-rate", optarg, 0.0, 0.9, &dup_rate); break;
-        case O_FSEED: ok = proc_parse_u64(prog, "fault-seed", optarg, &fault_seed); break;
-        case O_IMAGE: image = optarg; break;
-        case O_QEMU: qemu = optarg; break;
-        case O_DEVICE: device = optarg; break;
-        case O_BAUD: ok = proc_parse_i64(prog, "baud", optarg, 9600, 921600, &baud); break;
-        case O_BOOT: ok = proc_parse_double(prog, "boot-timeout", optarg, 0.1, 600, &boot_timeout); break;
-        case O_RESEND: ok = proc_parse_double(prog, "serial-resend-ms", optarg, 0.1, 60000, &resend_ms); break;
-        case O_WDROP: ok = proc_parse_double(prog, "wire-drop-rate", optarg, 0.0, 0.5, &wire_drop); break;
-        case O_WCORRUPT: ok = proc_parse_double(prog, "wire-corrupt-rate", optarg, 0.0, 0.5, &wire_corrupt); break;
-        case O_WNOISE: ok = proc_parse_double(prog, "wire-noise-rate", optarg, 0.0, 0.5, &wire_noise); break;
-        case O_WSEED: ok = proc_parse_u64(prog, "wire-fault-seed", optarg, &wire_seed); break;
-        case O_HELP: case 'h': usage(stdout, prog); return 0;
-        default: ok = 0; break;
-        }
-    }
-    if (!ok) { fprintf(stderr, "Try '%s --help'.\n", prog); return 2; }
-    if (optind != argc) { fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]); return 2; }
-    if (id < 0) { fprintf(stderr, "%s: --id 0|1 is required\n", prog); return 2; }
-    if (strlen(prefix) > 60) { fprintf(stderr, "%s: --prefix is longer than 60 characters\n", prog); return 2; }
+    const proc_cli_t cli = {.scope = PROC_BRIDGE, .prog = prog, .usage = usage};
+    proc_values_t v;
+    int prc = proc_params_parse(&cli, argc, argv, &v);
+    if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
+    const int64_t id = v.v[PP_ID].i64, run_id = v.v[PP_RUN_ID].i64, baud = v.v[PP_BAUD].i64;
+    const char *url = v.v[PP_LCM_URL].text, *prefix = v.v[PP_PREFIX].text, *qemu = v.v[PP_QEMU].text;
+    const char *image = v.v[PP_IMAGE].given ? v.v[PP_IMAGE].text : NULL;
+    const char *device = v.v[PP_DEVICE].given ? v.v[PP_DEVICE].text : NULL;
+    const double idle_timeout = v.v[PP_IDLE_TIMEOUT].real, boot_timeout = v.v[PP_BOOT_TIMEOUT].real;
+    const double resend_ms = v.v[PP_SERIAL_RESEND_MS].real, drop_rate = v.v[PP_DROP_RATE].real,
+                 dup_rate = v.v[PP_DUP_RATE].real, wire_drop = v.v[PP_WIRE_DROP_RATE].real,
+                 wire_corrupt = v.v[PP_WIRE_CORRUPT_RATE].real, wire_noise = v.v[PP_WIRE_NOISE_RATE].real;
+    const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64, wire_seed = v.v[PP_WIRE_FAULT_SEED].u64;
+    b.quiet = v.v[PP_QUIET].flag;
     if (!image == !device) {
         fprintf(stderr, "%s: give the robot image to run under QEMU (--image ELF) or a board's serial device "
                         "(--device TTY), not both\n", prog);
@@ -714,12 +642,15 @@ int main(int argc, char **argv)
     }
     b.run_id = run_id;
     b.resend_s = resend_ms / 1000.0;
-    b.config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id, .informed = (uint8_t)informed,
-                                   .sample_len = (uint8_t)sample,
-                                   .alpha0_q16 = (int32_t)lround(alpha0 * 65536.0),
-                                   .alpha_decay_trials = (uint32_t)alpha_decay,
-                                   .epsilon0_q16 = (int32_t)lround(epsilon0 * 65536.0),
-                                   .epsilon_decay_trials = (uint32_t)epsilon_decay, .run_seed = seed};
+    /* The robot's learning parameters, as apq_robot converts them (proc_params_to_agent). */
+    b.config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
+                                   .informed = (uint8_t)(v.v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
+                                   .sample_len = (uint8_t)v.v[PP_SAMPLE].i64,
+                                   .alpha0_q16 = proc_q16(v.v[PP_ALPHA0].real),
+                                   .alpha_decay_trials = (uint32_t)v.v[PP_ALPHA_DECAY].i64,
+                                   .epsilon0_q16 = proc_q16(v.v[PP_EPSILON0].real),
+                                   .epsilon_decay_trials = (uint32_t)v.v[PP_EPSILON_DECAY].i64,
+                                   .run_seed = v.v[PP_SEED].u64};
     proc_fault_init(&b.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
     proc_fault_init(&b.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
     wire_fault_init(&b.wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
@@ -748,7 +679,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "robot %u: %s image on %s: map %ux%u (hash 0x%08x), %s, seed %" PRIu64 ", %u-bit Q, "
                         "%" PRIu32 " bytes of learning state, listening on %s\n",
                 b.config.robot_id, image ? "QEMU netduinoplus2" : "board", image ? image : device, b.ack.map_width,
-                b.ack.map_height, (unsigned)b.ack.map_hash, informed ? "informed" : "uninformed", seed,
+                b.ack.map_height, (unsigned)b.ack.map_hash, b.config.informed ? "informed" : "uninformed", b.config.run_seed,
                 b.ack.q_bits, b.ack.agent_bytes, ch_step);
     }
 

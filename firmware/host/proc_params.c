@@ -15,6 +15,7 @@
 #define BATCH PROC_BATCH
 #define ROMGEN PROC_ROMGEN
 #define SIMRUN PROC_SIMRUN
+#define BRIDGE PROC_BRIDGE
 #define REAL(l, h, d) .kind = PROC_REAL, .lo = (l), .hi = (h), .def = (d)
 #define INT(l, h, d) .kind = PROC_INT, .ilo = (l), .ihi = (h), .idef = (d)
 
@@ -28,7 +29,7 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                      .make_var = "MAP", .summary_key = "map",
                      .help = "a map in maps/: maps/NAME.map, robot build/maps/NAME/apq_robot"},
     [PP_INIT_ROBOT] = {.name = "init", .kind = PROC_CHOICE, .choices = "informed|uninformed", .sdef = "informed",
-                       .scopes = ROBOT, .metavar = "MODE", .summary_key = "init",
+                       .scopes = ROBOT | BRIDGE, .metavar = "MODE", .summary_key = "init",
                        .help = "Q-value initialisation: equation 6 from the ROM, or zeros"},
     [PP_INIT_BATCH] = {.name = "init", .kind = PROC_CHOICE, .choices = "informed|uninformed|both",
                        .sdef = "informed", .scopes = BATCH, .metavar = "MODE", .summary_key = "init",
@@ -38,25 +39,25 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                      .help = "Q-value initialisation; both = uninformed then informed, same seed"},
     [PP_TRIALS] = {.name = "trials", INT(1, 100000000, 20000), .scopes = SIM | BATCH | SIMRUN, .metavar = "N",
                    .make_var = "TRIALS", .summary_key = "trials_requested", .help = "learning trials per run"},
-    [PP_SEED] = {.name = "seed", .kind = PROC_U64, .udef = 1, .scopes = SIM | ROBOT | SIMRUN, .metavar = "N",
+    [PP_SEED] = {.name = "seed", .kind = PROC_U64, .udef = 1, .scopes = SIM | ROBOT | SIMRUN | BRIDGE, .metavar = "N",
                  .make_var = "SEED", .summary_key = "seed",
                  .help = "run seed: the world's random stream; each robot derives its own from it"},
     [PP_SEEDS] = {.name = "seeds", .kind = PROC_SEEDS, .udef = 1, .scopes = BATCH, .metavar = "A[-B]",
                   .summary_key = "seed", .help = "run seed, or an inclusive range of seeds (one run each)"},
-    [PP_ALPHA0] = {.name = "alpha0", REAL(1.0 / 65536, 1.0, 0.5), .scopes = ROBOT | BATCH | SIMRUN, .metavar = "A",
-                   .make_var = "ALPHA0", .summary_key = "alpha0",
+    [PP_ALPHA0] = {.name = "alpha0", REAL(1.0 / 65536, 1.0, 0.5), .scopes = ROBOT | BATCH | SIMRUN | BRIDGE,
+                   .metavar = "A", .make_var = "ALPHA0", .summary_key = "alpha0",
                    .help = "initial learning rate: alpha_t = alpha0 * D / (D + t), t = learning trials done"},
-    [PP_ALPHA_DECAY] = {.name = "alpha-decay", INT(0, 1000000000, 2000), .scopes = ROBOT | BATCH | SIMRUN,
+    [PP_ALPHA_DECAY] = {.name = "alpha-decay", INT(0, 1000000000, 2000), .scopes = ROBOT | BATCH | SIMRUN | BRIDGE,
                         .metavar = "D", .make_var = "ALPHA_DECAY", .summary_key = "alpha_decay",
                         .help = "D of the learning rate's schedule; 0 = constant"},
-    [PP_EPSILON0] = {.name = "epsilon0", REAL(0.0, 1.0, 0.1), .scopes = ROBOT | BATCH | SIMRUN, .metavar = "E",
+    [PP_EPSILON0] = {.name = "epsilon0", REAL(0.0, 1.0, 0.1), .scopes = ROBOT | BATCH | SIMRUN | BRIDGE, .metavar = "E",
                      .make_var = "EPSILON0", .summary_key = "epsilon0",
                      .help = "initial exploration probability, on the same schedule as alpha"},
-    [PP_EPSILON_DECAY] = {.name = "epsilon-decay", INT(0, 1000000000, 500), .scopes = ROBOT | BATCH | SIMRUN,
+    [PP_EPSILON_DECAY] = {.name = "epsilon-decay", INT(0, 1000000000, 500), .scopes = ROBOT | BATCH | SIMRUN | BRIDGE,
                           .metavar = "D", .make_var = "EPSILON_DECAY", .summary_key = "epsilon_decay",
                           .help = "D of the exploration schedule; 0 = constant"},
     /* 255: the wire's limit; a robot build allows at most its history length p. */
-    [PP_SAMPLE] = {.name = "sample", INT(1, 255, 4), .scopes = ROBOT | BATCH | SIMRUN, .metavar = "L",
+    [PP_SAMPLE] = {.name = "sample", INT(1, 255, 4), .scopes = ROBOT | BATCH | SIMRUN | BRIDGE, .metavar = "L",
                    .make_var = "SAMPLE", .summary_key = "sample",
                    .help = "l, the size of the Adaptive Play history sample, at most the history length p"},
     [PP_GAMMA] = {.name = "gamma", REAL(1.0 / 65536, 1.0, 0.95), .scopes = SIM | BATCH | ROMGEN | SIMRUN,
@@ -90,15 +91,15 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 .summary_key = "stop_when_converged",
                                 .help = "end after N solved evaluations in a row; 0 = run all trials"},
     /* ---- process options ---- */
-    [PP_ID] = {.name = "id", INT(0, 1, 0), .scopes = ROBOT, .flags = PROC_F_PROCESS | PROC_F_REQUIRED,
+    [PP_ID] = {.name = "id", INT(0, 1, 0), .scopes = ROBOT | BRIDGE, .flags = PROC_F_PROCESS | PROC_F_REQUIRED,
                .metavar = "0|1", .help = "robot index"},
-    [PP_RUN_ID] = {.name = "run-id", INT(1, INT64_MAX, 1), .scopes = SIM | ROBOT, .flags = PROC_F_PROCESS,
+    [PP_RUN_ID] = {.name = "run-id", INT(1, INT64_MAX, 1), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                    .metavar = "N", .summary_key = "run_id",
                    .help = "identifier every message of the run carries (the same for its three processes)"},
-    [PP_LCM_URL] = {.name = "lcm-url", .kind = PROC_TEXT, .sdef = PROC_DEFAULT_LCM_URL, .scopes = SIM | ROBOT,
+    [PP_LCM_URL] = {.name = "lcm-url", .kind = PROC_TEXT, .sdef = PROC_DEFAULT_LCM_URL, .scopes = SIM | ROBOT | BRIDGE,
                     .flags = PROC_F_PROCESS, .metavar = "URL", .help = "LCM provider"},
     [PP_PREFIX] = {.name = "prefix", .kind = PROC_TEXT, .sdef = PROC_DEFAULT_PREFIX, .max_len = 60,
-                   .scopes = SIM | ROBOT | SIMRUN, .flags = PROC_F_PROCESS, .metavar = "P",
+                   .scopes = SIM | ROBOT | SIMRUN | BRIDGE, .flags = PROC_F_PROCESS, .metavar = "P",
                    .help = "LCM channel prefix"},
     [PP_PORT] = {.name = "port", INT(1024, 65535, 7667), .scopes = SIMRUN, .flags = PROC_F_PROCESS,
                  .metavar = "PORT", .make_var = "PORT", .help = "UDP port: LCM URL udpm://239.255.76.67:PORT?ttl=0"},
@@ -111,8 +112,9 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                             .help = "how long to wait for the robots' first answer"},
     [PP_PROGRESS] = {.name = "progress", REAL(0, 86400, 2), .scopes = SIM, .flags = PROC_F_PROCESS, .metavar = "S",
                      .help = "a progress line every S seconds; 0 = none"},
-    [PP_IDLE_TIMEOUT] = {.name = "idle-timeout", REAL(0.1, 86400, 30), .scopes = ROBOT, .flags = PROC_F_PROCESS,
-                         .metavar = "S", .help = "give up after S seconds without a step (exit 3)"},
+    [PP_IDLE_TIMEOUT] = {.name = "idle-timeout", REAL(0.1, 86400, 30), .scopes = ROBOT | BRIDGE,
+                         .flags = PROC_F_PROCESS, .metavar = "S",
+                         .help = "give up after S seconds without a step (exit 3)"},
     [PP_CHECKPOINT] = {.name = "checkpoint", .kind = PROC_TEXT, .scopes = ROBOT,
                        .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE", .unset_help = "none",
                        .help = "keep the learning state in FILE (and every step in FILE.journal), as on flash"},
@@ -121,13 +123,13 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 .help = "seconds between checkpoints (also at exit and on a signal)"},
     [PP_RESUME] = {.name = "resume", .kind = PROC_FLAG, .scopes = ROBOT, .flags = PROC_F_PROCESS,
                    .help = "start from the checkpoint FILE and its journal instead of the initial state"},
-    [PP_DROP_RATE] = {.name = "drop-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT, .flags = PROC_F_PROCESS,
+    [PP_DROP_RATE] = {.name = "drop-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                       .metavar = "P", .help = "drop each protocol message sent or received with probability P"},
-    [PP_DUP_RATE] = {.name = "dup-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT, .flags = PROC_F_PROCESS,
+    [PP_DUP_RATE] = {.name = "dup-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                      .metavar = "P", .help = "deliver each protocol message twice with probability P"},
-    [PP_FAULT_SEED] = {.name = "fault-seed", .kind = PROC_U64, .udef = 1, .scopes = SIM | ROBOT,
+    [PP_FAULT_SEED] = {.name = "fault-seed", .kind = PROC_U64, .udef = 1, .scopes = SIM | ROBOT | BRIDGE,
                        .flags = PROC_F_PROCESS, .metavar = "N", .help = "seed of the fault stream"},
-    [PP_QUIET] = {.name = "quiet", .kind = PROC_FLAG, .scopes = ROBOT, .flags = PROC_F_PROCESS,
+    [PP_QUIET] = {.name = "quiet", .kind = PROC_FLAG, .scopes = ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                   .help = "no start and end lines on stderr"},
     [PP_JOBS] = {.name = "jobs", INT(1, 256, 0), .scopes = BATCH, .flags = PROC_F_PROCESS | PROC_F_UNSET,
                  .metavar = "N", .unset_help = "the number of cores", .help = "worker processes"},
@@ -154,6 +156,33 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 "the learned policies from the starts (every move succeeds, as in an evaluation) "
                                 "and the same with one move of one robot failing, at each step; each step with "
                                 "both robots' expected utility of each action (Q against the whole history)"},
+    /* apq_bridge's serial line (firmware/host/bridge_main.c): --image or --device */
+    [PP_IMAGE] = {.name = "image", .kind = PROC_TEXT, .scopes = BRIDGE, .flags = PROC_F_PROCESS | PROC_F_UNSET,
+                  .metavar = "ELF", .unset_help = "none, then --device",
+                  .help = "robot image to run under QEMU (build/arm/<map>/apq_robot_uart.elf)"},
+    [PP_QEMU] = {.name = "qemu", .kind = PROC_TEXT, .sdef = "qemu-system-arm", .scopes = BRIDGE,
+                 .flags = PROC_F_PROCESS, .metavar = "PROG",
+                 .help = "QEMU system emulator (a name is looked up in PATH)"},
+    [PP_DEVICE] = {.name = "device", .kind = PROC_TEXT, .scopes = BRIDGE, .flags = PROC_F_PROCESS | PROC_F_UNSET,
+                   .metavar = "TTY", .unset_help = "none, then --image",
+                   .help = "a board on a serial device instead of QEMU (e.g. /dev/ttyUSB0)"},
+    [PP_BAUD] = {.name = "baud", INT(9600, 921600, 115200), .scopes = BRIDGE, .flags = PROC_F_PROCESS,
+                 .metavar = "N", .help = "baud rate of --device (the image runs at the default)"},
+    [PP_BOOT_TIMEOUT] = {.name = "boot-timeout", REAL(0.1, 600, 10), .scopes = BRIDGE, .flags = PROC_F_PROCESS,
+                         .metavar = "S", .help = "seconds for the image to answer its configuration"},
+    [PP_SERIAL_RESEND_MS] = {.name = "serial-resend-ms", REAL(0.1, 60000, 20), .scopes = BRIDGE,
+                             .flags = PROC_F_PROCESS, .metavar = "MS",
+                             .help = "send the step in flight again after MS ms without an answer"},
+    [PP_WIRE_DROP_RATE] = {.name = "wire-drop-rate", REAL(0.0, 0.5, 0.0), .scopes = BRIDGE, .flags = PROC_F_PROCESS,
+                           .metavar = "P", .help = "drop each byte on the line with probability P (both ways)"},
+    [PP_WIRE_CORRUPT_RATE] = {.name = "wire-corrupt-rate", REAL(0.0, 0.5, 0.0), .scopes = BRIDGE,
+                              .flags = PROC_F_PROCESS, .metavar = "P",
+                              .help = "flip bits of each byte with probability P"},
+    [PP_WIRE_NOISE_RATE] = {.name = "wire-noise-rate", REAL(0.0, 0.5, 0.0), .scopes = BRIDGE,
+                            .flags = PROC_F_PROCESS, .metavar = "P",
+                            .help = "insert a random byte after each byte with probability P"},
+    [PP_WIRE_FAULT_SEED] = {.name = "wire-fault-seed", .kind = PROC_U64, .udef = 1, .scopes = BRIDGE,
+                            .flags = PROC_F_PROCESS, .metavar = "N", .help = "seed of the line's fault streams"},
 };
 
 #define PROC_PARAM_NAME_(id) #id,
@@ -168,6 +197,7 @@ const char *proc_scope_name(unsigned scope_bit)
     case PROC_BATCH: return "apq_batch";
     case PROC_ROMGEN: return "apq_romgen";
     case PROC_SIMRUN: return "sim-run";
+    case PROC_BRIDGE: return "apq_bridge";
     default: return "?";
     }
 }

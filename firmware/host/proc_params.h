@@ -29,7 +29,8 @@ enum {
     PROC_BATCH = 1u << 2,  /* build/maps/<map>/apq_batch */
     PROC_ROMGEN = 1u << 3, /* build/bin/apq_romgen */
     PROC_SIMRUN = 1u << 4, /* python -m apq_tools sim-run, and make sim-run */
-    PROC_NUM_SCOPES = 5
+    PROC_BRIDGE = 1u << 5, /* build/bin/apq_bridge: a robot's options, then its serial line's */
+    PROC_NUM_SCOPES = 6
 };
 
 typedef enum {
@@ -61,7 +62,9 @@ enum {
     X(ID) X(RUN_ID) X(LCM_URL) X(PREFIX) X(PORT) X(RESEND_MS) X(TIMEOUT) X(STARTUP_TIMEOUT)                \
     X(PROGRESS) X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME)                             \
     X(DROP_RATE) X(DUP_RATE) X(FAULT_SEED) X(QUIET)                                                        \
-    X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON)
+    X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON)     \
+    X(IMAGE) X(QEMU) X(DEVICE) X(BAUD) X(BOOT_TIMEOUT) X(SERIAL_RESEND_MS)                                   \
+    X(WIRE_DROP_RATE) X(WIRE_CORRUPT_RATE) X(WIRE_NOISE_RATE) X(WIRE_FAULT_SEED)
 
 #define PROC_PARAM_ENUM_(id) PP_##id,
 typedef enum { PROC_PARAM_IDS(PROC_PARAM_ENUM_) PP_COUNT } proc_param_id_t;
@@ -89,7 +92,7 @@ typedef struct {
 
 extern const proc_param_t proc_params_table[PP_COUNT];
 
-/* "apq_sim", "apq_robot", "apq_batch", "apq_romgen", "sim-run" for one bit. */
+/* "apq_sim", "apq_robot", "apq_batch", "apq_romgen", "sim-run", "apq_bridge" for one bit. */
 const char *proc_scope_name(unsigned scope_bit);
 
 /* One parsed value per entry: the default, or what the command line said. */

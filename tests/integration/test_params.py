@@ -14,7 +14,9 @@ from harness import REPO, SIM, apq, batch_bin, lcm_url, robot_bin
 
 PARAMS = json.loads((REPO / "build" / "apq_params.json").read_text())["params"]
 ROMGEN = REPO / "build" / "bin" / "apq_romgen"
-PROGRAMS = {"apq_sim": SIM, "apq_robot": robot_bin("5x5"), "apq_batch": batch_bin("5x5"), "apq_romgen": ROMGEN}
+BRIDGE = REPO / "build" / "bin" / "apq_bridge"
+PROGRAMS = {"apq_sim": SIM, "apq_robot": robot_bin("5x5"), "apq_batch": batch_bin("5x5"), "apq_romgen": ROMGEN,
+            "apq_bridge": BRIDGE}
 MAP_HASH_5X5 = 0x164A7D03
 PORT = 7951
 
@@ -212,3 +214,12 @@ def test_simulator_and_robots_refuse_each_other_when_the_rom_was_built_for_anoth
     docs = [json.loads(m.json) for m in summaries]
     assert docs and docs[-1]["status"] == "aborted", docs
     assert "success 0.8 (Q16 52429)" in docs[-1]["message"], docs[-1]
+
+
+def test_the_bridge_takes_every_option_sim_run_hands_a_robot():
+    """sim-run starts a QEMU robot as the bridge with the robot's command line (qemu_robot.py)."""
+    def takes(program):
+        return {p["name"] for p in PARAMS if program in p["scopes"]}
+    from_sim_run = {p["name"] for p in PARAMS if "sim-run" in p["scopes"] and "apq_robot" in p["scopes"]}
+    assert from_sim_run <= takes("apq_bridge")
+    assert {"id", "init", "run-id", "lcm-url", "prefix"} <= takes("apq_bridge")
