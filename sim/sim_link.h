@@ -100,7 +100,7 @@ void sim_link_init(sim_link_t *link, const sim_link_params_t *params);
  * seq, which the owner publishes now. */
 int64_t sim_link_begin_step(sim_link_t *link, int shutdown, int64_t now);
 
-/* Incoming messages; the verdicts are SIM_LINK_ACCEPTED .. DROP_BAD_ACTION. */
+/* Incoming messages; the verdicts are SIM_LINK_ACCEPTED .. WRONG_ROM. */
 void sim_link_on_undecodable(sim_link_t *link);
 /* rom: the ROM values the action or hello states (NULL: none stated). */
 int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
