@@ -173,8 +173,10 @@ static void on_step_message(robot_t *r, const lcm_recv_buf_t *rbuf)
     }
     /* A new step's world must be the one the ROM was built for; checked
      * before anything is learned from it (re-sends, stale and future steps
-     * are the link's to drop). */
-    if (msg.seq == r->link.last_seq + 1) {
+     * are the link's to drop). Before its first step a robot takes any step
+     * of its run as telling the world: one that starts late may first hear
+     * a simulator that is already ending the run. */
+    if (msg.seq == r->link.last_seq + 1 || r->link.last_seq == 0) {
         const proc_rom_t world = {msg.gamma_q16, msg.success_q16, msg.reward_step_q16};
         char why[600];
         if (proc_rom_mismatch(&rom_values, &world, why, sizeof why)) {

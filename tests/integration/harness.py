@@ -144,6 +144,28 @@ def start_robots(port, map_name="5x5", init="informed", seed=1, extra=(), prefix
     return procs
 
 
+def wait_for_hellos(port, robots, run_id=1, timeout=30.0, prefix="APQ_"):
+    """Block until every robot process has said hello (ACTION seq SEQ_HELLO), as
+    sim-run does before it starts the simulator; a robot that exits first fails."""
+    seen = set()
+    lc = lcm.LCM(lcm_url(port))
+
+    def on_action(_channel, data):
+        try:
+            m = apq.action_t.decode(data)
+        except ValueError:
+            return
+        if m.run_id == run_id and m.seq == apq.action_t.SEQ_HELLO:
+            seen.add(m.robot_id)
+
+    lc.subscribe(prefix + "ACTION", on_action)
+    end = time.monotonic() + timeout
+    while seen != set(ROBOTS):
+        assert all(p.poll() is None for p in robots), "a robot exited before saying hello"
+        assert time.monotonic() < end, f"robots {sorted(set(ROBOTS) - seen)} did not say hello"
+        lc.handle_timeout(100)
+
+
 def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", seed=1, trials=500,
                sim_extra=(), robot_extra=(), during=None, timeout=120, run_id=1):
     """Run one experiment as three real processes; `during(listener, procs)` may

@@ -183,13 +183,14 @@ def test_batch_runner_runs_the_world_its_rom_was_built_for():
 def test_simulator_and_robots_refuse_each_other_when_the_rom_was_built_for_another_world():
     """apq_sim told success 0.8, robots built for 0.9: each side names both values; the
     simulator ends the run (ABORTED run_t, aborted summary_t, SHUTDOWN) with exit 2."""
-    from harness import Listener, start_robots
+    from harness import Listener, start_robots, wait_for_hellos
     port = PORT + 2
     summaries = []
     lc = lcm.LCM(lcm_url(port))
     lc.subscribe("APQ_SUMMARY", lambda ch, data: summaries.append(apq.summary_t.decode(data)))
     listener = Listener(port)
     robots = start_robots(port)
+    wait_for_hellos(port, robots)  # both listen: each hears the world it refuses
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
                             "--lcm-url", lcm_url(port), "--progress", "0"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
