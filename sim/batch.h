@@ -3,7 +3,8 @@
  *   batch_main.c  one run (sim_drive and the tables it fills), main
  *   batch_opts.c  the command line
  *   batch_out.c   what a run writes: CSV tables, --bins, --greedy-json,
- *                 its summary.json record and the gathered summary.json
+ *                 --policy-json, its summary.json record and the gathered
+ *                 summary.json
  *   batch_pool.c  the worker processes (batch_pool.h, map-independent)
  * Everything here sees the agents, so it is compiled per map. */
 #ifndef BATCH_H
@@ -29,6 +30,7 @@ typedef struct {
     int bins_per_decade;       /* > 0: DIR/<init>_s<seed>_bins.csv, log-spaced bins */
     int no_trial_rows;         /* 1: no DIR/<init>_s<seed>_trials.csv */
     int greedy_json;           /* 1: DIR/<init>_s<seed>_greedy.json after the run */
+    int policy_json;           /* 1: DIR/<init>_s<seed>_policy.json after the run */
     apq_params_t robot;
     sim_run_params_t sim;
     sim_world_params_t world;
@@ -55,8 +57,11 @@ FILE *batch_open_out(const char *dir, const char *init, uint64_t seed, const cha
 /* The per-trial and evaluation tables: the host tools' columns. */
 void batch_trials_header(FILE *f);
 void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq);
+/* The evaluations: the host tools' columns, then the equilibrium check
+ * (nash, best_response_0, best_response_1), which only the batch runner
+ * can make: it holds both agents. */
 void batch_evals_header(FILE *f);
-void batch_eval_row(FILE *f, const sim_eval_summary_t *es);
+void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash);
 
 /* --bins: the learning trials in log-spaced bins, N a decade. */
 typedef struct {
@@ -75,6 +80,12 @@ void bins_flush(bins_t *b, int32_t states_explored);
  * trajectories. 0, or 1 after a message. */
 int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
                        const char *init, uint64_t seed);
+
+/* --policy-json: DIR/<init>_s<seed>_policy.json, the learned greedy
+ * policies (the final evaluation to `eval_cap` steps, each robot's move in
+ * every cell with the other at its start). 0, or 1 after a message. */
+int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
+                       const char *init, uint64_t seed, int eval_cap);
 
 /* A run's record is sim_summary's (sim/sim_summary.h): the one producer of
  * summary.json records, shared with the LCM simulator. */

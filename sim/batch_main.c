@@ -23,6 +23,18 @@ static sim_map_t map;
 static sim_world_t world;
 static sim_run_t run;
 static apq_agent_t agents[APQ_NUM_ROBOTS];
+static sim_joint_nash_ws_t nash_ws; /* the equilibrium check's buffers, kept between evaluations and runs */
+
+/* Robot r's evaluation-mode choice in a joint state (best reply to the whole
+ * history, ties to the lowest action: what apq_step answers in an
+ * evaluation), for the equilibrium check. Reads the agents only. */
+static uint8_t nash_policy(void *ctx, int r, uint16_t p0, uint16_t p1)
+{
+    (void)ctx;
+    uint32_t counts[APQ_NUM_ACTIONS], s = apq_joint_state(p0, p1);
+    apq_history_counts(&agents[r], s, counts);
+    return apq_best_reply(&agents[r], s, counts, NULL);
+}
 
 /* One run; writes its tables, prints its line and, with an output folder,
  * its summary.json record into `json` (the caller's buffer). */
@@ -64,8 +76,18 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     sim_drive_step_t st;
     while (sim_drive_step(&drive, &st)) {
         if (st.events & SIM_EVENT_EVAL) {
+            /* Is the greedy pair a Nash equilibrium of the evaluation game?
+             * The agents are as the evaluation left them (it changes no
+             * learning), so the check replays exactly that evaluation. */
+            sim_joint_nash_t nash;
+            if (sim_joint_nash_ws(&world, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
+                fprintf(stderr, "apq_batch: out of memory for the equilibrium check\n");
+                sim_summary_free(&sum);
+                return 1;
+            }
             sim_summary_add_eval(&sum, &st.eval);
-            if (evals) { batch_eval_row(evals, &st.eval); }
+            sim_summary_add_nash(&sum, &nash);
+            if (evals) { batch_eval_row(evals, &st.eval, &nash); }
         }
         if (st.events & SIM_EVENT_TRIAL) {
             sim_summary_add_trial(&sum, &st.trial);
@@ -80,6 +102,9 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
         bad |= fclose(bins_f) != 0;
     }
     if (cfg->out_dir && cfg->greedy_json) { bad |= batch_write_greedy(cfg, &world, agents, init, spec->seed); }
+    if (cfg->out_dir && cfg->policy_json) {
+        bad |= batch_write_policy(cfg, &world, agents, init, spec->seed, (int)sim_run_eval_cap(&run));
+    }
     if (csv) { bad |= fclose(csv) != 0; }
     if (evals) { bad |= fclose(evals) != 0; }
     if (bad) { fprintf(stderr, "apq_batch: write error in %s\n", cfg->out_dir ? cfg->out_dir : "csv output"); }
@@ -152,14 +177,16 @@ int main(int argc, char **argv)
     if (rc >= 0) { return rc; }
     const batch_cfg_t *cfg = &o.cfg;
     if (sim_map_load_or_report(prog, o.map_path, &map) != SIM_MAP_OK) { return 2; }
-    if (map.hash != APQ_MAP_HASH) {
-        fprintf(stderr, "%s: %s is not the map these robots were built for (%s)\n", prog, o.map_path, APQ_MAP_NAME);
-        return 2;
-    }
     char why[200];
     if (sim_world_init(&world, &map, &cfg->world, why, sizeof why) != 0 ||
         sim_run_check_params(&cfg->sim, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    /* before the build check: no build can run a map without a joint plan */
+    if (sim_joint_require_plan(prog, o.map_path, &world.joint) != 0) { return 2; }
+    if (map.hash != APQ_MAP_HASH) {
+        fprintf(stderr, "%s: %s is not the map these robots were built for (%s)\n", prog, o.map_path, APQ_MAP_NAME);
         return 2;
     }
     if (apq_params_check(&cfg->robot) != APQ_OK) {

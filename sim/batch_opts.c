@@ -31,6 +31,10 @@ static void usage(FILE *f, const char *prog)
             "                 succeeds, as in an evaluation) and the same with one move of one\n"
             "                 robot failing, at each step; each step with both robots' expected\n"
             "                 utility of each action (Q against the whole history)\n"
+            "  --policy-json  with --out: also DIR/<init>_s<seed>_policy.json, the learned greedy\n"
+            "                 policies: the final evaluation as the simulator runs it (until both\n"
+            "                 arrive or the evaluation cap), each robot's greedy move in every cell\n"
+            "                 with the other robot at its start, the joint optimum, the Q checksums\n"
             "  simulator options: --trials --success --footprint --step-cap --eval-every\n"
             "                     --stop-when-converged --mistime R\n"
             "  robot options:     --alpha0 --alpha-decay --epsilon0 --epsilon-decay --sample\n"
@@ -54,7 +58,7 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
     uint64_t seed_lo = 1, seed_hi = 1;
     enum { O_MAP = 1, O_SEEDS, O_INIT, O_CSV, O_TRIALS, O_SUCCESS, O_FOOT, O_CAP, O_EVAL, O_STOP, O_MIST,
            O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_EVALS, O_JOBS, O_OUT, O_BINS, O_NOROWS, O_GREEDY,
-           O_HELP };
+           O_POLICY, O_HELP };
     static const struct option opts[] = {
         {"map", 1, 0, O_MAP}, {"seeds", 1, 0, O_SEEDS}, {"init", 1, 0, O_INIT}, {"trials-csv", 1, 0, O_CSV},
         {"trials", 1, 0, O_TRIALS}, {"success", 1, 0, O_SUCCESS}, {"footprint", 1, 0, O_FOOT},
@@ -62,7 +66,8 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
         {"mistime", 1, 0, O_MIST}, {"alpha0", 1, 0, O_ALPHA0}, {"alpha-decay", 1, 0, O_ADECAY},
         {"epsilon0", 1, 0, O_EPS0}, {"epsilon-decay", 1, 0, O_EDECAY}, {"sample", 1, 0, O_SAMPLE},
         {"evals-csv", 1, 0, O_EVALS}, {"jobs", 1, 0, O_JOBS}, {"out", 1, 0, O_OUT}, {"bins", 1, 0, O_BINS},
-        {"no-trial-rows", 0, 0, O_NOROWS}, {"greedy-json", 0, 0, O_GREEDY}, {"help", 0, 0, O_HELP},
+        {"no-trial-rows", 0, 0, O_NOROWS}, {"greedy-json", 0, 0, O_GREEDY}, {"policy-json", 0, 0, O_POLICY},
+        {"help", 0, 0, O_HELP},
         {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
@@ -79,6 +84,7 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
         }
         case O_NOROWS: cfg.no_trial_rows = 1; break;
         case O_GREEDY: cfg.greedy_json = 1; break;
+        case O_POLICY: cfg.policy_json = 1; break;
         case O_JOBS: ok = proc_parse_i64(prog, "jobs", optarg, 1, 256, &jobs); break;
         case O_SEEDS: {
             char *dash = strchr(optarg, '-');
@@ -122,8 +128,8 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
     }
     if (!ok) { fprintf(stderr, "Try '%s --help'.\n", prog); return 2; }
     if (!map_path || optind != argc) { usage(stderr, prog); return 2; }
-    if (!cfg.out_dir && (cfg.bins_per_decade || cfg.no_trial_rows || cfg.greedy_json)) {
-        fprintf(stderr, "%s: --bins, --no-trial-rows and --greedy-json need --out DIR\n", prog);
+    if (!cfg.out_dir && (cfg.bins_per_decade || cfg.no_trial_rows || cfg.greedy_json || cfg.policy_json)) {
+        fprintf(stderr, "%s: --bins, --no-trial-rows, --greedy-json and --policy-json need --out DIR\n", prog);
         return 2;
     }
     rp.trials = (uint32_t)trials;

@@ -38,13 +38,16 @@ void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq)
 void batch_evals_header(FILE *f)
 {
     fprintf(f, "after_trial,solved,arrival_step_0,arrival_step_1,shortest_0,shortest_1,collisions,"
-               "converged_trial,solved_streak\n");
+               "converged_trial,solved_streak,steps,cap,arrival_sum,optimal_sum,optimal_makespan,"
+               "nash,best_response_0,best_response_1\n");
 }
 
-void batch_eval_row(FILE *f, const sim_eval_summary_t *es)
+void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash)
 {
-    fprintf(f, "%d,%d,%d,%d,%d,%d,%d,%d,%d\n", es->after_trial, es->solved, es->arrival_step[0], es->arrival_step[1],
-            es->shortest[0], es->shortest[1], es->collisions, es->converged_trial, es->solved_streak);
+    fprintf(f, "%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d\n", es->after_trial, es->solved,
+            es->arrival_step[0], es->arrival_step[1], es->shortest[0], es->shortest[1], es->collisions,
+            es->converged_trial, es->solved_streak, es->steps, es->cap, es->arrival_sum, es->optimal_sum,
+            es->optimal_makespan, nash->nash, nash->best_response[0], nash->best_response[1]);
 }
 
 /* ---- --bins: the learning trials in log-spaced bins ---------------------- */
@@ -192,6 +195,60 @@ int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const a
         }
     }
     fprintf(f, "\n]}\n");
+    if (fclose(f) != 0) {
+        fprintf(stderr, "apq_batch: cannot write %s/%s\n", cfg->out_dir, name);
+        return 1;
+    }
+    return 0;
+}
+
+/* ---- --policy-json: the learned greedy policies ------------------------------ */
+int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
+                       const char *init, uint64_t seed, int eval_cap)
+{
+    const sim_map_t *m = &world->map;
+    const int cells = sim_map_cells(m);
+    char name[300];
+    FILE *f = batch_open_out(cfg->out_dir, init, seed, "policy", "json", name, sizeof name);
+    if (!f) { return 1; }
+    char map_name[200];
+    sim_json_t j;
+    sim_json_init(&j, map_name, sizeof map_name);
+    sim_json_string(&j, m->name);
+    if (sim_json_finish(&j) < 0) { snprintf(map_name, sizeof map_name, "null"); }
+    fprintf(f, "{\"map\": %s, \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, "
+               "\"start\": [%u, %u], \"goal\": [%u, %u], \"shortest\": [%d, %d],\n"
+               " \"q_checksums\": [\"%08x\", \"%08x\"],\n"
+               " \"optimal\": {\"sum\": %d, \"makespan\": %d, \"eval_cap\": %d},\n"
+               " \"actions\": \"NSWE\",\n \"evaluation\":\n",
+            map_name, init, seed, m->width, m->height, m->start[0], m->start[1], m->goal[0], m->goal[1],
+            world->shortest[0], world->shortest[1], (unsigned)apq_q_checksum(&agents[0]),
+            (unsigned)apq_q_checksum(&agents[1]), world->joint.optimal_sum, world->joint.optimal_makespan,
+            eval_cap);
+    /* the final evaluation: from the starts, no failure, the evaluation's cap */
+    greedy_trajectory(f, world, agents, -1, -1, eval_cap);
+    /* robot r's greedy move in every cell c with the other robot q at its
+     * start; null on a wall, on q's start and on r's own goal (it stays) */
+    fprintf(f, ",\n \"other_at_start\": [");
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        const int q = 1 - r;
+        fprintf(f, "%s\n  [", r ? "," : "");
+        for (int c = 0; c < cells; c++) {
+            if (c) { fputs(c % m->width ? ", " : ",\n   ", f); }
+            if (m->wall[c] || c == m->start[q] || c == m->goal[r]) {
+                fputs("null", f);
+                continue;
+            }
+            uint16_t pos[APQ_NUM_ROBOTS];
+            pos[r] = (uint16_t)c;
+            pos[q] = m->start[q];
+            double eu[APQ_NUM_ACTIONS];
+            uint32_t hl;
+            fprintf(f, "%u", greedy_action(&agents[r], apq_joint_state(pos[0], pos[1]), eu, &hl));
+        }
+        fputs("]", f);
+    }
+    fprintf(f, "]}\n");
     if (fclose(f) != 0) {
         fprintf(stderr, "apq_batch: cannot write %s/%s\n", cfg->out_dir, name);
         return 1;

@@ -235,6 +235,17 @@ int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size)
     return 0;
 }
 
+int sim_joint_require_plan(const char *prog, const char *map_path, const sim_joint_t *j)
+{
+    char why[300];
+    if (sim_joint_plan_exists(j, why, sizeof why)) { return 0; }
+    fprintf(stderr,
+            "%s: %s: %s; refused: an evaluation could never be solved on this map "
+            "(build/bin/apq_joint --map %s explains the joint search)\n",
+            prog, map_path, why, map_path);
+    return -1;
+}
+
 int32_t sim_joint_eval_cap(const sim_joint_t *j)
 {
     if (j->exists) { return 4 * (j->optimal_makespan > 0 ? j->optimal_makespan : 1); }
@@ -250,10 +261,12 @@ int sim_joint_is_optimal(const sim_joint_t *j, const int32_t arrival[2], int32_t
 
 /* ---- equilibrium ----------------------------------------------------------- */
 
+#define MEMO_GEN_MAX 0x1fffu /* 13 bits of a memo entry; the low 3 hold answer + 1 (1..5) */
+
 typedef struct {
     sim_joint_policy_fn fn;
     void *ctx;
-    uint8_t *memo; /* memo[s * 2 + r] = action + 1, 0 not asked yet */
+    sim_joint_nash_ws_t *ws;
     uint32_t cells;
     const sim_map_t *map;
 } policy_cache_t;
@@ -261,24 +274,39 @@ typedef struct {
 static int ask(policy_cache_t *pc, int r, int p0, int p1)
 {
     if ((r == 0 ? p0 : p1) == pc->map->goal[r]) { return SIM_JOINT_AT_GOAL; } /* stays whatever it says */
+    sim_joint_nash_ws_t *ws = pc->ws;
     size_t k = ((size_t)p0 * pc->cells + (size_t)p1) * 2 + (size_t)r;
-    if (!pc->memo[k]) {
+    if ((ws->memo[k] >> 3) != ws->memo_gen) {
         uint8_t a = pc->fn(pc->ctx, r, (uint16_t)p0, (uint16_t)p1);
-        pc->memo[k] = (uint8_t)((a > 3 ? SIM_JOINT_AT_GOAL : a) + 1);
+        ws->memo[k] = (uint16_t)((unsigned)ws->memo_gen << 3 | (unsigned)((a > 3 ? SIM_JOINT_AT_GOAL : a) + 1));
     }
-    return pc->memo[k] - 1;
+    return (ws->memo[k] & 7) - 1;
+}
+
+/* A new search: every `seen` entry of an older one is stale. */
+static void next_search(sim_joint_nash_ws_t *ws)
+{
+    if (ws->seen_gen == UINT16_MAX) {
+        memset(ws->seen, 0, ws->n * sizeof *ws->seen);
+        ws->seen_gen = 0;
+    }
+    ws->seen_gen++;
 }
 
 /* Earliest arrival of robot r within cap, the other robot following its policy. */
-static int32_t best_response(const sim_world_t *w, policy_cache_t *pc, int r, int32_t cap, uint8_t *seen,
-                             uint32_t *queue)
+static int32_t best_response(const sim_world_t *w, policy_cache_t *pc, int r, int32_t cap)
 {
     const sim_map_t *m = &w->map;
+    sim_joint_nash_ws_t *ws = pc->ws;
+    uint16_t *seen = ws->seen, gen;
+    uint32_t *queue = ws->queue;
     const uint32_t cells = pc->cells;
     const int q = 1 - r;
     const uint32_t start = m->start[0] * cells + m->start[1];
+    next_search(ws);
+    gen = ws->seen_gen;
     size_t head = 0, tail = 0;
-    seen[start] = 1;
+    seen[start] = gen;
     queue[tail++] = start;
     for (int32_t depth = 0; depth < cap && head < tail; depth++) {
         const size_t layer_end = tail;
@@ -292,8 +320,8 @@ static int32_t best_response(const sim_world_t *w, policy_cache_t *pc, int r, in
                 else { step(w, p[0], p[1], other, a, nx, NULL); }
                 if (nx[r] == m->goal[r]) { return depth + 1; }
                 const uint32_t ns = nx[0] * cells + nx[1];
-                if (!seen[ns]) {
-                    seen[ns] = 1;
+                if (seen[ns] != gen) {
+                    seen[ns] = gen;
                     queue[tail++] = ns;
                 }
             }
@@ -302,19 +330,47 @@ static int32_t best_response(const sim_world_t *w, policy_cache_t *pc, int r, in
     return -1;
 }
 
-int sim_joint_nash(const sim_world_t *w, sim_joint_policy_fn policy, void *ctx, int32_t cap, sim_joint_nash_t *out)
+void sim_joint_nash_ws_init(sim_joint_nash_ws_t *ws)
+{
+    memset(ws, 0, sizeof *ws);
+}
+
+void sim_joint_nash_ws_free(sim_joint_nash_ws_t *ws)
+{
+    free(ws->memo); free(ws->seen); free(ws->queue);
+    sim_joint_nash_ws_init(ws);
+}
+
+/* Buffers for n joint cell pairs (kept when they already fit); 0 or -1. */
+static int ws_reserve(sim_joint_nash_ws_t *ws, size_t n)
+{
+    if (ws->memo && ws->n >= n) { return 0; }
+    sim_joint_nash_ws_free(ws);
+    ws->memo = calloc(n * 2, sizeof *ws->memo);
+    ws->seen = calloc(n, sizeof *ws->seen);
+    ws->queue = malloc(n * sizeof *ws->queue);
+    if (!ws->memo || !ws->seen || !ws->queue) {
+        sim_joint_nash_ws_free(ws);
+        return -1;
+    }
+    ws->n = n;
+    return 0;
+}
+
+int sim_joint_nash_ws(const sim_world_t *w, sim_joint_nash_ws_t *ws, sim_joint_policy_fn policy, void *ctx,
+                      int32_t cap, sim_joint_nash_t *out)
 {
     const sim_map_t *m = &w->map;
     const uint32_t cells = (uint32_t)sim_map_cells(m);
-    const size_t n = (size_t)cells * cells;
     memset(out, 0, sizeof *out);
-    policy_cache_t pc = {policy, ctx, calloc(n, 2), cells, m};
-    uint8_t *seen = calloc(n, 1);
-    uint32_t *queue = malloc(n * sizeof *queue);
-    if (!pc.memo || !seen || !queue) {
-        free(pc.memo); free(seen); free(queue);
-        return -1;
+    if (ws_reserve(ws, (size_t)cells * cells) != 0) { return -1; }
+    /* a new call: the policies may have changed since the last one */
+    if (ws->memo_gen == MEMO_GEN_MAX) {
+        memset(ws->memo, 0, ws->n * 2 * sizeof *ws->memo);
+        ws->memo_gen = 0;
     }
+    ws->memo_gen++;
+    policy_cache_t pc = {policy, ctx, ws, cells, m};
     /* the pair's own evaluation trajectory */
     int p[2] = {m->start[0], m->start[1]};
     out->arrival[0] = out->arrival[1] = -1;
@@ -331,11 +387,25 @@ int sim_joint_nash(const sim_world_t *w, sim_joint_policy_fn policy, void *ctx, 
     }
     out->steps = t;
     for (int r = 0; r < 2; r++) {
-        if (r == 1) { memset(seen, 0, n); }
-        out->best_response[r] = best_response(w, &pc, r, cap, seen, queue);
+        /* No robot arrives before its single-agent shortest path (the other
+         * can only hold it up), so a pair's arrival in that many steps is
+         * already the best response. Otherwise the pair's own trajectory is
+         * one of the searched paths: a search to depth arrival[r] finds the
+         * same earliest arrival as one to the cap. */
+        const int32_t own = out->arrival[r];
+        if (own >= 0 && own == w->joint.shortest[r]) { out->best_response[r] = own; }
+        else { out->best_response[r] = best_response(w, &pc, r, own >= 0 ? own : cap); }
     }
     out->nash = out->arrival[0] == out->best_response[0] && out->arrival[1] == out->best_response[1];
     out->optimal = (uint8_t)sim_joint_is_optimal(&w->joint, out->arrival, out->collisions);
-    free(pc.memo); free(seen); free(queue);
     return 0;
+}
+
+int sim_joint_nash(const sim_world_t *w, sim_joint_policy_fn policy, void *ctx, int32_t cap, sim_joint_nash_t *out)
+{
+    sim_joint_nash_ws_t ws;
+    sim_joint_nash_ws_init(&ws);
+    int rc = sim_joint_nash_ws(w, &ws, policy, ctx, cap, out);
+    sim_joint_nash_ws_free(&ws);
+    return rc;
 }

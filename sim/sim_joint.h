@@ -33,6 +33,7 @@
 #ifndef SIM_JOINT_H
 #define SIM_JOINT_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 struct sim_world;
@@ -79,6 +80,12 @@ int sim_joint_solve(const struct sim_world *w, int flags, sim_joint_t *out, char
  * (a goal unreachable alone, or robots that can never pass each other). */
 int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size);
 
+/* For the mains (apq_romgen, apq_sim, apq_batch), which refuse such a map
+ * before they build or run anything: 0 when a joint plan exists; otherwise
+ * prints "<prog>: <map_path>: no joint plan: <why>; refused" on stderr and
+ * returns -1 (the caller exits with 2). */
+int sim_joint_require_plan(const char *prog, const char *map_path, const sim_joint_t *j);
+
 /* The evaluation's step cap: 4 x the optimal makespan. Every plan of minimum
  * sum is at most optimal_sum <= 2 x optimal_makespan steps long, so the cap
  * is twice the longest optimal plan: a robot may yield and still be seen to
@@ -113,5 +120,23 @@ typedef struct {
  * `optimal`. 0, or -1 when memory cannot be had. */
 int sim_joint_nash(const struct sim_world *w, sim_joint_policy_fn policy, void *ctx, int32_t cap,
                    sim_joint_nash_t *out);
+
+/* The same check with buffers kept between calls, for a runner that checks
+ * every evaluation (the batch runner): the per-call cost is then the search
+ * alone, not clearing buffers of the map's size (cells^2: about 9 MB on
+ * 31x31). Entries are stamped with a generation instead of cleared.
+ * Zero-initialise (or sim_joint_nash_ws_init), use, sim_joint_nash_ws_free. */
+typedef struct {
+    size_t n;               /* joint cell pairs the buffers hold */
+    uint16_t *memo;         /* [s * 2 + robot]: gen << 3 | (answer + 1), current when gen == memo_gen */
+    uint16_t *seen;         /* [s]: == seen_gen when reached in the current search */
+    uint32_t *queue;
+    uint16_t memo_gen, seen_gen;
+} sim_joint_nash_ws_t;
+
+void sim_joint_nash_ws_init(sim_joint_nash_ws_t *ws);
+void sim_joint_nash_ws_free(sim_joint_nash_ws_t *ws);
+int sim_joint_nash_ws(const struct sim_world *w, sim_joint_nash_ws_t *ws, sim_joint_policy_fn policy, void *ctx,
+                      int32_t cap, sim_joint_nash_t *out);
 
 #endif

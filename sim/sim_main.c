@@ -226,7 +226,9 @@ static void publish_eval(sim_lcm_t *s, const sim_eval_summary_t *es)
 {
     apq_eval_t m = {.run_id = s->link.params.run_id, .after_trial = es->after_trial, .solved = es->solved,
                     .collisions = es->collisions, .converged_trial = es->converged_trial,
-                    .solved_streak = es->solved_streak};
+                    .solved_streak = es->solved_streak, .steps = es->steps, .cap = es->cap,
+                    .arrival_sum = es->arrival_sum, .optimal_sum = es->optimal_sum,
+                    .optimal_makespan = es->optimal_makespan};
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         m.arrival_step[r] = es->arrival_step[r];
         m.shortest[r] = es->shortest[r];
@@ -348,6 +350,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %s\n", prog, why);
         return 2;
     }
+    if (sim_joint_require_plan(prog, o.map_path, &world.joint) != 0) { return 2; }
 
     static sim_lcm_t s;
     const sim_link_params_t lp = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0),

@@ -39,6 +39,16 @@ void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval)
 {
     s->evaluations++;
     s->evaluations_solved += eval->solved ? 1u : 0u;
+    s->have_final_eval = 1;
+    s->final_eval = *eval;
+}
+
+void sim_summary_add_nash(sim_summary_t *s, const sim_joint_nash_t *nash)
+{
+    s->have_nash = 1;
+    s->nash_checked++;
+    s->nash_equilibria += nash->nash ? 1u : 0u;
+    s->nash_final = *nash;
 }
 
 void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_run_params_t *run_params)
@@ -56,6 +66,10 @@ void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim
     p->step_cap = run_params->step_cap;
     p->trials_requested = run_params->trials;
     p->stop_when_converged = run_params->stop_when_converged;
+    s->optimal_sum = world->joint.exists ? world->joint.optimal_sum : -1;
+    s->optimal_makespan = world->joint.exists ? world->joint.optimal_makespan : -1;
+    s->eval_cap = run_params->eval_cap ? (int32_t)run_params->eval_cap : world->joint.eval_cap;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { s->shortest[r] = world->shortest[r]; }
 }
 
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run)
@@ -182,6 +196,65 @@ static void write_params(sim_json_t *j, const sim_summary_params_t *p)
     sim_json_end_object(j);
 }
 
+/* A step count, null when negative (not arrived, none within the cap). */
+static void steps_or_null(sim_json_t *j, int32_t v)
+{
+    if (v >= 0) { sim_json_int(j, v); } else { sim_json_null(j); }
+}
+
+static void key_steps(sim_json_t *j, const char *key, int32_t v)
+{
+    sim_json_key(j, key);
+    steps_or_null(j, v);
+}
+
+static void key_robot_steps(sim_json_t *j, const char *key, const int32_t v[APQ_NUM_ROBOTS])
+{
+    sim_json_key(j, key);
+    sim_json_begin_array(j);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { steps_or_null(j, v[r]); }
+    sim_json_end_array(j);
+}
+
+static void key_bool_or_null(sim_json_t *j, const char *key, int have, int v)
+{
+    sim_json_key(j, key);
+    if (have) { sim_json_bool(j, v); } else { sim_json_null(j); }
+}
+
+/* "optimal": the map's joint optimum and the final evaluation against it. */
+static void write_optimal(sim_json_t *j, const sim_summary_t *s)
+{
+    static const int32_t none[APQ_NUM_ROBOTS] = {-1, -1};
+    const sim_eval_summary_t *e = &s->final_eval;
+    sim_json_key(j, "optimal");
+    sim_json_begin_object(j);
+    key_steps(j, "sum", s->optimal_sum);
+    key_steps(j, "makespan", s->optimal_makespan);
+    key_steps(j, "eval_cap", s->eval_cap);
+    key_robot_steps(j, "shortest", s->shortest);
+    key_robot_steps(j, "final_arrival", s->have_final_eval ? e->arrival_step : none);
+    key_steps(j, "final_arrival_sum", s->have_final_eval ? e->arrival_sum : -1);
+    key_bool_or_null(j, "final_optimal", s->have_final_eval, e->solved);
+    sim_json_end_object(j);
+}
+
+/* "nash": the equilibrium checks (null when the runner could not make them). */
+static void write_nash(sim_json_t *j, const sim_summary_t *s)
+{
+    sim_json_key(j, "nash");
+    if (!s->have_nash) {
+        sim_json_null(j);
+        return;
+    }
+    sim_json_begin_object(j);
+    key_uint(j, "checked", s->nash_checked);
+    key_uint(j, "equilibria", s->nash_equilibria);
+    key_bool_or_null(j, "final", 1, s->nash_final.nash);
+    key_robot_steps(j, "final_best_response", s->nash_final.best_response);
+    sim_json_end_object(j);
+}
+
 int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
 {
     sim_json_t j;
@@ -232,6 +305,8 @@ int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
     sim_json_string_or_null(&j, s->trials_csv);
     sim_json_key(&j, "evals_csv");
     sim_json_string_or_null(&j, s->evals_csv);
+    write_optimal(&j, s);
+    write_nash(&j, s);
     sim_json_end_object(&j);
     return sim_json_finish(&j);
 }

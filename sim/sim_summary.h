@@ -65,6 +65,19 @@ typedef struct {
     uint8_t have_robot_drops[APQ_NUM_ROBOTS];
     sim_summary_robot_drops_t robot_drops[APQ_NUM_ROBOTS];
     sim_summary_params_t params;
+    /* "optimal": the map's joint optimum (world->joint) and the final
+     * evaluation judged against it */
+    int32_t optimal_sum, optimal_makespan; /* -1: no joint plan (null) */
+    int32_t eval_cap;
+    int32_t shortest[APQ_NUM_ROBOTS];
+    uint8_t have_final_eval;    /* 0: no evaluation yet (null) */
+    sim_eval_summary_t final_eval;
+    /* "nash": the equilibrium check of each evaluation (sim_joint_nash);
+     * only a runner that holds both agents can make it (the batch runner),
+     * null otherwise */
+    uint8_t have_nash;
+    uint32_t nash_checked, nash_equilibria;
+    sim_joint_nash_t nash_final;
     /* output files the runner wrote next to summary.json; "" = null */
     char trials_csv[256], evals_csv[256];
     /* accumulated from the trials */
@@ -79,8 +92,11 @@ int sim_summary_init(sim_summary_t *s, uint32_t trials_requested);
 void sim_summary_free(sim_summary_t *s);
 void sim_summary_add_trial(sim_summary_t *s, const sim_trial_summary_t *trial);
 void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval);
+/* The equilibrium check of the evaluation just added (batch runner). */
+void sim_summary_add_nash(sim_summary_t *s, const sim_joint_nash_t *nash);
 /* The map, seed, world and run parameters as the world runs them (rewards
- * as their Q16.16 values, the mistiming penalty 0 when it is off). */
+ * as their Q16.16 values, the mistiming penalty 0 when it is off), and the
+ * map's joint optimum with the run's evaluation cap. */
 void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_run_params_t *run_params);
 /* The run's totals (trials, states, convergence, steps) from the driver. */
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run);

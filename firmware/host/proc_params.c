@@ -153,6 +153,11 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 "the learned policies from the starts (every move succeeds, as in an evaluation) "
                                 "and the same with one move of one robot failing, at each step; each step with "
                                 "both robots' expected utility of each action (Q against the whole history)"},
+    [PP_POLICY_JSON] = {.name = "policy-json", .kind = PROC_FLAG, .scopes = BATCH, .flags = PROC_F_PROCESS,
+                        .help = "with --out: also DIR/<init>_s<seed>_policy.json, the learned greedy policies: the "
+                                "final evaluation as the simulator runs it (from the starts, every move succeeds, "
+                                "until both arrive or the evaluation cap), each robot's greedy move in every cell "
+                                "with the other robot at its start, the map's joint optimum and the Q checksums"},
 };
 
 #define PROC_PARAM_NAME_(id) #id,

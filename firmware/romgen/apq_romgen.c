@@ -45,6 +45,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "apq_romgen: %s\n", why);
         return 2;
     }
+    /* The first build step of a map's robot: nothing is written for a map
+     * on which no evaluation could ever be solved. */
+    if (sim_joint_require_plan("apq_romgen", map_path, &world.joint) != 0) { return 2; }
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (heur_solve(&world, r, gamma, &solution[r]) != 0) {
             fprintf(stderr, "apq_romgen: value iteration for robot %d did not converge\n", r);

@@ -108,6 +108,11 @@ static void fill_eval(void *m)
     e->final_pos[1] = 32767;
     e->converged_trial = -1;
     e->solved_streak = 12;
+    e->steps = 28;
+    e->cap = 28;
+    e->arrival_sum = -1;
+    e->optimal_sum = 13;
+    e->optimal_makespan = INT32_MAX;
 }
 
 static void fill_trial(void *m)
@@ -329,6 +334,11 @@ static void test_eval_round_trip(void **state)
     assert_int_equal(o->collisions, i->collisions);
     assert_int_equal(o->converged_trial, i->converged_trial);
     assert_int_equal(o->solved_streak, i->solved_streak);
+    assert_int_equal(o->steps, i->steps);
+    assert_int_equal(o->cap, i->cap);
+    assert_int_equal(o->arrival_sum, i->arrival_sum);
+    assert_int_equal(o->optimal_sum, i->optimal_sum);
+    assert_int_equal(o->optimal_makespan, i->optimal_makespan);
     c->cleanup(&msg_out);
 }
 

@@ -734,6 +734,12 @@ static void test_nash_of_the_agents_matches_their_eval(void **state)
      * sim_joint_nash from their greedy choices equals the eval sim_run ran */
     load_world(NULL, 0.9);
     int evals = 0, solved = 0, unsolved = 0;
+    /* the batch runner's kept buffers give the same answers as fresh ones,
+     * across the wrap of both generation stamps (set close to it here) */
+    sim_joint_nash_ws_t ws;
+    sim_joint_nash_ws_init(&ws);
+    ws.memo_gen = 0x1fff - 7;
+    ws.seen_gen = UINT16_MAX - 13;
     for (uint64_t seed = 1; seed <= 3; seed++) {
         apq_params_t ap = {.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554, .epsilon_decay_trials = 500,
                            .sample_len = 4, .informed = (uint8_t)(seed != 1)};
@@ -750,6 +756,10 @@ static void test_nash_of_the_agents_matches_their_eval(void **state)
             if (!(sim_run_advance(&run, act, &t, &e) & SIM_EVENT_EVAL)) { continue; }
             sim_joint_nash_t nash;
             assert_int_equal(sim_joint_nash(&world, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
+            sim_joint_nash_t kept;
+            assert_int_equal(sim_joint_nash_ws(&world, &ws, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &kept),
+                             0);
+            assert_memory_equal(&kept, &nash, sizeof nash);
             assert_int_equal(nash.arrival[0], e.arrival_step[0]);
             assert_int_equal(nash.arrival[1], e.arrival_step[1]);
             assert_int_equal(nash.collisions, e.collisions);
@@ -766,6 +776,8 @@ static void test_nash_of_the_agents_matches_their_eval(void **state)
         }
     }
     assert_int_equal(evals, 60);
+    assert_true(ws.memo_gen < 0x1fff - 7 && ws.seen_gen < UINT16_MAX - 13); /* both wrapped */
+    sim_joint_nash_ws_free(&ws);
     assert_true(solved > 0);
     assert_true(unsolved > 0); /* the uninformed seed starts unsolved */
 }

@@ -196,6 +196,130 @@ static void test_record_with_everything_known(void **state)
     sim_summary_free(&s);
 }
 
+/* The bay of tests/maps/joint_bay.map (test_joint.c works it out): solo
+ * paths 5 + 5, jointly one robot yields: optimum sum 13, makespan 7. */
+static const char BAY[] = "###.###\nbA...Ba\n";
+
+static sim_map_t bay_map;
+static sim_world_t bay_world;
+
+static void load_bay(void)
+{
+    sim_map_error_t err;
+    assert_int_equal(sim_map_parse(BAY, strlen(BAY), "bay.map", &bay_map, &err), SIM_MAP_OK);
+    sim_world_params_t p;
+    sim_world_default_params(&p);
+    char why[300];
+    assert_int_equal(sim_world_init(&bay_world, &bay_map, &p, why, sizeof why), 0);
+}
+
+static void test_optimal_is_the_maps_and_the_final_evaluations(void **state)
+{
+    (void)state;
+    load_bay();
+    sim_summary_t s;
+    assert_int_equal(sim_summary_init(&s, 10), 0);
+    sim_run_params_t rp = {.trials = 10, .step_cap = 100, .eval_every = 5, .seed = 1};
+    sim_summary_set_world(&s, &bay_world, &rp);
+    char buf[SIM_SUMMARY_TEXT_MAX];
+    /* before any evaluation: the optimum, nothing about a final one */
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"optimal\": {\"sum\": 13, \"makespan\": 7, \"eval_cap\": 28, "
+                                "\"shortest\": [5, 5], \"final_arrival\": [null, null], "
+                                "\"final_arrival_sum\": null, \"final_optimal\": null}"));
+    assert_non_null(strstr(buf, "\"nash\": null"));
+    /* an unfinished evaluation, then the yielding one (robot 1 in the bay: 5 + 8 = 13) */
+    sim_eval_summary_t e;
+    memset(&e, 0, sizeof e);
+    e.arrival_step[0] = 5;
+    e.arrival_step[1] = -1;
+    e.arrival_sum = -1;
+    sim_summary_add_eval(&s, &e);
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"final_arrival\": [5, null], \"final_arrival_sum\": null, "
+                                "\"final_optimal\": false}"));
+    e.arrival_step[1] = 8;
+    e.arrival_sum = 13;
+    e.solved = 1;
+    sim_summary_add_eval(&s, &e);
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"final_arrival\": [5, 8], \"final_arrival_sum\": 13, \"final_optimal\": true}"));
+    /* a run's own evaluation cap is the one it ran with */
+    rp.eval_cap = 100;
+    sim_summary_set_world(&s, &bay_world, &rp);
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"eval_cap\": 100, "));
+    sim_summary_free(&s);
+}
+
+static void test_nash_counts_the_checks_and_keeps_the_last(void **state)
+{
+    (void)state;
+    sim_summary_t s;
+    assert_int_equal(sim_summary_init(&s, 10), 0);
+    sim_joint_nash_t n;
+    memset(&n, 0, sizeof n);
+    n.nash = 1;
+    n.best_response[0] = n.best_response[1] = 4;
+    sim_summary_add_nash(&s, &n);
+    n.nash = 0;
+    n.best_response[0] = 5;
+    n.best_response[1] = -1; /* none within the cap */
+    sim_summary_add_nash(&s, &n);
+    char buf[SIM_SUMMARY_TEXT_MAX];
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"nash\": {\"checked\": 2, \"equilibria\": 1, \"final\": false, "
+                                "\"final_best_response\": [5, null]}"));
+    n.nash = 1;
+    sim_summary_add_nash(&s, &n);
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"checked\": 3, \"equilibria\": 2, \"final\": true"));
+    sim_summary_free(&s);
+}
+
+/* The longest record a runner can make (every field known, the longest map
+ * name and message, the largest numbers) fits the buffer both runners use. */
+static void test_the_largest_record_fits(void **state)
+{
+    (void)state;
+    sim_summary_t s;
+    assert_int_equal(sim_summary_init(&s, 1), 0);
+    memset(s.map, '"', sizeof s.map - 1);             /* escaped: twice as long */
+    memset(s.message, '\x01', sizeof s.message - 1);  /* escaped: \u0001, six times */
+    memset(s.trials_csv, 'x', sizeof s.trials_csv - 1);
+    memset(s.evals_csv, 'x', sizeof s.evals_csv - 1);
+    snprintf(s.init, sizeof s.init, "uninformed");
+    snprintf(s.runner, sizeof s.runner, "batch");
+    snprintf(s.status, sizeof s.status, "finished");
+    s.seed = UINT64_MAX;
+    s.have_run_id = 1;
+    s.run_id = INT64_MIN;
+    s.steps_total = UINT64_MAX;
+    s.have_sim_drops = 1;
+    s.sim_drops = (sim_summary_sim_drops_t){INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN, {1.0 / 3.0, 1.0 / 3.0}};
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        s.have_checksum[r] = s.have_robot_drops[r] = 1;
+        s.robot_drops[r] = (sim_summary_robot_drops_t){INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
+        s.shortest[r] = INT32_MAX;
+    }
+    s.params.have_learning = 1;
+    s.optimal_sum = s.optimal_makespan = s.eval_cap = INT32_MAX;
+    sim_eval_summary_t e;
+    memset(&e, 0, sizeof e);
+    e.arrival_step[0] = e.arrival_step[1] = e.arrival_sum = INT32_MAX;
+    sim_summary_add_eval(&s, &e);
+    sim_joint_nash_t n;
+    memset(&n, 0, sizeof n);
+    n.best_response[0] = n.best_response[1] = INT32_MAX;
+    sim_summary_add_nash(&s, &n);
+    static char buf[SIM_SUMMARY_TEXT_MAX];
+    int len = sim_summary_format(&s, buf, sizeof buf);
+    print_message("the largest record: %d of %d bytes\n", len, SIM_SUMMARY_TEXT_MAX);
+    assert_true(len > 0);
+    assert_non_null(strstr(buf, "\"final_best_response\": [2147483647, 2147483647]}}"));
+    sim_summary_free(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -206,6 +330,9 @@ int main(void)
         cmocka_unit_test(test_means_over_all_and_the_last_tenth),
         cmocka_unit_test(test_record_nulls_what_is_not_known),
         cmocka_unit_test(test_record_with_everything_known),
+        cmocka_unit_test(test_optimal_is_the_maps_and_the_final_evaluations),
+        cmocka_unit_test(test_nash_counts_the_checks_and_keeps_the_last),
+        cmocka_unit_test(test_the_largest_record_fits),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
