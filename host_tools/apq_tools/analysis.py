@@ -25,8 +25,11 @@ Q16 = 65536.0
 FINAL_DIVISOR = 10  # final_mean_trial_length: mean over the last 10% of the trials (at least one)
 
 TRIAL_COLUMNS = ["trial", "steps", "success", "collisions", "states_explored", "reward_sum_0", "reward_sum_1", "seq"]
+# The batch runner's evaluation tables have these columns and then nash, best_response_0 and
+# best_response_1 (its equilibrium check, which needs both agents: an LCM log has no such fields).
 EVAL_COLUMNS = ["after_trial", "solved", "arrival_step_0", "arrival_step_1", "shortest_0", "shortest_1",
-                "collisions", "converged_trial", "solved_streak"]
+                "collisions", "converged_trial", "solved_streak", "steps", "cap", "arrival_sum", "optimal_sum",
+                "optimal_makespan"]
 
 
 def trial_rows(log: RunLog) -> list[list]:
@@ -36,7 +39,8 @@ def trial_rows(log: RunLog) -> list[list]:
 
 def eval_rows(log: RunLog) -> list[list]:
     return [[e.after_trial, int(e.solved), e.arrival_step[0], e.arrival_step[1], e.shortest[0], e.shortest[1],
-             e.collisions, e.converged_trial, e.solved_streak] for e in log.evals]
+             e.collisions, e.converged_trial, e.solved_streak, e.steps, e.cap, e.arrival_sum, e.optimal_sum,
+             e.optimal_makespan] for e in log.evals]
 
 
 def format_csv(columns: list[str], rows: list[list]) -> str:
@@ -178,7 +182,26 @@ def _rebuilt_record(log: RunLog, types: ModuleType, init_hint: str | None) -> di
         "log_events": _log_events(log),
         "params": _params(rec, reports),
         "log": None, "trials_csv": None, "evals_csv": None,  # the caller's files
+        "optimal": _optimal(log, types),
+        "nash": None,  # only a runner holding both agents checks it (the batch runner)
     }
+
+
+def _steps(v: int) -> int | None:
+    return v if v >= 0 else None
+
+
+def _optimal(log: RunLog, types: ModuleType) -> dict:
+    """The map's joint optimum and the final evaluation, as the EVAL records carry them
+    (sim_summary.c's "optimal"; null where the log holds no evaluation)."""
+    last = log.evals[-1] if log.evals else None
+    if last is None:
+        none = [None] * num_robots(types)
+        return {"sum": None, "makespan": None, "eval_cap": None, "shortest": none, "final_arrival": none,
+                "final_arrival_sum": None, "final_optimal": None}
+    return {"sum": _steps(last.optimal_sum), "makespan": _steps(last.optimal_makespan), "eval_cap": _steps(last.cap),
+            "shortest": [_steps(v) for v in last.shortest], "final_arrival": [_steps(v) for v in last.arrival_step],
+            "final_arrival_sum": _steps(last.arrival_sum), "final_optimal": bool(last.solved)}
 
 
 def _dropped(log: RunLog, reports: list) -> dict:

@@ -118,6 +118,9 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                                      "does, e.g. logs of processes started by hand.")
     ana.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="lcm-logger file of one run")
     ana.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the results (created)")
+    ana.add_argument("--map", type=Path, default=None, metavar="FILE", dest="map_file",
+                     help="the runs' map file, for the learned policies' figures (default: maps/<map>.map of "
+                          "--repo, the map the RUN record names)")
     _common(ana, params)
 
     table = sub.add_parser("csv", help="write a log's per-trial table as CSV",
@@ -175,9 +178,9 @@ def cmd_analyze(args) -> int:
 
     types = import_types(args.repo)
     doc = analyze_logs([LogInput(p, guess_init(p)) for p in args.logs], args.out, types, args.repo, args.prefix,
-                       strict=True)
+                       strict=True, map_path=args.map_file)
     print(format_table(doc["runs"]))
-    print(f"\nresults: {args.out}/ (summary.json, fig_*.png, *_trials.csv, *_evals.csv)")
+    print(f"\nresults: {args.out}/ (summary.json, fig_*.png, greedy.gif, *_trials.csv, *_evals.csv)")
     return 0
 
 

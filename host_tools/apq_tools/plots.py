@@ -104,9 +104,20 @@ def plot_states_explored(runs: list[PlotRun], path: Path) -> None:
 
 
 def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    """Top: solved (jointly optimal) or not. Bottom: the sum of the two arrival
+    steps of each evaluation against the map's joint optimum (the line); an
+    evaluation in which a robot did not arrive within the cap is an x at the top."""
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [1, 1.4]})
     # A small vertical offset per run keeps coinciding markers of two runs visible.
     offsets = np.linspace(-0.08, 0.08, len(runs)) if len(runs) > 1 else [0.0]
+    optima, solo, caps = set(), set(), [0]
+    for run in runs:
+        for e in run.evals:
+            if e.optimal_sum >= 0:
+                optima.add(e.optimal_sum)
+            solo.add(e.shortest[0] + e.shortest[1])
+            caps.append(e.cap)
+    unfinished = 2 * max(caps) if runs and max(caps) > 0 else 1
     for run, color, offset in zip(runs, _colors(runs), offsets):
         if not run.evals:
             continue
@@ -114,11 +125,29 @@ def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
         y = np.array([1.0 if e.solved else 0.0 for e in run.evals]) + offset
         ax.step(x, y, where="post", color=color, alpha=0.5, linewidth=1)
         ax.plot(x, y, "o", color=color, markersize=3, label=run.label)
+        sums = [(e.after_trial, e.arrival_sum) for e in run.evals if e.arrival_sum >= 0]
+        missed = [e.after_trial for e in run.evals if e.arrival_sum < 0]
+        if sums:
+            bx.plot(*zip(*sums), "o", color=color, markersize=3, alpha=0.8, label=f"{run.label}: both arrived")
+        if missed:
+            bx.plot(missed, [unfinished] * len(missed), "x", color=color, markersize=4,
+                    label=f"{run.label}: a robot did not arrive within the cap")
+    for k, opt in enumerate(sorted(optima)):
+        bx.axhline(opt, color="black", linestyle="--", linewidth=1.2,
+                   label=f"joint optimum: sum {opt} (solved = both arrive, no collision, this sum)" if k == 0 else None)
+    for k, total in enumerate(sorted(solo - optima)):
+        bx.axhline(total, color="0.5", linestyle=":", linewidth=1,
+                   label="sum of the solo shortest paths: no joint plan reaches it" if k == 0 else None)
     ax.set_yticks([0, 1], ["not solved", "solved"])
     ax.set_ylim(-0.4, 1.4)
-    ax.set_xlabel("learning trials before the evaluation")
-    ax.set_ylabel("greedy evaluation outcome")
-    ax.set_title("Evaluations: both robots on shortest paths without collision")
+    ax.set_ylabel("outcome")
+    ax.set_title("Greedy evaluations: jointly optimal or not")
+    bx.set_xlabel("learning trials before the evaluation")
+    bx.set_ylabel("sum of the arrival steps")
+    bx.set_ylim(bottom=0)
+    bx.grid(True, alpha=0.3)
+    if bx.get_legend_handles_labels()[0]:
+        bx.legend(loc="best", fontsize="x-small")
     _save(fig, ax, path, empty=not any(r.evals for r in runs))
 
 

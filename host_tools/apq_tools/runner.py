@@ -403,9 +403,9 @@ def _sim_run(cfg: RunConfig) -> int:
     if not logged:
         raise ToolError("nothing was logged; see the errors above and the *.stderr files in " + str(folder))
     doc = analyze_logs([LogInput(o.log_path, o.init) for o in logged], folder, types, cfg.repo, cfg.prefix,
-                       annotations=[o.failures for o in logged])
+                       annotations=[o.failures for o in logged], map_path=map_file(cfg.repo, cfg.map_name))
     print(format_table(doc["runs"]))
-    print(f"\nresults: {folder}/ (summary.json, fig_*.png, *_trials.csv, *_evals.csv, *.lcmlog)")
+    print(f"\nresults: {folder}/ (summary.json, fig_*.png, greedy.gif, *_trials.csv, *_evals.csv, *.lcmlog)")
     if any(o.interrupted for o in outcomes):
         return 130
     return 1 if any(o.failures for o in outcomes) or len(outcomes) < len(cfg.inits) else 0

@@ -20,6 +20,7 @@ from . import __version__
 from .analysis import EVAL_COLUMNS, TRIAL_COLUMNS, eval_rows, summarize, trial_rows, write_csv
 from .logs import RunLog, read_run_log, require_records
 from .plots import PlotRun, plot_all
+from .policy import draw_policy_figures
 from .repo import git_commit
 
 SUMMARY_NAME = "summary.json"
@@ -67,13 +68,16 @@ def _labels(runs: list[dict]) -> list[str]:
 
 
 def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo: Path,
-                 prefix: str = "APQ_", annotations: list[list[str]] | None = None, strict: bool = False) -> dict:
+                 prefix: str = "APQ_", annotations: list[list[str]] | None = None, strict: bool = False,
+                 map_path: Path | None = None) -> dict:
     """Write CSVs, figures and summary.json for `inputs` into `out_dir`.
 
     `annotations` adds per-run notes (e.g. a process that failed during
     sim-run) to the run's message. With `strict`, a log without any record of
     a run is an error (for `analyze`: probably not an APQ log at all); sim-run
-    reports such a run as incomplete instead. Returns the summary document."""
+    reports such a run as incomplete instead. The learned policies' figures
+    (policy.py) replay the runs with `repo`'s batch runner on `map_path`
+    (default: maps/<the runs' map>.map of `repo`). Returns the summary document."""
     logs = [read_run_log(item.path, types, prefix) for item in inputs]
     if strict:
         for log in logs:
@@ -93,6 +97,7 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
         run["evals_csv"] = evals_csv.name
         runs.append(run)
     plot_all([_plot_run(label, run, log) for label, run, log in zip(_labels(runs), runs, logs)], out_dir)
+    draw_policy_figures(repo, runs, _labels(runs), out_dir, map_path)  # notes what it cannot draw in the messages
     doc = {
         "generated_by": f"apq_tools {__version__}",
         "commit": git_commit(repo),
@@ -126,6 +131,20 @@ def format_table(runs: list[dict]) -> str:
     def rate(r):
         return _fmt_number(r["steps_total"] / r["wall_seconds"], 0) if r["wall_seconds"] else "-"
 
+    def optimum(r):
+        o = r.get("optimal") or {}
+        if o.get("sum") is None:
+            return "-"
+        return f"sum {o['sum']}, makespan {o['makespan']} (solo {' + '.join(map(str, o['shortest']))})"
+
+    def final_eval(r):
+        o = r.get("optimal") or {}
+        if o.get("final_optimal") is None:
+            return "-"
+        arrivals = " + ".join("-" if a is None else str(a) for a in o["final_arrival"])
+        total = f" = {o['final_arrival_sum']}" if o["final_arrival_sum"] is not None else " (not both arrived)"
+        return f"{arrivals}{total}" + (" (optimal)" if o["final_optimal"] else " (not optimal)")
+
     rows = [
         ("status", lambda r: r["status"]),
         ("trials", lambda r: f"{r['trials']:,}"),
@@ -134,6 +153,8 @@ def format_table(runs: list[dict]) -> str:
         ("mean trial length", lambda r: _fmt_number(r["mean_trial_length"]) + " steps"),
         ("final mean trial length", lambda r: _fmt_number(r["final_mean_trial_length"]) + " steps"),
         ("evaluations solved", lambda r: f"{r['evaluations_solved']}/{r['evaluations']}"),
+        ("joint optimum (arrival steps)", optimum),
+        ("final evaluation arrivals", final_eval),
         ("Q checksums", lambda r: " ".join(c or "--------" for c in r["q_checksums"])),
         ("wall time", lambda r: _fmt_number(r["wall_seconds"]) + " s"),
         ("steps/s", rate),

@@ -3,6 +3,8 @@ products: ROM tables in read-only data, no heap, no floating point."""
 import re
 import subprocess
 
+import pytest
+
 from harness import REPO
 
 MAPS = ["5x5", "23x23"]
@@ -58,3 +60,35 @@ def test_romgen_refuses_a_broken_map(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert f"{mp}:2:" in r.stderr
+
+
+NO_PLAN_MAPS = ["tests/maps/joint_nopass.map", "tests/maps/joint_goal_blocks.map"]
+
+
+@pytest.mark.parametrize("map_rel", NO_PLAN_MAPS)
+def test_a_map_without_a_joint_plan_is_refused_before_anything_is_built(tmp_path, map_rel):
+    """Each goal reachable alone, but no joint plan: the first build step of the
+    map's robot (apq_romgen) writes nothing, and the simulator and a batch
+    runner refuse it at load (before any LCM or any run), each with exit 2."""
+    mp = REPO / map_rel
+    out = tmp_path / "rom"
+    runs = {"apq_romgen": [str(REPO / "build/bin/apq_romgen"), "--map", str(mp), "--out", str(out)],
+            "apq_sim": [str(REPO / "build/bin/apq_sim"), "--map", str(mp), "--lcm-url", "udpm://0.0.0.0:1?ttl=0"],
+            "apq_batch": [str(REPO / "build/maps/5x5/apq_batch"), "--map", str(mp), "--out", str(tmp_path / "b")]}
+    for program, cmd in runs.items():
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2, (program, r.stderr)
+        assert f"{mp}: no joint plan: each goal can be reached alone, but the two robots can never both reach " \
+               "their goals" in r.stderr, (program, r.stderr)
+        assert "refused" in r.stderr and r.stdout == "", program
+    assert not out.exists() and not (tmp_path / "b").exists()  # nothing written, not even the folders
+
+
+def test_maps_with_a_joint_plan_are_accepted_by_romgen(tmp_path):
+    """The hand-made conflict maps whose plans need a robot to wait or yield are fine."""
+    for name in ("joint_bay", "joint_doorway", "joint_headon", "joint_wait"):
+        out = tmp_path / name
+        out.mkdir()
+        subprocess.run([str(REPO / "build/bin/apq_romgen"), "--map", str(REPO / "tests/maps" / f"{name}.map"),
+                        "--out", str(out)], check=True, capture_output=True)
+        assert (out / "apq_rom.c").is_file()

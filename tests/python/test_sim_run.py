@@ -25,6 +25,7 @@ RUN_KEYS = {
     "q_checksums": list, "status": str, "message": str, "run_id": int, "steps_total": int,
     "wall_seconds": NUMBER, "evaluations": int, "evaluations_solved": int, "missing_trial_records": int,
     "dropped": dict, "params": dict, "log": str, "trials_csv": str, "evals_csv": str,
+    "optimal": dict, "nash": type(None),  # nash: the batch runner's check; an LCM run cannot make it
 }
 PARAM_KEYS = ["alpha0", "alpha_decay", "epsilon0", "epsilon_decay", "sample", "history_len", "gamma", "success",
               "footprint", "eval_every", "step_cap"]
@@ -83,8 +84,9 @@ def test_batch_runner_gives_the_same_summary_records(both_run, tmp_path):
     subprocess.run(cmd, check=True, capture_output=True, timeout=60)
     batch = json.loads((out / "summary.json").read_text())
     assert schema_errors(batch) == []
+    # nash: only the batch runner holds both agents and checks the equilibrium
     transport = {"runner", "run_id", "wall_seconds", "dropped", "log_events", "log", "trials_csv", "evals_csv",
-                 "message", "missing_trial_records"}
+                 "message", "missing_trial_records", "nash"}
     by_init = {r["init"]: r for r in batch["runs"]}
     for lcm_run in both_run.summary["runs"]:
         b = by_init[lcm_run["init"]]
@@ -93,6 +95,9 @@ def test_batch_runner_gives_the_same_summary_records(both_run, tmp_path):
                {k: v for k, v in lcm_run.items() if k not in transport}
         assert b["runner"] == "batch" and lcm_run["runner"] == "lcm"
         assert b["dropped"] is None and lcm_run["dropped"]["sim"]["resends"] >= 0
+        assert lcm_run["nash"] is None and b["nash"]["checked"] == b["evaluations"] == lcm_run["evaluations"]
+        assert 0 <= b["nash"]["equilibria"] <= b["nash"]["checked"]
+        assert lcm_run["optimal"]["sum"] == 8 and lcm_run["optimal"]["eval_cap"] == 16  # 5x5: 4 + 4, 4 x 4
 
 
 def test_run_folder_layout(both_run):
@@ -143,6 +148,57 @@ def test_figures_are_real_pngs(both_run):
         assert width >= 600 and height >= 300 and len(data) > 15_000, name
 
 
+def gif_frames(path: Path) -> tuple[list[int], tuple[int, int]]:
+    """Each frame's duration (ms) and the size of a GIF."""
+    from PIL import Image
+    with Image.open(path) as im:
+        assert im.format == "GIF"
+        durations = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(im.info["duration"])
+        return durations, im.size
+
+
+def test_policy_figures_are_sane_images(both_run):
+    """fig_policy.png, fig_policy_arrows.png and greedy.gif, from the batch runner's replay of
+    each run: drawn for both runs (no note), the GIF one frame per step of the longer final
+    evaluation (as the evaluation tables say), the last one held longer."""
+    from apq_tools.policy import GIF_FPS, GIF_HOLD_FRAMES
+    for name in ("fig_policy.png", "fig_policy_arrows.png"):
+        data = (both_run.folder / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", name
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert width >= 1000 and height >= 500 and len(data) > 30_000, name
+    steps = []
+    for run in both_run.summary["runs"]:
+        assert "not in fig_policy" not in run["message"]
+        with open(both_run.folder / run["evals_csv"]) as f:
+            steps.append(int(list(csv.DictReader(f))[-1]["steps"]))
+    durations, (width, height) = gif_frames(both_run.folder / "greedy.gif")
+    frame_ms = 1000 // GIF_FPS
+    assert durations == [frame_ms] * max(steps) + [frame_ms * (1 + GIF_HOLD_FRAMES)]
+    assert width >= 600 and height >= 300
+
+
+def test_policy_figures_need_the_runs_own_checksums(both_run, tmp_path):
+    """The figures come from a replay by the batch runner, used only when its Q checksums are
+    the run's: a run whose record does not replay (here: one that claims another learning
+    rate, or other checksums) is left out with a note; with no run left, no figure."""
+    import copy
+    from apq_tools.policy import FIGURES, draw_policy_figures
+    runs = copy.deepcopy(both_run.summary["runs"])
+    runs[0]["params"]["alpha0"] /= 2
+    written = draw_policy_figures(REPO, runs, ["uninformed", "informed"], tmp_path)
+    assert [p.name for p in written] == list(FIGURES)
+    assert "not in fig_policy.png, fig_policy_arrows.png, greedy.gif: the batch runner's replay gave Q checksums" \
+        in runs[0]["message"] and "not in fig_policy" not in runs[1]["message"]
+    runs[1]["q_checksums"] = ["00000000", "00000000"]
+    assert draw_policy_figures(REPO, runs, ["uninformed", "informed"], tmp_path) == []
+    assert not any((tmp_path / name).exists() for name in FIGURES)  # the earlier ones removed too
+    assert "the run's are 00000000 00000000" in runs[1]["message"]
+
+
 def test_analyze_reproduces_the_summary(both_run, tmp_path):
     logs = [both_run.folder / r["log"] for r in both_run.summary["runs"]]
     result = tool("analyze", *logs, "--out", tmp_path / "again")
@@ -153,6 +209,7 @@ def test_analyze_reproduces_the_summary(both_run, tmp_path):
         assert {k: v for k, v in before.items() if k not in ignore} == {k: v for k, v in after.items() if k not in ignore}
         assert (tmp_path / "again" / after["log"]).resolve() == (both_run.folder / before["log"]).resolve()
     assert (tmp_path / "again" / "fig_trial_length.png").stat().st_size > 15_000
+    assert (tmp_path / "again" / "greedy.gif").stat().st_size > 10_000  # the replay needs no sim-run
     assert "not reached" in result.stdout or "converged at trial" in result.stdout
 
 
