@@ -156,7 +156,15 @@ def synthetic_runs(cell: ex.Cell, salt: int) -> list[ex.Run]:
             bins[:, col["mean_steps"]] = mean
             bins[:, col["learning_steps"]] = np.cumsum(mean * count) * (1 + 0.01 * salt)
             bins[:, col["states_explored"]] = np.minimum(states, np.linspace(1, states, len(last)))
-            summary = {"init": init, "seed": seed, "converged_trial": conv,
+            gm = gridmaps.load_map(REPO, cell.map)
+            solo = [gridmaps.distances(gm, tuple(gm.goal[r]))[tuple(gm.start[r])] for r in range(len(gm.start))]
+            final = bool(solved[-1])
+            optimal = {"sum": sum(solo), "makespan": max(solo), "eval_cap": 4 * max(solo), "shortest": solo,
+                       "final_arrival": solo if final else [solo[0], None], "final_arrival_sum": sum(solo) if final
+                       else None, "final_optimal": final}
+            nash = {"checked": k, "equilibria": max(0, int(solved.sum()) - 2 * salt), "final": final,
+                    "final_best_response": solo}
+            summary = {"init": init, "seed": seed, "converged_trial": conv, "optimal": optimal, "nash": nash,
                        "states_explored": states, "states_total": total,
                        "final_mean_trial_length": float(mean[-1] + rng.uniform(0, 0.5) + 0.05 * salt),
                        "steps_total": int(bins[-1, col["learning_steps"]]), "q_checksums": ["0", "0"],
@@ -365,3 +373,38 @@ def test_the_plan_runs_the_papers_settings():
     assert {m: plan.compare[m].trials for m in ref.GRIDS} == ref.GRID_TRIALS
     assert ref.converged_range() == (250_000, 450_000)
     assert ref.states_share("23x23", "informed", 1) == pytest.approx(0.04)
+
+
+def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs(tmp_path, no_figures):
+    """RESULTS.md's table of `optimal` and `nash` (section "Maps"): every map of the plan, its numbers
+    those of the runs' summary records, and the sentence under it follows them."""
+    plan = small_plan()
+    for salt in (1, 2):
+        text = render(tmp_path, salt, [s7_maps])
+        ctx = report.Context(REPO, plan, tmp_path / "w", tmp_path / "d", load=lambda w, c: synthetic_runs(c, salt))
+        maps = {c.map for c in [*plan.scale.values(), *plan.compare.values(), *plan.mistime.values()]}
+        rows = [line for line in text.splitlines() if line.startswith("| ") and " of " in line]
+        assert {line.split(" | ")[0][2:].split(" ")[0] for line in rows} == maps
+        cell = plan.compare["5x5"]
+        rb = ctx.runs(cell)
+        o = rb["informed"][0].summary["optimal"]
+        cells = [f"5x5 | {cell.trials:,} | {o['sum']} ({o['shortest'][0]} + {o['shortest'][1]}) | {o['makespan']} | "
+                 f"{o['eval_cap']}"]
+        for init in ("informed", "uninformed"):
+            runs = rb[init]
+            share = s7_maps.med([r.summary["nash"]["equilibria"] / r.summary["nash"]["checked"] for r in runs])
+            cells.append(f"{sum(r.summary['optimal']['final_optimal'] for r in runs)} of {len(runs)} | "
+                         f"{sum(r.summary['nash']['final'] for r in runs)} of {len(runs)} | {s7_maps.pct(share)}")
+        assert "| " + " | ".join(cells) + " |" in text
+        assert "the joint optimum is the sum of the two solo shortest paths" in text
+
+    def conflict(work, cell):  # a map whose solo paths conflict, and a final optimum that is no equilibrium
+        runs = synthetic_runs(cell, 1)
+        for r in runs:
+            r.summary["optimal"] = dict(r.summary["optimal"], sum=r.summary["optimal"]["sum"] + 3, final_optimal=True)
+            r.summary["nash"] = dict(r.summary["nash"], final=False)
+        return runs
+    ctx = report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=conflict)
+    text = "\n".join(s7_maps.render(ctx))
+    assert "exceeds the sum of the solo shortest paths" in text
+    assert "Not every jointly optimal final evaluation is a Nash equilibrium" in text
