@@ -72,6 +72,14 @@ def test_batch_runner_equals_the_lcm_system_trial_for_trial(tmp_path, map_name, 
                 int(row["states_explored"]), int(row["seq"])) == \
                (t.trial, t.steps, int(t.success), t.collisions, t.states_explored, t.seq)
         assert float(row["reward_sum_0"]) * 65536 == t.reward_sum_q16[0]
+    # the evaluations too, with the simulator's new fields (issue 9); the batch table adds the equilibrium check
+    evals = list(csv.DictReader(open(out / f"{init}_s4_evals.csv")))
+    fields = ("after_trial", "solved", "arrival_step_0", "arrival_step_1", "collisions", "converged_trial", "steps",
+              "cap", "arrival_sum", "optimal_sum", "optimal_makespan")
+    assert [tuple(int(r[f]) for f in fields) for r in evals] == \
+           [(e.after_trial, int(e.solved), *e.arrival_step, e.collisions, e.converged_trial, e.steps, e.cap,
+             e.arrival_sum, e.optimal_sum, e.optimal_makespan) for e in lcm_res.rec.evals]
+    assert all(r["nash"] in ("0", "1") for r in evals)
     run = json.load(open(out / "summary.json"))["runs"][0]
     assert [int(x, 16) for x in run["q_checksums"]] == lcm_res.checksums()
     assert run["states_explored"] == lcm_res.finished[0].states_explored

@@ -31,10 +31,13 @@ def trial_record(types, trial, steps, run_id=7, states=None):
 
 
 def eval_record(types, after_trial, solved, converged=-1, run_id=7):
+    """5x5's evaluation: solved, or robot 1 not arriving within the cap of 16 steps."""
     m = types.eval_t()
     m.run_id, m.after_trial, m.solved = run_id, after_trial, solved
-    m.arrival_step, m.shortest, m.final_pos = [4, 4], [4, 4], [0, 0]
+    m.arrival_step, m.shortest, m.final_pos = [4, 4 if solved else -1], [4, 4], [0, 0]
     m.converged_trial, m.solved_streak = converged, 1 if solved else 0
+    m.steps, m.cap, m.arrival_sum = 4 if solved else 16, 16, 8 if solved else -1
+    m.optimal_sum, m.optimal_makespan = 8, 4
     return m
 
 
@@ -64,7 +67,10 @@ def summary_record(types, run_id=7, **fields):
                       "eval_every": 10, "step_cap": 2000, "trials_requested": 20, "stop_when_converged": 0,
                       "reward_step": -0.0399932861328125, "reward_collision": -0.100006103515625,
                       "reward_mistime": 0.0},
-           "log": None, "trials_csv": None, "evals_csv": None}
+           "log": None, "trials_csv": None, "evals_csv": None,
+           "optimal": {"sum": 8, "makespan": 4, "eval_cap": 16, "shortest": [4, 4], "final_arrival": [4, 4],
+                       "final_arrival_sum": 8, "final_optimal": True},
+           "nash": None}
     rec.update(fields)
     m = types.summary_t()
     m.run_id, m.json = run_id, json.dumps(rec)

@@ -29,7 +29,8 @@ def test_finished_run(tmp_path, types):
     assert run["evaluations"] == 2 and run["evaluations_solved"] == 1
     assert run["params"]["alpha0"] == 0.5 and run["params"]["sample"] == 4 and run["params"]["step_cap"] == 2000
     assert trial_rows(log)[0] == [1, 10, 1, 0, 1, -10 * 2621 / 65536, (-10 * 2621 - 32768) / 65536, 10]
-    assert eval_rows(log)[1] == [20, 1, 4, 4, 4, 4, 0, 20, 1]
+    assert eval_rows(log)[0] == [10, 0, 4, -1, 4, 4, 0, -1, 0, 16, 16, -1, 8, 4]
+    assert eval_rows(log)[1] == [20, 1, 4, 4, 4, 4, 0, 20, 1, 4, 16, 8, 8, 4]
 
 
 def test_lost_trial_records_are_reported_not_hidden(tmp_path, types):
@@ -52,8 +53,19 @@ def test_log_without_summary_record_is_rebuilt_from_its_records(tmp_path, types)
     assert "no SUMMARY record in the log" in run["message"]
     assert set(run) == set(with_summary)
     for key in ("trials", "states_explored", "converged_trial", "mean_trial_length", "q_checksums",
-                "evaluations", "evaluations_solved", "init"):
-        assert run[key] == with_summary[key], key
+                "evaluations", "evaluations_solved", "init", "optimal", "nash"):
+        assert run[key] == with_summary[key], key  # optimal: from the last EVAL record
+
+
+def test_a_rebuilt_record_without_evaluations_has_a_null_verdict(tmp_path, types):
+    """No EVAL record, no SUMMARY: the optimum is not known, and the record still fits the schema."""
+    from apq_tools.summary import schema_errors
+    msgs = [m for m in simple_run(types, summary=False) if type(m).__name__ != "eval_t"]
+    _, run = analyse(tmp_path, types, msgs)
+    assert run["optimal"] == {"sum": None, "makespan": None, "eval_cap": None, "shortest": [None, None],
+                              "final_arrival": [None, None], "final_arrival_sum": None, "final_optimal": None}
+    assert run["nash"] is None
+    assert schema_errors({"generated_by": "test", "runs": [run]}) == []
 
 
 def test_run_without_end_record_is_incomplete(tmp_path, types):
