@@ -166,6 +166,12 @@ def _zoom(gm, trajs: list[dict]):
     return _zoom_box(gm, trajs, margin=1) if gm.width > 12 or gm.height > 12 else None
 
 
+def _aspect(gm, zoom) -> float:
+    """Height over width of the drawn cells (the whole map, or the zoom box)."""
+    x0, y0, x1, y1 = zoom if zoom else (0, 0, gm.width - 1, gm.height - 1)
+    return (y1 - y0 + 1) / (x1 - x0 + 1)
+
+
 def _summary(traj: dict) -> str:
     a = traj["arrival_step"]
     if min(a) < 0:
@@ -192,7 +198,8 @@ def plot_policy(gm, replays: list[Replay], joint: dict | None, path: Path) -> Pa
         panels.append((f"{rp.label}: learned greedy policies (seed {rp.run['seed']})\n"
                        f"{_summary(rp.policy['evaluation'])}: {verdict}", rp.policy["evaluation"]))
     zoom = _zoom(gm, [t for _, t in panels])
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 6.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 5.6 * min(1.0, _aspect(gm, zoom)) + 2.2),
+                             squeeze=False)
     for ax, (title, traj) in zip(axes[0], panels):
         draw_grid(ax, gm, zoom=zoom)
         draw_trajectory(ax, gm, traj)
@@ -203,7 +210,7 @@ def plot_policy(gm, replays: list[Replay], joint: dict | None, path: Path) -> Pa
     fig.suptitle(f"Map {gm.name} ({gm.width}x{gm.height}): the final greedy evaluation beside an optimal joint plan "
                  f"(every move succeeds){optimum}", fontsize=10.5)
     fig.legend(handles=_legend_handles(fail=False), loc="lower center", ncol=2, fontsize=8.5)
-    fig.tight_layout(rect=(0, 0.12, 1, 0.94))
+    fig.tight_layout(rect=(0, 0.16 if _aspect(gm, zoom) < 0.75 else 0.12, 1, 0.93))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
@@ -216,7 +223,8 @@ def plot_policy_arrows(gm, replays: list[Replay], path: Path) -> Path:
     from .paper.gridmaps import MOVES
 
     n = len(gm.start)
-    fig, axes = plt.subplots(len(replays), n, figsize=(5.2 * n, 5.0 * len(replays) + 0.6), squeeze=False)
+    fig, axes = plt.subplots(len(replays), n, figsize=(5.2 * n, (5.2 * min(1.0, _aspect(gm, None)) + 0.8) * len(replays)
+                                                        + 0.6), squeeze=False)
     length = 0.32
     for row, rp in zip(axes, replays):
         for r, ax in enumerate(row):
@@ -252,7 +260,8 @@ def animate_greedy(gm, replays: list[Replay], path: Path) -> Path:
     cells = [[[s["pos"][r] for s in t["steps"]] + [t["final_pos"][r]] for r in range(len(gm.start))] for t in trajs]
     frames = max(len(c[0]) for c in cells)
     zoom = _zoom(gm, trajs)
-    fig, axes = plt.subplots(1, len(replays), figsize=(4.6 * len(replays), 5.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(replays), figsize=(4.6 * len(replays), 4.6 * min(1.0, _aspect(gm, zoom)) + 1.0),
+                             squeeze=False)
     dots, trails, titles = [], [], []
     for ax, rp in zip(axes[0], replays):
         draw_grid(ax, gm, zoom=zoom)
