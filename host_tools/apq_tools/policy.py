@@ -80,7 +80,8 @@ def replay(repo: Path, run: dict, map_path: Path, work: Path) -> tuple[dict | No
     except subprocess.TimeoutExpired:
         return None, f"the batch runner's replay took over {REPLAY_TIMEOUT:.0f} s"
     if r.returncode != 0:
-        return None, f"the batch runner refused the replay ({r.stderr.strip().splitlines()[-1:] or r.returncode})"
+        last = (r.stderr.strip().splitlines() or [f"exit code {r.returncode}"])[-1]
+        return None, f"the batch runner refused the replay: {last}"
     policy = json.loads((out / f"{run['init']}_s{run['seed']}_policy.json").read_text())
     if policy["q_checksums"] != run["q_checksums"]:
         return None, (f"the batch runner's replay gave Q checksums {' '.join(policy['q_checksums'])}, the run's are "
