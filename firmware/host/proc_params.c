@@ -192,6 +192,11 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                             .help = "insert a random byte after each byte with probability P"},
     [PP_WIRE_FAULT_SEED] = {.name = "wire-fault-seed", .kind = PROC_U64, .udef = 1, .scopes = BRIDGE,
                             .flags = PROC_F_PROCESS, .metavar = "N", .help = "seed of the line's fault streams"},
+    [PP_POLICY_JSON] = {.name = "policy-json", .kind = PROC_FLAG, .scopes = BATCH, .flags = PROC_F_PROCESS,
+                        .help = "with --out: also DIR/<init>_s<seed>_policy.json, the learned greedy policies: the "
+                                "final evaluation as the simulator runs it (from the starts, every move succeeds, "
+                                "until both arrive or the evaluation cap), each robot's greedy move in every cell "
+                                "with the other robot at its start, the map's joint optimum and the Q checksums"},
 };
 
 #define PROC_PARAM_NAME_(id) #id,

@@ -62,7 +62,7 @@ enum {
     X(ID) X(RUN_ID) X(LCM_URL) X(PREFIX) X(PORT) X(RESEND_MS) X(TIMEOUT) X(STARTUP_TIMEOUT)                \
     X(PROGRESS) X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME)                             \
     X(DROP_RATE) X(DUP_RATE) X(FAULT_SEED) X(QUIET)                                                        \
-    X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON)     \
+    X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON) X(POLICY_JSON) \
     X(MAX_AGENT_BYTES) X(INFO)                                                                             \
     X(IMAGE) X(QEMU) X(DEVICE) X(BAUD) X(BOOT_TIMEOUT) X(SERIAL_RESEND_MS)                                   \
     X(WIRE_DROP_RATE) X(WIRE_CORRUPT_RATE) X(WIRE_NOISE_RATE) X(WIRE_FAULT_SEED)
