@@ -125,7 +125,7 @@ SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 
-build/obj/sim/%.o: sim/%.c $(wildcard sim/*.h firmware/*.h) build/.cflags
+build/obj/sim/%.o: sim/%.c $(wildcard sim/*.h firmware/*.h firmware/host/*.h) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(CCD_CFLAGS) -c $< -o $@
 
@@ -137,7 +137,7 @@ build/obj/host/%.o: firmware/host/%.c $(wildcard firmware/host/*.h) build/.cflag
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) -c $< -o $@
 
-build/obj/romgen/%.o: firmware/romgen/%.c $(wildcard firmware/romgen/*.h sim/*.h) build/.cflags
+build/obj/romgen/%.o: firmware/romgen/%.c $(wildcard firmware/romgen/*.h sim/*.h firmware/host/*.h) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) -c $< -o $@
 
@@ -203,7 +203,7 @@ build/maps/%/apq_robot: build/maps/%/obj/robot_main.o build/maps/%/obj/robot_sto
 # map's) is compiled per map: the two-agent driver and the batch runner.
 SIM_AGENT := sim_drive batch_main batch_opts batch_out
 define SIM_AGENT_RULE
-build/maps/%/obj/$(1).o: sim/$(1).c $$(wildcard firmware/*.h sim/*.h) build/maps/%/apq_map_config.h build/.cflags
+build/maps/%/obj/$(1).o: sim/$(1).c $$(wildcard firmware/*.h sim/*.h firmware/host/*.h) build/maps/%/apq_map_config.h build/.cflags
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) $$(INC) -Ibuild/maps/$$* -c $$< -o $$@
 endef

@@ -1,26 +1,40 @@
 /* sim_main.c - the grid simulator as a process: the world core behind LCM.
  *
- * Lockstep: publish step seq on <prefix>STEP, wait until both robots have
- * answered seq on <prefix>ACTION, re-sending every --resend-ms; advance the
- * run; publish trial and evaluation records. A robot silent for --timeout
- * seconds ends the run (exit 3) with an ABORTED record on <prefix>RUN, so the
- * log stays complete and readable. Every protocol decision is sim_link's
- * (sim/sim_link.h); this file is its LCM transport: decode, hand over,
- * publish what it says, sleep until its next deadline. */
+ * Lockstep: publish step seq on <prefix>STEP (the step bus), wait until both
+ * robots have answered seq on <prefix>ACTION (the answer bus), re-sending
+ * every --resend-ms; advance the run; record trials and evaluations. A robot
+ * silent for --timeout seconds ends the run (exit 3) with an ABORTED record
+ * on <prefix>RUN, so the log stays complete and readable. Every protocol
+ * decision is sim_link's (sim/sim_link.h); this file is its LCM transport:
+ * decode, hand over, publish what it says, sleep until its next deadline.
+ *
+ * Records (RUN, TRIAL, EVAL, the robots' accepted ROBOT reports, SUMMARY and
+ * the live view's SAMPLE) go on the records bus, and with --records-log FILE
+ * first into an LCM event log written here with LCM's own writer
+ * (lcm/eventlog.h), so no listener's queue can lose one. Each record is
+ * flushed to the kernel (one write(2) per record) before the run goes on: a
+ * killed simulator loses no record it made. The file is fsynced once, at the
+ * end of the run (finished or aborted): a power cut can still lose what the
+ * kernel had not written back. The buses: proc_util.h, lcmtypes/README.md. */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <getopt.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
+#include <lcm/eventlog.h>
 #include <lcm/lcm.h>
 
 #include "apq_action_t.h"
 #include "apq_eval_t.h"
 #include "apq_robot_report_t.h"
 #include "apq_run_t.h"
+#include "apq_sample_t.h"
 #include "apq_step_t.h"
 #include "apq_summary_t.h"
 #include "apq_trial_t.h"
@@ -40,19 +54,35 @@ static sim_world_t world;
 static sim_run_t run;
 
 typedef struct {
-    lcm_t *lcm;
+    lcm_t *lcm[PROC_NUM_BUSES]; /* step, answer, records (proc_util.h); equal URLs share one */
     sim_link_t link;
     apq_robot_report_t report[APQ_NUM_ROBOTS]; /* the last counted report of each robot */
     uint8_t have_report[APQ_NUM_ROBOTS];
     proc_fault_t fault_tx, fault_rx;
-    char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96], ch_summary[96];
+    char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96], ch_summary[96],
+        ch_sample[96];
     sim_summary_t summary;      /* the run's summary.json record, built as it goes */
+    lcm_eventlog_t *log;        /* --records-log, or NULL */
+    const char *log_path;
+    int log_errno;              /* the first failed write of the log (then it is written no more) */
+    int64_t sample_seq;         /* SAMPLE: the last one's number, its time and step count */
+    double sample_t;
+    uint64_t sample_steps;
+    double t0;
 } sim_lcm_t;
 
 /* sim_link's clock: microseconds of the monotonic clock. */
 static int64_t now_us(void)
 {
     return (int64_t)(proc_now() * 1e6);
+}
+
+/* An event log's timestamp, as lcm-logger's: microseconds since the epoch. */
+static int64_t wall_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
 static void usage(FILE *f, const char *prog)
@@ -72,7 +102,16 @@ static void usage(FILE *f, const char *prog)
             "  --eval-every K           learning trials between greedy evaluations (default 50)\n"
             "  --stop-when-converged N  stop after N solved evaluations in a row (default 0: never)\n"
             "  --run-id N               identifier every message carries (default 1)\n"
-            "  --lcm-url URL            LCM provider (default %s)\n"
+            "  --lcm-url URL            LCM URL of the run: a udpm URL with port P puts the step bus on P,\n"
+            "                           the answer bus on P+1, the records bus on P+2; any other provider\n"
+            "                           carries all three (default %s)\n"
+            "  --step-url URL           LCM URL of the step bus (STEP) (default: from --lcm-url)\n"
+            "  --answer-url URL         LCM URL of the answer bus (ACTION, ROBOT) (default: from --lcm-url)\n"
+            "  --records-url URL        LCM URL of the records bus (RUN, TRIAL, EVAL, ROBOT, SUMMARY, SAMPLE)\n"
+            "                           (default: from --lcm-url)\n"
+            "  --records-log FILE       write the records into the LCM event log FILE too (replaced); each\n"
+            "                           record flushed before the run goes on, fsynced at the end\n"
+            "  --live-hz HZ             SAMPLE snapshots per second on the records bus, 0 for none (default 4)\n"
             "  --prefix P               channel prefix (default %s)\n"
             "  --resend-ms MS           re-send an unanswered step after MS ms (default 5)\n"
             "  --timeout S              a robot silent this long ends the run (default 5)\n"
@@ -87,7 +126,9 @@ static void usage(FILE *f, const char *prog)
 
 /* The command line (the whole of it: the parameter table will replace this). */
 typedef struct {
-    const char *map_path, *url, *prefix;
+    const char *map_path, *url, *prefix, *records_log;
+    const char *bus_url[PROC_NUM_BUSES]; /* --step-url, --answer-url, --records-url (NULL: derived) */
+    double live_hz;
     sim_world_params_t wp;
     sim_run_params_t rp;
     int64_t run_id;
@@ -106,6 +147,9 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
     int64_t trials = rp.trials, step_cap = rp.step_cap, eval_every = rp.eval_every, stop_conv = 0, run_id = 1;
     double resend_ms = 5, timeout = 5, startup_timeout = 30, progress = 2, drop_rate = 0, dup_rate = 0;
     uint64_t fault_seed = 1;
+    const char *bus_url[PROC_NUM_BUSES] = {NULL, NULL, NULL}, *records_log = NULL;
+    double live_hz = 4;
+    enum { O_STEP_URL = 300, O_ANSWER_URL, O_RECORDS_URL, O_RECORDS_LOG, O_LIVE_HZ };
     enum { O_MAP = 1, O_TRIALS, O_SEED, O_SUCCESS, O_FOOT, O_RSTEP, O_RCOLL, O_MIST, O_CAP, O_EVAL, O_STOP, O_RUNID,
            O_URL, O_PREFIX, O_RESEND, O_TIMEOUT, O_STARTUP, O_PROGRESS, O_DROP, O_DUP, O_FSEED, O_HELP };
     static const struct option opts[] = {
@@ -115,7 +159,9 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
         {"stop-when-converged", 1, 0, O_STOP}, {"run-id", 1, 0, O_RUNID}, {"lcm-url", 1, 0, O_URL},
         {"prefix", 1, 0, O_PREFIX}, {"resend-ms", 1, 0, O_RESEND}, {"timeout", 1, 0, O_TIMEOUT}, {"startup-timeout", 1, 0, O_STARTUP},
         {"progress", 1, 0, O_PROGRESS}, {"drop-rate", 1, 0, O_DROP}, {"dup-rate", 1, 0, O_DUP},
-        {"fault-seed", 1, 0, O_FSEED}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
+        {"fault-seed", 1, 0, O_FSEED}, {"step-url", 1, 0, O_STEP_URL}, {"answer-url", 1, 0, O_ANSWER_URL},
+        {"records-url", 1, 0, O_RECORDS_URL}, {"records-log", 1, 0, O_RECORDS_LOG}, {"live-hz", 1, 0, O_LIVE_HZ},
+        {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
@@ -143,6 +189,11 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
         case O_DROP: ok = proc_parse_double(prog, "drop-rate", optarg, 0.0, 0.9, &drop_rate); break;
         case O_DUP: ok = proc_parse_double(prog, "dup-rate", optarg, 0.0, 0.9, &dup_rate); break;
         case O_FSEED: ok = proc_parse_u64(prog, "fault-seed", optarg, &fault_seed); break;
+        case O_STEP_URL: bus_url[PROC_BUS_STEP] = optarg; break;
+        case O_ANSWER_URL: bus_url[PROC_BUS_ANSWER] = optarg; break;
+        case O_RECORDS_URL: bus_url[PROC_BUS_RECORDS] = optarg; break;
+        case O_RECORDS_LOG: records_log = optarg; break;
+        case O_LIVE_HZ: ok = proc_parse_double(prog, "live-hz", optarg, 0, 100, &live_hz); break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
         }
@@ -158,9 +209,43 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
 
     *out = (sim_opts_t){.map_path = map_path, .url = url, .prefix = prefix, .wp = wp, .rp = rp, .run_id = run_id,
                         .resend_ms = resend_ms, .timeout = timeout, .startup_timeout = startup_timeout,
-                        .progress = progress, .drop_rate = drop_rate, .dup_rate = dup_rate, .fault_seed = fault_seed};
+                        .progress = progress, .drop_rate = drop_rate, .dup_rate = dup_rate, .fault_seed = fault_seed,
+                        .records_log = records_log, .bus_url = {bus_url[0], bus_url[1], bus_url[2]},
+                        .live_hz = live_hz};
     return -1;
 }
+
+/* One event into the records log, flushed to the kernel: one write(2), as
+ * the stream's buffer holds any record whole (main). */
+static void log_record(sim_lcm_t *s, const char *channel, const void *data, int len)
+{
+    if (!s->log || s->log_errno) { return; }
+    lcm_eventlog_event_t ev = {.timestamp = wall_us(), .channellen = (int32_t)strlen(channel), .datalen = len,
+                               .channel = (char *)channel, .data = (void *)data};
+    errno = 0;
+    if (lcm_eventlog_write_event(s->log, &ev) != 0 || fflush(s->log->f) != 0) { s->log_errno = errno ? errno : EIO; }
+}
+
+/* One record: into the records log first (the copy no listener can lose),
+ * then on the records bus for anyone listening. */
+static void record(sim_lcm_t *s, const char *channel, const void *data, int len)
+{
+    if (len < 0) { return; }
+    log_record(s, channel, data, len);
+    lcm_publish(s->lcm[PROC_BUS_RECORDS], channel, data, (unsigned)len);
+}
+
+/* Encode a message of lcm-gen type T into a buffer and record it. */
+#define RECORD(s, T, channel, msg)                                                                               \
+    do {                                                                                                         \
+        static uint8_t buf_[SIM_SUMMARY_TEXT_MAX + 1024];                                                        \
+        if (T##_encoded_size(msg) > (int)sizeof buf_) {                                                          \
+            fprintf(stderr, "sim: error: a %s record of %d bytes does not fit; not recorded\n", #T,             \
+                    T##_encoded_size(msg));                                                                      \
+            break;                                                                                               \
+        }                                                                                                        \
+        record(s, channel, buf_, T##_encode(buf_, 0, (int)sizeof buf_, msg));                                    \
+    } while (0)
 
 static void action_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
 {
@@ -189,6 +274,12 @@ static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
     if (sim_link_on_report(&s->link, msg.run_id, msg.seq, msg.robot_id, now_us()) == SIM_LINK_ACCEPTED) {
         s->report[msg.robot_id] = msg;
         s->have_report[msg.robot_id] = 1;
+        /* Into the records log, and onto the records bus unless that is the
+         * answer bus the robot sent it on (one URL for all: listeners have it). */
+        log_record(s, s->ch_robot, rbuf->data, (int)rbuf->data_size);
+        if (s->lcm[PROC_BUS_RECORDS] != s->lcm[PROC_BUS_ANSWER]) {
+            lcm_publish(s->lcm[PROC_BUS_RECORDS], s->ch_robot, rbuf->data, rbuf->data_size);
+        }
     }
 }
 
@@ -210,7 +301,9 @@ static void publish_step(sim_lcm_t *s, const apq_obs_t *obs)
     }
     uint8_t buf[128];
     int len = apq_step_t_encode(buf, 0, (int)sizeof buf, &m);
-    for (int n = proc_fault_copies(&s->fault_tx); n > 0; n--) { lcm_publish(s->lcm, s->ch_step, buf, (unsigned)len); }
+    for (int n = proc_fault_copies(&s->fault_tx); n > 0; n--) {
+        lcm_publish(s->lcm[PROC_BUS_STEP], s->ch_step, buf, (unsigned)len);
+    }
 }
 
 static void publish_trial(sim_lcm_t *s, const sim_trial_summary_t *ts)
@@ -219,7 +312,7 @@ static void publish_trial(sim_lcm_t *s, const sim_trial_summary_t *ts)
                      .success = ts->success, .collisions = ts->collisions, .states_explored = ts->states_explored,
                      .seq = s->link.seq};
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.reward_sum_q16[r] = ts->reward_sum[r]; }
-    apq_trial_t_publish(s->lcm, s->ch_trial, &m);
+    RECORD(s, apq_trial_t, s->ch_trial, &m);
 }
 
 static void publish_eval(sim_lcm_t *s, const sim_eval_summary_t *es)
@@ -232,7 +325,7 @@ static void publish_eval(sim_lcm_t *s, const sim_eval_summary_t *es)
         m.shortest[r] = es->shortest[r];
         m.final_pos[r] = (int16_t)es->final_pos[r];
     }
-    apq_eval_t_publish(s->lcm, s->ch_eval, &m);
+    RECORD(s, apq_eval_t, s->ch_eval, &m);
 }
 
 static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const sim_run_params_t *rp,
@@ -269,7 +362,7 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
     m.dropped_stale = l->dropped_stale + l->dropped_bad_action;
     m.wall_seconds = wall;
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6; }
-    apq_run_t_publish(s->lcm, s->ch_run, &m);
+    RECORD(s, apq_run_t, s->ch_run, &m);
 }
 
 /* The run's record of summary.json (sim_summary.c, the batch runner's too),
@@ -330,7 +423,39 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
         return;
     }
     apq_summary_t m = {.run_id = l->params.run_id, .json = text};
-    apq_summary_t_publish(s->lcm, s->ch_summary, &m);
+    RECORD(s, apq_summary_t, s->ch_summary, &m);
+}
+
+/* The live view's snapshot (lcmtypes/apq_sample_t.lcm), on a timer. */
+static void publish_sample(sim_lcm_t *s, double now)
+{
+    const apq_obs_t *obs = sim_run_observation(&run);
+    double dt = now - s->sample_t;
+    apq_sample_t m = {.run_id = s->link.params.run_id, .sample_seq = ++s->sample_seq, .map_hash = (int32_t)map.hash,
+                      .trial = (int32_t)obs->trial, .trials_requested = (int32_t)run.params.trials,
+                      .mode = (int8_t)obs->mode, .trial_step = (int32_t)run.steps_in_trial,
+                      .steps_total = (int64_t)run.steps_total, .states_explored = (int32_t)run.states_explored,
+                      .steps_per_s = dt > 0 ? (double)(run.steps_total - s->sample_steps) / dt : 0.0,
+                      .elapsed_s = now - s->t0, .resends = s->link.resends};
+    for (int i = 0; i < APQ_NUM_ROBOTS; i++) { m.pos[i] = (int16_t)obs->pos[i]; }
+    s->sample_t = now;
+    s->sample_steps = run.steps_total;
+    RECORD(s, apq_sample_t, s->ch_sample, &m);
+}
+
+/* End the records log: fsync, close. 0, or -1 after a message. */
+static int close_records_log(sim_lcm_t *s)
+{
+    if (!s->log) { return 0; }
+    int rc = 0;
+    if (!s->log_errno && (fflush(s->log->f) != 0 || fsync(fileno(s->log->f)) != 0)) { s->log_errno = errno; }
+    if (s->log_errno) {
+        fprintf(stderr, "sim: error: cannot write the records log %s: %s\n", s->log_path, strerror(s->log_errno));
+        rc = -1;
+    }
+    lcm_eventlog_destroy(s->log);
+    s->log = NULL;
+    return rc;
 }
 
 int main(int argc, char **argv)
@@ -356,8 +481,26 @@ int main(int argc, char **argv)
     sim_link_init(&s.link, &lp);
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
-    s.lcm = lcm_create(o.url);
-    if (!s.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, o.url); return 1; }
+    proc_buses_t buses;
+    if (proc_buses_derive(o.url, o.bus_url, &buses, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    if (o.records_log) {
+        s.log_path = o.records_log;
+        s.log = lcm_eventlog_create(o.records_log, "w");
+        if (!s.log) {
+            fprintf(stderr, "%s: cannot create the records log %s: %s\n", prog, o.records_log, strerror(errno));
+            return 2;
+        }
+        /* A buffer larger than any record: each record reaches the kernel
+         * whole, in the one write(2) of its fflush, never torn by a kill. */
+        setvbuf(s.log->f, NULL, _IOFBF, 2 * (SIM_SUMMARY_TEXT_MAX + 1024));
+    }
+    if (proc_buses_open(&buses, (1u << PROC_NUM_BUSES) - 1, s.lcm, prog) != 0) {
+        close_records_log(&s);
+        return 1;
+    }
     snprintf(s.ch_step, sizeof s.ch_step, "%sSTEP", o.prefix);
     snprintf(s.ch_action, sizeof s.ch_action, "%sACTION", o.prefix);
     snprintf(s.ch_trial, sizeof s.ch_trial, "%sTRIAL", o.prefix);
@@ -365,22 +508,28 @@ int main(int argc, char **argv)
     snprintf(s.ch_robot, sizeof s.ch_robot, "%sROBOT", o.prefix);
     snprintf(s.ch_run, sizeof s.ch_run, "%sRUN", o.prefix);
     snprintf(s.ch_summary, sizeof s.ch_summary, "%sSUMMARY", o.prefix);
+    snprintf(s.ch_sample, sizeof s.ch_sample, "%sSAMPLE", o.prefix);
     if (sim_summary_init(&s.summary, rp.trials) != 0) { fprintf(stderr, "%s: out of memory\n", prog); return 1; }
     snprintf(s.summary.runner, sizeof s.summary.runner, "lcm");
     s.summary.have_run_id = 1;
     s.summary.run_id = o.run_id;
     sim_summary_set_world(&s.summary, &world, &rp);
-    lcm_subscribe(s.lcm, s.ch_action, on_action, &s);
-    lcm_subscribe(s.lcm, s.ch_robot, on_report, &s);
+    lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_action, on_action, &s);
+    lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_robot, on_report, &s);
     proc_install_stop_signals();
 
     sim_run_start(&run, &world, &rp);
     publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &rp, &wp, 0);
-    fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g, on %s\n",
+    fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "
+                    "%s on %s, %s on %s, records on %s%s%s\n",
             map.name, map.width, map.height, sim_run_states_total(&world), rp.trials, rp.seed, wp.success_prob,
-            s.ch_step);
+            s.ch_step, buses.url[PROC_BUS_STEP], s.ch_action, buses.url[PROC_BUS_ANSWER], buses.url[PROC_BUS_RECORDS],
+            s.log ? " and in " : "", s.log ? s.log_path : "");
 
     const double t0 = proc_now();
+    s.t0 = s.sample_t = t0;
+    const double sample_period = o.live_hz > 0 ? 1.0 / o.live_hz : 0;
+    double next_sample = t0 + sample_period;
     double next_progress = t0 + o.progress;
     const char *abort_reason = NULL;
     static char abort_text[300];
@@ -391,7 +540,7 @@ int main(int argc, char **argv)
         sim_link_begin_step(&s.link, shutdown, now_us());
         publish_step(&s, obs);
         while (!sim_link_step_done(&s.link) && !proc_stop_requested) {
-            if (proc_lcm_wait(s.lcm, (double)(sim_link_deadline(&s.link) - now_us()) / 1e6) < 0) {
+            if (proc_lcm_wait(s.lcm[PROC_BUS_ANSWER], (double)(sim_link_deadline(&s.link) - now_us()) / 1e6) < 0) {
                 abort_reason = "LCM receive failed";
                 break;
             }
@@ -423,7 +572,17 @@ int main(int argc, char **argv)
             last_eval_trial = es.after_trial;
             last_eval_solved = es.solved;
         }
+        if (s.log_errno) {
+            snprintf(abort_text, sizeof abort_text, "cannot write the records log %s: %s; run aborted", s.log_path,
+                     strerror(s.log_errno));
+            abort_reason = abort_text;
+            break;
+        }
         double now = proc_now();
+        if (sample_period > 0 && now >= next_sample) {
+            publish_sample(&s, now);
+            next_sample = now + sample_period;
+        }
         if (o.progress > 0 && now >= next_progress) {
             fprintf(stderr, "sim: trial %6u/%u  states %6u/%u  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
                     run.trials_done, rp.trials, run.states_explored, sim_run_states_total(&world),
@@ -442,17 +601,21 @@ int main(int argc, char **argv)
         sim_link_begin_step(&s.link, 1, now_us());
         for (int i = 0; i < 3; i++) {
             publish_step(&s, &bye);
-            lcm_handle_timeout(s.lcm, 20);
+            lcm_handle_timeout(s.lcm[PROC_BUS_ANSWER], 20);
         }
+        if (sample_period > 0) { publish_sample(&s, proc_now()); }
         publish_summary(&s, "aborted", abort_reason, wall);
         publish_run(&s, APQ_RUN_T_STATUS_ABORTED, abort_reason, &rp, &wp, wall);
         fprintf(stderr, "sim: error: %s\n", abort_reason);
+        close_records_log(&s);
         sim_summary_free(&s.summary);
-        lcm_destroy(s.lcm);
+        proc_buses_close(s.lcm);
         return proc_stop_requested ? 4 : 3;
     }
+    if (sample_period > 0) { publish_sample(&s, proc_now()); } /* the last step's cells, for every watcher */
     publish_summary(&s, "finished", "", wall);
     publish_run(&s, APQ_RUN_T_STATUS_FINISHED, "", &rp, &wp, wall);
+    int log_rc = close_records_log(&s);
     _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
     fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
                     "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
@@ -463,6 +626,6 @@ int main(int argc, char **argv)
             (unsigned)s.report[0].q_checksum,
             (unsigned)s.report[1].q_checksum);
     sim_summary_free(&s.summary);
-    lcm_destroy(s.lcm);
-    return 0;
+    proc_buses_close(s.lcm);
+    return log_rc == 0 ? 0 : 1;
 }

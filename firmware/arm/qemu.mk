@@ -28,7 +28,7 @@ build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware
 
 build/obj/host/bridge_main.o: firmware/apq_frame.h firmware/apq_wire.h firmware/apq_types.h
 
-build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_util.o build/obj/host/proc_fault.o $(LCM_C_OBJ)
+build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 

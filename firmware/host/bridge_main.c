@@ -1,8 +1,9 @@
 /* bridge_main.c - a robot on a serial line, as a robot process of the LCM run.
  *
  * Joins the run as robot N exactly as firmware/host/robot_main.c does (the
- * hello, the answers on <prefix>ACTION, the final account on <prefix>ROBOT,
- * the same run id and seq), but the robot is the Cortex-M4 image
+ * hello, the answers on <prefix>ACTION and the final account on <prefix>ROBOT
+ * on the answer bus, the steps heard on the step bus (proc_util.h), the same
+ * run id and seq), but the robot is the Cortex-M4 image
  * (build/arm/<map>/apq_robot_uart.elf) behind a UART: by default under
  * qemu-system-arm, which the bridge starts, connects to through a unix
  * socket chardev and ends with the run; with --device, a real board on a
@@ -58,7 +59,7 @@ typedef struct {
 
 typedef struct {
     const char *prog;
-    lcm_t *lcm;
+    lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
     int64_t run_id;
     apq_wire_config_t config;
     apq_wire_ack_t ack;
@@ -107,7 +108,10 @@ static void usage(FILE *f, const char *prog)
             "  --epsilon-decay D       epsilon schedule D (default 500)\n"
             "  --sample L              history sample size l; the image checks it against its p (default 4)\n"
             "  --run-id N              identifier every message of the run carries (default 1)\n"
-            "  --lcm-url URL           LCM provider (default %s)\n"
+            "  --lcm-url URL           LCM URL of the run: a udpm URL with port P has the step bus on P and\n"
+            "                          the answer bus on P+1; any other provider carries both (default %s)\n"
+            "  --step-url URL          LCM URL of the step bus (STEP) (default: from --lcm-url)\n"
+            "  --answer-url URL        LCM URL of the answer bus (ACTION, ROBOT) (default: from --lcm-url)\n"
             "  --prefix P              channel prefix (default %s)\n"
             "  --idle-timeout S        give up after S seconds without a step (default 30)\n"
             "  --drop-rate P           drop each LCM protocol message sent or received with probability P\n"
@@ -430,7 +434,9 @@ static int open_device(bridge_t *b, const char *path, long baud)
 
 static void publish_faulty(bridge_t *b, const char *channel, const void *data, int len)
 {
-    for (int n = proc_fault_copies(&b->fault_tx); n > 0; n--) { lcm_publish(b->lcm, channel, data, (unsigned)len); }
+    for (int n = proc_fault_copies(&b->fault_tx); n > 0; n--) {
+        lcm_publish(b->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
+    }
 }
 
 static void send_action(bridge_t *b, int64_t seq, uint8_t action)
@@ -637,6 +643,8 @@ int main(int argc, char **argv)
     int informed = 1;
     const char *url = PROC_DEFAULT_LCM_URL, *prefix = PROC_DEFAULT_PREFIX, *image = NULL, *qemu = "qemu-system-arm";
     const char *device = NULL;
+    const char *bus_url[PROC_NUM_BUSES] = {NULL, NULL, NULL};
+    enum { O_STEP_URL = 300, O_ANSWER_URL };
     enum { O_ID = 1, O_INIT, O_SEED, O_ALPHA0, O_ADECAY, O_EPS0, O_EDECAY, O_SAMPLE, O_RUNID, O_URL, O_PREFIX,
            O_IDLE, O_QUIET, O_DROP, O_DUP, O_FSEED, O_IMAGE, O_QEMU, O_DEVICE, O_BAUD, O_BOOT, O_RESEND,
            O_WDROP, O_WCORRUPT, O_WNOISE, O_WSEED, O_HELP };
@@ -650,6 +658,7 @@ int main(int argc, char **argv)
         {"boot-timeout", 1, 0, O_BOOT}, {"serial-resend-ms", 1, 0, O_RESEND},
         {"wire-drop-rate", 1, 0, O_WDROP}, {"wire-corrupt-rate", 1, 0, O_WCORRUPT},
         {"wire-noise-rate", 1, 0, O_WNOISE}, {"wire-fault-seed", 1, 0, O_WSEED},
+        {"step-url", 1, 0, O_STEP_URL}, {"answer-url", 1, 0, O_ANSWER_URL},
         {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
     int c, ok = 1;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
@@ -684,6 +693,8 @@ int main(int argc, char **argv)
         case O_WCORRUPT: ok = proc_parse_double(prog, "wire-corrupt-rate", optarg, 0.0, 0.5, &wire_corrupt); break;
         case O_WNOISE: ok = proc_parse_double(prog, "wire-noise-rate", optarg, 0.0, 0.5, &wire_noise); break;
         case O_WSEED: ok = proc_parse_u64(prog, "wire-fault-seed", optarg, &wire_seed); break;
+        case O_STEP_URL: bus_url[PROC_BUS_STEP] = optarg; break;
+        case O_ANSWER_URL: bus_url[PROC_BUS_ANSWER] = optarg; break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
         }
@@ -692,6 +703,12 @@ int main(int argc, char **argv)
     if (optind != argc) { fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]); return 2; }
     if (id < 0) { fprintf(stderr, "%s: --id 0|1 is required\n", prog); return 2; }
     if (strlen(prefix) > 60) { fprintf(stderr, "%s: --prefix is longer than 60 characters\n", prog); return 2; }
+    proc_buses_t buses;
+    char why[600];
+    if (proc_buses_derive(url, bus_url, &buses, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
     if (!image == !device) {
         fprintf(stderr, "%s: give the robot image to run under QEMU (--image ELF) or a board's serial device "
                         "(--device TTY), not both\n", prog);
@@ -728,8 +745,7 @@ int main(int argc, char **argv)
     signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
     proc_install_stop_signals();
 
-    b.lcm = lcm_create(url);
-    if (!b.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, url); return 1; }
+    if (proc_buses_open(&buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, b.lcm, prog) != 0) { return 1; }
     b.fd = image ? start_qemu(&b, qemu_path, image) : open_device(&b, device, (long)baud);
     int exit_code = 0;
     if (b.fd < 0) {
@@ -743,7 +759,7 @@ int main(int argc, char **argv)
     snprintf(ch_step, sizeof ch_step, "%sSTEP", prefix);
     snprintf(b.ch_action, sizeof b.ch_action, "%sACTION", prefix);
     snprintf(b.ch_robot, sizeof b.ch_robot, "%sROBOT", prefix);
-    lcm_subscribe(b.lcm, ch_step, on_step, &b);
+    lcm_subscribe(b.lcm[PROC_BUS_STEP], ch_step, on_step, &b);
     if (!b.quiet) {
         fprintf(stderr, "robot %u: %s image on %s: map %ux%u (hash 0x%08x), %s, seed %" PRIu64 ", %u-bit Q, "
                         "%" PRIu32 " bytes of learning state, listening on %s\n",
@@ -754,7 +770,7 @@ int main(int argc, char **argv)
 
     double last_hello = 0;
     b.last_message = proc_now();
-    int lcm_fd = lcm_get_fileno(b.lcm);
+    int lcm_fd = lcm_get_fileno(b.lcm[PROC_BUS_STEP]);
     while (!proc_stop_requested && !b.fatal) {
         double now = proc_now();
         if (!b.got_step && now - last_hello >= 0.2) {
@@ -792,7 +808,7 @@ int main(int argc, char **argv)
             exit_code = 1;
             break;
         }
-        if ((p[0].revents & POLLIN) && lcm_handle(b.lcm) != 0) {
+        if ((p[0].revents & POLLIN) && lcm_handle(b.lcm[PROC_BUS_STEP]) != 0) {
             fprintf(stderr, "%s: robot %u: LCM receive failed\n", prog, b.config.robot_id);
             exit_code = 1;
             break;
@@ -836,6 +852,6 @@ int main(int argc, char **argv)
 out:
     if (b.fd >= 0) { close(b.fd); }
     stop_qemu(&b);
-    if (b.lcm) { lcm_destroy(b.lcm); }
+    proc_buses_close(b.lcm);
     return exit_code;
 }

@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "proc_util.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
@@ -87,3 +88,77 @@ void proc_install_stop_signals(void)
     sigaction(SIGTERM, &sa, NULL);
 }
 
+
+/* ---- buses ------------------------------------------------------------- */
+const char *const proc_bus_names[PROC_NUM_BUSES] = {"step", "answer", "records"};
+
+#define UDPM "udpm://"
+#define LCM_DEFAULT_NETWORK "239.255.76.67:7667" /* what LCM's udpm provider takes for an empty address */
+
+/* The derived URLs of `base` into out: 0, or -1 with the reason. */
+static int derive(const char *base, proc_buses_t *out, char *why, size_t size)
+{
+    if (strlen(base) >= PROC_URL_MAX - 8) {
+        snprintf(why, size, "the LCM URL is longer than %d characters", PROC_URL_MAX - 8);
+        return -1;
+    }
+    if (strncmp(base, UDPM, strlen(UDPM)) != 0) {
+        for (int k = 0; k < PROC_NUM_BUSES; k++) { snprintf(out->url[k], PROC_URL_MAX, "%s", base); }
+        return 0;
+    }
+    const char *network = base + strlen(UDPM);
+    size_t net_len = strcspn(network, "?");
+    const char *args = network + net_len; /* "" or "?ttl=0..." */
+    char net[PROC_URL_MAX];
+    snprintf(net, sizeof net, "%.*s", (int)net_len, network);
+    if (net[0] == '\0') { snprintf(net, sizeof net, "%s", LCM_DEFAULT_NETWORK); }
+    char *colon = strrchr(net, ':');
+    if (!colon) {
+        snprintf(why, size, "the udpm URL '%s' names no port (udpm://GROUP:PORT?...), so the buses' ports "
+                            "P, P+1, P+2 cannot be derived", base);
+        return -1;
+    }
+    *colon = '\0';
+    const char *port_text = colon + 1;
+    char *end;
+    errno = 0;
+    long port = strtol(port_text, &end, 10);
+    if (errno || end == port_text || *end || !isdigit((unsigned char)port_text[0]) || port < 1 ||
+        port > 65535 - (PROC_NUM_BUSES - 1)) {
+        snprintf(why, size, "the udpm URL '%s' has port '%s': the buses need ports P, P+1, P+2 with P in "
+                            "1..%d", base, port_text, 65535 - (PROC_NUM_BUSES - 1));
+        return -1;
+    }
+    for (int k = 0; k < PROC_NUM_BUSES; k++) {
+        int n = snprintf(out->url[k], PROC_URL_MAX, "%s%s:%ld%s", UDPM, net, port + k, args);
+        if (n < 0 || n >= PROC_URL_MAX) {
+            snprintf(why, size, "the LCM URL is longer than %d characters", PROC_URL_MAX - 8);
+            return -1;
+        }
+    }
+    out->derived_ports = 1;
+    return 0;
+}
+
+int proc_buses_derive(const char *base, const char *const override[PROC_NUM_BUSES], proc_buses_t *out, char *why,
+                      size_t size)
+{
+    memset(out, 0, sizeof *out);
+    why[0] = '\0';
+    int given = 0;
+    for (int k = 0; override && k < PROC_NUM_BUSES; k++) {
+        if (!override[k] || !override[k][0]) { continue; }
+        if (strlen(override[k]) >= PROC_URL_MAX) {
+            snprintf(why, size, "the %s bus URL is longer than %d characters", proc_bus_names[k], PROC_URL_MAX - 1);
+            return -1;
+        }
+        given++;
+    }
+    /* With every bus given, the base URL is not used and need not derive. */
+    if (derive(base, out, why, size) != 0 && given < PROC_NUM_BUSES) { return -1; }
+    why[0] = '\0';
+    for (int k = 0; override && k < PROC_NUM_BUSES; k++) {
+        if (override[k] && override[k][0]) { snprintf(out->url[k], PROC_URL_MAX, "%s", override[k]); }
+    }
+    return 0;
+}

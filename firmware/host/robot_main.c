@@ -1,7 +1,9 @@
 /* robot_main.c - one robot as a process: the APQ core behind LCM.
  *
- * Subscribes to <prefix>STEP, answers on <prefix>ACTION, and on the
- * SHUTDOWN step sends its final account on <prefix>ROBOT. All protocol
+ * Subscribes to <prefix>STEP on the step bus, answers on <prefix>ACTION on
+ * the answer bus, and on the SHUTDOWN step sends its final account on
+ * <prefix>ROBOT, on the answer bus too (the buses: proc_util.h). It hears
+ * the steps only: nobody's answers, not even its own. All protocol
  * decisions are in apq_link.c and persistence in robot_store.c; this file
  * moves bytes. The map is fixed at build time: this binary refuses a
  * simulator running another map. */
@@ -32,7 +34,7 @@
 static apq_agent_t agent; /* the robot's whole learning state: static, fixed size */
 
 typedef struct {
-    lcm_t *lcm;
+    lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
     apq_link_t link;
     robot_counters_t counters;
     robot_identity_t id;
@@ -80,7 +82,9 @@ static robot_state_t state_of(robot_t *r)
 
 static void publish_faulty(robot_t *r, const char *channel, const void *data, int len)
 {
-    for (int n = proc_fault_copies(&r->fault_tx); n > 0; n--) { lcm_publish(r->lcm, channel, data, (unsigned)len); }
+    for (int n = proc_fault_copies(&r->fault_tx); n > 0; n--) {
+        lcm_publish(r->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
+    }
 }
 
 static void send_action(robot_t *r, int64_t seq, uint8_t action)
@@ -302,18 +306,26 @@ int main(int argc, char **argv)
         if (checkpoint(&r) != 0) { return 1; }
     }
 
-    r.lcm = lcm_create(url);
-    if (!r.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, url); return 1; }
+    proc_buses_t buses;
+    char why[600];
+    const char *const bus_url[PROC_NUM_BUSES] = {v.v[PP_STEP_URL].given ? v.v[PP_STEP_URL].text : NULL,
+                                                 v.v[PP_ANSWER_URL].given ? v.v[PP_ANSWER_URL].text : NULL, NULL};
+    if (proc_buses_derive(url, bus_url, &buses, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    if (proc_buses_open(&buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, r.lcm, prog) != 0) { return 1; }
     char ch_step[96];
     snprintf(ch_step, sizeof ch_step, "%sSTEP", prefix);
     snprintf(r.ch_action, sizeof r.ch_action, "%sACTION", prefix);
     snprintf(r.ch_robot, sizeof r.ch_robot, "%sROBOT", prefix);
-    lcm_subscribe(r.lcm, ch_step, on_step, &r);
+    lcm_subscribe(r.lcm[PROC_BUS_STEP], ch_step, on_step, &r);
     proc_install_stop_signals();
     if (!r.quiet) {
-        fprintf(stderr, "robot %d: map %s, %s, seed %" PRIu64 ", %zu bytes of learning state, listening on %s\n",
+        fprintf(stderr, "robot %d: map %s, %s, seed %" PRIu64 ", %zu bytes of learning state, listening on %s %s, "
+                        "answering on %s\n",
                 r.id.robot_id, APQ_MAP_NAME, r.informed ? "informed" : "uninformed", r.id.seed, sizeof agent,
-                ch_step);
+                ch_step, buses.url[PROC_BUS_STEP], buses.url[PROC_BUS_ANSWER]);
     }
 
     int exit_code = 0;
@@ -325,7 +337,7 @@ int main(int argc, char **argv)
             send_action(&r, APQ_ACTION_T_SEQ_HELLO, APQ_ACTION_NONE); /* hello: "I am up" */
             last_hello = now;
         }
-        int rc = lcm_handle_timeout(r.lcm, 100);
+        int rc = lcm_handle_timeout(r.lcm[PROC_BUS_STEP], 100);
         if (rc < 0 && proc_stop_requested) { break; } /* a signal interrupted the wait */
         if (rc < 0) { fprintf(stderr, "robot %d: LCM receive failed\n", r.id.robot_id); exit_code = 1; break; }
         now = proc_now();
@@ -345,7 +357,7 @@ int main(int argc, char **argv)
          * leaves, instead of waiting for it to time out. */
         for (int i = 0; i < 3; i++) {
             send_action(&r, 0, APQ_ACTION_NONE);
-            lcm_handle_timeout(r.lcm, 20);
+            lcm_handle_timeout(r.lcm[PROC_BUS_STEP], 20);
         }
     }
     if (r.ckpt_path && exit_code != 2 && checkpoint(&r) != 0 && exit_code == 0) { exit_code = 1; }
@@ -355,7 +367,7 @@ int main(int argc, char **argv)
                 r.id.robot_id, proc_stop_requested ? "stopped by a signal; " : "", r.link.answered,
                 r.link.duplicates, agent.updates, (unsigned)apq_q_checksum(&agent));
     }
-    lcm_destroy(r.lcm);
+    proc_buses_close(r.lcm);
     if (r.journal_fd >= 0) { close(r.journal_fd); }
     return exit_code;
 }

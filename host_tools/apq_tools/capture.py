@@ -1,4 +1,9 @@
-"""An lcm-logger process recording one run, with proof that it records.
+"""An lcm-logger process recording one bus of a run, with proof that it records.
+
+sim-run uses it only for the step log (when asked for: short runs,
+--log-steps), one logger on the step bus and one on the answer bus, merged
+into one file at the end (`merge_logs`). The records never go through a
+logger: the simulator writes them into their log itself (--records-log).
 
 UDP multicast gives no delivery feedback, so we check the logger end to end:
 we publish probe messages on <prefix>PROBE and read the log file until one
@@ -19,25 +24,40 @@ from pathlib import Path
 
 import lcm
 
-from .logs import PROBE_CHANNEL, RECORD_CHANNELS, FramingStats, scan
+from .buses import lcm_url  # noqa: F401  (re-exported: the tools' one-host URL of a port)
+from .logs import PROBE_CHANNEL, FramingStats, scan
 from .repo import ToolError, logger_binary
 
 PROBE_INTERVAL = 0.1  # the logger flushes every 100 ms
 
 
-def lcm_url(port: int) -> str:
-    return f"udpm://239.255.76.67:{port}?ttl=0"
-
-
-def channel_regex(prefix: str, steps: bool) -> str:
-    """What one logger subscribes to: the run's records, or its per-step
-    STEP/ACTION traffic. Two loggers, not one, because LCM queues at most 30
-    messages per subscription: a logger subscribed to the step traffic
-    (three datagrams a step) loses messages whenever it is not scheduled for
-    a millisecond, and would lose records with them. The records logger's
-    queue sees about one message per trial and loses nothing."""
-    kinds = ("STEP", "ACTION") if steps else RECORD_CHANNELS
+def channel_regex(prefix: str, kinds) -> str:
+    """What one logger subscribes to: the channels `kinds` (e.g. the step
+    bus's buses.CHANNELS["step"]) and our probes."""
     return re.escape(prefix) + "(" + "|".join((*kinds, PROBE_CHANNEL)) + ")"
+
+
+def merge_logs(parts: list[Path], out: Path, drop_channels=()) -> int:
+    """Write the events of the logs `parts` into one LCM log `out` (LCM's own
+    writer, lcm.EventLog), in timestamp order (ties: the order of `parts`,
+    then of the file), leaving out `drop_channels`; returns the events
+    written. Damaged parts give what can be read (logs.scan)."""
+    events = []
+    for k, part in enumerate(parts):
+        if not part.exists():
+            continue
+        stats = FramingStats()
+        data = part.read_bytes()
+        events += [(ev.timestamp, k, i, ev.channel, ev.data) for i, ev in enumerate(scan(data, stats))
+                   if ev.channel not in drop_channels]
+    events.sort()
+    log = lcm.EventLog(str(out), "w", overwrite=True)
+    try:
+        for timestamp, _, _, channel, data in events:
+            log.write_event(timestamp, channel, data)
+    finally:
+        log.close()
+    return len(events)
 
 
 class LogCapture:

@@ -16,7 +16,7 @@ from pathlib import Path
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, load_params
-from .repo import DEFAULT_REPO, ToolError, import_types
+from .repo import DEFAULT_REPO, SetupError, ToolError, import_types
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
 
@@ -83,10 +83,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     run = sub.add_parser(
         "sim-run", help="run the experiment over LCM and analyse it",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Run the simulator and two robots over LCM for each initialisation, log the traffic\n"
-                    "with lcm-logger, then write CSVs, figures and summary.json into\n"
-                    "OUT/<YYYYmmdd-HHMMSS>-<map>-s<seed>/ and point OUT/latest at it.",
-        epilog="Files per init in the run folder: <init>.lcmlog, <init>_trials.csv, <init>_evals.csv and each\n"
+        description="Run the simulator and two robots over LCM for each initialisation (the simulator\n"
+                    "writes the run's records into <init>.lcmlog itself), then write CSVs, figures and\n"
+                    "summary.json into OUT/<YYYYmmdd-HHMMSS>-<map>-s<seed>/ and point OUT/latest at it.\n"
+                    "The run uses three LCM buses from --port P: steps on P, answers on P+1, records on P+2.",
+        epilog="Files per init in the run folder: <init>.lcmlog (the records), <init>.steps.lcmlog (the step log,\n"
+               "when asked for), <init>_trials.csv, <init>_evals.csv and each\n"
                "process's stderr (<init>.sim.stderr, <init>.robot0.stderr, ...); commands.txt lists the\n"
                "exact commands. Exit status: 0 all processes succeeded, 1 a process failed (the run is\n"
                "still analysed), 2 bad options or robots built for another world, 130 interrupted.")
@@ -98,10 +100,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     g.add_argument("--port", **_argument(params["PORT"]))
     g.add_argument("--out", type=Path, default=None, metavar="DIR", help="folder of run folders (default: runs/ in the repo)")
     g.add_argument("--log-steps-max-trials", type=_number(int, 0, None, "an integer"), default=300, metavar="N",
-                   help="also log every step's STEP/ACTION traffic, into <init>.steps.lcmlog, when --trials <= N "
-                        "(default 300); the records (the TRIAL, EVAL, ROBOT and RUN channels) always go to <init>.lcmlog through "
-                        "a logger of their own, so the step traffic, which keeps long runs' logs large and can "
-                        "overflow a logger's queue, never costs a record")
+                   help="also log every step's STEP, ACTION and ROBOT traffic, into <init>.steps.lcmlog, when "
+                        "--trials <= N (default 300): an lcm-logger on the step bus and one on the answer bus, "
+                        "which cost the run CPU; the records (RUN, TRIAL, EVAL, ROBOT, SUMMARY, SAMPLE) always go "
+                        "to <init>.lcmlog, written by the simulator itself, so no logger can cost a record")
+    g.add_argument("--log-steps", action="store_true",
+                   help="the step log whatever --trials and --log-steps-max-trials say")
     run_id = params["RUN_ID"]
     g.add_argument("--run-id", type=_number(int, run_id.min, run_id.max, "an integer"), default=None, metavar="N",
                    help="run id every message carries (default: derived from seed and init, reproducible)")
@@ -132,15 +136,21 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
         description="Attach to a running system and redraw, a few times a second: the map with walls, goals\n"
                     "and both robots' cells (from the simulator's SAMPLE snapshot), the trial, states explored,\n"
                     "the last evaluations, convergence and a sparkline of recent trial lengths (from the RUN,\n"
-                    "TRIAL and EVAL records). Listens to those channels only, never to the step traffic.\n"
-                    "Works the same on a replay: lcm-logplayer -l URL runs/latest/informed.lcmlog",
+                    "TRIAL and EVAL records). Listens to the records bus only (port P+2 of the run's port P),\n"
+                    "so it never receives a step datagram. Works the same on a replay of a records log onto\n"
+                    "that bus: lcm-logplayer -l 'udpm://239.255.76.67:7669?ttl=0' runs/latest/informed.lcmlog",
         epilog="The map is maps/<name>.map of --repo, named by the RUN record (attach before the run starts,\n"
                "or give --map FILE), drawn only when its hash is the run's. Exit status: 0; 1 when --frames or\n"
                "--until-end heard nothing or --timeout came first; 2 bad options. Ctrl-C ends it.")
     w.add_argument("--lcm-url", default=None, metavar="URL",
-                   help="LCM URL of the run (default: the sim-run URL of --port)")
-    w.add_argument("--port", type=_number(int, 1024, 65535, "a port number"), default=7667, metavar="PORT",
-                   help="the run's port when no --lcm-url: udpm://239.255.76.67:PORT?ttl=0 (default 7667)")
+                   help="LCM URL of the run, as given to its processes; the records bus is derived from it (a udpm "
+                        "URL with port P: port P+2) (default: the sim-run URL of --port)")
+    w.add_argument("--records-url", default=None, metavar="URL",
+                   help="LCM URL of the records bus itself, when the run set it (apq_sim --records-url)")
+    port = params["PORT"]
+    w.add_argument("--port", type=_number(int, port.min, port.max, "a port number"), default=7667, metavar="PORT",
+                   help="the run's port when no --lcm-url: udpm://239.255.76.67:PORT?ttl=0, the records on PORT+2 "
+                        "(default 7667)")
     w.add_argument("--map", type=Path, default=None, metavar="FILE", dest="map_file",
                    help="the map file to draw (default: maps/<the RUN record's map_name>.map)")
     w.add_argument("--rate", type=_number(float, 0.2, 30.0, "a number"), default=4.0, metavar="HZ",
@@ -166,7 +176,7 @@ def cmd_sim_run(args) -> int:
         repo=args.repo.resolve(), map_name=values.pop("MAP_NAME"), inits=INITS[values.pop("INIT_RUN")],
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
-        robots=(args.robot0, args.robot1))
+        robots=(args.robot0, args.robot1), log_steps=args.log_steps)
     return sim_run(cfg)
 
 
@@ -197,15 +207,19 @@ def cmd_csv(args) -> int:
 
 
 def cmd_watch(args) -> int:
-    from .capture import lcm_url
+    from .buses import BusError, bus_urls, lcm_url
     from .watch import watch
 
     types = import_types(args.repo)
     if not hasattr(types, "sample_t"):
         raise ToolError("the generated LCM types lack sample_t (lcmtypes/apq_sample_t.lcm): run `make build`")
+    try:
+        url = bus_urls(args.lcm_url or lcm_url(args.port), records=args.records_url)["records"]
+    except BusError as e:
+        raise SetupError(str(e)) from None
     plain = args.plain or not sys.stdout.isatty()
     ascii_only = args.ascii or (sys.stdout.encoding or "").lower().replace("-", "") != "utf8"
-    return watch(args.lcm_url or lcm_url(args.port), args.prefix, types, args.repo.resolve(), args.map_file,
+    return watch(url, args.prefix, types, args.repo.resolve(), args.map_file,
                  args.rate, args.frames, args.until_end, plain, ascii_only, args.timeout)
 
 

@@ -1,18 +1,30 @@
 """`sim-run`: one experiment end to end over LCM.
 
-For each initialisation: start the logger and prove it records, start the two
-robots and wait for their hellos (so a robot that refuses its options fails in
-a second, not after the simulator's 30 s first-step timeout), run the
-simulator with its progress lines passed through, stop everything in order,
-make sure the log is complete, then analyse all logs into the run folder.
+For each initialisation: start the two robots and wait for their hellos on
+the answer bus (so a robot that refuses its options fails in a second, not
+after the simulator's 30 s first-step timeout), run the simulator with its
+progress lines passed through, stop everything in order, then analyse all
+logs into the run folder.
+
+The records log (<init>.lcmlog) is the simulator's own: it writes every
+record into it with LCM's log writer (--records-log) before publishing it,
+so no record can be lost to a listener's queue, and missing_trial_records is
+0 by construction. The run's three buses (buses.py) keep everything else off
+the step traffic: nothing but the simulator and the robots receives a step
+datagram, unless the step log is asked for (runs of at most
+--log-steps-max-trials trials, or --log-steps). Then an lcm-logger on the
+step bus and one on the answer bus record it, each proven to record by
+probes before the run and after it, and the two files are merged into
+<init>.steps.lcmlog; they cost the run CPU but cannot cost it a record.
 
 Every child runs in a process group of its own: a Ctrl-C at the terminal
 reaches only this process, which then stops the simulator with SIGINT (so it
-still publishes its ABORTED record), shuts the rest down in order and
-analyses what was logged. Not a session of its own: with the kernel's
+still writes and publishes its ABORTED record), shuts the rest down in order
+and analyses what was recorded. Not a session of its own: with the kernel's
 autogroup scheduling every session is a separate scheduling group, and on a
-busy machine the logger then loses many more of the simulator's datagrams
-(measured: about 10% of the records of a step-logged run instead of <1%)."""
+busy machine a logger then loses many more datagrams (measured with the
+earlier records logger: about 10% of the records of a step-logged run
+instead of <1%)."""
 from __future__ import annotations
 
 import collections
@@ -30,17 +42,19 @@ from types import ModuleType
 
 import lcm
 
-from .capture import LogCapture, channel_regex, lcm_url
+from .buses import CHANNELS, bus_urls, lcm_url
+from .capture import LogCapture, channel_regex, merge_logs
+from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16
 from .qemu_robot import check_qemu_setup, qemu_robot_argv
 from .repo import SetupError, ToolError, import_types, map_config_header, map_file, num_robots, robot_binary, sim_binary
 from .summary import LogInput, analyze_logs, format_table
 
-LOGGER_START_TIMEOUT = 10.0  # s for the logger to record its first probe
+LOGGER_START_TIMEOUT = 10.0  # s for a step logger to record its first probe
 HELLO_TIMEOUT = 10.0         # s for both robots to say they are up
 ROBOT_EXIT_GRACE = 5.0       # s; robots leave 1 s after the simulator's SHUTDOWN goes quiet
 SIM_STOP_GRACE = 5.0         # s between SIGINT and SIGKILL of the simulator
-FINAL_SYNC_TIMEOUT = 10.0    # s for the logger to write the last probe
+FINAL_SYNC_TIMEOUT = 10.0    # s for a step logger to write the last probe
 STDERR_TAIL_LINES = 5
 
 
@@ -59,6 +73,7 @@ class RunConfig:
     run_id: int | None
     timeout: float  # whole invocation, seconds; 0 = none
     robots: tuple[str, str] = ("host", "host")  # per robot: "host" process or "qemu" (the ARM image)
+    log_steps: bool = False  # the step log whatever the trials (--log-steps)
 
     @property
     def trials(self) -> int:
@@ -163,9 +178,10 @@ def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) 
     return argv
 
 
-def sim_argv(cfg: RunConfig, url: str, run_id: int) -> list[str]:
+def sim_argv(cfg: RunConfig, url: str, run_id: int, records_log: Path) -> list[str]:
     return [str(sim_binary(cfg.repo)), "--map", str(map_file(cfg.repo, cfg.map_name)),
-            *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+            *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id),
+            "--records-log", str(records_log)]
 
 
 class Child:
@@ -228,7 +244,8 @@ class Child:
 
 def wait_for_hellos(url: str, prefix: str, run_id: int, types: ModuleType, robots: list[Child],
                     deadline: float) -> str | None:
-    """Wait for every robot's hello (ACTION seq SEQ_HELLO); an error text if one exits or stays silent."""
+    """Wait for every robot's hello (ACTION seq SEQ_HELLO) on the answer bus `url`; an error text if one
+    exits or stays silent. The listener leaves before the simulator starts: no passenger on the run."""
     seen, everyone = set(), set(range(num_robots(types)))
 
     def on_action(_channel, data):
@@ -265,27 +282,28 @@ class Deadline:
 
 
 class SubRun:
-    """One initialisation's processes, from the logger's start to its stop."""
+    """One initialisation's processes, from the first start to the last stop."""
 
     def __init__(self, cfg: RunConfig, init: str, folder: Path, types: ModuleType, deadline: Deadline):
         self.cfg, self.init, self.folder, self.types, self.deadline = cfg, init, folder, types, deadline
         self.url = lcm_url(cfg.port)
+        self.buses = bus_urls(self.url)
         self.run_id = cfg.run_id if cfg.run_id is not None else derive_run_id(cfg.seed, init)
         self.outcome = Outcome(init=init, log_path=folder / f"{init}.lcmlog")
-        self.capture = LogCapture(self.url, self.outcome.log_path, channel_regex(cfg.prefix, steps=False),
-                                  cfg.prefix, folder / f"{init}.logger.stderr")
-        # Short runs also keep every step, in a log of its own (see channel_regex).
-        self.captures = [self.capture]
-        if cfg.trials <= cfg.log_steps_max_trials:
-            self.captures.append(LogCapture(self.url, folder / f"{init}.steps.lcmlog",
-                                            channel_regex(cfg.prefix, steps=True), cfg.prefix,
-                                            folder / f"{init}.steps-logger.stderr"))
+        # The step log, when asked for: a logger per step bus, merged afterwards.
+        self.steps_log = folder / f"{init}.steps.lcmlog"
+        self.captures: list[LogCapture] = []
+        if cfg.log_steps or cfg.trials <= cfg.log_steps_max_trials:
+            for bus in ("step", "answer"):
+                self.captures.append(LogCapture(self.buses[bus], folder / f"{init}.steps-{bus}.part.lcmlog",
+                                                channel_regex(cfg.prefix, CHANNELS[bus]), cfg.prefix,
+                                                folder / f"{init}.steps-{bus}-logger.stderr"))
         self.robots: list[Child] = []
         self.sim: Child | None = None
 
     def write_commands(self) -> None:
         """commands.txt: what ran, to repeat a run by hand."""
-        argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id),
+        argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id, self.outcome.log_path),
                  *(robot_argv(self.cfg, i, self.init, self.url, self.run_id)
                    for i in range(num_robots(self.types)))]
         with open(self.folder / "commands.txt", "a") as f:
@@ -316,19 +334,21 @@ class SubRun:
                                      self.folder / f"{self.init}.robot{i}.stderr"))
         remaining = self.deadline.remaining()
         hello_timeout = HELLO_TIMEOUT if remaining is None else min(HELLO_TIMEOUT, remaining)
-        problem = wait_for_hellos(self.url, self.cfg.prefix, self.run_id, self.types, self.robots,
+        problem = wait_for_hellos(self.buses["answer"], self.cfg.prefix, self.run_id, self.types, self.robots,
                                   time.monotonic() + hello_timeout)
         if problem:
             self.outcome.failures.append(problem + "; simulator not started")
+            self.outcome.log_path.touch()  # an empty records log: the run is analysed as incomplete
             return
-        self.sim = Child("simulator", sim_argv(self.cfg, self.url, self.run_id),
+        self.sim = Child("simulator", sim_argv(self.cfg, self.url, self.run_id, self.outcome.log_path),
                          self.folder / f"{self.init}.sim.stderr", echo_prefix=f"[{self.init}] ")
         if self.sim.wait(self.deadline.remaining()) is None:
             self.outcome.failures.append(f"the run exceeded --timeout {self.cfg.timeout:g} s")
             self.sim.stop(signal.SIGINT, SIM_STOP_GRACE, "stopped: --timeout")
 
     def _finish(self) -> None:
-        """Stop the robots, prove the log complete, stop the logger; note every failure."""
+        """Stop the robots, prove the step logs complete, stop their loggers and merge them; note every
+        failure."""
         grace_end = time.monotonic() + ROBOT_EXIT_GRACE
         for robot in self.robots:
             if robot.wait(max(0.0, grace_end - time.monotonic())) is None:
@@ -341,15 +361,22 @@ class SubRun:
             elif child.stopped_by_us and not sim_failed:
                 # After a failed simulator a waiting robot is expected; after a good one it is a bug.
                 self.outcome.failures.append(f"{child.name} was {child.stopped_by_us}")
+        if self.sim is not None and not self.outcome.log_path.exists():
+            self.outcome.failures.append(f"the simulator wrote no records log {self.outcome.log_path.name}")
         for capture in self.captures:
             if capture.proc is None:  # interrupted before this logger started
                 continue
             if not capture.sync(FINAL_SYNC_TIMEOUT):
                 self.outcome.failures.append(f"lcm-logger did not confirm the end of {capture.log_path.name} within "
-                                             f"{FINAL_SYNC_TIMEOUT:.0f} s; the log may lack its last messages")
+                                             f"{FINAL_SYNC_TIMEOUT:.0f} s; the step log may lack its last messages")
             rc = capture.stop(timeout=5)
             if rc != 0:
                 self.outcome.failures.append(f"lcm-logger exited with code {rc} (see {capture.stderr_path.name})")
+        if self.captures:
+            parts = [c.log_path for c in self.captures]
+            merge_logs(parts, self.steps_log, drop_channels={self.cfg.prefix + PROBE_CHANNEL})
+            for part in parts:
+                part.unlink(missing_ok=True)
 
     def _kill_all(self) -> None:
         for proc in [c.proc for c in self.robots + ([self.sim] if self.sim else []) + self.captures]:
@@ -387,7 +414,7 @@ def _sim_run(cfg: RunConfig) -> int:
         fatal = False
         try:
             outcome = SubRun(cfg, init, folder, types, deadline).run()
-        except ToolError as e:  # e.g. the logger would not start: analyse what the earlier inits left
+        except ToolError as e:  # e.g. a step logger would not start: analyse what the earlier inits left
             outcome, fatal = Outcome(init=init, log_path=folder / f"{init}.lcmlog", failures=[str(e)]), True
         except KeyboardInterrupt:  # a second interrupt while stopping: everything was killed
             print(f"sim-run: interrupted again; processes killed, nothing analysed ({folder})", file=sys.stderr)
@@ -399,7 +426,7 @@ def _sim_run(cfg: RunConfig) -> int:
             break
     if len(outcomes) < len(cfg.inits):
         print(f"sim-run: not run: {', '.join(cfg.inits[len(outcomes):])}", file=sys.stderr)
-    logged = [o for o in outcomes if o.log_path.exists() and o.log_path.stat().st_size > 0]
+    logged = [o for o in outcomes if o.log_path.exists()]
     if not logged:
         raise ToolError("nothing was logged; see the errors above and the *.stderr files in " + str(folder))
     doc = analyze_logs([LogInput(o.log_path, o.init) for o in logged], folder, types, cfg.repo, cfg.prefix,

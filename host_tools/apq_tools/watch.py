@@ -1,7 +1,9 @@
 """`watch`: the live view of a running system, from another terminal.
 
-It listens to the run's records (RUN, TRIAL, EVAL) and to the low-rate
-SAMPLE snapshot (lcmtypes/apq_sample_t.lcm), never to the step traffic, and
+It listens to the run's records (RUN, TRIAL, EVAL, ROBOT) and to the
+low-rate SAMPLE snapshot (lcmtypes/apq_sample_t.lcm) on the run's records bus
+(buses.py: port P+2 of a run on port P), which carries no step traffic, so a
+watcher never receives a step datagram and costs the run nothing. It
 redraws a few times a second: the map with walls and goals and both robots'
 cells (from the latest sample), the trial, states explored, the last
 evaluations, convergence and a sparkline of recent trial lengths. A replay
@@ -226,8 +228,9 @@ def render(st: WatchState, now: float, url: str, started_at: float, ascii_only: 
     if st.messages == 0:
         waited = now - started_at
         lines += ["", f"nothing heard yet on {url} (prefix {st.prefix}), after {waited:.1f} s.",
-                  "Is a run going? Is it on this URL (its port: make sim-run PORT=..., --lcm-url) and prefix",
-                  "(--prefix)? A run on another host needs ttl=1 and a multicast route (docs/multicast.md)."]
+                  "Is a run going? Is this its records bus (a run on port P has its records on P+2: make sim-run",
+                  "PORT=..., --lcm-url, or --records-url) and prefix (--prefix)? A run on another host needs",
+                  "ttl=1 and a multicast route (docs/multicast.md)."]
         return lines
     since = now - st.last_heard
     heard = f"{st.messages:,} messages heard, the last {since:.1f} s ago"

@@ -14,7 +14,7 @@ import subprocess
 import pytest
 
 import netns
-from harness import PORT_OFFSET, REPO, SIM, batch_run, robot_bin
+from harness import REPO, SIM, batch_run, robot_bin, udp_port
 
 HOSTS = ["sim", "robot0", "robot1"]
 
@@ -49,7 +49,7 @@ def run_across_hosts(lab, url, init, seed, trials, sim_extra=(), idle_timeout=20
 
 def test_simulator_and_robots_on_three_hosts_give_the_one_host_checksums(lab):
     init, seed, trials = "uninformed", 4, 300
-    sim, robots, errs = run_across_hosts(lab, lab.url(7964 + PORT_OFFSET), init, seed, trials)
+    sim, robots, errs = run_across_hosts(lab, lab.url(udp_port(7964)), init, seed, trials)
     assert sim.returncode == 0, sim.stderr
     assert [p.returncode for p in robots] == [0, 0], errs
     m = re.search(r"Q checksums ([0-9a-f]{8}) ([0-9a-f]{8})", sim.stderr)
@@ -65,7 +65,7 @@ def test_simulator_and_robots_on_three_hosts_give_the_one_host_checksums(lab):
 
 def test_ttl0_does_not_leave_a_host(lab):
     # The control: the same processes with ttl=0 (the one-host URL) never meet.
-    sim, robots, _ = run_across_hosts(lab, lab.url(7965 + PORT_OFFSET, ttl=0), "informed", 1, 10,
+    sim, robots, _ = run_across_hosts(lab, lab.url(udp_port(7965), ttl=0), "informed", 1, 10,
                                       sim_extra=("--startup-timeout", "1"), idle_timeout=1)
     assert sim.returncode == 3, sim.stderr
     assert [p.returncode for p in robots] != [0, 0]  # they waited for steps that never came

@@ -9,7 +9,7 @@ import time
 import lcm
 import pytest
 
-from harness import REPO, SIM, apq, batch_bin, lcm_url, robot_bin
+from harness import REPO, SIM, apq, batch_bin, bus_url, lcm_url, robot_bin
 
 PARAMS = json.loads((REPO / "build" / "apq_params.json").read_text())["params"]
 ROMGEN = REPO / "build" / "bin" / "apq_romgen"
@@ -75,7 +75,8 @@ class FakeSimulator:
     records the robot's answers and hellos."""
 
     def __init__(self, port, world):
-        self.lc = lcm.LCM(lcm_url(port))
+        self.lc = lcm.LCM(bus_url(port, "answer"))  # hears the robot's answers and hellos
+        self.steps = lcm.LCM(bus_url(port, "step"))
         self.actions = []
         self.lc.subscribe("APQ_ACTION", lambda ch, data: self.actions.append(apq.action_t.decode(data)))
         self.step = apq.step_t()
@@ -88,7 +89,7 @@ class FakeSimulator:
         """Re-send the step every 50 ms until until(self) or the robot exits."""
         end = time.monotonic() + timeout
         while time.monotonic() < end and robot.poll() is None and not until(self):
-            self.lc.publish("APQ_STEP", self.step.encode())
+            self.steps.publish("APQ_STEP", self.step.encode())
             self.lc.handle_timeout(50)
         for _ in range(10):  # what the robot said just before it left
             self.lc.handle_timeout(20)

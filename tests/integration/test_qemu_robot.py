@@ -19,7 +19,7 @@ import time
 
 import pytest
 
-from harness import REPO, SIM, Listener, Result, apq, batch_run, lcm_url, robot_bin, run_system
+from harness import REPO, SIM, Listener, Result, apq, batch_run, lcm_url, robot_bin, run_system, udp_port
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
@@ -144,7 +144,7 @@ def test_qemu_robot_gives_the_host_robots_run(image):
 def test_sim_run_with_both_robots_under_qemu(image, tmp_path):
     """`make sim-run ROBOT0=qemu ROBOT1=qemu`, through the host tools: two QEMU
     images, and the summary's checksums are the batch runner's."""
-    port = 7962 + int(os.environ.get("APQ_TEST_PORT_OFFSET", "0"))
+    port = udp_port(7962)
     r = subprocess.run([sys.executable, "-m", "apq_tools", "sim-run", "--init", "informed", "--trials", "60",
                         "--seed", "5", "--port", str(port), "--out", str(tmp_path), "--robot0", "qemu",
                         "--robot1", "qemu", "--timeout", "240"],

@@ -1,11 +1,11 @@
-"""Replay, tested: the records log of a real `sim-run` (<init>.lcmlog),
-played with `lcm-logplayer` onto a fresh bus into a fresh `lcm-logger` (the
-one sim-run uses, proven to record by probes before the replay starts and
-after it ends), gives the same tables from the host tools: every CSV byte for
-byte, summary.json equal except what names the file or the moment
-(`created`, `log`) and the logger's own bookkeeping of probes, which each
-capture publishes for itself (`log_events`: the events that are not probes
-must be the same number).
+"""Replay, tested: the records log of a real `sim-run` (<init>.lcmlog, which
+the simulator writes itself with LCM's log writer), played with
+`lcm-logplayer` onto a fresh records bus into a fresh `lcm-logger` (proven to
+record by probes before the replay starts and after it ends), gives the same
+tables from the host tools: every CSV byte for byte, summary.json equal
+except what names the file or the moment (`created`, `log`) and the logger's
+own probes, which the original log does not have (`log_events`: the events
+that are not probes must be the same number).
 
 The speed is one the bus can carry, chosen from the log (replay.py)."""
 from __future__ import annotations
@@ -18,15 +18,15 @@ from pathlib import Path
 
 import pytest
 
-from harness import PORT_OFFSET, REPO
+from harness import REPO, bus_url, udp_port
 from replay import PLAYER, replay_speed
 
 sys.path.insert(0, str(REPO / "host_tools"))
-from apq_tools.capture import LogCapture, channel_regex, lcm_url  # noqa: E402
-from apq_tools.logs import RECORD_CHANNELS  # noqa: E402
+from apq_tools.buses import CHANNELS  # noqa: E402
+from apq_tools.capture import LogCapture, channel_regex  # noqa: E402
 
 PY = sys.executable
-RECORDS = "APQ_(" + "|".join(RECORD_CHANNELS) + ")"
+RECORDS = "APQ_(" + "|".join(CHANNELS["records"]) + ")"
 TRIALS = 400
 
 
@@ -38,9 +38,12 @@ def tool(*args, timeout=180):
 
 def replay(log: Path, out: Path, port: int) -> float:
     """Play `log`'s records into a fresh logger writing `out`; returns the speed used."""
-    url = lcm_url(port)
-    speed = replay_speed(log, {"APQ_" + k for k in RECORD_CHANNELS})
-    capture = LogCapture(url, out, channel_regex("APQ_", steps=False), "APQ_", out.with_suffix(".logger.stderr"))
+    url = bus_url(port, "records")
+    # At most 3 events in any 10 ms: a logger (30 queued messages) descheduled
+    # for 100 ms on this busy machine still loses none.
+    speed = replay_speed(log, {"APQ_" + k for k in CHANNELS["records"]}, burst=3)
+    capture = LogCapture(url, out, channel_regex("APQ_", CHANNELS["records"]), "APQ_",
+                         out.with_suffix(".logger.stderr"))
     capture.start(10)
     try:
         r = subprocess.run([str(PLAYER), "-s", f"{speed:.4f}", "-e", RECORDS, "-l", url, str(log)],
@@ -62,7 +65,7 @@ def without_probes(log_events: dict) -> dict:
 def original(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
     r = tool("sim-run", "--map", "5x5", "--init", "both", "--trials", TRIALS, "--seed", 9,
-             "--log-steps-max-trials", 0, "--port", 7966 + PORT_OFFSET, "--out", out)
+             "--log-steps-max-trials", 0, "--port", udp_port(7966), "--out", out)
     assert r.returncode == 0, r.stderr
     return (out / "latest").resolve()
 
@@ -90,6 +93,7 @@ def test_replayed_records_give_the_same_tables(original, tmp_path):
     for ra, rb in zip(sa["runs"], sb["runs"]):
         assert ra["missing_trial_records"] == rb["missing_trial_records"] == 0
         assert ra["status"] == "finished"
+        assert "probes" not in ra["log_events"] and ra["log_events"]["sample_messages"] > 0
         assert rb["log_events"]["probes"] > 0 and "unknown_channel" not in rb["log_events"]
         assert without_probes(rb.pop("log_events")) == without_probes(ra.pop("log_events"))
         assert ra.pop("log") != rb.pop("log")

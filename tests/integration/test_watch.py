@@ -1,11 +1,14 @@
 """`python -m apq_tools watch`, the live view, driven for real over LCM in
 its non-interactive mode (--plain: every frame printed as text):
-- on a replayed log (lcm-logplayer) of a real run's records, with SAMPLE
-  events added by this test (the simulator does not publish them yet), it
-  draws the map with the robots at the last sample's cells, the run's end,
-  trials, states explored, the last evaluations, convergence, the sparkline
-  of the last trial lengths and the checksums, all as the log says;
-- attached to a live run it shows the run's totals at its end;
+- on a replayed log (lcm-logplayer, onto the records bus) of a real run's
+  records, its SAMPLE events replaced by ones of this test's (known cells at
+  known moments), it draws the map with the robots at the last sample's
+  cells, the run's end, trials, states explored, the last evaluations,
+  convergence, the sparkline of the last trial lengths and the checksums,
+  all as the log says;
+- attached to a live run it draws the robots' cells of the simulator's own
+  last SAMPLE and the run's totals at its end, having heard nothing but the
+  records bus;
 - on a URL where nothing is sent it says so, and exits 1;
 - its map hash is the simulator's (the RUN record's map_hash)."""
 from __future__ import annotations
@@ -19,11 +22,10 @@ from pathlib import Path
 import lcm
 import pytest
 
-from harness import REPO, apq, lcm_url, run_system
+from harness import REPO, apq, bus_url, lcm_url, run_system
 from replay import PLAYER, replay_speed
 
 sys.path.insert(0, str(REPO / "host_tools"))
-from apq_tools.capture import LogCapture, channel_regex  # noqa: E402
 from apq_tools.watch import SPARK_UNICODE, fnv1a32  # noqa: E402
 
 PY = sys.executable
@@ -65,17 +67,11 @@ def finish(p, timeout=120):
     return p.returncode, out, err
 
 
-# ---- a records log of a real run, with SAMPLE events added --------------------------------
+# ---- a records log of a real run, with SAMPLE events of our own ----------------------------
 
 def record_run(port: int, log: Path, trials: int, seed: int) -> None:
-    capture = LogCapture(lcm_url(port), log, channel_regex("APQ_", steps=False), "APQ_", log.with_suffix(".err"))
-    capture.start(10)
-    try:
-        res = run_system(port, init="uninformed", seed=seed, trials=trials)
-        assert res.sim_rc == 0, res.sim_err
-        assert capture.sync(10)
-    finally:
-        capture.stop(5)
+    res = run_system(port, init="uninformed", seed=seed, trials=trials, sim_extra=("--records-log", str(log)))
+    assert res.sim_rc == 0, res.sim_err
 
 
 def sample_msg(seq, trial_rec, pos, run_id, map_hash):
@@ -89,8 +85,9 @@ def sample_msg(seq, trial_rec, pos, run_id, map_hash):
 
 
 def with_samples(src: Path, dst: Path, every: int) -> dict:
-    """Copy `src`, adding a SAMPLE after every `every`-th TRIAL record and one
-    after the last; returns what the log says (for the checks)."""
+    """Copy `src` without the simulator's SAMPLE events, adding one of ours
+    after every `every`-th TRIAL record and one after the last; returns what
+    the log says (for the checks)."""
     events = list(lcm.EventLog(str(src)))
     run = next(apq.run_t.decode(e.data) for e in events if e.channel == "APQ_RUN")
     trials = [apq.trial_t.decode(e.data) for e in events if e.channel == "APQ_TRIAL"]
@@ -105,6 +102,8 @@ def with_samples(src: Path, dst: Path, every: int) -> dict:
     seq = 0
     free = [c for c in range(25) if c not in LAST_POS]
     for e in events:
+        if e.channel == "APQ_SAMPLE":
+            continue
         out.write_event(e.timestamp, e.channel, e.data)
         if e.channel == "APQ_TRIAL":
             t = apq.trial_t.decode(e.data)
@@ -128,12 +127,11 @@ def sampled_log(tmp_path_factory):
 
 def test_watch_draws_a_replayed_run_with_samples(sampled_log):
     log, info = sampled_log
-    url = lcm_url(7969)
-    p = start_watch(url, "--until-end", "--timeout", "120")
+    p = start_watch(lcm_url(7969), "--until-end", "--timeout", "120")
     try:
         speed = f"{replay_speed(log):.4f}"
-        r = subprocess.run([str(PLAYER), "-s", speed, "-l", url, str(log)], capture_output=True, text=True,
-                           timeout=300)
+        r = subprocess.run([str(PLAYER), "-s", speed, "-l", bus_url(7969, "records"), str(log)],
+                           capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         rc, out, err = finish(p)
     finally:
@@ -176,23 +174,40 @@ def test_watch_draws_a_replayed_run_with_samples(sampled_log):
     assert counts == sorted(counts) and counts[-1] == TRIALS
 
 
-def test_watch_on_a_live_run_shows_its_totals():
-    port = 7968
+def test_watch_on_a_live_run_draws_the_robots_and_its_totals(tmp_path):
+    """The simulator's own SAMPLEs (a few a second, the last at the end of the
+    run) give the robots' cells; the watcher draws those of the last one."""
+    port, log = 7968, tmp_path / "records.lcmlog"
     p = start_watch(lcm_url(port), "--until-end", "--timeout", "120")
     try:
-        res = run_system(port, init="informed", seed=2, trials=400)
+        res = run_system(port, init="uninformed", seed=2, trials=1500,
+                         sim_extra=("--records-log", str(log), "--live-hz", "10"))
         rc, out, err = finish(p)
     finally:
         if p.poll() is None:
             p.kill()
     assert res.sim_rc == 0 and rc == 0, err
     end = res.finished[0]
-    last = frames(out)[-1]
+    samples = [apq.sample_t.decode(e.data) for e in lcm.EventLog(str(log)) if e.channel == "APQ_SAMPLE"]
+    assert [s.sample_seq for s in samples] == list(range(1, len(samples) + 1))
+    final = samples[-1]
+    assert (final.trial, final.steps_total) == (end.trials_done, end.steps_total)
+    shown = frames(out)
+    last = shown[-1]
     assert "FINISHED" in line_with(last, "run ")
-    assert f"trial {end.trials_done:,} / 400" in line_with(last, "trial ")
+    assert f"trial {end.trials_done:,} / 1,500" in line_with(last, "trial ")
     assert f"states explored {end.states_explored}/600" in line_with(last, "trial ")
-    assert f"steps {end.steps_total:,}" in line_with(last, "steps ")
-    assert "no SAMPLE heard" in "\n".join(last)  # this simulator does not publish samples yet
+    steps = line_with(last, "steps ")
+    assert steps.startswith(f"steps {end.steps_total:,} ") and f"{len(samples):,} samples" in steps
+    # Both robots drawn on the map at the last sample's cells, and named beside it.
+    grid = [ln.split()[0][1:-1] for ln in last if ln.startswith("|")]
+    assert len(grid) == 5
+    for i, cell in enumerate(final.pos):
+        assert grid[cell // 5][cell % 5] == str(i), (i, cell, grid)
+        assert f"robot {i}: cell {cell} (x {cell % 5}, y {cell // 5})" in "\n".join(last)
+    assert sum(row.count("0") + row.count("1") for row in grid) == 2
+    # Frames drawn during the run (not only the last) show robots from samples.
+    assert sum(1 for f in shown if any("robot 0: cell" in ln for ln in f)) >= 2
     assert line_with(last, "Q checksums") == "Q checksums " + " ".join(f"{c & 0xFFFFFFFF:08x}" for c in res.checksums())
 
 
@@ -203,7 +218,8 @@ def test_watch_says_when_nothing_is_heard():
     assert r.returncode == 1
     shown = frames(r.stdout)
     assert len(shown) == 3
-    assert all(any(ln.startswith(f"nothing heard yet on {lcm_url(7971)}") for ln in f) for f in shown)
+    # It listens on the run's records bus, and says so.
+    assert all(any(ln.startswith(f"nothing heard yet on {bus_url(7971, 'records')}") for ln in f) for f in shown)
 
 
 def test_map_hash_is_the_simulators():

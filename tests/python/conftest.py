@@ -2,9 +2,10 @@
 
 The expensive fixture is `both_run`: one real `sim-run --init both` on 5x5
 (a few seconds), shared by every test that checks its products. Each test
-that starts processes uses its own UDP port, `port(k)`, in 7800-7899 (the
-integration tests use 79xx). The block of five ports and the seed depend on
-the process id, so two copies of this suite running at once (two checkouts,
+that starts processes uses its own run port, `port(k)`, in 7700-7999, three
+UDP ports apart (a run's three buses use it and the next two; the
+integration tests use 8000-8299). The block of five run ports and the seed
+depend on the process id, so two copies of this suite running at once (two checkouts,
 two CI jobs) almost never share a port, and if they do their run ids differ."""
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ SEED = 100 + _BLOCK  # derived, not random: a failure can be re-run with the sam
 def port(k: int) -> int:
     """This suite's k-th UDP port, k in 0..4."""
     assert 0 <= k < 5
-    return 7800 + 5 * _BLOCK + k + int(os.environ.get("APQ_TEST_PORT_OFFSET", "0"))
+    return 7700 + 15 * _BLOCK + 3 * k + int(os.environ.get("APQ_TEST_PORT_OFFSET", "0"))
 
 
 def tool(*args, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:

@@ -14,6 +14,7 @@ from pathlib import Path
 import lcm
 import pytest
 
+from apq_tools.repo import import_types
 from apq_tools.runner import derive_run_id
 from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, port, random_run_id, robots, tool
 
@@ -114,11 +115,9 @@ def test_csv_rows_match_the_logged_trial_records(both_run, types):
         with open(both_run.folder / run["trials_csv"]) as f:
             rows = list(csv.DictReader(f))
         assert [int(r["trial"]) for r in rows] == sorted(logged)
-        # Every trial is either a row or counted as missing, never silently dropped.
-        assert len(rows) == run["trials"] - run["missing_trial_records"]
-        # The records logger queues 30 messages (LCM default): on a loaded machine a
-        # descheduled logger can still lose one; counted, never hidden.
-        assert run["missing_trial_records"] <= run["trials"] // 100
+        # The simulator writes its records into the log itself: none can be missing.
+        assert run["missing_trial_records"] == 0
+        assert len(rows) == run["trials"]
         assert {float(r["reward_sum_0"]) for r in rows} and all(float(r["reward_sum_0"]) < 0 for r in rows)
         with open(both_run.folder / run["evals_csv"]) as f:
             assert len(list(csv.DictReader(f))) == run["evaluations"]
@@ -126,13 +125,47 @@ def test_csv_rows_match_the_logged_trial_records(both_run, types):
 
 def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
     counts = channel_counts(both_run.folder / "informed.lcmlog")
-    assert counts["APQ_TRIAL"] > BOTH_RUN_TRIALS // 2
-    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= len(robots())
-    assert counts["APQ_STEP"] == 0  # the records log holds records only
-    assert counts["APQ_PROBE"] >= 2  # the logger was checked before and after the run
+    assert counts["APQ_TRIAL"] == BOTH_RUN_TRIALS and counts["APQ_EVAL"] == BOTH_RUN_TRIALS // 50
+    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= len(robots()) and counts["APQ_SUMMARY"] == 1
+    assert counts["APQ_SAMPLE"] >= 1  # the live view's snapshot, the last one at the end
+    assert counts["APQ_STEP"] == 0 and counts["APQ_ACTION"] == 0  # the records log holds records only
+    assert counts["APQ_PROBE"] == 0  # written by the simulator, not by a logger sim-run had to check
+    # --trials 300 <= 300: every step is logged too, by the two step-bus loggers, merged into one file.
     steps = channel_counts(both_run.folder / "informed.steps.lcmlog")
-    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0  # --trials 300 <= 300: every step is logged too
-    assert steps["APQ_TRIAL"] == 0
+    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0 and steps["APQ_ROBOT"] >= len(robots())
+    assert steps["APQ_TRIAL"] == 0 and steps["APQ_PROBE"] == 0
+    assert not list(both_run.folder.glob("*.part.lcmlog"))
+    times = [e.timestamp for e in lcm.EventLog(str(both_run.folder / "informed.steps.lcmlog"))]
+    assert times == sorted(times)
+
+
+BUSY_TRIALS = 2000
+
+
+def test_no_record_is_lost_while_both_cores_are_busy(tmp_path):
+    """The records log is the simulator's own: with both cores kept busy by two
+    other processes, and the step log on (its two loggers compete for the
+    cores too), every trial record is in the log. Issue 11 lost 3 of 20,000
+    records to lcm-logger under load; now missing_trial_records is 0 by
+    construction, and this checks it."""
+    busy = [subprocess.Popen([PY, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        result = tool("sim-run", "--init", "informed", "--trials", BUSY_TRIALS, "--log-steps", "--port", port(1),
+                      "--out", tmp_path, "--run-id", random_run_id(), timeout=300)
+    finally:
+        for p in busy:
+            p.kill()
+            p.wait()
+    assert result.returncode == 0, result.stderr
+    folder = (tmp_path / "latest").resolve()
+    run = json.loads((folder / "summary.json").read_text())["runs"][0]
+    assert run["status"] == "finished" and run["trials"] == BUSY_TRIALS
+    assert run["missing_trial_records"] == 0
+    assert trial_records(folder / "informed.lcmlog", import_types(REPO), run["run_id"]) == \
+        set(range(1, BUSY_TRIALS + 1))
+    # The step log's lcm-loggers queue 30 messages (LCM's default): under this load
+    # they may miss some step traffic, never a record.
+    assert channel_counts(folder / "informed.steps.lcmlog")["APQ_STEP"] > 0
 
 
 def test_figures_are_real_pngs(both_run):
@@ -215,7 +248,8 @@ def test_help_documents_the_options():
                    "--stop-when-converged", "--port", "--out", "--log-steps-max-trials", "--prefix", "--run-id",
                    "--repo", "--timeout"):
         assert option in text, option
-    assert "TRIAL, EVAL, ROBOT and RUN" in text
+    assert "--log-steps " in text and "RUN, TRIAL, EVAL, ROBOT, SUMMARY, SAMPLE" in text
+    assert "written by the simulator itself" in text
 
 
 def test_a_robot_failing_at_startup_is_reported_quickly(tmp_path):
@@ -259,7 +293,7 @@ def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_pat
     assert "robot 1 exited with code 7" in run["message"]
     assert 0 < run["trials"] < 100000
     rows = (tmp_path / "runs" / "latest" / "uninformed_trials.csv").read_text().splitlines()
-    assert len(rows) - 1 == run["trials"] - run["missing_trial_records"]
+    assert len(rows) - 1 == run["trials"] and run["missing_trial_records"] == 0
     counts = channel_counts(tmp_path / "runs" / "latest" / "uninformed.lcmlog")
     assert counts["APQ_STEP"] == 0  # 100000 trials > 300: only the record channels are logged
 
