@@ -5,9 +5,10 @@
 #  3. the joint optimum of a map (apq_joint, solved at every world init): the
 #     search as run, and the same over every reachable joint state (--full).
 #  4. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
-#     two layouts, the processes alone and the sim-run pipeline, interleaved
-#     repetitions, medians with min-max and the ratios between them.
-# Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+3)
+#     two layouts, the processes alone in the same two layouts and the sim-run
+#     pipeline, interleaved repetitions, medians with min-max and the ratios
+#     between them.
+# Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}

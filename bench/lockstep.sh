@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
 # bench/lockstep.sh - the lockstep comparison of `make bench` (run by bench.sh):
-#   bare   the bare C LCM lockstep (bench/lcm_lockstep.c: one publisher, two
-#          answerers, step_t/action_t), in two layouts: one group/port for
-#          everything (today's layout) and a port per direction;
-#   alone  the processes alone: apq_sim and two apq_robot, no logger;
-#   simrun the `make sim-run` pipeline (python -m apq_tools sim-run: the same
-#          processes plus its lcm-logger), one init.
+#   bare      the bare C LCM lockstep (bench/lcm_lockstep.c: one publisher,
+#             two answerers, step_t/action_t), in two layouts: one group/port
+#             for everything and a port per direction;
+#   alone     the processes alone: apq_sim and two apq_robot, nothing else
+#             listening, on the run's three buses (steps P, answers P+1,
+#             records P+2: the port-per-direction layout);
+#   alone_one the same processes with every bus on one URL (--step-url,
+#             --answer-url, --records-url all the same: the one-group/port
+#             layout, as before issue 11's phase 2);
+#   simrun    the `make sim-run` pipeline (python -m apq_tools sim-run: the
+#             same processes, the simulator writing the records log), one init.
 # BENCH_REPS interleaved repetitions (the order rotates each time), then the
 # median and min-max of each, and of the ratios taken within each repetition
 # (the machine is shared: neighbouring measurements share its load).
-# Usage: bench/lockstep.sh [PORT]   uses PORT .. PORT+3
+# Usage: bench/lockstep.sh [PORT]   uses PORT .. PORT+8
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
@@ -37,25 +42,33 @@ bare_run() { # rep layout(one|split)
     echo "$1 bare_$2 $(echo "$line" | sed -E 's/.* = ([0-9]+) rounds\/s.*/\1/')" >> "$results"
 }
 
-alone_run() { # rep
-    local u line
-    u=$(url $((port + 2)))
-    for i in 0 1; do build/maps/$map/apq_robot --id "$i" --init "$init" --seed 1 --lcm-url "$u" --quiet & done
-    line=$(build/bin/apq_sim --map maps/$map.map --trials "$trials" --seed 1 --lcm-url "$u" --progress 0 2>&1 | grep 'sim: done')
+alone_run() { # rep layout(split|one)
+    local u line one=()
+    if [ "$2" = one ]; then
+        u=$(url $((port + 5)))
+        one=(--step-url "$u" --answer-url "$u")
+    else
+        u=$(url $((port + 2)))
+    fi
+    for i in 0 1; do build/maps/$map/apq_robot --id "$i" --init "$init" --seed 1 --lcm-url "$u" "${one[@]}" --quiet & done
+    [ "$2" = one ] && one+=(--records-url "$u")
+    line=$(build/bin/apq_sim --map maps/$map.map --trials "$trials" --seed 1 --lcm-url "$u" "${one[@]}" --progress 0 2>&1 | grep 'sim: done')
     wait
-    echo "$1 alone $(echo "$line" | sed -E 's/.*\(([0-9]+) steps\/s\).*/\1/')" >> "$results"
+    local kind=alone
+    [ "$2" = one ] && kind=alone_one
+    echo "$1 $kind $(echo "$line" | sed -E 's/.*\(([0-9]+) steps\/s\).*/\1/')" >> "$results"
 }
 
 simrun_run() { # rep
     local out=$work/simrun-$1
     PYTHONPATH=host_tools $py -m apq_tools sim-run --map $map --init "$init" --trials "$trials" --seed 1 \
-        --port $((port + 3)) --out "$out" > "$work/simrun-$1.log" 2>&1 ||
+        --port $((port + 6)) --out "$out" > "$work/simrun-$1.log" 2>&1 ||
         { echo "sim-run failed:" >&2; tail -5 "$work/simrun-$1.log" >&2; exit 1; }
     $py -c 'import json, sys; r = json.load(open(sys.argv[1]))["runs"][0]; print(sys.argv[2], "simrun", round(r["steps_total"] / r["wall_seconds"]))' \
         "$out/latest/summary.json" "$1" >> "$results"
 }
 
-kinds=(bare_one bare_split alone simrun)
+kinds=(bare_one bare_split alone alone_one simrun)
 echo "lockstep comparison: $map $init, $trials trials (processes, sim-run), bare lockstep $rounds rounds;"
 echo "  $reps interleaved repetitions, median [min - max]"
 for ((r = 0; r < reps; r++)); do
@@ -64,7 +77,8 @@ for ((r = 0; r < reps; r++)); do
         case $kind in
             bare_one) bare_run "$r" one ;;
             bare_split) bare_run "$r" split ;;
-            alone) alone_run "$r" ;;
+            alone) alone_run "$r" split ;;
+            alone_one) alone_run "$r" one ;;
             simrun) simrun_run "$r" ;;
         esac
     done
@@ -79,19 +93,21 @@ for line in open(sys.argv[1]):
     by_rep[int(rep)][kind] = float(value)
 names = {"bare_one": "bare C LCM lockstep, one group/port (rounds/s)",
          "bare_split": "bare C LCM lockstep, a port per direction (rounds/s)",
-         "alone": "apq_sim + 2 apq_robot, no logger (steps/s)",
-         "simrun": "make sim-run pipeline, with its lcm-logger (steps/s)"}
+         "alone": "apq_sim + 2 apq_robot, a bus per direction (steps/s)",
+         "alone_one": "apq_sim + 2 apq_robot, every bus on one port (steps/s)",
+         "simrun": "make sim-run pipeline, records log by apq_sim (steps/s)"}
 
 def spread(values, fmt):
     return f"{fmt(statistics.median(values)):>8} [{fmt(min(values))} - {fmt(max(values))}]"
 
 for kind, name in names.items():
-    print(f"  {name:<55} {spread([r[kind] for r in by_rep.values()], lambda v: f'{v:,.0f}')}")
+    print(f"  {name:<62} {spread([r[kind] for r in by_rep.values()], lambda v: f'{v:,.0f}')}")
 print("  ratios within each repetition, median [min - max]:")
 for num, den, what in (("simrun", "alone", "sim-run pipeline / processes alone (goal >= 0.8)"),
-                       ("alone", "bare_one", "processes alone / bare lockstep one port (goal >= 0.8)"),
-                       ("alone", "bare_split", "processes alone / bare lockstep, port per direction"),
+                       ("alone", "bare_split", "processes / bare lockstep, port per direction (goal >= 0.8)"),
+                       ("alone_one", "bare_one", "processes / bare lockstep, one port"),
+                       ("alone", "alone_one", "processes: a bus per direction / one port"),
                        ("bare_split", "bare_one", "bare lockstep: port per direction / one port")):
     ratios = [r[num] / r[den] for r in by_rep.values()]
-    print(f"  {what:<55} {spread(ratios, lambda v: f'{v:.2f}')}")
+    print(f"  {what:<62} {spread(ratios, lambda v: f'{v:.2f}')}")
 EOF

@@ -2,7 +2,10 @@
 # bench/strace_count.sh - `make bench-strace`: how many datagrams each process
 # receives, counted with `strace -c -f` (every thread: LCM receives in a
 # thread of its own). One short run of each:
-#   system       apq_sim + two apq_robot, 5x5, BENCH_STRACE_TRIALS trials;
+#   system       apq_sim + two apq_robot, 5x5, BENCH_STRACE_TRIALS trials, on
+#                the run's three buses (steps P, answers P+1, records P+2), and
+#                again with every bus on one URL (the layout before issue 11's
+#                phase 2);
 #   bare, one    the bare lockstep (bench/lcm_lockstep.c) on one group/port,
 #                as many rounds as the system made steps;
 #   bare, split  the same with a port per direction.
@@ -10,7 +13,7 @@
 # sendmsg calls (datagrams sent), and the pselect6/read/write calls of the
 # waits and LCM's notify pipe. Rates under strace mean nothing; counts do.
 # strace is installed from Debian when missing (as root).
-# Usage: bench/strace_count.sh [PORT]   uses PORT .. PORT+2
+# Usage: bench/strace_count.sh [PORT]   uses PORT .. PORT+3
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
@@ -46,22 +49,27 @@ report() { # label name...
     done
 }
 
-u=$(url "$port")
-for i in 0 1; do
-    traced robot$i build/maps/5x5/apq_robot --id "$i" --init "$init" --seed 1 --lcm-url "$u" --quiet &
-done
-line=$(traced sim build/bin/apq_sim --map maps/5x5.map --trials "$trials" --seed 1 --lcm-url "$u" --progress 0 2>&1 |
-       grep 'sim: done')
-wait
-steps=$(echo "$line" | sed -E 's/.* trials, ([0-9]+) steps in .*/\1/')
-resends=$(echo "$line" | sed -E 's/.*, ([0-9]+) re-sends.*/\1/')
 echo "strace -c -f, datagrams per process (counts, not rates)"
-report "system: apq_sim + 2 apq_robot, 5x5 $init, $trials trials: $steps joint steps, $resends re-sends" sim robot0 robot1
+for layout in split one; do
+    u=$(url "$port")
+    one=()
+    [ $layout = one ] && one=(--step-url "$u" --answer-url "$u")
+    for i in 0 1; do
+        traced robot$i build/maps/5x5/apq_robot --id "$i" --init "$init" --seed 1 --lcm-url "$u" "${one[@]}" --quiet &
+    done
+    [ $layout = one ] && one+=(--records-url "$u")
+    line=$(traced sim build/bin/apq_sim --map maps/5x5.map --trials "$trials" --seed 1 --lcm-url "$u" "${one[@]}" \
+           --progress 0 2>&1 | grep 'sim: done')
+    wait
+    steps=$(echo "$line" | sed -E 's/.* trials, ([0-9]+) steps in .*/\1/')
+    resends=$(echo "$line" | sed -E 's/.*, ([0-9]+) re-sends.*/\1/')
+    report "system: apq_sim + 2 apq_robot, 5x5 $init, $trials trials, $( [ $layout = one ] && echo 'every bus on one group/port' || echo 'a bus per direction (steps P, answers P+1, records P+2)'): $steps joint steps, $resends re-sends" sim robot0 robot1
+done
 
 for layout in one split; do
     args=()
     su=$(url $((port + 1)))
-    [ $layout = split ] && args=(--answers-url "$(url $((port + 2)))")
+    [ $layout = split ] && args=(--answers-url "$(url $((port + 3)))")
     for i in 0 1; do traced answerer$i "$bare" --role answerer --id "$i" --steps-url "$su" "${args[@]}" & done
     line=$(traced publisher "$bare" --role publisher --rounds "$steps" --steps-url "$su" "${args[@]}")
     wait
