@@ -56,7 +56,16 @@ alone_run() { # rep layout(split|one)
     wait
     local kind=alone
     [ "$2" = one ] && kind=alone_one
-    echo "$1 $kind $(echo "$line" | sed -E 's/.*\(([0-9]+) steps\/s\).*/\1/')" >> "$results"
+    record "$1" "$kind" "$line"
+}
+
+# The simulator's closing line gives joint steps/s and lockstep rounds/s (a
+# round: one step message answered by both robots; a trial's start and end
+# are rounds without a joint step, so rounds/s is what compares with the
+# bare lockstep's rounds/s).
+record() { # rep kind line
+    echo "$1 $2 $(echo "$3" | sed -E 's/.*\(([0-9]+) steps\/s\).*/\1/')" >> "$results"
+    echo "$1 ${2}_rounds $(echo "$3" | sed -E 's/.*\(([0-9]+) rounds\/s\).*/\1/')" >> "$results"
 }
 
 simrun_run() { # rep
@@ -64,8 +73,7 @@ simrun_run() { # rep
     PYTHONPATH=host_tools $py -m apq_tools sim-run --map $map --init "$init" --trials "$trials" --seed 1 \
         --port $((port + 6)) --out "$out" > "$work/simrun-$1.log" 2>&1 ||
         { echo "sim-run failed:" >&2; tail -5 "$work/simrun-$1.log" >&2; exit 1; }
-    $py -c 'import json, sys; r = json.load(open(sys.argv[1]))["runs"][0]; print(sys.argv[2], "simrun", round(r["steps_total"] / r["wall_seconds"]))' \
-        "$out/latest/summary.json" "$1" >> "$results"
+    record "$1" simrun "$(grep 'sim: done' "$out/latest/$init.sim.stderr")"
 }
 
 kinds=(bare_one bare_split alone alone_one simrun)
@@ -94,20 +102,24 @@ for line in open(sys.argv[1]):
 names = {"bare_one": "bare C LCM lockstep, one group/port (rounds/s)",
          "bare_split": "bare C LCM lockstep, a port per direction (rounds/s)",
          "alone": "apq_sim + 2 apq_robot, a bus per direction (steps/s)",
+         "alone_rounds": "  the same in lockstep rounds/s",
          "alone_one": "apq_sim + 2 apq_robot, every bus on one port (steps/s)",
-         "simrun": "make sim-run pipeline, records log by apq_sim (steps/s)"}
+         "alone_one_rounds": "  the same in lockstep rounds/s",
+         "simrun": "make sim-run pipeline, records log by apq_sim (steps/s)",
+         "simrun_rounds": "  the same in lockstep rounds/s"}
 
 def spread(values, fmt):
     return f"{fmt(statistics.median(values)):>8} [{fmt(min(values))} - {fmt(max(values))}]"
 
 for kind, name in names.items():
-    print(f"  {name:<62} {spread([r[kind] for r in by_rep.values()], lambda v: f'{v:,.0f}')}")
+    print(f"  {name:<68} {spread([r[kind] for r in by_rep.values()], lambda v: f'{v:,.0f}')}")
 print("  ratios within each repetition, median [min - max]:")
-for num, den, what in (("simrun", "alone", "sim-run pipeline / processes alone (goal >= 0.8)"),
-                       ("alone", "bare_split", "processes / bare lockstep, port per direction (goal >= 0.8)"),
-                       ("alone_one", "bare_one", "processes / bare lockstep, one port"),
-                       ("alone", "alone_one", "processes: a bus per direction / one port"),
+for num, den, what in (("simrun", "alone", "sim-run pipeline / processes alone, steps/s (goal >= 0.8)"),
+                       ("alone", "bare_split", "processes steps/s / bare rounds/s, port per direction (goal >= 0.8)"),
+                       ("alone_rounds", "bare_split", "processes / bare lockstep, rounds/s, port per direction"),
+                       ("alone_one_rounds", "bare_one", "processes / bare lockstep, rounds/s, one port"),
+                       ("alone", "alone_one", "processes: a bus per direction / one port, steps/s"),
                        ("bare_split", "bare_one", "bare lockstep: port per direction / one port")):
     ratios = [r[num] / r[den] for r in by_rep.values()]
-    print(f"  {what:<62} {spread(ratios, lambda v: f'{v:.2f}')}")
+    print(f"  {what:<68} {spread(ratios, lambda v: f'{v:.2f}')}")
 EOF

@@ -619,12 +619,12 @@ int main(int argc, char **argv)
     _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
     fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
                     "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
-                    "Q checksums %08x %08x\n",
+                    "Q checksums %08x %08x; %" PRId64 " lockstep rounds (%.0f rounds/s)\n",
             run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
             sim_run_states_total(&world), run.converged_trial, s.link.resends,
             (double)s.link.longest_wait_us[0] / 1e6, (double)s.link.longest_wait_us[1] / 1e6,
             (unsigned)s.report[0].q_checksum,
-            (unsigned)s.report[1].q_checksum);
+            (unsigned)s.report[1].q_checksum, s.link.seq, (double)s.link.seq / wall);
     sim_summary_free(&s.summary);
     proc_buses_close(s.lcm);
     return log_rc == 0 ? 0 : 1;
