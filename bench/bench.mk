@@ -7,7 +7,7 @@
 #                        interleaved repetitions, medians with min-max)
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
-# Options (environment or make VAR=...): BENCH_REPS (5), BENCH_TRIALS (5000),
+# Options (environment or make VAR=...): BENCH_REPS (7), BENCH_TRIALS (5000),
 # BENCH_ROUNDS (30000), BENCH_INIT (informed), BENCH_STRACE_TRIALS (2000),
 # BENCH_STRACE_INIT (informed).
 

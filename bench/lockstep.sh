@@ -18,7 +18,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-7699}
-reps=${BENCH_REPS:-5}
+reps=${BENCH_REPS:-7}
 trials=${BENCH_TRIALS:-5000}
 rounds=${BENCH_ROUNDS:-30000}
 init=${BENCH_INIT:-informed}
