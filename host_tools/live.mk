@@ -43,7 +43,7 @@ $(JAVA_TYPES_JAR): $(wildcard lcmtypes/*.lcm) | build/lcm.mk java-deps
 
 java-types: $(JAVA_TYPES_JAR) ## the Java classes of our LCM types in a jar, build/java/apq_types.jar
 
-spy: $(JAVA_TYPES_JAR) ## lcm-spy on SPY_URL (default: the sim-run run's SPY_BUS=records|step|answer) with our types decoded
+spy: $(JAVA_TYPES_JAR) ## lcm-spy with our types decoded, on one bus of the PORT run (SPY_BUS=records|step|answer, default records) or SPY_URL
 	@case '$(SPY_BUS)' in records|step|answer) ;; *) echo "make spy: SPY_BUS is records, step or answer, not '$(SPY_BUS)'" >&2; exit 2;; esac
 	@if [ -z "$$DISPLAY$$WAYLAND_DISPLAY" ]; then \
 	  echo "make spy: lcm-spy is a window (Java Swing) and no display is set: run it on a desktop or over ssh -X" >&2; \
