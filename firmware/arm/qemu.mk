@@ -22,22 +22,20 @@ FRAME_CORE := apq_frame apq_wire
 FRAME_HOST_OBJ := $(patsubst %,build/obj/firmware/%.o,$(FRAME_CORE))
 
 # Like the agent, the codec may not touch floating point (-mgeneral-regs-only).
-build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware/%.o: firmware/%.c firmware/apq_frame.h firmware/apq_wire.h firmware/apq_types.h build/.cflags
+build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware/%.o: firmware/%.c build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware -c $< -o $@
+	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware $(DEPFLAGS) -c $< -o $@
 
-build/obj/host/bridge_main.o: firmware/apq_frame.h firmware/apq_wire.h firmware/apq_types.h
-
-build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(LCM_C_OBJ)
+build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_params.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
 build: build/bin/apq_bridge
 
 # The unit test links the codec too (tests/tests.mk's pattern rule does not).
-build/tests/test_frame: tests/unit/test_frame.c firmware/apq_frame.h firmware/apq_wire.h $(FRAME_HOST_OBJ) build/.cflags
+build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $< $(FRAME_HOST_OBJ) -lcmocka -o $@
+	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $(DEPFLAGS) $< $(FRAME_HOST_OBJ) -lcmocka -o $@
 
 # ---- the serial robot image --------------------------------------------------
 # Its objects come from arm.mk's pattern rules ($(3)/obj/%.o).

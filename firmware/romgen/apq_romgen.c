@@ -2,13 +2,18 @@
  *
  * Writes <out>/apq_map_config.h (the sizes and constants the firmware is
  * compiled with) and <out>/apq_rom.c (equation 7's single-agent Q values of
- * both robots as a const Q16.16 table). One firmware build per map. */
+ * both robots as a const Q16.16 table). One firmware build per map.
+ *
+ * The build asks it first about every map (--info: the sizes, and whether
+ * the robot's dense agent fits the host RAM budget), and it refuses to write
+ * a map whose agent is over --max-agent-bytes, before anything is compiled. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "apq_types.h"
 #include "heur.h"
 #include "proc_params.h"
 #include "sim_map.h"
@@ -20,10 +25,40 @@ static void usage(FILE *f, const char *prog)
 {
     fprintf(f,
             "usage: %s --map FILE --out DIR [options]\n"
+            "       %s --map FILE --info [--max-agent-bytes N]\n"
             "Solve the single-agent MDP of each robot on FILE by value iteration and\n"
             "write DIR/apq_map_config.h and DIR/apq_rom.c for the firmware build.\n",
-            prog);
+            prog, prog);
     proc_params_help(f, &(proc_cli_t){.scope = PROC_ROMGEN});
+}
+
+/* A byte count: decimal digits, optionally K, M or G (powers of 1024). */
+static int parse_bytes(const char *s, uint64_t *out)
+{
+    char *end;
+    if (*s < '0' || *s > '9') { return 0; }
+    errno = 0;
+    unsigned long long v = strtoull(s, &end, 10);
+    int shift = 0;
+    if (*end == 'K') { shift = 10; end++; }
+    else if (*end == 'M') { shift = 20; end++; }
+    else if (*end == 'G') { shift = 30; end++; }
+    if (errno != 0 || *end != '\0' || v > (UINT64_MAX >> shift)) { return 0; }
+    *out = (uint64_t)v << shift;
+    return 1;
+}
+
+/* n with thousands separators, for messages. */
+static const char *with_commas(uint64_t n, char buf[32])
+{
+    char digits[24];
+    int len = snprintf(digits, sizeof digits, "%llu", (unsigned long long)n), o = 0;
+    for (int i = 0; i < len; i++) {
+        if (i > 0 && (len - i) % 3 == 0) { buf[o++] = ','; }
+        buf[o++] = digits[i];
+    }
+    buf[o] = '\0';
+    return buf;
 }
 
 int main(int argc, char **argv)
@@ -32,13 +67,45 @@ int main(int argc, char **argv)
     proc_values_t v;
     int prc = proc_params_parse(&cli, argc, argv, &v);
     if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
-    const char *map_path = v.v[PP_MAP_FILE].text, *out_dir = v.v[PP_OUT_ROMGEN].text;
+    const char *map_path = v.v[PP_MAP_FILE].text, *out_dir = v.v[PP_OUT_ROMGEN].given ? v.v[PP_OUT_ROMGEN].text : NULL;
     const double gamma = v.v[PP_GAMMA].real;
+    const int info = v.v[PP_INFO].flag;
+    uint64_t max_agent_bytes = UINT64_MAX;
+    if (v.v[PP_MAX_AGENT_BYTES].given && !parse_bytes(v.v[PP_MAX_AGENT_BYTES].text, &max_agent_bytes)) {
+        fprintf(stderr, "apq_romgen: --max-agent-bytes expects a byte count like 1073741824 or 1G, got '%s'\n",
+                v.v[PP_MAX_AGENT_BYTES].text);
+        return 2;
+    }
+    if (!out_dir && !info) {
+        fprintf(stderr, "apq_romgen: --out DIR is required (or --info)\n");
+        return 2;
+    }
     sim_world_params_t wp;
     proc_params_to_world(&v, &wp);
 
     static sim_map_t map;
     if (sim_map_load_or_report("apq_romgen", map_path, &map) != SIM_MAP_OK) { return 2; }
+    /* The dense agent of the 32-bit build (the 16-bit one is smaller). */
+    const uint64_t cells = (uint64_t)sim_map_cells(&map);
+    const uint64_t agent_bytes = APQ_AGENT_BYTES(cells * cells, 4);
+    const int fits = agent_bytes <= max_agent_bytes;
+    if (info) {
+        printf("name=%s width=%d height=%d cells=%llu agent_bytes=%llu", map.name, map.width, map.height,
+               (unsigned long long)cells, (unsigned long long)agent_bytes);
+        if (max_agent_bytes != UINT64_MAX) { printf(" fits=%s", fits ? "yes" : "no"); }
+        printf("\n");
+        return 0;
+    }
+    if (!fits) {
+        char need[32], have[32];
+        fprintf(stderr,
+                "apq_romgen: %s: the robot's dense agent for this %dx%d map (%llu joint states) needs %s bytes"
+                " (%.1f MiB), over the host RAM budget of %s bytes (%.1f MiB, --max-agent-bytes)\n",
+                map_path, map.width, map.height, (unsigned long long)(cells * cells), with_commas(agent_bytes, need),
+                (double)agent_bytes / 1048576.0, with_commas(max_agent_bytes, have),
+                (double)max_agent_bytes / 1048576.0);
+        return 2;
+    }
     static sim_world_t world;
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {

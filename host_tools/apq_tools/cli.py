@@ -16,7 +16,7 @@ from pathlib import Path
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, load_params
-from .repo import DEFAULT_REPO, SetupError, ToolError, import_types
+from .repo import DEFAULT_REPO, MAP_NAME, SetupError, ToolError, import_types, is_map_path
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
 
@@ -41,9 +41,22 @@ def _prefix(text: str) -> str:
     return text
 
 
-def _map_name(text: str) -> str:
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", text) or text.startswith("."):
-        raise argparse.ArgumentTypeError(f"a map name like 5x5 (maps/NAME.map), got {text!r}")
+def _map(text: str) -> str:
+    """A map name (maps/NAME.map) or the path of a .map file elsewhere."""
+    if not is_map_path(text):
+        if not MAP_NAME.fullmatch(text) or text.startswith("."):
+            raise argparse.ArgumentTypeError(f"a map name like 5x5 (maps/NAME.map) or the path of a .map file, "
+                                             f"got {text!r}")
+        return text
+    path = Path(text)
+    name = path.name[:-len(".map")] if path.name.endswith(".map") else ""
+    if not name:
+        raise argparse.ArgumentTypeError(f"{text}: a map file's name ends in .map")
+    if not MAP_NAME.fullmatch(name):
+        raise argparse.ArgumentTypeError(f"{text}: a map's file name may use only A-Z a-z 0-9 _ . - "
+                                         f"(it names build/maps/<name>/)")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text}: no such map file")
     return text
 
 
@@ -57,7 +70,7 @@ def _argument(p: Param):
     elif p.type == "choice":
         kw["choices"] = list(p.choices)
     elif p.id == "MAP_NAME":
-        kw["type"] = _map_name
+        kw["type"] = _map
     elif p.id == "PREFIX":
         kw["type"] = _prefix
     rng = f"; [{p.min:g}, {p.max:g}]" if p.type == "real" else f"; {p.min}..{p.max}" if p.type == "int" else ""
@@ -169,11 +182,18 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
 
 
 def cmd_sim_run(args) -> int:
+    from .repo import resolve_map
     from .runner import RunConfig, sim_run
 
     values = {p.id: getattr(args, p.dest) for p in load_params().of(SIM_RUN) if not p.process}
+    repo = args.repo.resolve()
+    try:
+        map_name, map_path = resolve_map(repo, values.pop("MAP_NAME"))
+    except ToolError as e:  # a bad --map: an option error, before anything starts
+        print(f"apq_tools sim-run: error: {e}", file=sys.stderr)
+        return 2
     cfg = RunConfig(
-        repo=args.repo.resolve(), map_name=values.pop("MAP_NAME"), inits=INITS[values.pop("INIT_RUN")],
+        repo=repo, map_name=map_name, map_path=map_path, inits=INITS[values.pop("INIT_RUN")],
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
         robots=(args.robot0, args.robot1), log_steps=args.log_steps)

@@ -47,7 +47,8 @@ from .capture import LogCapture, channel_regex, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16
 from .qemu_robot import check_qemu_setup, qemu_robot_argv
-from .repo import SetupError, ToolError, import_types, map_config_header, map_file, num_robots, robot_binary, sim_binary
+from .repo import (SetupError, ToolError, fnv1a32, import_types, map_config_header, num_robots, robot_binary,
+                   sim_binary)
 from .summary import LogInput, analyze_logs, format_table
 
 LOGGER_START_TIMEOUT = 10.0  # s for a step logger to record its first probe
@@ -61,7 +62,8 @@ STDERR_TAIL_LINES = 5
 @dataclass
 class RunConfig:
     repo: Path
-    map_name: str
+    map_name: str        # names the robot build, build/maps/<map_name>/
+    map_path: Path       # the map file: maps/<map_name>.map or anywhere
     inits: list[str]
     # The run parameters by table id (TRIALS, SEED, ALPHA0, ..., GAMMA, SUCCESS, REWARD_STEP):
     # sim-run's entries of build/apq_params.json other than the map and the init.
@@ -125,9 +127,10 @@ def make_run_folder(out: Path, map_name: str, seed: int) -> Path:
 def check_setup(cfg: RunConfig) -> list[str]:
     """Fail early on a missing build or on robots whose ROM was built for another
     world (SetupError, exit 2); return warnings about odd but valid setups."""
-    needed = [(map_file(cfg.repo, cfg.map_name), f"map file for --map {cfg.map_name}"),
+    make_robot = f"run `make robot MAP={cfg.map_path}`"
+    needed = [(cfg.map_path, f"map file for --map {cfg.map_name}"),
               (sim_binary(cfg.repo), "simulator (run `make build`)"),
-              (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} (run `make build`)")]
+              (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} ({make_robot})")]
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
@@ -135,6 +138,10 @@ def check_setup(cfg: RunConfig) -> list[str]:
         check_qemu_setup(cfg.repo, cfg.map_name)
     header = map_config_header(cfg.repo, cfg.map_name)
     text = header.read_text() if header.exists() else ""
+    m = re.search(r"#define APQ_MAP_HASH 0x([0-9a-f]+)u", text)
+    if m and int(m.group(1), 16) != fnv1a32(cfg.map_path.read_bytes()):
+        raise ToolError(f"{robot_binary(cfg.repo, cfg.map_name)} was built for another {cfg.map_name}.map than "
+                        f"{cfg.map_path} ({make_robot})")
     problems = []
     for p in load_params().of(SIM_RUN):
         if not p.rom:
@@ -179,7 +186,7 @@ def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) 
 
 
 def sim_argv(cfg: RunConfig, url: str, run_id: int, records_log: Path) -> list[str]:
-    return [str(sim_binary(cfg.repo)), "--map", str(map_file(cfg.repo, cfg.map_name)),
+    return [str(sim_binary(cfg.repo)), "--map", str(cfg.map_path),
             *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id),
             "--records-log", str(records_log)]
 

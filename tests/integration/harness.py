@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -146,13 +148,36 @@ class Listener:
         return self.rec
 
 
+def read_records(path: Path, prefix: str = "APQ_") -> Recording:
+    """Every record the simulator wrote into its records log (--records-log),
+    which, unlike a live listener on a loaded machine, misses none."""
+    rec = Recording()
+    kinds = {prefix + "TRIAL": apq.trial_t, prefix + "EVAL": apq.eval_t, prefix + "ROBOT": apq.robot_report_t,
+             prefix + "RUN": apq.run_t}
+    for e in lcm.EventLog(str(path)):
+        kind = kinds.get(e.channel)
+        if kind is None:
+            continue
+        m = kind.decode(e.data)
+        if kind is apq.trial_t:
+            rec.trials.append(m)
+        elif kind is apq.eval_t:
+            rec.evals.append(m)
+        elif kind is apq.robot_report_t:
+            rec.reports[m.robot_id] = m
+        else:
+            rec.runs.append(m)
+    return rec
+
+
 @dataclass
 class Result:
     sim_rc: int
     robot_rcs: list
     sim_err: str
     robot_errs: list
-    rec: Recording
+    rec: Recording              # from the simulator's records log (the live listener's when there is none)
+    live: Recording | None = None  # what the listener heard on the records bus
 
     @property
     def finished(self):
@@ -177,10 +202,42 @@ def start_robots(port, map_name="5x5", init="informed", seed=1, extra=(), prefix
     return procs
 
 
+def wait_for_hellos(port, robots, run_id=1, timeout=30.0, prefix="APQ_"):
+    """Block until every robot process has said hello (ACTION seq SEQ_HELLO), as
+    sim-run does before it starts the simulator; a robot that exits first fails."""
+    seen = set()
+    lc = lcm.LCM(bus_url(port, "answer"))
+
+    def on_action(_channel, data):
+        try:
+            m = apq.action_t.decode(data)
+        except ValueError:
+            return
+        if m.run_id == run_id and m.seq == apq.action_t.SEQ_HELLO:
+            seen.add(m.robot_id)
+
+    lc.subscribe(prefix + "ACTION", on_action)
+    end = time.monotonic() + timeout
+    while seen != set(ROBOTS):
+        assert all(p.poll() is None for p in robots), "a robot exited before saying hello"
+        assert time.monotonic() < end, f"robots {sorted(set(ROBOTS) - seen)} did not say hello"
+        lc.handle_timeout(100)
+
+
 def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", seed=1, trials=500,
                sim_extra=(), robot_extra=(), during=None, timeout=120, run_id=1):
     """Run one experiment as three real processes; `during(listener, procs)` may
-    act on the live run (kill a robot, inject traffic)."""
+    act on the live run (kill a robot, inject traffic). The simulator writes a
+    records log (into a temporary folder unless sim_extra names one), and
+    Result.rec is read from it: every record, whatever the machine's load."""
+    sim_extra = list(sim_extra)
+    tmp = None
+    if "--records-log" in sim_extra:
+        log = Path(sim_extra[sim_extra.index("--records-log") + 1])
+    else:
+        tmp = tempfile.mkdtemp(prefix="apq-records-")
+        log = Path(tmp) / "records.lcmlog"
+        sim_extra += ["--records-log", str(log)]
     listener = Listener(port, run_id=run_id)
     robots = start_robots(port, map_name, init, seed, robot_extra, run_id=run_id)
     sim = subprocess.Popen(
@@ -205,7 +262,11 @@ def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", s
             if p.poll() is None:
                 p.kill()
                 p.wait()
-    return Result(sim.returncode, robot_rcs, sim_err, robot_errs, listener.close())
+    live = listener.close()
+    rec = read_records(log) if log.is_file() and log.stat().st_size > 0 else live  # not /dev/full
+    if tmp:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return Result(sim.returncode, robot_rcs, sim_err, robot_errs, rec, live)
 
 
 def batch_run(map_name, init, seed, trials, extra=()):

@@ -15,11 +15,14 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
-from harness import REPO, SIM, Listener, Result, apq, batch_run, lcm_url, robot_bin, run_system, udp_port
+from harness import (REPO, SIM, Listener, Result, apq, batch_run, lcm_url, read_records, robot_bin, run_system,
+                     udp_port)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
@@ -62,14 +65,18 @@ def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id):
 
 def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1):
     """harness.run_system with robot i a bridge+QEMU when kinds[i] == "qemu", or
-    the bridge on the serial device kinds[i] when it is a path."""
+    the bridge on the serial device kinds[i] when it is a path. The records come
+    from the simulator's records log, as there."""
     listener = Listener(port, run_id=run_id)
+    tmp = tempfile.mkdtemp(prefix="apq-records-")
+    log = Path(tmp) / "records.lcmlog"
     robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
               for i, k in enumerate(kinds)]
     # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed", str(seed),
-                            "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id)],
+                            "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
+                            "--records-log", str(log)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         _, sim_err = sim.communicate(timeout=timeout)
@@ -87,7 +94,10 @@ def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run
             if p.poll() is None:
                 p.kill()
                 p.wait()
-    return Result(sim.returncode, rcs, sim_err, errs, listener.close())
+    live = listener.close()
+    rec = read_records(log) if log.is_file() and log.stat().st_size > 0 else live
+    shutil.rmtree(tmp, ignore_errors=True)
+    return Result(sim.returncode, rcs, sim_err, errs, rec, live)
 
 
 def trial_key(rec):

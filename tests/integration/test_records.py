@@ -47,10 +47,11 @@ def test_the_records_log_holds_the_whole_run_as_heard_on_the_records_bus(tmp_pat
     assert times == sorted(times) and times[0] > 1.6e15  # microseconds since the epoch, as lcm-logger's
     trials = [apq.trial_t.decode(e.data) for e in evs if e.channel == "APQ_TRIAL"]
     assert [t.trial for t in trials] == list(range(1, TRIALS + 1))
-    heard = {t.trial: t.encode() for t in res.rec.trials}  # the listener on the records bus
+    heard = {t.trial: t.encode() for t in res.live.trials}  # the listener on the records bus
     assert heard and all(heard[t.trial] == t.encode() for t in trials if t.trial in heard)
+    assert res.live.reports and all(res.live.reports[i].q_checksum == res.checksums()[i] for i in res.live.reports)
     reports = {r.robot_id: r for r in (apq.robot_report_t.decode(e.data) for e in evs if e.channel == "APQ_ROBOT")}
-    assert [reports[i].q_checksum for i in ROBOTS] == res.checksums()  # republished: the listener has them too
+    assert [reports[i].q_checksum for i in ROBOTS] == res.checksums()
     end = apq.run_t.decode([e for e in evs if e.channel == "APQ_RUN"][-1].data)
     assert end.status == apq.run_t.STATUS_FINISHED and end.trials_done == TRIALS
 

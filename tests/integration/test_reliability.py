@@ -7,7 +7,7 @@ import signal
 import subprocess
 import time
 
-from harness import REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, robot_bin, run_system
+from harness import REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, read_records, robot_bin, run_system
 
 FAULTS = ["--drop-rate", "0.2", "--dup-rate", "0.1"]
 
@@ -37,11 +37,12 @@ def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
     port, trials, seed, init = 7933, 4000, 8, "uninformed"
     ckpt = [tmp_path / f"robot{i}.ckpt" for i in ROBOTS]
     extra = lambda i: ["--checkpoint", str(ckpt[i]), "--checkpoint-interval", "0.3"]
-    listener = Listener(port)
+    log = tmp_path / "records.lcmlog"
     robots = [subprocess.Popen(robot_cmd(port, i, init, seed, extra(i)), stderr=subprocess.PIPE, text=True)
               for i in ROBOTS]
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed",
-                            str(seed), "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15"],
+                            str(seed), "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15",
+                            "--records-log", str(log)],
                            stderr=subprocess.PIPE, text=True)
     kills = 0
     try:
@@ -60,7 +61,7 @@ def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
         for p in [sim, *robots]:
             if p.poll() is None:
                 p.kill()
-    rec = listener.close()
+    rec = read_records(log)
     assert kills >= 3, "the run ended before the robots could be killed; make it longer"
     assert sim.returncode == 0, sim_err
     assert sum("resumed from" in e for e in errs) >= 1, errs
@@ -114,16 +115,19 @@ def test_corrupt_or_foreign_checkpoint_is_refused(tmp_path):
 def test_sigterm_ends_every_process_cleanly(tmp_path):
     port = 7935
     listener = Listener(port)
+    log = tmp_path / "records.lcmlog"
     robots = [subprocess.Popen(robot_cmd(port, i, "uninformed", 2, ["--checkpoint", str(tmp_path / f"r{i}")]),
                                stderr=subprocess.PIPE, text=True) for i in ROBOTS]
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--lcm-url",
-                            lcm_url(port), "--seed", "2", "--progress", "0"], stderr=subprocess.PIPE, text=True)
+                            lcm_url(port), "--seed", "2", "--progress", "0", "--records-log", str(log)],
+                           stderr=subprocess.PIPE, text=True)
     time.sleep(1.0)
     sim.send_signal(signal.SIGTERM)
     _, sim_err = sim.communicate(timeout=10)
     errs = [p.communicate(timeout=10)[1] for p in robots]
-    rec = listener.close()
+    live, rec = listener.close(), read_records(log)
     assert sim.returncode == 4 and "stopped by a signal" in sim_err
+    assert any(r.message == "stopped by a signal" for r in live.runs)  # the ABORTED record went on the bus too
     assert [p.returncode for p in robots] == [0 for _ in ROBOTS], errs
     aborted = [r for r in rec.runs if r.message == "stopped by a signal"]
     assert aborted and aborted[0].trials_done == len(rec.trials) > 0
