@@ -1,8 +1,9 @@
 /* bridge_main.c - a robot on a serial line, as a robot process of the LCM run.
  *
  * Joins the run as robot N exactly as firmware/host/robot_main.c does (the
- * hello, the answers on <prefix>ACTION, the final account on <prefix>ROBOT,
- * the same run id and seq), but the robot is the Cortex-M4 image
+ * hello, the answers on <prefix>ACTION and the final account on <prefix>ROBOT
+ * on the answer bus, the steps heard on the step bus (proc_util.h), the same
+ * run id and seq), but the robot is the Cortex-M4 image
  * (build/arm/<map>/apq_robot_uart.elf) behind a UART: by default under
  * qemu-system-arm, which the bridge starts, connects to through a unix
  * socket chardev and ends with the run; with --device, a real board on a
@@ -58,7 +59,7 @@ typedef struct {
 
 typedef struct {
     const char *prog;
-    lcm_t *lcm;
+    lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
     int64_t run_id;
     apq_wire_config_t config;
     apq_wire_ack_t ack;
@@ -406,7 +407,9 @@ static int open_device(bridge_t *b, const char *path, long baud)
 
 static void publish_faulty(bridge_t *b, const char *channel, const void *data, int len)
 {
-    for (int n = proc_fault_copies(&b->fault_tx); n > 0; n--) { lcm_publish(b->lcm, channel, data, (unsigned)len); }
+    for (int n = proc_fault_copies(&b->fault_tx); n > 0; n--) {
+        lcm_publish(b->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
+    }
 }
 
 static void send_action(bridge_t *b, int64_t seq, uint8_t action)
@@ -620,6 +623,14 @@ int main(int argc, char **argv)
                  wire_corrupt = v.v[PP_WIRE_CORRUPT_RATE].real, wire_noise = v.v[PP_WIRE_NOISE_RATE].real;
     const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64, wire_seed = v.v[PP_WIRE_FAULT_SEED].u64;
     b.quiet = v.v[PP_QUIET].flag;
+    proc_buses_t buses;
+    char why[600];
+    const char *const bus_url[PROC_NUM_BUSES] = {v.v[PP_STEP_URL].given ? v.v[PP_STEP_URL].text : NULL,
+                                                 v.v[PP_ANSWER_URL].given ? v.v[PP_ANSWER_URL].text : NULL, NULL};
+    if (proc_buses_derive(url, bus_url, &buses, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
     if (!image == !device) {
         fprintf(stderr, "%s: give the robot image to run under QEMU (--image ELF) or a board's serial device "
                         "(--device TTY), not both\n", prog);
@@ -659,8 +670,7 @@ int main(int argc, char **argv)
     signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
     proc_install_stop_signals();
 
-    b.lcm = lcm_create(url);
-    if (!b.lcm) { fprintf(stderr, "%s: cannot open LCM provider '%s'\n", prog, url); return 1; }
+    if (proc_buses_open(&buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, b.lcm, prog) != 0) { return 1; }
     b.fd = image ? start_qemu(&b, qemu_path, image) : open_device(&b, device, (long)baud);
     int exit_code = 0;
     if (b.fd < 0) {
@@ -674,7 +684,7 @@ int main(int argc, char **argv)
     snprintf(ch_step, sizeof ch_step, "%sSTEP", prefix);
     snprintf(b.ch_action, sizeof b.ch_action, "%sACTION", prefix);
     snprintf(b.ch_robot, sizeof b.ch_robot, "%sROBOT", prefix);
-    lcm_subscribe(b.lcm, ch_step, on_step, &b);
+    lcm_subscribe(b.lcm[PROC_BUS_STEP], ch_step, on_step, &b);
     if (!b.quiet) {
         fprintf(stderr, "robot %u: %s image on %s: map %ux%u (hash 0x%08x), %s, seed %" PRIu64 ", %u-bit Q, "
                         "%" PRIu32 " bytes of learning state, listening on %s\n",
@@ -685,7 +695,7 @@ int main(int argc, char **argv)
 
     double last_hello = 0;
     b.last_message = proc_now();
-    int lcm_fd = lcm_get_fileno(b.lcm);
+    int lcm_fd = lcm_get_fileno(b.lcm[PROC_BUS_STEP]);
     while (!proc_stop_requested && !b.fatal) {
         double now = proc_now();
         if (!b.got_step && now - last_hello >= 0.2) {
@@ -723,7 +733,7 @@ int main(int argc, char **argv)
             exit_code = 1;
             break;
         }
-        if ((p[0].revents & POLLIN) && lcm_handle(b.lcm) != 0) {
+        if ((p[0].revents & POLLIN) && lcm_handle(b.lcm[PROC_BUS_STEP]) != 0) {
             fprintf(stderr, "%s: robot %u: LCM receive failed\n", prog, b.config.robot_id);
             exit_code = 1;
             break;
@@ -767,6 +777,6 @@ int main(int argc, char **argv)
 out:
     if (b.fd >= 0) { close(b.fd); }
     stop_qemu(&b);
-    if (b.lcm) { lcm_destroy(b.lcm); }
+    proc_buses_close(b.lcm);
     return exit_code;
 }

@@ -147,10 +147,9 @@ def test_hostile_traffic_is_dropped_and_counted_and_changes_nothing():
     end, ref = dirty.finished[0], clean.finished[0]
     assert (end.steps_total, end.states_explored, end.converged_trial) == \
            (ref.steps_total, ref.states_explored, ref.converged_trial)
-    # The test's own Python listener may miss records in the flood; every one it got must match.
-    ref_steps = {t.trial: t.steps for t in clean.rec.trials}
-    assert len(dirty.rec.trials) > 100
-    assert all(ref_steps[t.trial] == t.steps for t in dirty.rec.trials)
+    # The records from the simulator's log: the flood cost none.
+    assert [(t.trial, t.steps) for t in dirty.rec.trials] == [(t.trial, t.steps) for t in clean.rec.trials]
+    assert len(dirty.rec.trials) == 1500
     assert end.dropped_undecodable > 0 and end.dropped_foreign > 0 and end.dropped_stale > 0
     for rid in ROBOTS:
         rep = dirty.rec.reports[rid]
