@@ -276,13 +276,13 @@ build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o buil
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_util.o build/obj/host/proc_fault.o \
-    build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
+build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_params.o build/obj/host/proc_util.o \
+    build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
 # The joint optimum of a map (sim_joint.h) and its timing, for make bench.
-build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_params.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
@@ -387,7 +387,7 @@ endef
 define LINK_apq_batch
 $(foreach s,$(SIM_AGENT),$(call SIM_AGENT_OBJ,$(1),$(2),$(3),$(s)))
 $(1)/apq_batch: $(foreach s,$(SIM_AGENT),$(1)/obj/$(s).o) build/obj/sim/batch_pool.o $(1)/libapq_core.a \
-    build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
+    build/obj/host/proc_params.o build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
 endef

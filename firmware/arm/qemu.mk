@@ -26,7 +26,7 @@ build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware $(DEPFLAGS) -c $< -o $@
 
-build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_util.o build/obj/host/proc_fault.o $(LCM_C_OBJ)
+build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_params.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 

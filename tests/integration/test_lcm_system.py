@@ -72,6 +72,14 @@ def test_batch_runner_equals_the_lcm_system_trial_for_trial(tmp_path, map_name, 
                 int(row["states_explored"]), int(row["seq"])) == \
                (t.trial, t.steps, int(t.success), t.collisions, t.states_explored, t.seq)
         assert float(row["reward_sum_0"]) * 65536 == t.reward_sum_q16[0]
+    # the evaluations too, with the simulator's new fields (issue 9); the batch table adds the equilibrium check
+    evals = list(csv.DictReader(open(out / f"{init}_s4_evals.csv")))
+    fields = ("after_trial", "solved", "arrival_step_0", "arrival_step_1", "collisions", "converged_trial", "steps",
+              "cap", "arrival_sum", "optimal_sum", "optimal_makespan")
+    assert [tuple(int(r[f]) for f in fields) for r in evals] == \
+           [(e.after_trial, int(e.solved), *e.arrival_step, e.collisions, e.converged_trial, e.steps, e.cap,
+             e.arrival_sum, e.optimal_sum, e.optimal_makespan) for e in lcm_res.rec.evals]
+    assert all(r["nash"] in ("0", "1") for r in evals)
     run = json.load(open(out / "summary.json"))["runs"][0]
     assert [int(x, 16) for x in run["q_checksums"]] == lcm_res.checksums()
     assert run["states_explored"] == lcm_res.finished[0].states_explored
@@ -139,10 +147,9 @@ def test_hostile_traffic_is_dropped_and_counted_and_changes_nothing():
     end, ref = dirty.finished[0], clean.finished[0]
     assert (end.steps_total, end.states_explored, end.converged_trial) == \
            (ref.steps_total, ref.states_explored, ref.converged_trial)
-    # The test's own Python listener may miss records in the flood; every one it got must match.
-    ref_steps = {t.trial: t.steps for t in clean.rec.trials}
-    assert len(dirty.rec.trials) > 100
-    assert all(ref_steps[t.trial] == t.steps for t in dirty.rec.trials)
+    # The records from the simulator's log: the flood cost none.
+    assert [(t.trial, t.steps) for t in dirty.rec.trials] == [(t.trial, t.steps) for t in clean.rec.trials]
+    assert len(dirty.rec.trials) == 1500
     assert end.dropped_undecodable > 0 and end.dropped_foreign > 0 and end.dropped_stale > 0
     for rid in ROBOTS:
         rep = dirty.rec.reports[rid]

@@ -136,7 +136,7 @@ def same_end(a, b):
 
 def test_sparse_robots_over_lcm_equal_the_dense_batch_runner_23x23_informed(tmp_path, monkeypatch):
     with_robots(monkeypatch, "maps-sparse")
-    res = run_system(7961, map_file="maps/23x23.map", map_name="23x23", init="informed", seed=4, trials=200)
+    res = run_system(7980, map_file="maps/23x23.map", map_name="23x23", init="informed", seed=4, trials=200)
     assert res.sim_rc == 0, res.sim_err
     assert res.robot_rcs == [0, 0], res.robot_errs
     subprocess.run([str(batch_bin("maps", "23x23")), "--map", str(REPO / "maps/23x23.map"), "--init", "informed",
@@ -156,9 +156,9 @@ def test_sparse_robots_over_lcm_equal_the_dense_batch_runner_23x23_informed(tmp_
 
 
 def test_sparse_and_dense_robots_over_lcm_learn_the_same_5x5_uninformed(monkeypatch):
-    dense = run_system(7962, init="uninformed", seed=5, trials=300)
+    dense = run_system(7981, init="uninformed", seed=5, trials=300)
     with_robots(monkeypatch, "maps-sparse-s1024")
-    sparse = run_system(7963, init="uninformed", seed=5, trials=300)
+    sparse = run_system(7982, init="uninformed", seed=5, trials=300)
     for res in (dense, sparse):
         assert res.sim_rc == 0, res.sim_err
         assert res.robot_rcs == [0, 0], res.robot_errs
@@ -181,7 +181,7 @@ def test_full_table_over_lcm_is_counted_and_equals_the_batch_runner(tmp_path, mo
     # 23x23 uninformed robots visit tens of thousands of joint states: the
     # 512 slots fill in the first trial, every later new state is skipped.
     with_robots(monkeypatch, "maps-sparse")
-    res = run_system(7964, map_file="maps/23x23.map", map_name="23x23", init="uninformed", seed=2, trials=8)
+    res = run_system(7983, map_file="maps/23x23.map", map_name="23x23", init="uninformed", seed=2, trials=8)
     assert res.sim_rc == 0, res.sim_err
     assert res.robot_rcs == [0, 0], res.robot_errs
     fields = batch("maps-sparse", "23x23", "uninformed", "2", 8, tmp_path)[0]
@@ -228,7 +228,7 @@ def resume(variant, path, port):
 
 
 def test_checkpoints_of_the_other_store_or_format_are_refused(tmp_path):
-    port = 7965
+    port = 7984
     sparse_ck, dense_ck = tmp_path / "sparse.ckpt", tmp_path / "dense.ckpt"
     sparse = make_checkpoint("maps-sparse", sparse_ck, port)
     dense = make_checkpoint("maps", dense_ck, port)
@@ -259,7 +259,7 @@ def test_sparse_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
     # 5x5 uninformed with the default 512 slots: the table fills and updates
     # are skipped while the robots are killed and resumed from checkpoint +
     # journal; the run equals the sparse batch runner's, checksum for checksum.
-    port, trials, seed, init = 7966, 4000, 8, "uninformed"
+    port, trials, seed, init = 7985, 4000, 8, "uninformed"
     ckpt = [tmp_path / f"robot{i}.ckpt" for i in (0, 1)]
     extra = lambda i: ["--checkpoint", str(ckpt[i]), "--checkpoint-interval", "0.3"]
     listener = Listener(port)

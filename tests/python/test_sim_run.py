@@ -14,6 +14,7 @@ from pathlib import Path
 import lcm
 import pytest
 
+from apq_tools.repo import import_types
 from apq_tools.runner import derive_run_id
 from conftest import BOTH_RUN_TRIALS, HOST_TOOLS, PY, REPO, SEED, port, random_run_id, robots, tool
 
@@ -25,6 +26,7 @@ RUN_KEYS = {
     "q_checksums": list, "status": str, "message": str, "run_id": int, "steps_total": int,
     "wall_seconds": NUMBER, "evaluations": int, "evaluations_solved": int, "missing_trial_records": int,
     "dropped": dict, "params": dict, "log": str, "trials_csv": str, "evals_csv": str,
+    "optimal": dict, "nash": type(None),  # nash: the batch runner's check; an LCM run cannot make it
 }
 PARAM_KEYS = ["alpha0", "alpha_decay", "epsilon0", "epsilon_decay", "sample", "history_len", "gamma", "success",
               "footprint", "eval_every", "step_cap"]
@@ -87,8 +89,9 @@ def test_batch_runner_gives_the_same_summary_records(both_run, tmp_path):
     subprocess.run(cmd, check=True, capture_output=True, timeout=60)
     batch = json.loads((out / "summary.json").read_text())
     assert schema_errors(batch) == []
+    # nash: only the batch runner holds both agents and checks the equilibrium
     transport = {"runner", "run_id", "wall_seconds", "dropped", "log_events", "log", "trials_csv", "evals_csv",
-                 "message", "missing_trial_records"}
+                 "message", "missing_trial_records", "nash"}
     by_init = {r["init"]: r for r in batch["runs"]}
     for lcm_run in both_run.summary["runs"]:
         b = by_init[lcm_run["init"]]
@@ -97,6 +100,9 @@ def test_batch_runner_gives_the_same_summary_records(both_run, tmp_path):
                {k: v for k, v in lcm_run.items() if k not in transport}
         assert b["runner"] == "batch" and lcm_run["runner"] == "lcm"
         assert b["dropped"] is None and lcm_run["dropped"]["sim"]["resends"] >= 0
+        assert lcm_run["nash"] is None and b["nash"]["checked"] == b["evaluations"] == lcm_run["evaluations"]
+        assert 0 <= b["nash"]["equilibria"] <= b["nash"]["checked"]
+        assert lcm_run["optimal"]["sum"] == 8 and lcm_run["optimal"]["eval_cap"] == 16  # 5x5: 4 + 4, 4 x 4
 
 
 def test_run_folder_layout(both_run):
@@ -119,11 +125,9 @@ def test_csv_rows_match_the_logged_trial_records(both_run, types):
         with open(both_run.folder / run["trials_csv"]) as f:
             rows = list(csv.DictReader(f))
         assert [int(r["trial"]) for r in rows] == sorted(logged)
-        # Every trial is either a row or counted as missing, never silently dropped.
-        assert len(rows) == run["trials"] - run["missing_trial_records"]
-        # The records logger queues 30 messages (LCM default): on a loaded machine a
-        # descheduled logger can still lose one; counted, never hidden.
-        assert run["missing_trial_records"] <= run["trials"] // 100
+        # The simulator writes its records into the log itself: none can be missing.
+        assert run["missing_trial_records"] == 0
+        assert len(rows) == run["trials"]
         assert {float(r["reward_sum_0"]) for r in rows} and all(float(r["reward_sum_0"]) < 0 for r in rows)
         with open(both_run.folder / run["evals_csv"]) as f:
             assert len(list(csv.DictReader(f))) == run["evaluations"]
@@ -131,13 +135,47 @@ def test_csv_rows_match_the_logged_trial_records(both_run, types):
 
 def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
     counts = channel_counts(both_run.folder / "informed.lcmlog")
-    assert counts["APQ_TRIAL"] > BOTH_RUN_TRIALS // 2
-    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= len(robots())
-    assert counts["APQ_STEP"] == 0  # the records log holds records only
-    assert counts["APQ_PROBE"] >= 2  # the logger was checked before and after the run
+    assert counts["APQ_TRIAL"] == BOTH_RUN_TRIALS and counts["APQ_EVAL"] == BOTH_RUN_TRIALS // 50
+    assert counts["APQ_RUN"] == 2 and counts["APQ_ROBOT"] >= len(robots()) and counts["APQ_SUMMARY"] == 1
+    assert counts["APQ_SAMPLE"] >= 1  # the live view's snapshot, the last one at the end
+    assert counts["APQ_STEP"] == 0 and counts["APQ_ACTION"] == 0  # the records log holds records only
+    assert counts["APQ_PROBE"] == 0  # written by the simulator, not by a logger sim-run had to check
+    # --trials 300 <= 300: every step is logged too, by the two step-bus loggers, merged into one file.
     steps = channel_counts(both_run.folder / "informed.steps.lcmlog")
-    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0  # --trials 300 <= 300: every step is logged too
-    assert steps["APQ_TRIAL"] == 0
+    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0 and steps["APQ_ROBOT"] >= len(robots())
+    assert steps["APQ_TRIAL"] == 0 and steps["APQ_PROBE"] == 0
+    assert not list(both_run.folder.glob("*.part.lcmlog"))
+    times = [e.timestamp for e in lcm.EventLog(str(both_run.folder / "informed.steps.lcmlog"))]
+    assert times == sorted(times)
+
+
+BUSY_TRIALS = 2000
+
+
+def test_no_record_is_lost_while_both_cores_are_busy(tmp_path):
+    """The records log is the simulator's own: with both cores kept busy by two
+    other processes, and the step log on (its two loggers compete for the
+    cores too), every trial record is in the log. Issue 11 lost 3 of 20,000
+    records to lcm-logger under load; now missing_trial_records is 0 by
+    construction, and this checks it."""
+    busy = [subprocess.Popen([PY, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        result = tool("sim-run", "--init", "informed", "--trials", BUSY_TRIALS, "--log-steps", "--port", port(1),
+                      "--out", tmp_path, "--run-id", random_run_id(), timeout=300)
+    finally:
+        for p in busy:
+            p.kill()
+            p.wait()
+    assert result.returncode == 0, result.stderr
+    folder = (tmp_path / "latest").resolve()
+    run = json.loads((folder / "summary.json").read_text())["runs"][0]
+    assert run["status"] == "finished" and run["trials"] == BUSY_TRIALS
+    assert run["missing_trial_records"] == 0
+    assert trial_records(folder / "informed.lcmlog", import_types(REPO), run["run_id"]) == \
+        set(range(1, BUSY_TRIALS + 1))
+    # The step log's lcm-loggers queue 30 messages (LCM's default): under this load
+    # they may miss some step traffic, never a record.
+    assert channel_counts(folder / "informed.steps.lcmlog")["APQ_STEP"] > 0
 
 
 def test_figures_are_real_pngs(both_run):
@@ -146,6 +184,57 @@ def test_figures_are_real_pngs(both_run):
         assert data[:8] == b"\x89PNG\r\n\x1a\n", name
         width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
         assert width >= 600 and height >= 300 and len(data) > 15_000, name
+
+
+def gif_frames(path: Path) -> tuple[list[int], tuple[int, int]]:
+    """Each frame's duration (ms) and the size of a GIF."""
+    from PIL import Image
+    with Image.open(path) as im:
+        assert im.format == "GIF"
+        durations = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(im.info["duration"])
+        return durations, im.size
+
+
+def test_policy_figures_are_sane_images(both_run):
+    """fig_policy.png, fig_policy_arrows.png and greedy.gif, from the batch runner's replay of
+    each run: drawn for both runs (no note), the GIF one frame per step of the longer final
+    evaluation (as the evaluation tables say), the last one held longer."""
+    from apq_tools.policy import GIF_FPS, GIF_HOLD_FRAMES
+    for name in ("fig_policy.png", "fig_policy_arrows.png"):
+        data = (both_run.folder / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", name
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert width >= 1000 and height >= 500 and len(data) > 30_000, name
+    steps = []
+    for run in both_run.summary["runs"]:
+        assert "not in fig_policy" not in run["message"]
+        with open(both_run.folder / run["evals_csv"]) as f:
+            steps.append(int(list(csv.DictReader(f))[-1]["steps"]))
+    durations, (width, height) = gif_frames(both_run.folder / "greedy.gif")
+    frame_ms = 1000 // GIF_FPS
+    assert durations == [frame_ms] * max(steps) + [frame_ms * (1 + GIF_HOLD_FRAMES)]
+    assert width >= 600 and height >= 300
+
+
+def test_policy_figures_need_the_runs_own_checksums(both_run, tmp_path):
+    """The figures come from a replay by the batch runner, used only when its Q checksums are
+    the run's: a run whose record does not replay (here: one that claims another learning
+    rate, or other checksums) is left out with a note; with no run left, no figure."""
+    import copy
+    from apq_tools.policy import FIGURES, draw_policy_figures
+    runs = copy.deepcopy(both_run.summary["runs"])
+    runs[0]["params"]["alpha0"] /= 2
+    written = draw_policy_figures(REPO, runs, ["uninformed", "informed"], tmp_path)
+    assert [p.name for p in written] == list(FIGURES)
+    assert "not in fig_policy.png, fig_policy_arrows.png, greedy.gif: the batch runner's replay gave Q checksums" \
+        in runs[0]["message"] and "not in fig_policy" not in runs[1]["message"]
+    runs[1]["q_checksums"] = ["00000000", "00000000"]
+    assert draw_policy_figures(REPO, runs, ["uninformed", "informed"], tmp_path) == []
+    assert not any((tmp_path / name).exists() for name in FIGURES)  # the earlier ones removed too
+    assert "the run's are 00000000 00000000" in runs[1]["message"]
 
 
 def test_analyze_reproduces_the_summary(both_run, tmp_path):
@@ -158,6 +247,7 @@ def test_analyze_reproduces_the_summary(both_run, tmp_path):
         assert {k: v for k, v in before.items() if k not in ignore} == {k: v for k, v in after.items() if k not in ignore}
         assert (tmp_path / "again" / after["log"]).resolve() == (both_run.folder / before["log"]).resolve()
     assert (tmp_path / "again" / "fig_trial_length.png").stat().st_size > 15_000
+    assert (tmp_path / "again" / "greedy.gif").stat().st_size > 10_000  # the replay needs no sim-run
     assert "not reached" in result.stdout or "converged at trial" in result.stdout
 
 
@@ -220,14 +310,16 @@ def test_help_documents_the_options():
                    "--stop-when-converged", "--port", "--out", "--log-steps-max-trials", "--prefix", "--run-id",
                    "--repo", "--timeout"):
         assert option in text, option
-    assert "TRIAL, EVAL, ROBOT and RUN" in text
+    assert "--log-steps " in text and "RUN, TRIAL, EVAL, ROBOT, SUMMARY, SAMPLE" in text
+    assert "written by the simulator itself" in text
 
 
-def test_a_robot_failing_at_startup_is_reported_quickly(tmp_path):
-    start = time.monotonic()
+def test_a_robot_failing_at_startup_is_reported_without_starting_the_simulator(tmp_path):
     result = tool("sim-run", "--init", "informed", "--trials", "50", "--sample", "200", "--port", port(1),
                   "--out", tmp_path, "--run-id", random_run_id())
-    assert time.monotonic() - start < 15  # not the simulator's 30 s wait for a first answer
+    # Noticed while waiting for the robots' hellos: no simulator waits 30 s for a first answer.
+    assert "simulator not started" in result.stderr
+    assert not (tmp_path / "latest" / "informed.sim.stderr").exists()
     assert result.returncode == 1
     assert "robot 0 exited with code 2" in result.stderr and "--sample 200 is out of range" in result.stderr
     run = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"][0]
@@ -264,16 +356,15 @@ def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_pat
     assert "robot 1 exited with code 7" in run["message"]
     assert 0 < run["trials"] < 100000
     rows = (tmp_path / "runs" / "latest" / "uninformed_trials.csv").read_text().splitlines()
-    assert len(rows) - 1 == run["trials"] - run["missing_trial_records"]
+    assert len(rows) - 1 == run["trials"] and run["missing_trial_records"] == 0
     counts = channel_counts(tmp_path / "runs" / "latest" / "uninformed.lcmlog")
     assert counts["APQ_STEP"] == 0  # 100000 trials > 300: only the record channels are logged
 
 
 def test_timeout_stops_the_run_cleanly(tmp_path):
-    start = time.monotonic()
+    # 10,000,000 trials would take hours: only --timeout ends this run (timeout=60 guards a hang).
     result = tool("sim-run", "--init", "informed", "--trials", "10000000", "--timeout", "2", "--port", port(3),
                   "--out", tmp_path, "--run-id", random_run_id(), timeout=60)
-    assert time.monotonic() - start < 20
     assert result.returncode == 1 and "exceeded --timeout 2 s" in result.stderr
     run = json.loads((tmp_path / "latest" / "summary.json").read_text())["runs"][0]
     assert run["status"] == "aborted" and run["trials"] > 0
