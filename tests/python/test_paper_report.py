@@ -408,7 +408,8 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
     for salt in (1, 2):
         text = render(tmp_path, salt, [s7_maps])
         ctx = report.Context(REPO, plan, tmp_path / "w", tmp_path / "d", load=lambda w, c: synthetic_runs(c, salt))
-        maps = {c.map for c in [*plan.scale.values(), *plan.compare.values(), *plan.mistime.values()]}
+        maps = {c.map for c in [*plan.scale.values(), *plan.compare.values(), *plan.mistime.values(),
+                                *plan.scale_sparse.values()]}  # 63x63: the sparse Q store's only
         rows = [line for line in text.splitlines() if line.startswith("| ") and " of " in line]
         assert {line.split(" | ")[0][2:].split(" ")[0] for line in rows} == maps
         cell = plan.compare["5x5"]
