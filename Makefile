@@ -421,7 +421,7 @@ $(foreach m,$(MAPS_OVER_BUDGET),$(foreach d,build/maps/$(m) build/maps-q16/$(m),
   $(eval $(patsubst %,$(d)/obj/%.o,apq apq_link apq_rom $(SIM_AGENT) robot_main robot_store): | over-budget.$(m))))
 over-budget.%:
 	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
-	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); its sparse variants (firmware/qstore.mk) build" >&2; exit 2
+	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); build its sparse variants instead (make build-sparse)" >&2; exit 2
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 

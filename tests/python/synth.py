@@ -46,6 +46,8 @@ def report_record(types, robot_id, checksum, init=1, run_id=7):
     m.run_id, m.robot_id, m.init, m.q_checksum = run_id, robot_id, init, checksum
     m.alpha0_q16, m.epsilon0_q16, m.gamma_q16 = Q16 // 2, Q16 // 10, 62259
     m.alpha_decay_trials, m.epsilon_decay_trials, m.history_len, m.sample_len = 2000, 500, 8, 4
+    m.store, m.store_capacity, m.store_used, m.skipped_updates, m.agent_bytes = \
+        types.robot_report_t.STORE_DENSE, 625, 19, 0, 41944
     return m
 
 
@@ -54,7 +56,9 @@ def summary_record(types, run_id=7, **fields):
     write it (the host tools copy it; its producer is tested in C)."""
     rec = {"init": "informed", "map": "5x5", "seed": 3, "trials": 20, "states_explored": 20, "states_total": 600,
            "converged_trial": 20, "mean_trial_length": 10.5, "final_mean_trial_length": 19.5,
-           "q_checksums": ["deadbeef", "00001234"], "status": "finished", "message": "", "runner": "lcm",
+           "q_checksums": ["deadbeef", "00001234"],
+           "store": [{"kind": "dense", "capacity": 625, "used": 19, "skipped_updates": 0, "agent_bytes": 41944}] * 2,
+           "status": "finished", "message": "", "runner": "lcm",
            "run_id": run_id, "steps_total": 218, "wall_seconds": 2.0, "evaluations": 2, "evaluations_solved": 1,
            "missing_trial_records": 0,
            "dropped": {"sim": {"resends": 0, "dropped_undecodable": 0, "dropped_foreign": 0, "dropped_stale": 0,

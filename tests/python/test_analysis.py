@@ -53,7 +53,7 @@ def test_log_without_summary_record_is_rebuilt_from_its_records(tmp_path, types)
     assert "no SUMMARY record in the log" in run["message"]
     assert set(run) == set(with_summary)
     for key in ("trials", "states_explored", "converged_trial", "mean_trial_length", "q_checksums",
-                "evaluations", "evaluations_solved", "init", "optimal", "nash"):
+                "evaluations", "evaluations_solved", "init", "optimal", "nash", "store"):
         assert run[key] == with_summary[key], key  # optimal: from the last EVAL record
 
 
