@@ -199,8 +199,10 @@ ifeq ($(map_file.$(MAP_NAME)),)
 $(error MAP=$(MAP): no maps/$(MAP).map; give a map in maps/ or the path of a .map file)
 endif
 ifneq ($(filter $(MAP_NAME),$(MAPS_OVER_BUDGET)),)
+ifneq ($(QSTORE),sparse)
 $(error MAP=$(MAP): the robot's dense agent of this map needs $(call map_bytes,$(MAP_NAME)) bytes, \
-  over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) (make HOST_RAM_BUDGET=... to allow more))
+  over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) (make HOST_RAM_BUDGET=... to allow more, or QSTORE=sparse for the sparse robots))
+endif
 endif
 endif
 
@@ -332,7 +334,8 @@ endef
 #   TOOLCHAIN  host or arm: the *_host and *_arm variables below
 #   DEFINES    -D flags of every object of the variant, e.g. -DAPQ_Q_BITS=16
 #   PROGRAMS   what to link, each a macro LINK_<program>(DIR,ROMDIR,DEFINES):
-#              host: apq_batch apq_robot; arm (arm.mk): arm_images arm_vectors
+#              host: apq_batch apq_robot; arm (arm.mk): arm_images arm_vectors,
+#              arm_uart (qemu.mk: the serial robot image)
 #
 # It defines DIR/obj/{apq,apq_link,apq_rom}.o, DIR/libapq_core.a with the
 # RNG after the nm check that the core uses no heap and no floating point,
@@ -427,12 +430,14 @@ ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%
 
 build: deps map-notes build/apq_params.json build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
 
-robot: deps build/maps/$(MAP_NAME)/apq_robot build/maps/$(MAP_NAME)/apq_batch ## build the robot and batch runner of MAP only (a name in maps/ or a path)
+# QSTORE=sparse (from the command line; firmware/qstore.mk): the sparse-store ones, which sim-run then runs.
+ROBOT_DIR := build/maps$(if $(filter sparse,$(QSTORE)),-sparse)
+robot: deps $(ROBOT_DIR)/$(MAP_NAME)/apq_robot $(ROBOT_DIR)/$(MAP_NAME)/apq_batch ## build the robot and batch runner of MAP only (a name in maps/ or a path; QSTORE=sparse: build/maps-sparse/<map>/)
 
 # ---- running ---------------------------------------------------------------
 RUN_ARGS = $(APQ_RUN_ARGS)
 
-sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uninformed) over LCM; results in runs/latest/
+sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uninformed) over LCM; results in runs/latest/ (QSTORE=sparse: sparse-store robots)
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
 
 bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)

@@ -11,7 +11,7 @@
  *   robot -> bridge  ACK     'K'  status, the parameters in force, the build's map and sizes
  *   bridge -> robot  STEP    'S'  one apq_step_t: seq and the observation
  *   robot -> bridge  ACTION  'A'  the answer to a STEP: seq and action
- *   robot -> bridge  REPORT  'R'  the answer to a SHUTDOWN STEP: checksum and counters
+ *   robot -> bridge  REPORT  'R'  the answer to a SHUTDOWN STEP: checksum, counters, store account
  *
  * Byte layouts are in apq_wire.c, next to the code that writes them. */
 #ifndef APQ_WIRE_H
@@ -21,7 +21,8 @@
 #include <stdint.h>
 #include "apq_types.h"
 
-#define APQ_WIRE_VERSION 1
+/* 2: the REPORT carries the store account (1 had none). */
+#define APQ_WIRE_VERSION 2
 
 enum {
     APQ_WIRE_CONFIG = 'C',
@@ -37,8 +38,8 @@ enum {
     APQ_WIRE_ACK_LEN = 52,
     APQ_WIRE_STEP_LEN = 29,
     APQ_WIRE_ACTION_LEN = 10,
-    APQ_WIRE_REPORT_LEN = 89,
-    APQ_WIRE_MAX_LEN = 89
+    APQ_WIRE_REPORT_LEN = 110,
+    APQ_WIRE_MAX_LEN = 110
 };
 
 /* CONFIG_ACK status. */
@@ -85,12 +86,23 @@ typedef struct {
     uint32_t unconfigured;  /* STEPs before a CONFIG, dropped */
 } apq_wire_counters_t;
 
+/* The REPORT's store kinds (apq.h's APQ_STORE_*, which the bridge, built for
+ * no map, does not include). */
+enum { APQ_WIRE_STORE_DENSE = 0, APQ_WIRE_STORE_SPARSE = 1 };
+
 /* The robot's final account (robot_report_t without what the bridge knows). */
 typedef struct {
     int64_t seq;            /* of the SHUTDOWN step */
     uint32_t q_checksum;
     uint64_t updates, steps_answered, duplicates, dropped_stale, dropped_invalid;
     apq_wire_counters_t wire;
+    /* The Q store (apq_store_stats), as a host robot reports it: the kind
+     * (APQ_WIRE_STORE_*), the joint states it can hold and those it holds
+     * learned in, the updates skipped for want of a slot; sizeof(apq_agent_t). */
+    uint8_t store;
+    uint32_t store_capacity, store_used;
+    uint64_t skipped_updates;
+    uint32_t agent_bytes;
 } apq_wire_report_t;
 
 /* Encoders write exactly the APQ_WIRE_*_LEN bytes into buf (at least that

@@ -6,7 +6,9 @@
 # the store.
 #
 #   QSTORE=dense|sparse   which store firmware-arm, size, vectors and
-#                         test-firmware-arm build and check (default dense)
+#                         test-firmware-arm build and check, and the store of
+#                         the robots of make robot, qemu-robot and sim-run
+#                         (default dense)
 #   APQ_SLOTS=N           sparse capacity, a power of two; default per map
 #                         (apq.h: 512, fewer for maps with fewer joint states)
 #
@@ -47,6 +49,10 @@ SPARSE_DEFS_ = $(call SPARSE_DEFS,$(1),$(filter-out _,$(2)))
 # build/maps-sparse[-q16][-s<N>]/<map>: the robot and the batch runner with the sparse store.
 $(foreach q,32 16,$(foreach n,$(SPARSE_HOST_SLOTS),\
   $(call VARIANTS_PER_MAP,build/maps-sparse$(call SPARSE_SFX_,$(q),$(n)),host,$(call SPARSE_DEFS_,$(q),$(n)),apq_batch apq_robot)))
+
+# sim-run: every robot of the run has QSTORE's store (host robots from
+# build/maps-sparse/<map>/, which make robot builds; QEMU robots, arm-sparse/).
+RUN_ARGS += --store $(QSTORE)
 
 .PHONY: build-sparse build-sparse-tests
 

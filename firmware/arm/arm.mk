@@ -14,6 +14,8 @@
 # firmware-arm, size, vectors and test-firmware-arm build and check the store
 # QSTORE names (dense by default): the dense core's vectors are 5x5's
 # (tests/vectors/q<B>/), the sparse core's 23x23's (tests/vectors/sparse-q<B>/).
+# firmware/arm/qemu.mk (included below) adds the serial robot image to every
+# ARM build and the bridge that puts it into a live LCM run.
 
 QBITS ?= 32
 ifeq ($(filter $(QBITS),16 32),)
@@ -113,8 +115,15 @@ $(1)/apq_vectors.elf: $(patsubst %,$(1)/obj/%.o,startup vec_main_arm vec_run vec
 
 endef
 
+ARM_DIR = build/arm$(if $(filter 16,$(1)),-q16)
+# The ARM build directory of QSTORE, QBITS (and APQ_SLOTS for the sparse store).
+ARM_STORE_DIR = $(if $(filter sparse,$(QSTORE)),build/arm-sparse$(call SPARSE_SFX,$(QBITS),$(APQ_SLOTS)),$(call ARM_DIR,$(QBITS)))
+
+# The serial robot image (LINK_arm_uart), the bridge and make qemu-robot.
+include firmware/arm/qemu.mk
+
 # $(call ARM_PROGRAMS,MAP,STORE)
-ARM_PROGRAMS = arm_images $(if $(filter $(VEC_MAP_$(2)),$(1)),arm_vectors)
+ARM_PROGRAMS = arm_images arm_uart $(if $(filter $(VEC_MAP_$(2)),$(1)),arm_vectors)
 # build/arm/<map>, build/arm-q16/<map>: the Cortex-M4 core, 32- and 16-bit Q; ROM from build/maps/<map>.
 $(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,build/arm/$(m),build/maps/$(m),arm,-DAPQ_Q_BITS=32,$(call ARM_PROGRAMS,$(m),dense))))
 $(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,build/arm-q16/$(m),build/maps/$(m),arm,-DAPQ_Q_BITS=16,$(call ARM_PROGRAMS,$(m),dense))))
@@ -122,10 +131,6 @@ $(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,build/arm-q16/$(m),build/maps/$(m)
 # SPARSE_DEFS_, SPARSE_ARM_SLOTS); the default capacity, and APQ_SLOTS when given.
 $(foreach q,32 16,$(foreach n,$(SPARSE_ARM_SLOTS),$(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,\
   build/arm-sparse$(call SPARSE_SFX_,$(q),$(n))/$(m),build/maps/$(m),arm,$(call SPARSE_DEFS_,$(q),$(n)),$(call ARM_PROGRAMS,$(m),sparse))))))
-
-ARM_DIR = build/arm$(if $(filter 16,$(1)),-q16)
-# The ARM build directory of QSTORE, QBITS (and APQ_SLOTS for the sparse store).
-ARM_STORE_DIR = $(if $(filter sparse,$(QSTORE)),build/arm-sparse$(call SPARSE_SFX,$(QBITS),$(APQ_SLOTS)),$(call ARM_DIR,$(QBITS)))
 
 batch-q16: deps map-notes $(patsubst %,build/maps-q16/%/apq_batch,$(MAPS)) ## build the 16-bit-Q batch runners build/maps-q16/<map>/apq_batch
 
@@ -213,4 +218,3 @@ test-firmware-arm: deps arm-toolchain qemu-arm-tool $(VEC_HOST_DIR)/apq_vecrun $
 
 compare-qbits: build batch-q16 ## learning with 16- vs 32-bit Q tables: both maps, both inits, SEEDS (default 1-10)
 	@bash firmware/arm/compare_qbits.sh "$(or $(SEEDS),1-10)" "$(TRIALS)" "$(MAPS)"
-include firmware/arm/qemu.mk

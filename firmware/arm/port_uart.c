@@ -3,7 +3,8 @@
  * Bytes from the UART ring (uart_stm32.c) go through the frame decoder
  * (apq_frame.c) and the message codec (apq_wire.c). A CONFIG is answered
  * with an ACK; STEPs go to robot_fw.c's apq_link loop; its answers go back
- * as ACTION frames, and the answer to a SHUTDOWN step as a REPORT. Every
+ * as ACTION frames, and the answer to a SHUTDOWN step as a REPORT (with the
+ * Q store's account, dense or sparse, as a host robot's report). Every
  * frame or message that is not right is dropped and counted; the lockstep
  * re-sends what was lost. All state is static and fixed in size. */
 #include "port.h"
@@ -16,7 +17,16 @@ static apq_frame_dec_t rx;
 static apq_wire_counters_t counts;
 static apq_wire_config_t config;
 static int uart_up;
-static const apq_agent_t *agent_seen; /* for the ACK of a repeated CONFIG */
+static int agent_ready; /* the ACK is out: a repeated CONFIG gets it again */
+/* Q checksums are a pass over every joint state (0.1 s on 23x23 under QEMU,
+ * seconds on 63x63), and the ring fills with the bridge's re-sends meanwhile:
+ * each is taken once. The ACK's is of the table after apq_init, also when a
+ * re-sent CONFIG is answered later; a re-sent SHUTDOWN step (the same seq) is
+ * answered without learning, so its REPORT has the first one's checksum. */
+static uint32_t init_checksum;
+static int64_t report_seq;
+static uint32_t report_checksum;
+static int have_report;
 
 static void up(void)
 {
@@ -72,7 +82,7 @@ static int same_config(const apq_wire_config_t *a, const apq_wire_config_t *b)
 static void on_late_config(const apq_wire_config_t *c)
 {
     if (same_config(c, &config)) {
-        send_ack(APQ_WIRE_OK, &config, agent_seen ? apq_q_checksum(agent_seen) : 0);
+        send_ack(APQ_WIRE_OK, &config, agent_ready ? init_checksum : 0);
     } else {
         send_ack(APQ_WIRE_ERR_BUSY, c, 0);
     }
@@ -121,8 +131,9 @@ int port_get_config(uint8_t *robot_id, apq_params_t *params, uint64_t *run_seed)
 
 void port_agent_ready(const apq_agent_t *agent)
 {
-    agent_seen = agent;
-    send_ack(APQ_WIRE_OK, &config, apq_q_checksum(agent));
+    agent_ready = 1;
+    init_checksum = apq_q_checksum(agent);
+    send_ack(APQ_WIRE_OK, &config, init_checksum);
 }
 
 int port_recv_step(int64_t *seq, apq_obs_t *obs)
@@ -155,10 +166,20 @@ void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *l
     counts.runt = rx.stats.runt;
     counts.oversize = rx.stats.oversize;
     counts.uart_overrun = uart_overruns();
-    apq_wire_report_t m = {.seq = seq, .q_checksum = apq_q_checksum(agent), .updates = agent->updates,
+    if (!have_report || seq != report_seq) {
+        report_checksum = apq_q_checksum(agent);
+        report_seq = seq;
+        have_report = 1;
+    }
+    apq_store_stats_t ss;
+    apq_store_stats(agent, &ss);
+    apq_wire_report_t m = {.seq = seq, .q_checksum = report_checksum, .updates = agent->updates,
                            .steps_answered = link->answered, .duplicates = link->duplicates,
                            .dropped_stale = link->dropped_stale, .dropped_invalid = link->dropped_invalid,
-                           .wire = counts};
+                           .wire = counts,
+                           .store = ss.kind == APQ_STORE_SPARSE ? APQ_WIRE_STORE_SPARSE : APQ_WIRE_STORE_DENSE,
+                           .store_capacity = ss.capacity, .store_used = ss.used,
+                           .skipped_updates = ss.skipped_updates, .agent_bytes = (uint32_t)sizeof(apq_agent_t)};
     uint8_t buf[APQ_WIRE_REPORT_LEN];
     send_payload(buf, apq_wire_encode_report(buf, &m));
 }

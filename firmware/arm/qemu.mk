@@ -3,13 +3,16 @@
 # loop") explains the pieces:
 #
 #   build/arm/<map>/apq_robot_uart.elf   the robot image with the USART1 driver
-#                                        and COBS/CRC-16 framing (also arm-q16/)
+#                                        and COBS/CRC-16 framing (in every ARM
+#                                        variant: arm-q16/, arm-sparse/, ...)
 #   build/bin/apq_bridge                 host process: LCM robot <-> serial line
 #                                        (QEMU's chardev or a board's tty)
 #   build/tests/test_frame               CMocka tests of the framing and codec
 #
 #   make qemu-robot [MAP=5x5]            build both (and install QEMU if missing)
 #   make sim-run ROBOT1=qemu             robot 1 is the image under QEMU (ROBOT0 too)
+#   make qemu-robot MAP=23x23 QSTORE=sparse, make sim-run MAP=23x23 ROBOT1=qemu QSTORE=sparse:
+#                                        the same with the sparse store (build/arm-sparse/<map>/)
 
 ROBOT0 ?= host
 ROBOT1 ?= host
@@ -38,22 +41,25 @@ build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $(DEPFLAGS) $< $(FRAME_HOST_OBJ) -lcmocka -o $@
 
 # ---- the serial robot image --------------------------------------------------
-# Its objects come from arm.mk's pattern rules ($(3)/obj/%.o).
+# A program of every ARM variant (arm.mk's ARM_PROGRAMS; the VARIANT macro in
+# the top Makefile): $(1) DIR, $(2) ROMDIR, $(3) DEFINES. So each core has its
+# serial image beside its other images, dense or sparse, 32- or 16-bit Q:
+# build/arm[-sparse][-q16][-s<N>]/<map>/apq_robot_uart.elf. Its objects come
+# from the variant's pattern rules ($(1)/obj/%.o).
 UART_IMAGE_OBJ := startup robot_fw port_uart uart_stm32 apq_frame apq_wire
-define QEMU_IMAGE_RULES
+define LINK_arm_uart
 $(1)/apq_robot_uart.elf: $(patsubst %,$(1)/obj/%.o,$(UART_IMAGE_OBJ)) $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
 	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@
-	@bad=$$$$($$(ARM_NM) $$@ | grep -E ' ($(ARM_BANNED))$$$$' || true); \
-	  if [ -n "$$$$bad" ]; then rm -f $$@; echo "error: image contains float helpers or the heap:" $$$$bad >&2; exit 1; fi
+	$$(call forbid_heap_and_float,arm,$$@)
+
 endef
-$(foreach m,$(MAPS),$(eval $(call QEMU_IMAGE_RULES,build/arm/$(m))))
-$(foreach m,$(MAPS),$(eval $(call QEMU_IMAGE_RULES,build/arm-q16/$(m))))
 
 .PHONY: qemu-robot qemu-robot-if-possible
-# The serial image has the dense store (the wire's REPORT carries no store account).
-QEMU_QDIR := $(call ARM_DIR,$(QBITS))
-qemu-robot: deps arm-toolchain qemu-arm-tool build/bin/apq_bridge $(QEMU_QDIR)/$(MAP)/apq_robot_uart.elf ## build the serial robot image for MAP and the bridge (make sim-run ROBOT1=qemu)
-	@$(ARM_SIZE) $(QEMU_QDIR)/$(MAP)/apq_robot_uart.elf
+# The image of QSTORE and QBITS (and APQ_SLOTS): a 23x23 or larger robot fits
+# the part only with the sparse store (make qemu-robot MAP=23x23 QSTORE=sparse).
+QEMU_QDIR = $(ARM_STORE_DIR)
+qemu-robot: deps arm-toolchain qemu-arm-tool build/bin/apq_bridge $(QEMU_QDIR)/$(MAP_NAME)/apq_robot_uart.elf ## build the serial robot image for MAP (QSTORE, QBITS) and the bridge (make sim-run ROBOT1=qemu)
+	@$(ARM_SIZE) $(QEMU_QDIR)/$(MAP_NAME)/apq_robot_uart.elf
 
 # sim-run with a QEMU robot needs the image, the bridge and QEMU.
 ifneq ($(QEMU_ROBOTS),)

@@ -444,7 +444,14 @@ static void send_report(bridge_t *b, const apq_wire_report_t *r)
     m.history_len = b->ack.history_len;
     m.sample_len = b->ack.config.sample_len;
     m.seed = (int64_t)b->ack.config.run_seed;
-    m.store = APQ_ROBOT_REPORT_T_STORE_UNKNOWN; /* the wire's REPORT has no store account */
+    /* The image's store account, as robot_main.c fills it from apq_store_stats. */
+    m.store = r->store == APQ_WIRE_STORE_SPARSE  ? APQ_ROBOT_REPORT_T_STORE_SPARSE
+              : r->store == APQ_WIRE_STORE_DENSE ? APQ_ROBOT_REPORT_T_STORE_DENSE
+                                                 : APQ_ROBOT_REPORT_T_STORE_UNKNOWN;
+    m.store_capacity = (int32_t)r->store_capacity;
+    m.store_used = (int32_t)r->store_used;
+    m.skipped_updates = (int64_t)r->skipped_updates;
+    m.agent_bytes = (int64_t)r->agent_bytes;
     uint8_t buf[256];
     int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
     publish_faulty(b, b->ch_robot, buf, len);
@@ -755,9 +762,11 @@ int main(int argc, char **argv)
         if (b.have_report) {
             const apq_wire_counters_t *w = &b.report.wire;
             fprintf(stderr, "robot %u: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
-                            "Q checksum %08x\n",
+                            "Q checksum %08x, %s store %" PRIu32 "/%" PRIu32 " states, %" PRIu64 " updates skipped\n",
                     b.config.robot_id, proc_stop_requested ? "stopped by a signal; " : "", b.report.steps_answered,
-                    b.report.duplicates, b.report.updates, (unsigned)b.report.q_checksum);
+                    b.report.duplicates, b.report.updates, (unsigned)b.report.q_checksum,
+                    b.report.store == APQ_WIRE_STORE_SPARSE ? "sparse" : "dense", b.report.store_used,
+                    b.report.store_capacity, b.report.skipped_updates);
             fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
                             " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32
                             ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 ")\n",

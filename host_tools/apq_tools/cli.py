@@ -16,7 +16,7 @@ from pathlib import Path
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, load_params
-from .repo import DEFAULT_REPO, MAP_NAME, SetupError, ToolError, import_types, is_map_path
+from .repo import DEFAULT_REPO, MAP_NAME, STORES, SetupError, ToolError, import_types, is_map_path
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
 
@@ -128,6 +128,11 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
         g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
                        help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
                             f"bridge (make qemu-robot builds it) (default host)")
+    g.add_argument("--store", choices=STORES, default="dense",
+                   help="every robot's Q store (firmware/README.md, \"The sparse Q store\"): dense, or sparse, "
+                        "a fixed table of slots: host robots build/maps-sparse/<map>/apq_robot (make robot "
+                        "QSTORE=sparse), QEMU robots build/arm-sparse/<map>/apq_robot_uart.elf (make qemu-robot "
+                        "QSTORE=sparse) (default dense)")
     _common(g, params)
 
     ana = sub.add_parser("analyze", help="analyse existing logs into CSVs, figures and summary.json",
@@ -199,7 +204,7 @@ def cmd_sim_run(args) -> int:
         repo=repo, map_name=map_name, map_path=map_path, inits=INITS[values.pop("INIT_RUN")],
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
-        robots=(args.robot0, args.robot1), log_steps=args.log_steps)
+        robots=(args.robot0, args.robot1), store=args.store, log_steps=args.log_steps)
     return sim_run(cfg)
 
 

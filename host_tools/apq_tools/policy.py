@@ -14,7 +14,9 @@ the run is left out of the figures and its message says why (no figure at
 all when no run replays). The optimal plan is `apq_joint --json`'s.
 
 Both are read from the tools' repository (`repo`): build/maps/<map>/apq_batch
-and build/bin/apq_joint."""
+(build/maps-sparse/<map>/ for a run of sparse-store robots, whose table may
+have overflowed: the dense runner would not skip those updates) and
+build/bin/apq_joint."""
 from __future__ import annotations
 
 import json
@@ -38,8 +40,14 @@ class Replay:
     policy: dict        # the batch runner's <init>_s<seed>_policy.json
 
 
-def batch_binary(repo: Path, map_name: str) -> Path:
-    return repo / "build" / "maps" / map_name / "apq_batch"
+def batch_binary(repo: Path, map_name: str, store: str = "dense") -> Path:
+    return repo / "build" / ("maps-sparse" if store == "sparse" else "maps") / map_name / "apq_batch"
+
+
+def run_store(run: dict) -> str:
+    """sparse when a robot of the run had the sparse store (summary.json's store), else dense."""
+    kinds = [s.get("kind") for s in run.get("store") or [] if s]
+    return "sparse" if "sparse" in kinds else "dense"
 
 
 def joint_binary(repo: Path) -> Path:
@@ -68,7 +76,7 @@ def replay(repo: Path, run: dict, map_path: Path, work: Path) -> tuple[dict | No
         return None, f"the run is {run['status']}: a replay cannot reproduce a run that did not finish"
     if run["init"] is None or run["map"] is None or run["seed"] is None:
         return None, "the record does not say which init, map or seed ran"
-    binary = batch_binary(repo, run["map"])
+    binary = batch_binary(repo, run["map"], run_store(run))
     for path, what in ((binary, "batch runner"), (map_path, "map file")):
         if not path.is_file():
             return None, f"no {what} {path}"

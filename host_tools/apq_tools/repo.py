@@ -30,9 +30,13 @@ def sim_binary(repo: Path) -> Path:
     return repo / "build" / "bin" / "apq_sim"
 
 
-def robot_binary(repo: Path, map_name: str) -> Path:
-    """The robots' maps are compiled in, so there is one binary per map."""
-    return repo / "build" / "maps" / map_name / "apq_robot"
+STORES = ("dense", "sparse")
+
+
+def robot_binary(repo: Path, map_name: str, store: str = "dense") -> Path:
+    """The robots' maps are compiled in, so there is one binary per map (and Q
+    store: build/maps-sparse/<map>/ with the sparse one, firmware/qstore.mk)."""
+    return repo / "build" / ("maps-sparse" if store == "sparse" else "maps") / map_name / "apq_robot"
 
 
 def map_file(repo: Path, map_name: str) -> Path:

@@ -75,6 +75,7 @@ class RunConfig:
     run_id: int | None
     timeout: float  # whole invocation, seconds; 0 = none
     robots: tuple[str, str] = ("host", "host")  # per robot: "host" process or "qemu" (the ARM image)
+    store: str = "dense"  # every robot's Q store: "dense" or "sparse" (firmware/qstore.mk)
     log_steps: bool = False  # the step log whatever the trials (--log-steps)
 
     @property
@@ -127,20 +128,21 @@ def make_run_folder(out: Path, map_name: str, seed: int) -> Path:
 def check_setup(cfg: RunConfig) -> list[str]:
     """Fail early on a missing build or on robots whose ROM was built for another
     world (SetupError, exit 2); return warnings about odd but valid setups."""
-    make_robot = f"run `make robot MAP={cfg.map_path}`"
+    make_robot = f"run `make robot MAP={cfg.map_path}" + (" QSTORE=sparse`" if cfg.store == "sparse" else "`")
+    robot = robot_binary(cfg.repo, cfg.map_name, cfg.store)
     needed = [(cfg.map_path, f"map file for --map {cfg.map_name}"),
               (sim_binary(cfg.repo), "simulator (run `make build`)"),
-              (robot_binary(cfg.repo, cfg.map_name), f"robot for map {cfg.map_name} ({make_robot})")]
+              (robot, f"{'sparse-store ' if cfg.store == 'sparse' else ''}robot for map {cfg.map_name} ({make_robot})")]
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
     if "qemu" in cfg.robots:
-        check_qemu_setup(cfg.repo, cfg.map_name)
+        check_qemu_setup(cfg.repo, cfg.map_name, cfg.store)
     header = map_config_header(cfg.repo, cfg.map_name)
     text = header.read_text() if header.exists() else ""
     m = re.search(r"#define APQ_MAP_HASH 0x([0-9a-f]+)u", text)
     if m and int(m.group(1), 16) != fnv1a32(cfg.map_path.read_bytes()):
-        raise ToolError(f"{robot_binary(cfg.repo, cfg.map_name)} was built for another {cfg.map_name}.map than "
+        raise ToolError(f"{robot} was built for another {cfg.map_name}.map than "
                         f"{cfg.map_path} ({make_robot})")
     problems = []
     for p in load_params().of(SIM_RUN):
@@ -178,10 +180,10 @@ def _table_args(cfg: RunConfig, program: str) -> list[str]:
 
 
 def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
-    argv = [str(robot_binary(cfg.repo, cfg.map_name)), "--id", str(robot_id), "--init", init,
+    argv = [str(robot_binary(cfg.repo, cfg.map_name, cfg.store)), "--id", str(robot_id), "--init", init,
             *_table_args(cfg, "apq_robot"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
     if cfg.robots[robot_id] == "qemu":
-        return qemu_robot_argv(cfg.repo, cfg.map_name, argv)
+        return qemu_robot_argv(cfg.repo, cfg.map_name, argv, cfg.store)
     return argv
 
 

@@ -4,10 +4,12 @@ in the loop").
 
 A run with the image as robot 1 (or both robots) gives the host-robot run's
 trial records and Q checksums, also when the bridge drops, corrupts and
-inserts bytes on the serial line; the bridge refuses a missing image or QEMU
+inserts bytes on the serial line, and with the sparse Q store on 23x23, a map
+whose dense robot does not fit the part; the image's report carries its store
+account as a host robot's does. The bridge refuses a missing image or QEMU
 and a run it cannot serve with a clear message, and QEMU never outlives it.
 Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
-Ports 7960-7968."""
+Ports 7957-7968."""
 import json
 import os
 import re
@@ -26,10 +28,11 @@ from harness import (REPO, SIM, Listener, Result, apq, batch_run, lcm_url, read_
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
+# The sparse store's 23x23 image (512 slots): the dense 23x23 robot needs 18.75 MB.
+SPARSE_IMAGE = REPO / "build/arm-sparse/23x23/apq_robot_uart.elf"
 
 
-@pytest.fixture(scope="module")
-def image():
+def need_qemu():
     for target, what in (("arm-toolchain", "the ARM toolchain (gcc-arm-none-eabi)"),
                          ("qemu-arm-tool", "qemu-system-arm")):
         r = subprocess.run(["make", "-s", target], cwd=REPO, capture_output=True, text=True, timeout=600)
@@ -37,9 +40,27 @@ def image():
             pytest.skip(f"{what} could not be installed: {r.stderr.strip()[-300:]}")
     if shutil.which("qemu-system-arm") is None:
         pytest.skip("qemu-system-arm could not be installed")
-    r = subprocess.run(["make", "-s", "qemu-robot", "MAP=5x5"], cwd=REPO, capture_output=True, text=True, timeout=600)
+
+
+def make(*args):
+    r = subprocess.run(["make", "-s", *args], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+
+
+@pytest.fixture(scope="module")
+def image():
+    need_qemu()
+    make("qemu-robot", "MAP=5x5")
     return IMAGE
+
+
+@pytest.fixture(scope="module")
+def sparse_image():
+    """The sparse 23x23 serial image, and the sparse host robot sim-run runs beside it."""
+    need_qemu()
+    make("-j2", "qemu-robot", "MAP=23x23", "QSTORE=sparse")
+    make("-j2", "robot", "MAP=23x23", "QSTORE=sparse")
+    return SPARSE_IMAGE
 
 
 def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20):
@@ -47,34 +68,37 @@ def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle
             "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *extra]
 
 
-def host_cmd(port, rid, init, seed, run_id=1, idle=20):
-    return [str(robot_bin("5x5")), "--id", str(rid), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
-            "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
+def host_cmd(port, rid, init, seed, run_id=1, idle=20, map_name="5x5"):
+    return [str(robot_bin(map_name)), "--id", str(rid), "--init", init, "--seed", str(seed),
+            "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
 
 
-def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id):
+def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id, map_name="5x5", image_path=IMAGE):
     if kind == "host":
-        return host_cmd(port, rid, init, seed, run_id)
+        return host_cmd(port, rid, init, seed, run_id, map_name=map_name)
     if kind == "qemu":
-        return bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id)
+        return bridge_cmd(port, rid, init, seed, bridge_extra, image_path=image_path, run_id=run_id)
     # a serial device: the bridge as it would serve a board
     cmd = bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id)
     i = cmd.index("--image")
     return cmd[:i] + ["--device", kind] + cmd[i + 2:]
 
 
-def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1):
-    """harness.run_system with robot i a bridge+QEMU when kinds[i] == "qemu", or
-    the bridge on the serial device kinds[i] when it is a path. The records come
-    from the simulator's records log, as there."""
+def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1, map_name="5x5",
+              image_path=IMAGE):
+    """harness.run_system with robot i a bridge+QEMU (image_path) when kinds[i] == "qemu",
+    or the bridge on the serial device kinds[i] when it is a path; host robots
+    are the dense build/maps/<map_name>/apq_robot. The records come from the
+    simulator's records log, as there."""
     listener = Listener(port, run_id=run_id)
     tmp = tempfile.mkdtemp(prefix="apq-records-")
     log = Path(tmp) / "records.lcmlog"
-    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id),
+    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id, map_name, image_path),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
               for i, k in enumerate(kinds)]
     # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed", str(seed),
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
+                            "--seed", str(seed),
                             "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
                             "--records-log", str(log)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -147,8 +171,85 @@ def test_qemu_robot_gives_the_host_robots_run(image):
             q.alpha_decay_trials, q.epsilon_decay_trials, q.history_len, q.sample_len, q.seed) == \
            (h.run_id, h.init, h.updates, h.steps_answered, h.alpha0_q16, h.epsilon0_q16, h.gamma_q16,
             h.alpha_decay_trials, h.epsilon_decay_trials, h.history_len, h.sample_len, h.seed)
+    # and so is its store account: the dense store, every joint state, the same states learned in
+    assert (q.store, q.store_capacity, q.store_used, q.skipped_updates) == \
+           (h.store, h.store_capacity, h.store_used, h.skipped_updates) == \
+           (apq.robot_report_t.STORE_DENSE, 625, h.store_used, 0)
+    assert q.agent_bytes == image_agent_bytes(mixed.robot_errs[1]) > 0
     assert "QEMU netduinoplus2 image" in mixed.robot_errs[1]
     assert serial_counts(mixed.robot_errs[1]) == (0, 0)  # a clean line loses nothing
+
+
+def image_agent_bytes(err):
+    """sizeof(apq_agent_t) of the image, from the bridge's start line (the image's ACK)."""
+    m = re.search(r"(\d+) bytes of learning state", err)
+    assert m, err
+    return int(m.group(1))
+
+
+def test_sparse_qemu_robot_on_23x23_gives_the_host_robots_run(sparse_image):
+    """With the sparse store a 23x23 informed robot fits the part: robot 1 is that
+    image under QEMU, robot 0 a dense host robot, and the run is the one of two
+    dense host robots and of the batch runner, trial for trial and checksum for
+    checksum. The image reports its store as a host robot does: sparse, 512
+    slots, the states it learned in (the dense robot's count of them)."""
+    init, seed, trials = "informed", 2, 200
+    mixed = run_mixed(7957, ("host", "qemu"), init, seed, trials, map_name="23x23", image_path=sparse_image)
+    assert mixed.sim_rc == 0, mixed.sim_err
+    assert mixed.robot_rcs == [0, 0], mixed.robot_errs
+    host = run_system(7958, map_file="maps/23x23.map", map_name="23x23", init=init, seed=seed, trials=trials)
+    assert host.sim_rc == 0, host.sim_err
+    assert len(mixed.rec.trials) == trials
+    assert trial_key(mixed.rec) == trial_key(host.rec)
+    assert mixed.checksums() == host.checksums() == batch_run("23x23", init, seed, trials)[1]
+    q, h = mixed.rec.reports[1], host.rec.reports[1]
+    assert (q.updates, q.steps_answered, q.skipped_updates) == (h.updates, h.steps_answered, 0)
+    assert (q.store, q.store_capacity) == (apq.robot_report_t.STORE_SPARSE, 512)
+    assert (h.store, h.store_capacity) == (apq.robot_report_t.STORE_DENSE, 529 * 529)
+    assert 100 < q.store_used == h.store_used <= mixed.finished[0].states_explored
+    # the image's learning state: the sparse agent (36,432 bytes: the image fits the part); the dense one, 18.75 MB
+    assert q.agent_bytes == image_agent_bytes(mixed.robot_errs[1]) < 40_000 < h.agent_bytes
+    # the RUN record carries both accounts
+    end = mixed.finished[0]
+    assert list(end.store) == [apq.robot_report_t.STORE_DENSE, apq.robot_report_t.STORE_SPARSE]
+    assert list(end.store_used) == [mixed.rec.reports[0].store_used, q.store_used]
+    assert f"sparse store {q.store_used}/512 states, 0 updates skipped" in mixed.robot_errs[1]
+    # The line loses nothing, but a busy image (the REPORT's Q checksum passes all
+    # 279,841 joint states) may fill its receive ring with re-sends: the bytes that
+    # do not fit are counted as overruns, and the frames they cut are dropped.
+    image_dropped, bridge_dropped = serial_counts(mixed.robot_errs[1])
+    overruns = int(re.search(r"overrun (\d+)", mixed.robot_errs[1]).group(1))
+    assert bridge_dropped == 0 and (image_dropped == 0 or overruns > 0), mixed.robot_errs[1]
+
+
+def test_sim_run_picks_the_sparse_image_with_the_sparse_store(sparse_image, tmp_path):
+    """`make sim-run MAP=23x23 ROBOT1=qemu QSTORE=sparse`, through the host tools:
+    robot 0 is the sparse host robot, robot 1 the sparse image, and the summary's
+    checksums and store accounts are the (dense) batch runner's."""
+    port = udp_port(7959)
+    init, seed, trials = "informed", 3, 100
+    r = subprocess.run([sys.executable, "-m", "apq_tools", "sim-run", "--map", "23x23", "--init", init,
+                        "--trials", str(trials), "--seed", str(seed), "--port", str(port), "--out", str(tmp_path),
+                        "--log-steps-max-trials", "0", "--robot1", "qemu", "--store", "sparse", "--timeout", "240"],
+                       cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO / "host_tools")},
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    commands = (tmp_path / "latest" / "commands.txt").read_text()
+    assert "build/maps-sparse/23x23/apq_robot --id 0" in commands
+    assert f"apq_bridge --image {SPARSE_IMAGE} --id 1" in commands
+    run = json.load(open(tmp_path / "latest" / "summary.json"))["runs"][0]
+    batch_out = tmp_path / "batch"
+    fields, sums = batch_run("23x23", init, seed, trials, extra=("--out", str(batch_out)))
+    assert [int(x, 16) for x in run["q_checksums"]] == sums
+    assert run["states_explored"] == int(fields[2].split("/")[0])
+    dense = json.load(open(batch_out / "summary.json"))["runs"][0]["store"]
+    for rid in (0, 1):
+        got, want = run["store"][rid], dense[rid]
+        assert (got["kind"], got["capacity"], got["skipped_updates"]) == ("sparse", 512, 0)
+        assert got["used"] == want["used"] and want["kind"] == "dense"
+    assert run["store"][0]["agent_bytes"] == run["store"][1]["agent_bytes"]  # host and ARM: the same struct
+    # the policy figures replay the run with the sparse batch runner (policy.py), checksums checked
+    assert (tmp_path / "latest" / "fig_policy.png").is_file(), r.stdout[-2000:]
 
 
 def test_sim_run_with_both_robots_under_qemu(image, tmp_path):

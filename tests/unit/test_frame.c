@@ -435,7 +435,9 @@ static void test_config_ack_report_round_trip(void **state)
     apq_wire_report_t r = {.seq = 123456, .q_checksum = 0xb41945dau, .updates = 1ull << 40,
                            .steps_answered = 99999, .duplicates = 7, .dropped_stale = 3, .dropped_invalid = 1,
                            .wire = {.frames_ok = 100001, .bad_crc = 2, .bad_cobs = 3, .runt = 4, .oversize = 5,
-                                    .bad_type = 6, .bad_len = 7, .uart_overrun = 8, .unconfigured = 9}}, rb;
+                                    .bad_type = 6, .bad_len = 7, .uart_overrun = 8, .unconfigured = 9},
+                           .store = APQ_WIRE_STORE_SPARSE, .store_capacity = 65536, .store_used = 0x12345678u,
+                           .skipped_updates = 0xFEDCBA9876543210ull, .agent_bytes = 36432}, rb;
     n = apq_wire_encode_report(buf, &r);
     assert_int_equal(n, APQ_WIRE_REPORT_LEN);
     roundtrip(buf, n, &d);
@@ -456,6 +458,32 @@ static void test_config_ack_report_round_trip(void **state)
     assert_int_equal(rb.wire.bad_len, 7);
     assert_int_equal(rb.wire.uart_overrun, 8);
     assert_int_equal(rb.wire.unconfigured, 9);
+    /* the store account: at the end of the message, after the counters */
+    assert_int_equal(rb.store, APQ_WIRE_STORE_SPARSE);
+    assert_int_equal(rb.store_capacity, 65536);
+    assert_int_equal(rb.store_used, 0x12345678u);
+    assert_true(rb.skipped_updates == 0xFEDCBA9876543210ull);
+    assert_int_equal(rb.agent_bytes, 36432);
+    assert_int_equal(buf[89], APQ_WIRE_STORE_SPARSE);
+    assert_int_equal(buf[98], 0x10); /* little-endian */
+    assert_int_equal(buf[105], 0xFE);
+    /* a dense robot's account (its capacity: every joint state of 23x23) */
+    r.store = APQ_WIRE_STORE_DENSE;
+    r.store_capacity = 279841;
+    r.store_used = 153;
+    r.skipped_updates = 0;
+    r.agent_bytes = 18750000;
+    apq_wire_encode_report(buf, &r);
+    roundtrip(buf, APQ_WIRE_REPORT_LEN, &d);
+    assert_int_equal(apq_wire_decode_report(d.payload[0], d.len[0], &rb), 0);
+    assert_int_equal(rb.store, APQ_WIRE_STORE_DENSE);
+    assert_int_equal(rb.store_capacity, 279841);
+    assert_int_equal(rb.store_used, 153);
+    assert_true(rb.skipped_updates == 0);
+    assert_int_equal(rb.agent_bytes, 18750000);
+    /* the version 1 REPORT (89 bytes, no store account) is refused: wrong length */
+    assert_int_equal(apq_wire_type(buf, 89), -2);
+    assert_int_equal(apq_wire_decode_report(buf, 89, &rb), -1);
 }
 
 static void test_wrong_type_or_length_is_refused(void **state)
@@ -476,8 +504,9 @@ static void test_wrong_type_or_length_is_refused(void **state)
     buf[0] = 'Z';
     assert_int_equal(apq_wire_type(buf, n), -1);
     assert_int_equal(apq_wire_type(buf, 0), -1);
-    /* every message fits a frame */
+    /* every message fits a frame, the REPORT being the largest */
     assert_true(APQ_WIRE_MAX_LEN <= APQ_FRAME_MAX_PAYLOAD);
+    assert_int_equal(APQ_WIRE_MAX_LEN, APQ_WIRE_REPORT_LEN);
 }
 
 int main(void)
