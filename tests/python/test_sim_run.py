@@ -308,7 +308,7 @@ def test_help_documents_the_options():
     for option in ("--map", "--init", "--trials", "--seed", "--alpha0", "--alpha-decay", "--epsilon0",
                    "--epsilon-decay", "--sample", "--eval-every", "--step-cap", "--footprint", "--success",
                    "--stop-when-converged", "--port", "--out", "--log-steps-max-trials", "--prefix", "--run-id",
-                   "--repo", "--timeout"):
+                   "--repo", "--timeout", "--robot0", "--robot1", "--store"):
         assert option in text, option
     assert "--log-steps " in text and "RUN, TRIAL, EVAL, ROBOT, SUMMARY, SAMPLE" in text
     assert "written by the simulator itself" in text
@@ -338,6 +338,25 @@ def fake_repo(tmp_path: Path, robot_script: str) -> Path:
     robot.write_text("#!/bin/bash\nREAL=" + str(REPO / "build" / "maps" / "5x5" / "apq_robot") + "\n" + robot_script)
     robot.chmod(0o755)
     return repo
+
+
+def test_the_sparse_store_names_its_own_robots_and_images(tmp_path):
+    # --store sparse runs build/maps-sparse/<map>/apq_robot (and a QEMU robot's
+    # build/arm-sparse/<map>/ image): missing, they are named with the make
+    # command that builds them, before anything starts.
+    repo = fake_repo(tmp_path, 'exec "$REAL" "$@"\n')
+    result = tool("sim-run", "--repo", repo, "--init", "informed", "--trials", "5", "--port", port(2),
+                  "--out", tmp_path / "runs", "--store", "sparse")
+    assert result.returncode == 1, result.stderr
+    assert f"{repo}/build/maps-sparse/5x5/apq_robot" in result.stderr
+    assert "QSTORE=sparse" in result.stderr and "make robot MAP=" in result.stderr
+    assert not (tmp_path / "runs").exists()
+    from apq_tools.qemu_robot import qemu_robot_argv
+    from apq_tools.repo import robot_binary
+    assert robot_binary(repo, "23x23", "sparse") == repo / "build/maps-sparse/23x23/apq_robot"
+    argv = qemu_robot_argv(repo, "23x23", ["apq_robot", "--id", "1"], "sparse")
+    assert argv[1:4] == ["--image", str(repo / "build/arm-sparse/23x23/apq_robot_uart.elf"), "--id"]
+    assert qemu_robot_argv(repo, "5x5", ["apq_robot"])[2] == str(repo / "build/arm/5x5/apq_robot_uart.elf")
 
 
 def test_a_robot_dying_mid_run_fails_the_command_but_the_run_is_analysed(tmp_path):
