@@ -145,7 +145,14 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
     if (robot_id >= APQ_NUM_ROBOTS || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
     memset(agent, 0, sizeof(*agent));
     agent->robot_id = robot_id;
-    agent->params = *params;
+    /* Field by field, not a struct copy: the caller's padding bytes would
+     * make two equal agents differ byte for byte (checkpoints are bytes). */
+    agent->params.alpha0 = params->alpha0;
+    agent->params.alpha_decay_trials = params->alpha_decay_trials;
+    agent->params.epsilon0 = params->epsilon0;
+    agent->params.epsilon_decay_trials = params->epsilon_decay_trials;
+    agent->params.sample_len = params->sample_len;
+    agent->params.informed = params->informed;
     rng_seed(&agent->rng, seed);
     store_reset(agent);
     return APQ_OK;
