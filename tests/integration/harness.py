@@ -253,14 +253,32 @@ def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", s
         [str(SIM), "--map", str(REPO / map_file), "--trials", str(trials), "--seed", str(seed),
          "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id), *sim_extra],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        if during:
+    if during:
+        try:
             during(listener, {"sim": sim, "robots": robots})
+        except BaseException:  # nothing left running, the test's error kept
+            for p in [sim, *robots]:
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
+            listener.close()
+            raise
+    res = finish_run(sim, robots, listener, log, timeout)
+    if tmp:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return res
+
+
+def finish_run(sim, robots, listener, log, timeout, robot_grace=10):
+    """Wait for the simulator (`timeout` s), then for each robot (`robot_grace`
+    s, then killed); nothing is left running. The records come from the
+    simulator's records log `log` when it wrote one, else from `listener`."""
+    try:
         _, sim_err = sim.communicate(timeout=timeout)
         robot_errs, robot_rcs = [], []
         for p in robots:
             try:
-                _, err = p.communicate(timeout=10)
+                _, err = p.communicate(timeout=robot_grace)
             except subprocess.TimeoutExpired:
                 p.kill()
                 _, err = p.communicate()
@@ -273,8 +291,6 @@ def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", s
                 p.wait()
     live = listener.close()
     rec = read_records(log) if log.is_file() and log.stat().st_size > 0 else live  # not /dev/full
-    if tmp:
-        shutil.rmtree(tmp, ignore_errors=True)
     return Result(sim.returncode, robot_rcs, sim_err, robot_errs, rec, live)
 
 

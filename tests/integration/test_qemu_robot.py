@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import (REPO, SIM, Listener, Result, apq, batch_run, lcm_url, read_records, robot_bin, run_system,
-                     udp_port)
+from harness import (REPO, SIM, Listener, apq, batch_run, finish_run, lcm_url, robot_bin,
+                     run_system, udp_port)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
@@ -102,26 +102,9 @@ def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run
                             "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
                             "--records-log", str(log)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        _, sim_err = sim.communicate(timeout=timeout)
-        errs, rcs = [], []
-        for p in robots:
-            try:
-                _, err = p.communicate(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                _, err = p.communicate()
-            errs.append(err)
-            rcs.append(p.returncode)
-    finally:
-        for p in [sim, *robots]:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-    live = listener.close()
-    rec = read_records(log) if log.is_file() and log.stat().st_size > 0 else live
+    res = finish_run(sim, robots, listener, log, timeout, robot_grace=20)
     shutil.rmtree(tmp, ignore_errors=True)
-    return Result(sim.returncode, rcs, sim_err, errs, rec, live)
+    return res
 
 
 def trial_key(rec):
