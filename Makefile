@@ -51,8 +51,9 @@ CFLAGS   := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS)
 # Every compile writes x.d next to x.o: the headers x.o was made from.
 DEPFLAGS := -MMD -MP
 # SANITIZE=1: everything built with AddressSanitizer and UBSan (make test SANITIZE=1).
+SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 ifeq ($(SANITIZE),1)
-CFLAGS   += -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+CFLAGS   += $(SAN_FLAGS)
 export ASAN_OPTIONS ?= detect_leaks=1:allocator_may_return_null=1:abort_on_error=0
 export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
 endif

@@ -160,14 +160,17 @@ endef
 $(foreach s,dense sparse,$(foreach q,32 16,$(eval $(call HOST_ARM_TOOLS,$(q),$(s)))))
 
 # The host core again with the stack-usage flags, for make size only: $(1) map, $(2) Q bits, $(3) store.
+# Never with the sanitizers (SANITIZE=1): their redzones would be measured as
+# the firmware's frames and its globals' sizes, and the 512-byte frame check fail.
+SU_CFLAGS = $(filter-out $(SAN_FLAGS),$(CFLAGS))
 define HOST_SU_RULES
 $(call ARM_HOST_DIR,$(2),$(3))/$(1)/su/%.o: firmware/%.c build/.cflags | build/maps/$(1)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $$(CORE_FLAGS) $(SU_FLAGS) $(call HOST_DEFS,$(2),$(3)) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(SU_CFLAGS) $$(CORE_FLAGS) $(SU_FLAGS) $(call HOST_DEFS,$(2),$(3)) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
 
 $(call ARM_HOST_DIR,$(2),$(3))/$(1)/su/sizes.o: firmware/arm/sizes.c build/.cflags | build/maps/$(1)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) -fno-common $(call HOST_DEFS,$(2),$(3)) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(SU_CFLAGS) -fno-common $(call HOST_DEFS,$(2),$(3)) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
 
 endef
 $(foreach s,dense sparse,$(foreach q,32 16,$(foreach m,$(ALL_MAPS),$(eval $(call HOST_SU_RULES,$(m),$(q),$(s))))))
