@@ -25,6 +25,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "proc_params.h"
 #include "proc_util.h"
 #include "sim_run.h"
 
@@ -41,8 +42,10 @@ typedef struct {
     int have_prev, prev_action, prev_state;
 } fagent_t;
 
-static double alpha0 = 0.5, epsilon0 = 0.1, gamma_ = 0.95;
-static int alpha_decay = 2000, epsilon_decay = 500, sample_len = 4;
+/* The parameter table's defaults (firmware/host/proc_params.c), set by main(). */
+static double alpha0, epsilon0, gamma_;
+static int alpha_decay, epsilon_decay, sample_len;
+static sim_run_params_t run_defaults;
 
 static double schedule(double x0, int decay, unsigned trial)
 {
@@ -167,8 +170,10 @@ static void run_seed(uint64_t seed, long trials)
     for (int r = 0; r < 2; r++) {
         agent_init(&agents[r], r, cells, rng_robot_seed(seed, (unsigned)r));
     }
-    sim_run_params_t rp = {.trials = (uint32_t)trials, .step_cap = 2000, .eval_every = 50, .stop_when_converged = 0,
-                           .seed = seed};
+    sim_run_params_t rp = run_defaults;
+    rp.trials = (uint32_t)trials;
+    rp.stop_when_converged = 0;
+    rp.seed = seed;
     sim_run_start(&run, &world, &rp);
     double t0 = proc_now();
     uint64_t len_sum = 0;
@@ -228,8 +233,17 @@ int main(int argc, char **argv)
         return 2;
     }
     if (sim_map_load_or_report(argv[0], map_path, &map) != SIM_MAP_OK) { return 2; }
+    proc_values_t defaults;
+    proc_params_defaults(0, &defaults);
+    alpha0 = defaults.v[PP_ALPHA0].real;
+    epsilon0 = defaults.v[PP_EPSILON0].real;
+    gamma_ = defaults.v[PP_GAMMA].real;
+    alpha_decay = (int)defaults.v[PP_ALPHA_DECAY].i64;
+    epsilon_decay = (int)defaults.v[PP_EPSILON_DECAY].i64;
+    sample_len = (int)defaults.v[PP_SAMPLE].i64;
+    proc_params_to_run(&defaults, &run_defaults);
     sim_world_params_t wp;
-    sim_world_default_params(&wp);
+    proc_params_to_world(&defaults, &wp); /* the world apq_batch runs by default */
     char why[200];
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", argv[0], why);

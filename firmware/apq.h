@@ -231,6 +231,33 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs);
  * stores give the same checksum for the same Q function. */
 uint32_t apq_q_checksum(const apq_agent_t *agent);
 
+/* A hint that the agent will soon act in the joint state (pos0, pos1): start
+ * loading its Q row and history into the cache. A driver of several agents
+ * in one process (sim_drive) calls it for all of them, early, so that their
+ * cache misses overlap each other and the world's step; in a dense table of
+ * many megabytes those misses are about half of a step. Changes nothing the
+ * agent computes. Only where it pays: a dense table of at least
+ * APQ_PREFETCH_MIN_BYTES (smaller ones stay in the cache, and the sparse
+ * store's few KiB do); elsewhere, and on compilers without the builtin, it
+ * is nothing. */
+#define APQ_PREFETCH_MIN_BYTES (1u << 20)
+#define APQ_PREFETCH_USEFUL \
+    (!APQ_QSTORE_SPARSE && (uint64_t)APQ_NUM_STATES * APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) >= APQ_PREFETCH_MIN_BYTES)
+static inline void apq_prefetch(const apq_agent_t *agent, uint16_t pos0, uint16_t pos1)
+{
+#if !APQ_QSTORE_SPARSE && defined(__GNUC__)
+    if (!APQ_PREFETCH_USEFUL || pos0 >= APQ_NUM_CELLS || pos1 >= APQ_NUM_CELLS) { return; }
+    const uint32_t s = (uint32_t)pos0 * APQ_NUM_CELLS + pos1;
+    const char *row = (const char *)&agent->q[s][0][0];
+    __builtin_prefetch(row);
+    __builtin_prefetch(row + sizeof agent->q[s] - 1); /* a row may span two cache lines */
+    __builtin_prefetch(&agent->hist_bits[s]);
+    __builtin_prefetch(&agent->hist_len[s]);
+#else
+    (void)agent; (void)pos0; (void)pos1;
+#endif
+}
+
 /* Q(state, own, other) in Q16.16 and the history length of a state, from
  * either store (initial values for a state not stored). Read-only. */
 q16_16_t apq_q_value(const apq_agent_t *agent, uint32_t state, unsigned own, unsigned other);

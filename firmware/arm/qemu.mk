@@ -13,12 +13,14 @@
 #   make sim-run ROBOT1=qemu             robot 1 is the image under QEMU (ROBOT0 too)
 #   make qemu-robot MAP=23x23 QSTORE=sparse, make sim-run MAP=23x23 ROBOT1=qemu QSTORE=sparse:
 #                                        the same with the sparse store (build/arm-sparse/<map>/)
+#   make sim-run ... ROBOT_TIMEOUT=S     the simulator's silent-robot timeout (sim-run's default:
+#                                        5 s, 30 s with a QEMU robot)
 
 ROBOT0 ?= host
 ROBOT1 ?= host
 $(foreach r,ROBOT0 ROBOT1,$(if $(filter-out host qemu,$($(r))),$(error $(r) must be host or qemu, not '$($(r))')))
 QEMU_ROBOTS := $(filter qemu,$(ROBOT0) $(ROBOT1))
-RUN_ARGS += --robot0 $(ROBOT0) --robot1 $(ROBOT1)
+RUN_ARGS += --robot0 $(ROBOT0) --robot1 $(ROBOT1) $(if $(ROBOT_TIMEOUT),--robot-timeout $(ROBOT_TIMEOUT))
 
 # ---- host side: the codec and the bridge ------------------------------------
 FRAME_CORE := apq_frame apq_wire

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
-from .params import SIM_RUN, Param, Params, load_params
+from .params import SIM_RUN, Param, Params, format_value, load_params
+from .qemu_robot import QEMU_ROBOT_TIMEOUT_S
 from .repo import DEFAULT_REPO, MAP_NAME, STORES, SetupError, ToolError, import_types, is_map_path
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
@@ -124,6 +125,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                    help="run id every message carries (default: derived from seed and init, reproducible)")
     g.add_argument("--timeout", type=_number(float, 0.0, None, "a number"), default=0.0, metavar="S",
                    help="seconds for the whole invocation before the simulator is stopped; 0 = none (default 0)")
+    silent = params["TIMEOUT"]
+    g.add_argument("--robot-timeout", type=_number(float, silent.min, silent.max, "a number"), default=None,
+                   metavar="S", help=f"the simulator's --timeout: a robot silent this long ends the run (default "
+                                     f"{format_value(silent.default)} s with host robots, {QEMU_ROBOT_TIMEOUT_S:g} s "
+                                     f"when a robot is the QEMU image, whose checksum of a large map's Q table "
+                                     f"takes seconds)")
     for i in (0, 1):
         g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
                        help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
@@ -204,7 +211,8 @@ def cmd_sim_run(args) -> int:
         repo=repo, map_name=map_name, map_path=map_path, inits=INITS[values.pop("INIT_RUN")],
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
-        robots=(args.robot0, args.robot1), store=args.store, log_steps=args.log_steps)
+        robots=(args.robot0, args.robot1), store=args.store, log_steps=args.log_steps,
+        robot_timeout=args.robot_timeout)
     return sim_run(cfg)
 
 

@@ -14,6 +14,10 @@ from pathlib import Path
 from .repo import ToolError
 
 QEMU = "qemu-system-arm"
+# The simulator's silent-robot timeout when a robot is the image: at the end
+# of a run the emulated Cortex-M4 checksums its whole Q table before it
+# answers, about 5 s for 63x63 (sim-run --robot-timeout overrides it).
+QEMU_ROBOT_TIMEOUT_S = 30.0
 
 
 def bridge_binary(repo: Path) -> Path:

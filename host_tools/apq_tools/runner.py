@@ -46,7 +46,7 @@ from .buses import CHANNELS, bus_urls, lcm_url
 from .capture import LogCapture, channel_regex, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16
-from .qemu_robot import check_qemu_setup, qemu_robot_argv
+from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
 from .repo import (SetupError, ToolError, fnv1a32, import_types, map_config_header, num_robots, robot_binary,
                    sim_binary)
 from .summary import LogInput, analyze_logs, format_table
@@ -77,6 +77,14 @@ class RunConfig:
     robots: tuple[str, str] = ("host", "host")  # per robot: "host" process or "qemu" (the ARM image)
     store: str = "dense"  # every robot's Q store: "dense" or "sparse" (firmware/qstore.mk)
     log_steps: bool = False  # the step log whatever the trials (--log-steps)
+    robot_timeout: float | None = None  # apq_sim --timeout; None: the table's, or QEMU_ROBOT_TIMEOUT_S with QEMU
+
+    @property
+    def sim_robot_timeout(self) -> float | None:
+        """The simulator's silent-robot timeout, None for its own default."""
+        if self.robot_timeout is not None:
+            return self.robot_timeout
+        return QEMU_ROBOT_TIMEOUT_S if "qemu" in self.robots else None
 
     @property
     def trials(self) -> int:
@@ -188,9 +196,10 @@ def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) 
 
 
 def sim_argv(cfg: RunConfig, url: str, run_id: int, records_log: Path) -> list[str]:
+    timeout = cfg.sim_robot_timeout
     return [str(sim_binary(cfg.repo)), "--map", str(cfg.map_path),
             *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id),
-            "--records-log", str(records_log)]
+            "--records-log", str(records_log), *(["--timeout", format_value(timeout)] if timeout is not None else [])]
 
 
 class Child:

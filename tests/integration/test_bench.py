@@ -79,3 +79,27 @@ def test_bare_lockstep_refuses_bad_options(bare):
         r = subprocess.run([str(bare), *args], capture_output=True, text=True, timeout=10)
         assert r.returncode == 2, args
         assert r.stderr.strip()
+
+
+def test_float_baseline_builds_and_learns_like_the_dense_runner():
+    """`make bench` compares the dense runner with bench/float_baseline.c: it
+    must build against today's cores, run the same world with the same
+    defaults, and learn the same way (doubles, so not bit-equal): on 5x5 both
+    explore every joint state and their mean trial lengths agree closely."""
+    r = subprocess.run(["make", "-s", "build/bench/apq_float_baseline", "build/maps/5x5/apq_batch"], cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    args = ["--map", "maps/5x5.map", "--seeds", "1-2", "--trials", "3000"]
+    base = subprocess.run([str(REPO / "build/bench/apq_float_baseline"), *args], cwd=REPO, capture_output=True,
+                          text=True, timeout=120, check=True).stdout.split("\n")
+    dense = subprocess.run([str(REPO / "build/maps/5x5/apq_batch"), *args, "--init", "uninformed", "--jobs", "1"],
+                           cwd=REPO, capture_output=True, text=True, timeout=120, check=True).stdout.split("\n")
+    base = [line.split() for line in base if line.strip()]
+    dense = [line.split() for line in dense if line.strip()]
+    assert [f[:3] for f in base] == [["1", "3000", "600/600"], ["2", "3000", "600/600"]]
+    assert [f[:3] for f in dense] == [f[:3] for f in base]
+    for b, d in zip(base, dense):
+        assert abs(float(b[4]) - float(d[4])) / float(d[4]) < 0.05, (b, d)  # mean trial length
+    bad = subprocess.run([str(REPO / "build/bench/apq_float_baseline"), "--map", "maps/5x5.map", "--seeds", "2-1"],
+                         capture_output=True, text=True, timeout=10)
+    assert bad.returncode == 2 and "--seeds" in bad.stderr

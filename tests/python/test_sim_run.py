@@ -263,7 +263,7 @@ def test_csv_command(both_run, tmp_path):
 
 def test_bad_options_exit_2_before_starting_anything(tmp_path):
     for args in (["--trials", "0"], ["--init", "half"], ["--alpha0", "1.5"], ["--port", "80"], ["--gamma", "0"],
-                 ["--prefix", "bad prefix"], ["--map", "../etc"], ["--no-such-option"]):
+                 ["--prefix", "bad prefix"], ["--map", "../etc"], ["--no-such-option"], ["--robot-timeout", "0"]):
         result = tool("sim-run", "--out", tmp_path, *args)
         assert result.returncode == 2, args
         assert "error:" in result.stderr and "Traceback" not in result.stderr, args
@@ -301,6 +301,27 @@ def test_sim_run_defaults_and_ranges_are_the_tables():
     assert args.trials == 20000 and args.alpha0 == 0.5 and args.init == "both" and args.port == 7667
 
 
+def test_the_simulators_robot_timeout_follows_the_robots(tmp_path):
+    # A QEMU robot checksums its whole table before its last answer (about
+    # 5 s on 63x63): sim-run gives the simulator a longer silence timeout
+    # then, and --robot-timeout sets it for any run.
+    from apq_tools.cli import build_parser
+    from apq_tools.params import load_params
+    from apq_tools.qemu_robot import QEMU_ROBOT_TIMEOUT_S
+    from apq_tools.runner import RunConfig, sim_argv
+
+    def timeout_of(robots, given):
+        cfg = RunConfig(repo=REPO, map_name="5x5", map_path=REPO / "maps/5x5.map", inits=["informed"], values={},
+                        port=7667, out=tmp_path, log_steps_max_trials=0, prefix="APQ_", run_id=1, timeout=0,
+                        robots=robots, robot_timeout=given)
+        argv = sim_argv(cfg, "udpm://239.255.76.67:7667?ttl=0", 1, tmp_path / "x.lcmlog")
+        return argv[argv.index("--timeout") + 1] if "--timeout" in argv else None
+    assert timeout_of(("host", "host"), None) is None  # the simulator's own default (the table's 5 s)
+    assert float(timeout_of(("host", "qemu"), None)) == QEMU_ROBOT_TIMEOUT_S == 30
+    assert float(timeout_of(("qemu", "host"), 2.5)) == 2.5 and float(timeout_of(("host", "host"), 12)) == 12
+    assert build_parser(load_params()).parse_args(["sim-run", "--robot-timeout", "9"]).robot_timeout == 9.0
+
+
 def test_help_documents_the_options():
     result = tool("sim-run", "--help")
     assert result.returncode == 0
@@ -308,7 +329,7 @@ def test_help_documents_the_options():
     for option in ("--map", "--init", "--trials", "--seed", "--alpha0", "--alpha-decay", "--epsilon0",
                    "--epsilon-decay", "--sample", "--eval-every", "--step-cap", "--footprint", "--success",
                    "--stop-when-converged", "--port", "--out", "--log-steps-max-trials", "--prefix", "--run-id",
-                   "--repo", "--timeout", "--robot0", "--robot1", "--store"):
+                   "--repo", "--timeout", "--robot-timeout", "--robot0", "--robot1", "--store"):
         assert option in text, option
     assert "--log-steps " in text and "RUN, TRIAL, EVAL, ROBOT, SUMMARY, SAMPLE" in text
     assert "written by the simulator itself" in text
