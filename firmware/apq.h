@@ -243,6 +243,11 @@ uint32_t apq_q_checksum(const apq_agent_t *agent);
 #define APQ_PREFETCH_MIN_BYTES (1u << 20)
 #define APQ_PREFETCH_USEFUL \
     (!APQ_QSTORE_SPARSE && (uint64_t)APQ_NUM_STATES * APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) >= APQ_PREFETCH_MIN_BYTES)
+#if defined(__GNUC__)
+/* Always inlined: a separate function holding only prefetches counts for GCC
+ * as one without effects, and its calls are then deleted as dead code. */
+__attribute__((always_inline))
+#endif
 static inline void apq_prefetch(const apq_agent_t *agent, uint16_t pos0, uint16_t pos1)
 {
 #if !APQ_QSTORE_SPARSE && defined(__GNUC__)

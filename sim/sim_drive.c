@@ -28,11 +28,18 @@ int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
     if (st->obs.flags & APQ_FLAG_SHUTDOWN) { return 0; }
     if (APQ_PREFETCH_USEFUL && !(st->obs.flags & APQ_FLAG_TRIAL_END)) {
         /* Most steps end where both robots meant to go: start loading that
-         * state's rows while the world decides (a hint only). */
-        const sim_world_t *w = d->run->world;
-        const int n0 = sim_world_single_next(w, st->obs.pos[0], st->action[0]);
-        const int n1 = sim_world_single_next(w, st->obs.pos[1], st->action[1]);
-        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], (uint16_t)n0, (uint16_t)n1); }
+         * state's rows while the world decides. A guess only (walls are not
+         * looked at: a wrong guess costs a wasted load, never a result). */
+        const int width = d->run->world->map.width;
+        uint16_t next[APQ_NUM_ROBOTS];
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            const uint8_t a = st->action[r];
+            const int delta = a == APQ_ACTION_N ? -width : a == APQ_ACTION_S ? width
+                            : a == APQ_ACTION_W ? -1 : a == APQ_ACTION_E ? 1 : 0;
+            const int cell = (int)st->obs.pos[r] + delta;
+            next[r] = cell >= 0 && cell < APQ_NUM_CELLS ? (uint16_t)cell : st->obs.pos[r];
+        }
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], next[0], next[1]); }
     }
     st->events = sim_run_advance(d->run, st->action, &st->trial, &st->eval);
     return 1;

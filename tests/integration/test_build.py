@@ -1,5 +1,6 @@
 """The build's promises about the firmware core, checked on the real build
 products: ROM tables in read-only data, no heap, no floating point."""
+import platform
 import re
 import subprocess
 
@@ -27,6 +28,22 @@ def test_firmware_core_has_no_heap_and_no_float_helpers():
         undefined = nm("-u", str(REPO / "build/maps" / m / "libapq_core.a"))
         bad = re.findall(r"\b(malloc|calloc|realloc|free|__\w*sf\w*|__\w*df\w*|__float\w*|__fix\w*)\b", undefined)
         assert not bad, f"{m}: core uses {bad}"
+
+
+@pytest.mark.skipif(platform.machine() != "x86_64", reason="reads x86-64 prefetch instructions")
+def test_the_batch_runner_prefetches_only_where_tables_outgrow_the_cache():
+    # apq_prefetch is a hint the compiler may silently drop (GCC once deleted
+    # it as a call without effects): the 23x23 driver, two 18 MB tables, must
+    # issue prefetches; the 5x5 one (40 KB) and the sparse store must not.
+    def prefetches(obj):
+        dis = subprocess.run(["objdump", "-d", str(REPO / obj)], check=True, capture_output=True, text=True).stdout
+        return dis.count("prefetcht0")
+    r = subprocess.run(["make", "-s", "build/maps-sparse/23x23/apq_batch"], cwd=REPO, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert prefetches("build/maps/23x23/obj/sim_drive.o") >= 4
+    assert prefetches("build/maps/5x5/obj/sim_drive.o") == 0
+    assert prefetches("build/maps-sparse/23x23/obj/sim_drive.o") == 0
 
 
 def test_core_flags_reject_floating_point(tmp_path):
