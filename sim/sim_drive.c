@@ -16,17 +16,28 @@ int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, co
     return APQ_OK;
 }
 
+/* Prefetching pays once the states the run has visited outgrow the cache:
+ * each visited state costs every robot a cache line of Q row and one of
+ * history. Before that (and for informed robots, which visit a few hundred
+ * states on any map) the rows are in the cache and a prefetch only costs. */
+static int worth_prefetching(const sim_drive_t *d)
+{
+    return APQ_PREFETCH_USEFUL &&
+           (uint64_t)d->run->states_explored * 128u * APQ_NUM_ROBOTS >= APQ_PREFETCH_MIN_BYTES;
+}
+
 int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
 {
     st->seq = ++d->seq;
     st->obs = *sim_run_observation(d->run);
-    if (APQ_PREFETCH_USEFUL) {
+    const int prefetch = worth_prefetching(d);
+    if (prefetch) {
         for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], st->obs.pos[0], st->obs.pos[1]); }
     }
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { st->action[r] = apq_step(&d->agents[r], &st->obs); }
     st->events = 0;
     if (st->obs.flags & APQ_FLAG_SHUTDOWN) { return 0; }
-    if (APQ_PREFETCH_USEFUL && !(st->obs.flags & APQ_FLAG_TRIAL_END)) {
+    if (prefetch && !(st->obs.flags & APQ_FLAG_TRIAL_END)) {
         /* Most steps end where both robots meant to go: start loading that
          * state's rows while the world decides. A guess only (walls are not
          * looked at: a wrong guess costs a wasted load, never a result). */
