@@ -28,6 +28,14 @@ enum { APQ_ACTION_N = 0, APQ_ACTION_S = 1, APQ_ACTION_W = 2, APQ_ACTION_E = 3,
 #define APQ_AGENT_BYTES(states, q_bytes) \
     ((uint64_t)(states) * (APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * (uint64_t)(q_bytes) + 3u) + 128u)
 
+/* The world values a robot's ROM is built for (equation 7 depends on them),
+ * or a world's own, Q16.16, as the messages state them. A 0 means "not
+ * stated" (a sender that does not say) and is not compared: no valid gamma,
+ * success probability or step reward is 0. */
+typedef struct {
+    int32_t gamma_q16, success_q16, reward_step_q16;
+} apq_rom_values_t;
+
 enum { APQ_MODE_LEARN = 0, APQ_MODE_EVAL = 1 };
 
 enum {

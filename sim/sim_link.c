@@ -36,12 +36,35 @@ static int foreign(const sim_link_t *link, int64_t run_id, int robot_id)
     return run_id != link->params.run_id || robot_id < 0 || robot_id >= APQ_NUM_ROBOTS;
 }
 
+/* The comparison without the parameter table: each stated value that differs, in Q16.16. */
+static int plain_rom_mismatch(const apq_rom_values_t *rom, const apq_rom_values_t *world, char *why, size_t size)
+{
+    const struct { const char *name; int32_t rom, world; } v[3] = {
+        {"gamma", rom->gamma_q16, world->gamma_q16},
+        {"success", rom->success_q16, world->success_q16},
+        {"reward_step", rom->reward_step_q16, world->reward_step_q16},
+    };
+    int bad = 0;
+    size_t n = 0;
+    why[0] = '\0';
+    for (int i = 0; i < 3; i++) {
+        if (v[i].rom == 0 || v[i].world == 0 || v[i].rom == v[i].world) { continue; }
+        int k = snprintf(why + n, size - n, "%sthe ROM was built for %s Q16 %d but the world has Q16 %d",
+                         bad ? "; " : "", v[i].name, (int)v[i].rom, (int)v[i].world);
+        if (k > 0) { n = (size_t)k >= size - n ? size - 1 : n + (size_t)k; }
+        bad++;
+    }
+    return bad;
+}
+
 /* 1 when the ROM values `rom` states differ from the world's; the first
  * such robot and why are kept. */
-static int wrong_rom(sim_link_t *link, int robot_id, const proc_rom_t *rom)
+static int wrong_rom(sim_link_t *link, int robot_id, const apq_rom_values_t *rom)
 {
     char why[sizeof link->refusal - 16];
-    if (!rom || !proc_rom_mismatch(rom, &link->params.world, why, sizeof why)) { return 0; }
+    int (*mismatch)(const apq_rom_values_t *, const apq_rom_values_t *, char *, size_t) =
+        link->params.rom_mismatch ? link->params.rom_mismatch : plain_rom_mismatch;
+    if (!rom || !mismatch(rom, &link->params.world, why, sizeof why)) { return 0; }
     if (link->refused_robot < 0) {
         link->refused_robot = robot_id;
         snprintf(link->refusal, sizeof link->refusal, "robot %d: %s", robot_id, why);
@@ -50,7 +73,7 @@ static int wrong_rom(sim_link_t *link, int robot_id, const proc_rom_t *rom)
 }
 
 int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
-                       const proc_rom_t *rom, int64_t now)
+                       const apq_rom_values_t *rom, int64_t now)
 {
     if (foreign(link, run_id, robot_id)) { link->dropped_foreign++; return SIM_LINK_DROP_FOREIGN; }
     if (wrong_rom(link, robot_id, rom)) { return SIM_LINK_WRONG_ROM; }

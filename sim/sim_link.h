@@ -45,8 +45,8 @@
 #define SIM_LINK_H
 
 #include <stdint.h>
+#include <stddef.h>
 #include "apq_types.h"
-#include "proc_params.h" /* proc_rom_t, proc_rom_mismatch */
 
 /* The seq of a robot's hello, never a step's (lcmtypes: action_t.SEQ_HELLO). */
 #define SIM_LINK_SEQ_HELLO 0
@@ -59,7 +59,13 @@ typedef struct {
     /* The world's gamma, success probability and step reward, Q16.16, as
      * step_t states them: the values the robots' ROMs must have been built
      * for (a 0, here or in a message, is "not stated" and not compared). */
-    proc_rom_t world;
+    apq_rom_values_t world;
+    /* How a difference is told: the number of values that differ (both
+     * stated), each described in `why`. NULL: the link's own comparison,
+     * which names the values in Q16.16; the processes pass the parameter
+     * table's proc_rom_mismatch, which adds the make variable and option
+     * that fix it (firmware/host/proc_params.h). */
+    int (*rom_mismatch)(const apq_rom_values_t *rom, const apq_rom_values_t *world, char *why, size_t size);
 } sim_link_params_t;
 
 enum {
@@ -104,7 +110,7 @@ int64_t sim_link_begin_step(sim_link_t *link, int shutdown, int64_t now);
 void sim_link_on_undecodable(sim_link_t *link);
 /* rom: the ROM values the action or hello states (NULL: none stated). */
 int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
-                       const proc_rom_t *rom, int64_t now);
+                       const apq_rom_values_t *rom, int64_t now);
 int sim_link_on_report(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int64_t now);
 
 /* Every robot has answered the current step (reported, for a SHUTDOWN step);

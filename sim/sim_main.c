@@ -422,7 +422,8 @@ int main(int argc, char **argv)
     const sim_link_params_t lp = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0),
                                   .timeout_us = llround(o.timeout * 1e6),
                                   .startup_timeout_us = llround(o.startup_timeout * 1e6),
-                                  .world = {o.gamma_q16, world.success_q16, world.reward_step_q16}};
+                                  .world = {o.gamma_q16, world.success_q16, world.reward_step_q16},
+                                  .rom_mismatch = proc_rom_mismatch};
     sim_link_init(&s.link, &lp);
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);

@@ -19,6 +19,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "apq_types.h"
 #include "sim_run.h"
 #include "sim_world.h"
 
@@ -161,12 +162,8 @@ void proc_params_to_run(const proc_values_t *v, sim_run_params_t *out);
 void proc_params_world_defaults(sim_world_params_t *out);
 
 /* ---- a ROM built for another world ------------------------------------ */
-/* The values built into a robot's ROM, or the world's, Q16.16. A 0 means
- * "not stated" (a message from a sender that does not say) and is not
- * compared: no valid gamma, success probability or step reward is 0. */
-typedef struct {
-    int32_t gamma_q16, success_q16, reward_step_q16;
-} proc_rom_t;
+/* The values built into a robot's ROM, or the world's (apq_types.h). */
+typedef apq_rom_values_t proc_rom_t;
 
 /* Q16.16 of a value as the ROM stores it (nearest, ties away from zero), and
  * the shortest decimal that gives the same Q16.16 back ("-0.04" for -2621). */

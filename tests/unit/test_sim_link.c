@@ -32,7 +32,7 @@
 static sim_link_t lk;
 static const sim_link_params_t params = {
     .run_id = RUN, .resend_us = 5 * MS, .timeout_us = 2 * S, .startup_timeout_us = 30 * S,
-    .world = {GAMMA_Q16, SUCCESS_Q16, REWARD_STEP_Q16}};
+    .world = {GAMMA_Q16, SUCCESS_Q16, REWARD_STEP_Q16}, .rom_mismatch = proc_rom_mismatch};
 
 /* A link whose step 1 was published at t0 (and, with step2, step 2 at t0 too). */
 static void start(int64_t t0, int step2)
@@ -360,11 +360,28 @@ static void test_rom_is_compared_for_every_message_of_a_known_robot(void **state
     assert_true(sim_link_step_done(&lk));
     /* a world that states nothing refuses nothing */
     sim_link_params_t unstated = params;
-    unstated.world = (proc_rom_t){0, 0, 0};
+    unstated.world = (apq_rom_values_t){0, 0, 0};
     sim_link_init(&lk, &unstated);
     sim_link_begin_step(&lk, 0, 0);
     assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, &other, 0), SIM_LINK_ACCEPTED);
     assert_int_equal(sim_link_poll(&lk, 0), SIM_LINK_WAIT);
+}
+
+static void test_without_the_parameter_table_the_link_names_the_values_itself(void **state)
+{
+    /* sim_link needs no host code: with no rom_mismatch it compares alone */
+    static const apq_rom_values_t other = {64881, SUCCESS_Q16, -3277}; /* gamma 0.99, step reward -0.05 */
+    static const apq_rom_values_t same = {GAMMA_Q16, SUCCESS_Q16, REWARD_STEP_Q16};
+    sim_link_params_t plain = params;
+    plain.rom_mismatch = NULL;
+    sim_link_init(&lk, &plain);
+    sim_link_begin_step(&lk, 0, 0);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, &same, 0), SIM_LINK_ACCEPTED);
+    assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_N, &other, 0), SIM_LINK_WRONG_ROM);
+    assert_int_equal(lk.refused_robot, 1);
+    assert_string_equal(lk.refusal, "robot 1: the ROM was built for gamma Q16 64881 but the world has Q16 62259; "
+                                    "the ROM was built for reward_step Q16 -3277 but the world has Q16 -2621");
+    assert_int_equal(sim_link_poll(&lk, 0), SIM_LINK_REFUSED);
 }
 
 /* ---- sim_link and apq_link through a hostile fake network ---------------------- */
@@ -509,6 +526,7 @@ int main(void)
         cmocka_unit_test(test_longest_wait_per_robot),
         cmocka_unit_test(test_a_rom_built_for_another_world_refuses_the_link),
         cmocka_unit_test(test_rom_is_compared_for_every_message_of_a_known_robot),
+        cmocka_unit_test(test_without_the_parameter_table_the_link_names_the_values_itself),
         cmocka_unit_test(test_lossy_network_gives_the_driven_run),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
