@@ -632,13 +632,7 @@ int main(int argc, char **argv)
     const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64, wire_seed = v.v[PP_WIRE_FAULT_SEED].u64;
     b.quiet = v.v[PP_QUIET].flag;
     proc_buses_t buses;
-    char why[600];
-    const char *const bus_url[PROC_NUM_BUSES] = {v.v[PP_STEP_URL].given ? v.v[PP_STEP_URL].text : NULL,
-                                                 v.v[PP_ANSWER_URL].given ? v.v[PP_ANSWER_URL].text : NULL, NULL};
-    if (proc_buses_derive(url, bus_url, &buses, why, sizeof why) != 0) {
-        fprintf(stderr, "%s: %s\n", prog, why);
-        return 2;
-    }
+    if (proc_params_robot_buses(&v, url, &buses, prog) != 0) { return 2; }
     if (!image == !device) {
         fprintf(stderr, "%s: give the robot image to run under QEMU (--image ELF) or a board's serial device "
                         "(--device TTY), not both\n", prog);

@@ -545,6 +545,19 @@ void proc_params_world_defaults(sim_world_params_t *out)
     proc_params_to_world(&v, out);
 }
 
+/* ---- buses ---------------------------------------------------------------- */
+int proc_params_robot_buses(const proc_values_t *v, const char *url, proc_buses_t *out, const char *prog)
+{
+    const char *const override[PROC_NUM_BUSES] = {v->v[PP_STEP_URL].given ? v->v[PP_STEP_URL].text : NULL,
+                                                  v->v[PP_ANSWER_URL].given ? v->v[PP_ANSWER_URL].text : NULL, NULL};
+    char why[600];
+    if (proc_buses_derive(url, override, out, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    return 0;
+}
+
 /* ---- ROM against world ------------------------------------------------- */
 int32_t proc_q16(double v)
 {

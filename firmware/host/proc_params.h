@@ -20,6 +20,7 @@
 #include <stdio.h>
 
 #include "apq_types.h"
+#include "proc_util.h"
 #include "sim_run.h"
 #include "sim_world.h"
 
@@ -160,6 +161,12 @@ void proc_params_to_world(const proc_values_t *v, sim_world_params_t *out);
 void proc_params_to_run(const proc_values_t *v, sim_run_params_t *out);
 /* The world of the table's defaults. */
 void proc_params_world_defaults(sim_world_params_t *out);
+
+/* ---- buses -------------------------------------------------------------- */
+/* The buses of a robot-side process (apq_robot, apq_bridge): `url` (its
+ * --lcm-url), with --step-url and --answer-url in place of the derived ones
+ * when given. 0, or 2 after a message naming `prog` (the exit code). */
+int proc_params_robot_buses(const proc_values_t *v, const char *url, proc_buses_t *out, const char *prog);
 
 /* ---- a ROM built for another world ------------------------------------ */
 /* The values built into a robot's ROM, or the world's (apq_types.h). */

@@ -316,13 +316,7 @@ int main(int argc, char **argv)
     }
 
     proc_buses_t buses;
-    char why[600];
-    const char *const bus_url[PROC_NUM_BUSES] = {v.v[PP_STEP_URL].given ? v.v[PP_STEP_URL].text : NULL,
-                                                 v.v[PP_ANSWER_URL].given ? v.v[PP_ANSWER_URL].text : NULL, NULL};
-    if (proc_buses_derive(url, bus_url, &buses, why, sizeof why) != 0) {
-        fprintf(stderr, "%s: %s\n", prog, why);
-        return 2;
-    }
+    if (proc_params_robot_buses(&v, url, &buses, prog) != 0) { return 2; }
     if (proc_buses_open(&buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, r.lcm, prog) != 0) { return 1; }
     char ch_step[96];
     snprintf(ch_step, sizeof ch_step, "%sSTEP", prefix);

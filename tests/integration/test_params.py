@@ -225,3 +225,17 @@ def test_the_bridge_takes_every_option_sim_run_hands_a_robot():
     from_sim_run = {p["name"] for p in PARAMS if "sim-run" in p["scopes"] and "apq_robot" in p["scopes"]}
     assert from_sim_run <= takes("apq_bridge")
     assert {"id", "init", "run-id", "lcm-url", "prefix"} <= takes("apq_bridge")
+
+
+@pytest.mark.parametrize("program", ["apq_sim", "apq_robot", "apq_bridge"])
+def test_a_bus_url_without_room_for_three_buses_is_refused(program):
+    # --lcm-url udpm://G:P gives the buses P, P+1, P+2: a P above 65533 (or an
+    # override that is not a URL) is refused before any socket is opened.
+    extra = {"apq_sim": ["--map", "maps/5x5.map"], "apq_robot": ["--id", "0"],
+             "apq_bridge": ["--id", "0", "--image", "build/no-such-image.elf"]}[program]
+    for url, words in (("udpm://239.255.76.67:65534?ttl=0", "has port '65534': the buses need ports P, P+1, P+2"),
+                       ("udpm://239.255.76.67?ttl=0", "names no port")):
+        r = subprocess.run([str(PROGRAMS[program]), *extra, "--lcm-url", url], cwd=REPO, capture_output=True,
+                           text=True, timeout=10)
+        assert r.returncode == 2, (program, url, r.stderr)
+        assert r.stderr.startswith(f"{PROGRAMS[program]}: the udpm URL '{url}' {words}"), r.stderr
