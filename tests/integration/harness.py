@@ -7,6 +7,7 @@ answers, records) on that port and the next two, so no two tests share a
 UDP port."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import select
@@ -269,11 +270,31 @@ def run_system(port, map_file="maps/5x5.map", map_name="5x5", init="informed", s
     return res
 
 
+@contextlib.contextmanager
+def reaped(sim, robots):
+    """On leaving the block, kill whatever of `sim` and `robots` still runs
+    (the list is read then: a test may have replaced a killed robot)."""
+    try:
+        yield
+    finally:
+        for p in [sim, *robots]:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def wait_all(sim, robots, sim_timeout, robot_timeout):
+    """The simulator's stderr and then each robot's, waited for (a process
+    still running after its timeout raises subprocess.TimeoutExpired)."""
+    _, sim_err = sim.communicate(timeout=sim_timeout)
+    return sim_err, [p.communicate(timeout=robot_timeout)[1] for p in robots]
+
+
 def finish_run(sim, robots, listener, log, timeout, robot_grace=10):
     """Wait for the simulator (`timeout` s), then for each robot (`robot_grace`
     s, then killed); nothing is left running. The records come from the
     simulator's records log `log` when it wrote one, else from `listener`."""
-    try:
+    with reaped(sim, robots):
         _, sim_err = sim.communicate(timeout=timeout)
         robot_errs, robot_rcs = [], []
         for p in robots:
@@ -284,11 +305,6 @@ def finish_run(sim, robots, listener, log, timeout, robot_grace=10):
                 _, err = p.communicate()
             robot_errs.append(err)
             robot_rcs.append(p.returncode)
-    finally:
-        for p in [sim, *robots]:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
     live = listener.close()
     rec = read_records(log) if log.is_file() and log.stat().st_size > 0 else live  # not /dev/full
     return Result(sim.returncode, robot_rcs, sim_err, robot_errs, rec, live)

@@ -10,7 +10,7 @@ import time
 import lcm
 import pytest
 
-from harness import REPO, SIM, apq, batch_bin, bus_url, lcm_url, robot_bin
+from harness import REPO, SIM, apq, batch_bin, bus_url, lcm_url, reaped, robot_bin, wait_all
 
 PARAMS = json.loads((REPO / "build" / "apq_params.json").read_text())["params"]
 ROMGEN = REPO / "build" / "bin" / "apq_romgen"
@@ -195,14 +195,8 @@ def test_simulator_and_robots_refuse_each_other_when_the_rom_was_built_for_anoth
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
                             "--lcm-url", lcm_url(port), "--progress", "0"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        _, sim_err = sim.communicate(timeout=60)
-        robot_errs = [p.communicate(timeout=40)[1] for p in robots]
-    finally:
-        for p in [sim, *robots]:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+    with reaped(sim, robots):
+        sim_err, robot_errs = wait_all(sim, robots, 60, 40)
     rec = listener.close()
     while lc.handle_timeout(100) > 0:  # what the socket kept while the processes ran
         pass

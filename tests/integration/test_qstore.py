@@ -22,7 +22,7 @@ import time
 import pytest
 
 import harness
-from harness import REPO, SIM, Listener, apq, lcm_url, run_system
+from harness import REPO, SIM, Listener, apq, lcm_url, reaped, run_system, wait_all
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -269,7 +269,7 @@ def test_sparse_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
                             str(seed), "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15"],
                            stderr=subprocess.PIPE, text=True)
     kills = 0
-    try:
+    with reaped(sim, robots):
         for victim in (0, 1, 0):
             time.sleep(0.8)
             if sim.poll() is not None:
@@ -280,12 +280,7 @@ def test_sparse_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
             robots[victim] = subprocess.Popen(
                 robot_cmd("maps-sparse", port, victim, init, seed, [*extra(victim), "--resume"]),
                 stderr=subprocess.PIPE, text=True)
-        _, sim_err = sim.communicate(timeout=120)
-        errs = [p.communicate(timeout=20)[1] for p in robots]
-    finally:
-        for p in [sim, *robots]:
-            if p.poll() is None:
-                p.kill()
+        sim_err, errs = wait_all(sim, robots, 120, 20)
     rec = listener.close()
     assert kills >= 2, "the run ended before the robots could be killed; make it longer"
     assert sim.returncode == 0, sim_err

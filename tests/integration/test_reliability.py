@@ -7,7 +7,8 @@ import signal
 import subprocess
 import time
 
-from harness import REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, read_records, robot_bin, run_system
+from harness import (REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, read_records, reaped, robot_bin, run_system,
+                     wait_all)
 
 FAULTS = ["--drop-rate", "0.2", "--dup-rate", "0.1"]
 
@@ -45,7 +46,7 @@ def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
                             "--records-log", str(log)],
                            stderr=subprocess.PIPE, text=True)
     kills = 0
-    try:
+    with reaped(sim, robots):
         for at, victim in ((0.8, 0), (1.6, 1), (2.4, 0), (3.0, 1)):
             time.sleep(max(0.0, at - 0.8 * kills) if kills == 0 else 0.6)
             if sim.poll() is not None:
@@ -55,12 +56,7 @@ def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
             kills += 1
             robots[victim] = subprocess.Popen(robot_cmd(port, victim, init, seed, [*extra(victim), "--resume"]),
                                               stderr=subprocess.PIPE, text=True)
-        _, sim_err = sim.communicate(timeout=120)
-        errs = [p.communicate(timeout=20)[1] for p in robots]
-    finally:
-        for p in [sim, *robots]:
-            if p.poll() is None:
-                p.kill()
+        sim_err, errs = wait_all(sim, robots, 120, 20)
     rec = read_records(log)
     assert kills >= 3, "the run ended before the robots could be killed; make it longer"
     assert sim.returncode == 0, sim_err
