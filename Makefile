@@ -65,6 +65,13 @@ endif
 CCD_CFLAGS = $(shell pkg-config --cflags ccd)
 CCD_LIBS   = $(shell pkg-config --libs ccd)
 APT_PACKAGES := libccd-dev libcmocka-dev libglib2.0-dev pkg-config
+# $(call apt_install,PACKAGES): apt-get install, one at a time: make -j runs
+# several install rules at once (the ARM toolchain and QEMU), and two
+# apt-gets at once fail on dpkg's lock; flock queues ours, and the lock
+# timeout waits for anyone else's.
+APT_LOCK    := /var/lock/apq-apt.lock
+apt_install = flock $(APT_LOCK) apt-get update -qq && \
+  flock $(APT_LOCK) env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq -o DPkg::Lock::Timeout=600 $(1) >/dev/null
 
 LCM_TYPES  := $(basename $(notdir $(wildcard lcmtypes/*.lcm)))
 LCM_C_SRC  := $(patsubst %,build/lcmtypes/c/%.c,$(LCM_TYPES))
@@ -126,7 +133,7 @@ apt-deps: ## install the missing Debian packages the host build needs (as root)
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:" $$missing; \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root (or sudo) for apt-get install $$missing" >&2; exit 1; fi; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  $(call apt_install,$$missing); \
 	fi
 
 $(VENV)/.installed: host_tools/requirements.txt | apt-deps

@@ -30,7 +30,7 @@ java-deps:
 	@if ! command -v javac >/dev/null || ! command -v jar >/dev/null; then \
 	  echo "installing Debian package: $(JDK_PACKAGE) (javac and jar, for make spy)"; \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root (or sudo) for apt-get install $(JDK_PACKAGE)" >&2; exit 1; fi; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(JDK_PACKAGE) >/dev/null; \
+	  $(call apt_install,$(JDK_PACKAGE)); \
 	fi
 
 # One class per LCM type (apq/<type>.class), compiled against the lcm.jar of

@@ -60,14 +60,14 @@ arm-toolchain: ## install the ARM cross toolchain if missing (as root)
 	@if ! command -v $(ARM_CC) >/dev/null 2>&1 || ! test -f /usr/lib/arm-none-eabi/include/string.h; then \
 	  echo "installing the ARM toolchain:" $(ARM_PKGS); \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root for apt-get install $(ARM_PKGS)" >&2; exit 1; fi; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(ARM_PKGS) >/dev/null; \
+	  $(call apt_install,--no-install-recommends $(ARM_PKGS)); \
 	fi
 
 qemu-arm-tool: ## install qemu-system-arm if missing (as root)
 	@if ! command -v $(QEMU_ARM) >/dev/null 2>&1; then \
 	  echo "installing" $(QEMU_PKGS); \
 	  if [ "$$(id -u)" != 0 ]; then echo "error: need root for apt-get install $(QEMU_PKGS)" >&2; exit 1; fi; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(QEMU_PKGS) >/dev/null; \
+	  $(call apt_install,--no-install-recommends $(QEMU_PKGS)); \
 	fi
 
 # ---- ARM builds ----------------------------------------------------------------

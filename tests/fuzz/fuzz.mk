@@ -22,7 +22,7 @@ FUZZ_INC := $(INC) -Ibuild/maps/5x5 $(LCM_CFLAGS)
 clang-deps: ## install clang and libFuzzer if missing (as root; for make fuzz)
 	@command -v $(CLANG) >/dev/null && test -n "$$(ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a 2>/dev/null)" || { \
 	  echo "installing clang and libFuzzer (clang, libclang-rt-14-dev)"; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang libclang-rt-14-dev >/dev/null; }
+	  $(call apt_install,clang libclang-rt-14-dev); }
 
 # Each source is one object, so each has its dependency file: the libFuzzer
 # builds (clang, instrumented) in build/fuzz/obj/, the regression runners
