@@ -82,6 +82,7 @@ void apq_frame_dec_init(apq_frame_dec_t *dec)
 {
     dec->len = 0;
     dec->overflow = 0;
+    dec->synced = 0;
     dec->stats = (apq_frame_stats_t){0};
 }
 
@@ -118,6 +119,16 @@ static size_t frame_end(apq_frame_dec_t *dec, const uint8_t **payload)
 
 size_t apq_frame_dec_push(apq_frame_dec_t *dec, uint8_t byte, const uint8_t **payload)
 {
+    if (!dec->synced) {
+        /* Until the first delimiter the bytes may be the tail of a frame
+         * that began before we listened: count them, keep none. */
+        if (byte == 0) {
+            dec->synced = 1;
+        } else {
+            dec->stats.unsynced++;
+        }
+        return 0;
+    }
     if (byte == 0) { return frame_end(dec, payload); }
     if (dec->overflow) { return 0; }
     if (dec->len >= sizeof dec->buf) {

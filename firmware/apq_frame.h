@@ -15,7 +15,13 @@
  * Transport-free, no heap, no floating point: the same code runs in the
  * firmware image (firmware/arm/port_uart.c) and in the host bridge
  * (firmware/host/bridge_main.c). The decoder takes one byte at a time and
- * holds at most one encoded frame; a bad frame is dropped and counted. */
+ * holds at most one encoded frame; a bad frame is dropped and counted.
+ *
+ * A decoder starts unsynchronised: it cannot know whether the line was
+ * already mid-frame when it began to listen (a UART switched on while the
+ * other end was sending), so it discards and counts the bytes before the
+ * first delimiter instead of taking them for a damaged frame. Every frame
+ * starts with a delimiter, so the first whole frame is never lost. */
 #ifndef APQ_FRAME_H
 #define APQ_FRAME_H
 
@@ -56,12 +62,14 @@ typedef struct {
     uint32_t bad_cobs;  /* not valid COBS: truncated or damaged */
     uint32_t runt;      /* fewer than 3 decoded bytes: no room for payload and CRC */
     uint32_t oversize;  /* longer than the largest frame: discarded up to the next zero */
+    uint32_t unsynced;  /* bytes before the first delimiter: the tail of a frame sent before we listened */
 } apq_frame_stats_t;
 
 typedef struct {
     uint8_t buf[APQ_FRAME_MAX_COBS];
     uint16_t len;
     uint8_t overflow; /* this frame outgrew buf: drop up to the delimiter */
+    uint8_t synced;   /* a delimiter has been seen since init */
     apq_frame_stats_t stats;
 } apq_frame_dec_t;
 
@@ -70,7 +78,7 @@ void apq_frame_dec_init(apq_frame_dec_t *dec);
  * payload length (1..APQ_FRAME_MAX_PAYLOAD) and sets *payload to it (valid
  * until the next call); otherwise returns 0. */
 size_t apq_frame_dec_push(apq_frame_dec_t *dec, uint8_t byte, const uint8_t **payload);
-/* Dropped frames of every kind. */
+/* Dropped frames of every kind (not the unsynced bytes: they are no frame). */
 uint32_t apq_frame_dropped(const apq_frame_stats_t *s);
 
 #endif

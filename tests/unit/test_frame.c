@@ -334,6 +334,45 @@ static void test_line_noise_never_delivers_and_resyncs(void **state)
     }
 }
 
+/* A receiver that starts listening in the middle of a frame (a UART
+ * switched on while the other end sends, as the image's is when QEMU
+ * connects the bridge before the firmware has enabled it) sees that
+ * frame's tail. The tail is no damaged frame: it is discarded and counted
+ * as unsynced bytes, and the next frame arrives whole. */
+static void test_listening_mid_frame_counts_the_tail(void **state)
+{
+    uint8_t first[APQ_FRAME_MAX_WIRE], next[APQ_FRAME_MAX_WIRE], stream[2 * APQ_FRAME_MAX_WIRE];
+    size_t n1 = step_frame(first, 41), n2 = step_frame(next, 42);
+    for (size_t cut = 0; cut < n1; cut++) {
+        size_t n = n1 - cut;
+        memcpy(stream, first + cut, n);
+        memcpy(stream + n, next, n2);
+        apq_frame_dec_t dec;
+        apq_frame_dec_init(&dec);
+        delivered_t d = {0};
+        feed(&dec, stream, n + n2, &d);
+        /* cut 0: the whole first frame, leading delimiter and all */
+        size_t expect_frames = cut == 0 ? 2 : 1;
+        assert_int_equal(d.count, expect_frames);
+        int64_t seq;
+        apq_obs_t o;
+        assert_int_equal(apq_wire_decode_step(d.payload[expect_frames - 1], d.len[expect_frames - 1], &seq, &o), 0);
+        assert_int_equal(seq, 42);
+        assert_int_equal(apq_frame_dropped(&dec.stats), 0);
+        /* the bytes before the first zero: none at cut 0, the whole encoded
+         * body at cut 1, nothing when only the end delimiter is left */
+        assert_int_equal(dec.stats.unsynced, cut == 0 ? 0 : n - 1);
+    }
+    /* once synchronised, garbage is a damaged frame again, not unsynced */
+    apq_frame_dec_t dec;
+    apq_frame_dec_init(&dec);
+    delivered_t d = {0};
+    const uint8_t garbage[] = {0x00, 0x05, 0x11, 0x00};
+    feed(&dec, garbage, sizeof garbage, &d);
+    assert_int_equal(dec.stats.unsynced, 0);
+    assert_int_equal(dec.stats.bad_cobs, 1);
+}
+
 /* ---- messages ---- */
 
 static void roundtrip(const uint8_t *payload, size_t n, delivered_t *d)
@@ -522,6 +561,7 @@ int main(void)
         cmocka_unit_test(test_truncated_frames_are_caught),
         cmocka_unit_test(test_oversized_and_runt_frames_are_counted),
         cmocka_unit_test(test_line_noise_never_delivers_and_resyncs),
+        cmocka_unit_test(test_listening_mid_frame_counts_the_tail),
         cmocka_unit_test(test_step_and_action_round_trip),
         cmocka_unit_test(test_config_ack_report_round_trip),
         cmocka_unit_test(test_wrong_type_or_length_is_refused),
