@@ -79,7 +79,7 @@ endif
 LCM_CFLAGS = -I$(LCM_SITE)/include -Ibuild/lcmtypes/c
 LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
-.PHONY: all help deps apt-deps build robot map-notes bench sim-run test test-unit test-integration test-python \
+.PHONY: all help deps apt-deps build robot map-notes bench sim-run docs test test-unit test-integration test-python \
   clean distclean FORCE
 
 HELP_FILES = $(filter-out build/% %.d,$(MAKEFILE_LIST))
@@ -442,6 +442,11 @@ RUN_ARGS = $(APQ_RUN_ARGS)
 
 sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uninformed) over LCM; results in runs/latest/ (QSTORE=sparse: sparse-store robots)
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)
+
+# docs/USAGE.md's options tables are generated from the parameter table;
+# tests/python/test_docs.py fails when the committed ones are stale.
+docs: deps build/apq_params.json ## rewrite the options tables of docs/USAGE.md from the parameter table (build/apq_params.json)
+	PYTHONPATH=host_tools $(PY) -m apq_tools docs-options docs/USAGE.md
 
 bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
 	bench/bench.sh $(PORT)

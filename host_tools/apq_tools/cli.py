@@ -1,4 +1,4 @@
-"""Command line: `sim-run`, `analyze`, `csv` and `watch`.
+"""Command line: `sim-run`, `analyze`, `csv`, `watch` and `docs-options`.
 
 sim-run's run parameters, their ranges and defaults come from the C
 programs' parameter table (build/apq_params.json, written by `make build`),
@@ -193,6 +193,18 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                         "(the default when stdout is not a terminal)")
     w.add_argument("--ascii", action="store_true", help="ASCII only (the default when stdout is not UTF-8)")
     _common(w, params)
+
+    d = sub.add_parser(
+        "docs-options", help="rewrite the options tables of docs/USAGE.md from build/apq_params.json (make docs)",
+        description="Rewrite the generated options tables of a usage file (between its marker comments) from the\n"
+                    "parameter table the build exports (build/apq_params.json) and the Makefile's sim-run options.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Exit status: 0 written (or, with --check, up to date); 1 --check found it stale; 2 bad options.")
+    d.add_argument("file", nargs="?", type=Path, default=None, metavar="FILE",
+                   help="the file to rewrite (default: docs/USAGE.md of --repo)")
+    d.add_argument("--check", action="store_true", help="write nothing; exit 1 when FILE's tables are stale")
+    d.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR",
+                   help="repository root with build/ and the Makefile (default: %(default)s)")
     return parser
 
 
@@ -259,7 +271,26 @@ def cmd_watch(args) -> int:
                  args.rate, args.frames, args.until_end, plain, ascii_only, args.timeout)
 
 
-COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch}
+def cmd_docs_options(args) -> int:
+    from .docs_options import USAGE, render
+
+    repo = args.repo.resolve()
+    path = args.file or repo / USAGE
+    text = path.read_text()
+    new = render(repo, load_params(repo), build_parser(load_params(repo)), text)
+    if args.check:
+        if new != text:
+            print(f"{path}: the options tables are stale: run `make docs`", file=sys.stderr)
+            return 1
+        return 0
+    if new != text:
+        path.write_text(new)
+        print(f"{path}: options tables rewritten", file=sys.stderr)
+    return 0
+
+
+COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch,
+            "docs-options": cmd_docs_options}
 
 
 def main(argv: list[str] | None = None) -> int:
