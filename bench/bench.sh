@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# bench/bench.sh - joint steps per second, the figure the README quotes.
+# bench/bench.sh - joint steps per second, the figures bench/README.md quotes.
 #  1. the in-process batch runner on one core (--jobs 1), 5x5 and 23x23;
 #  2. the sparse Q store against the dense one (QSTORE=sparse), 23x23 informed
 #     and uninformed, and the dense runner against the plain float baseline

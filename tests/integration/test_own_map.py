@@ -1,4 +1,4 @@
-"""Your own map, over LCM (issue 9): maps/examples/doorway.map, the README's
+"""Your own map, over LCM (issue 9): maps/examples/doorway.map, docs/USAGE.md's
 example, a map on which the robots' single-agent shortest paths conflict
 (both need the doorway at step 3), so that no pair of policies can give each
 robot its solo shortest path. The informed robots still converge, to a
@@ -80,8 +80,8 @@ def test_informed_robots_converge_on_the_doorway_over_lcm(example, tmp_path):
 
 
 def test_the_readme_example_numbers(example):
-    """README, "Your own map": `make sim-run MAP=maps/examples/doorway.map` (the defaults, seed 1)
-    converges for both initialisations, each with one robot yielding, as the README says."""
+    """docs/USAGE.md, "Your own map": `make sim-run MAP=maps/examples/doorway.map` (the defaults, seed 1)
+    converges for both initialisations, each with one robot yielding, as docs/USAGE.md says."""
     repo, _ = example
     lines = {ln.split()[-1]: ln.split() for ln in batch(repo, "--init", "both", "--seeds", 1).splitlines()}
     assert lines["uninformed"][2:4] == ["110/110", "8450"]

@@ -120,7 +120,7 @@ def csv_trials(path):
 
 def same_trials(heard, want, trials):
     """Trial records are UDP datagrams to a Python listener: on a loaded
-    machine a few can be lost (README, missing_trial_records). Every record
+    machine a few can be lost (docs/DESIGN.md, "The records log"). Every record
     heard must be the expected one, and nearly all must be heard; the RUN
     record and the Q checksums are compared exactly by the callers."""
     assert len(want) == trials

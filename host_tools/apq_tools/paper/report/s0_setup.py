@@ -57,7 +57,7 @@ def render(ctx: Context) -> list[str]:
         "Parameters of every run unless a section says otherwise (the project's defaults, `make help`):", "",
         table(["parameter", "value", "the paper"], rows), "",
         table(["experiment", "seeds (per init)", "learning trials per run", "batch-runner invocations"], seeds), "",
-        "What the numbers mean (as in the README):", "",
+        "What the numbers mean (as in docs/USAGE.md):", "",
         "- **states explored**: distinct joint states (both robots' cells) visited in learning trials, out of "
         "F·(F−1) for F free cells.",
         "- **evaluation**: a greedy trial from the starts (no exploration, no learning, every move succeeds); "
