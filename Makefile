@@ -273,8 +273,9 @@ build/obj/romgen/%.o: firmware/romgen/%.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(DEPFLAGS) -c $< -o $@
 
-# The ROM generator needs the map and the world model (with its joint
-# optimum: sim_world_init solves it), not the run loop.
+# The ROM generator needs the map and the world model, and the joint search
+# only to refuse a map without a joint plan (the ROM holds no optimum), not
+# the run loop.
 build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o build/obj/sim/sim_map.o \
     build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/firmware/rng.o \
     build/obj/host/proc_params.o build/obj/host/proc_util.o

@@ -161,6 +161,7 @@ static int agent_step(fagent_t *a, const apq_obs_t *o)
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint;
 static sim_run_t run;
 
 static void run_seed(uint64_t seed, long trials)
@@ -174,7 +175,7 @@ static void run_seed(uint64_t seed, long trials)
     rp.trials = (uint32_t)trials;
     rp.stop_when_converged = 0;
     rp.seed = seed;
-    sim_run_start(&run, &world, &rp);
+    sim_run_start(&run, &world, &joint, &rp);
     double t0 = proc_now();
     uint64_t len_sum = 0;
     for (;;) {
@@ -245,7 +246,8 @@ int main(int argc, char **argv)
     sim_world_params_t wp;
     proc_params_to_world(&defaults, &wp); /* the world apq_batch runs by default */
     char why[200];
-    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
+    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 ||
+        sim_joint_solve(&world, 0, &joint, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", argv[0], why);
         return 2;
     }

@@ -88,8 +88,8 @@ void batch_store_record(const apq_agent_t *agent, sim_summary_store_t *out);
 /* --policy-json: DIR/<init>_s<seed>_policy.json, the learned greedy
  * policies (the final evaluation to `eval_cap` steps, each robot's move in
  * every cell with the other at its start). 0, or 1 after a message. */
-int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
-                       const char *init, uint64_t seed, int eval_cap);
+int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const sim_joint_t *joint,
+                       const apq_agent_t agents[APQ_NUM_ROBOTS], const char *init, uint64_t seed, int eval_cap);
 
 /* A run's record is sim_summary's (sim/sim_summary.h): the one producer of
  * summary.json records, shared with the LCM simulator. */

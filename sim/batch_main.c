@@ -22,6 +22,7 @@
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint; /* the map's joint optimum: solved once, for every run */
 static sim_run_t run;
 static apq_agent_t agents[APQ_NUM_ROBOTS];
 static sim_joint_nash_ws_t nash_ws; /* the equilibrium check's buffers, kept between evaluations and runs */
@@ -67,7 +68,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     if (csv) { batch_trials_header(csv); }
     if (evals) { batch_evals_header(evals); }
     sim_drive_t drive;
-    if (sim_drive_start(&drive, &run, &world, &rp, agents, &ap) != APQ_OK) {
+    if (sim_drive_start(&drive, &run, &world, &joint, &rp, agents, &ap) != APQ_OK) {
         fprintf(stderr, "apq_batch: learning parameters rejected\n");
         return 2;
     }
@@ -81,7 +82,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
              * The agents are as the evaluation left them (it changes no
              * learning), so the check replays exactly that evaluation. */
             sim_joint_nash_t nash;
-            if (sim_joint_nash_ws(&world, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
+            if (sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
                 fprintf(stderr, "apq_batch: out of memory for the equilibrium check\n");
                 sim_summary_free(&sum);
                 return 1;
@@ -104,7 +105,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     }
     if (cfg->out_dir && cfg->greedy_json) { bad |= batch_write_greedy(cfg, &world, agents, init, spec->seed); }
     if (cfg->out_dir && cfg->policy_json) {
-        bad |= batch_write_policy(cfg, &world, agents, init, spec->seed, (int)sim_run_eval_cap(&run));
+        bad |= batch_write_policy(cfg, &world, &joint, agents, init, spec->seed, (int)sim_run_eval_cap(&run));
     }
     if (csv) { bad |= fclose(csv) != 0; }
     if (evals) { bad |= fclose(evals) != 0; }
@@ -113,7 +114,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     /* The run's record: the same producer as the LCM simulator's. */
     snprintf(sum.init, sizeof sum.init, "%s", init);
     snprintf(sum.runner, sizeof sum.runner, "batch");
-    sim_summary_set_world(&sum, &world, &rp);
+    sim_summary_set_world(&sum, &world, &joint, &rp);
     sim_summary_take_run(&sum, &run);
     sum.wall_seconds = dt;
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
@@ -187,7 +188,7 @@ int main(int argc, char **argv)
         return 2;
     }
     /* before the build check: no build can run a map without a joint plan */
-    if (sim_joint_require_plan(prog, o.map_path, &world.joint) != 0) { return 2; }
+    if (sim_joint_solve_required(prog, o.map_path, &world, &joint) != 0) { return 2; }
     if (map.hash != APQ_MAP_HASH) {
         fprintf(stderr, "%s: %s is not the map these robots were built for (%s)\n", prog, o.map_path, APQ_MAP_NAME);
         return 2;

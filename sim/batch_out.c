@@ -206,8 +206,8 @@ int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const a
 }
 
 /* ---- --policy-json: the learned greedy policies ------------------------------ */
-int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
-                       const char *init, uint64_t seed, int eval_cap)
+int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const sim_joint_t *joint,
+                       const apq_agent_t agents[APQ_NUM_ROBOTS], const char *init, uint64_t seed, int eval_cap)
 {
     const sim_map_t *m = &world->map;
     const int cells = sim_map_cells(m);
@@ -226,7 +226,7 @@ int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const a
                " \"actions\": \"NSWE\",\n \"evaluation\":\n",
             map_name, init, seed, m->width, m->height, m->start[0], m->start[1], m->goal[0], m->goal[1],
             world->shortest[0], world->shortest[1], (unsigned)apq_q_checksum(&agents[0]),
-            (unsigned)apq_q_checksum(&agents[1]), world->joint.optimal_sum, world->joint.optimal_makespan,
+            (unsigned)apq_q_checksum(&agents[1]), joint->optimal_sum, joint->optimal_makespan,
             eval_cap);
     /* the final evaluation: from the starts, no failure, the evaluation's cap */
     greedy_trajectory(f, world, agents, -1, -1, eval_cap);

@@ -1,7 +1,7 @@
 /* joint_main.c - apq_joint: the joint optimum of a map, and how long it takes.
  *
- * Loads a map, builds the world exactly as the simulator does (which solves
- * the joint optimum, sim_joint.h) and prints the optimum sum of arrival
+ * Loads a map, builds the world and solves its joint optimum exactly as the
+ * simulator does (sim_joint.h) and prints the optimum sum of arrival
  * steps, the optimum makespan, one optimal plan, whether any joint plan
  * exists, and the search's time. Exit 0: a joint plan exists, 1: none, 2: bad
  * input. */
@@ -18,6 +18,7 @@
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint; /* the map's joint optimum */
 static sim_joint_t full; /* the same search without its early stop (--full) */
 
 static void usage(FILE *f, const char *prog)
@@ -65,7 +66,8 @@ int main(int argc, char **argv)
     char why[300];
     double t0 = proc_now();
     clock_t c0 = clock();
-    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
+    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 ||
+        sim_joint_solve(&world, 0, &joint, why, sizeof why) != 0) {
         fprintf(stderr, "%s: %s\n", prog, why);
         return 2;
     }
@@ -81,7 +83,7 @@ int main(int argc, char **argv)
         t_full = proc_now() - t0;
         c_full = (double)(clock() - c0) / CLOCKS_PER_SEC;
     }
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     int exists = sim_joint_plan_exists(j, why, sizeof why);
     int free_cells = sim_map_free_cells(&map);
     long long pairs = (long long)free_cells * (free_cells - 1);

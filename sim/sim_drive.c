@@ -3,8 +3,8 @@
 
 #include <string.h>
 
-int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, const sim_run_params_t *rp,
-                    apq_agent_t agents[APQ_NUM_ROBOTS], const apq_params_t *ap)
+int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
+                    const sim_run_params_t *rp, apq_agent_t agents[APQ_NUM_ROBOTS], const apq_params_t *ap)
 {
     memset(d, 0, sizeof *d);
     d->run = run;
@@ -12,7 +12,7 @@ int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, co
     for (unsigned r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (apq_init(&agents[r], (uint8_t)r, ap, rng_robot_seed(rp->seed, r)) != APQ_OK) { return APQ_ERR_PARAM; }
     }
-    sim_run_start(run, world, rp);
+    sim_run_start(run, world, joint, rp);
     return APQ_OK;
 }
 

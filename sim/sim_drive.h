@@ -32,11 +32,12 @@ typedef struct {
     sim_eval_summary_t eval;    /* with SIM_EVENT_EVAL */
 } sim_drive_step_t;
 
-/* Start `run` on `world` with `rp` and reset the agents with `ap`, each with
- * its seed derived from the run's seed (rng_robot_seed), as the robot
- * processes do. APQ_OK, or APQ_ERR_PARAM when the agents refuse `ap`. */
-int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, const sim_run_params_t *rp,
-                    apq_agent_t agents[APQ_NUM_ROBOTS], const apq_params_t *ap);
+/* Start `run` on `world` (its joint optimum `joint`, sim_run_start) with
+ * `rp` and reset the agents with `ap`, each with its seed derived from the
+ * run's seed (rng_robot_seed), as the robot processes do. APQ_OK, or
+ * APQ_ERR_PARAM when the agents refuse `ap`. */
+int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
+                    const sim_run_params_t *rp, apq_agent_t agents[APQ_NUM_ROBOTS], const apq_params_t *ap);
 
 /* One lockstep step into *st. Returns 1 after the run advanced; 0 when the
  * step was the SHUTDOWN one (answered by the agents, as the robots answer

@@ -81,6 +81,7 @@ int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why
     const size_t n = (size_t)cells * cells;
     const int g0 = m->goal[0], g1 = m->goal[1];
     memset(out, 0, offsetof(sim_joint_t, plan));
+    out->states_expanded = out->depth_reached = 0; /* after the plan: not cleared with the rest */
     out->optimal_sum = out->optimal_makespan = -1;
     out->plan_arrival[0] = out->plan_arrival[1] = -1;
     for (int r = 0; r < 2; r++) { out->shortest[r] = sim_map_shortest(m, r); }
@@ -235,10 +236,14 @@ int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size)
     return 0;
 }
 
-int sim_joint_require_plan(const char *prog, const char *map_path, const sim_joint_t *j)
+int sim_joint_solve_required(const char *prog, const char *map_path, const sim_world_t *w, sim_joint_t *out)
 {
     char why[300];
-    if (sim_joint_plan_exists(j, why, sizeof why)) { return 0; }
+    if (sim_joint_solve(w, 0, out, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return -1;
+    }
+    if (sim_joint_plan_exists(out, why, sizeof why)) { return 0; }
     fprintf(stderr,
             "%s: %s: %s; refused: an evaluation could never be solved on this map "
             "(build/bin/apq_joint --map %s explains the joint search)\n",
@@ -357,8 +362,8 @@ static int ws_reserve(sim_joint_nash_ws_t *ws, size_t n)
     return 0;
 }
 
-int sim_joint_nash_ws(const sim_world_t *w, sim_joint_nash_ws_t *ws, sim_joint_policy_fn policy, void *ctx,
-                      int32_t cap, sim_joint_nash_t *out)
+int sim_joint_nash_ws(const sim_world_t *w, const sim_joint_t *j, sim_joint_nash_ws_t *ws, sim_joint_policy_fn policy,
+                      void *ctx, int32_t cap, sim_joint_nash_t *out)
 {
     const sim_map_t *m = &w->map;
     const uint32_t cells = (uint32_t)sim_map_cells(m);
@@ -393,19 +398,20 @@ int sim_joint_nash_ws(const sim_world_t *w, sim_joint_nash_ws_t *ws, sim_joint_p
          * one of the searched paths: a search to depth arrival[r] finds the
          * same earliest arrival as one to the cap. */
         const int32_t own = out->arrival[r];
-        if (own >= 0 && own == w->joint.shortest[r]) { out->best_response[r] = own; }
+        if (own >= 0 && own == j->shortest[r]) { out->best_response[r] = own; }
         else { out->best_response[r] = best_response(w, &pc, r, own >= 0 ? own : cap); }
     }
     out->nash = out->arrival[0] == out->best_response[0] && out->arrival[1] == out->best_response[1];
-    out->optimal = (uint8_t)sim_joint_is_optimal(&w->joint, out->arrival, out->collisions);
+    out->optimal = (uint8_t)sim_joint_is_optimal(j, out->arrival, out->collisions);
     return 0;
 }
 
-int sim_joint_nash(const sim_world_t *w, sim_joint_policy_fn policy, void *ctx, int32_t cap, sim_joint_nash_t *out)
+int sim_joint_nash(const sim_world_t *w, const sim_joint_t *j, sim_joint_policy_fn policy, void *ctx, int32_t cap,
+                   sim_joint_nash_t *out)
 {
     sim_joint_nash_ws_t ws;
     sim_joint_nash_ws_init(&ws);
-    int rc = sim_joint_nash_ws(w, &ws, policy, ctx, cap, out);
+    int rc = sim_joint_nash_ws(w, j, &ws, policy, ctx, cap, out);
     sim_joint_nash_ws_free(&ws);
     return rc;
 }

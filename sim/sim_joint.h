@@ -36,7 +36,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-struct sim_world;
+#include "sim_world.h"
 
 /* The stored optimal plan: at most this many steps (longer: truncated). */
 #define SIM_JOINT_PLAN_MAX 4096
@@ -70,21 +70,22 @@ typedef struct {
  * SIM_JOINT_NO_COLLIDE leaves out the collisions (waits by bumping only) */
 enum { SIM_JOINT_FULL = 1, SIM_JOINT_NO_COLLIDE = 2 };
 
-/* Solve the map of world `w` (its map and collide table must be set up; the
- * world's own `joint` field is not read). 0, or -1 with a message in `why`
- * when memory for the search cannot be had. A map without any joint plan is
- * not an error: out->exists == 0. */
-int sim_joint_solve(const struct sim_world *w, int flags, sim_joint_t *out, char *why, int why_size);
+/* Solve the map of world `w` (sim_world_init'ed). 0, or -1 with a message
+ * in `why` when memory for the search cannot be had. A map without any joint
+ * plan is not an error: out->exists == 0. Milliseconds on the shipped maps;
+ * the runner that owns the run solves it once and hands it to sim_run_start. */
+int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
 
 /* 1 when some joint plan exists; otherwise 0 with the reason in `why`
  * (a goal unreachable alone, or robots that can never pass each other). */
 int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size);
 
-/* For the mains (apq_romgen, apq_sim, apq_batch), which refuse such a map
- * before they build or run anything: 0 when a joint plan exists; otherwise
- * prints "<prog>: <map_path>: no joint plan: <why>; refused" on stderr and
- * returns -1 (the caller exits with 2). */
-int sim_joint_require_plan(const char *prog, const char *map_path, const sim_joint_t *j);
+/* For the mains (apq_romgen, apq_sim, apq_batch), which refuse a map
+ * without a joint plan before they build or run anything: solve w's map into
+ * *out; 0 when a joint plan exists; otherwise -1 (the caller exits with 2)
+ * after "<prog>: <map_path>: no joint plan: <why>; refused" on stderr, or
+ * "<prog>: <why>" when the search finds no memory. */
+int sim_joint_solve_required(const char *prog, const char *map_path, const sim_world_t *w, sim_joint_t *out);
 
 /* The evaluation's step cap: 4 x the optimal makespan. Every plan of minimum
  * sum is at most optimal_sum <= 2 x optimal_makespan steps long, so the cap
@@ -116,9 +117,9 @@ typedef struct {
  * for each robot find by BFS over joint states (the other robot's action
  * always its policy's) the earliest step at which it could be at its goal,
  * within `cap`. The pair is a Nash equilibrium of the evaluation game when
- * neither robot could arrive earlier by deviating. Uses w->joint for
- * `optimal`. 0, or -1 when memory cannot be had. */
-int sim_joint_nash(const struct sim_world *w, sim_joint_policy_fn policy, void *ctx, int32_t cap,
+ * neither robot could arrive earlier by deviating. `j` is w's joint optimum
+ * (sim_joint_solve), for `optimal`. 0, or -1 when memory cannot be had. */
+int sim_joint_nash(const sim_world_t *w, const sim_joint_t *j, sim_joint_policy_fn policy, void *ctx, int32_t cap,
                    sim_joint_nash_t *out);
 
 /* The same check with buffers kept between calls, for a runner that checks
@@ -136,7 +137,7 @@ typedef struct {
 
 void sim_joint_nash_ws_init(sim_joint_nash_ws_t *ws);
 void sim_joint_nash_ws_free(sim_joint_nash_ws_t *ws);
-int sim_joint_nash_ws(const struct sim_world *w, sim_joint_nash_ws_t *ws, sim_joint_policy_fn policy, void *ctx,
-                      int32_t cap, sim_joint_nash_t *out);
+int sim_joint_nash_ws(const sim_world_t *w, const sim_joint_t *j, sim_joint_nash_ws_t *ws, sim_joint_policy_fn policy,
+                      void *ctx, int32_t cap, sim_joint_nash_t *out);
 
 #endif

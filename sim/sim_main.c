@@ -55,6 +55,7 @@ _Static_assert(APQ_STEP_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_EVAL_T_NUM_ROBOTS 
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint; /* the map's joint optimum: the run's */
 static sim_run_t run;
 
 typedef struct {
@@ -416,7 +417,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %s\n", prog, why);
         return 2;
     }
-    if (sim_joint_require_plan(prog, o.map_path, &world.joint) != 0) { return 2; }
+    if (sim_joint_solve_required(prog, o.map_path, &world, &joint) != 0) { return 2; }
 
     static sim_lcm_t s;
     const sim_link_params_t lp = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0),
@@ -459,12 +460,12 @@ int main(int argc, char **argv)
     snprintf(s.summary.runner, sizeof s.summary.runner, "lcm");
     s.summary.have_run_id = 1;
     s.summary.run_id = o.run_id;
-    sim_summary_set_world(&s.summary, &world, &rp);
+    sim_summary_set_world(&s.summary, &world, &joint, &rp);
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_action, on_action, &s);
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_robot, on_report, &s);
     proc_install_stop_signals();
 
-    sim_run_start(&run, &world, &rp);
+    sim_run_start(&run, &world, &joint, &rp);
     publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &rp, &wp, 0);
     fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "
                     "%s on %s, %s on %s, records on %s%s%s\n",

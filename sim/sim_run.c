@@ -66,10 +66,12 @@ static void finish(sim_run_t *run)
     run->obs.flags = APQ_FLAG_SHUTDOWN;
 }
 
-void sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_run_params_t *params)
+void sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
+                   const sim_run_params_t *params)
 {
     memset(run, 0, sizeof *run);
     run->world = world;
+    run->joint = joint;
     run->params = *params;
     rng_seed(&run->rng, params->seed);
     run->converged_trial = -1;
@@ -83,7 +85,7 @@ const apq_obs_t *sim_run_observation(const sim_run_t *run)
 
 uint32_t sim_run_eval_cap(const sim_run_t *run)
 {
-    return run->params.eval_cap ? run->params.eval_cap : (uint32_t)run->world->joint.eval_cap;
+    return run->params.eval_cap ? run->params.eval_cap : (uint32_t)run->joint->eval_cap;
 }
 
 /* The trial in run->obs has ended (its TRIAL_END was answered): report it and
@@ -111,7 +113,7 @@ static int next_trial(sim_run_t *run, sim_trial_summary_t *trial, sim_eval_summa
             eval->shortest[r] = w->shortest[r];
             eval->final_pos[r] = run->obs.pos[r];
         }
-        const int solved = sim_joint_is_optimal(&w->joint, run->arrival_step, run->collisions);
+        const int solved = sim_joint_is_optimal(run->joint, run->arrival_step, run->collisions);
         eval->after_trial = (int32_t)run->trials_done;
         eval->collisions = run->collisions;
         eval->solved = (uint8_t)solved;
@@ -119,8 +121,8 @@ static int next_trial(sim_run_t *run, sim_trial_summary_t *trial, sim_eval_summa
         eval->cap = (int32_t)sim_run_eval_cap(run);
         eval->arrival_sum = run->arrival_step[0] >= 0 && run->arrival_step[1] >= 0
                                 ? run->arrival_step[0] + run->arrival_step[1] : -1;
-        eval->optimal_sum = w->joint.optimal_sum;
-        eval->optimal_makespan = w->joint.optimal_makespan;
+        eval->optimal_sum = run->joint->optimal_sum;
+        eval->optimal_makespan = run->joint->optimal_makespan;
         if (solved) {
             if (run->solved_streak == 0) { run->converged_trial = (int32_t)run->trials_done; }
             run->solved_streak++;

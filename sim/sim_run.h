@@ -25,6 +25,7 @@
 #include <stdint.h>
 #include "apq_types.h"
 #include "rng.h"
+#include "sim_joint.h"
 #include "sim_world.h"
 
 typedef struct {
@@ -57,7 +58,7 @@ typedef struct {
     int32_t steps;                /* the evaluation's length: both at goals, or the cap */
     int32_t cap;                  /* its step cap */
     int32_t arrival_sum;          /* arrival_step[0] + arrival_step[1]; -1 unless both arrived */
-    int32_t optimal_sum;          /* the map's optimum of that sum (world->joint), -1: no joint plan */
+    int32_t optimal_sum;          /* the map's optimum of that sum (the run's joint), -1: no joint plan */
     int32_t optimal_makespan;     /* the map's optimum of max(arrival_step), -1: no joint plan */
 } sim_eval_summary_t;
 
@@ -65,6 +66,7 @@ enum { SIM_EVENT_TRIAL = 1, SIM_EVENT_EVAL = 2, SIM_EVENT_FINISHED = 4 };
 
 typedef struct {
     const sim_world_t *world;
+    const sim_joint_t *joint;     /* the world's joint optimum, the owner's (sim_run_start) */
     sim_run_params_t params;
     rng_t rng;
     /* the observation being answered */
@@ -87,7 +89,10 @@ typedef struct {
 
 /* 0, or -1 with a message when a parameter is out of range. */
 int sim_run_check_params(const sim_run_params_t *p, char *why, int why_size);
-void sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_run_params_t *params);
+/* `joint` is world's joint optimum (sim_joint_solve): solved once by the
+ * owner of the run, kept by it for the run's whole life. */
+void sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
+                   const sim_run_params_t *params);
 /* The observation both robots must answer next. */
 const apq_obs_t *sim_run_observation(const sim_run_t *run);
 /* Feed both answers; returns SIM_EVENT_* bits and fills the summaries. */

@@ -51,7 +51,8 @@ void sim_summary_add_nash(sim_summary_t *s, const sim_joint_nash_t *nash)
     s->nash_final = *nash;
 }
 
-void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_run_params_t *run_params)
+void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_joint_t *joint,
+                           const sim_run_params_t *run_params)
 {
     snprintf(s->map, sizeof s->map, "%s", world->map.name);
     s->seed = run_params->seed;
@@ -66,9 +67,9 @@ void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim
     p->step_cap = run_params->step_cap;
     p->trials_requested = run_params->trials;
     p->stop_when_converged = run_params->stop_when_converged;
-    s->optimal_sum = world->joint.exists ? world->joint.optimal_sum : -1;
-    s->optimal_makespan = world->joint.exists ? world->joint.optimal_makespan : -1;
-    s->eval_cap = run_params->eval_cap ? (int32_t)run_params->eval_cap : world->joint.eval_cap;
+    s->optimal_sum = joint->exists ? joint->optimal_sum : -1;
+    s->optimal_makespan = joint->exists ? joint->optimal_makespan : -1;
+    s->eval_cap = run_params->eval_cap ? (int32_t)run_params->eval_cap : joint->eval_cap;
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { s->shortest[r] = world->shortest[r]; }
 }
 

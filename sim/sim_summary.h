@@ -76,7 +76,7 @@ typedef struct {
     uint8_t have_robot_drops[APQ_NUM_ROBOTS];
     sim_summary_robot_drops_t robot_drops[APQ_NUM_ROBOTS];
     sim_summary_params_t params;
-    /* "optimal": the map's joint optimum (world->joint) and the final
+    /* "optimal": the map's joint optimum (sim_joint_t) and the final
      * evaluation judged against it */
     int32_t optimal_sum, optimal_makespan; /* -1: no joint plan (null) */
     int32_t eval_cap;
@@ -108,7 +108,8 @@ void sim_summary_add_nash(sim_summary_t *s, const sim_joint_nash_t *nash);
 /* The map, seed, world and run parameters as the world runs them (rewards
  * as their Q16.16 values, the mistiming penalty 0 when it is off), and the
  * map's joint optimum with the run's evaluation cap. */
-void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_run_params_t *run_params);
+void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_joint_t *joint,
+                           const sim_run_params_t *run_params);
 /* The run's totals (trials, states, convergence, steps) from the driver. */
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run);
 /* Append a note to the message ("; " between notes). */

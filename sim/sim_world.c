@@ -38,7 +38,7 @@ int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_
     w->reward_collision_q16 = sim_q16_from_double(p->reward_collision);
     w->reward_mistime_q16 = sim_q16_from_double(p->reward_mistime);
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { w->shortest[r] = sim_map_shortest(map, r); }
-    return sim_joint_solve(w, 0, &w->joint, why, why_size);
+    return 0;
 }
 
 /* Does the swept footprint of `move` from `cell` touch a wall or the border? */

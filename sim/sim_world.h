@@ -15,7 +15,6 @@
 #include "q16.h"
 #include "rng.h"
 #include "sim_collide.h"
-#include "sim_joint.h"
 #include "sim_map.h"
 
 /* The defaults (the paper's values) are the parameter table's:
@@ -36,7 +35,6 @@ typedef struct sim_world {
     int32_t success_q16;
     q16_16_t reward_step_q16, reward_collision_q16, reward_mistime_q16;
     int shortest[APQ_NUM_ROBOTS];
-    sim_joint_t joint;     /* the map's joint optimum, solved by sim_world_init */
 } sim_world_t;
 
 typedef struct {
@@ -47,10 +45,9 @@ typedef struct {
     uint8_t failed[APQ_NUM_ROBOTS];     /* move did not succeed (stochastic) */
 } sim_step_result_t;
 
-/* 0, or -1 with a message in `why` when a parameter is out of range (or the
- * joint search finds no memory). Also solves the map's joint optimum into
- * w->joint (sim_joint.h; milliseconds on the shipped maps). A map without any
- * joint plan is accepted: w->joint.exists says so, the mains refuse it. */
+/* 0, or -1 with a message in `why` when a parameter is out of range. The
+ * map's joint optimum is not the world's: whoever runs the world solves it
+ * (sim_joint_solve, sim_joint.h) and hands it to the run (sim_run_start). */
 int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_t *p, char *why, int why_size);
 
 /* One joint step from pos with actions act (APQ_ACTION_N..E; anything else

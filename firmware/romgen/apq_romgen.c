@@ -16,6 +16,7 @@
 #include "apq_types.h"
 #include "heur.h"
 #include "proc_params.h"
+#include "sim_joint.h"
 #include "sim_map.h"
 #include "sim_world.h"
 
@@ -114,7 +115,8 @@ int main(int argc, char **argv)
     }
     /* The first build step of a map's robot: nothing is written for a map
      * on which no evaluation could ever be solved. */
-    if (sim_joint_require_plan("apq_romgen", map_path, &world.joint) != 0) { return 2; }
+    static sim_joint_t joint; /* only whether a plan exists: the ROM holds no optimum */
+    if (sim_joint_solve_required("apq_romgen", map_path, &world, &joint) != 0) { return 2; }
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (heur_solve(&world, r, gamma, &solution[r]) != 0) {
             fprintf(stderr, "apq_romgen: value iteration for robot %d did not converge\n", r);

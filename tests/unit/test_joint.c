@@ -24,6 +24,7 @@
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint;  /* its joint optimum */
 static sim_joint_t other; /* a second search of the same world */
 
 static void load_text(const char *text)
@@ -34,6 +35,7 @@ static void load_text(const char *text)
     proc_params_world_defaults(&p);
     char why[300];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
 }
 
 static void load_file(const char *rel)
@@ -47,6 +49,7 @@ static void load_file(const char *rel)
     proc_params_world_defaults(&p);
     char why[300];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
 }
 
 static int cell(int x, int y) { return y * map.width + x; }
@@ -92,18 +95,18 @@ static void check_variants(void)
 {
     char why[300];
     assert_int_equal(sim_joint_solve(&world, SIM_JOINT_FULL, &other, why, sizeof why), 0);
-    assert_int_equal(other.optimal_sum, world.joint.optimal_sum);
-    assert_int_equal(other.optimal_makespan, world.joint.optimal_makespan);
-    assert_true(other.states_expanded >= world.joint.states_expanded);
+    assert_int_equal(other.optimal_sum, joint.optimal_sum);
+    assert_int_equal(other.optimal_makespan, joint.optimal_makespan);
+    assert_true(other.states_expanded >= joint.states_expanded);
     assert_int_equal(sim_joint_solve(&world, SIM_JOINT_NO_COLLIDE, &other, why, sizeof why), 0);
-    assert_int_equal(other.optimal_sum, world.joint.optimal_sum);
-    assert_int_equal(other.optimal_makespan, world.joint.optimal_makespan);
+    assert_int_equal(other.optimal_sum, joint.optimal_sum);
+    assert_int_equal(other.optimal_makespan, joint.optimal_makespan);
 }
 
 static void expect(const char *file, int sum, int makespan)
 {
     load_file(file);
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     char why[300] = "";
     assert_int_equal(sim_joint_plan_exists(j, why, sizeof why), 1);
     assert_int_equal(j->optimal_sum, sum);
@@ -128,8 +131,8 @@ static void test_open_grid(void **state)
      * (0,0): never nearer than one cell diagonally, never a swap, so sum
      * 4 + 4 = 8 and makespan 4, the solo optimum. */
     expect("tests/maps/joint_open.map", 8, 4);
-    assert_int_equal(world.joint.plan_arrival[0], 4);
-    assert_int_equal(world.joint.plan_arrival[1], 4);
+    assert_int_equal(joint.plan_arrival[0], 4);
+    assert_int_equal(joint.plan_arrival[1], 4);
 
     /* joint_headon.map, 5x3 open, the middle row  A b . a B:
      * A (0,1) -> a (3,1) and B (4,1) -> b (1,1), 3 moves each along the row,
@@ -158,7 +161,7 @@ static void test_corridor_with_bay(void **state)
      * no collision) and goes W W W: arrivals 6 and 7. Sum 13 (solo 10),
      * makespan 7 (the yielder's 7 moves). */
     expect("tests/maps/joint_bay.map", 13, 7);
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     assert_true((j->plan_arrival[0] == 6 && j->plan_arrival[1] == 7) ||
                 (j->plan_arrival[0] == 7 && j->plan_arrival[1] == 6));
     /* the yielder's plan goes through the bay */
@@ -180,7 +183,7 @@ static void test_doorway(void **state)
      * earliest, so it is at its lane end at 6 and its goal at 7. Sum 4 + 7 =
      * 11, makespan 7. */
     expect("tests/maps/joint_doorway.map", 11, 7);
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     assert_true((j->plan_arrival[0] == 4 && j->plan_arrival[1] == 7) ||
                 (j->plan_arrival[0] == 7 && j->plan_arrival[1] == 4));
 }
@@ -198,7 +201,7 @@ static void test_compatible_only_by_waiting(void **state)
      * robot would have no way to wait at all (there is no detour). */
     expect("tests/maps/joint_wait.map", 5, 3);
     assert_int_equal(world.shortest[0] + world.shortest[1], 4);
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     /* the plan's first step: one robot moves into the centre, the other bumps */
     uint8_t ok[2] = {1, 1};
     sim_step_result_t res;
@@ -212,7 +215,7 @@ static void test_no_joint_plan(void **state)
      * -> b (0,0): 3 moves each alone, but in a one-cell corridor they can
      * never pass each other. */
     load_file("tests/maps/joint_nopass.map");
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     char why[300] = "";
     assert_int_equal(sim_joint_plan_exists(j, why, sizeof why), 0);
     assert_non_null(strstr(why, "pass each other"));
@@ -230,7 +233,7 @@ static void test_no_joint_plan(void **state)
      * (1,0), where robot 0 stays once arrived; robot 1 can never get ahead
      * of robot 0 in the corridor. Both goals reachable alone, no joint plan. */
     load_text("ba.AB\n");
-    assert_int_equal(sim_joint_plan_exists(&world.joint, why, sizeof why), 0);
+    assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), 0);
 
     /* a goal unreachable alone: the parser refuses such maps, so wall one in by hand */
     load_text("A.a\n...\nB.b\n");
@@ -239,7 +242,8 @@ static void test_no_joint_plan(void **state)
     sim_world_params_t p;
     proc_params_world_defaults(&p);
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
-    assert_int_equal(sim_joint_plan_exists(&world.joint, why, sizeof why), 0);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
+    assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), 0);
     assert_non_null(strstr(why, "robot 0's goal cannot be reached"));
 }
 
@@ -255,7 +259,7 @@ static void test_shipped_maps_keep_the_solo_optimum(void **state)
         char rel[128];
         snprintf(rel, sizeof rel, "maps/%s.map", maps[i]);
         load_file(rel);
-        const sim_joint_t *j = &world.joint;
+        const sim_joint_t *j = &joint;
         assert_true(j->exists);
         assert_int_equal(j->optimal_sum, world.shortest[0] + world.shortest[1]);
         assert_int_equal(j->optimal_makespan, world.shortest[0] > world.shortest[1] ? world.shortest[0] : world.shortest[1]);
@@ -341,17 +345,18 @@ static void test_against_reference_search(void **state)
         proc_params_world_defaults(&p);
         char why[300];
         assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
+        assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
         int sum, mk;
         reference(&sum, &mk);
-        if (world.joint.optimal_sum != sum || world.joint.optimal_makespan != mk) {
+        if (joint.optimal_sum != sum || joint.optimal_makespan != mk) {
             fail_msg("map\n%sjoint search: sum %d makespan %d; reference: sum %d makespan %d", text,
-                     world.joint.optimal_sum, world.joint.optimal_makespan, sum, mk);
+                     joint.optimal_sum, joint.optimal_makespan, sum, mk);
         }
-        if (world.joint.exists) { check_plan(&world.joint); }
+        if (joint.exists) { check_plan(&joint); }
         check_variants();
         tested++;
-        none += !world.joint.exists;
-        conflicts += world.joint.exists && sum > world.shortest[0] + world.shortest[1];
+        none += !joint.exists;
+        conflicts += joint.exists && sum > world.shortest[0] + world.shortest[1];
     }
     /* the sample holds every kind: compatible, conflicting, impossible */
     assert_true(tested > 200);
@@ -390,7 +395,7 @@ static uint8_t wait_policy(void *vctx, int robot, uint16_t p0, uint16_t p1)
 static void test_nash_hand_made_policies(void **state)
 {
     load_file("tests/maps/joint_wait.map");
-    const int32_t cap = world.joint.eval_cap;
+    const int32_t cap = joint.eval_cap;
     sim_joint_nash_t out;
     pol_ctx_t ctx;
 
@@ -401,7 +406,7 @@ static void test_nash_hand_made_policies(void **state)
      * collision, nobody moves, and the same state repeats, so 3 is its
      * best. An equilibrium, and jointly optimal (2 + 3 = 5). */
     memset(&ctx, 0, sizeof ctx);
-    assert_int_equal(sim_joint_nash(&world, wait_policy, &ctx, cap, &out), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, wait_policy, &ctx, cap, &out), 0);
     assert_int_equal(out.arrival[0], 2);
     assert_int_equal(out.arrival[1], 3);
     assert_int_equal(out.collisions, 0);
@@ -419,7 +424,7 @@ static void test_nash_hand_made_policies(void **state)
      * centre downwards) it would arrive at 3: not an equilibrium. */
     memset(&ctx, 0, sizeof ctx);
     ctx.kind = 1;
-    assert_int_equal(sim_joint_nash(&world, wait_policy, &ctx, cap, &out), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, wait_policy, &ctx, cap, &out), 0);
     assert_int_equal(out.arrival[0], 2);
     assert_int_equal(out.arrival[1], 4);
     assert_int_equal(out.best_response[0], 2);
@@ -430,7 +435,7 @@ static void test_nash_hand_made_policies(void **state)
     /* kind 2: robot 1 never arrives within the cap; it could at 3 */
     memset(&ctx, 0, sizeof ctx);
     ctx.kind = 2;
-    assert_int_equal(sim_joint_nash(&world, wait_policy, &ctx, cap, &out), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, wait_policy, &ctx, cap, &out), 0);
     assert_int_equal(out.arrival[1], -1);
     assert_int_equal(out.steps, cap);
     assert_int_equal(out.best_response[1], 3);
@@ -441,7 +446,7 @@ static void test_nash_hand_made_policies(void **state)
      * 3. Robot 1: 2. Also an equilibrium, also optimal. */
     memset(&ctx, 0, sizeof ctx);
     ctx.kind = 3;
-    assert_int_equal(sim_joint_nash(&world, wait_policy, &ctx, cap, &out), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, wait_policy, &ctx, cap, &out), 0);
     assert_int_equal(out.arrival[0], 3);
     assert_int_equal(out.arrival[1], 2);
     assert_int_equal(out.best_response[0], 3);
@@ -452,7 +457,7 @@ static void test_nash_hand_made_policies(void **state)
     /* a cap shorter than the pair's arrivals: nobody within it, and no better
      * deviation within it either: equal (-1 = -1), and not optimal */
     memset(&ctx, 0, sizeof ctx);
-    assert_int_equal(sim_joint_nash(&world, wait_policy, &ctx, 1, &out), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, wait_policy, &ctx, 1, &out), 0);
     assert_int_equal(out.arrival[0], -1);
     assert_int_equal(out.best_response[0], -1);
     assert_int_equal(out.nash, 1);
@@ -476,7 +481,7 @@ static void test_nash_on_paper_map(void **state)
 {
     load_file("maps/5x5.map");
     sim_joint_nash_t out;
-    assert_int_equal(sim_joint_nash(&world, toward_policy, NULL, world.joint.eval_cap, &out), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, toward_policy, NULL, joint.eval_cap, &out), 0);
     assert_int_equal(out.arrival[0], 4);
     assert_int_equal(out.arrival[1], 4);
     assert_int_equal(out.best_response[0], 4);

@@ -25,6 +25,7 @@
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint;  /* its joint optimum, the run's */
 static sim_run_t run;
 
 static void load_world_file(const char *text, const char *rel, double success)
@@ -43,6 +44,7 @@ static void load_world_file(const char *text, const char *rel, double success)
     p.success_prob = success;
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
 }
 
 static void load_world(const char *text, double success)
@@ -168,7 +170,7 @@ static void test_first_observation(void **state)
 {
     load_world(NULL, 1.0);
     sim_run_params_t p = run_params(3, 2, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     const apq_obs_t *o = sim_run_observation(&run);
     assert_int_equal(o->flags, APQ_FLAG_TRIAL_START);
     assert_int_equal(o->mode, APQ_MODE_LEARN);
@@ -186,7 +188,7 @@ static void test_full_sequence(void **state)
      * one advance per TRIAL_END: 5 advances per trial, 25 in all */
     load_world(NULL, 1.0);
     sim_run_params_t p = run_params(3, 2, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {0};
     int n = drive(&sc);
     assert_int_equal(n, 25);
@@ -269,7 +271,7 @@ static void test_step_cap(void **state)
 {
     load_world(NULL, 0.9);
     sim_run_params_t p = run_params(2, 10, 7, 0, 3);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {.learn_stay = 1};
     int n = drive(&sc);
     /* learning: 7 steps + the TRIAL_END advance, twice; then one eval of
@@ -297,7 +299,7 @@ static void test_eval_cap_and_unsolved(void **state)
      * on past max(shortest) = 4 and sees it, but 5 + 4 = 9 > the optimum 8 */
     load_world(NULL, 1.0);
     sim_run_params_t p = run_params(1, 1, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     assert_int_equal(sim_run_eval_cap(&run), 16);
     script_t sc = {.bad_evals = 1u << 1};
     int n = drive(&sc);
@@ -318,7 +320,7 @@ static void test_eval_cap_and_unsolved(void **state)
 
     /* robot 0 never moving: the eval ends at its cap, 4 x makespan 4 = 16
      * (robot 1, W W N N, runs into robot 0 on its start 16 and stays stuck) */
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t stay = {.eval_stay0 = 1};
     n = drive(&stay);
     assert_int_equal(n, 5 + 16 + 1);
@@ -339,7 +341,7 @@ static void test_eval_cap_and_unsolved(void **state)
     p4.eval_cap = 4;
     char why[200];
     assert_int_equal(sim_run_check_params(&p4, why, sizeof why), 0);
-    sim_run_start(&run, &world, &p4);
+    sim_run_start(&run, &world, &joint, &p4);
     assert_int_equal(sim_run_eval_cap(&run), 4);
     n = drive(&sc);
     assert_int_equal(n, 10);
@@ -353,7 +355,7 @@ static void test_eval_cap_and_unsolved(void **state)
     assert_non_null(strstr(why, "evaluation cap"));
 
     /* a collision in the eval: counted, unsolved */
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc2 = {.eval_collide = 1};
     n = drive(&sc2);
     const sim_eval_summary_t *e2 = &recs[n - 1].eval;
@@ -368,7 +370,7 @@ static uint8_t plan_table[2 * 64 * 64];
 static void table_from_plan(void)
 {
     memset(plan_table, APQ_ACTION_N, sizeof plan_table);
-    const sim_joint_t *j = &world.joint;
+    const sim_joint_t *j = &joint;
     int cells = sim_map_cells(&map);
     assert_true(cells * cells * 2 <= (int)sizeof plan_table);
     for (int k = 0; k < j->plan_len; k++) {
@@ -393,10 +395,10 @@ static void test_yielding_robot_is_solved(void **state)
      * it is solved; under the old rule (each robot in exactly its shortest
      * number of moves, within max(shortest) = 5 steps) nothing could be. */
     load_world_file(NULL, "tests/maps/joint_bay.map", 1.0);
-    assert_int_equal(world.joint.optimal_sum, 13);
+    assert_int_equal(joint.optimal_sum, 13);
     table_from_plan();
     sim_run_params_t p = run_params(2, 1, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     assert_int_equal(sim_run_eval_cap(&run), 28);
     script_t sc = {.table = plan_table};
     int n = drive(&sc);
@@ -412,8 +414,8 @@ static void test_yielding_robot_is_solved(void **state)
         assert_int_equal(last.optimal_sum, 13);
         assert_int_equal(last.optimal_makespan, 7);
         assert_int_equal(last.steps, 7);
-        assert_int_equal(last.arrival_step[0], world.joint.plan_arrival[0]);
-        assert_int_equal(last.arrival_step[1], world.joint.plan_arrival[1]);
+        assert_int_equal(last.arrival_step[0], joint.plan_arrival[0]);
+        assert_int_equal(last.arrival_step[1], joint.plan_arrival[1]);
         assert_int_equal(last.shortest[0], 5); /* still the single-agent shortest */
     }
     assert_int_equal(evals, 2);
@@ -421,7 +423,7 @@ static void test_yielding_robot_is_solved(void **state)
 
     /* the same pair judged by sim_joint_nash: the same arrivals as the eval */
     sim_joint_nash_t nash;
-    assert_int_equal(sim_joint_nash(&world, table_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
+    assert_int_equal(sim_joint_nash(&world, &joint, table_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
     assert_int_equal(nash.arrival[0], last.arrival_step[0]);
     assert_int_equal(nash.arrival[1], last.arrival_step[1]);
     assert_int_equal(nash.collisions, last.collisions);
@@ -431,7 +433,7 @@ static void test_yielding_robot_is_solved(void **state)
 
     /* both robots straight down the corridor: they meet head-on, collide
      * and stay stuck until the cap */
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     memset(plan_table, APQ_ACTION_E, sizeof plan_table);
     for (size_t s = 0; s < sizeof plan_table / 2; s++) { plan_table[s * 2 + 1] = APQ_ACTION_W; }
     n = drive(&sc);
@@ -452,7 +454,7 @@ static void test_solved_needs_exact_arrival(void **state)
     assert_int_equal(world.shortest[0], 2);
     assert_int_equal(world.shortest[1], 3);
     sim_run_params_t p = run_params(2, 1, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {.bad_evals = 1u << 1};
     int n = drive(&sc);
     int evals = 0;
@@ -499,7 +501,7 @@ static void test_eval_schedule(void **state)
     script_t sc = {0};
     /* 5 trials, every 2: after 2, 4 and the last, 5 */
     sim_run_params_t p = run_params(5, 2, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     int k = eval_list(drive(&sc), after, conv, streak);
     assert_int_equal(k, 3);
     assert_int_equal(after[0], 2);
@@ -507,13 +509,13 @@ static void test_eval_schedule(void **state)
     assert_int_equal(after[2], 5);
     /* 4 trials, every 2: after 2 and 4, not twice after 4 */
     p = run_params(4, 2, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     k = eval_list(drive(&sc), after, conv, streak);
     assert_int_equal(k, 2);
     assert_int_equal(after[1], 4);
     /* eval_every larger than trials: only after the last */
     p = run_params(3, 10, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     k = eval_list(drive(&sc), after, conv, streak);
     assert_int_equal(k, 1);
     assert_int_equal(after[0], 3);
@@ -525,7 +527,7 @@ static void test_converged_trial_resets(void **state)
     int32_t after[64], conv[64], streak[64];
     /* evals after 1..6, the one after 3 unsolved */
     sim_run_params_t p = run_params(6, 1, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {.bad_evals = 1u << 3};
     int k = eval_list(drive(&sc), after, conv, streak);
     assert_int_equal(k, 6);
@@ -537,7 +539,7 @@ static void test_converged_trial_resets(void **state)
         assert_int_equal(streak[i], expect_streak[i]);
     }
     /* the final eval unsolved: -1 at the end */
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc2 = {.bad_evals = 1u << 6};
     k = eval_list(drive(&sc2), after, conv, streak);
     assert_int_equal(conv[4], 1);
@@ -552,7 +554,7 @@ static void test_stop_when_converged(void **state)
     /* stop after 2 solved evals in a row; the eval after 2 fails:
      * solved(1) unsolved(2) solved(3) solved(4) -> stop after trial 4 */
     sim_run_params_t p = run_params(100, 1, 100, 2, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {.bad_evals = 1u << 2};
     int n = drive(&sc);
     int k = eval_list(n, after, conv, streak);
@@ -565,7 +567,7 @@ static void test_stop_when_converged(void **state)
     assert_int_equal(run.trials_done, 4);
     /* 0 never stops early */
     p = run_params(7, 1, 100, 0, 1);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc0 = {0};
     k = eval_list(drive(&sc0), after, conv, streak);
     assert_int_equal(k, 7);
@@ -579,7 +581,7 @@ static void test_states_explored_learning_only(void **state)
 {
     load_world(NULL, 0.9);
     sim_run_params_t p = run_params(40, 3, 60, 0, 11);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {.eval_detour = 1};
     int n = drive(&sc);
     memset(seen, 0, sizeof seen);
@@ -620,7 +622,7 @@ static uint64_t fnv64(uint64_t h, const void *data, size_t len)
 static uint64_t run_digest(uint64_t seed, int *n_out, int *long_trials, int *evals_solved, int *evals)
 {
     sim_run_params_t p = run_params(30, 5, 40, 0, seed);
-    sim_run_start(&run, &world, &p);
+    sim_run_start(&run, &world, &joint, &p);
     script_t sc = {0};
     int n = drive(&sc);
     uint64_t h = UINT64_C(0xcbf29ce484222325);
@@ -679,7 +681,7 @@ static uint64_t agents_digest(uint64_t seed)
                        .sample_len = 4, .informed = 1};
     sim_run_params_t p = run_params(60, 20, 200, 0, seed);
     sim_drive_t d;
-    assert_int_equal(sim_drive_start(&d, &run, &world, &p, agents, &ap), APQ_OK);
+    assert_int_equal(sim_drive_start(&d, &run, &world, &joint, &p, agents, &ap), APQ_OK);
     uint64_t h = UINT64_C(0xcbf29ce484222325);
     int guard = 0;
     sim_drive_step_t st;
@@ -748,7 +750,7 @@ static void test_nash_of_the_agents_matches_their_eval(void **state)
             assert_int_equal(apq_init(&agents[r], r, &ap, rng_robot_seed(seed, r)), APQ_OK);
         }
         sim_run_params_t p = run_params(200, 10, 200, 0, seed);
-        sim_run_start(&run, &world, &p);
+        sim_run_start(&run, &world, &joint, &p);
         while (!run.finished) {
             const apq_obs_t *o = sim_run_observation(&run);
             uint8_t act[2] = {apq_step(&agents[0], o), apq_step(&agents[1], o)};
@@ -756,9 +758,9 @@ static void test_nash_of_the_agents_matches_their_eval(void **state)
             sim_eval_summary_t e;
             if (!(sim_run_advance(&run, act, &t, &e) & SIM_EVENT_EVAL)) { continue; }
             sim_joint_nash_t nash;
-            assert_int_equal(sim_joint_nash(&world, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
+            assert_int_equal(sim_joint_nash(&world, &joint, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash), 0);
             sim_joint_nash_t kept;
-            assert_int_equal(sim_joint_nash_ws(&world, &ws, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &kept),
+            assert_int_equal(sim_joint_nash_ws(&world, &joint, &ws, greedy_policy, NULL, (int32_t)sim_run_eval_cap(&run), &kept),
                              0);
             assert_memory_equal(&kept, &nash, sizeof nash);
             assert_int_equal(nash.arrival[0], e.arrival_step[0]);

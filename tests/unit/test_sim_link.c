@@ -388,6 +388,7 @@ static void test_without_the_parameter_table_the_link_names_the_values_itself(vo
 
 static sim_map_t map;
 static sim_world_t world;
+static sim_joint_t joint;
 static sim_run_t run;
 static apq_agent_t agents[APQ_NUM_ROBOTS];
 static apq_link_t robot_link[APQ_NUM_ROBOTS];
@@ -427,7 +428,7 @@ static uint32_t lossy_run(const sim_run_params_t *rp, const apq_params_t *ap, ui
         assert_int_equal(apq_init(&agents[r], (uint8_t)r, ap, rng_robot_seed(rp->seed, (unsigned)r)), APQ_OK);
         apq_link_init(&robot_link[r]);
     }
-    sim_run_start(&run, &world, rp);
+    sim_run_start(&run, &world, &joint, rp);
     rng_seed(&net_rng, 99);
     net_n = 0;
     sim_link_init(&lk, &params);
@@ -490,6 +491,7 @@ static void test_lossy_network_gives_the_driven_run(void **state)
     proc_params_world_defaults(&wp);
     char why[200];
     assert_int_equal(sim_world_init(&world, &map, &wp, why, sizeof why), 0);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
     const sim_run_params_t rp = {.trials = 40, .step_cap = 60, .eval_every = 10, .seed = 3};
     const apq_params_t ap = {.alpha0 = 32768, .alpha_decay_trials = 2000, .epsilon0 = 6554,
                              .epsilon_decay_trials = 500, .sample_len = 4, .informed = 0};
@@ -498,7 +500,7 @@ static void test_lossy_network_gives_the_driven_run(void **state)
     int64_t lossy_seq = lk.seq;
 
     sim_drive_t d;
-    assert_int_equal(sim_drive_start(&d, &run, &world, &rp, agents, &ap), APQ_OK);
+    assert_int_equal(sim_drive_start(&d, &run, &world, &joint, &rp, agents, &ap), APQ_OK);
     sim_drive_step_t st;
     while (sim_drive_step(&d, &st)) {}
     assert_int_equal(st.seq, lossy_seq); /* the SHUTDOWN step has the same seq */

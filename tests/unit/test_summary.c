@@ -203,6 +203,7 @@ static const char BAY[] = "###.###\nbA...Ba\n";
 
 static sim_map_t bay_map;
 static sim_world_t bay_world;
+static sim_joint_t bay_joint;
 
 static void load_bay(void)
 {
@@ -212,6 +213,7 @@ static void load_bay(void)
     proc_params_world_defaults(&p);
     char why[300];
     assert_int_equal(sim_world_init(&bay_world, &bay_map, &p, why, sizeof why), 0);
+    assert_int_equal(sim_joint_solve(&bay_world, 0, &bay_joint, why, sizeof why), 0);
 }
 
 static void test_optimal_is_the_maps_and_the_final_evaluations(void **state)
@@ -221,7 +223,7 @@ static void test_optimal_is_the_maps_and_the_final_evaluations(void **state)
     sim_summary_t s;
     assert_int_equal(sim_summary_init(&s, 10), 0);
     sim_run_params_t rp = {.trials = 10, .step_cap = 100, .eval_every = 5, .seed = 1};
-    sim_summary_set_world(&s, &bay_world, &rp);
+    sim_summary_set_world(&s, &bay_world, &bay_joint, &rp);
     char buf[SIM_SUMMARY_TEXT_MAX];
     /* before any evaluation: the optimum, nothing about a final one */
     assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
@@ -247,7 +249,7 @@ static void test_optimal_is_the_maps_and_the_final_evaluations(void **state)
     assert_non_null(strstr(buf, "\"final_arrival\": [5, 8], \"final_arrival_sum\": 13, \"final_optimal\": true}"));
     /* a run's own evaluation cap is the one it ran with */
     rp.eval_cap = 100;
-    sim_summary_set_world(&s, &bay_world, &rp);
+    sim_summary_set_world(&s, &bay_world, &bay_joint, &rp);
     assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
     assert_non_null(strstr(buf, "\"eval_cap\": 100, "));
     sim_summary_free(&s);
