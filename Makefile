@@ -250,6 +250,9 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 # ---- map-independent objects -----------------------------------------------
 SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
+# The simulator's lockstep over any transport: the protocol (sim_link) and
+# the loop (sim_session), for apq_sim and the unit tests.
+SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 
 build/obj/sim/%.o: sim/%.c build/.cflags
@@ -282,7 +285,7 @@ build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o buil
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_params.o build/obj/host/proc_util.o \
+build/bin/apq_sim: build/obj/sim/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/host/proc_params.o build/obj/host/proc_util.o \
     build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@

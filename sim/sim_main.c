@@ -1,16 +1,17 @@
 /* sim_main.c - the grid simulator as a process: the world core behind LCM.
  *
- * Lockstep: publish step seq on <prefix>STEP (the step bus), wait until both
- * robots have answered seq on <prefix>ACTION (the answer bus), re-sending
- * every --resend-ms; advance the run; record trials and evaluations. A robot
+ * Lockstep (sim/sim_session.h, the loop; sim/sim_link.h, its protocol):
+ * publish step seq on <prefix>STEP (the step bus), wait until both robots
+ * have answered seq on <prefix>ACTION (the answer bus), re-sending every
+ * --resend-ms; advance the run; record trials and evaluations. A robot
  * silent for --timeout seconds ends the run (exit 3) with an ABORTED record
  * on <prefix>RUN, so the log stays complete and readable. A robot whose ROM
  * was built for another gamma, success probability or step reward ends the
  * run the same way (exit 2): each step states the world's values, each
- * answer and hello the ROM's. Every protocol decision is sim_link's
- * (sim/sim_link.h); this file is its LCM transport: decode, hand over,
- * publish what it says, sleep until its next deadline. The options come
- * from the parameter table (proc_params.h).
+ * answer and hello the ROM's. This file is the session's LCM transport and
+ * records: decode and hand over, publish, wait on the answer bus with the
+ * monotonic clock, encode the records. The options come from the parameter
+ * table (proc_params.h).
  *
  * Records (RUN, TRIAL, EVAL, the robots' accepted ROBOT reports, SUMMARY and
  * the live view's SAMPLE) go on the records bus, and with --records-log FILE
@@ -44,8 +45,8 @@
 #include "proc_fault.h"
 #include "proc_params.h"
 #include "proc_util.h"
-#include "sim_link.h"
 #include "sim_run.h"
+#include "sim_session.h"
 #include "sim_summary.h"
 
 _Static_assert(SIM_LINK_SEQ_HELLO == APQ_ACTION_T_SEQ_HELLO, "one hello seq");
@@ -60,7 +61,7 @@ static sim_run_t run;
 
 typedef struct {
     lcm_t *lcm[PROC_NUM_BUSES]; /* step, answer, records (proc_util.h); equal URLs share one */
-    sim_link_t link;
+    sim_session_t ses;          /* the lockstep loop and its link */
     apq_robot_report_t report[APQ_NUM_ROBOTS]; /* the last counted report of each robot */
     uint8_t have_report[APQ_NUM_ROBOTS];
     proc_fault_t fault_tx, fault_rx;
@@ -70,15 +71,16 @@ typedef struct {
     lcm_eventlog_t *log;        /* --records-log, or NULL */
     const char *log_path;
     int log_errno;              /* the first failed write of the log (then it is written no more) */
-    int64_t sample_seq;         /* SAMPLE: the last one's number, its time and step count */
+    int64_t sample_seq;         /* SAMPLE: the last one's number, its time (since the loop began) and step count */
     double sample_t;
     uint64_t sample_steps;
-    double t0;
+    char records_failure[800];  /* why the records log failed (sim_session_io_t.records_failed) */
 } sim_lcm_t;
 
-/* sim_link's clock: microseconds of the monotonic clock. */
-static int64_t now_us(void)
+/* The session's clock: microseconds of the monotonic clock. */
+static int64_t now_us(void *ctx)
 {
+    (void)ctx;
     return (int64_t)(proc_now() * 1e6);
 }
 
@@ -172,11 +174,11 @@ static void action_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
 {
     apq_action_t msg;
     if (apq_action_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
-        sim_link_on_undecodable(&s->link);
+        sim_session_on_undecodable(&s->ses);
         return;
     }
     const proc_rom_t rom = {msg.rom_gamma_q16, msg.rom_success_q16, msg.rom_reward_step_q16};
-    sim_link_on_action(&s->link, msg.run_id, msg.seq, msg.robot_id, msg.action, &rom, now_us());
+    sim_session_on_action(&s->ses, msg.run_id, msg.seq, msg.robot_id, msg.action, &rom);
 }
 
 static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
@@ -190,10 +192,10 @@ static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
 {
     apq_robot_report_t msg;
     if (apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
-        sim_link_on_undecodable(&s->link);
+        sim_session_on_undecodable(&s->ses);
         return;
     }
-    if (sim_link_on_report(&s->link, msg.run_id, msg.seq, msg.robot_id, now_us()) == SIM_LINK_ACCEPTED) {
+    if (sim_session_on_report(&s->ses, msg.run_id, msg.seq, msg.robot_id) == SIM_LINK_ACCEPTED) {
         s->report[msg.robot_id] = msg;
         s->have_report[msg.robot_id] = 1;
         /* Into the records log, and onto the records bus unless that is the
@@ -212,12 +214,14 @@ static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { report_message(s, rbuf); }
 }
 
-static void publish_step(sim_lcm_t *s, const apq_obs_t *obs)
+static void publish_step(void *ctx, int64_t seq, const apq_obs_t *obs)
 {
-    apq_step_t m = {.run_id = s->link.params.run_id, .seq = s->link.seq, .map_hash = (int32_t)map.hash,
+    sim_lcm_t *s = ctx;
+    const sim_link_params_t *lp = &s->ses.link.params;
+    apq_step_t m = {.run_id = lp->run_id, .seq = seq, .map_hash = (int32_t)map.hash,
                     .trial = (int32_t)obs->trial, .mode = (int8_t)obs->mode, .flags = (int8_t)obs->flags,
-                    .gamma_q16 = s->link.params.world.gamma_q16, .success_q16 = s->link.params.world.success_q16,
-                    .reward_step_q16 = s->link.params.world.reward_step_q16};
+                    .gamma_q16 = lp->world.gamma_q16, .success_q16 = lp->world.success_q16,
+                    .reward_step_q16 = lp->world.reward_step_q16};
     for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
         m.pos[i] = (int16_t)obs->pos[i];
         m.last_action[i] = (int8_t)obs->last_action[i];
@@ -230,18 +234,39 @@ static void publish_step(sim_lcm_t *s, const apq_obs_t *obs)
     }
 }
 
-static void publish_trial(sim_lcm_t *s, const sim_trial_summary_t *ts)
+/* The session's wait: one message of the answer bus, at most timeout_us away. */
+static int wait_answers(void *ctx, int64_t timeout_us, const char **why)
 {
-    apq_trial_t m = {.run_id = s->link.params.run_id, .trial = ts->trial, .steps = ts->steps,
+    sim_lcm_t *s = ctx;
+    if (proc_lcm_wait(s->lcm[PROC_BUS_ANSWER], (double)timeout_us / 1e6) >= 0) { return 0; }
+    *why = "LCM receive failed";
+    return -1;
+}
+
+static int stop_requested(void *ctx)
+{
+    (void)ctx;
+    return proc_stop_requested;
+}
+
+/* A trial ended: into the summary record, and a TRIAL record. */
+static void publish_trial(void *ctx, const sim_trial_summary_t *ts)
+{
+    sim_lcm_t *s = ctx;
+    sim_summary_add_trial(&s->summary, ts);
+    apq_trial_t m = {.run_id = s->ses.link.params.run_id, .trial = ts->trial, .steps = ts->steps,
                      .success = ts->success, .collisions = ts->collisions, .states_explored = ts->states_explored,
-                     .seq = s->link.seq};
+                     .seq = s->ses.link.seq};
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.reward_sum_q16[r] = ts->reward_sum[r]; }
     RECORD(s, apq_trial_t, s->ch_trial, &m);
 }
 
-static void publish_eval(sim_lcm_t *s, const sim_eval_summary_t *es)
+/* An evaluation ended: into the summary record, and an EVAL record. */
+static void publish_eval(void *ctx, const sim_eval_summary_t *es)
 {
-    apq_eval_t m = {.run_id = s->link.params.run_id, .after_trial = es->after_trial, .solved = es->solved,
+    sim_lcm_t *s = ctx;
+    sim_summary_add_eval(&s->summary, es);
+    apq_eval_t m = {.run_id = s->ses.link.params.run_id, .after_trial = es->after_trial, .solved = es->solved,
                     .collisions = es->collisions, .converged_trial = es->converged_trial,
                     .solved_streak = es->solved_streak, .steps = es->steps, .cap = es->cap,
                     .arrival_sum = es->arrival_sum, .optimal_sum = es->optimal_sum,
@@ -259,7 +284,7 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
 {
     apq_run_t m;
     memset(&m, 0, sizeof m);
-    const sim_link_t *l = &s->link;
+    const sim_link_t *l = &s->ses.link;
     m.run_id = l->params.run_id;
     m.status = status;
     m.message = (char *)message;
@@ -304,7 +329,7 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
 static void publish_summary(sim_lcm_t *s, const char *status, const char *message, double wall)
 {
     sim_summary_t *sum = &s->summary;
-    const sim_link_t *l = &s->link;
+    const sim_link_t *l = &s->ses.link;
     sim_summary_take_run(sum, &run);
     snprintf(sum->status, sizeof sum->status, "%s", status);
     if (message && message[0]) { sim_summary_note(sum, message); }
@@ -370,21 +395,32 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
     RECORD(s, apq_summary_t, s->ch_summary, &m);
 }
 
-/* The live view's snapshot (lcmtypes/apq_sample_t.lcm), on a timer. */
-static void publish_sample(sim_lcm_t *s, double now)
+/* The live view's snapshot (lcmtypes/apq_sample_t.lcm), on the session's timer. */
+static void publish_sample(void *ctx, double now)
 {
+    sim_lcm_t *s = ctx;
     const apq_obs_t *obs = sim_run_observation(&run);
     double dt = now - s->sample_t;
-    apq_sample_t m = {.run_id = s->link.params.run_id, .sample_seq = ++s->sample_seq, .map_hash = (int32_t)map.hash,
+    apq_sample_t m = {.run_id = s->ses.link.params.run_id, .sample_seq = ++s->sample_seq, .map_hash = (int32_t)map.hash,
                       .trial = (int32_t)obs->trial, .trials_requested = (int32_t)run.params.trials,
                       .mode = (int8_t)obs->mode, .trial_step = (int32_t)run.steps_in_trial,
                       .steps_total = (int64_t)run.steps_total, .states_explored = (int32_t)run.states_explored,
                       .steps_per_s = dt > 0 ? (double)(run.steps_total - s->sample_steps) / dt : 0.0,
-                      .elapsed_s = now - s->t0, .resends = s->link.resends};
+                      .elapsed_s = now, .resends = s->ses.link.resends};
     for (int i = 0; i < APQ_NUM_ROBOTS; i++) { m.pos[i] = (int16_t)obs->pos[i]; }
     s->sample_t = now;
     s->sample_steps = run.steps_total;
     RECORD(s, apq_sample_t, s->ch_sample, &m);
+}
+
+/* The session's check after each step: a failed records log ends the run. */
+static const char *records_failed(void *ctx)
+{
+    sim_lcm_t *s = ctx;
+    if (!s->log_errno) { return NULL; }
+    snprintf(s->records_failure, sizeof s->records_failure, "cannot write the records log %s: %s; run aborted",
+             s->log_path, strerror(s->log_errno));
+    return s->records_failure;
 }
 
 /* End the records log: fsync, close. 0, or -1 after a message. */
@@ -402,190 +438,122 @@ static int close_records_log(sim_lcm_t *s)
     return rc;
 }
 
+/* The map, the world and its joint optimum (the run's). 0, or the exit code after a message. */
+static int load_world(const char *prog, const sim_opts_t *o)
+{
+    if (sim_map_load_or_report(prog, o->map_path, &map) != SIM_MAP_OK) { return 2; }
+    char why[200];
+    if (sim_world_init(&world, &map, &o->wp, why, sizeof why) != 0 ||
+        sim_run_check_params(&o->rp, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    return sim_joint_solve_required(prog, o->map_path, &world, &joint) != 0 ? 2 : 0;
+}
+
+/* The buses, the records log and the channels. 0, or the exit code after a message. */
+static int open_lcm(const char *prog, const sim_opts_t *o, sim_lcm_t *s, proc_buses_t *buses)
+{
+    char why[200];
+    if (proc_buses_derive(o->url, o->bus_url, buses, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    if (o->records_log) {
+        s->log_path = o->records_log;
+        s->log = lcm_eventlog_create(o->records_log, "w");
+        if (!s->log) {
+            fprintf(stderr, "%s: cannot create the records log %s: %s\n", prog, o->records_log, strerror(errno));
+            return 2;
+        }
+        /* A buffer larger than any record: each record reaches the kernel
+         * whole, in the one write(2) of its fflush, never torn by a kill. */
+        setvbuf(s->log->f, NULL, _IOFBF, 2 * (SIM_SUMMARY_TEXT_MAX + 1024));
+    }
+    if (proc_buses_open(buses, (1u << PROC_NUM_BUSES) - 1, s->lcm, prog) != 0) {
+        close_records_log(s);
+        return 1;
+    }
+    snprintf(s->ch_step, sizeof s->ch_step, "%sSTEP", o->prefix);
+    snprintf(s->ch_action, sizeof s->ch_action, "%sACTION", o->prefix);
+    snprintf(s->ch_trial, sizeof s->ch_trial, "%sTRIAL", o->prefix);
+    snprintf(s->ch_eval, sizeof s->ch_eval, "%sEVAL", o->prefix);
+    snprintf(s->ch_robot, sizeof s->ch_robot, "%sROBOT", o->prefix);
+    snprintf(s->ch_run, sizeof s->ch_run, "%sRUN", o->prefix);
+    snprintf(s->ch_summary, sizeof s->ch_summary, "%sSUMMARY", o->prefix);
+    snprintf(s->ch_sample, sizeof s->ch_sample, "%sSAMPLE", o->prefix);
+    return 0;
+}
+
+/* The run's end: its last records, the closing line, the exit code. */
+static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o)
+{
+    const sim_link_t *l = &s->ses.link;
+    const double wall = s->ses.wall_s;
+    if (status != SIM_SESSION_FINISHED) {
+        const char *why = s->ses.abort_reason;
+        publish_summary(s, "aborted", why, wall);
+        publish_run(s, APQ_RUN_T_STATUS_ABORTED, why, &o->rp, &o->wp, wall);
+        fprintf(stderr, "sim: error: %s\n", why);
+        close_records_log(s);
+        sim_summary_free(&s->summary);
+        proc_buses_close(s->lcm);
+        return status == SIM_SESSION_REFUSED ? 2 : status == SIM_SESSION_STOPPED ? 4 : 3;
+    }
+    publish_summary(s, "finished", "", wall);
+    publish_run(s, APQ_RUN_T_STATUS_FINISHED, "", &o->rp, &o->wp, wall);
+    int log_rc = close_records_log(s);
+    _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
+    fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
+                    "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
+                    "Q checksums %08x %08x; %" PRId64 " lockstep rounds (%.0f rounds/s)\n",
+            run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
+            sim_run_states_total(&world), run.converged_trial, l->resends, (double)l->longest_wait_us[0] / 1e6,
+            (double)l->longest_wait_us[1] / 1e6, (unsigned)s->report[0].q_checksum,
+            (unsigned)s->report[1].q_checksum, l->seq, (double)l->seq / wall);
+    sim_summary_free(&s->summary);
+    proc_buses_close(s->lcm);
+    return log_rc == 0 ? 0 : 1;
+}
+
 int main(int argc, char **argv)
 {
     const char *prog = argv[0];
     sim_opts_t o;
     int rc = parse_options(argc, argv, &o);
     if (rc >= 0) { return rc; }
-    const sim_run_params_t rp = o.rp;
-    const sim_world_params_t wp = o.wp;
-
-    if (sim_map_load_or_report(prog, o.map_path, &map) != SIM_MAP_OK) { return 2; }
-    char why[200];
-    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 || sim_run_check_params(&rp, why, sizeof why) != 0) {
-        fprintf(stderr, "%s: %s\n", prog, why);
-        return 2;
-    }
-    if (sim_joint_solve_required(prog, o.map_path, &world, &joint) != 0) { return 2; }
+    if ((rc = load_world(prog, &o)) != 0) { return rc; }
 
     static sim_lcm_t s;
-    const sim_link_params_t lp = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0),
-                                  .timeout_us = llround(o.timeout * 1e6),
-                                  .startup_timeout_us = llround(o.startup_timeout * 1e6),
-                                  .world = {o.gamma_q16, world.success_q16, world.reward_step_q16},
-                                  .rom_mismatch = proc_rom_mismatch};
-    sim_link_init(&s.link, &lp);
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
     proc_buses_t buses;
-    if (proc_buses_derive(o.url, o.bus_url, &buses, why, sizeof why) != 0) {
-        fprintf(stderr, "%s: %s\n", prog, why);
-        return 2;
-    }
-    if (o.records_log) {
-        s.log_path = o.records_log;
-        s.log = lcm_eventlog_create(o.records_log, "w");
-        if (!s.log) {
-            fprintf(stderr, "%s: cannot create the records log %s: %s\n", prog, o.records_log, strerror(errno));
-            return 2;
-        }
-        /* A buffer larger than any record: each record reaches the kernel
-         * whole, in the one write(2) of its fflush, never torn by a kill. */
-        setvbuf(s.log->f, NULL, _IOFBF, 2 * (SIM_SUMMARY_TEXT_MAX + 1024));
-    }
-    if (proc_buses_open(&buses, (1u << PROC_NUM_BUSES) - 1, s.lcm, prog) != 0) {
-        close_records_log(&s);
-        return 1;
-    }
-    snprintf(s.ch_step, sizeof s.ch_step, "%sSTEP", o.prefix);
-    snprintf(s.ch_action, sizeof s.ch_action, "%sACTION", o.prefix);
-    snprintf(s.ch_trial, sizeof s.ch_trial, "%sTRIAL", o.prefix);
-    snprintf(s.ch_eval, sizeof s.ch_eval, "%sEVAL", o.prefix);
-    snprintf(s.ch_robot, sizeof s.ch_robot, "%sROBOT", o.prefix);
-    snprintf(s.ch_run, sizeof s.ch_run, "%sRUN", o.prefix);
-    snprintf(s.ch_summary, sizeof s.ch_summary, "%sSUMMARY", o.prefix);
-    snprintf(s.ch_sample, sizeof s.ch_sample, "%sSAMPLE", o.prefix);
-    if (sim_summary_init(&s.summary, rp.trials) != 0) { fprintf(stderr, "%s: out of memory\n", prog); return 1; }
+    if ((rc = open_lcm(prog, &o, &s, &buses)) != 0) { return rc; }
+    if (sim_summary_init(&s.summary, o.rp.trials) != 0) { fprintf(stderr, "%s: out of memory\n", prog); return 1; }
     snprintf(s.summary.runner, sizeof s.summary.runner, "lcm");
     s.summary.have_run_id = 1;
     s.summary.run_id = o.run_id;
-    sim_summary_set_world(&s.summary, &world, &joint, &rp);
+    sim_summary_set_world(&s.summary, &world, &joint, &o.rp);
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_action, on_action, &s);
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_robot, on_report, &s);
     proc_install_stop_signals();
 
-    sim_run_start(&run, &world, &joint, &rp);
-    publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &rp, &wp, 0);
+    const sim_session_params_t sp = {
+        .link = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0), .timeout_us = llround(o.timeout * 1e6),
+                 .startup_timeout_us = llround(o.startup_timeout * 1e6),
+                 .world = {o.gamma_q16, world.success_q16, world.reward_step_q16}, .rom_mismatch = proc_rom_mismatch},
+        .sample_us = o.live_hz > 0 ? llround(1e6 / o.live_hz) : 0,
+        .progress_us = o.progress > 0 ? llround(o.progress * 1e6) : 0,
+        .progress = stderr};
+    const sim_session_io_t io = {.ctx = &s, .now_us = now_us, .publish_step = publish_step, .wait = wait_answers,
+                                 .stop_requested = stop_requested, .trial = publish_trial, .eval = publish_eval,
+                                 .sample = publish_sample, .records_failed = records_failed};
+    sim_session_init(&s.ses, &sp, &io, &run, &world, &joint, &o.rp);
+    publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &o.rp, &o.wp, 0);
     fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "
                     "%s on %s, %s on %s, records on %s%s%s\n",
-            map.name, map.width, map.height, sim_run_states_total(&world), rp.trials, rp.seed, wp.success_prob,
-            s.ch_step, buses.url[PROC_BUS_STEP], s.ch_action, buses.url[PROC_BUS_ANSWER], buses.url[PROC_BUS_RECORDS],
-            s.log ? " and in " : "", s.log ? s.log_path : "");
-
-    const double t0 = proc_now();
-    s.t0 = s.sample_t = t0;
-    const double sample_period = o.live_hz > 0 ? 1.0 / o.live_hz : 0;
-    double next_sample = t0 + sample_period;
-    double next_progress = t0 + o.progress;
-    const char *abort_reason = NULL;
-    static char abort_text[800];
-    int64_t last_eval_trial = -1, last_eval_solved = 0, window_steps = 0, window_trials = 0;
-    for (;;) {
-        const apq_obs_t *obs = sim_run_observation(&run);
-        int shutdown = (obs->flags & APQ_FLAG_SHUTDOWN) != 0;
-        sim_link_begin_step(&s.link, shutdown, now_us());
-        publish_step(&s, obs);
-        while (!sim_link_step_done(&s.link) && !proc_stop_requested) {
-            if (proc_lcm_wait(s.lcm[PROC_BUS_ANSWER], (double)(sim_link_deadline(&s.link) - now_us()) / 1e6) < 0) {
-                abort_reason = "LCM receive failed";
-                break;
-            }
-            int todo = sim_link_poll(&s.link, now_us());
-            if (todo == SIM_LINK_REFUSED) {
-                snprintf(abort_text, sizeof abort_text, "refusing a robot built for another world: %s",
-                         s.link.refusal);
-                abort_reason = abort_text;
-                break;
-            }
-            if (todo == SIM_LINK_SILENT) {
-                snprintf(abort_text, sizeof abort_text,
-                         "robot %d silent for %.1f s at step %" PRId64 " (trial %u); run aborted",
-                         s.link.silent_robot, (double)s.link.silent_us / 1e6, s.link.seq, run.trials_done + 1);
-                abort_reason = abort_text;
-                break;
-            }
-            if (todo == SIM_LINK_RESEND) { publish_step(&s, obs); }
-        }
-        if (proc_stop_requested && !abort_reason) { abort_reason = "stopped by a signal"; }
-        if (abort_reason || shutdown) { break; }
-
-        sim_trial_summary_t ts;
-        sim_eval_summary_t es;
-        int ev = sim_run_advance(&run, sim_link_actions(&s.link), &ts, &es);
-        if (ev & SIM_EVENT_TRIAL) {
-            sim_summary_add_trial(&s.summary, &ts);
-            publish_trial(&s, &ts);
-            window_steps += ts.steps;
-            window_trials++;
-        }
-        if (ev & SIM_EVENT_EVAL) {
-            sim_summary_add_eval(&s.summary, &es);
-            publish_eval(&s, &es);
-            last_eval_trial = es.after_trial;
-            last_eval_solved = es.solved;
-        }
-        if (s.log_errno) {
-            snprintf(abort_text, sizeof abort_text, "cannot write the records log %s: %s; run aborted", s.log_path,
-                     strerror(s.log_errno));
-            abort_reason = abort_text;
-            break;
-        }
-        double now = proc_now();
-        if (sample_period > 0 && now >= next_sample) {
-            publish_sample(&s, now);
-            next_sample = now + sample_period;
-        }
-        if (o.progress > 0 && now >= next_progress) {
-            fprintf(stderr, "sim: trial %6u/%u  states %6u/%u  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
-                    run.trials_done, rp.trials, run.states_explored, sim_run_states_total(&world),
-                    window_trials ? (double)window_steps / (double)window_trials : 0.0,
-                    last_eval_trial < 0 ? "-" : (last_eval_solved ? "solved" : "not solved"),
-                    run.converged_trial >= 0 ? " (converged)" : "", (double)run.steps_total / (now - t0));
-            window_steps = window_trials = 0;
-            next_progress = now + o.progress;
-        }
-    }
-    double wall = proc_now() - t0;
-    if (abort_reason) {
-        /* Tell the robots still alive that the run is over, so they exit now. */
-        apq_obs_t bye = *sim_run_observation(&run);
-        if (s.link.refused_robot >= 0) {
-            /* The step once more first: a robot that came up after it was
-             * published takes the SHUTDOWN for a future step; from this one
-             * it learns the world (and refuses it, or answers and then leaves). */
-            publish_step(&s, &bye);
-            lcm_handle_timeout(s.lcm[PROC_BUS_ANSWER], 20);
-        }
-        bye.flags = APQ_FLAG_SHUTDOWN;
-        sim_link_begin_step(&s.link, 1, now_us());
-        for (int i = 0; i < 3; i++) {
-            publish_step(&s, &bye);
-            lcm_handle_timeout(s.lcm[PROC_BUS_ANSWER], 20);
-        }
-        if (sample_period > 0) { publish_sample(&s, proc_now()); }
-        publish_summary(&s, "aborted", abort_reason, wall);
-        publish_run(&s, APQ_RUN_T_STATUS_ABORTED, abort_reason, &rp, &wp, wall);
-        fprintf(stderr, "sim: error: %s\n", abort_reason);
-        close_records_log(&s);
-        sim_summary_free(&s.summary);
-        proc_buses_close(s.lcm);
-        return s.link.refused_robot >= 0 ? 2 : proc_stop_requested ? 4 : 3;
-    }
-    if (sample_period > 0) { publish_sample(&s, proc_now()); } /* the last step's cells, for every watcher */
-    publish_summary(&s, "finished", "", wall);
-    publish_run(&s, APQ_RUN_T_STATUS_FINISHED, "", &rp, &wp, wall);
-    int log_rc = close_records_log(&s);
-    _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
-    fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
-                    "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
-                    "Q checksums %08x %08x; %" PRId64 " lockstep rounds (%.0f rounds/s)\n",
-            run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
-            sim_run_states_total(&world), run.converged_trial, s.link.resends,
-            (double)s.link.longest_wait_us[0] / 1e6, (double)s.link.longest_wait_us[1] / 1e6,
-            (unsigned)s.report[0].q_checksum,
-            (unsigned)s.report[1].q_checksum, s.link.seq, (double)s.link.seq / wall);
-    sim_summary_free(&s.summary);
-    proc_buses_close(s.lcm);
-    return log_rc == 0 ? 0 : 1;
+            map.name, map.width, map.height, sim_run_states_total(&world), o.rp.trials, o.rp.seed,
+            o.wp.success_prob, s.ch_step, buses.url[PROC_BUS_STEP], s.ch_action, buses.url[PROC_BUS_ANSWER],
+            buses.url[PROC_BUS_RECORDS], s.log ? " and in " : "", s.log ? s.log_path : "");
+    return finish(&s, sim_session_run(&s.ses), &o);
 }

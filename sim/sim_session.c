@@ -1,0 +1,180 @@
+/* sim_session.c - the lockstep loop over sim_link, sim_run and injected I/O. */
+#include "sim_session.h"
+
+#include <inttypes.h>
+#include <string.h>
+
+static int64_t now(const sim_session_t *s)
+{
+    return s->io.now_us(s->io.ctx);
+}
+
+static int stop_requested(const sim_session_t *s)
+{
+    return s->io.stop_requested && s->io.stop_requested(s->io.ctx);
+}
+
+static void publish(sim_session_t *s, const apq_obs_t *obs)
+{
+    s->io.publish_step(s->io.ctx, s->link.seq, obs);
+}
+
+void sim_session_init(sim_session_t *s, const sim_session_params_t *params, const sim_session_io_t *io,
+                      sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
+                      const sim_run_params_t *rp)
+{
+    memset(s, 0, sizeof *s);
+    s->params = *params;
+    s->io = *io;
+    s->run = run;
+    sim_link_init(&s->link, &params->link);
+    sim_run_start(run, world, joint, rp);
+}
+
+int sim_session_on_action(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id, int action,
+                          const apq_rom_values_t *rom)
+{
+    return sim_link_on_action(&s->link, run_id, seq, robot_id, action, rom, now(s));
+}
+
+int sim_session_on_report(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id)
+{
+    return sim_link_on_report(&s->link, run_id, seq, robot_id, now(s));
+}
+
+void sim_session_on_undecodable(sim_session_t *s)
+{
+    sim_link_on_undecodable(&s->link);
+}
+
+/* Publish the current step until every robot has answered it. 0, or the
+ * status that ends the run (its reason in s->abort_reason). */
+static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs)
+{
+    sim_link_t *l = &s->link;
+    while (!sim_link_step_done(l) && !stop_requested(s)) {
+        const char *why = "receive failed";
+        if (s->io.wait(s->io.ctx, sim_link_deadline(l) - now(s), &why) < 0) {
+            s->abort_reason = why;
+            return SIM_SESSION_TRANSPORT;
+        }
+        int todo = sim_link_poll(l, now(s));
+        if (todo == SIM_LINK_REFUSED) {
+            snprintf(s->abort_text, sizeof s->abort_text, "refusing a robot built for another world: %s", l->refusal);
+            s->abort_reason = s->abort_text;
+            return SIM_SESSION_REFUSED;
+        }
+        if (todo == SIM_LINK_SILENT) {
+            snprintf(s->abort_text, sizeof s->abort_text,
+                     "robot %d silent for %.1f s at step %" PRId64 " (trial %u); run aborted", l->silent_robot,
+                     (double)l->silent_us / 1e6, l->seq, s->run->trials_done + 1);
+            s->abort_reason = s->abort_text;
+            return SIM_SESSION_SILENT;
+        }
+        if (todo == SIM_LINK_RESEND) { publish(s, obs); }
+    }
+    return SIM_SESSION_FINISHED;
+}
+
+/* An early end: tell the robots still alive that the run is over, so they exit now. */
+static void goodbye(sim_session_t *s)
+{
+    apq_obs_t bye = *sim_run_observation(s->run);
+    const char *why;
+    if (s->link.refused_robot >= 0) {
+        /* The step once more first: a robot that came up after it was
+         * published takes the SHUTDOWN for a future step; from this one
+         * it learns the world (and refuses it, or answers and then leaves). */
+        publish(s, &bye);
+        s->io.wait(s->io.ctx, 20000, &why);
+    }
+    bye.flags = APQ_FLAG_SHUTDOWN;
+    sim_link_begin_step(&s->link, 1, now(s));
+    for (int i = 0; i < 3; i++) {
+        publish(s, &bye);
+        s->io.wait(s->io.ctx, 20000, &why);
+    }
+}
+
+/* The progress line: the learning trials since the last one, the latest evaluation. */
+typedef struct {
+    int64_t window_steps, window_trials;
+    int64_t last_eval_trial, last_eval_solved;
+} progress_t;
+
+static void progress_line(const sim_session_t *s, progress_t *p, double elapsed_s)
+{
+    const sim_run_t *run = s->run;
+    fprintf(s->params.progress,
+            "sim: trial %6u/%u  states %6u/%u  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
+            run->trials_done, run->params.trials, run->states_explored, sim_run_states_total(run->world),
+            p->window_trials ? (double)p->window_steps / (double)p->window_trials : 0.0,
+            p->last_eval_trial < 0 ? "-" : (p->last_eval_solved ? "solved" : "not solved"),
+            run->converged_trial >= 0 ? " (converged)" : "", (double)run->steps_total / elapsed_s);
+    p->window_steps = p->window_trials = 0;
+}
+
+sim_session_status_t sim_session_run(sim_session_t *s)
+{
+    const sim_session_io_t *io = &s->io;
+    const sim_session_params_t *pa = &s->params;
+    sim_run_t *run = s->run;
+    const int64_t t0 = s->t0_us = now(s);
+    int64_t next_sample = t0 + pa->sample_us, next_progress = t0 + pa->progress_us;
+    progress_t prog = {.last_eval_trial = -1};
+    sim_session_status_t status = SIM_SESSION_FINISHED;
+    s->abort_reason = NULL;
+    for (;;) {
+        const apq_obs_t *obs = sim_run_observation(run);
+        const int shutdown = (obs->flags & APQ_FLAG_SHUTDOWN) != 0;
+        sim_link_begin_step(&s->link, shutdown, now(s));
+        publish(s, obs);
+        status = await_answers(s, obs);
+        if (status == SIM_SESSION_FINISHED && stop_requested(s)) {
+            s->abort_reason = "stopped by a signal";
+            status = SIM_SESSION_STOPPED;
+        }
+        if (status != SIM_SESSION_FINISHED || shutdown) { break; }
+
+        sim_trial_summary_t ts;
+        sim_eval_summary_t es;
+        int ev = sim_run_advance(run, sim_link_actions(&s->link), &ts, &es);
+        if (ev & SIM_EVENT_TRIAL) {
+            if (io->trial) { io->trial(io->ctx, &ts); }
+            prog.window_steps += ts.steps;
+            prog.window_trials++;
+        }
+        if (ev & SIM_EVENT_EVAL) {
+            if (io->eval) { io->eval(io->ctx, &es); }
+            prog.last_eval_trial = es.after_trial;
+            prog.last_eval_solved = es.solved;
+        }
+        const char *failed = io->records_failed ? io->records_failed(io->ctx) : NULL;
+        if (failed) {
+            s->abort_reason = failed;
+            status = SIM_SESSION_RECORDS;
+            break;
+        }
+        const int64_t t = now(s);
+        if (pa->sample_us > 0 && t >= next_sample) {
+            if (io->sample) { io->sample(io->ctx, (double)(t - t0) / 1e6); }
+            next_sample = t + pa->sample_us;
+        }
+        if (pa->progress_us > 0 && pa->progress && t >= next_progress) {
+            progress_line(s, &prog, (double)(t - t0) / 1e6);
+            next_progress = t + pa->progress_us;
+        }
+    }
+    s->wall_s = (double)(now(s) - t0) / 1e6;
+    if (status != SIM_SESSION_FINISHED) {
+        goodbye(s);
+        if (s->link.refused_robot >= 0) {
+            status = SIM_SESSION_REFUSED;
+        } else if (stop_requested(s)) {
+            status = SIM_SESSION_STOPPED;
+        }
+    }
+    /* the last step's cells, for every watcher */
+    if (pa->sample_us > 0 && io->sample) { io->sample(io->ctx, (double)(now(s) - t0) / 1e6); }
+    return status;
+}

@@ -1,0 +1,96 @@
+/* sim_session.h - one lockstep run of the simulator, transport-free.
+ *
+ * The loop apq_sim runs: publish step seq, wait until every robot has
+ * answered it (re-sending every resend interval), advance the run (sim_run),
+ * hand out its records; after the SHUTDOWN step (the robots' reports
+ * complete it) the run is finished. Every protocol decision is sim_link's
+ * (sim_link.h). A robot silent for the timeout, a robot whose ROM was built
+ * for another world, a failed transport, a failed record or a stop request
+ * end the run early: the session tells the robots still alive that it is
+ * over (three SHUTDOWN steps, after one more publication of the current step
+ * when a robot was refused) and says why.
+ *
+ * The transport, the clock and the records are the owner's, injected as a
+ * struct of function pointers with a context pointer (sim_session_io_t): the
+ * LCM main (sim_main.c) passes its buses and the monotonic clock, a test a
+ * fake network of in-process robots and a fake clock. The owner hands every
+ * message its wait() receives to sim_session_on_*, and makes the records
+ * that need the transport's own types (robot reports, the RUN and SUMMARY
+ * records) itself, before and after sim_session_run. */
+#ifndef SIM_SESSION_H
+#define SIM_SESSION_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "apq_types.h"
+#include "sim_link.h"
+#include "sim_run.h"
+
+typedef struct {
+    void *ctx;                  /* handed to every call */
+    /* A monotonic clock in microseconds (sim_link's). */
+    int64_t (*now_us)(void *ctx);
+    /* Publish step `seq` (sim_link's) with observation `obs`. */
+    void (*publish_step)(void *ctx, int64_t seq, const apq_obs_t *obs);
+    /* Wait at most timeout_us (<= 0: only look) for a message and hand what
+     * came to sim_session_on_*. 0, or -1 with what failed in *why when the
+     * transport cannot receive any more (the run ends). */
+    int (*wait)(void *ctx, int64_t timeout_us, const char **why);
+    /* Nonzero once the run should end (a signal); NULL: never. */
+    int (*stop_requested)(void *ctx);
+    /* The records the session makes, each NULL for none: a learning trial
+     * ended, an evaluation ended, the live view's snapshot (elapsed_s since
+     * sim_session_run began). */
+    void (*trial)(void *ctx, const sim_trial_summary_t *ts);
+    void (*eval)(void *ctx, const sim_eval_summary_t *es);
+    void (*sample)(void *ctx, double elapsed_s);
+    /* Why the records cannot be kept any more (the run ends), or NULL. */
+    const char *(*records_failed)(void *ctx);
+} sim_session_io_t;
+
+typedef struct {
+    sim_link_params_t link;
+    int64_t sample_us;          /* a sample() every this long, and one at the end; 0: none */
+    int64_t progress_us;        /* a progress line on `progress` every this long; 0: none */
+    FILE *progress;
+} sim_session_params_t;
+
+/* How a run ended, in the order the end is decided: a refused robot stands
+ * over a stop request, which stands over the first reason the loop met. */
+typedef enum {
+    SIM_SESSION_FINISHED = 0,   /* the SHUTDOWN step was answered */
+    SIM_SESSION_REFUSED,        /* a robot's ROM was built for another world */
+    SIM_SESSION_STOPPED,        /* stop_requested */
+    SIM_SESSION_SILENT,         /* a robot was silent for the timeout */
+    SIM_SESSION_TRANSPORT,      /* wait() failed */
+    SIM_SESSION_RECORDS         /* records_failed() */
+} sim_session_status_t;
+
+typedef struct {
+    sim_session_params_t params;
+    sim_session_io_t io;
+    sim_link_t link;
+    sim_run_t *run;
+    int64_t t0_us;              /* when sim_session_run began */
+    double wall_s;              /* how long its loop ran (before any goodbye) */
+    const char *abort_reason;   /* after an early end: why (the RUN record's message), else NULL */
+    char abort_text[800];
+} sim_session_t;
+
+/* Start `run` (the caller's, sim_run_start) and the link; nothing is sent. */
+void sim_session_init(sim_session_t *s, const sim_session_params_t *params, const sim_session_io_t *io,
+                      sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
+                      const sim_run_params_t *rp);
+
+/* Run the lockstep loop to its end (see above). */
+sim_session_status_t sim_session_run(sim_session_t *s);
+
+/* Incoming messages, from the owner's wait(): sim_link's verdicts
+ * (SIM_LINK_ACCEPTED .. SIM_LINK_WRONG_ROM), stamped with the session's clock. */
+int sim_session_on_action(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id, int action,
+                          const apq_rom_values_t *rom);
+int sim_session_on_report(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id);
+void sim_session_on_undecodable(sim_session_t *s);
+
+#endif
