@@ -4,10 +4,11 @@
  * FIFO network the test can script. A clean run, a lost step, answers that
  * come twice, contradict themselves or are garbage all give the run the
  * in-process driver gives (the same seq count, trials and Q checksums: every
- * step learnt exactly once); a silent robot, a robot built for another
- * world, a failed transport, a stop request and a failed record end the run
- * early with their status, their reason and the goodbye (three SHUTDOWN
- * steps); samples and progress lines come on the session's timers. */
+ * step learnt exactly once); a silent robot (after the timeout, or the
+ * startup timeout at step 1), a robot built for another world, a failed
+ * transport, a stop request and a failed record end the run early with
+ * their status, their reason and the goodbye (three SHUTDOWN steps);
+ * samples and progress lines come on the session's timers. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -369,6 +370,23 @@ static void test_a_silent_robot_ends_the_run_after_the_timeout(void **state)
     assert_true(ses.wall_s > 2.0);
 }
 
+static void test_a_robot_that_never_comes_up_ends_the_run_after_the_startup_timeout(void **state)
+{
+    net.silent_robot = 0;
+    net.silent_from = 1;
+    const sim_session_params_t sp = session_params();
+    start(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_SILENT);
+    assert_int_equal(ses.link.silent_robot, 0);
+    assert_true(ses.link.silent_us > 30 * S && ses.link.silent_us < 31 * S); /* the startup timeout, not 2 s */
+    char expected[200];
+    snprintf(expected, sizeof expected, "robot 0 silent for %.1f s at step 1 (trial 1); run aborted",
+             (double)ses.link.silent_us / 1e6);
+    assert_string_equal(ses.abort_reason, expected);
+    assert_int_equal(run.steps_total, 0);
+    assert_goodbye(3, 2);
+}
+
 static void test_a_robot_built_for_another_world_is_refused(void **state)
 {
     net.wrong_rom_robot = 1;
@@ -456,6 +474,7 @@ int main(void)
         cmocka_unit_test_setup(test_a_lost_step_is_sent_again_and_learnt_once, reset),
         cmocka_unit_test_setup(test_duplicate_contradicting_and_garbage_answers_do_not_count, reset),
         cmocka_unit_test_setup(test_a_silent_robot_ends_the_run_after_the_timeout, reset),
+        cmocka_unit_test_setup(test_a_robot_that_never_comes_up_ends_the_run_after_the_startup_timeout, reset),
         cmocka_unit_test_setup(test_a_robot_built_for_another_world_is_refused, reset),
         cmocka_unit_test_setup(test_a_failed_transport_ends_the_run, reset),
         cmocka_unit_test_setup(test_a_stop_request_ends_the_run, reset),
