@@ -257,6 +257,9 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 # ---- map-independent objects -----------------------------------------------
 SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
+# The simulator's lockstep over any transport: the protocol (sim_link) and
+# the loop (sim_session), for apq_sim and the unit tests.
+SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o
 INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
 
 build/obj/sim/%.o: sim/%.c build/.cflags
@@ -280,15 +283,16 @@ build/obj/romgen/%.o: firmware/romgen/%.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(INC) $(DEPFLAGS) -c $< -o $@
 
-# The ROM generator needs the map and the world model (with its joint
-# optimum: sim_world_init solves it), not the run loop.
+# The ROM generator needs the map and the world model, and the joint search
+# only to refuse a map without a joint plan (the ROM holds no optimum), not
+# the run loop.
 build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o build/obj/sim/sim_map.o \
     build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/firmware/rng.o \
     build/obj/host/proc_params.o build/obj/host/proc_util.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o build/obj/sim/sim_link.o build/obj/host/proc_params.o build/obj/host/proc_util.o \
+build/bin/apq_sim: build/obj/sim/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/host/proc_params.o build/obj/host/proc_util.o \
     build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
