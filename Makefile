@@ -291,7 +291,9 @@ build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_params.o bui
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-ROBOT_HOST_OBJ := build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o build/obj/host/proc_params.o
+# What every robot process links (apq_robot, apq_bridge): the LCM half of a robot and the process helpers.
+ROBOT_HOST_OBJ := build/obj/host/robot_lcm.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o \
+  build/obj/host/proc_params.o
 
 # ---- a map's ROM -----------------------------------------------------------------
 # $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP[,ANY_SIZE]): DIR/apq_map_config.h and
@@ -398,9 +400,11 @@ $(1)/apq_batch: $(foreach s,$(SIM_AGENT),$(1)/obj/$(s).o) build/obj/sim/batch_po
 
 endef
 
-# The robot process: the core behind LCM, with its checkpoint store.
+# The robot process: the robot loop of the ARM images (firmware/robot_fw.c,
+# compiled as the core is) over the LCM port, with its checkpoint store.
+# robot_lcm.o, its LCM half, is the bridge's too (ROBOT_HOST_OBJ).
 define LINK_apq_robot
-$(1)/obj/robot_main.o: firmware/host/robot_main.c build/.cflags | $(2)/apq_map_config.h build/lcmtypes/.stamp
+$(1)/obj/robot_main.o $(1)/obj/port_lcm.o: $(1)/obj/%.o: firmware/host/%.c build/.cflags | $(2)/apq_map_config.h build/lcmtypes/.stamp
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(LCM_CFLAGS) $$(DEPFLAGS) -c $$< -o $$@
 
@@ -408,7 +412,8 @@ $(1)/obj/robot_store.o: firmware/host/robot_store.c build/.cflags | $(2)/apq_map
 	@mkdir -p $$(@D)
 	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
-$(1)/apq_robot: $(1)/obj/robot_main.o $(1)/obj/robot_store.o $(1)/libapq_core.a $$(ROBOT_HOST_OBJ) $$(LCM_C_OBJ)
+$(1)/apq_robot: $(1)/obj/robot_main.o $(1)/obj/port_lcm.o $(1)/obj/robot_fw.o $(1)/obj/robot_store.o $(1)/libapq_core.a \
+    $$(ROBOT_HOST_OBJ) $$(LCM_C_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(LCM_LIBS) -lm -o $$@
 
 endef
@@ -424,7 +429,7 @@ $(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
 # variants, but no dense host build: asked for by file name, its objects are
 # refused before one is compiled.
 $(foreach m,$(MAPS_OVER_BUDGET),$(foreach d,build/maps/$(m) build/maps-q16/$(m),\
-  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_link apq_rom $(SIM_AGENT) robot_main robot_store): | over-budget.$(m))))
+  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_link apq_rom $(SIM_AGENT) robot_main port_lcm robot_fw robot_store): | over-budget.$(m))))
 over-budget.%:
 	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
 	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); build its sparse variants instead (make build-sparse)" >&2; exit 2

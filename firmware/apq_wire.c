@@ -5,9 +5,10 @@
  *                      4 alpha0_q16 i32, 8 alpha_decay_trials u32, 12 epsilon0_q16 i32,
  *                      16 epsilon_decay_trials u32, 20 run_seed u64
  *   CONFIG 'C' (29):   1 config body
- *   ACK 'K' (52):      1 status u8, 2 history_len u8, 3 q_bits u8, 4 map_width u16,
+ *   ACK 'K' (60):      1 status u8, 2 history_len u8, 3 q_bits u8, 4 map_width u16,
  *                      6 map_height u16, 8 map_hash u32, 12 gamma_q16 i32,
- *                      16 agent_bytes u32, 20 q_checksum u32, 24 config body
+ *                      16 agent_bytes u32, 20 q_checksum u32, 24 config body,
+ *                      52 success_q16 i32, 56 reward_step_q16 i32
  *   STEP 'S' (29):     1 seq i64, 9 trial u32, 13 mode u8, 14 flags u8, 15 pos[2] u16,
  *                      19 last_action[2] u8, 21 reward_q16[2] i32
  *   ACTION 'A' (10):   1 seq i64, 9 action u8
@@ -17,8 +18,9 @@
  *                      bad_len, uart_overrun, unconfigured: u32 each,
  *                      89 store u8, 90 store_capacity u32, 94 store_used u32,
  *                      98 skipped_updates u64, 106 agent_bytes u32
- * (version 1's REPORT was the first 89 bytes: the version check of CONFIG
- * keeps an image and a bridge of different versions apart). */
+ * (version 1's REPORT was the first 89 bytes, version 2's ACK the first 52:
+ * the version check of CONFIG keeps an image and a bridge of different
+ * versions apart). */
 #include "apq_wire.h"
 
 #include "apq_frame.h"
@@ -112,6 +114,8 @@ size_t apq_wire_encode_ack(uint8_t *buf, const apq_wire_ack_t *m)
     put32(buf + 16, m->agent_bytes);
     put32(buf + 20, m->q_checksum);
     put_config(buf + 24, &m->config);
+    put32(buf + 52, (uint32_t)m->success_q16);
+    put32(buf + 56, (uint32_t)m->reward_step_q16);
     return APQ_WIRE_ACK_LEN;
 }
 
@@ -197,6 +201,8 @@ int apq_wire_decode_ack(const uint8_t *p, size_t len, apq_wire_ack_t *m)
     m->agent_bytes = get32(p + 16);
     m->q_checksum = get32(p + 20);
     get_config(p + 24, &m->config);
+    m->success_q16 = s32(get32(p + 52));
+    m->reward_step_q16 = s32(get32(p + 56));
     return 0;
 }
 

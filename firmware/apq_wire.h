@@ -8,7 +8,7 @@
  * and decodes these into plain structs without a heap.
  *
  *   bridge -> robot  CONFIG  'C'  the run's parameters; answered by CONFIG_ACK
- *   robot -> bridge  ACK     'K'  status, the parameters in force, the build's map and sizes
+ *   robot -> bridge  ACK     'K'  status, the parameters in force, the build's map, ROM values and sizes
  *   bridge -> robot  STEP    'S'  one apq_step_t: seq and the observation
  *   robot -> bridge  ACTION  'A'  the answer to a STEP: seq and action
  *   robot -> bridge  REPORT  'R'  the answer to a SHUTDOWN STEP: checksum, counters, store account
@@ -21,8 +21,9 @@
 #include <stdint.h>
 #include "apq_types.h"
 
-/* 2: the REPORT carries the store account (1 had none). */
-#define APQ_WIRE_VERSION 2
+/* 2: the REPORT carries the store account (1 had none); 3: the ACK states
+ * every ROM value (success and step reward too), for the bridge's check. */
+#define APQ_WIRE_VERSION 3
 
 enum {
     APQ_WIRE_CONFIG = 'C',
@@ -35,7 +36,7 @@ enum {
 /* Payload lengths, type byte included. */
 enum {
     APQ_WIRE_CONFIG_LEN = 29,
-    APQ_WIRE_ACK_LEN = 52,
+    APQ_WIRE_ACK_LEN = 60,
     APQ_WIRE_STEP_LEN = 29,
     APQ_WIRE_ACTION_LEN = 10,
     APQ_WIRE_REPORT_LEN = 110,
@@ -69,7 +70,9 @@ typedef struct {
     uint8_t history_len;    /* p, fixed at build time */
     uint16_t map_width, map_height;
     uint32_t map_hash;      /* APQ_MAP_HASH of the build: the bridge refuses another map's steps */
-    int32_t gamma_q16;      /* built into the ROM */
+    /* The world values built into the ROM (apq_rom_values_t): the bridge
+     * states them in its answers and refuses a world with others. */
+    int32_t gamma_q16, success_q16, reward_step_q16;
     uint32_t agent_bytes;   /* sizeof(apq_agent_t) */
     apq_wire_config_t config; /* the parameters in force (an echo the bridge checks) */
     uint32_t q_checksum;    /* of the table after apq_init */

@@ -95,12 +95,12 @@ $(1)/obj/%.o: firmware/arm/%.c build/.armflags | $(2)/apq_map_config.h arm-toolc
 
 # The robot image for the part; for a map whose agent does not fit the
 # link fails with "region RAM overflowed" (see $(1)/fit-*.txt, make size).
-$(1)/apq_robot.elf: $(1)/obj/startup.o $(1)/obj/robot_fw.o $(1)/obj/port_stub.o $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
+$(1)/apq_robot.elf: $(1)/obj/startup.o $(1)/obj/robot_main_arm.o $(1)/obj/robot_fw.o $(1)/obj/port_stub.o $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
 	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@
 	$$(call forbid_heap_and_float,arm,$$@)
 
 # Link attempts against each RAM budget: never fail, record the outcome.
-$(1)/fit-%.txt: $(1)/obj/startup.o $(1)/obj/robot_fw.o $(1)/obj/port_stub.o $(1)/libapq_core.a firmware/arm/%.ld firmware/arm/apq_sections.ld
+$(1)/fit-%.txt: $(1)/obj/startup.o $(1)/obj/robot_main_arm.o $(1)/obj/robot_fw.o $(1)/obj/port_stub.o $(1)/libapq_core.a firmware/arm/%.ld firmware/arm/apq_sections.ld
 	@mkdir -p $(1)/fit
 	@if $$(ARM_CC) $$(ARM_LDFLAGS) -T$$*.ld $$(filter %.o %.a,$$^) -o $(1)/fit/$$*.elf 2>$(1)/fit/$$*.log; then \
 	  echo "ok" > $$@; else echo "no $$$$(grep -oE "region .RAM. overflowed by [0-9]+ bytes" $(1)/fit/$$*.log | head -1)" > $$@; fi
@@ -199,7 +199,7 @@ firmware-arm: deps map-notes arm-toolchain $(patsubst %,$(ARM_QDIR)/%/libapq_cor
 SIZE_ARM_DIRS_dense  = build/arm/$(1) build/arm-q16/$(1)
 SIZE_ARM_DIRS_sparse = build/arm-sparse/$(1) build/arm-sparse-q16/$(1)
 SIZE_INPUTS = $(foreach m,$(ARM_MAPS),$(foreach d,$(call SIZE_ARM_DIRS_$(QSTORE),$(m)),$(d)/libapq_core.a \
-    $(patsubst %,$(d)/obj/%.o,sizes robot_fw startup port_stub) $(patsubst %,$(d)/fit-%.txt,$(ARM_FIT_LDS))) \
+    $(patsubst %,$(d)/obj/%.o,sizes robot_main_arm robot_fw startup port_stub) $(patsubst %,$(d)/fit-%.txt,$(ARM_FIT_LDS))) \
   $(foreach q,32 16,$(patsubst %,$(call ARM_HOST_DIR,$(q),$(QSTORE))/$(m)/su/%.o,apq apq_link rng sizes) \
     $(call HOST_LIB,$(q),$(m),$(QSTORE))))
 

@@ -26,9 +26,11 @@ __attribute__((weak)) void port_send_action(int64_t seq, uint8_t action)
     (void)action;
 }
 
-__attribute__((weak)) void port_agent_ready(const apq_agent_t *agent)
+__attribute__((weak)) int port_agent_ready(apq_agent_t *agent, apq_link_t *link)
 {
     (void)agent;
+    (void)link;
+    return PORT_RUN;
 }
 
 __attribute__((weak)) void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *link)
@@ -38,7 +40,8 @@ __attribute__((weak)) void port_send_report(int64_t seq, const apq_agent_t *agen
     (void)link;
 }
 
-__attribute__((weak)) void port_wait(void)
+__attribute__((weak)) int port_wait(void)
 {
     __asm__ volatile("wfi");
+    return PORT_RUN;
 }

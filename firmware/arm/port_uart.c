@@ -2,7 +2,7 @@
  *
  * Bytes from the UART ring (uart_stm32.c) go through the frame decoder
  * (apq_frame.c) and the message codec (apq_wire.c). A CONFIG is answered
- * with an ACK; STEPs go to robot_fw.c's apq_link loop; its answers go back
+ * with an ACK; STEPs go to the robot loop (firmware/robot_fw.c); its answers go back
  * as ACTION frames, and the answer to a SHUTDOWN step as a REPORT (with the
  * Q store's account, dense or sparse, as a host robot's report). Every
  * frame or message that is not right is dropped and counted; the lockstep
@@ -55,6 +55,7 @@ static void send_ack(uint8_t status, const apq_wire_config_t *c, uint32_t q_chec
 {
     apq_wire_ack_t ack = {.status = status, .history_len = APQ_HISTORY_LEN, .map_width = APQ_MAP_WIDTH,
                           .map_height = APQ_MAP_HEIGHT, .map_hash = APQ_MAP_HASH, .gamma_q16 = APQ_GAMMA_Q16,
+                          .success_q16 = APQ_SUCCESS_Q16, .reward_step_q16 = APQ_REWARD_STEP_Q16,
                           .agent_bytes = (uint32_t)sizeof(apq_agent_t), .config = *c,
                           .q_checksum = q_checksum, .q_bits = APQ_Q_BITS};
     uint8_t buf[APQ_WIRE_ACK_LEN];
@@ -129,11 +130,13 @@ int port_get_config(uint8_t *robot_id, apq_params_t *params, uint64_t *run_seed)
     return -1;
 }
 
-void port_agent_ready(const apq_agent_t *agent)
+int port_agent_ready(apq_agent_t *agent, apq_link_t *link)
 {
+    (void)link;
     agent_ready = 1;
     init_checksum = apq_q_checksum(agent);
     send_ack(APQ_WIRE_OK, &config, init_checksum);
+    return PORT_RUN;
 }
 
 int port_recv_step(int64_t *seq, apq_obs_t *obs)
@@ -184,7 +187,8 @@ void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *l
     send_payload(buf, apq_wire_encode_report(buf, &m));
 }
 
-void port_wait(void)
+int port_wait(void)
 {
     uart_wait();
+    return PORT_RUN;
 }

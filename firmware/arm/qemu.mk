@@ -31,7 +31,8 @@ build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware $(DEPFLAGS) -c $< -o $@
 
-build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o build/obj/host/proc_params.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(LCM_C_OBJ)
+# The bridge joins the run with the host robot's LCM half (ROBOT_HOST_OBJ: robot_lcm.o).
+build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
@@ -47,8 +48,9 @@ build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
 # the top Makefile): $(1) DIR, $(2) ROMDIR, $(3) DEFINES. So each core has its
 # serial image beside its other images, dense or sparse, 32- or 16-bit Q:
 # build/arm[-sparse][-q16][-s<N>]/<map>/apq_robot_uart.elf. Its objects come
-# from the variant's pattern rules ($(1)/obj/%.o).
-UART_IMAGE_OBJ := startup robot_fw port_uart uart_stm32 apq_frame apq_wire
+# from the variant's pattern rules ($(1)/obj/%.o): the robot loop robot_fw.o
+# from firmware/, as the host robot's, its entry and port from firmware/arm/.
+UART_IMAGE_OBJ := startup robot_main_arm robot_fw port_uart uart_stm32 apq_frame apq_wire
 define LINK_arm_uart
 $(1)/apq_robot_uart.elf: $(patsubst %,$(1)/obj/%.o,$(UART_IMAGE_OBJ)) $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
 	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@

@@ -163,7 +163,7 @@ def report_build(a, m, qbits, target):
         sizes_o = f"{d}/obj/sizes.o"
         nm, size_tool = a.arm_prefix + "nm", a.arm_prefix + "size"
         # the core and the robot image only (the vector image has its own main)
-        ci = [f"{d}/obj/{n}.ci" for n in ("apq", "apq_link", "rng", "apq_rom", "robot_fw", "startup", "port_stub")]
+        ci = [f"{d}/obj/{n}.ci" for n in ("apq", "apq_link", "rng", "apq_rom", "robot_main_arm", "robot_fw", "startup", "port_stub")]
     sec = section_sizes(size_tool, lib)
     syms = nm_sizes(nm, lib)
     rom = syms.get("apq_rom_single_q", 0)
@@ -232,7 +232,7 @@ def report_build(a, m, qbits, target):
             fits.append((ld, status))
         row["fits"] = fits
         part_elf = f"{d}/fit/{a.part}.elf"
-        objs = [f"{d}/obj/{n}.o" for n in ("robot_fw", "startup", "port_stub")]
+        objs = [f"{d}/obj/{n}.o" for n in ("robot_main_arm", "robot_fw", "startup", "port_stub")]
         if os.path.exists(part_elf):
             s = section_sizes(size_tool, part_elf)
             text_img = sum(int(l.split()[1]) for l in run([size_tool, "-A", part_elf]).splitlines()

@@ -1,9 +1,11 @@
 /* bridge_main.c - a robot on a serial line, as a robot process of the LCM run.
  *
- * Joins the run as robot N exactly as firmware/host/robot_main.c does (the
- * hello, the answers on <prefix>ACTION and the final account on <prefix>ROBOT
- * on the answer bus, the steps heard on the step bus (proc_util.h), the same
- * run id and seq), but the robot is the Cortex-M4 image
+ * Joins the run as robot N through the host robot's own LCM half
+ * (robot_lcm.h: the hello, the answers on <prefix>ACTION and the final
+ * account on <prefix>ROBOT on the answer bus, the steps heard on the step bus
+ * (proc_util.h), the same run id and seq, the same refusal of another map or
+ * of a world with other ROM values than the image's, which its ACK states),
+ * but the robot is the Cortex-M4 image
  * (build/arm/<map>/apq_robot_uart.elf) behind a UART: by default under
  * qemu-system-arm, which the bridge starts, connects to through a unix
  * socket chardev and ends with the run; with --device, a real board on a
@@ -40,15 +42,14 @@
 
 #include <lcm/lcm.h>
 
-#include "apq_action_t.h"
 #include "apq_frame.h"
 #include "apq_robot_report_t.h"
-#include "apq_step_t.h"
 #include "apq_wire.h"
 #include "proc_fault.h"
 #include "proc_params.h"
 #include "proc_util.h"
 #include "rng.h"
+#include "robot_lcm.h"
 
 /* Seeded damage of the byte stream in one direction. */
 typedef struct {
@@ -59,12 +60,9 @@ typedef struct {
 
 typedef struct {
     const char *prog;
-    lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
-    int64_t run_id;
+    robot_lcm_t rl; /* the run, as every robot process joins it (its fatal: the bridge's too) */
     apq_wire_config_t config;
     apq_wire_ack_t ack;
-    char ch_action[96], ch_robot[96];
-    proc_fault_t fault_tx, fault_rx;
     wire_fault_t wire_tx, wire_rx;
     /* the line */
     int fd;
@@ -82,13 +80,12 @@ typedef struct {
     size_t inflight_len;
     double inflight_sent, resend_s;
     uint64_t serial_resends, sim_resends_absorbed;
-    /* LCM side, as robot_main.c */
+    int64_t answered_seq; /* the last seq the image answered: the step after it is new */
     uint64_t dropped_undecodable, dropped_foreign;
     apq_wire_report_t report;
     int have_report;
     int ack_state; /* 0 waiting for the image's ACK, 1 accepted, 2 refused */
-    int got_step, shutdown_seen, fatal, quiet;
-    double last_message;
+    int quiet;
 } bridge_t;
 
 static void usage(FILE *f, const char *prog)
@@ -162,10 +159,10 @@ static void send_frame(bridge_t *b, const uint8_t *frame, size_t len)
     uint8_t damaged[2 * APQ_FRAME_MAX_WIRE];
     size_t n = wire_fault_apply(&b->wire_tx, frame, len, damaged);
     b->frames_sent++;
-    if (write_all(b->fd, damaged, n) != 0 && !b->fatal) {
+    if (write_all(b->fd, damaged, n) != 0 && !b->rl.fatal) {
         fprintf(stderr, "%s: robot %u: writing to the serial line failed: %s\n", b->prog, b->config.robot_id,
                 strerror(errno));
-        b->fatal = 1;
+        b->rl.fatal = 1;
     }
 }
 
@@ -405,56 +402,23 @@ static int open_device(bridge_t *b, const char *path, long baud)
 
 /* ---- LCM side -------------------------------------------------------------------- */
 
-static void publish_faulty(bridge_t *b, const char *channel, const void *data, int len)
-{
-    for (int n = proc_fault_copies(&b->fault_tx); n > 0; n--) {
-        lcm_publish(b->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
-    }
-}
-
-static void send_action(bridge_t *b, int64_t seq, uint8_t action)
-{
-    apq_action_t msg = {.run_id = b->run_id, .seq = seq, .robot_id = (int8_t)b->config.robot_id,
-                        .action = (int8_t)action};
-    uint8_t buf[64];
-    int len = apq_action_t_encode(buf, 0, (int)sizeof buf, &msg);
-    publish_faulty(b, b->ch_action, buf, len);
-}
-
+/* The image's account, as a host robot's port_lcm.c gives it from its agent. */
 static void send_report(bridge_t *b, const apq_wire_report_t *r)
 {
-    apq_robot_report_t m;
-    memset(&m, 0, sizeof m);
-    m.run_id = b->run_id;
-    m.seq = r->seq;
-    m.robot_id = (int8_t)b->config.robot_id;
-    m.init = b->config.informed ? APQ_ROBOT_REPORT_T_INIT_INFORMED : APQ_ROBOT_REPORT_T_INIT_UNINFORMED;
-    m.q_checksum = r->q_checksum;
-    m.updates = (int64_t)r->updates;
-    m.steps_answered = (int64_t)r->steps_answered;
-    m.duplicates = (int64_t)r->duplicates;
-    m.dropped_undecodable = (int64_t)b->dropped_undecodable;
-    m.dropped_foreign = (int64_t)b->dropped_foreign;
-    m.dropped_stale = (int64_t)(r->dropped_stale + r->dropped_invalid);
-    m.alpha0_q16 = b->ack.config.alpha0_q16;
-    m.epsilon0_q16 = b->ack.config.epsilon0_q16;
-    m.gamma_q16 = b->ack.gamma_q16;
-    m.alpha_decay_trials = (int32_t)b->ack.config.alpha_decay_trials;
-    m.epsilon_decay_trials = (int32_t)b->ack.config.epsilon_decay_trials;
-    m.history_len = b->ack.history_len;
-    m.sample_len = b->ack.config.sample_len;
-    m.seed = (int64_t)b->ack.config.run_seed;
-    /* The image's store account, as robot_main.c fills it from apq_store_stats. */
-    m.store = r->store == APQ_WIRE_STORE_SPARSE  ? APQ_ROBOT_REPORT_T_STORE_SPARSE
-              : r->store == APQ_WIRE_STORE_DENSE ? APQ_ROBOT_REPORT_T_STORE_DENSE
-                                                 : APQ_ROBOT_REPORT_T_STORE_UNKNOWN;
-    m.store_capacity = (int32_t)r->store_capacity;
-    m.store_used = (int32_t)r->store_used;
-    m.skipped_updates = (int64_t)r->skipped_updates;
-    m.agent_bytes = (int64_t)r->agent_bytes;
-    uint8_t buf[256];
-    int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
-    publish_faulty(b, b->ch_robot, buf, len);
+    const apq_wire_config_t *c = &b->ack.config;
+    const robot_lcm_account_t a = {
+        .seq = r->seq, .q_checksum = r->q_checksum, .updates = r->updates, .steps_answered = r->steps_answered,
+        .duplicates = r->duplicates, .dropped_stale = r->dropped_stale + r->dropped_invalid,
+        .informed = b->config.informed, .history_len = b->ack.history_len, .sample_len = c->sample_len,
+        .alpha0_q16 = c->alpha0_q16, .epsilon0_q16 = c->epsilon0_q16, .gamma_q16 = b->ack.gamma_q16,
+        .alpha_decay_trials = c->alpha_decay_trials, .epsilon_decay_trials = c->epsilon_decay_trials,
+        .seed = c->run_seed,
+        .store = r->store == APQ_WIRE_STORE_SPARSE  ? APQ_ROBOT_REPORT_T_STORE_SPARSE
+                 : r->store == APQ_WIRE_STORE_DENSE ? APQ_ROBOT_REPORT_T_STORE_DENSE
+                                                    : APQ_ROBOT_REPORT_T_STORE_UNKNOWN,
+        .store_capacity = r->store_capacity, .store_used = r->store_used, .skipped_updates = r->skipped_updates,
+        .agent_bytes = r->agent_bytes};
+    robot_lcm_send_report(&b->rl, &a);
 }
 
 static void forward_step(bridge_t *b, int64_t seq, const apq_obs_t *obs, double now)
@@ -466,48 +430,21 @@ static void forward_step(bridge_t *b, int64_t seq, const apq_obs_t *obs, double 
     send_frame(b, b->inflight_frame, b->inflight_len);
 }
 
-static void on_step_message(bridge_t *b, const lcm_recv_buf_t *rbuf)
+/* The steps the last LCM message brought, to the image. */
+static void on_steps(bridge_t *b)
 {
-    apq_step_t msg;
-    if (apq_step_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
-        b->dropped_undecodable++;
-        return;
+    int64_t seq;
+    apq_obs_t obs;
+    while (robot_lcm_next_step(&b->rl, b->answered_seq, &seq, &obs)) {
+        double now = proc_now();
+        /* The simulator re-sends every few ms while the image is still working
+         * on the step (or the line lost it): those wait for the serial re-send. */
+        if (seq == b->inflight_seq && now - b->inflight_sent < b->resend_s) {
+            b->sim_resends_absorbed++;
+            continue;
+        }
+        forward_step(b, seq, &obs, now);
     }
-    if (msg.run_id != b->run_id) {
-        b->dropped_foreign++;
-        return;
-    }
-    if ((uint32_t)msg.map_hash != b->ack.map_hash) {
-        fprintf(stderr, "%s: robot %u: the simulator runs a map with hash 0x%08x, the robot image was built for "
-                        "a %ux%u map (hash 0x%08x); build the image for the simulator's map\n",
-                b->prog, b->config.robot_id, (unsigned)msg.map_hash, b->ack.map_width, b->ack.map_height,
-                (unsigned)b->ack.map_hash);
-        b->fatal = 2;
-        return;
-    }
-    double now = proc_now();
-    b->got_step = 1;
-    b->last_message = now;
-    /* The simulator re-sends every few ms while the image is still working
-     * on the step (or the line lost it): those wait for the serial re-send. */
-    if (msg.seq == b->inflight_seq && now - b->inflight_sent < b->resend_s) {
-        b->sim_resends_absorbed++;
-        return;
-    }
-    apq_obs_t obs = {.trial = (uint32_t)msg.trial, .mode = (uint8_t)msg.mode, .flags = (uint8_t)msg.flags};
-    for (int i = 0; i < 2; i++) {
-        obs.pos[i] = (uint16_t)msg.pos[i];
-        obs.last_action[i] = (uint8_t)msg.last_action[i];
-        obs.reward[i] = msg.reward_q16[i];
-    }
-    forward_step(b, msg.seq, &obs, now);
-}
-
-static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
-{
-    (void)channel;
-    bridge_t *b = user;
-    for (int n = proc_fault_copies(&b->fault_rx); n > 0 && !b->fatal; n--) { on_step_message(b, rbuf); }
 }
 
 /* ---- frames from the image ---------------------------------------------------------- */
@@ -522,12 +459,13 @@ static void on_payload(bridge_t *b, const uint8_t *p, size_t n)
     apq_wire_report_t r;
     if (apq_wire_decode_action(p, n, &seq, &action) == 0) {
         if (seq == b->inflight_seq) { b->inflight_seq = 0; }
-        send_action(b, seq, action);
+        if (seq > b->answered_seq) { b->answered_seq = seq; }
+        robot_lcm_send_action(&b->rl, seq, action);
     } else if (apq_wire_decode_report(p, n, &r) == 0) {
         if (r.seq == b->inflight_seq) { b->inflight_seq = 0; }
+        if (r.seq > b->answered_seq) { b->answered_seq = r.seq; }
         b->report = r;
         b->have_report = 1;
-        b->shutdown_seen = 1;
         send_report(b, &r);
     } else if (p[0] != APQ_WIRE_ACK) { /* a late ACK answers a re-sent CONFIG: not an error */
         b->bad_type++; /* a CONFIG or STEP: only the bridge sends those */
@@ -584,7 +522,7 @@ static int configure(bridge_t *b, double timeout)
     uint8_t payload[APQ_WIRE_CONFIG_LEN], frame[APQ_FRAME_MAX_WIRE];
     size_t len = frame_of(payload, apq_wire_encode_config(payload, &b->config), frame);
     double deadline = proc_now() + timeout, next = 0;
-    while (b->ack_state == 0 && !b->fatal && !proc_stop_requested) {
+    while (b->ack_state == 0 && !b->rl.fatal && !proc_stop_requested) {
         double now = proc_now();
         if (now > deadline) {
             fprintf(stderr, "%s: robot %u: the image did not answer its configuration within %.1f s "
@@ -653,7 +591,11 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    b.run_id = run_id;
+    b.rl.run_id = run_id;
+    b.rl.robot_id = (uint8_t)id;
+    b.rl.dropped_undecodable = &b.dropped_undecodable;
+    b.rl.dropped_foreign = &b.dropped_foreign;
+    snprintf(b.rl.who, sizeof b.rl.who, "%s: robot %u", prog, (unsigned)id);
     b.resend_s = resend_ms / 1000.0;
     /* The robot's learning parameters, as apq_robot converts them (proc_params_to_agent). */
     b.config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
@@ -664,15 +606,15 @@ int main(int argc, char **argv)
                                    .epsilon0_q16 = proc_q16(v.v[PP_EPSILON0].real),
                                    .epsilon_decay_trials = (uint32_t)v.v[PP_EPSILON_DECAY].i64,
                                    .run_seed = v.v[PP_SEED].u64};
-    proc_fault_init(&b.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
-    proc_fault_init(&b.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
+    proc_fault_init(&b.rl.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
+    proc_fault_init(&b.rl.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
     wire_fault_init(&b.wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
     wire_fault_init(&b.wire_rx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id + 1);
     apq_frame_dec_init(&b.dec);
     signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
     proc_install_stop_signals();
 
-    if (proc_buses_open(&buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, b.lcm, prog) != 0) { return 1; }
+    if (robot_lcm_open(&b.rl, &buses, prefix, prog) != 0) { return 1; }
     b.fd = image ? start_qemu(&b, qemu_path, image) : open_device(&b, device, (long)baud);
     int exit_code = 0;
     if (b.fd < 0) {
@@ -682,28 +624,25 @@ int main(int argc, char **argv)
     exit_code = configure(&b, boot_timeout);
     if (exit_code != 0 || proc_stop_requested) { goto out; }
 
-    char ch_step[96];
-    snprintf(ch_step, sizeof ch_step, "%sSTEP", prefix);
-    snprintf(b.ch_action, sizeof b.ch_action, "%sACTION", prefix);
-    snprintf(b.ch_robot, sizeof b.ch_robot, "%sROBOT", prefix);
-    lcm_subscribe(b.lcm[PROC_BUS_STEP], ch_step, on_step, &b);
+    /* The image's build, as a host robot's is built in: its steps must be of its map and world. */
+    b.rl.map_hash = b.ack.map_hash;
+    snprintf(b.rl.built_for, sizeof b.rl.built_for, "the robot image was built for a %ux%u map", b.ack.map_width,
+             b.ack.map_height);
+    b.rl.rebuild = "build the image for the simulator's map";
+    b.rl.rom = (apq_rom_values_t){b.ack.gamma_q16, b.ack.success_q16, b.ack.reward_step_q16};
+    robot_lcm_listen(&b.rl);
     if (!b.quiet) {
         fprintf(stderr, "robot %u: %s image on %s: map %ux%u (hash 0x%08x), %s, seed %" PRIu64 ", %u-bit Q, "
                         "%" PRIu32 " bytes of learning state, listening on %s\n",
                 b.config.robot_id, image ? "QEMU netduinoplus2" : "board", image ? image : device, b.ack.map_width,
                 b.ack.map_height, (unsigned)b.ack.map_hash, b.config.informed ? "informed" : "uninformed", b.config.run_seed,
-                b.ack.q_bits, b.ack.agent_bytes, ch_step);
+                b.ack.q_bits, b.ack.agent_bytes, b.rl.ch_step);
     }
 
-    double last_hello = 0;
-    b.last_message = proc_now();
-    int lcm_fd = lcm_get_fileno(b.lcm[PROC_BUS_STEP]);
-    while (!proc_stop_requested && !b.fatal) {
+    int lcm_fd = lcm_get_fileno(b.rl.lcm[PROC_BUS_STEP]);
+    while (!proc_stop_requested && !b.rl.fatal) {
         double now = proc_now();
-        if (!b.got_step && now - last_hello >= 0.2) {
-            send_action(&b, 0, APQ_ACTION_NONE); /* hello: "I am up", as robot_main.c */
-            last_hello = now;
-        }
+        robot_lcm_hello_if_due(&b.rl, now);
         if (b.inflight_seq != 0 && now - b.inflight_sent >= b.resend_s) {
             b.serial_resends++;
             b.inflight_sent = now;
@@ -735,22 +674,22 @@ int main(int argc, char **argv)
             exit_code = 1;
             break;
         }
-        if ((p[0].revents & POLLIN) && lcm_handle(b.lcm[PROC_BUS_STEP]) != 0) {
-            fprintf(stderr, "%s: robot %u: LCM receive failed\n", prog, b.config.robot_id);
-            exit_code = 1;
-            break;
+        if (p[0].revents & POLLIN) {
+            if (robot_lcm_handle(&b.rl, -1) != 0) {
+                fprintf(stderr, "%s: robot %u: LCM receive failed\n", prog, b.config.robot_id);
+                exit_code = 1;
+                break;
+            }
+            on_steps(&b);
         }
-        now = proc_now();
-        /* After SHUTDOWN, keep answering re-sends until the simulator goes quiet. */
-        if (b.shutdown_seen && now - b.last_message > 1.0) { break; }
-        if (now - b.last_message > idle_timeout) {
-            fprintf(stderr, "%s: robot %u: no step from the simulator for %.1f s; giving up\n", prog,
-                    b.config.robot_id, idle_timeout);
-            exit_code = 3;
+        int end = robot_lcm_check_end(&b.rl, proc_now(), idle_timeout);
+        if (end >= 0) {
+            exit_code = end;
             break;
         }
     }
-    if (b.fatal) { exit_code = b.fatal; }
+    if (b.rl.fatal) { exit_code = b.rl.fatal; }
+    if (b.rl.refused_rom) { robot_lcm_farewell(&b.rl); }
     if (!b.quiet) {
         const apq_frame_stats_t *s = &b.dec.stats;
         if (b.have_report) {
@@ -781,6 +720,6 @@ int main(int argc, char **argv)
 out:
     if (b.fd >= 0) { close(b.fd); }
     stop_qemu(&b);
-    proc_buses_close(b.lcm);
+    robot_lcm_close(&b.rl);
     return exit_code;
 }

@@ -414,7 +414,8 @@ static void test_config_ack_report_round_trip(void **state)
     assert_true(cb.run_seed == 0xFEDCBA9876543210ull);
 
     apq_wire_ack_t a = {.status = APQ_WIRE_OK, .history_len = 8, .map_width = 23, .map_height = 23,
-                        .map_hash = 0x164a7d03u, .gamma_q16 = 62259, .agent_bytes = 41944, .config = c,
+                        .map_hash = 0x164a7d03u, .gamma_q16 = 62259, .success_q16 = 58982,
+                        .reward_step_q16 = -2621, .agent_bytes = 41944, .config = c,
                         .q_checksum = 0x094e9d3au, .q_bits = 16}, ab;
     n = apq_wire_encode_ack(buf, &a);
     assert_int_equal(n, APQ_WIRE_ACK_LEN);
@@ -426,6 +427,8 @@ static void test_config_ack_report_round_trip(void **state)
     assert_int_equal(ab.map_height, 23);
     assert_int_equal(ab.map_hash, 0x164a7d03u);
     assert_int_equal(ab.gamma_q16, 62259);
+    assert_int_equal(ab.success_q16, 58982);
+    assert_int_equal(ab.reward_step_q16, -2621); /* negative: two's complement back */
     assert_int_equal(ab.agent_bytes, 41944);
     assert_int_equal(ab.q_checksum, 0x094e9d3au);
     assert_int_equal(ab.q_bits, 16);

@@ -1,0 +1,182 @@
+/* robot_lcm.c - a robot's half of the LCM run (robot_lcm.h): the step
+ * decoder and filter, the answers, the hellos and the final account. */
+#define _POSIX_C_SOURCE 200809L
+#include "robot_lcm.h"
+
+#include <stdio.h>
+#include <string.h>
+
+#include "apq_action_t.h"
+#include "apq_robot_report_t.h"
+#include "proc_params.h"
+
+static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    robot_lcm_t *l = user;
+    int n = proc_fault_copies(&l->fault_rx);
+    apq_step_t msg;
+    if (n > 0 && apq_step_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+        *l->dropped_undecodable += (uint64_t)n;
+        return;
+    }
+    /* One message per robot_lcm_handle: its copies are all taken before the next. */
+    l->n_pending = l->next_pending = 0;
+    for (int i = 0; i < n && i < (int)(sizeof l->pending / sizeof l->pending[0]); i++) {
+        l->pending[l->n_pending++] = msg;
+    }
+}
+
+int robot_lcm_open(robot_lcm_t *l, const proc_buses_t *buses, const char *prefix, const char *prog)
+{
+    snprintf(l->ch_step, sizeof l->ch_step, "%sSTEP", prefix);
+    snprintf(l->ch_action, sizeof l->ch_action, "%sACTION", prefix);
+    snprintf(l->ch_robot, sizeof l->ch_robot, "%sROBOT", prefix);
+    l->last_message = proc_now();
+    return proc_buses_open(buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, l->lcm, prog);
+}
+
+void robot_lcm_listen(robot_lcm_t *l)
+{
+    lcm_subscribe(l->lcm[PROC_BUS_STEP], l->ch_step, on_step, l);
+    l->last_message = proc_now();
+}
+
+void robot_lcm_close(robot_lcm_t *l)
+{
+    proc_buses_close(l->lcm);
+}
+
+int robot_lcm_handle(robot_lcm_t *l, int ms)
+{
+    if (ms < 0) { return lcm_handle(l->lcm[PROC_BUS_STEP]) != 0 ? -1 : 0; }
+    return lcm_handle_timeout(l->lcm[PROC_BUS_STEP], ms) < 0 ? -1 : 0;
+}
+
+/* 1 when the step may go to the robot; 0 dropped (counted) or fatal. */
+static int accept_step(robot_lcm_t *l, const apq_step_t *msg, int64_t last_seq)
+{
+    if (msg->run_id != l->run_id) {
+        (*l->dropped_foreign)++;
+        return 0;
+    }
+    if ((uint32_t)msg->map_hash != l->map_hash) {
+        fprintf(stderr, "%s: the simulator runs a map with hash 0x%08x, %s (hash 0x%08x); %s\n", l->who,
+                (unsigned)msg->map_hash, l->built_for, (unsigned)l->map_hash, l->rebuild);
+        l->fatal = 2;
+        return 0;
+    }
+    /* A new step's world must be the one the ROM was built for; checked
+     * before anything is learned from it (re-sends, stale and future steps
+     * are the link's to drop). Before its first step a robot takes any step
+     * of its run as telling the world: one that starts late may first hear
+     * a simulator that is already ending the run. */
+    if (msg->seq == last_seq + 1 || last_seq == 0) {
+        const apq_rom_values_t world = {msg->gamma_q16, msg->success_q16, msg->reward_step_q16};
+        char why[600];
+        if (proc_rom_mismatch(&l->rom, &world, why, sizeof why)) {
+            fprintf(stderr, "%s: refusing the simulator's world: %s\n", l->who, why);
+            l->fatal = 2;
+            l->refused_rom = 1;
+            return 0;
+        }
+    }
+    l->got_step = 1;
+    l->last_message = proc_now();
+    return 1;
+}
+
+int robot_lcm_next_step(robot_lcm_t *l, int64_t last_seq, int64_t *seq, apq_obs_t *obs)
+{
+    while (!l->fatal && l->next_pending < l->n_pending) {
+        const apq_step_t *msg = &l->pending[l->next_pending++];
+        if (!accept_step(l, msg, last_seq)) { continue; }
+        *seq = msg->seq;
+        *obs = (apq_obs_t){.trial = (uint32_t)msg->trial, .mode = (uint8_t)msg->mode, .flags = (uint8_t)msg->flags};
+        for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
+            obs->pos[i] = (uint16_t)msg->pos[i];
+            obs->last_action[i] = (uint8_t)msg->last_action[i];
+            obs->reward[i] = msg->reward_q16[i];
+        }
+        return 1;
+    }
+    return 0;
+}
+
+static void publish_faulty(robot_lcm_t *l, const char *channel, const void *data, int len)
+{
+    for (int n = proc_fault_copies(&l->fault_tx); n > 0; n--) {
+        lcm_publish(l->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
+    }
+}
+
+void robot_lcm_send_action(robot_lcm_t *l, int64_t seq, uint8_t action)
+{
+    apq_action_t msg = {.run_id = l->run_id, .seq = seq, .robot_id = (int8_t)l->robot_id, .action = (int8_t)action,
+                        .rom_gamma_q16 = l->rom.gamma_q16, .rom_success_q16 = l->rom.success_q16,
+                        .rom_reward_step_q16 = l->rom.reward_step_q16};
+    uint8_t buf[64];
+    int len = apq_action_t_encode(buf, 0, (int)sizeof buf, &msg);
+    publish_faulty(l, l->ch_action, buf, len);
+}
+
+void robot_lcm_hello_if_due(robot_lcm_t *l, double now)
+{
+    if (!l->got_step && now - l->last_hello >= 0.2) {
+        robot_lcm_send_action(l, APQ_ACTION_T_SEQ_HELLO, APQ_ACTION_NONE);
+        l->last_hello = now;
+    }
+}
+
+int robot_lcm_check_end(robot_lcm_t *l, double now, double idle_timeout)
+{
+    /* After SHUTDOWN, keep answering re-sends until the simulator goes quiet. */
+    if (l->shutdown_seen && now - l->last_message > 1.0) { return 0; }
+    if (now - l->last_message > idle_timeout) {
+        fprintf(stderr, "%s: no step from the simulator for %.1f s; giving up\n", l->who, idle_timeout);
+        return 3;
+    }
+    return -1;
+}
+
+void robot_lcm_farewell(robot_lcm_t *l)
+{
+    for (int i = 0; i < 3; i++) {
+        robot_lcm_send_action(l, APQ_ACTION_T_SEQ_HELLO, APQ_ACTION_NONE);
+        lcm_handle_timeout(l->lcm[PROC_BUS_STEP], 20);
+    }
+}
+
+void robot_lcm_send_report(robot_lcm_t *l, const robot_lcm_account_t *a)
+{
+    apq_robot_report_t m;
+    memset(&m, 0, sizeof m);
+    m.run_id = l->run_id;
+    m.seq = a->seq;
+    m.robot_id = (int8_t)l->robot_id;
+    m.init = a->informed ? APQ_ROBOT_REPORT_T_INIT_INFORMED : APQ_ROBOT_REPORT_T_INIT_UNINFORMED;
+    m.q_checksum = (int64_t)a->q_checksum;
+    m.updates = (int64_t)a->updates;
+    m.steps_answered = (int64_t)a->steps_answered;
+    m.duplicates = (int64_t)a->duplicates;
+    m.dropped_undecodable = (int64_t)*l->dropped_undecodable;
+    m.dropped_foreign = (int64_t)*l->dropped_foreign;
+    m.dropped_stale = (int64_t)a->dropped_stale;
+    m.alpha0_q16 = a->alpha0_q16;
+    m.epsilon0_q16 = a->epsilon0_q16;
+    m.gamma_q16 = a->gamma_q16;
+    m.alpha_decay_trials = (int32_t)a->alpha_decay_trials;
+    m.epsilon_decay_trials = (int32_t)a->epsilon_decay_trials;
+    m.history_len = (int16_t)a->history_len;
+    m.sample_len = (int16_t)a->sample_len;
+    m.seed = (int64_t)a->seed;
+    m.store = a->store;
+    m.store_capacity = (int32_t)a->store_capacity;
+    m.store_used = (int32_t)a->store_used;
+    m.skipped_updates = (int64_t)a->skipped_updates;
+    m.agent_bytes = (int64_t)a->agent_bytes;
+    uint8_t buf[256];
+    int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
+    publish_faulty(l, l->ch_robot, buf, len);
+    l->shutdown_seen = 1;
+}
