@@ -86,7 +86,15 @@ typedef struct {
     int have_report;
     int ack_state; /* 0 waiting for the image's ACK, 1 accepted, 2 refused */
     int quiet;
+    /* the options the run needs after the set-up */
+    const char *image, *device, *qemu; /* --image under QEMU, or --device; --qemu */
+    char qemu_path[1024];
+    long baud;
+    double idle_timeout, boot_timeout;
 } bridge_t;
+
+/* What bridge_setup returns to let the bridge go on (else the exit status). */
+enum { BRIDGE_GO_ON = -1 };
 
 static void usage(FILE *f, const char *prog)
 {
@@ -546,180 +554,213 @@ static int configure(bridge_t *b, double timeout)
     return b->ack_state == 1 ? 0 : 1;
 }
 
-/* ---- main ---------------------------------------------------------------------- */
+/* ---- the bridge's life ------------------------------------------------------------ */
 
-int main(int argc, char **argv)
+/* The options: the image or the device, the image's CONFIG, the faults of
+ * LCM and of the line; BRIDGE_GO_ON, or the exit status (0 after --help). */
+static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int argc, char **argv)
 {
-    const char *prog = argv[0];
-    static bridge_t b;
-    b.prog = prog;
-    b.qemu_err_fd = -1;
-    b.fd = -1;
+    const char *prog = b->prog = argv[0];
+    b->qemu_err_fd = -1;
+    b->fd = -1;
     const proc_cli_t cli = {.scope = PROC_BRIDGE, .prog = prog, .usage = usage};
-    proc_values_t v;
-    int prc = proc_params_parse(&cli, argc, argv, &v);
+    int prc = proc_params_parse(&cli, argc, argv, v);
     if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
-    const int64_t id = v.v[PP_ID].i64, run_id = v.v[PP_RUN_ID].i64, baud = v.v[PP_BAUD].i64;
-    const char *url = v.v[PP_LCM_URL].text, *prefix = v.v[PP_PREFIX].text, *qemu = v.v[PP_QEMU].text;
-    const char *image = v.v[PP_IMAGE].given ? v.v[PP_IMAGE].text : NULL;
-    const char *device = v.v[PP_DEVICE].given ? v.v[PP_DEVICE].text : NULL;
-    const double idle_timeout = v.v[PP_IDLE_TIMEOUT].real, boot_timeout = v.v[PP_BOOT_TIMEOUT].real;
-    const double resend_ms = v.v[PP_SERIAL_RESEND_MS].real, drop_rate = v.v[PP_DROP_RATE].real,
-                 dup_rate = v.v[PP_DUP_RATE].real, wire_drop = v.v[PP_WIRE_DROP_RATE].real,
-                 wire_corrupt = v.v[PP_WIRE_CORRUPT_RATE].real, wire_noise = v.v[PP_WIRE_NOISE_RATE].real;
-    const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64, wire_seed = v.v[PP_WIRE_FAULT_SEED].u64;
-    b.quiet = v.v[PP_QUIET].flag;
-    proc_buses_t buses;
-    if (proc_params_robot_buses(&v, url, &buses, prog) != 0) { return 2; }
-    if (!image == !device) {
+    const int64_t id = v->v[PP_ID].i64;
+    b->qemu = v->v[PP_QEMU].text;
+    b->image = v->v[PP_IMAGE].given ? v->v[PP_IMAGE].text : NULL;
+    b->device = v->v[PP_DEVICE].given ? v->v[PP_DEVICE].text : NULL;
+    b->baud = (long)v->v[PP_BAUD].i64;
+    b->idle_timeout = v->v[PP_IDLE_TIMEOUT].real;
+    b->boot_timeout = v->v[PP_BOOT_TIMEOUT].real;
+    b->resend_s = v->v[PP_SERIAL_RESEND_MS].real / 1000.0;
+    b->quiet = v->v[PP_QUIET].flag;
+    if (proc_params_robot_buses(v, v->v[PP_LCM_URL].text, buses, prog) != 0) { return 2; }
+    if (!b->image == !b->device) {
         fprintf(stderr, "%s: give the robot image to run under QEMU (--image ELF) or a board's serial device "
                         "(--device TTY), not both\n", prog);
         return 2;
     }
-    char qemu_path[1024] = "";
-    if (image) {
+    if (b->image) {
         struct stat st;
-        if (stat(image, &st) != 0 || !S_ISREG(st.st_mode) || access(image, R_OK) != 0) {
+        if (stat(b->image, &st) != 0 || !S_ISREG(st.st_mode) || access(b->image, R_OK) != 0) {
             fprintf(stderr, "%s: the robot image %s is missing or unreadable; build it with "
-                            "`make qemu-robot MAP=<map>` (build/arm/<map>/apq_robot_uart.elf)\n", prog, image);
+                            "`make qemu-robot MAP=<map>` (build/arm/<map>/apq_robot_uart.elf)\n", prog, b->image);
             return 2;
         }
-        if (!find_program(qemu, qemu_path, sizeof qemu_path)) {
+        if (!find_program(b->qemu, b->qemu_path, sizeof b->qemu_path)) {
             fprintf(stderr, "%s: %s not found%s; install it with `make qemu-arm-tool` "
                             "(Debian package qemu-system-arm) or name it with --qemu PROG\n",
-                    prog, qemu, strchr(qemu, '/') ? " or not executable" : " in PATH");
+                    prog, b->qemu, strchr(b->qemu, '/') ? " or not executable" : " in PATH");
             return 2;
         }
     }
-    b.rl.run_id = run_id;
-    b.rl.robot_id = (uint8_t)id;
-    b.rl.dropped_undecodable = &b.dropped_undecodable;
-    b.rl.dropped_foreign = &b.dropped_foreign;
-    snprintf(b.rl.who, sizeof b.rl.who, "%s: robot %u", prog, (unsigned)id);
-    b.resend_s = resend_ms / 1000.0;
+    b->rl.run_id = v->v[PP_RUN_ID].i64;
+    b->rl.robot_id = (uint8_t)id;
+    b->rl.dropped_undecodable = &b->dropped_undecodable;
+    b->rl.dropped_foreign = &b->dropped_foreign;
+    snprintf(b->rl.who, sizeof b->rl.who, "%s: robot %u", prog, (unsigned)id);
     /* The robot's learning parameters, as apq_robot converts them (proc_params_to_agent). */
-    b.config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
-                                   .informed = (uint8_t)(v.v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
-                                   .sample_len = (uint8_t)v.v[PP_SAMPLE].i64,
-                                   .alpha0_q16 = proc_q16(v.v[PP_ALPHA0].real),
-                                   .alpha_decay_trials = (uint32_t)v.v[PP_ALPHA_DECAY].i64,
-                                   .epsilon0_q16 = proc_q16(v.v[PP_EPSILON0].real),
-                                   .epsilon_decay_trials = (uint32_t)v.v[PP_EPSILON_DECAY].i64,
-                                   .run_seed = v.v[PP_SEED].u64};
-    proc_fault_init(&b.rl.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
-    proc_fault_init(&b.rl.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
-    wire_fault_init(&b.wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
-    wire_fault_init(&b.wire_rx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id + 1);
-    apq_frame_dec_init(&b.dec);
-    signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
-    proc_install_stop_signals();
+    b->config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
+                                    .informed = (uint8_t)(v->v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
+                                    .sample_len = (uint8_t)v->v[PP_SAMPLE].i64,
+                                    .alpha0_q16 = proc_q16(v->v[PP_ALPHA0].real),
+                                    .alpha_decay_trials = (uint32_t)v->v[PP_ALPHA_DECAY].i64,
+                                    .epsilon0_q16 = proc_q16(v->v[PP_EPSILON0].real),
+                                    .epsilon_decay_trials = (uint32_t)v->v[PP_EPSILON_DECAY].i64,
+                                    .run_seed = v->v[PP_SEED].u64};
+    const double drop_rate = v->v[PP_DROP_RATE].real, dup_rate = v->v[PP_DUP_RATE].real,
+                 wire_drop = v->v[PP_WIRE_DROP_RATE].real, wire_corrupt = v->v[PP_WIRE_CORRUPT_RATE].real,
+                 wire_noise = v->v[PP_WIRE_NOISE_RATE].real;
+    const uint64_t fault_seed = v->v[PP_FAULT_SEED].u64, wire_seed = v->v[PP_WIRE_FAULT_SEED].u64;
+    proc_fault_init(&b->rl.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
+    proc_fault_init(&b->rl.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
+    wire_fault_init(&b->wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
+    wire_fault_init(&b->wire_rx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id + 1);
+    apq_frame_dec_init(&b->dec);
+    return BRIDGE_GO_ON;
+}
 
-    if (robot_lcm_open(&b.rl, &buses, prefix, prog) != 0) { return 1; }
-    b.fd = image ? start_qemu(&b, qemu_path, image) : open_device(&b, device, (long)baud);
-    int exit_code = 0;
-    if (b.fd < 0) {
-        exit_code = 1;
-        goto out;
-    }
-    exit_code = configure(&b, boot_timeout);
-    if (exit_code != 0 || proc_stop_requested) { goto out; }
-
-    /* The image's build, as a host robot's is built in: its steps must be of its map and world. */
-    b.rl.map_hash = b.ack.map_hash;
-    snprintf(b.rl.built_for, sizeof b.rl.built_for, "the robot image was built for a %ux%u map", b.ack.map_width,
-             b.ack.map_height);
-    b.rl.rebuild = "build the image for the simulator's map";
-    b.rl.rom = (apq_rom_values_t){b.ack.gamma_q16, b.ack.success_q16, b.ack.reward_step_q16};
-    robot_lcm_listen(&b.rl);
-    if (!b.quiet) {
+/* The image answered its CONFIG: the run's steps must be of the map and the
+ * world it was built for, as a host robot's are of its built-in ones. */
+static void bridge_join(bridge_t *b)
+{
+    b->rl.map_hash = b->ack.map_hash;
+    snprintf(b->rl.built_for, sizeof b->rl.built_for, "the robot image was built for a %ux%u map", b->ack.map_width,
+             b->ack.map_height);
+    b->rl.rebuild = "build the image for the simulator's map";
+    b->rl.rom = (apq_rom_values_t){b->ack.gamma_q16, b->ack.success_q16, b->ack.reward_step_q16};
+    robot_lcm_listen(&b->rl);
+    if (!b->quiet) {
         fprintf(stderr, "robot %u: %s image on %s: map %ux%u (hash 0x%08x), %s, seed %" PRIu64 ", %u-bit Q, "
                         "%" PRIu32 " bytes of learning state, listening on %s\n",
-                b.config.robot_id, image ? "QEMU netduinoplus2" : "board", image ? image : device, b.ack.map_width,
-                b.ack.map_height, (unsigned)b.ack.map_hash, b.config.informed ? "informed" : "uninformed", b.config.run_seed,
-                b.ack.q_bits, b.ack.agent_bytes, b.rl.ch_step);
+                b->config.robot_id, b->image ? "QEMU netduinoplus2" : "board", b->image ? b->image : b->device,
+                b->ack.map_width, b->ack.map_height, (unsigned)b->ack.map_hash,
+                b->config.informed ? "informed" : "uninformed", b->config.run_seed, b->ack.q_bits, b->ack.agent_bytes,
+                b->rl.ch_step);
     }
+}
 
-    int lcm_fd = lcm_get_fileno(b.rl.lcm[PROC_BUS_STEP]);
-    while (!proc_stop_requested && !b.rl.fatal) {
+/* The line ended during the run: say how (QEMU's exit status if it has one). */
+static void report_line_closed(bridge_t *b)
+{
+    char how[80] = "closed the serial line";
+    if (b->image) {
+        for (int i = 0; i < 100 && !qemu_exited(b); i++) {
+            struct timespec ts = {0, 10 * 1000 * 1000};
+            nanosleep(&ts, NULL);
+        }
+        if (b->qemu_pid < 0) { describe_status(b->qemu_status, how, sizeof how); }
+    }
+    fprintf(stderr, "%s: robot %u: %s %s during the run\n", b->prog, b->config.robot_id,
+            b->image ? b->qemu : b->device, how);
+}
+
+/* Steps from LCM to the line, answers back, serial re-sends of the step in
+ * flight, until the run ends; the exit status. */
+static int bridge_serve(bridge_t *b)
+{
+    int lcm_fd = lcm_get_fileno(b->rl.lcm[PROC_BUS_STEP]);
+    while (!proc_stop_requested && !b->rl.fatal) {
         double now = proc_now();
-        robot_lcm_hello_if_due(&b.rl, now);
-        if (b.inflight_seq != 0 && now - b.inflight_sent >= b.resend_s) {
-            b.serial_resends++;
-            b.inflight_sent = now;
-            send_frame(&b, b.inflight_frame, b.inflight_len);
+        robot_lcm_hello_if_due(&b->rl, now);
+        if (b->inflight_seq != 0 && now - b->inflight_sent >= b->resend_s) {
+            b->serial_resends++;
+            b->inflight_sent = now;
+            send_frame(b, b->inflight_frame, b->inflight_len);
         }
         int wait_ms = 100;
-        if (b.inflight_seq != 0) {
-            double left = b.inflight_sent + b.resend_s - now;
+        if (b->inflight_seq != 0) {
+            double left = b->inflight_sent + b->resend_s - now;
             wait_ms = left <= 0 ? 0 : (int)(left * 1000.0) + 1;
             if (wait_ms > 100) { wait_ms = 100; }
         }
-        struct pollfd p[3] = {{.fd = lcm_fd, .events = POLLIN}, {.fd = b.fd, .events = POLLIN},
-                              {.fd = b.qemu_err_fd, .events = POLLIN}};
-        int rc = poll(p, b.qemu_err_fd >= 0 ? 3 : 2, wait_ms);
+        struct pollfd p[3] = {{.fd = lcm_fd, .events = POLLIN}, {.fd = b->fd, .events = POLLIN},
+                              {.fd = b->qemu_err_fd, .events = POLLIN}};
+        int rc = poll(p, b->qemu_err_fd >= 0 ? 3 : 2, wait_ms);
         if (rc < 0 && errno == EINTR) { continue; }
-        if (rc < 0) { fprintf(stderr, "%s: poll: %s\n", prog, strerror(errno)); exit_code = 1; break; }
-        if (p[2].revents & (POLLIN | POLLHUP)) { qemu_forward_stderr(&b); }
-        if ((p[1].revents & (POLLIN | POLLHUP | POLLERR)) && read_line(&b, on_payload) != 0) {
-            char how[80] = "closed the serial line";
-            if (image) {
-                for (int i = 0; i < 100 && !qemu_exited(&b); i++) {
-                    struct timespec ts = {0, 10 * 1000 * 1000};
-                    nanosleep(&ts, NULL);
-                }
-                if (b.qemu_pid < 0) { describe_status(b.qemu_status, how, sizeof how); }
-            }
-            fprintf(stderr, "%s: robot %u: %s %s during the run\n", prog, b.config.robot_id,
-                    image ? qemu : device, how);
-            exit_code = 1;
-            break;
+        if (rc < 0) {
+            fprintf(stderr, "%s: poll: %s\n", b->prog, strerror(errno));
+            return 1;
+        }
+        if (p[2].revents & (POLLIN | POLLHUP)) { qemu_forward_stderr(b); }
+        if ((p[1].revents & (POLLIN | POLLHUP | POLLERR)) && read_line(b, on_payload) != 0) {
+            report_line_closed(b);
+            return 1;
         }
         if (p[0].revents & POLLIN) {
-            if (robot_lcm_handle(&b.rl, -1) != 0) {
-                fprintf(stderr, "%s: robot %u: LCM receive failed\n", prog, b.config.robot_id);
-                exit_code = 1;
-                break;
+            if (robot_lcm_handle(&b->rl, -1) != 0) {
+                fprintf(stderr, "%s: robot %u: LCM receive failed\n", b->prog, b->config.robot_id);
+                return 1;
             }
-            on_steps(&b);
+            on_steps(b);
         }
-        int end = robot_lcm_check_end(&b.rl, proc_now(), idle_timeout);
-        if (end >= 0) {
-            exit_code = end;
-            break;
-        }
+        int end = robot_lcm_check_end(&b->rl, proc_now(), b->idle_timeout);
+        if (end >= 0) { return end; }
     }
-    if (b.rl.fatal) { exit_code = b.rl.fatal; }
-    if (b.rl.refused_rom) { robot_lcm_farewell(&b.rl); }
-    if (!b.quiet) {
-        const apq_frame_stats_t *s = &b.dec.stats;
-        if (b.have_report) {
-            const apq_wire_counters_t *w = &b.report.wire;
-            fprintf(stderr, "robot %u: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
-                            "Q checksum %08x, %s store %" PRIu32 "/%" PRIu32 " states, %" PRIu64 " updates skipped\n",
-                    b.config.robot_id, proc_stop_requested ? "stopped by a signal; " : "", b.report.steps_answered,
-                    b.report.duplicates, b.report.updates, (unsigned)b.report.q_checksum,
-                    b.report.store == APQ_WIRE_STORE_SPARSE ? "sparse" : "dense", b.report.store_used,
-                    b.report.store_capacity, b.report.skipped_updates);
-            fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
-                            " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32
-                            ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 ")\n",
-                    b.config.robot_id, w->frames_ok, w->bad_crc + w->bad_cobs + w->runt + w->oversize + w->bad_type +
-                    w->bad_len + w->unconfigured, w->bad_crc, w->bad_cobs, w->runt, w->oversize, w->bad_type,
-                    w->bad_len, w->uart_overrun, w->unconfigured);
-        }
-        fprintf(stderr, "robot %u: serial: bridge sent %" PRIu64 " frames (%" PRIu64 " serial re-sends, %" PRIu64
-                        " simulator re-sends absorbed), received %" PRIu32 ", dropped %" PRIu64
-                        " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu64
-                        ", length %" PRIu64 "); line faults to the image: %" PRIu64 " dropped, %" PRIu64
-                        " corrupted, %" PRIu64 " inserted; from it: %" PRIu64 ", %" PRIu64 ", %" PRIu64 "\n",
-                b.config.robot_id, b.frames_sent, b.serial_resends, b.sim_resends_absorbed, s->ok,
-                (uint64_t)apq_frame_dropped(s) + b.bad_type + b.bad_len, s->bad_crc, s->bad_cobs, s->runt,
-                s->oversize, b.bad_type, b.bad_len, b.wire_tx.dropped, b.wire_tx.corrupted, b.wire_tx.inserted,
-                b.wire_rx.dropped, b.wire_rx.corrupted, b.wire_rx.inserted);
+    return 0;
+}
+
+/* The run's account on stderr: the image's (from its REPORT) and the line's. */
+static void bridge_print_account(const bridge_t *b)
+{
+    const apq_frame_stats_t *s = &b->dec.stats;
+    const unsigned id = b->config.robot_id;
+    if (b->have_report) {
+        const apq_wire_report_t *r = &b->report;
+        const apq_wire_counters_t *w = &r->wire;
+        fprintf(stderr, "robot %u: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
+                        "Q checksum %08x, %s store %" PRIu32 "/%" PRIu32 " states, %" PRIu64 " updates skipped\n",
+                id, proc_stop_requested ? "stopped by a signal; " : "", r->steps_answered, r->duplicates, r->updates,
+                (unsigned)r->q_checksum, r->store == APQ_WIRE_STORE_SPARSE ? "sparse" : "dense", r->store_used,
+                r->store_capacity, r->skipped_updates);
+        fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
+                        " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32
+                        ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 ")\n",
+                id, w->frames_ok, w->bad_crc + w->bad_cobs + w->runt + w->oversize + w->bad_type + w->bad_len +
+                w->unconfigured, w->bad_crc, w->bad_cobs, w->runt, w->oversize, w->bad_type, w->bad_len,
+                w->uart_overrun, w->unconfigured);
     }
-out:
+    fprintf(stderr, "robot %u: serial: bridge sent %" PRIu64 " frames (%" PRIu64 " serial re-sends, %" PRIu64
+                    " simulator re-sends absorbed), received %" PRIu32 ", dropped %" PRIu64
+                    " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu64
+                    ", length %" PRIu64 "); line faults to the image: %" PRIu64 " dropped, %" PRIu64
+                    " corrupted, %" PRIu64 " inserted; from it: %" PRIu64 ", %" PRIu64 ", %" PRIu64 "\n",
+            id, b->frames_sent, b->serial_resends, b->sim_resends_absorbed, s->ok,
+            (uint64_t)apq_frame_dropped(s) + b->bad_type + b->bad_len, s->bad_crc, s->bad_cobs, s->runt,
+            s->oversize, b->bad_type, b->bad_len, b->wire_tx.dropped, b->wire_tx.corrupted, b->wire_tx.inserted,
+            b->wire_rx.dropped, b->wire_rx.corrupted, b->wire_rx.inserted);
+}
+
+/* The whole run on the line: open it, configure the image, serve the run;
+ * the exit status. */
+static int bridge_run(bridge_t *b)
+{
+    b->fd = b->image ? start_qemu(b, b->qemu_path, b->image) : open_device(b, b->device, b->baud);
+    if (b->fd < 0) { return 1; }
+    int exit_code = configure(b, b->boot_timeout);
+    if (exit_code != 0 || proc_stop_requested) { return exit_code; }
+    bridge_join(b);
+    exit_code = bridge_serve(b);
+    if (b->rl.fatal) { exit_code = b->rl.fatal; }
+    if (b->rl.refused_rom) { robot_lcm_farewell(&b->rl); }
+    if (!b->quiet) { bridge_print_account(b); }
+    return exit_code;
+}
+
+int main(int argc, char **argv)
+{
+    static bridge_t b;
+    proc_values_t v;
+    proc_buses_t buses;
+    int rc = bridge_setup(&b, &v, &buses, argc, argv);
+    if (rc != BRIDGE_GO_ON) { return rc; }
+    signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
+    proc_install_stop_signals();
+    if (robot_lcm_open(&b.rl, &buses, v.v[PP_PREFIX].text, b.prog) != 0) { return 1; }
+    rc = bridge_run(&b);
     if (b.fd >= 0) { close(b.fd); }
     stop_qemu(&b);
     robot_lcm_close(&b.rl);
-    return exit_code;
+    return rc;
 }

@@ -187,70 +187,95 @@ static int on_ready(port_lcm_t *p)
     return 0;
 }
 
-int main(int argc, char **argv)
+/* The loop's port and its LCM half: who this robot is on the run, the map
+ * and ROM values it was built for, the faults its messages suffer. */
+static void join_setup(robot_t *r, const proc_values_t *v)
 {
-    const char *prog = argv[0];
-    static robot_t r;
-    static const proc_limit_t limits[] = {{PP_SAMPLE, 1, APQ_HISTORY_LEN}};
-    const proc_cli_t cli = {.scope = PROC_ROBOT, .prog = prog, .usage = usage, .limits = limits, .n_limits = 1};
-    static proc_values_t v;
-    int prc = proc_params_parse(&cli, argc, argv, &v);
-    if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
-    if (v.v[PP_RESUME].flag && !v.v[PP_CHECKPOINT].given) {
-        fprintf(stderr, "%s: --resume needs --checkpoint FILE\n", prog);
-        return 2;
-    }
-    const int64_t id = v.v[PP_ID].i64;
-    const int informed = v.v[PP_INIT_ROBOT].choice == 0; /* informed|uninformed */
-    r.v = &v;
-    r.prog = prog;
-    r.id.seed = v.v[PP_SEED].u64;
-    r.id.robot_id = (uint8_t)id;
-    r.journal_fd = -1;
-    r.ckpt_path = v.v[PP_CHECKPOINT].given ? v.v[PP_CHECKPOINT].text : NULL;
-    r.ckpt_interval = v.v[PP_CHECKPOINT_INTERVAL].real;
-    r.quiet = v.v[PP_QUIET].flag;
-    r.want_resume = v.v[PP_RESUME].flag;
-    proc_params_to_agent(&v, informed, &r.id.params);
-    if (apq_params_check(&r.id.params) != APQ_OK) {
-        fprintf(stderr, "%s: learning parameters rejected\n", prog);
-        return 2;
-    }
-    port_lcm_t *p = &r.port;
-    *p = (port_lcm_t){.robot_id = r.id.robot_id, .params = r.id.params, .run_seed = r.id.seed,
-                      .idle_timeout = v.v[PP_IDLE_TIMEOUT].real, .ready = on_ready, .new_step = on_new_step,
-                      .tick = on_tick, .user = &r};
+    const int64_t id = r->id.robot_id;
+    port_lcm_t *p = &r->port;
+    *p = (port_lcm_t){.robot_id = r->id.robot_id, .params = r->id.params, .run_seed = r->id.seed,
+                      .idle_timeout = v->v[PP_IDLE_TIMEOUT].real, .ready = on_ready, .new_step = on_new_step,
+                      .tick = on_tick, .user = r};
     robot_lcm_t *l = &p->lcm;
-    snprintf(l->who, sizeof l->who, "robot %d", r.id.robot_id);
-    l->run_id = v.v[PP_RUN_ID].i64;
-    l->robot_id = r.id.robot_id;
+    snprintf(l->who, sizeof l->who, "robot %d", r->id.robot_id);
+    l->run_id = v->v[PP_RUN_ID].i64;
+    l->robot_id = r->id.robot_id;
     l->map_hash = APQ_MAP_HASH;
     snprintf(l->built_for, sizeof l->built_for, "this robot was built for map '%s'", APQ_MAP_NAME);
     l->rebuild = "rebuild with the simulator's map";
     l->rom = (apq_rom_values_t)PROC_ROM_OF_BUILD; /* the world values this robot's ROM was built for */
-    l->dropped_undecodable = &r.counters.dropped_undecodable;
-    l->dropped_foreign = &r.counters.dropped_foreign;
-    const double drop_rate = v.v[PP_DROP_RATE].real, dup_rate = v.v[PP_DUP_RATE].real;
-    const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64;
+    l->dropped_undecodable = &r->counters.dropped_undecodable;
+    l->dropped_foreign = &r->counters.dropped_foreign;
+    const double drop_rate = v->v[PP_DROP_RATE].real, dup_rate = v->v[PP_DUP_RATE].real;
+    const uint64_t fault_seed = v->v[PP_FAULT_SEED].u64;
     proc_fault_init(&l->fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
     proc_fault_init(&l->fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
-    port_lcm_use(p);
+}
 
-    int exit_code = robot_fw_run();
-    if (!r.listening) { return exit_code; } /* refused at start-up: said so already */
-    if (l->refused_rom) { robot_lcm_farewell(l); }
-    if (r.ckpt_path && exit_code != 2 && checkpoint(&r) != 0 && exit_code == 0) { exit_code = 1; }
-    if (!r.quiet) {
+/* The options and the identity, then the LCM half (join_setup), before the loop
+ * runs: PORT_RUN to go on, or the exit status (0 after --help; a refusal
+ * said already). */
+static int robot_setup(robot_t *r, proc_values_t *v, int argc, char **argv)
+{
+    const char *prog = argv[0];
+    static const proc_limit_t limits[] = {{PP_SAMPLE, 1, APQ_HISTORY_LEN}};
+    const proc_cli_t cli = {.scope = PROC_ROBOT, .prog = prog, .usage = usage, .limits = limits, .n_limits = 1};
+    int prc = proc_params_parse(&cli, argc, argv, v);
+    if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
+    if (v->v[PP_RESUME].flag && !v->v[PP_CHECKPOINT].given) {
+        fprintf(stderr, "%s: --resume needs --checkpoint FILE\n", prog);
+        return 2;
+    }
+    const int64_t id = v->v[PP_ID].i64;
+    const int informed = v->v[PP_INIT_ROBOT].choice == 0; /* informed|uninformed */
+    r->v = v;
+    r->prog = prog;
+    r->id.seed = v->v[PP_SEED].u64;
+    r->id.robot_id = (uint8_t)id;
+    r->journal_fd = -1;
+    r->ckpt_path = v->v[PP_CHECKPOINT].given ? v->v[PP_CHECKPOINT].text : NULL;
+    r->ckpt_interval = v->v[PP_CHECKPOINT_INTERVAL].real;
+    r->quiet = v->v[PP_QUIET].flag;
+    r->want_resume = v->v[PP_RESUME].flag;
+    proc_params_to_agent(v, informed, &r->id.params);
+    if (apq_params_check(&r->id.params) != APQ_OK) {
+        fprintf(stderr, "%s: learning parameters rejected\n", prog);
+        return 2;
+    }
+    join_setup(r, v);
+    return PORT_RUN;
+}
+
+/* After the loop: the farewell of a refused world, the last checkpoint, the
+ * account on stderr; the exit status. */
+static int robot_finish(robot_t *r, int exit_code)
+{
+    port_lcm_t *p = &r->port;
+    if (p->lcm.refused_rom) { robot_lcm_farewell(&p->lcm); }
+    if (r->ckpt_path && exit_code != 2 && checkpoint(r) != 0 && exit_code == 0) { exit_code = 1; }
+    if (!r->quiet) {
         const apq_agent_t *agent = p->agent;
         apq_store_stats_t ss;
         apq_store_stats(agent, &ss);
         fprintf(stderr, "robot %d: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
                         "Q checksum %08x, store %u/%u states, %" PRIu64 " updates skipped\n",
-                r.id.robot_id, proc_stop_requested ? "stopped by a signal; " : "", p->link->answered,
+                r->id.robot_id, proc_stop_requested ? "stopped by a signal; " : "", p->link->answered,
                 p->link->duplicates, agent->updates, (unsigned)apq_q_checksum(agent), (unsigned)ss.used,
                 (unsigned)ss.capacity, ss.skipped_updates);
     }
-    robot_lcm_close(l);
-    if (r.journal_fd >= 0) { close(r.journal_fd); }
+    robot_lcm_close(&p->lcm);
+    if (r->journal_fd >= 0) { close(r->journal_fd); }
     return exit_code;
+}
+
+int main(int argc, char **argv)
+{
+    static robot_t r;
+    static proc_values_t v;
+    int rc = robot_setup(&r, &v, argc, argv);
+    if (rc != PORT_RUN) { return rc; }
+    port_lcm_use(&r.port);
+    rc = robot_fw_run();
+    if (!r.listening) { return rc; } /* refused at start-up: said so already */
+    return robot_finish(&r, rc);
 }

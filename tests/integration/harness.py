@@ -310,6 +310,35 @@ def finish_run(sim, robots, listener, log, timeout, robot_grace=10):
     return Result(sim.returncode, robot_rcs, sim_err, robot_errs, rec, live)
 
 
+MAP_HASH_5X5 = 0x164A7D03
+ROM_5X5 = (62259, 58982, -2621)  # gamma 0.95, success 0.9, reward -0.04: the default build
+
+
+class FakeSimulator:
+    """Publishes one robot's first step with the given world values and
+    records the robot's answers and hellos."""
+
+    def __init__(self, port, world):
+        self.lc = lcm.LCM(bus_url(port, "answer"))  # hears the robot's answers and hellos
+        self.steps = lcm.LCM(bus_url(port, "step"))
+        self.actions = []
+        self.lc.subscribe("APQ_ACTION", lambda ch, data: self.actions.append(apq.action_t.decode(data)))
+        self.step = apq.step_t()
+        self.step.run_id, self.step.seq, self.step.map_hash = 1, 1, MAP_HASH_5X5
+        self.step.mode, self.step.flags = apq.step_t.MODE_LEARN, apq.step_t.FLAG_TRIAL_START
+        self.step.pos = [16, 18]
+        self.step.gamma_q16, self.step.success_q16, self.step.reward_step_q16 = world
+
+    def drive(self, robot, until, timeout=15.0):
+        """Re-send the step every 50 ms until until(self) or the robot exits."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and robot.poll() is None and not until(self):
+            self.steps.publish("APQ_STEP", self.step.encode())
+            self.lc.handle_timeout(50)
+        for _ in range(10):  # what the robot said just before it left
+            self.lc.handle_timeout(20)
+
+
 def batch_run(map_name, init, seed, trials, extra=()):
     """The in-process runner's one-line result: (fields, checksums)."""
     out = subprocess.run([str(batch_bin(map_name)), "--map", str(REPO / "maps" / f"{map_name}.map"),

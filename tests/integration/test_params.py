@@ -5,19 +5,17 @@ a ROM was not built for: by the robots and by the simulator over real LCM
 import json
 import re
 import subprocess
-import time
 
 import lcm
 import pytest
 
-from harness import REPO, SIM, apq, batch_bin, bus_url, lcm_url, reaped, robot_bin, wait_all
+from harness import REPO, ROM_5X5, SIM, FakeSimulator, apq, batch_bin, bus_url, lcm_url, reaped, robot_bin, wait_all
 
 PARAMS = json.loads((REPO / "build" / "apq_params.json").read_text())["params"]
 ROMGEN = REPO / "build" / "bin" / "apq_romgen"
 BRIDGE = REPO / "build" / "bin" / "apq_bridge"
 PROGRAMS = {"apq_sim": SIM, "apq_robot": robot_bin("5x5"), "apq_batch": batch_bin("5x5"), "apq_romgen": ROMGEN,
             "apq_bridge": BRIDGE}
-MAP_HASH_5X5 = 0x164A7D03
 PORT = 7951
 
 
@@ -76,37 +74,9 @@ def test_make_takes_its_defaults_from_the_table():
     assert "ALPHA0=0.5" in out and "REWARD_STEP=-0.04" in out and "MAP=5x5" in out
 
 
-class FakeSimulator:
-    """Publishes one robot's first step with the given world values and
-    records the robot's answers and hellos."""
-
-    def __init__(self, port, world):
-        self.lc = lcm.LCM(bus_url(port, "answer"))  # hears the robot's answers and hellos
-        self.steps = lcm.LCM(bus_url(port, "step"))
-        self.actions = []
-        self.lc.subscribe("APQ_ACTION", lambda ch, data: self.actions.append(apq.action_t.decode(data)))
-        self.step = apq.step_t()
-        self.step.run_id, self.step.seq, self.step.map_hash = 1, 1, MAP_HASH_5X5
-        self.step.mode, self.step.flags = apq.step_t.MODE_LEARN, apq.step_t.FLAG_TRIAL_START
-        self.step.pos = [16, 18]
-        self.step.gamma_q16, self.step.success_q16, self.step.reward_step_q16 = world
-
-    def drive(self, robot, until, timeout=15.0):
-        """Re-send the step every 50 ms until until(self) or the robot exits."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and robot.poll() is None and not until(self):
-            self.steps.publish("APQ_STEP", self.step.encode())
-            self.lc.handle_timeout(50)
-        for _ in range(10):  # what the robot said just before it left
-            self.lc.handle_timeout(20)
-
-
 def start_robot(port):
     return subprocess.Popen([str(robot_bin("5x5")), "--id", "0", "--lcm-url", lcm_url(port), "--idle-timeout", "20"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-
-
-ROM_5X5 = (62259, 58982, -2621)  # gamma 0.95, success 0.9, reward -0.04: the default build
 
 
 @pytest.mark.parametrize("world,words", [

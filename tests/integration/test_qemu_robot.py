@@ -7,9 +7,10 @@ trial records and Q checksums, also when the bridge drops, corrupts and
 inserts bytes on the serial line, and with the sparse Q store on 23x23, a map
 whose dense robot does not fit the part; the image's report carries its store
 account as a host robot's does. The bridge refuses a missing image or QEMU
-and a run it cannot serve with a clear message, and QEMU never outlives it.
+and a run it cannot serve with a clear message, a world with other ROM values
+than the image's as a host robot does, and QEMU never outlives it.
 Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
-Ports 7957-7968."""
+Ports 7954-7968."""
 import json
 import os
 import re
@@ -23,8 +24,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import (REPO, SIM, Listener, apq, batch_run, finish_run, lcm_url, robot_bin,
-                     run_system, udp_port)
+from harness import (REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
+                     robot_bin, run_system, udp_port)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
@@ -334,6 +335,50 @@ def test_image_built_for_another_map_refuses(image):
             if p.poll() is None:
                 p.kill()
             p.wait()
+
+
+def refusal_or_answer(cmd, port, world):
+    """One robot process (cmd) facing a simulator that re-sends step 1 of the
+    given world: (exit status, stderr, its answers to step 1, its hellos)."""
+    fake = FakeSimulator(port, world)
+    robot = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        fake.drive(robot, until=lambda f: any(a.seq == 1 for a in f.actions), timeout=40)
+        if robot.poll() is None:
+            robot.terminate()  # it answered: the world was its ROM's
+        _, err = robot.communicate(timeout=20)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.wait()
+    return (robot.returncode, err, [a for a in fake.actions if a.seq == 1],
+            [a for a in fake.actions if a.seq == 0])
+
+
+@pytest.mark.parametrize("world", [(62259, 52429, -2621), (64881, 58982, -2621), (62259, 58982, -3277)],
+                         ids=["success", "gamma", "reward_step"])
+def test_image_refuses_a_world_its_rom_was_not_built_for_as_a_host_robot_does(image, world):
+    """The bridge states the image's ROM values (from its ACK) in its hellos and
+    refuses a step of another world before the image learns from it: exit 2,
+    with the text a host robot gives for the same world."""
+    why = {}
+    for kind, cmd in (("host", host_cmd(7954, 0, "informed", 1)), ("qemu", bridge_cmd(7954, 0, "informed", 1))):
+        rc, err, answers, hellos = refusal_or_answer(cmd, 7954, world)
+        assert rc == 2, (kind, err)
+        assert not answers, (kind, err)  # nothing answered, nothing learned
+        assert hellos and all((h.rom_gamma_q16, h.rom_success_q16, h.rom_reward_step_q16) == ROM_5X5
+                              for h in hellos), (kind, hellos)
+        m = re.search(r"refusing the simulator's world: (.*)", err)
+        assert m, (kind, err)
+        why[kind] = m.group(1)
+    assert why["qemu"] == why["host"]
+
+
+def test_image_answers_the_world_its_rom_was_built_for_and_states_it(image):
+    rc, err, answers, _ = refusal_or_answer(bridge_cmd(7955, 0, "informed", 1), 7955, ROM_5X5)
+    assert answers, err
+    assert (answers[0].rom_gamma_q16, answers[0].rom_success_q16, answers[0].rom_reward_step_q16) == ROM_5X5
+    assert rc == 0, err
 
 
 def test_qemu_never_outlives_the_bridge(image, tmp_path):
