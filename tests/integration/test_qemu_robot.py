@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 from harness import (REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
-                     robot_bin, run_system, udp_port)
+                     reaped, robot_bin, run_system, udp_port, wait_all, wait_for_hellos)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
@@ -379,6 +379,31 @@ def test_image_answers_the_world_its_rom_was_built_for_and_states_it(image):
     assert answers, err
     assert (answers[0].rom_gamma_q16, answers[0].rom_success_q16, answers[0].rom_reward_step_q16) == ROM_5X5
     assert rc == 0, err
+
+
+def test_simulator_and_qemu_robots_refuse_each_other_when_the_rom_was_built_for_another_world(image):
+    """apq_sim told success 0.8, both robots images built for 0.9: the simulator
+    learns the images' values from the bridges' hellos (no host robot states
+    them) and ends the run (exit 2); each bridge refuses its world (exit 2)."""
+    port = 7956
+    robots = [subprocess.Popen(bridge_cmd(port, rid, "informed", 1), stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True) for rid in (0, 1)]
+    try:
+        wait_for_hellos(port, robots)  # both listen: each hears the world it refuses
+    except BaseException:
+        for p in robots:
+            p.kill()
+            p.wait()
+        raise
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
+                            "--lcm-url", lcm_url(port), "--progress", "0"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    with reaped(sim, robots):
+        sim_err, robot_errs = wait_all(sim, robots, 60, 40)
+    assert sim.returncode == 2, sim_err
+    assert "success 0.9 (Q16 58982)" in sim_err and "success 0.8 (Q16 52429)" in sim_err, sim_err
+    assert [p.returncode for p in robots] == [2, 2], robot_errs
+    assert all("refusing the simulator's world" in e and "success 0.8 (Q16 52429)" in e for e in robot_errs), robot_errs
 
 
 def test_qemu_never_outlives_the_bridge(image, tmp_path):
