@@ -1,9 +1,11 @@
 /* bridge_main.c - a robot on a serial line, as a robot process of the LCM run.
  *
- * Joins the run as robot N exactly as firmware/host/robot_main.c does (the
- * hello, the answers on <prefix>ACTION and the final account on <prefix>ROBOT
- * on the answer bus, the steps heard on the step bus (proc_util.h), the same
- * run id and seq), but the robot is the Cortex-M4 image
+ * Joins the run as robot N through the host robot's own LCM half
+ * (robot_lcm.h: the hello, the answers on <prefix>ACTION and the final
+ * account on <prefix>ROBOT on the answer bus, the steps heard on the step bus
+ * (proc_util.h), the same run id and seq, the same refusal of another map or
+ * of a world with other ROM values than the image's, which its ACK states),
+ * but the robot is the Cortex-M4 image
  * (build/arm/<map>/apq_robot_uart.elf) behind a UART: by default under
  * qemu-system-arm, which the bridge starts, connects to through a unix
  * socket chardev and ends with the run; with --device, a real board on a
@@ -40,15 +42,14 @@
 
 #include <lcm/lcm.h>
 
-#include "apq_action_t.h"
 #include "apq_frame.h"
 #include "apq_robot_report_t.h"
-#include "apq_step_t.h"
 #include "apq_wire.h"
 #include "proc_fault.h"
 #include "proc_params.h"
 #include "proc_util.h"
 #include "rng.h"
+#include "robot_lcm.h"
 
 /* Seeded damage of the byte stream in one direction. */
 typedef struct {
@@ -59,12 +60,9 @@ typedef struct {
 
 typedef struct {
     const char *prog;
-    lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
-    int64_t run_id;
+    robot_lcm_t rl; /* the run, as every robot process joins it (its fatal: the bridge's too) */
     apq_wire_config_t config;
     apq_wire_ack_t ack;
-    char ch_action[96], ch_robot[96];
-    proc_fault_t fault_tx, fault_rx;
     wire_fault_t wire_tx, wire_rx;
     /* the line */
     int fd;
@@ -82,14 +80,21 @@ typedef struct {
     size_t inflight_len;
     double inflight_sent, resend_s;
     uint64_t serial_resends, sim_resends_absorbed;
-    /* LCM side, as robot_main.c */
+    int64_t answered_seq; /* the last seq the image answered: the step after it is new */
     uint64_t dropped_undecodable, dropped_foreign;
     apq_wire_report_t report;
     int have_report;
     int ack_state; /* 0 waiting for the image's ACK, 1 accepted, 2 refused */
-    int got_step, shutdown_seen, fatal, quiet;
-    double last_message;
+    int quiet;
+    /* the options the run needs after the set-up */
+    const char *image, *device, *qemu; /* --image under QEMU, or --device; --qemu */
+    char qemu_path[1024];
+    long baud;
+    double idle_timeout, boot_timeout;
 } bridge_t;
+
+/* What bridge_setup returns to let the bridge go on (else the exit status). */
+enum { BRIDGE_GO_ON = -1 };
 
 static void usage(FILE *f, const char *prog)
 {
@@ -162,10 +167,10 @@ static void send_frame(bridge_t *b, const uint8_t *frame, size_t len)
     uint8_t damaged[2 * APQ_FRAME_MAX_WIRE];
     size_t n = wire_fault_apply(&b->wire_tx, frame, len, damaged);
     b->frames_sent++;
-    if (write_all(b->fd, damaged, n) != 0 && !b->fatal) {
+    if (write_all(b->fd, damaged, n) != 0 && !b->rl.fatal) {
         fprintf(stderr, "%s: robot %u: writing to the serial line failed: %s\n", b->prog, b->config.robot_id,
                 strerror(errno));
-        b->fatal = 1;
+        b->rl.fatal = 1;
     }
 }
 
@@ -405,56 +410,23 @@ static int open_device(bridge_t *b, const char *path, long baud)
 
 /* ---- LCM side -------------------------------------------------------------------- */
 
-static void publish_faulty(bridge_t *b, const char *channel, const void *data, int len)
-{
-    for (int n = proc_fault_copies(&b->fault_tx); n > 0; n--) {
-        lcm_publish(b->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
-    }
-}
-
-static void send_action(bridge_t *b, int64_t seq, uint8_t action)
-{
-    apq_action_t msg = {.run_id = b->run_id, .seq = seq, .robot_id = (int8_t)b->config.robot_id,
-                        .action = (int8_t)action};
-    uint8_t buf[64];
-    int len = apq_action_t_encode(buf, 0, (int)sizeof buf, &msg);
-    publish_faulty(b, b->ch_action, buf, len);
-}
-
+/* The image's account, as a host robot's port_lcm.c gives it from its agent. */
 static void send_report(bridge_t *b, const apq_wire_report_t *r)
 {
-    apq_robot_report_t m;
-    memset(&m, 0, sizeof m);
-    m.run_id = b->run_id;
-    m.seq = r->seq;
-    m.robot_id = (int8_t)b->config.robot_id;
-    m.init = b->config.informed ? APQ_ROBOT_REPORT_T_INIT_INFORMED : APQ_ROBOT_REPORT_T_INIT_UNINFORMED;
-    m.q_checksum = r->q_checksum;
-    m.updates = (int64_t)r->updates;
-    m.steps_answered = (int64_t)r->steps_answered;
-    m.duplicates = (int64_t)r->duplicates;
-    m.dropped_undecodable = (int64_t)b->dropped_undecodable;
-    m.dropped_foreign = (int64_t)b->dropped_foreign;
-    m.dropped_stale = (int64_t)(r->dropped_stale + r->dropped_invalid);
-    m.alpha0_q16 = b->ack.config.alpha0_q16;
-    m.epsilon0_q16 = b->ack.config.epsilon0_q16;
-    m.gamma_q16 = b->ack.gamma_q16;
-    m.alpha_decay_trials = (int32_t)b->ack.config.alpha_decay_trials;
-    m.epsilon_decay_trials = (int32_t)b->ack.config.epsilon_decay_trials;
-    m.history_len = b->ack.history_len;
-    m.sample_len = b->ack.config.sample_len;
-    m.seed = (int64_t)b->ack.config.run_seed;
-    /* The image's store account, as robot_main.c fills it from apq_store_stats. */
-    m.store = r->store == APQ_WIRE_STORE_SPARSE  ? APQ_ROBOT_REPORT_T_STORE_SPARSE
-              : r->store == APQ_WIRE_STORE_DENSE ? APQ_ROBOT_REPORT_T_STORE_DENSE
-                                                 : APQ_ROBOT_REPORT_T_STORE_UNKNOWN;
-    m.store_capacity = (int32_t)r->store_capacity;
-    m.store_used = (int32_t)r->store_used;
-    m.skipped_updates = (int64_t)r->skipped_updates;
-    m.agent_bytes = (int64_t)r->agent_bytes;
-    uint8_t buf[256];
-    int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
-    publish_faulty(b, b->ch_robot, buf, len);
+    const apq_wire_config_t *c = &b->ack.config;
+    const robot_lcm_account_t a = {
+        .seq = r->seq, .q_checksum = r->q_checksum, .updates = r->updates, .steps_answered = r->steps_answered,
+        .duplicates = r->duplicates, .dropped_stale = r->dropped_stale + r->dropped_invalid,
+        .informed = b->config.informed, .history_len = b->ack.history_len, .sample_len = c->sample_len,
+        .alpha0_q16 = c->alpha0_q16, .epsilon0_q16 = c->epsilon0_q16, .gamma_q16 = b->ack.gamma_q16,
+        .alpha_decay_trials = c->alpha_decay_trials, .epsilon_decay_trials = c->epsilon_decay_trials,
+        .seed = c->run_seed,
+        .store = r->store == APQ_WIRE_STORE_SPARSE  ? APQ_ROBOT_REPORT_T_STORE_SPARSE
+                 : r->store == APQ_WIRE_STORE_DENSE ? APQ_ROBOT_REPORT_T_STORE_DENSE
+                                                    : APQ_ROBOT_REPORT_T_STORE_UNKNOWN,
+        .store_capacity = r->store_capacity, .store_used = r->store_used, .skipped_updates = r->skipped_updates,
+        .agent_bytes = r->agent_bytes};
+    robot_lcm_send_report(&b->rl, &a);
 }
 
 static void forward_step(bridge_t *b, int64_t seq, const apq_obs_t *obs, double now)
@@ -466,48 +438,21 @@ static void forward_step(bridge_t *b, int64_t seq, const apq_obs_t *obs, double 
     send_frame(b, b->inflight_frame, b->inflight_len);
 }
 
-static void on_step_message(bridge_t *b, const lcm_recv_buf_t *rbuf)
+/* The steps the last LCM message brought, to the image. */
+static void on_steps(bridge_t *b)
 {
-    apq_step_t msg;
-    if (apq_step_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
-        b->dropped_undecodable++;
-        return;
+    int64_t seq;
+    apq_obs_t obs;
+    while (robot_lcm_next_step(&b->rl, b->answered_seq, &seq, &obs)) {
+        double now = proc_now();
+        /* The simulator re-sends every few ms while the image is still working
+         * on the step (or the line lost it): those wait for the serial re-send. */
+        if (seq == b->inflight_seq && now - b->inflight_sent < b->resend_s) {
+            b->sim_resends_absorbed++;
+            continue;
+        }
+        forward_step(b, seq, &obs, now);
     }
-    if (msg.run_id != b->run_id) {
-        b->dropped_foreign++;
-        return;
-    }
-    if ((uint32_t)msg.map_hash != b->ack.map_hash) {
-        fprintf(stderr, "%s: robot %u: the simulator runs a map with hash 0x%08x, the robot image was built for "
-                        "a %ux%u map (hash 0x%08x); build the image for the simulator's map\n",
-                b->prog, b->config.robot_id, (unsigned)msg.map_hash, b->ack.map_width, b->ack.map_height,
-                (unsigned)b->ack.map_hash);
-        b->fatal = 2;
-        return;
-    }
-    double now = proc_now();
-    b->got_step = 1;
-    b->last_message = now;
-    /* The simulator re-sends every few ms while the image is still working
-     * on the step (or the line lost it): those wait for the serial re-send. */
-    if (msg.seq == b->inflight_seq && now - b->inflight_sent < b->resend_s) {
-        b->sim_resends_absorbed++;
-        return;
-    }
-    apq_obs_t obs = {.trial = (uint32_t)msg.trial, .mode = (uint8_t)msg.mode, .flags = (uint8_t)msg.flags};
-    for (int i = 0; i < 2; i++) {
-        obs.pos[i] = (uint16_t)msg.pos[i];
-        obs.last_action[i] = (uint8_t)msg.last_action[i];
-        obs.reward[i] = msg.reward_q16[i];
-    }
-    forward_step(b, msg.seq, &obs, now);
-}
-
-static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
-{
-    (void)channel;
-    bridge_t *b = user;
-    for (int n = proc_fault_copies(&b->fault_rx); n > 0 && !b->fatal; n--) { on_step_message(b, rbuf); }
 }
 
 /* ---- frames from the image ---------------------------------------------------------- */
@@ -522,12 +467,13 @@ static void on_payload(bridge_t *b, const uint8_t *p, size_t n)
     apq_wire_report_t r;
     if (apq_wire_decode_action(p, n, &seq, &action) == 0) {
         if (seq == b->inflight_seq) { b->inflight_seq = 0; }
-        send_action(b, seq, action);
+        if (seq > b->answered_seq) { b->answered_seq = seq; }
+        robot_lcm_send_action(&b->rl, seq, action);
     } else if (apq_wire_decode_report(p, n, &r) == 0) {
         if (r.seq == b->inflight_seq) { b->inflight_seq = 0; }
+        if (r.seq > b->answered_seq) { b->answered_seq = r.seq; }
         b->report = r;
         b->have_report = 1;
-        b->shutdown_seen = 1;
         send_report(b, &r);
     } else if (p[0] != APQ_WIRE_ACK) { /* a late ACK answers a re-sent CONFIG: not an error */
         b->bad_type++; /* a CONFIG or STEP: only the bridge sends those */
@@ -584,7 +530,7 @@ static int configure(bridge_t *b, double timeout)
     uint8_t payload[APQ_WIRE_CONFIG_LEN], frame[APQ_FRAME_MAX_WIRE];
     size_t len = frame_of(payload, apq_wire_encode_config(payload, &b->config), frame);
     double deadline = proc_now() + timeout, next = 0;
-    while (b->ack_state == 0 && !b->fatal && !proc_stop_requested) {
+    while (b->ack_state == 0 && !b->rl.fatal && !proc_stop_requested) {
         double now = proc_now();
         if (now > deadline) {
             fprintf(stderr, "%s: robot %u: the image did not answer its configuration within %.1f s "
@@ -608,179 +554,213 @@ static int configure(bridge_t *b, double timeout)
     return b->ack_state == 1 ? 0 : 1;
 }
 
-/* ---- main ---------------------------------------------------------------------- */
+/* ---- the bridge's life ------------------------------------------------------------ */
 
-int main(int argc, char **argv)
+/* The options: the image or the device, the image's CONFIG, the faults of
+ * LCM and of the line; BRIDGE_GO_ON, or the exit status (0 after --help). */
+static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int argc, char **argv)
 {
-    const char *prog = argv[0];
-    static bridge_t b;
-    b.prog = prog;
-    b.qemu_err_fd = -1;
-    b.fd = -1;
+    const char *prog = b->prog = argv[0];
+    b->qemu_err_fd = -1;
+    b->fd = -1;
     const proc_cli_t cli = {.scope = PROC_BRIDGE, .prog = prog, .usage = usage};
-    proc_values_t v;
-    int prc = proc_params_parse(&cli, argc, argv, &v);
+    int prc = proc_params_parse(&cli, argc, argv, v);
     if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
-    const int64_t id = v.v[PP_ID].i64, run_id = v.v[PP_RUN_ID].i64, baud = v.v[PP_BAUD].i64;
-    const char *url = v.v[PP_LCM_URL].text, *prefix = v.v[PP_PREFIX].text, *qemu = v.v[PP_QEMU].text;
-    const char *image = v.v[PP_IMAGE].given ? v.v[PP_IMAGE].text : NULL;
-    const char *device = v.v[PP_DEVICE].given ? v.v[PP_DEVICE].text : NULL;
-    const double idle_timeout = v.v[PP_IDLE_TIMEOUT].real, boot_timeout = v.v[PP_BOOT_TIMEOUT].real;
-    const double resend_ms = v.v[PP_SERIAL_RESEND_MS].real, drop_rate = v.v[PP_DROP_RATE].real,
-                 dup_rate = v.v[PP_DUP_RATE].real, wire_drop = v.v[PP_WIRE_DROP_RATE].real,
-                 wire_corrupt = v.v[PP_WIRE_CORRUPT_RATE].real, wire_noise = v.v[PP_WIRE_NOISE_RATE].real;
-    const uint64_t fault_seed = v.v[PP_FAULT_SEED].u64, wire_seed = v.v[PP_WIRE_FAULT_SEED].u64;
-    b.quiet = v.v[PP_QUIET].flag;
-    proc_buses_t buses;
-    if (proc_params_robot_buses(&v, url, &buses, prog) != 0) { return 2; }
-    if (!image == !device) {
+    const int64_t id = v->v[PP_ID].i64;
+    b->qemu = v->v[PP_QEMU].text;
+    b->image = v->v[PP_IMAGE].given ? v->v[PP_IMAGE].text : NULL;
+    b->device = v->v[PP_DEVICE].given ? v->v[PP_DEVICE].text : NULL;
+    b->baud = (long)v->v[PP_BAUD].i64;
+    b->idle_timeout = v->v[PP_IDLE_TIMEOUT].real;
+    b->boot_timeout = v->v[PP_BOOT_TIMEOUT].real;
+    b->resend_s = v->v[PP_SERIAL_RESEND_MS].real / 1000.0;
+    b->quiet = v->v[PP_QUIET].flag;
+    if (proc_params_robot_buses(v, v->v[PP_LCM_URL].text, buses, prog) != 0) { return 2; }
+    if (!b->image == !b->device) {
         fprintf(stderr, "%s: give the robot image to run under QEMU (--image ELF) or a board's serial device "
                         "(--device TTY), not both\n", prog);
         return 2;
     }
-    char qemu_path[1024] = "";
-    if (image) {
+    if (b->image) {
         struct stat st;
-        if (stat(image, &st) != 0 || !S_ISREG(st.st_mode) || access(image, R_OK) != 0) {
+        if (stat(b->image, &st) != 0 || !S_ISREG(st.st_mode) || access(b->image, R_OK) != 0) {
             fprintf(stderr, "%s: the robot image %s is missing or unreadable; build it with "
-                            "`make qemu-robot MAP=<map>` (build/arm/<map>/apq_robot_uart.elf)\n", prog, image);
+                            "`make qemu-robot MAP=<map>` (build/arm/<map>/apq_robot_uart.elf)\n", prog, b->image);
             return 2;
         }
-        if (!find_program(qemu, qemu_path, sizeof qemu_path)) {
+        if (!find_program(b->qemu, b->qemu_path, sizeof b->qemu_path)) {
             fprintf(stderr, "%s: %s not found%s; install it with `make qemu-arm-tool` "
                             "(Debian package qemu-system-arm) or name it with --qemu PROG\n",
-                    prog, qemu, strchr(qemu, '/') ? " or not executable" : " in PATH");
+                    prog, b->qemu, strchr(b->qemu, '/') ? " or not executable" : " in PATH");
             return 2;
         }
     }
-    b.run_id = run_id;
-    b.resend_s = resend_ms / 1000.0;
+    b->rl.run_id = v->v[PP_RUN_ID].i64;
+    b->rl.robot_id = (uint8_t)id;
+    b->rl.dropped_undecodable = &b->dropped_undecodable;
+    b->rl.dropped_foreign = &b->dropped_foreign;
+    snprintf(b->rl.who, sizeof b->rl.who, "%s: robot %u", prog, (unsigned)id);
     /* The robot's learning parameters, as apq_robot converts them (proc_params_to_agent). */
-    b.config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
-                                   .informed = (uint8_t)(v.v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
-                                   .sample_len = (uint8_t)v.v[PP_SAMPLE].i64,
-                                   .alpha0_q16 = proc_q16(v.v[PP_ALPHA0].real),
-                                   .alpha_decay_trials = (uint32_t)v.v[PP_ALPHA_DECAY].i64,
-                                   .epsilon0_q16 = proc_q16(v.v[PP_EPSILON0].real),
-                                   .epsilon_decay_trials = (uint32_t)v.v[PP_EPSILON_DECAY].i64,
-                                   .run_seed = v.v[PP_SEED].u64};
-    proc_fault_init(&b.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
-    proc_fault_init(&b.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
-    wire_fault_init(&b.wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
-    wire_fault_init(&b.wire_rx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id + 1);
-    apq_frame_dec_init(&b.dec);
-    signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
-    proc_install_stop_signals();
+    b->config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
+                                    .informed = (uint8_t)(v->v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
+                                    .sample_len = (uint8_t)v->v[PP_SAMPLE].i64,
+                                    .alpha0_q16 = proc_q16(v->v[PP_ALPHA0].real),
+                                    .alpha_decay_trials = (uint32_t)v->v[PP_ALPHA_DECAY].i64,
+                                    .epsilon0_q16 = proc_q16(v->v[PP_EPSILON0].real),
+                                    .epsilon_decay_trials = (uint32_t)v->v[PP_EPSILON_DECAY].i64,
+                                    .run_seed = v->v[PP_SEED].u64};
+    const double drop_rate = v->v[PP_DROP_RATE].real, dup_rate = v->v[PP_DUP_RATE].real,
+                 wire_drop = v->v[PP_WIRE_DROP_RATE].real, wire_corrupt = v->v[PP_WIRE_CORRUPT_RATE].real,
+                 wire_noise = v->v[PP_WIRE_NOISE_RATE].real;
+    const uint64_t fault_seed = v->v[PP_FAULT_SEED].u64, wire_seed = v->v[PP_WIRE_FAULT_SEED].u64;
+    proc_fault_init(&b->rl.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);
+    proc_fault_init(&b->rl.fault_rx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id + 1);
+    wire_fault_init(&b->wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
+    wire_fault_init(&b->wire_rx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id + 1);
+    apq_frame_dec_init(&b->dec);
+    return BRIDGE_GO_ON;
+}
 
-    if (proc_buses_open(&buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, b.lcm, prog) != 0) { return 1; }
-    b.fd = image ? start_qemu(&b, qemu_path, image) : open_device(&b, device, (long)baud);
-    int exit_code = 0;
-    if (b.fd < 0) {
-        exit_code = 1;
-        goto out;
-    }
-    exit_code = configure(&b, boot_timeout);
-    if (exit_code != 0 || proc_stop_requested) { goto out; }
-
-    char ch_step[96];
-    snprintf(ch_step, sizeof ch_step, "%sSTEP", prefix);
-    snprintf(b.ch_action, sizeof b.ch_action, "%sACTION", prefix);
-    snprintf(b.ch_robot, sizeof b.ch_robot, "%sROBOT", prefix);
-    lcm_subscribe(b.lcm[PROC_BUS_STEP], ch_step, on_step, &b);
-    if (!b.quiet) {
+/* The image answered its CONFIG: the run's steps must be of the map and the
+ * world it was built for, as a host robot's are of its built-in ones. */
+static void bridge_join(bridge_t *b)
+{
+    b->rl.map_hash = b->ack.map_hash;
+    snprintf(b->rl.built_for, sizeof b->rl.built_for, "the robot image was built for a %ux%u map", b->ack.map_width,
+             b->ack.map_height);
+    b->rl.rebuild = "build the image for the simulator's map";
+    b->rl.rom = (apq_rom_values_t){b->ack.gamma_q16, b->ack.success_q16, b->ack.reward_step_q16};
+    robot_lcm_listen(&b->rl);
+    if (!b->quiet) {
         fprintf(stderr, "robot %u: %s image on %s: map %ux%u (hash 0x%08x), %s, seed %" PRIu64 ", %u-bit Q, "
                         "%" PRIu32 " bytes of learning state, listening on %s\n",
-                b.config.robot_id, image ? "QEMU netduinoplus2" : "board", image ? image : device, b.ack.map_width,
-                b.ack.map_height, (unsigned)b.ack.map_hash, b.config.informed ? "informed" : "uninformed", b.config.run_seed,
-                b.ack.q_bits, b.ack.agent_bytes, ch_step);
+                b->config.robot_id, b->image ? "QEMU netduinoplus2" : "board", b->image ? b->image : b->device,
+                b->ack.map_width, b->ack.map_height, (unsigned)b->ack.map_hash,
+                b->config.informed ? "informed" : "uninformed", b->config.run_seed, b->ack.q_bits, b->ack.agent_bytes,
+                b->rl.ch_step);
     }
+}
 
-    double last_hello = 0;
-    b.last_message = proc_now();
-    int lcm_fd = lcm_get_fileno(b.lcm[PROC_BUS_STEP]);
-    while (!proc_stop_requested && !b.fatal) {
-        double now = proc_now();
-        if (!b.got_step && now - last_hello >= 0.2) {
-            send_action(&b, 0, APQ_ACTION_NONE); /* hello: "I am up", as robot_main.c */
-            last_hello = now;
+/* The line ended during the run: say how (QEMU's exit status if it has one). */
+static void report_line_closed(bridge_t *b)
+{
+    char how[80] = "closed the serial line";
+    if (b->image) {
+        for (int i = 0; i < 100 && !qemu_exited(b); i++) {
+            struct timespec ts = {0, 10 * 1000 * 1000};
+            nanosleep(&ts, NULL);
         }
-        if (b.inflight_seq != 0 && now - b.inflight_sent >= b.resend_s) {
-            b.serial_resends++;
-            b.inflight_sent = now;
-            send_frame(&b, b.inflight_frame, b.inflight_len);
+        if (b->qemu_pid < 0) { describe_status(b->qemu_status, how, sizeof how); }
+    }
+    fprintf(stderr, "%s: robot %u: %s %s during the run\n", b->prog, b->config.robot_id,
+            b->image ? b->qemu : b->device, how);
+}
+
+/* Steps from LCM to the line, answers back, serial re-sends of the step in
+ * flight, until the run ends; the exit status. */
+static int bridge_serve(bridge_t *b)
+{
+    int lcm_fd = lcm_get_fileno(b->rl.lcm[PROC_BUS_STEP]);
+    while (!proc_stop_requested && !b->rl.fatal) {
+        double now = proc_now();
+        robot_lcm_hello_if_due(&b->rl, now);
+        if (b->inflight_seq != 0 && now - b->inflight_sent >= b->resend_s) {
+            b->serial_resends++;
+            b->inflight_sent = now;
+            send_frame(b, b->inflight_frame, b->inflight_len);
         }
         int wait_ms = 100;
-        if (b.inflight_seq != 0) {
-            double left = b.inflight_sent + b.resend_s - now;
+        if (b->inflight_seq != 0) {
+            double left = b->inflight_sent + b->resend_s - now;
             wait_ms = left <= 0 ? 0 : (int)(left * 1000.0) + 1;
             if (wait_ms > 100) { wait_ms = 100; }
         }
-        struct pollfd p[3] = {{.fd = lcm_fd, .events = POLLIN}, {.fd = b.fd, .events = POLLIN},
-                              {.fd = b.qemu_err_fd, .events = POLLIN}};
-        int rc = poll(p, b.qemu_err_fd >= 0 ? 3 : 2, wait_ms);
+        struct pollfd p[3] = {{.fd = lcm_fd, .events = POLLIN}, {.fd = b->fd, .events = POLLIN},
+                              {.fd = b->qemu_err_fd, .events = POLLIN}};
+        int rc = poll(p, b->qemu_err_fd >= 0 ? 3 : 2, wait_ms);
         if (rc < 0 && errno == EINTR) { continue; }
-        if (rc < 0) { fprintf(stderr, "%s: poll: %s\n", prog, strerror(errno)); exit_code = 1; break; }
-        if (p[2].revents & (POLLIN | POLLHUP)) { qemu_forward_stderr(&b); }
-        if ((p[1].revents & (POLLIN | POLLHUP | POLLERR)) && read_line(&b, on_payload) != 0) {
-            char how[80] = "closed the serial line";
-            if (image) {
-                for (int i = 0; i < 100 && !qemu_exited(&b); i++) {
-                    struct timespec ts = {0, 10 * 1000 * 1000};
-                    nanosleep(&ts, NULL);
-                }
-                if (b.qemu_pid < 0) { describe_status(b.qemu_status, how, sizeof how); }
+        if (rc < 0) {
+            fprintf(stderr, "%s: poll: %s\n", b->prog, strerror(errno));
+            return 1;
+        }
+        if (p[2].revents & (POLLIN | POLLHUP)) { qemu_forward_stderr(b); }
+        if ((p[1].revents & (POLLIN | POLLHUP | POLLERR)) && read_line(b, on_payload) != 0) {
+            report_line_closed(b);
+            return 1;
+        }
+        if (p[0].revents & POLLIN) {
+            if (robot_lcm_handle(&b->rl, -1) != 0) {
+                fprintf(stderr, "%s: robot %u: LCM receive failed\n", b->prog, b->config.robot_id);
+                return 1;
             }
-            fprintf(stderr, "%s: robot %u: %s %s during the run\n", prog, b.config.robot_id,
-                    image ? qemu : device, how);
-            exit_code = 1;
-            break;
+            on_steps(b);
         }
-        if ((p[0].revents & POLLIN) && lcm_handle(b.lcm[PROC_BUS_STEP]) != 0) {
-            fprintf(stderr, "%s: robot %u: LCM receive failed\n", prog, b.config.robot_id);
-            exit_code = 1;
-            break;
-        }
-        now = proc_now();
-        /* After SHUTDOWN, keep answering re-sends until the simulator goes quiet. */
-        if (b.shutdown_seen && now - b.last_message > 1.0) { break; }
-        if (now - b.last_message > idle_timeout) {
-            fprintf(stderr, "%s: robot %u: no step from the simulator for %.1f s; giving up\n", prog,
-                    b.config.robot_id, idle_timeout);
-            exit_code = 3;
-            break;
-        }
+        int end = robot_lcm_check_end(&b->rl, proc_now(), b->idle_timeout);
+        if (end >= 0) { return end; }
     }
-    if (b.fatal) { exit_code = b.fatal; }
-    if (!b.quiet) {
-        const apq_frame_stats_t *s = &b.dec.stats;
-        if (b.have_report) {
-            const apq_wire_counters_t *w = &b.report.wire;
-            fprintf(stderr, "robot %u: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
-                            "Q checksum %08x, %s store %" PRIu32 "/%" PRIu32 " states, %" PRIu64 " updates skipped\n",
-                    b.config.robot_id, proc_stop_requested ? "stopped by a signal; " : "", b.report.steps_answered,
-                    b.report.duplicates, b.report.updates, (unsigned)b.report.q_checksum,
-                    b.report.store == APQ_WIRE_STORE_SPARSE ? "sparse" : "dense", b.report.store_used,
-                    b.report.store_capacity, b.report.skipped_updates);
-            fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
-                            " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32
-                            ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 ")\n",
-                    b.config.robot_id, w->frames_ok, w->bad_crc + w->bad_cobs + w->runt + w->oversize + w->bad_type +
-                    w->bad_len + w->unconfigured, w->bad_crc, w->bad_cobs, w->runt, w->oversize, w->bad_type,
-                    w->bad_len, w->uart_overrun, w->unconfigured);
-        }
-        fprintf(stderr, "robot %u: serial: bridge sent %" PRIu64 " frames (%" PRIu64 " serial re-sends, %" PRIu64
-                        " simulator re-sends absorbed), received %" PRIu32 ", dropped %" PRIu64
-                        " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu64
-                        ", length %" PRIu64 "); line faults to the image: %" PRIu64 " dropped, %" PRIu64
-                        " corrupted, %" PRIu64 " inserted; from it: %" PRIu64 ", %" PRIu64 ", %" PRIu64 "\n",
-                b.config.robot_id, b.frames_sent, b.serial_resends, b.sim_resends_absorbed, s->ok,
-                (uint64_t)apq_frame_dropped(s) + b.bad_type + b.bad_len, s->bad_crc, s->bad_cobs, s->runt,
-                s->oversize, b.bad_type, b.bad_len, b.wire_tx.dropped, b.wire_tx.corrupted, b.wire_tx.inserted,
-                b.wire_rx.dropped, b.wire_rx.corrupted, b.wire_rx.inserted);
+    return 0;
+}
+
+/* The run's account on stderr: the image's (from its REPORT) and the line's. */
+static void bridge_print_account(const bridge_t *b)
+{
+    const apq_frame_stats_t *s = &b->dec.stats;
+    const unsigned id = b->config.robot_id;
+    if (b->have_report) {
+        const apq_wire_report_t *r = &b->report;
+        const apq_wire_counters_t *w = &r->wire;
+        fprintf(stderr, "robot %u: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
+                        "Q checksum %08x, %s store %" PRIu32 "/%" PRIu32 " states, %" PRIu64 " updates skipped\n",
+                id, proc_stop_requested ? "stopped by a signal; " : "", r->steps_answered, r->duplicates, r->updates,
+                (unsigned)r->q_checksum, r->store == APQ_WIRE_STORE_SPARSE ? "sparse" : "dense", r->store_used,
+                r->store_capacity, r->skipped_updates);
+        fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
+                        " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32
+                        ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 ")\n",
+                id, w->frames_ok, w->bad_crc + w->bad_cobs + w->runt + w->oversize + w->bad_type + w->bad_len +
+                w->unconfigured, w->bad_crc, w->bad_cobs, w->runt, w->oversize, w->bad_type, w->bad_len,
+                w->uart_overrun, w->unconfigured);
     }
-out:
+    fprintf(stderr, "robot %u: serial: bridge sent %" PRIu64 " frames (%" PRIu64 " serial re-sends, %" PRIu64
+                    " simulator re-sends absorbed), received %" PRIu32 ", dropped %" PRIu64
+                    " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu64
+                    ", length %" PRIu64 "); line faults to the image: %" PRIu64 " dropped, %" PRIu64
+                    " corrupted, %" PRIu64 " inserted; from it: %" PRIu64 ", %" PRIu64 ", %" PRIu64 "\n",
+            id, b->frames_sent, b->serial_resends, b->sim_resends_absorbed, s->ok,
+            (uint64_t)apq_frame_dropped(s) + b->bad_type + b->bad_len, s->bad_crc, s->bad_cobs, s->runt,
+            s->oversize, b->bad_type, b->bad_len, b->wire_tx.dropped, b->wire_tx.corrupted, b->wire_tx.inserted,
+            b->wire_rx.dropped, b->wire_rx.corrupted, b->wire_rx.inserted);
+}
+
+/* The whole run on the line: open it, configure the image, serve the run;
+ * the exit status. */
+static int bridge_run(bridge_t *b)
+{
+    b->fd = b->image ? start_qemu(b, b->qemu_path, b->image) : open_device(b, b->device, b->baud);
+    if (b->fd < 0) { return 1; }
+    int exit_code = configure(b, b->boot_timeout);
+    if (exit_code != 0 || proc_stop_requested) { return exit_code; }
+    bridge_join(b);
+    exit_code = bridge_serve(b);
+    if (b->rl.fatal) { exit_code = b->rl.fatal; }
+    if (b->rl.refused_rom) { robot_lcm_farewell(&b->rl); }
+    if (!b->quiet) { bridge_print_account(b); }
+    return exit_code;
+}
+
+int main(int argc, char **argv)
+{
+    static bridge_t b;
+    proc_values_t v;
+    proc_buses_t buses;
+    int rc = bridge_setup(&b, &v, &buses, argc, argv);
+    if (rc != BRIDGE_GO_ON) { return rc; }
+    signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
+    proc_install_stop_signals();
+    if (robot_lcm_open(&b.rl, &buses, v.v[PP_PREFIX].text, b.prog) != 0) { return 1; }
+    rc = bridge_run(&b);
     if (b.fd >= 0) { close(b.fd); }
     stop_qemu(&b);
-    proc_buses_close(b.lcm);
-    return exit_code;
+    robot_lcm_close(&b.rl);
+    return rc;
 }
