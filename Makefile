@@ -486,7 +486,14 @@ include host_tools/paper.mk
 include host_tools/live.mk
 include bench/bench.mk
 
-# The headers each object was built from (see DEPFLAGS).
+# The headers each object was built from (see DEPFLAGS). A .d file's first
+# prerequisite is its object's source; when that source has moved (a file
+# changed folders), the old path would stop make ("No rule to make target"),
+# so such a .d and its object are removed and the object is built anew from
+# its new place.
 ifeq ($(filter help clean distclean,$(MAKECMDGOALS)),)
--include $(shell find build -name '*.d' -type f 2>/dev/null)
+STALE_DEPS := $(shell find build -name '*.d' -type f -exec awk 'FNR == 1 { sub(/^[^:]*: */, ""); split($$0, p, " "); \
+  if (p[1] != "" && p[1] != "\\") { if ((getline line < p[1]) < 0) print FILENAME; else close(p[1]) } nextfile }' {} + 2>/dev/null)
+$(foreach d,$(STALE_DEPS),$(shell rm -f $(d) $(d:.d=.o)))
+-include $(filter-out $(STALE_DEPS),$(shell find build -name '*.d' -type f 2>/dev/null))
 endif

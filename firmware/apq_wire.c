@@ -12,13 +12,14 @@
  *   STEP 'S' (29):     1 seq i64, 9 trial u32, 13 mode u8, 14 flags u8, 15 pos[2] u16,
  *                      19 last_action[2] u8, 21 reward_q16[2] i32
  *   ACTION 'A' (10):   1 seq i64, 9 action u8
- *   REPORT 'R' (110):  1 seq i64, 9 q_checksum u32, 13 updates u64, 21 steps_answered u64,
+ *   REPORT 'R' (114):  1 seq i64, 9 q_checksum u32, 13 updates u64, 21 steps_answered u64,
  *                      29 duplicates u64, 37 dropped_stale u64, 45 dropped_invalid u64,
  *                      53 frames_ok, bad_crc, bad_cobs, runt, oversize, bad_type,
  *                      bad_len, uart_overrun, unconfigured: u32 each,
  *                      89 store u8, 90 store_capacity u32, 94 store_used u32,
- *                      98 skipped_updates u64, 106 agent_bytes u32
- * (version 1's REPORT was the first 89 bytes, version 2's ACK the first 52:
+ *                      98 skipped_updates u64, 106 agent_bytes u32, 110 unsynced u32
+ * (version 1's REPORT was the first 89 bytes, version 2's ACK the first 52
+ * and its REPORT the first 110:
  * the version check of CONFIG keeps an image and a bridge of different
  * versions apart). */
 #include "apq_wire.h"
@@ -161,6 +162,7 @@ size_t apq_wire_encode_report(uint8_t *buf, const apq_wire_report_t *m)
     put32(buf + 94, m->store_used);
     put64(buf + 98, m->skipped_updates);
     put32(buf + 106, m->agent_bytes);
+    put32(buf + 110, m->wire.unsynced);
     return APQ_WIRE_REPORT_LEN;
 }
 
@@ -243,7 +245,7 @@ int apq_wire_decode_report(const uint8_t *p, size_t len, apq_wire_report_t *m)
     for (int i = 0; i < 9; i++) { c[i] = get32(p + 53 + 4 * i); }
     m->wire = (apq_wire_counters_t){.frames_ok = c[0], .bad_crc = c[1], .bad_cobs = c[2], .runt = c[3],
                                     .oversize = c[4], .bad_type = c[5], .bad_len = c[6],
-                                    .uart_overrun = c[7], .unconfigured = c[8]};
+                                    .uart_overrun = c[7], .unconfigured = c[8], .unsynced = get32(p + 110)};
     m->store = p[89];
     m->store_capacity = get32(p + 90);
     m->store_used = get32(p + 94);

@@ -39,8 +39,8 @@ enum {
     APQ_WIRE_ACK_LEN = 60,
     APQ_WIRE_STEP_LEN = 29,
     APQ_WIRE_ACTION_LEN = 10,
-    APQ_WIRE_REPORT_LEN = 110,
-    APQ_WIRE_MAX_LEN = 110
+    APQ_WIRE_REPORT_LEN = 114,
+    APQ_WIRE_MAX_LEN = 114
 };
 
 /* CONFIG_ACK status. */
@@ -87,6 +87,7 @@ typedef struct {
     uint32_t bad_len;       /* a good frame with the wrong length for its type */
     uint32_t uart_overrun;  /* bytes lost in the UART or its receive ring */
     uint32_t unconfigured;  /* STEPs before a CONFIG, dropped */
+    uint32_t unsynced;      /* bytes before the first delimiter: a frame cut by the UART's switching on */
 } apq_wire_counters_t;
 
 /* The REPORT's store kinds (apq.h's APQ_STORE_*, which the bridge, built for

@@ -168,6 +168,7 @@ void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *l
     counts.bad_cobs = rx.stats.bad_cobs;
     counts.runt = rx.stats.runt;
     counts.oversize = rx.stats.oversize;
+    counts.unsynced = rx.stats.unsynced;
     counts.uart_overrun = uart_overruns();
     if (!have_report || seq != report_seq) {
         report_checksum = apq_q_checksum(agent);

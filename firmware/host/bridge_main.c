@@ -716,19 +716,20 @@ static void bridge_print_account(const bridge_t *b)
                 r->store_capacity, r->skipped_updates);
         fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
                         " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32
-                        ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 ")\n",
+                        ", length %" PRIu32 ", overrun %" PRIu32 ", before config %" PRIu32 "), %" PRIu32
+                        " bytes before the first delimiter\n",
                 id, w->frames_ok, w->bad_crc + w->bad_cobs + w->runt + w->oversize + w->bad_type + w->bad_len +
                 w->unconfigured, w->bad_crc, w->bad_cobs, w->runt, w->oversize, w->bad_type, w->bad_len,
-                w->uart_overrun, w->unconfigured);
+                w->uart_overrun, w->unconfigured, w->unsynced);
     }
     fprintf(stderr, "robot %u: serial: bridge sent %" PRIu64 " frames (%" PRIu64 " serial re-sends, %" PRIu64
                     " simulator re-sends absorbed), received %" PRIu32 ", dropped %" PRIu64
                     " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu64
-                    ", length %" PRIu64 "); line faults to the image: %" PRIu64 " dropped, %" PRIu64
+                    ", length %" PRIu64 "), %" PRIu32 " bytes before the first delimiter; line faults to the image: %" PRIu64 " dropped, %" PRIu64
                     " corrupted, %" PRIu64 " inserted; from it: %" PRIu64 ", %" PRIu64 ", %" PRIu64 "\n",
             id, b->frames_sent, b->serial_resends, b->sim_resends_absorbed, s->ok,
             (uint64_t)apq_frame_dropped(s) + b->bad_type + b->bad_len, s->bad_crc, s->bad_cobs, s->runt,
-            s->oversize, b->bad_type, b->bad_len, b->wire_tx.dropped, b->wire_tx.corrupted, b->wire_tx.inserted,
+            s->oversize, b->bad_type, b->bad_len, s->unsynced, b->wire_tx.dropped, b->wire_tx.corrupted, b->wire_tx.inserted,
             b->wire_rx.dropped, b->wire_rx.corrupted, b->wire_rx.inserted);
 }
 

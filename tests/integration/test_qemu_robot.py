@@ -30,6 +30,7 @@ from harness import (REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
 # The sparse store's 23x23 image (512 slots): the dense 23x23 robot needs 18.75 MB.
+APQ_FRAME_MAX_WIRE = 121  # firmware/apq_frame.h: the longest frame with both delimiters
 SPARSE_IMAGE = REPO / "build/arm-sparse/23x23/apq_robot_uart.elf"
 
 
@@ -114,10 +115,14 @@ def trial_key(rec):
 
 
 def serial_counts(err):
-    """(frames the image dropped, frames the bridge dropped) from the bridge's end lines."""
-    image = re.search(r"image received \d+ frames, dropped (\d+)", err)
-    bridge = re.search(r"bridge sent \d+ frames .*?received \d+, dropped (\d+)", err)
+    """(frames the image dropped, frames the bridge dropped) from the bridge's end lines.
+    Each receiver may also have discarded, before it first saw a delimiter, the
+    tail of a frame sent before it listened (the image's UART is switched on
+    while the bridge already sends CONFIG): counted, and never more than one frame."""
+    image = re.search(r"image received \d+ frames, dropped (\d+) \([^)]*\), (\d+) bytes before the first delimiter", err)
+    bridge = re.search(r"bridge sent \d+ frames .*?received \d+, dropped (\d+) \([^)]*\), (\d+) bytes before", err)
     assert image and bridge, err
+    assert int(image.group(2)) < APQ_FRAME_MAX_WIRE and int(bridge.group(2)) < APQ_FRAME_MAX_WIRE, err
     return int(image.group(1)), int(bridge.group(1))
 
 

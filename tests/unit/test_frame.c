@@ -477,7 +477,8 @@ static void test_config_ack_report_round_trip(void **state)
     apq_wire_report_t r = {.seq = 123456, .q_checksum = 0xb41945dau, .updates = 1ull << 40,
                            .steps_answered = 99999, .duplicates = 7, .dropped_stale = 3, .dropped_invalid = 1,
                            .wire = {.frames_ok = 100001, .bad_crc = 2, .bad_cobs = 3, .runt = 4, .oversize = 5,
-                                    .bad_type = 6, .bad_len = 7, .uart_overrun = 8, .unconfigured = 9},
+                                    .bad_type = 6, .bad_len = 7, .uart_overrun = 8, .unconfigured = 9,
+                                    .unsynced = 10},
                            .store = APQ_WIRE_STORE_SPARSE, .store_capacity = 65536, .store_used = 0x12345678u,
                            .skipped_updates = 0xFEDCBA9876543210ull, .agent_bytes = 36432}, rb;
     n = apq_wire_encode_report(buf, &r);
@@ -500,6 +501,7 @@ static void test_config_ack_report_round_trip(void **state)
     assert_int_equal(rb.wire.bad_len, 7);
     assert_int_equal(rb.wire.uart_overrun, 8);
     assert_int_equal(rb.wire.unconfigured, 9);
+    assert_int_equal(rb.wire.unsynced, 10);
     /* the store account: at the end of the message, after the counters */
     assert_int_equal(rb.store, APQ_WIRE_STORE_SPARSE);
     assert_int_equal(rb.store_capacity, 65536);
