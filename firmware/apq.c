@@ -3,6 +3,8 @@
 
 #include <string.h>
 
+#include "fnv1a.h"
+
 _Static_assert(APQ_NUM_ROBOTS == 2, "a two-player game: the joint state (pos0, pos1) and the other robot");
 
 int apq_params_check(const apq_params_t *p)
@@ -456,13 +458,13 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 
 uint32_t apq_q_checksum(const apq_agent_t *agent)
 {
-    uint32_t h = 2166136261u;
+    uint32_t h = FNV1A32_INIT;
 #if APQ_QSTORE_SPARSE
     /* An uninformed robot's state that is not stored reads as 64 zero bytes,
      * over which FNV-1a is h *= prime^64 (xor with 0 changes nothing): one
      * multiply for each of the (mostly absent) states instead of 64. */
     uint32_t zero_row = 1u;
-    for (int k = 0; k < APQ_ROW * 4; k++) { zero_row *= 16777619u; }
+    for (int k = 0; k < APQ_ROW * 4; k++) { zero_row *= FNV1A32_PRIME; }
 #endif
     for (uint32_t st = 0; st < APQ_NUM_STATES; st++) {
 #if APQ_QSTORE_SPARSE
@@ -475,11 +477,7 @@ uint32_t apq_q_checksum(const apq_agent_t *agent)
         apq_q_t tmp[APQ_ROW];
         const apq_view_t v = store_read(agent, st, tmp);
         for (int i = 0; i < APQ_ROW; i++) {
-            uint32_t x = (uint32_t)apq_q_load(v.q[i]);
-            for (int k = 0; k < 4; k++) {
-                h ^= (x >> (8 * k)) & 0xFFu;
-                h *= 16777619u;
-            }
+            h = fnv1a32_u32le(h, (uint32_t)apq_q_load(v.q[i]));
         }
     }
     return h;

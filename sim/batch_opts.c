@@ -35,6 +35,12 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
     proc_values_t v;
     int rc = proc_params_parse(&cli, argc, argv, &v);
     if (rc != PROC_PARSE_OK) { return rc == PROC_PARSE_HELP ? 0 : 2; }
+    if (v.v[PP_ROM_VALUES].flag) {
+        const proc_rom_t rom = PROC_ROM_OF_BUILD;
+        printf("map=%s map_hash=0x%08x gamma_q16=%d success_q16=%d reward_step_q16=%d\n", APQ_MAP_NAME,
+               (unsigned)APQ_MAP_HASH, (int)rom.gamma_q16, (int)rom.success_q16, (int)rom.reward_step_q16);
+        return 0;
+    }
     batch_cfg_t cfg;
     memset(&cfg, 0, sizeof cfg);
     cfg.out_dir = v.v[PP_OUT_BATCH].given ? v.v[PP_OUT_BATCH].text : NULL;
@@ -56,6 +62,6 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
                           .init_mask = init_masks[v.v[PP_INIT_BATCH].choice],
                           .seed_lo = v.v[PP_SEEDS].u64, .seed_hi = v.v[PP_SEEDS].u64_hi,
                           .jobs = v.v[PP_JOBS].given ? v.v[PP_JOBS].i64 : sysconf(_SC_NPROCESSORS_ONLN),
-                          .gamma_q16 = sim_q16_from_double(v.v[PP_GAMMA].real)};
+                          .gamma_q16 = q16_from_double(v.v[PP_GAMMA].real)};
     return -1;
 }

@@ -4,6 +4,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "apq_rom_text.h"
+
 void sim_link_init(sim_link_t *link, const sim_link_params_t *params)
 {
     memset(link, 0, sizeof *link);
@@ -36,25 +38,10 @@ static int foreign(const sim_link_t *link, int64_t run_id, int robot_id)
     return run_id != link->params.run_id || robot_id < 0 || robot_id >= APQ_NUM_ROBOTS;
 }
 
-/* The comparison without the parameter table: each stated value that differs, in Q16.16. */
+/* The text without the parameter table: each differing value, no fix. */
 static int plain_rom_mismatch(const apq_rom_values_t *rom, const apq_rom_values_t *world, char *why, size_t size)
 {
-    const struct { const char *name; int32_t rom, world; } v[3] = {
-        {"gamma", rom->gamma_q16, world->gamma_q16},
-        {"success", rom->success_q16, world->success_q16},
-        {"reward_step", rom->reward_step_q16, world->reward_step_q16},
-    };
-    int bad = 0;
-    size_t n = 0;
-    why[0] = '\0';
-    for (int i = 0; i < 3; i++) {
-        if (v[i].rom == 0 || v[i].world == 0 || v[i].rom == v[i].world) { continue; }
-        int k = snprintf(why + n, size - n, "%sthe ROM was built for %s Q16 %d but the world has Q16 %d",
-                         bad ? "; " : "", v[i].name, (int)v[i].rom, (int)v[i].world);
-        if (k > 0) { n = (size_t)k >= size - n ? size - 1 : n + (size_t)k; }
-        bad++;
-    }
-    return bad;
+    return apq_rom_mismatch_text(rom, world, NULL, why, size);
 }
 
 /* 1 when the ROM values `rom` states differ from the world's; the first

@@ -61,10 +61,10 @@ typedef struct {
      * for (a 0, here or in a message, is "not stated" and not compared). */
     apq_rom_values_t world;
     /* How a difference is told: the number of values that differ (both
-     * stated), each described in `why`. NULL: the link's own comparison,
-     * which names the values in Q16.16; the processes pass the parameter
-     * table's proc_rom_mismatch, which adds the make variable and option
-     * that fix it (firmware/host/proc_params.h). */
+     * stated), each described in `why`. NULL: the one text
+     * (firmware/apq_rom_text.h) without a fix; the processes pass the
+     * parameter table's proc_rom_mismatch, the same text with the make
+     * variable and option that fix it (firmware/host/proc_params.h). */
     int (*rom_mismatch)(const apq_rom_values_t *rom, const apq_rom_values_t *world, char *why, size_t size);
 } sim_link_params_t;
 

@@ -120,7 +120,7 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
     int rc = proc_params_parse(&cli, argc, argv, &v);
     if (rc != PROC_PARSE_OK) { return rc == PROC_PARSE_HELP ? 0 : 2; }
     *out = (sim_opts_t){.map_path = v.v[PP_MAP_FILE].text, .url = v.v[PP_LCM_URL].text,
-                        .prefix = v.v[PP_PREFIX].text, .gamma_q16 = sim_q16_from_double(v.v[PP_GAMMA].real),
+                        .prefix = v.v[PP_PREFIX].text, .gamma_q16 = q16_from_double(v.v[PP_GAMMA].real),
                         .run_id = v.v[PP_RUN_ID].i64, .resend_ms = v.v[PP_RESEND_MS].real,
                         .timeout = v.v[PP_TIMEOUT].real, .startup_timeout = v.v[PP_STARTUP_TIMEOUT].real,
                         .progress = v.v[PP_PROGRESS].real, .drop_rate = v.v[PP_DROP_RATE].real,

@@ -6,16 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
-uint32_t sim_fnv1a(const void *data, size_t len)
-{
-    const uint8_t *p = data;
-    uint32_t h = 2166136261u;
-    for (size_t i = 0; i < len; i++) {
-        h ^= p[i];
-        h *= 16777619u;
-    }
-    return h;
-}
+#include "fnv1a.h"
 
 static int fail(sim_map_error_t *err, int line, int column, const char *fmt, ...)
 {
@@ -43,7 +34,7 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
     memset(err, 0, sizeof *err);
     snprintf(err->file, sizeof err->file, "%s", file);
     set_name(map, file);
-    map->hash = sim_fnv1a(text, len);
+    map->hash = fnv1a32_bytes(FNV1A32_INIT, text, len);
 
     int seen_start[APQ_NUM_ROBOTS] = {0}, seen_goal[APQ_NUM_ROBOTS] = {0};
     int start_line[APQ_NUM_ROBOTS] = {0}, goal_line[APQ_NUM_ROBOTS] = {0};

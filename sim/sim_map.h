@@ -24,7 +24,7 @@ typedef struct {
     uint8_t wall[SIM_MAP_MAX_CELLS];
     uint16_t start[APQ_NUM_ROBOTS];
     uint16_t goal[APQ_NUM_ROBOTS];
-    uint32_t hash;            /* FNV-1a 32 of the file's bytes */
+    uint32_t hash;            /* FNV-1a 32 of the file's bytes (fnv1a.h) */
     char name[64];            /* file name without directory and .map */
 } sim_map_t;
 
@@ -53,6 +53,5 @@ int sim_map_free_cells(const sim_map_t *m);
 int sim_map_neighbour(const sim_map_t *m, int cell, int action);
 /* Shortest number of moves from robot's start to its goal; -1 if unreachable. */
 int sim_map_shortest(const sim_map_t *m, int robot);
-uint32_t sim_fnv1a(const void *data, size_t len);
 
 #endif

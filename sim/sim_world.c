@@ -1,18 +1,10 @@
 /* sim_world.c - one joint step: success draws, wall bumps, collisions, rewards. */
 #include "sim_world.h"
 
-#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
-q16_16_t sim_q16_from_double(double v)
-{
-    double s = v * 65536.0;
-    s = s >= 0 ? floor(s + 0.5) : -floor(-s + 0.5);
-    if (s > 2147483647.0) { return Q16_MAX; }
-    if (s < -2147483648.0) { return Q16_MIN; }
-    return (q16_16_t)s;
-}
+#include "q16_double.h"
 
 int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_t *p, char *why, int why_size)
 {
@@ -33,10 +25,10 @@ int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_
     w->map = *map;
     w->params = *p;
     sim_collide_init(&w->col, p->footprint);
-    w->success_q16 = (int32_t)sim_q16_from_double(p->success_prob);
-    w->reward_step_q16 = sim_q16_from_double(p->reward_step);
-    w->reward_collision_q16 = sim_q16_from_double(p->reward_collision);
-    w->reward_mistime_q16 = sim_q16_from_double(p->reward_mistime);
+    w->success_q16 = (int32_t)q16_from_double(p->success_prob);
+    w->reward_step_q16 = q16_from_double(p->reward_step);
+    w->reward_collision_q16 = q16_from_double(p->reward_collision);
+    w->reward_mistime_q16 = q16_from_double(p->reward_mistime);
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { w->shortest[r] = sim_map_shortest(map, r); }
     return sim_joint_solve(w, 0, &w->joint, why, why_size);
 }

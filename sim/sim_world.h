@@ -68,7 +68,4 @@ void sim_world_outcome(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS],
  * neighbour, or `cell` when a wall or the border blocks it (single-agent model). */
 int sim_world_single_next(const sim_world_t *w, int cell, int action);
 
-/* Round a reward to Q16.16 the way the whole project does (nearest, ties away). */
-q16_16_t sim_q16_from_double(double v);
-
 #endif

@@ -5,6 +5,8 @@
  * is the same text on every target, so the test can compare them. */
 #include "vec.h"
 
+#include "fnv1a.h"
+
 static apq_agent_t agents[APQ_NUM_ROBOTS];
 
 typedef struct {
@@ -35,15 +37,6 @@ static void put_x(line_t *l, uint32_t v)
     l->buf[l->n] = '\0';
 }
 
-static uint32_t fnv(uint32_t h, uint32_t x)
-{
-    for (int k = 0; k < 4; k++) {
-        h ^= (x >> (8 * k)) & 0xFFu;
-        h *= 16777619u;
-    }
-    return h;
-}
-
 static int run_set(const vec_set_t *set, void (*out)(const char *line))
 {
     const vec_params_t *vp = set->params;
@@ -59,7 +52,7 @@ static int run_set(const vec_set_t *set, void (*out)(const char *line))
             return 0;
         }
     }
-    uint32_t act_ok = 0, cks_ok = 0, q_ok = 0, digest = 2166136261u;
+    uint32_t act_ok = 0, cks_ok = 0, q_ok = 0, digest = FNV1A32_INIT;
     uint32_t first_bad = 0;
     size_t c = 0;
     for (size_t i = 0; i < set->n_obs; i++) {
@@ -67,7 +60,7 @@ static int run_set(const vec_set_t *set, void (*out)(const char *line))
         apq_obs_t o = {.trial = v->trial, .mode = v->mode, .flags = v->flags, .pos = {v->pos[0], v->pos[1]},
                        .last_action = {v->last[0], v->last[1]}, .reward = {v->reward[0], v->reward[1]}};
         uint8_t a0 = apq_step(&agents[0], &o), a1 = apq_step(&agents[1], &o);
-        digest = fnv(digest, (uint32_t)a0 | (uint32_t)a1 << 8);
+        digest = fnv1a32_u32le(digest, (uint32_t)a0 | (uint32_t)a1 << 8);
         if (a0 == v->action[0] && a1 == v->action[1]) {
             act_ok++;
         } else if (!first_bad) {
@@ -75,14 +68,14 @@ static int run_set(const vec_set_t *set, void (*out)(const char *line))
         }
         for (; c < set->n_cks && set->cks[c].steps == i + 1; c++) {
             uint32_t k0 = apq_q_checksum(&agents[0]), k1 = apq_q_checksum(&agents[1]);
-            digest = fnv(fnv(digest, k0), k1);
+            digest = fnv1a32_u32le(fnv1a32_u32le(digest, k0), k1);
             cks_ok += k0 == set->cks[c].checksum[0] && k1 == set->cks[c].checksum[1];
         }
     }
     for (size_t i = 0; i < set->n_q; i++) {
         const vec_q_t *q = &set->q[i];
         q16_16_t got = apq_q_value(&agents[q->robot], q->state, q->own, q->other);
-        digest = fnv(digest, (uint32_t)got);
+        digest = fnv1a32_u32le(digest, (uint32_t)got);
         q_ok += got == q->value;
     }
     int ok = act_ok == set->n_obs && cks_ok == set->n_cks && q_ok == set->n_q;

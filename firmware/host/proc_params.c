@@ -188,6 +188,10 @@ const proc_param_t proc_params_table[PP_COUNT] = {
     [PP_INFO] = {.name = "info", .kind = PROC_FLAG, .scopes = ROMGEN, .flags = PROC_F_PROCESS,
                  .help = "only print the map's name, sizes and agent bytes (and fits=yes|no with "
                          "--max-agent-bytes) on one line"},
+    /* The host tools ask the build this (sim-run's check of the robots' ROM). */
+    [PP_ROM_VALUES] = {.name = "rom-values", .kind = PROC_FLAG, .scopes = BATCH, .flags = PROC_F_PROCESS | PROC_F_ALONE,
+                       .help = "only print what this build's ROM was made for, on one line: map=NAME "
+                               "map_hash=0xHHHHHHHH gamma_q16=G success_q16=P reward_step_q16=R (Q16.16 integers)"},
     /* apq_bridge's serial line (firmware/host/bridge_main.c): --image or --device */
     [PP_IMAGE] = {.name = "image", .kind = PROC_TEXT, .scopes = BRIDGE, .flags = PROC_F_PROCESS | PROC_F_UNSET,
                   .metavar = "ELF", .unset_help = "none, then --device",
@@ -427,6 +431,9 @@ int proc_params_parse(const proc_cli_t *cli, int argc, char **argv, proc_values_
         return PROC_PARSE_ERROR;
     }
     for (int i = 0; i < PP_COUNT; i++) {
+        if ((proc_params_table[i].flags & PROC_F_ALONE) && out->v[i].given) { return PROC_PARSE_OK; }
+    }
+    for (int i = 0; i < PP_COUNT; i++) {
         const proc_param_t *p = &proc_params_table[i];
         if ((p->scopes & cli->scope) && (p->flags & PROC_F_REQUIRED) && !out->v[i].given) {
             fprintf(stderr, "%s: --%s %s is required\n", cli->prog, p->name, p->metavar);
@@ -559,42 +566,14 @@ int proc_params_robot_buses(const proc_values_t *v, const char *url, proc_buses_
 }
 
 /* ---- ROM against world ------------------------------------------------- */
-int32_t proc_q16(double v)
-{
-    return (int32_t)lround(v * 65536.0);
-}
-
-void proc_q16_text(int32_t q, char *buf, size_t size)
-{
-    for (int prec = 1; prec <= 10; prec++) {
-        snprintf(buf, size, "%.*g", prec, q / 65536.0);
-        if (proc_q16(strtod(buf, NULL)) == q) { return; }
-    }
-}
+const proc_param_id_t proc_rom_params[APQ_ROM_NUM_VALUES] = {PP_GAMMA, PP_SUCCESS, PP_REWARD_STEP};
 
 int proc_rom_mismatch(const proc_rom_t *rom, const proc_rom_t *world, char *why, size_t size)
 {
-    const struct { int id; int32_t rom, world; } v[3] = {
-        {PP_GAMMA, rom->gamma_q16, world->gamma_q16},
-        {PP_SUCCESS, rom->success_q16, world->success_q16},
-        {PP_REWARD_STEP, rom->reward_step_q16, world->reward_step_q16},
-    };
-    int bad = 0;
-    size_t n = 0;
-    why[0] = '\0';
-    for (int i = 0; i < 3; i++) {
-        if (v[i].rom == 0 || v[i].world == 0 || v[i].rom == v[i].world) { continue; }
-        const proc_param_t *p = &proc_params_table[v[i].id];
-        char r[32], w[32];
-        proc_q16_text(v[i].rom, r, sizeof r);
-        proc_q16_text(v[i].world, w, sizeof w);
-        int k = snprintf(why + n, size - n,
-                         "%sthe ROM was built for %s %s (Q16 %d) but the world has %s %s (Q16 %d): "
-                         "rebuild with make %s=%s or run with --%s %s",
-                         bad ? "; " : "", p->summary_key, r, (int)v[i].rom, p->summary_key, w, (int)v[i].world,
-                         p->make_var, w, p->name, r);
-        if (k > 0) { n = (size_t)k >= size - n ? size - 1 : n + (size_t)k; }
-        bad++;
+    apq_rom_fix_t fix[APQ_ROM_NUM_VALUES];
+    for (int i = 0; i < APQ_ROM_NUM_VALUES; i++) {
+        const proc_param_t *p = &proc_params_table[proc_rom_params[i]];
+        fix[i] = (apq_rom_fix_t){p->make_var, p->name};
     }
-    return bad;
+    return apq_rom_mismatch_text(rom, world, fix, why, size);
 }

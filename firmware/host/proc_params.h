@@ -19,8 +19,10 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "apq_rom_text.h"
 #include "apq_types.h"
 #include "proc_util.h"
+#include "q16_double.h"
 #include "sim_run.h"
 #include "sim_world.h"
 
@@ -49,7 +51,8 @@ enum {
     PROC_F_ROM = 1u << 0,      /* built into the robots' ROM (apq_romgen): the world must agree */
     PROC_F_REQUIRED = 1u << 1, /* no default: the program refuses to run without it */
     PROC_F_UNSET = 1u << 2,    /* no default: off (or decided by the program) unless given */
-    PROC_F_PROCESS = 1u << 3   /* how a process runs (transport, time-outs, files), not what it computes */
+    PROC_F_PROCESS = 1u << 3,  /* how a process runs (transport, time-outs, files), not what it computes */
+    PROC_F_ALONE = 1u << 4     /* only prints what the program was built with: no option is required with it */
 };
 
 /* The ids of the table's entries, in the table's (and --help's) order:
@@ -66,7 +69,7 @@ enum {
     X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME)                             \
     X(DROP_RATE) X(DUP_RATE) X(FAULT_SEED) X(QUIET)                                                        \
     X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON) X(POLICY_JSON) \
-    X(MAX_AGENT_BYTES) X(INFO)                                                                             \
+    X(MAX_AGENT_BYTES) X(INFO) X(ROM_VALUES)                                                               \
     X(IMAGE) X(QEMU) X(DEVICE) X(BAUD) X(BOOT_TIMEOUT) X(SERIAL_RESEND_MS)                                   \
     X(WIRE_DROP_RATE) X(WIRE_CORRUPT_RATE) X(WIRE_NOISE_RATE) X(WIRE_FAULT_SEED)
 
@@ -142,7 +145,8 @@ void proc_params_defaults(unsigned scope, proc_values_t *out);
  * PROC_PARSE_OK; PROC_PARSE_HELP after printing --help on stdout (exit 0);
  * PROC_PARSE_ERROR after a message on stderr naming the option and, for a
  * number, its range (exit 2). Strict: a value must be a whole number of its
- * type within range; no stray arguments; required options present. */
+ * type within range; no stray arguments; required options present (unless
+ * a PROC_F_ALONE option is given). */
 int proc_params_parse(const proc_cli_t *cli, int argc, char **argv, proc_values_t *out);
 
 /* The option lines of --help for `scope`, generated from the table. */
@@ -172,14 +176,17 @@ int proc_params_robot_buses(const proc_values_t *v, const char *url, proc_buses_
 /* The values built into a robot's ROM, or the world's (apq_types.h). */
 typedef apq_rom_values_t proc_rom_t;
 
-/* Q16.16 of a value as the ROM stores it (nearest, ties away from zero), and
- * the shortest decimal that gives the same Q16.16 back ("-0.04" for -2621). */
-int32_t proc_q16(double v);
-void proc_q16_text(int32_t q, char *buf, size_t size);
+/* The shortest decimal of a Q16.16 value: q16_text (q16_double.h), under
+ * the name robot_main.c still uses. */
+static inline void proc_q16_text(int32_t q, char *buf, size_t size) { q16_text(q, buf, size); }
 
-/* 0 when `rom` and `world` agree on every stated value; otherwise the
- * number of differences, each described in `why` with both values, the
- * make variable that rebuilds the ROM and the option that changes the world:
+/* The table's entries of the ROM's values, in the order of apq_rom_values_t. */
+extern const proc_param_id_t proc_rom_params[APQ_ROM_NUM_VALUES];
+
+/* apq_rom_mismatch_text (apq_rom_text.h) with the fixes from the table: 0
+ * when `rom` and `world` agree on every stated value; otherwise the number
+ * of differences, each described in `why` with both values, the make
+ * variable that rebuilds the ROM and the option that changes the world:
  * "the ROM was built for success 0.9 (Q16 58982) but the world has success
  * 0.8 (Q16 52429): rebuild with make SUCCESS=0.8 or run with --success 0.9". */
 int proc_rom_mismatch(const proc_rom_t *rom, const proc_rom_t *world, char *why, size_t size);

@@ -4,19 +4,17 @@
 #ifndef PROC_PARAMS_APQ_H
 #define PROC_PARAMS_APQ_H
 
-#include <math.h>
-
 #include "apq.h"
 #include "proc_params.h"
 
-/* alpha0 and epsilon0 to Q16.16 (nearest, ties away from zero), the decays,
+/* alpha0 and epsilon0 to Q16.16 (q16_from_double), the decays,
  * the sample size, and the initialisation. */
 static inline void proc_params_to_agent(const proc_values_t *v, int informed, apq_params_t *out)
 {
     *out = (apq_params_t){
-        .alpha0 = (q16_16_t)lround(v->v[PP_ALPHA0].real * 65536.0),
+        .alpha0 = q16_from_double(v->v[PP_ALPHA0].real),
         .alpha_decay_trials = (uint32_t)v->v[PP_ALPHA_DECAY].i64,
-        .epsilon0 = (q16_16_t)lround(v->v[PP_EPSILON0].real * 65536.0),
+        .epsilon0 = q16_from_double(v->v[PP_EPSILON0].real),
         .epsilon_decay_trials = (uint32_t)v->v[PP_EPSILON_DECAY].i64,
         .sample_len = (uint8_t)v->v[PP_SAMPLE].i64,
         .informed = (uint8_t)informed,

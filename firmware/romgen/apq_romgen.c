@@ -121,7 +121,7 @@ int main(int argc, char **argv)
             return 1;
         }
     }
-    const int gamma_q16 = (int)sim_q16_from_double(gamma);
+    const int gamma_q16 = (int)q16_from_double(gamma);
     char path[1024];
     snprintf(path, sizeof path, "%s/apq_map_config.h", out_dir);
     FILE *f = fopen(path, "w");
@@ -141,8 +141,8 @@ int main(int argc, char **argv)
                "#endif\n",
             map_path, map.name, (unsigned)map.hash, map.width, map.height, gamma, wp.success_prob,
             gamma_q16, (int)world.success_q16, (int)world.reward_step_q16,
-            (int)proc_q16(v.v[PP_ALPHA0].real), (unsigned)v.v[PP_ALPHA_DECAY].i64,
-            (int)proc_q16(v.v[PP_EPSILON0].real), (unsigned)v.v[PP_EPSILON_DECAY].i64,
+            (int)q16_from_double(v.v[PP_ALPHA0].real), (unsigned)v.v[PP_ALPHA_DECAY].i64,
+            (int)q16_from_double(v.v[PP_EPSILON0].real), (unsigned)v.v[PP_EPSILON_DECAY].i64,
             (unsigned)v.v[PP_SAMPLE].i64, (unsigned long long)v.v[PP_SEED].u64);
     if (fclose(f) != 0) { fprintf(stderr, "apq_romgen: write error on %s\n", path); return 1; }
 
@@ -164,7 +164,7 @@ int main(int argc, char **argv)
             if (cell % map.width == 0) { fprintf(f, "    /* y = %d */\n", cell / map.width); }
             fprintf(f, "    {");
             for (int a = 0; a < 4; a++) {
-                fprintf(f, "%s%d", a ? ", " : "", (int)sim_q16_from_double(solution[r].q[cell][a]));
+                fprintf(f, "%s%d", a ? ", " : "", (int)q16_from_double(solution[r].q[cell][a]));
             }
             fprintf(f, "},\n");
         }

@@ -133,7 +133,7 @@ static void test_single_agent_5x5(void **state)
             assert_true(fabs(heur[j].u[c] - U[d]) < TOL);
         }
     }
-    assert_int_equal(sim_q16_from_double(U[4]), -10659);
+    assert_int_equal(q16_from_double(U[4]), -10659);
 }
 
 static void test_single_agent_wall_map(void **state)
@@ -157,14 +157,14 @@ static void test_rom_5x5_is_rounded_q(void **state)
 {
     setup_world("maps/5x5.map", 0, 0.4);
     /* the ROM the robots are built with was made with these parameters */
-    assert_int_equal(APQ_GAMMA_Q16, sim_q16_from_double(GAMMA));
+    assert_int_equal(APQ_GAMMA_Q16, q16_from_double(GAMMA));
     assert_int_equal(APQ_SUCCESS_Q16, world.success_q16);
     assert_int_equal(APQ_REWARD_STEP_Q16, world.reward_step_q16);
     assert_int_equal(APQ_MAP_HASH, map.hash);
     for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         for (int c = 0; c < APQ_NUM_CELLS; c++) {
             for (int a = 0; a < 4; a++) {
-                assert_int_equal(apq_rom_single_q[j][c][a], sim_q16_from_double(heur[j].q[c][a]));
+                assert_int_equal(apq_rom_single_q[j][c][a], q16_from_double(heur[j].q[c][a]));
             }
         }
     }
@@ -212,7 +212,7 @@ static void test_rom_23x23_text_is_rounded_q(void **state)
     int i = 0;
     for (int j = 0; j < APQ_NUM_ROBOTS; j++) {
         for (int c = 0; c < 529; c++) {
-            for (int a = 0; a < 4; a++) { assert_int_equal(vals[i++], sim_q16_from_double(heur[j].q[c][a])); }
+            for (int a = 0; a < 4; a++) { assert_int_equal(vals[i++], q16_from_double(heur[j].q[c][a])); }
         }
     }
     /* and the 5x5 text agrees with the table linked into the tests */

@@ -12,6 +12,7 @@
 #include <cmocka.h>
 
 #include "apq_map_config.h"
+#include "fnv1a.h"
 #include "sim_map.h"
 
 static sim_map_t map;
@@ -84,7 +85,7 @@ static void test_load_5x5(void **state)
     /* the hash is FNV-1a of the file's bytes, the one the 5x5 robot is built with */
     size_t len;
     const char *text = read_file(path, &len);
-    assert_int_equal(map.hash, sim_fnv1a(text, len));
+    assert_int_equal(map.hash, fnv1a32_bytes(FNV1A32_INIT, text, len));
     assert_int_equal(map.hash, APQ_MAP_HASH);
     assert_int_equal(map.width, APQ_MAP_WIDTH);
     assert_int_equal(map.height, APQ_MAP_HEIGHT);
@@ -165,7 +166,7 @@ static void test_parse_walls_name_and_paths(void **state)
     /* around the wall row: 6 moves each */
     assert_int_equal(sim_map_shortest(&map, 0), 6);
     assert_int_equal(sim_map_shortest(&map, 1), 6);
-    assert_int_equal(map.hash, sim_fnv1a(text, strlen(text)));
+    assert_int_equal(map.hash, fnv1a32_bytes(FNV1A32_INIT, text, strlen(text)));
     /* neighbours: N S W E, -1 off the grid */
     assert_int_equal(sim_map_neighbour(&map, 12, 0), 7);
     assert_int_equal(sim_map_neighbour(&map, 12, 1), 17);

@@ -171,8 +171,8 @@ static void test_number_texts(void **state)
     assert_string_equal(b, "-0.04");
     proc_q16_text(62259, b, sizeof b);
     assert_string_equal(b, "0.95");
-    assert_int_equal(proc_q16(0.1), 6554);   /* 6553.6 */
-    assert_int_equal(proc_q16(-0.1), -6554); /* ties and halves away from zero */
+    assert_int_equal(q16_from_double(0.1), 6554);   /* 6553.6 */
+    assert_int_equal(q16_from_double(-0.1), -6554); /* ties and halves away from zero */
 }
 
 static void test_rom_mismatch_names_both_values(void **state)
@@ -182,13 +182,13 @@ static void test_rom_mismatch_names_both_values(void **state)
     char why[800];
     proc_rom_t world = rom;
     assert_int_equal(proc_rom_mismatch(&rom, &world, why, sizeof why), 0);
-    world.success_q16 = proc_q16(0.8);
+    world.success_q16 = q16_from_double(0.8);
     assert_int_equal(proc_rom_mismatch(&rom, &world, why, sizeof why), 1);
     assert_non_null(strstr(why, "success 0.9 (Q16 58982)"));
     assert_non_null(strstr(why, "success 0.8 (Q16 52429)"));
     assert_non_null(strstr(why, "make SUCCESS=0.8"));
     assert_non_null(strstr(why, "--success 0.9"));
-    world = (proc_rom_t){proc_q16(0.99), proc_q16(0.8), proc_q16(-0.05)};
+    world = (proc_rom_t){q16_from_double(0.99), q16_from_double(0.8), q16_from_double(-0.05)};
     assert_int_equal(proc_rom_mismatch(&rom, &world, why, sizeof why), 3);
     assert_non_null(strstr(why, "gamma 0.99"));
     assert_non_null(strstr(why, "reward_step -0.05"));
@@ -196,10 +196,32 @@ static void test_rom_mismatch_names_both_values(void **state)
     world = (proc_rom_t){0, 0, 0};
     assert_int_equal(proc_rom_mismatch(&rom, &world, why, sizeof why), 0);
     /* a short buffer is cut, never overrun */
-    world = (proc_rom_t){proc_q16(0.99), proc_q16(0.8), proc_q16(-0.05)};
+    world = (proc_rom_t){q16_from_double(0.99), q16_from_double(0.8), q16_from_double(-0.05)};
     char tiny[16];
     assert_int_equal(proc_rom_mismatch(&rom, &world, tiny, sizeof tiny), 3);
     assert_true(strlen(tiny) < sizeof tiny);
+}
+
+/* The table's text is the one of apq_rom_text.h (sim_link's) with the fix
+ * appended; its names are the table's summary keys of its ROM entries. */
+static void test_rom_mismatch_is_the_one_text_with_the_fix(void **state)
+{
+    (void)state;
+    int rom_entries = 0;
+    for (int i = 0; i < PP_COUNT; i++) { rom_entries += (proc_params_table[i].flags & PROC_F_ROM) != 0; }
+    assert_int_equal(rom_entries, APQ_ROM_NUM_VALUES);
+    for (int i = 0; i < APQ_ROM_NUM_VALUES; i++) {
+        const proc_param_t *p = &proc_params_table[proc_rom_params[i]];
+        assert_true(p->flags & PROC_F_ROM);
+        assert_string_equal(p->summary_key, apq_rom_value_names[i]);
+    }
+    const proc_rom_t rom = {62259, 58982, -2621}, world = {62259, 52429, -2621};
+    char table[400], plain[400];
+    assert_int_equal(proc_rom_mismatch(&rom, &world, table, sizeof table), 1);
+    assert_int_equal(apq_rom_mismatch_text(&rom, &world, NULL, plain, sizeof plain), 1);
+    assert_string_equal(plain, "the ROM was built for success 0.9 (Q16 58982) but the world has success 0.8 (Q16 52429)");
+    assert_string_equal(table, "the ROM was built for success 0.9 (Q16 58982) but the world has success 0.8 (Q16 52429)"
+                               ": rebuild with make SUCCESS=0.8 or run with --success 0.9");
 }
 
 int main(void)
@@ -211,6 +233,7 @@ int main(void)
         cmocka_unit_test(test_bad_command_lines_are_refused),
         cmocka_unit_test(test_number_texts),
         cmocka_unit_test(test_rom_mismatch_names_both_values),
+        cmocka_unit_test(test_rom_mismatch_is_the_one_text_with_the_fix),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -379,8 +379,9 @@ static void test_without_the_parameter_table_the_link_names_the_values_itself(vo
     assert_int_equal(sim_link_on_action(&lk, RUN, 1, 0, APQ_ACTION_N, &same, 0), SIM_LINK_ACCEPTED);
     assert_int_equal(sim_link_on_action(&lk, RUN, 1, 1, APQ_ACTION_N, &other, 0), SIM_LINK_WRONG_ROM);
     assert_int_equal(lk.refused_robot, 1);
-    assert_string_equal(lk.refusal, "robot 1: the ROM was built for gamma Q16 64881 but the world has Q16 62259; "
-                                    "the ROM was built for reward_step Q16 -3277 but the world has Q16 -2621");
+    assert_string_equal(lk.refusal, "robot 1: the ROM was built for gamma 0.99 (Q16 64881) but the world has gamma "
+                                    "0.95 (Q16 62259); the ROM was built for reward_step -0.05 (Q16 -3277) but the "
+                                    "world has reward_step -0.04 (Q16 -2621)");
     assert_int_equal(sim_link_poll(&lk, 0), SIM_LINK_REFUSED);
 }
 

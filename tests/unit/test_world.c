@@ -66,16 +66,7 @@ static void test_defaults_and_rounding(void **state)
     assert_int_equal(world.success_q16, 58982);
     assert_int_equal(world.shortest[0], 4);
     assert_int_equal(world.shortest[1], 4);
-    /* ties away from zero */
-    assert_int_equal(sim_q16_from_double(0.5 / 65536), 1);
-    assert_int_equal(sim_q16_from_double(-0.5 / 65536), -1);
-    assert_int_equal(sim_q16_from_double(1.5 / 65536), 2);
-    assert_int_equal(sim_q16_from_double(-1.5 / 65536), -2);
-    assert_int_equal(sim_q16_from_double(-1.25 / 65536), -1);
-    assert_int_equal(sim_q16_from_double(0.95), 62259);
-    assert_int_equal(sim_q16_from_double(1.0), 65536);
-    assert_int_equal(sim_q16_from_double(1e9), Q16_MAX);
-    assert_int_equal(sim_q16_from_double(-1e9), Q16_MIN);
+    /* (the conversion itself: test_q16.c) */
 }
 
 static void test_init_rejects_bad_params(void **state)
