@@ -112,9 +112,9 @@ static void usage(FILE *f, const char *prog)
 static void wire_fault_init(wire_fault_t *f, double drop, double corrupt, double noise, uint64_t seed)
 {
     rng_seed(&f->rng, seed);
-    f->drop_q16 = q16_from_double(drop);
-    f->corrupt_q16 = q16_from_double(corrupt);
-    f->noise_q16 = q16_from_double(noise);
+    f->drop_q16 = (int32_t)lround(drop * 65536.0);
+    f->corrupt_q16 = (int32_t)lround(corrupt * 65536.0);
+    f->noise_q16 = (int32_t)lround(noise * 65536.0);
     f->dropped = f->corrupted = f->inserted = 0;
 }
 
@@ -659,9 +659,9 @@ int main(int argc, char **argv)
     b.config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
                                    .informed = (uint8_t)(v.v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
                                    .sample_len = (uint8_t)v.v[PP_SAMPLE].i64,
-                                   .alpha0_q16 = q16_from_double(v.v[PP_ALPHA0].real),
+                                   .alpha0_q16 = proc_q16(v.v[PP_ALPHA0].real),
                                    .alpha_decay_trials = (uint32_t)v.v[PP_ALPHA_DECAY].i64,
-                                   .epsilon0_q16 = q16_from_double(v.v[PP_EPSILON0].real),
+                                   .epsilon0_q16 = proc_q16(v.v[PP_EPSILON0].real),
                                    .epsilon_decay_trials = (uint32_t)v.v[PP_EPSILON_DECAY].i64,
                                    .run_seed = v.v[PP_SEED].u64};
     proc_fault_init(&b.fault_tx, drop_rate, dup_rate, fault_seed * 4 + 2 * (uint64_t)id);

@@ -1,13 +1,13 @@
 /* proc_fault.c - drop or duplicate a message, from a seeded stream. */
 #include "proc_fault.h"
 
-#include <math.h>
+#include "q16_double.h"
 
 void proc_fault_init(proc_fault_t *f, double drop_rate, double dup_rate, uint64_t seed)
 {
     rng_seed(&f->rng, seed);
-    f->drop_q16 = (int32_t)lround(drop_rate * 65536.0);
-    f->dup_q16 = (int32_t)lround(dup_rate * 65536.0);
+    f->drop_q16 = q16_from_double(drop_rate);
+    f->dup_q16 = q16_from_double(dup_rate);
     f->dropped = f->duplicated = 0;
 }
 

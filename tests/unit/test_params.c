@@ -167,9 +167,9 @@ static void test_number_texts(void **state)
     assert_string_equal(b, "-0.04");
     proc_params_real_text(1.0 / 65536, b, sizeof b);
     assert_string_equal(b, "1.52587890625e-05");
-    proc_q16_text(-2621, b, sizeof b);
+    q16_text(-2621, b, sizeof b);
     assert_string_equal(b, "-0.04");
-    proc_q16_text(62259, b, sizeof b);
+    q16_text(62259, b, sizeof b);
     assert_string_equal(b, "0.95");
     assert_int_equal(q16_from_double(0.1), 6554);   /* 6553.6 */
     assert_int_equal(q16_from_double(-0.1), -6554); /* ties and halves away from zero */
