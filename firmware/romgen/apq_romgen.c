@@ -61,38 +61,52 @@ static const char *with_commas(uint64_t n, char buf[32])
     return buf;
 }
 
-int main(int argc, char **argv)
+/* What one run of apq_romgen was asked for. */
+typedef struct {
+    proc_values_t values;      /* the parameter table's, for the world and the defaults */
+    const char *map_path;
+    const char *out_dir;       /* NULL with --info */
+    double gamma;
+    int info;                  /* --info: only describe the map */
+    uint64_t max_agent_bytes;  /* UINT64_MAX: no budget */
+} romgen_opts_t;
+
+/* -1 to go on, else the exit code (after --help or a message). */
+static int romgen_parse_options(int argc, char **argv, romgen_opts_t *o)
 {
     const proc_cli_t cli = {.scope = PROC_ROMGEN, .prog = "apq_romgen", .usage = usage};
-    proc_values_t v;
-    int prc = proc_params_parse(&cli, argc, argv, &v);
+    proc_values_t *v = &o->values;
+    int prc = proc_params_parse(&cli, argc, argv, v);
     if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
-    const char *map_path = v.v[PP_MAP_FILE].text, *out_dir = v.v[PP_OUT_ROMGEN].given ? v.v[PP_OUT_ROMGEN].text : NULL;
-    const double gamma = v.v[PP_GAMMA].real;
-    const int info = v.v[PP_INFO].flag;
-    uint64_t max_agent_bytes = UINT64_MAX;
-    if (v.v[PP_MAX_AGENT_BYTES].given && !parse_bytes(v.v[PP_MAX_AGENT_BYTES].text, &max_agent_bytes)) {
+    o->map_path = v->v[PP_MAP_FILE].text;
+    o->out_dir = v->v[PP_OUT_ROMGEN].given ? v->v[PP_OUT_ROMGEN].text : NULL;
+    o->gamma = v->v[PP_GAMMA].real;
+    o->info = v->v[PP_INFO].flag;
+    o->max_agent_bytes = UINT64_MAX;
+    if (v->v[PP_MAX_AGENT_BYTES].given && !parse_bytes(v->v[PP_MAX_AGENT_BYTES].text, &o->max_agent_bytes)) {
         fprintf(stderr, "apq_romgen: --max-agent-bytes expects a byte count like 1073741824 or 1G, got '%s'\n",
-                v.v[PP_MAX_AGENT_BYTES].text);
+                v->v[PP_MAX_AGENT_BYTES].text);
         return 2;
     }
-    if (!out_dir && !info) {
+    if (!o->out_dir && !o->info) {
         fprintf(stderr, "apq_romgen: --out DIR is required (or --info)\n");
         return 2;
     }
-    sim_world_params_t wp;
-    proc_params_to_world(&v, &wp);
+    return -1;
+}
 
-    static sim_map_t map;
-    if (sim_map_load_or_report("apq_romgen", map_path, &map) != SIM_MAP_OK) { return 2; }
-    /* The dense agent of the 32-bit build (the 16-bit one is smaller). */
-    const uint64_t cells = (uint64_t)sim_map_cells(&map);
+/* --info's line, or the refusal of a map whose robot would not fit: -1 to
+ * go on and write the map, else the exit code. The dense agent of the
+ * 32-bit build is measured (the 16-bit one is smaller). */
+static int romgen_size_check(const romgen_opts_t *o, const sim_map_t *map)
+{
+    const uint64_t cells = (uint64_t)sim_map_cells(map);
     const uint64_t agent_bytes = APQ_AGENT_BYTES(cells * cells, 4);
-    const int fits = agent_bytes <= max_agent_bytes;
-    if (info) {
-        printf("name=%s width=%d height=%d cells=%llu agent_bytes=%llu", map.name, map.width, map.height,
+    const int fits = agent_bytes <= o->max_agent_bytes;
+    if (o->info) {
+        printf("name=%s width=%d height=%d cells=%llu agent_bytes=%llu", map->name, map->width, map->height,
                (unsigned long long)cells, (unsigned long long)agent_bytes);
-        if (max_agent_bytes != UINT64_MAX) { printf(" fits=%s", fits ? "yes" : "no"); }
+        if (o->max_agent_bytes != UINT64_MAX) { printf(" fits=%s", fits ? "yes" : "no"); }
         printf("\n");
         return 0;
     }
@@ -101,31 +115,60 @@ int main(int argc, char **argv)
         fprintf(stderr,
                 "apq_romgen: %s: the robot's dense agent for this %dx%d map (%llu joint states) needs %s bytes"
                 " (%.1f MiB), over the host RAM budget of %s bytes (%.1f MiB, --max-agent-bytes)\n",
-                map_path, map.width, map.height, (unsigned long long)(cells * cells), with_commas(agent_bytes, need),
-                (double)agent_bytes / 1048576.0, with_commas(max_agent_bytes, have),
-                (double)max_agent_bytes / 1048576.0);
+                o->map_path, map->width, map->height, (unsigned long long)(cells * cells),
+                with_commas(agent_bytes, need), (double)agent_bytes / 1048576.0,
+                with_commas(o->max_agent_bytes, have), (double)o->max_agent_bytes / 1048576.0);
         return 2;
     }
-    static sim_world_t world;
+    return -1;
+}
+
+/* The world, its joint plan and each robot's single-agent values into
+ * `solution`: 0, else the exit code after a message. The first build step
+ * of a map's robot: nothing is written for a map on which no evaluation
+ * could ever be solved. */
+static int romgen_solve(const romgen_opts_t *o, const sim_map_t *map, const sim_world_params_t *wp,
+                        sim_world_t *world)
+{
     char why[200];
-    if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
+    if (sim_world_init(world, map, wp, why, sizeof why) != 0) {
         fprintf(stderr, "apq_romgen: %s\n", why);
         return 2;
     }
-    /* The first build step of a map's robot: nothing is written for a map
-     * on which no evaluation could ever be solved. */
-    if (sim_joint_require_plan("apq_romgen", map_path, &world.joint) != 0) { return 2; }
+    if (sim_joint_require_plan("apq_romgen", o->map_path, &world->joint) != 0) { return 2; }
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
-        if (heur_solve(&world, r, gamma, &solution[r]) != 0) {
+        if (heur_solve(world, r, o->gamma, &solution[r]) != 0) {
             fprintf(stderr, "apq_romgen: value iteration for robot %d did not converge\n", r);
             return 1;
         }
     }
-    const int gamma_q16 = (int)q16_from_double(gamma);
-    char path[1024];
-    snprintf(path, sizeof path, "%s/apq_map_config.h", out_dir);
+    return 0;
+}
+
+/* out_dir/name opened for writing, or NULL after a message. */
+static FILE *romgen_create(const romgen_opts_t *o, const char *name, char *path, size_t size)
+{
+    snprintf(path, size, "%s/%s", o->out_dir, name);
     FILE *f = fopen(path, "w");
-    if (!f) { fprintf(stderr, "apq_romgen: cannot write %s: %s\n", path, strerror(errno)); return 1; }
+    if (!f) { fprintf(stderr, "apq_romgen: cannot write %s: %s\n", path, strerror(errno)); }
+    return f;
+}
+
+/* 0 when `f` (at `path`) was written and closed, else 1 after a message. */
+static int romgen_close(FILE *f, const char *path)
+{
+    if (fclose(f) != 0) { fprintf(stderr, "apq_romgen: write error on %s\n", path); return 1; }
+    return 0;
+}
+
+/* out_dir/apq_map_config.h: the sizes and constants the firmware is compiled with. */
+static int romgen_write_config(const romgen_opts_t *o, const sim_map_t *map, const sim_world_params_t *wp,
+                               const sim_world_t *world)
+{
+    const proc_values_t *v = &o->values;
+    char path[1024];
+    FILE *f = romgen_create(o, "apq_map_config.h", path, sizeof path);
+    if (!f) { return 1; }
     fprintf(f, "/* Generated by apq_romgen from %s; do not edit. */\n"
                "#ifndef APQ_MAP_CONFIG_H\n#define APQ_MAP_CONFIG_H\n"
                "#define APQ_MAP_NAME \"%s\"\n#define APQ_MAP_HASH 0x%08xu\n"
@@ -139,16 +182,20 @@ int main(int argc, char **argv)
                "#define APQ_DEFAULT_EPSILON0_Q16 %d\n#define APQ_DEFAULT_EPSILON_DECAY %u\n"
                "#define APQ_DEFAULT_SAMPLE %u\n#define APQ_DEFAULT_SEED %llu\n"
                "#endif\n",
-            map_path, map.name, (unsigned)map.hash, map.width, map.height, gamma, wp.success_prob,
-            gamma_q16, (int)world.success_q16, (int)world.reward_step_q16,
-            (int)q16_from_double(v.v[PP_ALPHA0].real), (unsigned)v.v[PP_ALPHA_DECAY].i64,
-            (int)q16_from_double(v.v[PP_EPSILON0].real), (unsigned)v.v[PP_EPSILON_DECAY].i64,
-            (unsigned)v.v[PP_SAMPLE].i64, (unsigned long long)v.v[PP_SEED].u64);
-    if (fclose(f) != 0) { fprintf(stderr, "apq_romgen: write error on %s\n", path); return 1; }
+            o->map_path, map->name, (unsigned)map->hash, map->width, map->height, o->gamma, wp->success_prob,
+            (int)q16_from_double(o->gamma), (int)world->success_q16, (int)world->reward_step_q16,
+            (int)q16_from_double(v->v[PP_ALPHA0].real), (unsigned)v->v[PP_ALPHA_DECAY].i64,
+            (int)q16_from_double(v->v[PP_EPSILON0].real), (unsigned)v->v[PP_EPSILON_DECAY].i64,
+            (unsigned)v->v[PP_SAMPLE].i64, (unsigned long long)v->v[PP_SEED].u64);
+    return romgen_close(f, path);
+}
 
-    snprintf(path, sizeof path, "%s/apq_rom.c", out_dir);
-    f = fopen(path, "w");
-    if (!f) { fprintf(stderr, "apq_romgen: cannot write %s: %s\n", path, strerror(errno)); return 1; }
+/* out_dir/apq_rom.c: equation 7's single-agent Q values of both robots (`solution`). */
+static int romgen_write_rom(const romgen_opts_t *o, const sim_map_t *map, const sim_world_t *world)
+{
+    char path[1024];
+    FILE *f = romgen_create(o, "apq_rom.c", path, sizeof path);
+    if (!f) { return 1; }
     fprintf(f, "/* Generated by apq_romgen from %s; do not edit.\n"
                " * Recipe: value iteration on one robot alone on the map (move succeeds\n"
                " * with p = %d/65536, else stays; walls block; reward %d/65536 off the goal,\n"
@@ -157,11 +204,11 @@ int main(int argc, char **argv)
                " * (nearest, ties away from zero). Wall cells hold 0. */\n"
                "#include \"apq.h\"\n\n#ifndef APQ_ROM_ATTR\n#define APQ_ROM_ATTR\n#endif\n\n"
                "const q16_16_t apq_rom_single_q[APQ_NUM_ROBOTS][APQ_NUM_CELLS][APQ_NUM_ACTIONS] APQ_ROM_ATTR = {\n",
-            map_path, (int)world.success_q16, (int)world.reward_step_q16, gamma_q16);
+            o->map_path, (int)world->success_q16, (int)world->reward_step_q16, (int)q16_from_double(o->gamma));
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         fprintf(f, "  { /* robot %d: %d sweeps, residual %.3g */\n", r, solution[r].iterations, solution[r].residual);
-        for (int cell = 0; cell < sim_map_cells(&map); cell++) {
-            if (cell % map.width == 0) { fprintf(f, "    /* y = %d */\n", cell / map.width); }
+        for (int cell = 0; cell < sim_map_cells(map); cell++) {
+            if (cell % map->width == 0) { fprintf(f, "    /* y = %d */\n", cell / map->width); }
             fprintf(f, "    {");
             for (int a = 0; a < 4; a++) {
                 fprintf(f, "%s%d", a ? ", " : "", (int)q16_from_double(solution[r].q[cell][a]));
@@ -171,6 +218,21 @@ int main(int argc, char **argv)
         fprintf(f, "  },\n");
     }
     fprintf(f, "};\n");
-    if (fclose(f) != 0) { fprintf(stderr, "apq_romgen: write error on %s\n", path); return 1; }
-    return 0;
+    return romgen_close(f, path);
+}
+
+int main(int argc, char **argv)
+{
+    static romgen_opts_t o;
+    int rc = romgen_parse_options(argc, argv, &o);
+    if (rc >= 0) { return rc; }
+    sim_world_params_t wp;
+    proc_params_to_world(&o.values, &wp);
+    static sim_map_t map;
+    if (sim_map_load_or_report("apq_romgen", o.map_path, &map) != SIM_MAP_OK) { return 2; }
+    if ((rc = romgen_size_check(&o, &map)) >= 0) { return rc; }
+    static sim_world_t world;
+    if ((rc = romgen_solve(&o, &map, &wp, &world)) != 0) { return rc; }
+    if ((rc = romgen_write_config(&o, &map, &wp, &world)) != 0) { return rc; }
+    return romgen_write_rom(&o, &map, &world);
 }
