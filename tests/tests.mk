@@ -25,7 +25,13 @@ test-unit: build $(UNIT_BINS) ## run the CMocka unit tests
 test-integration: build ## run the multi-process LCM tests (pytest)
 	PYTHONPATH=host_tools $(PY) -m pytest -q tests/integration
 
-test-python: build ## run the host-tool tests (pytest)
+# The host's C conversions and hash on stdin, for tests/python/test_facts.py
+# (it compares the Python ones with them).
+build/tests/facts_probe: tests/python/facts_probe.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< -o $@
+
+test-python: build build/tests/facts_probe ## run the host-tool tests (pytest)
 	PYTHONPATH=host_tools $(PY) -m pytest -q tests/python
 
 test: test-unit test-fuzz-regressions test-integration test-python ## install what is needed, build, and run every test

@@ -99,11 +99,38 @@ def load_params(repo: Path = DEFAULT_REPO) -> Params:
     return _load(params_path(repo).resolve())
 
 
+Q16_MAX = 2**31 - 1
+Q16_MIN = -2**31
+
+
 def q16(value: float) -> int:
-    """Q16.16 as the ROM and the world store it: nearest, ties away from zero."""
-    scaled = abs(value) * 65536.0
-    n = int(scaled + 0.5)
-    return -n if value < 0 else n
+    """Q16.16 as the ROM and the world store it, q16_from_double of
+    firmware/q16_double.h: value * 65536 to nearest, ties away from zero,
+    saturated to [Q16_MIN, Q16_MAX]; NaN is 0 (tests/python/test_facts.py
+    compares the two)."""
+    scaled = value * 65536.0
+    if scaled != scaled:
+        return 0
+    if scaled >= 2147483647.0:
+        return Q16_MAX
+    if scaled <= -2147483648.0:
+        return Q16_MIN
+    n = int(scaled)              # toward zero
+    frac = scaled - n            # exact, so no half is rounded up by adding 0.5
+    if frac >= 0.5:
+        n += 1
+    elif frac <= -0.5:
+        n -= 1
+    return n
+
+
+def q16_text(q: int) -> str:
+    """The shortest decimal with the same Q16.16 value (-2621 -> -0.04), q16_text of firmware/q16_double.h."""
+    for digits in range(1, 11):
+        text = f"{q / 65536.0:.{digits}g}"
+        if q16(float(text)) == q:
+            return text
+    return repr(q / 65536.0)
 
 
 def format_value(value) -> str:

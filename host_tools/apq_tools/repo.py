@@ -7,6 +7,7 @@ import importlib
 import re
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
@@ -69,15 +70,62 @@ def resolve_map(repo: Path, text: str) -> tuple[str, Path]:
 
 
 def fnv1a32(data: bytes) -> int:
-    """The map hash the simulator and the robots compare (sim_fnv1a)."""
+    """FNV-1a 32-bit, fnv1a32_bytes of firmware/fnv1a.h: the map hash the
+    simulator and the robots compare and every message carries
+    (tests/python/test_facts.py checks the two against each other)."""
     h = 0x811C9DC5
     for byte in data:
         h = ((h ^ byte) * 0x01000193) & 0xFFFFFFFF
     return h
 
 
-def map_config_header(repo: Path, map_name: str) -> Path:
-    return repo / "build" / "maps" / map_name / "apq_map_config.h"
+def rom_dir(repo: Path, map_name: str) -> Path:
+    """Where a map's ROM is built (apq_romgen), for the dense and sparse robots alike."""
+    return repo / "build" / "maps" / map_name
+
+
+def batch_binary(repo: Path, map_name: str, store: str = "dense") -> Path:
+    """The batch runner built next to the robot, from the same ROM."""
+    return robot_binary(repo, map_name, store).with_name("apq_batch")
+
+
+@dataclass(frozen=True)
+class RomValues:
+    """What a map's robots' ROM was built for, as `apq_batch --rom-values` prints it."""
+    map: str
+    map_hash: int
+    values: dict  # "<summary key>_q16" -> the Q16.16 integer, e.g. "gamma_q16" -> 62259
+
+    def q16_of(self, summary_key: str) -> int:
+        try:
+            return self.values[f"{summary_key}_q16"]
+        except KeyError:
+            raise ToolError(f"apq_batch --rom-values does not tell the ROM's {summary_key}") from None
+
+
+ROM_VALUES_KEYS = ("map", "map_hash", "gamma_q16", "success_q16", "reward_step_q16")
+
+
+def rom_values(binary: Path, fix: str) -> RomValues:
+    """Ask the build what a map's robots were built for: their batch runner
+    `binary` (batch_binary: the same ROM and map) prints it with
+    --rom-values. A ToolError, ending in `fix` (what to run), when it cannot."""
+    try:
+        out = subprocess.run([str(binary), "--rom-values"], capture_output=True, text=True, timeout=30, check=False)
+    except (OSError, subprocess.SubprocessError) as e:
+        raise ToolError(f"cannot ask {binary} what the robots' ROM was built for: {e}") from None
+    if out.returncode != 0:
+        last = out.stderr.strip().splitlines()[-1:] or ["no message"]
+        raise ToolError(f"{binary} --rom-values exited with code {out.returncode} ({last[0]}); {fix}")
+    fields = dict(word.partition("=")[::2] for word in out.stdout.split())
+    try:
+        if set(fields) != set(ROM_VALUES_KEYS):
+            raise ValueError("other keys")
+        return RomValues(map=fields["map"], map_hash=int(fields["map_hash"], 16),
+                         values={k: int(fields[k]) for k in ROM_VALUES_KEYS[2:]})
+    except ValueError:
+        raise ToolError(f"{binary} --rom-values printed {out.stdout.strip()!r}, not the line "
+                        f"{' '.join(k + '=...' for k in ROM_VALUES_KEYS)}; {fix}") from None
 
 
 def logger_binary() -> Path:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import collections
 import os
-import re
 import shlex
 import signal
 import subprocess
@@ -45,10 +44,10 @@ import lcm
 from .buses import CHANNELS, bus_urls, lcm_url
 from .capture import LogCapture, channel_regex, merge_logs
 from .logs import PROBE_CHANNEL
-from .params import SIM_RUN, format_value, load_params, q16
+from .params import SIM_RUN, format_value, load_params, q16, q16_text
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
-from .repo import (SetupError, ToolError, fnv1a32, import_types, map_config_header, num_robots, robot_binary,
-                   sim_binary)
+from .repo import (SetupError, ToolError, batch_binary, fnv1a32, import_types, num_robots, robot_binary,
+                   rom_dir, rom_values, sim_binary)
 from .summary import LogInput, analyze_logs, format_table
 
 LOGGER_START_TIMEOUT = 10.0  # s for a step logger to record its first probe
@@ -138,44 +137,35 @@ def check_setup(cfg: RunConfig) -> list[str]:
     world (SetupError, exit 2); return warnings about odd but valid setups."""
     make_robot = f"run `make robot MAP={cfg.map_path}" + (" QSTORE=sparse`" if cfg.store == "sparse" else "`")
     robot = robot_binary(cfg.repo, cfg.map_name, cfg.store)
+    batch = batch_binary(cfg.repo, cfg.map_name, cfg.store)
     needed = [(cfg.map_path, f"map file for --map {cfg.map_name}"),
               (sim_binary(cfg.repo), "simulator (run `make build`)"),
-              (robot, f"{'sparse-store ' if cfg.store == 'sparse' else ''}robot for map {cfg.map_name} ({make_robot})")]
+              (robot, f"{'sparse-store ' if cfg.store == 'sparse' else ''}robot for map {cfg.map_name} ({make_robot})"),
+              (batch, f"batch runner for map {cfg.map_name} ({make_robot}; it tells what the robots' ROM "
+                      f"was built for)")]
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
     if "qemu" in cfg.robots:
         check_qemu_setup(cfg.repo, cfg.map_name, cfg.store)
-    header = map_config_header(cfg.repo, cfg.map_name)
-    text = header.read_text() if header.exists() else ""
-    m = re.search(r"#define APQ_MAP_HASH 0x([0-9a-f]+)u", text)
-    if m and int(m.group(1), 16) != fnv1a32(cfg.map_path.read_bytes()):
+    built = rom_values(batch, make_robot)
+    if built.map_hash != fnv1a32(cfg.map_path.read_bytes()):
         raise ToolError(f"{robot} was built for another {cfg.map_name}.map than "
                         f"{cfg.map_path} ({make_robot})")
     problems = []
     for p in load_params().of(SIM_RUN):
         if not p.rom:
             continue
-        m = re.search(rf"#define APQ_{p.id}_Q16 (-?\d+)", text)
+        rom = built.q16_of(p.summary_key)
         world = q16(cfg.values[p.id])
-        if m and int(m.group(1)) != world:
-            rom = int(m.group(1))
-            problems.append(f"the robots' ROM ({header.parent}) was built for {p.summary_key} {_q16_text(rom)} "
-                            f"(Q16 {rom}) but the world has {p.summary_key} {format_value(cfg.values[p.id])} "
-                            f"(Q16 {world}): rebuild with make {p.make_var}={format_value(cfg.values[p.id])} or "
-                            f"run with {p.option} {_q16_text(rom)}")
+        if rom != world:
+            problems.append(f"the robots' ROM ({rom_dir(cfg.repo, cfg.map_name)}) was built for {p.summary_key} "
+                            f"{q16_text(rom)} (Q16 {rom}) but the world has {p.summary_key} "
+                            f"{format_value(cfg.values[p.id])} (Q16 {world}): rebuild with make "
+                            f"{p.make_var}={format_value(cfg.values[p.id])} or run with {p.option} {q16_text(rom)}")
     if problems:
         raise SetupError("; ".join(problems))
     return []
-
-
-def _q16_text(q: int) -> str:
-    """The shortest decimal with the same Q16.16 value (-2621 -> -0.04)."""
-    for digits in range(1, 11):
-        text = f"{q / 65536.0:.{digits}g}"
-        if q16(float(text)) == q:
-            return text
-    return repr(q / 65536.0)
 
 
 def _table_args(cfg: RunConfig, program: str) -> list[str]:

@@ -31,7 +31,7 @@ from pathlib import Path
 from types import ModuleType
 
 from .paper.gridmaps import GridMap, parse_map
-from .repo import ToolError
+from .repo import ToolError, fnv1a32
 
 SPARK_UNICODE = "▁▂▃▄▅▆▇█"
 SPARK_ASCII = "_.-=+*#@"
@@ -39,14 +39,6 @@ SPARK_WIDTH = 60        # trials in the sparkline
 EVALS_SHOWN = 10        # evaluations in the row of marks
 SILENT_AFTER = 3.0      # s without a message before a running run is reported silent
 RATE_WINDOW = 2.0       # s over which the trial rate is measured without samples
-
-
-def fnv1a32(data: bytes) -> int:
-    """FNV-1a 32-bit, as sim_fnv1a: the map hash every message carries."""
-    h = 0x811C9DC5
-    for byte in data:
-        h = ((h ^ byte) * 0x01000193) & 0xFFFFFFFF
-    return h
 
 
 @dataclass

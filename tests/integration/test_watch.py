@@ -26,7 +26,8 @@ from harness import REPO, apq, bus_url, lcm_url, run_system
 from replay import PLAYER, replay_speed
 
 sys.path.insert(0, str(REPO / "host_tools"))
-from apq_tools.watch import SPARK_UNICODE, fnv1a32  # noqa: E402
+from apq_tools.repo import fnv1a32  # noqa: E402
+from apq_tools.watch import SPARK_UNICODE  # noqa: E402
 
 PY = sys.executable
 TRIALS = 300

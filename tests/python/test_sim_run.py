@@ -355,6 +355,8 @@ def fake_repo(tmp_path: Path, robot_script: str) -> Path:
     (repo / "maps").symlink_to(REPO / "maps")
     (repo / "build" / "lcmtypes").symlink_to(REPO / "build" / "lcmtypes")
     (repo / "build" / "bin" / "apq_sim").symlink_to(REPO / "build" / "bin" / "apq_sim")
+    # The batch runner tells sim-run what the robots' ROM was built for.
+    (repo / "build" / "maps" / "5x5" / "apq_batch").symlink_to(REPO / "build" / "maps" / "5x5" / "apq_batch")
     robot = repo / "build" / "maps" / "5x5" / "apq_robot"
     robot.write_text("#!/bin/bash\nREAL=" + str(REPO / "build" / "maps" / "5x5" / "apq_robot") + "\n" + robot_script)
     robot.chmod(0o755)
@@ -480,3 +482,26 @@ def test_damaged_logs_give_a_clear_error_or_a_counted_partial_result(both_run, t
             assert run["status"] == "finished" and run["log_events"]["skipped_bytes"] >= 3000
             assert run["trials"] == BOTH_RUN_TRIALS and run["missing_trial_records"] >= 0
         assert "log" in run["message"]
+
+
+def test_robots_built_for_another_world_are_refused_before_anything_starts(tmp_path):
+    # sim-run asks the build what the robots' ROM was made for (apq_batch
+    # --rom-values) and names each value that differs with both fixes.
+    result = tool("sim-run", "--init", "informed", "--trials", "5", "--port", port(2), "--out", tmp_path / "runs",
+                  "--gamma", "0.9", "--reward-step", "-0.05")
+    assert result.returncode == 2, result.stderr
+    rom = REPO / "build" / "maps" / "5x5"
+    assert (f"the robots' ROM ({rom}) was built for gamma 0.95 (Q16 62259) but the world has gamma 0.9 (Q16 58982): "
+            "rebuild with make GAMMA=0.9 or run with --gamma 0.95; the robots' ROM") in result.stderr
+    assert "reward_step -0.04 (Q16 -2621) but the world has reward_step -0.05 (Q16 -3277)" in result.stderr
+    assert not (tmp_path / "runs").exists()
+    # and a robot built for another file of the same name
+    repo = fake_repo(tmp_path, 'exec "$REAL" "$@"\n')
+    (repo / "maps").unlink()
+    (repo / "maps").mkdir()
+    (repo / "maps" / "5x5.map").write_bytes((REPO / "maps" / "5x5.map").read_bytes() + b"\n")
+    result = tool("sim-run", "--repo", repo, "--init", "informed", "--trials", "5", "--port", port(2),
+                  "--out", tmp_path / "runs")
+    assert result.returncode == 1, result.stderr
+    assert f"was built for another 5x5.map than {repo}/maps/5x5.map" in result.stderr
+    assert not (tmp_path / "runs").exists()

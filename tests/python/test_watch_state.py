@@ -3,7 +3,8 @@ WatchState.handle, frames from render (the LCM loop is tested in
 tests/integration/test_watch.py)."""
 from __future__ import annotations
 
-from apq_tools.watch import SPARK_ASCII, WatchState, fnv1a32, render, sparkline
+from apq_tools.repo import fnv1a32
+from apq_tools.watch import SPARK_ASCII, WatchState, render, sparkline
 from conftest import REPO
 from synth import eval_record, report_record, run_record, trial_record
 
@@ -109,6 +110,3 @@ def test_sparkline_scales_to_the_longest_trial():
     assert line[0] == line[2] == SPARK_ASCII[0] and line[1] == SPARK_ASCII[-1]
 
 
-def test_fnv1a32_known_values():
-    assert fnv1a32(b"") == 0x811C9DC5
-    assert fnv1a32(b"a") == 0xE40C292C
