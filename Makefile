@@ -3,7 +3,7 @@
 # build/ (never committed), laid out as:
 #
 #   build/bin/                  apq_sim (the simulator), apq_romgen (the ROM generator)
-#   build/obj/                  their objects (sim/ host/ romgen/ lcmtypes/) and firmware/rng.o,
+#   build/obj/                  their objects (sim/ sim-main/ proc/ host/ tools/ lcmtypes/) and firmware/rng.o,
 #                               the RNG object every host core shares
 #   build/lcmtypes/             lcm-gen output: c/ (compiled into the processes) and python/
 #   build/maps/<map>/           one robot build per map: its ROM (rom.params, apq_map_config.h,
@@ -28,7 +28,7 @@ SHELL := /bin/bash
 # ---- run options (also accepted by `make sim-run`) -------------------------
 # MAP, INIT, TRIALS, SEED, ALPHA0, ..., GAMMA, SUCCESS, REWARD_STEP (the last
 # three built into each map's ROM: a change rebuilds the robot), PORT: their
-# defaults come from the parameter table (firmware/host/proc_params.c), as
+# defaults come from the parameter table (proc/proc_params.c), as
 # `VAR ?= value` lines in build/apq_params.mk; `make help` lists them. GNU
 # make remakes an included makefile first and restarts, so they are set
 # before any rule needs them; make clean needs none.
@@ -94,7 +94,7 @@ help: ## list the targets and the main options
 	@echo "make targets:"
 	@grep -hE '^[a-z][a-zA-Z0-9_-]*:.*## ' $(HELP_FILES) | sed -E 's/^([^:]+):.*## (.*)/\1\t\2/' | \
 	  awk -F'\t' '{printf "  %-22s %s\n", $$1, $$2}'
-	@echo "options (make VAR=value), defaults from the parameter table (firmware/host/proc_params.c);"
+	@echo "options (make VAR=value), defaults from the parameter table (proc/proc_params.c);"
 	@echo "MAP is a name in maps/ or the path of a .map file:"
 	@printf '  %-28s %s\n' $(foreach v,$(APQ_PARAM_VARS),'$(v)=$($(v))' '$(APQ_HELP.$(v))')
 	@echo "  build: HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) QBITS=$(QBITS) QSTORE=$(QSTORE) APQ_SLOTS=$(or $(APQ_SLOTS),per-map)" \
@@ -228,9 +228,9 @@ map-notes: ## say which files in maps/ the all-maps targets skip, and why
 # compiler, so the Makefile can remake it before it knows anything else.
 # Each output compiles the tool itself (a second): after `make clean build`
 # the json is made after the clean, from a tool make already saw up to date.
-PARAMS_SRC := firmware/host/params_main.c firmware/host/proc_params.c firmware/host/proc_util.c
-PARAMS_DEPS := $(PARAMS_SRC) $(wildcard firmware/host/*.h sim/*.h firmware/*.h)
-PARAMS_TOOL = mkdir -p build/bin && $(CC) $(CFLAGS) $(INC) $(PARAMS_SRC) -lm -o build/bin/apq_params
+PARAMS_SRC := proc/params_main.c proc/proc_params.c proc/proc_util.c
+PARAMS_DEPS := $(PARAMS_SRC) $(wildcard proc/*.h sim/*.h firmware/*.h)
+PARAMS_TOOL = mkdir -p build/bin && $(CC) $(CFLAGS) $(LAYER_INC_proc) $(PARAMS_SRC) -lm -o build/bin/apq_params
 
 build/apq_params.mk: $(PARAMS_DEPS)
 	$(PARAMS_TOOL)
@@ -260,16 +260,38 @@ SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
 # the loop (sim_session), for apq_sim and the unit tests.
 SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o
-INC := -Ifirmware -Ifirmware/host -Isim -Ifirmware/romgen
+
+# ---- layers --------------------------------------------------------------------
+# Each folder is compiled with the include paths of its own layer and those
+# below it, so an include that reaches up does not build
+# (tests/python/test_layers.py states the same rule and names the include):
+#   firmware/       the robot core (-Ifirmware and the map's build directory)
+#   firmware/arm/   the Cortex-M4 port and images          (firmware/arm/arm.mk)
+#   sim/            the world core                          over firmware/
+#   proc/           the option table, process helpers       over sim/
+#   sim/main/       apq_sim, apq_batch, apq_joint           over proc/
+#   firmware/host/  apq_robot, apq_bridge and the LCM port  over proc/
+#   tools/          apq_romgen, apq_vecgen (build time)     over proc/
+# Tests, fuzzers and bench programs see every layer (INC_ALL).
+LAYER_INC_sim   := -Ifirmware -Isim
+LAYER_INC_proc  := $(LAYER_INC_sim) -Iproc
+LAYER_INC_main  := $(LAYER_INC_proc) -Isim/main
+LAYER_INC_host  := $(LAYER_INC_proc) -Ifirmware/host
+LAYER_INC_tools := $(LAYER_INC_proc) -Itools
+INC_ALL := $(LAYER_INC_proc) -Isim/main -Ifirmware/host -Itools
 
 build/obj/sim/%.o: sim/%.c build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(CCD_CFLAGS) $(DEPFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(LAYER_INC_sim) $(CCD_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
-# The simulator's main: the one sim object that speaks LCM.
-build/obj/sim/sim_main.o: sim/sim_main.c build/.cflags | build/lcmtypes/.stamp
+# The simulator's mains (apq_sim speaks LCM).
+build/obj/sim-main/%.o: sim/main/%.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(LAYER_INC_main) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
+
+build/obj/proc/%.o: proc/%.c build/.cflags | build/lcmtypes/.stamp
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(LAYER_INC_proc) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 build/obj/firmware/rng.o: firmware/rng.c build/.cflags
 	@mkdir -p $(@D)
@@ -277,34 +299,34 @@ build/obj/firmware/rng.o: firmware/rng.c build/.cflags
 
 build/obj/host/%.o: firmware/host/%.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(LAYER_INC_host) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
-build/obj/romgen/%.o: firmware/romgen/%.c build/.cflags
+build/obj/tools/%.o: tools/%.c build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(DEPFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(LAYER_INC_tools) $(DEPFLAGS) -c $< -o $@
 
 # The ROM generator needs the map and the world model, and the joint search
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
-build/bin/apq_romgen: build/obj/romgen/apq_romgen.o build/obj/romgen/heur.o build/obj/sim/sim_map.o \
+build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/tools/heur.o build/obj/sim/sim_map.o \
     build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/firmware/rng.o \
-    build/obj/host/proc_params.o build/obj/host/proc_util.o
+    build/obj/proc/proc_params.o build/obj/proc/proc_util.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
-build/bin/apq_sim: build/obj/sim/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/host/proc_params.o build/obj/host/proc_util.o \
-    build/obj/host/proc_fault.o build/obj/host/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
+build/bin/apq_sim: build/obj/sim-main/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
+    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
 # The joint optimum of a map (sim_joint.h) and its timing, for make bench.
-build/bin/apq_joint: build/obj/sim/joint_main.o build/obj/host/proc_params.o build/obj/host/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+build/bin/apq_joint: build/obj/sim-main/joint_main.o build/obj/proc/proc_params.o build/obj/proc/proc_util.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 # What every robot process links (apq_robot, apq_bridge): the LCM half of a robot and the process helpers.
-ROBOT_HOST_OBJ := build/obj/host/robot_lcm.o build/obj/host/proc_util.o build/obj/host/proc_fault.o build/obj/host/proc_lcm.o \
-  build/obj/host/proc_params.o
+ROBOT_HOST_OBJ := build/obj/host/robot_lcm.o build/obj/proc/proc_util.o build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o \
+  build/obj/proc/proc_params.o
 
 # ---- a map's ROM -----------------------------------------------------------------
 # $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP[,ANY_SIZE]): DIR/apq_map_config.h and
@@ -395,18 +417,20 @@ VARIANTS_PER_MAP = $(foreach m,$(ALL_MAPS),$(eval $(call VARIANT,$(1)/$(m),build
 # Simulator-side code that touches the agents (apq_agent_t's size is the
 # map's) is compiled per variant: the two-agent driver and the batch runner.
 SIM_AGENT := sim_drive batch_main batch_opts batch_out
+SIM_AGENT_SRC_sim_drive := sim/sim_drive.c
+$(foreach s,batch_main batch_opts batch_out,$(eval SIM_AGENT_SRC_$(s) := sim/main/$(s).c))
 define SIM_AGENT_OBJ
-$(1)/obj/$(4).o: sim/$(4).c build/.cflags | $(2)/apq_map_config.h
+$(1)/obj/$(4).o: $(SIM_AGENT_SRC_$(4)) build/.cflags | $(2)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) $(3) $$(LAYER_INC_$(if $(filter sim/main/%,$(SIM_AGENT_SRC_$(4))),main,sim)) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
 endef
 
 # The in-process batch runner: the same cores, no LCM, for fast sweeps.
 define LINK_apq_batch
 $(foreach s,$(SIM_AGENT),$(call SIM_AGENT_OBJ,$(1),$(2),$(3),$(s)))
-$(1)/apq_batch: $(foreach s,$(SIM_AGENT),$(1)/obj/$(s).o) build/obj/sim/batch_pool.o $(1)/libapq_core.a \
-    build/obj/host/proc_params.o build/obj/host/proc_util.o $$(SIM_CORE_OBJ)
+$(1)/apq_batch: $(foreach s,$(SIM_AGENT),$(1)/obj/$(s).o) build/obj/sim-main/batch_pool.o $(1)/libapq_core.a \
+    build/obj/proc/proc_params.o build/obj/proc/proc_util.o $$(SIM_CORE_OBJ)
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
 endef
@@ -417,11 +441,11 @@ endef
 define LINK_apq_robot
 $(1)/obj/robot_main.o $(1)/obj/port_lcm.o: $(1)/obj/%.o: firmware/host/%.c build/.cflags | $(2)/apq_map_config.h build/lcmtypes/.stamp
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(LCM_CFLAGS) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) $(3) $$(LAYER_INC_host) -I$(2) $$(LCM_CFLAGS) $$(DEPFLAGS) -c $$< -o $$@
 
 $(1)/obj/robot_store.o: firmware/host/robot_store.c build/.cflags | $(2)/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $(3) $$(INC) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) $(3) $$(LAYER_INC_host) -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
 $(1)/apq_robot: $(1)/obj/robot_main.o $(1)/obj/port_lcm.o $(1)/obj/robot_fw.o $(1)/obj/robot_store.o $(1)/libapq_core.a \
     $$(ROBOT_HOST_OBJ) $$(LCM_C_OBJ)

@@ -26,10 +26,10 @@ bench: build/bench/lcm_lockstep
 # The plain float implementation of the algorithm the dense batch runner is
 # measured against (bench/float_baseline.c: the benchmark's, not a robot), and
 # the sparse 23x23 batch runner it compares with the dense one.
-FLOAT_BASELINE_OBJ = build/obj/host/proc_util.o build/obj/host/proc_params.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+FLOAT_BASELINE_OBJ = build/obj/proc/proc_util.o build/obj/proc/proc_params.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
 build/bench/apq_float_baseline: bench/float_baseline.c $(FLOAT_BASELINE_OBJ) build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(INC) $(DEPFLAGS) $< $(FLOAT_BASELINE_OBJ) \
+	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< $(FLOAT_BASELINE_OBJ) \
 	  $(CCD_LIBS) -lm -o $@
 
 bench: build/bench/apq_float_baseline build/maps-sparse/23x23/apq_batch

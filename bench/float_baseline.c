@@ -42,7 +42,7 @@ typedef struct {
     int have_prev, prev_action, prev_state;
 } fagent_t;
 
-/* The parameter table's defaults (firmware/host/proc_params.c), set by main(). */
+/* The parameter table's defaults (proc/proc_params.c), set by main(). */
 static double alpha0, epsilon0, gamma_;
 static int alpha_decay, epsilon_decay, sample_len;
 static sim_run_params_t run_defaults;

@@ -73,7 +73,7 @@ build-sparse-tests: build $(SPARSE_TEST_BINS)
 SPARSE_UNIT_DIR := build/maps-sparse-s16/5x5
 build/tests/test_qstore: tests/unit/sparse/test_qstore.c $(SPARSE_UNIT_DIR)/libapq_core.a build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter $(call SPARSE_DEFS,32,16) $(INC) -Ibuild/maps/5x5 $(DEPFLAGS) $< \
+	$(CC) $(CFLAGS) -Wno-unused-parameter $(call SPARSE_DEFS,32,16) $(INC_ALL) -Ibuild/maps/5x5 $(DEPFLAGS) $< \
 	  $(SPARSE_UNIT_DIR)/libapq_core.a -lcmocka -lm -o $@
 UNIT_BINS += build/tests/test_qstore
 test-unit: build/tests/test_qstore

@@ -64,7 +64,7 @@ typedef struct {
      * stated), each described in `why`. NULL: the one text
      * (firmware/apq_rom_text.h) without a fix; the processes pass the
      * parameter table's proc_rom_mismatch, the same text with the make
-     * variable and option that fix it (firmware/host/proc_params.h). */
+     * variable and option that fix it (proc/proc_params.h). */
     int (*rom_mismatch)(const apq_rom_values_t *rom, const apq_rom_values_t *world, char *why, size_t size);
 } sim_link_params_t;
 

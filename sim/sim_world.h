@@ -18,7 +18,7 @@
 #include "sim_map.h"
 
 /* The defaults (the paper's values) are the parameter table's:
- * proc_params_world_defaults() in firmware/host/proc_params.h. */
+ * proc_params_world_defaults() in proc/proc_params.h. */
 typedef struct {
     double success_prob;   /* (0, 1] */
     double footprint;      /* (0, 1) */

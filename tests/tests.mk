@@ -8,14 +8,14 @@
 UNIT_SRC  := $(wildcard tests/unit/test_*.c)
 UNIT_BINS := $(patsubst tests/unit/%.c,build/tests/%,$(UNIT_SRC))
 TEST_MAP  := 5x5
-TEST_LIBS_OBJ = $(SIM_CORE_OBJ) $(SIM_LOCKSTEP_OBJ) build/obj/romgen/heur.o build/maps/$(TEST_MAP)/obj/sim_drive.o \
-  build/obj/host/proc_params.o build/obj/host/proc_util.o \
+TEST_LIBS_OBJ = $(SIM_CORE_OBJ) $(SIM_LOCKSTEP_OBJ) build/obj/tools/heur.o build/maps/$(TEST_MAP)/obj/sim_drive.o \
+  build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
   build/maps/$(TEST_MAP)/libapq_core.a $(LCM_C_OBJ)
 
 # One source each, compiled and linked in one step: its headers go to build/tests/test_<module>.d.
 build/tests/test_%: tests/unit/test_%.c $(TEST_LIBS_OBJ) build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter $(INC) -Itests/unit -Ibuild/maps/$(TEST_MAP) $(LCM_CFLAGS) $(CCD_CFLAGS) \
+	$(CC) $(CFLAGS) -Wno-unused-parameter $(INC_ALL) -Itests/unit -Ibuild/maps/$(TEST_MAP) $(LCM_CFLAGS) $(CCD_CFLAGS) \
 	  $(DEPFLAGS) $< $(TEST_LIBS_OBJ) -lcmocka $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
 test-unit: build $(UNIT_BINS) ## run the CMocka unit tests

@@ -145,13 +145,17 @@ ARM_HOST_DIR = build/arm-host/$(if $(filter sparse,$(2)),sparse-)q$(1)
 define HOST_ARM_TOOLS
 $(call ARM_HOST_DIR,$(1),$(2))/obj/%.o: firmware/arm/%.c build/.cflags | build/maps/$(VEC_MAP_$(2))/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $(call HOST_DEFS,$(1),$(2)) $$(INC) -Ifirmware/arm -Ibuild/maps/$(VEC_MAP_$(2)) -I$(call vec_dir,$(1),$(2)) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) $(call HOST_DEFS,$(1),$(2)) -Ifirmware -Ifirmware/arm -Ibuild/maps/$(VEC_MAP_$(2)) -I$(call vec_dir,$(1),$(2)) $$(DEPFLAGS) -c $$< -o $$@
+
+$(call ARM_HOST_DIR,$(1),$(2))/obj/vecgen.o: tools/vecgen.c build/.cflags | build/maps/$(VEC_MAP_$(2))/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(CFLAGS) $(call HOST_DEFS,$(1),$(2)) $$(LAYER_INC_tools) -Ibuild/maps/$(VEC_MAP_$(2)) $$(DEPFLAGS) -c $$< -o $$@
 
 $(call ARM_HOST_DIR,$(1),$(2))/obj/sim_drive.o: sim/sim_drive.c build/.cflags | build/maps/$(VEC_MAP_$(2))/apq_map_config.h
 	@mkdir -p $$(@D)
-	$$(CC) $$(CFLAGS) $(call HOST_DEFS,$(1),$(2)) $$(INC) -Ibuild/maps/$(VEC_MAP_$(2)) $$(DEPFLAGS) -c $$< -o $$@
+	$$(CC) $$(CFLAGS) $(call HOST_DEFS,$(1),$(2)) $$(LAYER_INC_sim) -Ibuild/maps/$(VEC_MAP_$(2)) $$(DEPFLAGS) -c $$< -o $$@
 
-$(call ARM_HOST_DIR,$(1),$(2))/apq_vecgen: $(call ARM_HOST_DIR,$(1),$(2))/obj/vecgen.o $(call ARM_HOST_DIR,$(1),$(2))/obj/sim_drive.o $(call HOST_LIB,$(1),$(VEC_MAP_$(2)),$(2)) $$(SIM_CORE_OBJ) build/obj/host/proc_params.o build/obj/host/proc_util.o
+$(call ARM_HOST_DIR,$(1),$(2))/apq_vecgen: $(call ARM_HOST_DIR,$(1),$(2))/obj/vecgen.o $(call ARM_HOST_DIR,$(1),$(2))/obj/sim_drive.o $(call HOST_LIB,$(1),$(VEC_MAP_$(2)),$(2)) $$(SIM_CORE_OBJ) build/obj/proc/proc_params.o build/obj/proc/proc_util.o
 	$$(CC) $$(CFLAGS) $$^ $$(CCD_LIBS) -lm -o $$@
 
 $(call ARM_HOST_DIR,$(1),$(2))/apq_vecrun: $(patsubst %,$(call ARM_HOST_DIR,$(1),$(2))/obj/%.o,vec_main_host vec_run vec_data) $(call HOST_LIB,$(1),$(VEC_MAP_$(2)),$(2))

@@ -3,7 +3,7 @@
 
 __attribute__((weak)) int port_get_config(uint8_t *robot_id, apq_params_t *params, uint64_t *run_seed)
 {
-    /* The parameter table's defaults (firmware/host/proc_params.c), which
+    /* The parameter table's defaults (proc/proc_params.c), which
      * apq_romgen writes into apq_map_config.h as integers: informed, robot 0. */
     *robot_id = 0;
     *params = (apq_params_t){.alpha0 = APQ_DEFAULT_ALPHA0_Q16, .alpha_decay_trials = APQ_DEFAULT_ALPHA_DECAY,

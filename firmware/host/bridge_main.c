@@ -117,9 +117,9 @@ static void usage(FILE *f, const char *prog)
 static void wire_fault_init(wire_fault_t *f, double drop, double corrupt, double noise, uint64_t seed)
 {
     rng_seed(&f->rng, seed);
-    f->drop_q16 = (int32_t)lround(drop * 65536.0);
-    f->corrupt_q16 = (int32_t)lround(corrupt * 65536.0);
-    f->noise_q16 = (int32_t)lround(noise * 65536.0);
+    f->drop_q16 = q16_from_double(drop);
+    f->corrupt_q16 = q16_from_double(corrupt);
+    f->noise_q16 = q16_from_double(noise);
     f->dropped = f->corrupted = f->inserted = 0;
 }
 
@@ -604,9 +604,9 @@ static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int 
     b->config = (apq_wire_config_t){.version = APQ_WIRE_VERSION, .robot_id = (uint8_t)id,
                                     .informed = (uint8_t)(v->v[PP_INIT_ROBOT].choice == 0), /* informed|uninformed */
                                     .sample_len = (uint8_t)v->v[PP_SAMPLE].i64,
-                                    .alpha0_q16 = proc_q16(v->v[PP_ALPHA0].real),
+                                    .alpha0_q16 = q16_from_double(v->v[PP_ALPHA0].real),
                                     .alpha_decay_trials = (uint32_t)v->v[PP_ALPHA_DECAY].i64,
-                                    .epsilon0_q16 = proc_q16(v->v[PP_EPSILON0].real),
+                                    .epsilon0_q16 = q16_from_double(v->v[PP_EPSILON0].real),
                                     .epsilon_decay_trials = (uint32_t)v->v[PP_EPSILON_DECAY].i64,
                                     .run_seed = v->v[PP_SEED].u64};
     const double drop_rate = v->v[PP_DROP_RATE].real, dup_rate = v->v[PP_DUP_RATE].real,

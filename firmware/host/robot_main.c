@@ -52,9 +52,9 @@ static void usage(FILE *f, const char *prog)
     static const proc_limit_t limits[] = {{PP_SAMPLE, 1, APQ_HISTORY_LEN}};
     proc_params_help(f, &(proc_cli_t){.scope = PROC_ROBOT, .limits = limits, .n_limits = 1});
     char g[32], p[32], r[32];
-    proc_q16_text(APQ_GAMMA_Q16, g, sizeof g);
-    proc_q16_text(APQ_SUCCESS_Q16, p, sizeof p);
-    proc_q16_text(APQ_REWARD_STEP_Q16, r, sizeof r);
+    q16_text(APQ_GAMMA_Q16, g, sizeof g);
+    q16_text(APQ_SUCCESS_Q16, p, sizeof p);
+    q16_text(APQ_REWARD_STEP_Q16, r, sizeof r);
     fprintf(f,
             "Built into the ROM: gamma %s, move success probability %s, step reward %s. A simulator\n"
             "whose world has other values is refused (exit 2); lcmtypes/README.md says how they are told.\n",

@@ -1,5 +1,5 @@
 """The run's three LCM buses, derived from its one URL as the C processes do
-(firmware/host/proc_util.c, proc_buses_derive; lcmtypes/README.md, "Buses").
+(proc/proc_util.c, proc_buses_derive; lcmtypes/README.md, "Buses").
 
     step     <prefix>STEP                      simulator -> robots
     answer   <prefix>ACTION, <prefix>ROBOT     robots -> simulator

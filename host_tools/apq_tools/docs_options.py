@@ -4,7 +4,7 @@ apq_tools docs-options`): the parameter table as the build exports it
 make variables sim-run passes to the processes (the Makefile's `RUN_ARGS +=`
 lines) and sim-run's own options. The tables sit between two marker
 comments in the file and are rewritten whole, so a default is written in one
-place only, its entry in firmware/host/proc_params.c."""
+place only, its entry in proc/proc_params.c."""
 from __future__ import annotations
 
 import argparse

@@ -1,4 +1,4 @@
-"""The parameter table of the C programs (firmware/host/proc_params.c), as
+"""The parameter table of the C programs (proc/proc_params.c), as
 `make build` exports it to build/apq_params.json: every option's name, type,
 range, default, help, which programs take it, its make variable and its
 summary.json key. The tools read their defaults and ranges from here instead

@@ -1,4 +1,4 @@
-"""The parameter table (firmware/host/proc_params.c, exported as
+"""The parameter table (proc/proc_params.c, exported as
 build/apq_params.json) against the real programs, and the refusal of a world
 a ROM was not built for: by the robots and by the simulator over real LCM
 (ports 7951-7953, one per test), and by the batch runner."""

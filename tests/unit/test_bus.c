@@ -1,5 +1,5 @@
 /* test_bus.c - the run's three LCM buses from its one URL (proc_buses_derive,
- * firmware/host/proc_util.c): a udpm URL's ports P, P+1, P+2 with its group
+ * proc/proc_util.c): a udpm URL's ports P, P+1, P+2 with its group
  * and options kept, other providers on their one URL, the overrides, and
  * the URLs it refuses. host_tools/apq_tools/buses.py derives the same
  * (tests/python/test_buses.py holds it to these cases). */

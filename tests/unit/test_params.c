@@ -1,4 +1,4 @@
-/* test_params.c - the parameter table (firmware/host/proc_params.c): its
+/* test_params.c - the parameter table (proc/proc_params.c): its
  * consistency, the table-driven option parser's strictness, the conversions
  * to the cores' structs, and the ROM-against-world comparison. */
 #include <setjmp.h>

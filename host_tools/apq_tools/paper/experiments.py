@@ -34,7 +34,7 @@ STORES = ("dense", "sparse")
 REWARD_GOAL = 0.0
 BINS_PER_DECADE = 20
 PAPER_MISTIME = -0.15
-FINAL_SHARE = 0.1    # final_mean_trial_length: the mean over the last 10% of the trials (sim/batch_main.c)
+FINAL_SHARE = 0.1    # final_mean_trial_length: the mean over the last 10% of the trials (sim/main/batch_main.c)
 
 
 def _fmt(v) -> str:

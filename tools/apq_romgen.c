@@ -181,7 +181,7 @@ static int romgen_write_config(const romgen_opts_t *o, const sim_map_t *map, con
                "#define APQ_GAMMA_Q16 %d\n#define APQ_SUCCESS_Q16 %d\n"
                "#define APQ_REWARD_STEP_Q16 %d\n"
                "/* The default learning parameters of the parameter table\n"
-               " * (firmware/host/proc_params.c), for an image with no host to set them. */\n"
+               " * (proc/proc_params.c), for an image with no host to set them. */\n"
                "#define APQ_DEFAULT_ALPHA0_Q16 %d\n#define APQ_DEFAULT_ALPHA_DECAY %u\n"
                "#define APQ_DEFAULT_EPSILON0_Q16 %d\n#define APQ_DEFAULT_EPSILON_DECAY %u\n"
                "#define APQ_DEFAULT_SAMPLE %u\n#define APQ_DEFAULT_SEED %llu\n"

@@ -1,4 +1,4 @@
-/* batch.h - the parts of the batch runner apq_batch (sim/batch_*.c).
+/* batch.h - the parts of the batch runner apq_batch (sim/main/batch_*.c).
  *
  *   batch_main.c  one run (sim_drive and the tables it fills), main
  *   batch_opts.c  the command line

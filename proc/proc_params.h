@@ -176,10 +176,6 @@ int proc_params_robot_buses(const proc_values_t *v, const char *url, proc_buses_
 /* The values built into a robot's ROM, or the world's (apq_types.h). */
 typedef apq_rom_values_t proc_rom_t;
 
-/* q16_from_double and q16_text (q16_double.h) under the names
- * bridge_main.c and robot_main.c still use; to go when they call those. */
-static inline int32_t proc_q16(double v) { return q16_from_double(v); }
-static inline void proc_q16_text(int32_t q, char *buf, size_t size) { q16_text(q, buf, size); }
 
 /* The table's entries of the ROM's values, in the order of apq_rom_values_t. */
 extern const proc_param_id_t proc_rom_params[APQ_ROM_NUM_VALUES];

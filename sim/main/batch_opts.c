@@ -1,5 +1,5 @@
 /* batch_opts.c - apq_batch's command line, from the parameter table
- * (firmware/host/proc_params.c, scope PROC_BATCH). */
+ * (proc/proc_params.c, scope PROC_BATCH). */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <string.h>
