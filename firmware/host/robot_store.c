@@ -2,6 +2,8 @@
 #define _POSIX_C_SOURCE 200809L
 #include "robot_store.h"
 
+#include "fnv1a.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <libgen.h>
@@ -29,17 +31,9 @@ typedef struct {
     uint64_t header_fnv;       /* over every byte above */
 } store_header_t;
 
-uint64_t store_fnv64(const void *data, size_t len, uint64_t h)
-{
-    const uint8_t *p = data;
-    for (size_t i = 0; i < len; i++) {
-        h ^= p[i];
-        h *= UINT64_C(1099511628211);
-    }
-    return h;
-}
+uint64_t store_fnv64(const void *data, size_t len, uint64_t h) { return fnv1a64_bytes(h, data, len); }
 
-#define FNV64_INIT UINT64_C(14695981039346656037)
+#define FNV64_INIT FNV1A64_INIT
 
 static uint64_t payload_fnv(const robot_state_t *st)
 {

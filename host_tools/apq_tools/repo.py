@@ -79,6 +79,15 @@ def fnv1a32(data: bytes) -> int:
     return h
 
 
+def fnv1a64(data: bytes) -> int:
+    """FNV-1a 64-bit, fnv1a64_bytes of firmware/fnv1a.h (the checkpoint's
+    check; sim-run's run ids)."""
+    h = 0xCBF29CE484222325
+    for byte in data:
+        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
 def rom_dir(repo: Path, map_name: str) -> Path:
     """Where a map's ROM is built (apq_romgen), for the dense and sparse robots alike."""
     return repo / "build" / "maps" / map_name

@@ -46,7 +46,7 @@ from .capture import LogCapture, channel_regex, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16, q16_text
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
-from .repo import (SetupError, ToolError, batch_binary, fnv1a32, import_types, num_robots, robot_binary,
+from .repo import (SetupError, ToolError, batch_binary, fnv1a32, fnv1a64, import_types, num_robots, robot_binary,
                    rom_dir, rom_values, sim_binary)
 from .summary import LogInput, analyze_logs, format_table
 
@@ -107,10 +107,7 @@ def derive_run_id(seed: int, init: str) -> int:
     kept positive for the processes' int64 option. Different inits get
     different ids, so a straggling message of one sub-run cannot be taken
     for the next one's."""
-    h = 0xCBF29CE484222325
-    for byte in f"{seed}/{init}".encode():
-        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return (h & 0x7FFFFFFFFFFFFFFF) or 1
+    return (fnv1a64(f"{seed}/{init}".encode()) & 0x7FFFFFFFFFFFFFFF) or 1
 
 
 def make_run_folder(out: Path, map_name: str, seed: int) -> Path:

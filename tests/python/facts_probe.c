@@ -3,6 +3,7 @@
  *   q16 X     q16_from_double(X), X any strtod text (hex floats are exact)
  *   text Q    q16_text(Q)
  *   fnv HEX   fnv1a32_bytes of the bytes HEX spells ("-": no bytes), as 8 hex digits
+ *   fnv64 HEX fnv1a64_bytes of them, as 16 hex digits
  * one answer line each. Built as build/tests/facts_probe (tests/tests.mk). */
 #include <stdio.h>
 #include <stdlib.h>
@@ -26,13 +27,17 @@ int main(void)
             char buf[40];
             q16_text((q16_16_t)strtol(arg, NULL, 10), buf, sizeof buf);
             printf("%s\n", buf);
-        } else if (strcmp(line, "fnv") == 0) {
+        } else if (strcmp(line, "fnv") == 0 || strcmp(line, "fnv64") == 0) {
             size_t n = 0;
             for (const char *h = strcmp(arg, "-") == 0 ? "" : arg; h[0] && h[1] && n < sizeof bytes; h += 2) {
                 char two[3] = {h[0], h[1], '\0'};
                 bytes[n++] = (unsigned char)strtoul(two, NULL, 16);
             }
-            printf("%08x\n", (unsigned)fnv1a32_bytes(FNV1A32_INIT, bytes, n));
+            if (line[3] == '6') {
+                printf("%016llx\n", (unsigned long long)fnv1a64_bytes(FNV1A64_INIT, bytes, n));
+            } else {
+                printf("%08x\n", (unsigned)fnv1a32_bytes(FNV1A32_INIT, bytes, n));
+            }
         } else {
             fprintf(stderr, "facts_probe: unknown request '%s'\n", line);
             return 2;

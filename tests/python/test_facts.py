@@ -13,7 +13,7 @@ import subprocess
 import pytest
 
 from apq_tools.params import Q16_MAX, Q16_MIN, q16, q16_text
-from apq_tools.repo import ROM_VALUES_KEYS, ToolError, batch_binary, fnv1a32, rom_values
+from apq_tools.repo import ROM_VALUES_KEYS, ToolError, batch_binary, fnv1a32, fnv1a64, rom_values
 from conftest import REPO
 
 PROBE = REPO / "build" / "tests" / "facts_probe"
@@ -94,6 +94,19 @@ def test_fnv1a32_is_the_c_one():
     blobs += [p.read_bytes() for p in sorted((REPO / "maps").glob("*.map"))]
     got = probe([f"fnv {b.hex() or '-'}" for b in blobs])
     assert [int(c, 16) for c in got] == [fnv1a32(b) for b in blobs]
+
+
+# Published FNV-1a 64 values (the FNV reference test suite).
+FNV1A64_VECTORS = {b"": 0xCBF29CE484222325, b"a": 0xAF63DC4C8601EC8C, b"foobar": 0x85944171F73967E8}
+
+
+def test_fnv1a64_vectors_and_the_c_one():
+    for data, h in FNV1A64_VECTORS.items():
+        assert fnv1a64(data) == h, data
+    rng = random.Random(64)
+    blobs = list(FNV1A64_VECTORS) + [rng.randbytes(rng.randrange(1, 300)) for _ in range(200)]
+    got = probe([f"fnv64 {b.hex() or '-'}" for b in blobs])
+    assert [int(c, 16) for c in got] == [fnv1a64(b) for b in blobs]
 
 
 def test_rom_values_of_the_build():

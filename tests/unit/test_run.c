@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "apq.h"
+#include "fnv1a.h"
 #include "proc_params.h"
 #include "sim_drive.h"
 #include "sim_joint.h"
@@ -608,15 +609,7 @@ static void test_states_explored_learning_only(void **state)
     assert_true(count <= 600);
 }
 
-static uint64_t fnv64(uint64_t h, const void *data, size_t len)
-{
-    const uint8_t *p = data;
-    for (size_t i = 0; i < len; i++) {
-        h ^= p[i];
-        h *= UINT64_C(0x100000001b3);
-    }
-    return h;
-}
+static uint64_t fnv64(uint64_t h, const void *data, size_t len) { return fnv1a64_bytes(h, data, len); }
 
 /* A digest of every observation, action, event and summary field. */
 static uint64_t run_digest(uint64_t seed, int *n_out, int *long_trials, int *evals_solved, int *evals)
@@ -625,7 +618,7 @@ static uint64_t run_digest(uint64_t seed, int *n_out, int *long_trials, int *eva
     sim_run_start(&run, &world, &joint, &p);
     script_t sc = {0};
     int n = drive(&sc);
-    uint64_t h = UINT64_C(0xcbf29ce484222325);
+    uint64_t h = FNV1A64_INIT;
     *long_trials = *evals_solved = *evals = 0;
     for (int i = 0; i < n; i++) {
         const rec_t *r = &recs[i];
@@ -682,7 +675,7 @@ static uint64_t agents_digest(uint64_t seed)
     sim_run_params_t p = run_params(60, 20, 200, 0, seed);
     sim_drive_t d;
     assert_int_equal(sim_drive_start(&d, &run, &world, &joint, &p, agents, &ap), APQ_OK);
-    uint64_t h = UINT64_C(0xcbf29ce484222325);
+    uint64_t h = FNV1A64_INIT;
     int guard = 0;
     sim_drive_step_t st;
     while (sim_drive_step(&d, &st)) {
