@@ -377,6 +377,24 @@ unsigned apq_history_len(const apq_agent_t *agent, uint32_t state)
     return store_read(agent, state, tmp).hist_len;
 }
 
+/* The evaluation-mode choice: a best reply to the whole history of the
+ * state, ties to the lowest action, no draw. apq_step answers an
+ * evaluation step with exactly this. */
+static inline uint8_t greedy_action(const apq_agent_t *agent, uint32_t state)
+{
+    apq_q_t tmp[APQ_ROW];
+    uint32_t counts[APQ_NUM_ACTIONS];
+    const apq_view_t v = store_read(agent, state, tmp);
+    history_counts(&v, counts);
+    return best_reply(v.q, counts, NULL);
+}
+
+uint8_t apq_greedy_action(const apq_agent_t *agent, uint32_t state)
+{
+    if (state >= APQ_NUM_STATES) { return APQ_ACTION_INVALID; }
+    return greedy_action(agent, state);
+}
+
 static int obs_valid(const apq_obs_t *obs)
 {
     if (obs->mode > APQ_MODE_EVAL) { return 0; }
@@ -433,9 +451,7 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
     uint32_t counts[APQ_NUM_ACTIONS];
     apq_q_t tmp[APQ_ROW];
     if (!learning) {
-        const apq_view_t v = store_read(agent, state, tmp);
-        history_counts(&v, counts);
-        action = best_reply(v.q, counts, NULL);
+        action = greedy_action(agent, state);
     } else {
         q16_16_t eps = apq_schedule(agent->params.epsilon0, agent->params.epsilon_decay_trials, obs->trial);
         if (rng_chance_q16(&agent->rng, eps)) {

@@ -225,6 +225,13 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
  * (counted, state untouched). */
 uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs);
 
+/* What the agent answers an evaluation step (APQ_MODE_EVAL) in the joint
+ * state `state` (pos0 * APQ_NUM_CELLS + pos1): a best reply to the whole
+ * history there, ties to the lowest action, no random draw (the very code
+ * apq_step runs). Read-only: it changes nothing, not even have_prev.
+ * APQ_ACTION_INVALID for a state outside the table. */
+uint8_t apq_greedy_action(const apq_agent_t *agent, uint32_t state);
+
 /* FNV-1a 32 of the whole Q table, every joint state in order, values taken
  * as little-endian int32 Q16.16 (a 16-bit table is widened first). A state
  * the sparse store does not hold counts with its initial values, so both

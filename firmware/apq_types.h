@@ -42,7 +42,13 @@ enum {
     APQ_FLAG_TRIAL_START = 1, /* first observation of a trial: nothing to learn */
     APQ_FLAG_TRIAL_END = 2,   /* last observation: learn, answer APQ_ACTION_NONE */
     APQ_FLAG_GOAL = 4,        /* with TRIAL_END: joint goal reached (terminal) */
-    APQ_FLAG_SHUTDOWN = 8     /* run over */
+    APQ_FLAG_SHUTDOWN = 8,    /* run over */
+    /* With APQ_MODE_EVAL and TRIAL_START: a policy query, one lone
+     * evaluation step at any joint state between trials, asking for the
+     * greedy action there (the simulator evaluating the learned policy).
+     * The core needs no flag for it (an evaluation step changes nothing it
+     * learns with); it tells readers of the steps that no trial starts. */
+    APQ_FLAG_QUERY = 16
 };
 
 typedef struct {

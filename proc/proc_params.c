@@ -224,6 +224,12 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 "final evaluation as the simulator runs it (from the starts, every move succeeds, "
                                 "until both arrive or the evaluation cap), each robot's greedy move in every cell "
                                 "with the other robot at its start, the map's joint optimum and the Q checksums"},
+    [PP_POLICY_LOG] = {.name = "policy-log", .kind = PROC_TEXT, .max_len = 500, .scopes = SIM | BATCH,
+                       .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE", .unset_help = "none",
+                       .help = "after every evaluation, both robots' greedy action in every joint state (both on "
+                               "distinct free cells) into FILE (replaced), one line an evaluation with its FNV-1a "
+                               "hash; apq_sim asks the robots with policy query steps (the learning stays as "
+                               "without), apq_batch asks its agents (the last run's)"},
 };
 
 #define PROC_PARAM_NAME_(id) #id,

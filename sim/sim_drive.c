@@ -55,3 +55,22 @@ int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
     st->events = sim_run_advance(d->run, st->action, &st->trial, &st->eval);
     return 1;
 }
+
+int sim_drive_greedy(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+{
+    const sim_drive_t *d = drive;
+    const uint32_t cells = (uint32_t)sim_map_cells(&d->run->world->map);
+    if (cells != APQ_NUM_CELLS || joint_state >= cells * cells) { return -1; }
+    const uint32_t s = apq_joint_state((uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells));
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { actions[r] = apq_greedy_action(&d->agents[r], s); }
+    return 0;
+}
+
+int sim_drive_query(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+{
+    sim_drive_t *d = drive;
+    if (sim_drive_greedy(d, joint_state, actions) != 0) { return -1; }
+    d->seq++;
+    d->query_steps++;
+    return 0;
+}

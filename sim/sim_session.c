@@ -76,6 +76,33 @@ static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs
     return SIM_SESSION_FINISHED;
 }
 
+int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+{
+    sim_session_t *s = session;
+    const uint32_t cells = (uint32_t)sim_map_cells(&s->run->world->map);
+    if (s->query_status != SIM_SESSION_FINISHED || joint_state >= cells * cells) { return -1; }
+    apq_obs_t q = {.trial = s->run->trials_done, .mode = APQ_MODE_EVAL,
+                   .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,
+                   .pos = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)}};
+    const int64_t resends = s->link.resends;
+    sim_link_begin_step(&s->link, 0, now(s));
+    publish(s, &q);
+    sim_session_status_t status = await_answers(s, &q);
+    if (status == SIM_SESSION_FINISHED && stop_requested(s)) {
+        s->abort_reason = "stopped by a signal";
+        status = SIM_SESSION_STOPPED;
+    }
+    s->query_resends += s->link.resends - resends;
+    if (status != SIM_SESSION_FINISHED) {
+        s->query_status = status;
+        return -1;
+    }
+    s->query_steps++;
+    const uint8_t *a = sim_link_actions(&s->link);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { actions[r] = a[r]; }
+    return 0;
+}
+
 /* An early end: tell the robots still alive that the run is over, so they exit now. */
 static void goodbye(sim_session_t *s)
 {
@@ -145,6 +172,16 @@ sim_session_status_t sim_session_run(sim_session_t *s)
             prog.window_trials++;
         }
         if (ev & SIM_EVENT_EVAL) {
+            const char *why = io->after_eval ? io->after_eval(io->ctx, s, &es) : NULL;
+            if (s->query_status != SIM_SESSION_FINISHED) {
+                status = s->query_status;
+                break;
+            }
+            if (why) {
+                s->abort_reason = why;
+                status = SIM_SESSION_RECORDS;
+                break;
+            }
             if (io->eval) { io->eval(io->ctx, &es); }
             prog.last_eval_trial = es.after_trial;
             prog.last_eval_solved = es.solved;

@@ -27,6 +27,8 @@
 #include "sim_link.h"
 #include "sim_run.h"
 
+typedef struct sim_session sim_session_t;
+
 typedef struct {
     void *ctx;                  /* handed to every call */
     /* A monotonic clock in microseconds (sim_link's). */
@@ -47,6 +49,13 @@ typedef struct {
     void (*sample)(void *ctx, double elapsed_s);
     /* Why the records cannot be kept any more (the run ends), or NULL. */
     const char *(*records_failed)(void *ctx);
+    /* After each evaluation, before its record (eval): the robots are as
+     * the evaluation left them, and the owner may ask them for their greedy
+     * policy here with sim_session_policy (the learned policy's evaluation,
+     * a policy log). NULL, or a NULL return: the run goes on; else why it
+     * must end, as a failed record ends it (SIM_SESSION_RECORDS), unless a
+     * failed query has ended it already: its status and reason stand. */
+    const char *(*after_eval)(void *ctx, sim_session_t *s, const sim_eval_summary_t *es);
 } sim_session_io_t;
 
 typedef struct {
@@ -67,7 +76,7 @@ typedef enum {
     SIM_SESSION_RECORDS         /* records_failed() */
 } sim_session_status_t;
 
-typedef struct {
+struct sim_session {
     sim_session_params_t params;
     sim_session_io_t io;
     sim_link_t link;
@@ -76,7 +85,12 @@ typedef struct {
     double wall_s;              /* how long its loop ran (before any goodbye) */
     const char *abort_reason;   /* after an early end: why (the RUN record's message), else NULL */
     char abort_text[800];
-} sim_session_t;
+    /* Policy queries (sim_session_policy): steps of the link's seq, but no
+     * step of the run (not in run->steps_total nor any trial). */
+    int64_t query_steps;        /* query steps both robots answered */
+    int64_t query_resends;      /* re-sends of query steps (also in link.resends) */
+    sim_session_status_t query_status; /* FINISHED, or how a query ended the run */
+};
 
 /* Start `run` (the caller's, sim_run_start) and the link; nothing is sent. */
 void sim_session_init(sim_session_t *s, const sim_session_params_t *params, const sim_session_io_t *io,
@@ -85,6 +99,19 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
 
 /* Run the lockstep loop to its end (see above). */
 sim_session_status_t sim_session_run(sim_session_t *s);
+
+/* The LCM path's policy oracle (a sim_policy_fn of sim_policy.h, with
+ * `session` a sim_session_t *), for the owner's after_eval: both robots'
+ * greedy actions at joint state pos0 * cells + pos1 (cells: sim_map_cells).
+ * One policy query step: seq the link's next, MODE_EVAL, flags TRIAL_START
+ * | QUERY, the two positions, trial the learning trials done; published,
+ * re-sent and timed out as every step, and answered by each robot as an
+ * evaluation step (apq_greedy_action), which changes nothing it learns
+ * with. Counted in query_steps, not in the run's steps. 0; -1 for a state
+ * off the map, or when the run must end (a silent or refused robot, a
+ * failed transport, a stop request: query_status and abort_reason say
+ * which, and sim_session_run ends with it once after_eval returns). */
+int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
 
 /* Incoming messages, from the owner's wait(): sim_link's verdicts
  * (SIM_LINK_ACCEPTED .. SIM_LINK_WRONG_ROM), stamped with the session's clock. */

@@ -27,6 +27,7 @@ typedef struct {
     const char *out_dir;       /* NULL: print result lines only */
     const char *trials_csv;    /* legacy single-file outputs */
     const char *evals_csv;
+    const char *policy_log;    /* the last run's greedy policy after each evaluation (sim_policy_write) */
     int bins_per_decade;       /* > 0: DIR/<init>_s<seed>_bins.csv, log-spaced bins */
     int no_trial_rows;         /* 1: no DIR/<init>_s<seed>_trials.csv */
     int greedy_json;           /* 1: DIR/<init>_s<seed>_greedy.json after the run */

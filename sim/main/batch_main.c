@@ -19,6 +19,7 @@
 #include "proc_params_apq.h"
 #include "proc_util.h"
 #include "sim_drive.h"
+#include "sim_policy.h"
 
 static sim_map_t map;
 static sim_world_t world;
@@ -48,7 +49,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     sim_run_params_t rp = cfg->sim;
     rp.seed = spec->seed;
     char trials_name[300] = "", evals_name[300] = "", bins_name[300] = "";
-    FILE *csv = NULL, *evals = NULL, *bins_f = NULL;
+    FILE *csv = NULL, *evals = NULL, *bins_f = NULL, *policy_log = NULL;
     bins_t bins;
     if (cfg->out_dir) {
         if (!cfg->no_trial_rows) {
@@ -64,6 +65,10 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     } else if (is_last) {
         if (cfg->trials_csv && !(csv = fopen(cfg->trials_csv, "w"))) { perror(cfg->trials_csv); return 1; }
         if (cfg->evals_csv && !(evals = fopen(cfg->evals_csv, "w"))) { perror(cfg->evals_csv); return 1; }
+    }
+    if (is_last && cfg->policy_log && !(policy_log = fopen(cfg->policy_log, "w"))) {
+        perror(cfg->policy_log);
+        return 1;
     }
     if (csv) { batch_trials_header(csv); }
     if (evals) { batch_evals_header(evals); }
@@ -84,6 +89,14 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
             sim_joint_nash_t nash;
             if (sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
                 fprintf(stderr, "apq_batch: out of memory for the equilibrium check\n");
+                sim_summary_free(&sum);
+                return 1;
+            }
+            /* The policy as apq_sim asks its robots for it: numbered as its
+             * query steps, so the steps after them are numbered as there. */
+            if (policy_log &&
+                sim_policy_write(policy_log, &map, st.eval.after_trial, sim_drive_query, &drive, NULL) != 0) {
+                fprintf(stderr, "apq_batch: cannot write the policy log %s\n", cfg->policy_log);
                 sim_summary_free(&sum);
                 return 1;
             }
@@ -108,6 +121,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
         bad |= batch_write_policy(cfg, &world, &joint, agents, init, spec->seed, (int)sim_run_eval_cap(&run));
     }
     if (csv) { bad |= fclose(csv) != 0; }
+    if (policy_log) { bad |= fclose(policy_log) != 0; }
     if (evals) { bad |= fclose(evals) != 0; }
     if (bad) { fprintf(stderr, "apq_batch: write error in %s\n", cfg->out_dir ? cfg->out_dir : "csv output"); }
 

@@ -45,6 +45,7 @@
 #include "proc_fault.h"
 #include "proc_params.h"
 #include "proc_util.h"
+#include "sim_policy.h"
 #include "sim_run.h"
 #include "sim_session.h"
 #include "sim_summary.h"
@@ -75,6 +76,9 @@ typedef struct {
     double sample_t;
     uint64_t sample_steps;
     char records_failure[800];  /* why the records log failed (sim_session_io_t.records_failed) */
+    FILE *policy_log;           /* --policy-log, or NULL */
+    const char *policy_log_path;
+    char policy_failure[800];
 } sim_lcm_t;
 
 /* The session's clock: microseconds of the monotonic clock. */
@@ -104,7 +108,7 @@ static void usage(FILE *f, const char *prog)
 
 /* The command line, from the parameter table (scope PROC_SIM). */
 typedef struct {
-    const char *map_path, *url, *prefix, *records_log;
+    const char *map_path, *url, *prefix, *records_log, *policy_log;
     const char *bus_url[PROC_NUM_BUSES]; /* --step-url, --answer-url, --records-url (NULL: derived) */
     double live_hz;
     sim_world_params_t wp;
@@ -129,6 +133,7 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
                         .progress = v.v[PP_PROGRESS].real, .drop_rate = v.v[PP_DROP_RATE].real,
                         .dup_rate = v.v[PP_DUP_RATE].real, .fault_seed = v.v[PP_FAULT_SEED].u64,
                         .records_log = v.v[PP_RECORDS_LOG].given ? v.v[PP_RECORDS_LOG].text : NULL,
+                        .policy_log = v.v[PP_POLICY_LOG].given ? v.v[PP_POLICY_LOG].text : NULL,
                         .bus_url = {v.v[PP_STEP_URL].given ? v.v[PP_STEP_URL].text : NULL,
                                     v.v[PP_ANSWER_URL].given ? v.v[PP_ANSWER_URL].text : NULL,
                                     v.v[PP_RECORDS_URL].given ? v.v[PP_RECORDS_URL].text : NULL},
@@ -277,6 +282,21 @@ static void publish_eval(void *ctx, const sim_eval_summary_t *es)
         m.final_pos[r] = (int16_t)es->final_pos[r];
     }
     RECORD(s, apq_eval_t, s->ch_eval, &m);
+}
+
+/* --policy-log: after each evaluation, the robots' greedy policy over every
+ * joint state, asked with policy query steps (sim_session_policy). */
+static const char *log_policy(void *ctx, sim_session_t *ses, const sim_eval_summary_t *es)
+{
+    sim_lcm_t *s = ctx;
+    int rc = sim_policy_write(s->policy_log, &map, es->after_trial, sim_session_policy, ses, NULL);
+    if (rc == -1) { return ses->abort_reason ? ses->abort_reason : "a policy query failed"; }
+    if (rc != 0) {
+        snprintf(s->policy_failure, sizeof s->policy_failure, "cannot write the policy log %s: %s",
+                 s->policy_log_path, strerror(errno));
+        return s->policy_failure;
+    }
+    return NULL;
 }
 
 static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const sim_run_params_t *rp,
@@ -503,6 +523,14 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
     publish_summary(s, "finished", "", wall);
     publish_run(s, APQ_RUN_T_STATUS_FINISHED, "", &o->rp, &o->wp, wall);
     int log_rc = close_records_log(s);
+    if (s->policy_log && fclose(s->policy_log) != 0) {
+        fprintf(stderr, "sim: cannot write the policy log %s: %s\n", s->policy_log_path, strerror(errno));
+        log_rc = 1;
+    }
+    if (s->ses.query_steps > 0) {
+        fprintf(stderr, "sim: %" PRId64 " policy query steps (%" PRId64 " re-sent), not counted in the run's steps\n",
+                s->ses.query_steps, s->ses.query_resends);
+    }
     _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
     fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
                     "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
@@ -525,6 +553,13 @@ int main(int argc, char **argv)
     if ((rc = load_world(prog, &o)) != 0) { return rc; }
 
     static sim_lcm_t s;
+    if (o.policy_log) {
+        s.policy_log_path = o.policy_log;
+        if (!(s.policy_log = fopen(o.policy_log, "w"))) {
+            fprintf(stderr, "%s: cannot create %s: %s\n", prog, o.policy_log, strerror(errno));
+            return 2;
+        }
+    }
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
     proc_buses_t buses;
@@ -547,7 +582,8 @@ int main(int argc, char **argv)
         .progress = stderr};
     const sim_session_io_t io = {.ctx = &s, .now_us = now_us, .publish_step = publish_step, .wait = wait_answers,
                                  .stop_requested = stop_requested, .trial = publish_trial, .eval = publish_eval,
-                                 .sample = publish_sample, .records_failed = records_failed};
+                                 .sample = publish_sample, .records_failed = records_failed,
+                                 .after_eval = s.policy_log ? log_policy : NULL};
     sim_session_init(&s.ses, &sp, &io, &run, &world, &joint, &o.rp);
     publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &o.rp, &o.wp, 0);
     fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "

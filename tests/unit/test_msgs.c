@@ -319,6 +319,7 @@ static void test_step_round_trip(void **state)
     assert_int_equal(APQ_STEP_T_FLAG_TRIAL_END, APQ_FLAG_TRIAL_END);
     assert_int_equal(APQ_STEP_T_FLAG_GOAL, APQ_FLAG_GOAL);
     assert_int_equal(APQ_STEP_T_FLAG_SHUTDOWN, APQ_FLAG_SHUTDOWN);
+    assert_int_equal(APQ_STEP_T_FLAG_QUERY, APQ_FLAG_QUERY);
     c->cleanup(&msg_out);
     /* at an offset, with a tight maxlen */
     assert_int_equal(apq_step_t_encode(buf, 5, size, &msg_in.s), size);

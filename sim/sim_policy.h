@@ -1,0 +1,42 @@
+/* sim_policy.h - the learned greedy joint policy, asked state by state.
+ *
+ * A policy oracle answers, for a joint state s = pos0 * cells + pos1 (cells:
+ * sim_map_cells, as sim_run numbers the states it visits), both robots'
+ * evaluation-mode actions there: what each robot answers an evaluation step
+ * at s (apq_greedy_action: a best reply to the whole history of s, ties to
+ * the lowest action, no draw). Two oracles give the same answers:
+ *   sim_drive_greedy (sim_drive.h)    the batch path: the agents in process
+ *   sim_session_policy (sim_session.h) the LCM path: a policy query step to
+ *                                     the robots, over the lockstep protocol
+ * Neither changes anything the robots learn with. The evaluator of the
+ * learned policy (issue 16) takes either as its callback.
+ *
+ * sim_policy_write is the --policy-log line both runners write, so that
+ * their policies can be compared byte for byte. */
+#ifndef SIM_POLICY_H
+#define SIM_POLICY_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "apq_types.h"
+#include "sim_map.h"
+
+/* 0 with both actions (APQ_ACTION_N..E) in actions[], or -1 when there is
+ * no answer (a state off the map; the LCM run ended: the session says why). */
+typedef int (*sim_policy_fn)(void *ctx, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+
+/* The states a policy log covers, in increasing joint state: both robots on
+ * distinct free cells (sim_run_states_total of them). The next one after
+ * `*state` (start with *state = UINT32_MAX): 1, or 0 after the last. */
+int sim_policy_next_state(const sim_map_t *map, uint32_t *state);
+
+/* One line: "after_trial N states K fnv1a HHHHHHHH actions D..." with, for
+ * each state of sim_policy_next_state, robot 0's and robot 1's action as
+ * digits 0..3 (ACTION_N..E); the hash is FNV-1a 32 of those 2K digits.
+ * 0; -1 when the policy had no answer (nothing more is written); -2 when
+ * the file could not be written. *hash (when not NULL) gets the hash. */
+int sim_policy_write(FILE *f, const sim_map_t *map, int32_t after_trial, sim_policy_fn policy, void *ctx,
+                     uint32_t *hash);
+
+#endif
