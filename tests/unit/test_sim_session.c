@@ -8,7 +8,11 @@
  * startup timeout at step 1), a robot built for another world, a failed
  * transport, a stop request and a failed record end the run early with
  * their status, their reason and the goodbye (three SHUTDOWN steps);
- * samples and progress lines come on the session's timers. */
+ * samples and progress lines come on the session's timers. Policy queries
+ * after every evaluation (sim_session_policy) get the batch oracle's
+ * answers (sim_drive_greedy) in every joint state, are re-sent when lost,
+ * end the run when a robot falls silent, and change no learning result. */
+#include <inttypes.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -22,6 +26,7 @@
 #include "proc_params_apq.h"
 #include "rng.h"
 #include "sim_drive.h"
+#include "sim_policy.h"
 #include "sim_session.h"
 
 #define RUN 77
@@ -56,6 +61,8 @@ typedef struct {
 #define QUEUE_MAX 256
 #define LOG_MAX 8
 #define TRIAL_MAX (TRIALS + 1)
+#define EVALS (TRIALS / 10)  /* rp.eval_every = 10 */
+#define STATES 600           /* 5x5 without walls: 25 * 24 joint states on distinct cells */
 
 typedef struct {
     int64_t now;
@@ -74,8 +81,15 @@ typedef struct {
     int64_t publications, publications_of_lost;
     struct { int64_t seq; int flags; } last[LOG_MAX]; /* the last publications, newest at [0] */
     sim_trial_summary_t trials[TRIAL_MAX];
+    int64_t trial_seq[TRIAL_MAX];   /* the link's seq when each trial was recorded (trial_t.seq) */
     int trials_n, evals_n, samples_n;
     double sample_at[64];
+    /* policy queries after each evaluation (fake_after_eval) */
+    int64_t lose_query;         /* lose the first publication of this query of the first evaluation (1-based); 0: none */
+    int64_t silent_query;       /* robot 1 answers no step from this query of the first evaluation on; 0: none */
+    int use_policy_write;       /* ask through sim_policy_write (the policy log) instead of state by state */
+    int evals_queried, query_failed;
+    uint32_t policy_hash[EVALS];
 } fake_t;
 
 static fake_t net;
@@ -183,6 +197,7 @@ static void fake_trial(void *ctx, const sim_trial_summary_t *ts)
 {
     fake_t *f = ctx;
     assert_true(f->trials_n < TRIAL_MAX);
+    f->trial_seq[f->trials_n] = ses.link.seq;
     f->trials[f->trials_n++] = *ts;
 }
 
@@ -205,6 +220,43 @@ static const char *fake_records_failed(void *ctx)
     return f->records_fail_after && f->trials_n >= f->records_fail_after ? "the fake records failed" : NULL;
 }
 
+/* The reference for the policy queries: the driven run, and at each of its
+ * evaluations both agents' greedy actions in every joint state. */
+static struct {
+    uint8_t policy[EVALS][STATES][APQ_NUM_ROBOTS];  /* sim_drive_greedy */
+    uint32_t hash[EVALS];                           /* sim_policy_write's over sim_drive_query */
+    int64_t last_seq, trial_seq[TRIAL_MAX];         /* numbered with the query steps */
+    int64_t query_steps;
+} oracle;
+
+static const char *fake_after_eval(void *ctx, sim_session_t *s, const sim_eval_summary_t *es)
+{
+    fake_t *f = ctx;
+    const int e = f->evals_queried++;
+    assert_true(e < EVALS);
+    if (e == 0 && f->lose_query) { f->lose_step = s->link.seq + f->lose_query; }
+    if (e == 0 && f->silent_query) {
+        f->silent_robot = 1;
+        f->silent_from = s->link.seq + f->silent_query;
+    }
+    if (f->use_policy_write) {
+        FILE *tmp = tmpfile();
+        assert_non_null(tmp);
+        const int rc = sim_policy_write(tmp, &map, es->after_trial, sim_session_policy, s, &f->policy_hash[e]);
+        fclose(tmp);
+        if (rc != 0) { f->query_failed = 1; return "the policy log failed"; }
+        return NULL;
+    }
+    uint32_t st = UINT32_MAX;
+    for (int i = 0; sim_policy_next_state(&map, &st); i++) {
+        uint8_t a[APQ_NUM_ROBOTS] = {APQ_ACTION_INVALID, APQ_ACTION_INVALID};
+        if (sim_session_policy(s, st, a) != 0) { f->query_failed = 1; return "a query failed"; }
+        assert_int_equal(a[0], oracle.policy[e][i][0]);
+        assert_int_equal(a[1], oracle.policy[e][i][1]);
+    }
+    return NULL;
+}
+
 static const sim_session_io_t fake_io = {.ctx = &net, .now_us = fake_now, .publish_step = fake_publish_step,
                                          .wait = fake_wait, .stop_requested = fake_stop_requested,
                                          .trial = fake_trial, .eval = fake_eval, .sample = fake_sample,
@@ -218,20 +270,34 @@ static sim_session_params_t session_params(void)
 }
 
 /* A session over the fake network, its robots fresh, the clock at 1 s. */
-static void start(const sim_session_params_t *sp)
+static void start_io(const sim_session_params_t *sp, const sim_session_io_t *io)
 {
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         assert_int_equal(apq_init(&agents[r], (uint8_t)r, &ap, rng_robot_seed(rp.seed, (unsigned)r)), APQ_OK);
         apq_link_init(&robot_link[r]);
     }
     net.now = 1 * S;
-    sim_session_init(&ses, sp, &fake_io, &run, &world, &joint, &rp);
+    sim_session_init(&ses, sp, io, &run, &world, &joint, &rp);
+}
+
+static void start(const sim_session_params_t *sp)
+{
+    start_io(sp, &fake_io);
+}
+
+/* The same with policy queries after every evaluation. */
+static void start_querying(const sim_session_params_t *sp)
+{
+    sim_session_io_t io = fake_io;
+    io.after_eval = fake_after_eval;
+    start_io(sp, &io);
 }
 
 /* ---- the reference: the same run, driven in process -------------------------------- */
 
 static struct {
     int64_t last_seq;
+    uint64_t steps_total;
     uint32_t q_checksum[APQ_NUM_ROBOTS];
     sim_trial_summary_t trials[TRIAL_MAX];
     int trials_n, evals_n;
@@ -256,8 +322,47 @@ static int setup(void **state)
         if (st.events & SIM_EVENT_EVAL) { driven.evals_n++; }
     }
     driven.last_seq = st.seq;
+    driven.steps_total = run.steps_total;
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { driven.q_checksum[r] = apq_q_checksum(&agents[r]); }
     assert_int_equal(driven.trials_n, TRIALS);
+
+    /* Again, with the batch oracle after each evaluation: the greedy table,
+     * and the policy log's hash with the steps numbered as apq_sim numbers
+     * its query steps. Nothing else may change. */
+    assert_int_equal(sim_drive_start(&d, &run, &world, &joint, &rp, agents, &ap), APQ_OK);
+    int e = 0, t = 0;
+    while (sim_drive_step(&d, &st)) {
+        if (st.events & SIM_EVENT_TRIAL) {
+            assert_int_equal(st.trial.steps, driven.trials[t].steps);
+            assert_int_equal(st.trial.reward_sum[0], driven.trials[t].reward_sum[0]);
+            oracle.trial_seq[t++] = st.seq;
+        }
+        if (st.events & SIM_EVENT_EVAL) {
+            assert_true(e < EVALS);
+            uint32_t js = UINT32_MAX;
+            int i = 0;
+            for (; sim_policy_next_state(&map, &js); i++) {
+                assert_true(i < STATES);
+                assert_int_equal(sim_drive_greedy(&d, js, oracle.policy[e][i]), 0);
+            }
+            assert_int_equal(i, STATES);
+            FILE *tmp = tmpfile();
+            assert_non_null(tmp);
+            assert_int_equal(sim_policy_write(tmp, &map, st.eval.after_trial, sim_drive_query, &d, &oracle.hash[e]), 0);
+            fclose(tmp);
+            e++;
+        }
+    }
+    assert_int_equal(e, EVALS);
+    /* a learned policy, not the untouched one (every action N) */
+    int moves[APQ_NUM_ACTIONS] = {0};
+    for (int i = 0; i < STATES; i++) { moves[oracle.policy[EVALS - 1][i][0]]++; moves[oracle.policy[EVALS - 1][i][1]]++; }
+    for (int a = 0; a < APQ_NUM_ACTIONS; a++) { assert_true(moves[a] > 0); }
+    oracle.last_seq = st.seq;
+    oracle.query_steps = d.query_steps;
+    assert_int_equal(oracle.query_steps, EVALS * STATES);
+    assert_int_equal(oracle.last_seq, driven.last_seq + EVALS * STATES);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { assert_int_equal(apq_q_checksum(&agents[r]), driven.q_checksum[r]); }
     return 0;
 }
 
@@ -467,6 +572,105 @@ static void test_samples_and_progress_lines_come_on_their_timers(void **state)
     assert_true(lines >= 1 && lines <= net.samples_n);
 }
 
+/* Every query answered as the batch oracle answers it, and the run the
+ * driven one: the same trials and Q checksums, the queries in the link's seq
+ * and the robots' answered steps only, numbered as sim_drive_query numbers them. */
+static void assert_the_driven_run_with_queries(void)
+{
+    assert_false(net.query_failed);
+    assert_int_equal(net.evals_queried, EVALS);
+    assert_int_equal(ses.query_steps, EVALS * STATES);
+    assert_int_equal(ses.link.seq, oracle.last_seq);
+    assert_int_equal(net.trials_n, driven.trials_n);
+    assert_driven_trials(driven.trials_n);
+    for (int i = 0; i < net.trials_n; i++) { assert_int_equal(net.trial_seq[i], oracle.trial_seq[i]); }
+    assert_int_equal(net.evals_n, driven.evals_n);
+    assert_int_equal(run.steps_total, driven.steps_total); /* no query in it */
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        assert_int_equal(apq_q_checksum(&agents[r]), driven.q_checksum[r]);
+        assert_int_equal(robot_link[r].answered, (uint64_t)oracle.last_seq);
+    }
+    assert_null(ses.abort_reason);
+}
+
+static void test_policy_queries_get_the_batch_oracles_answers_and_change_no_learning(void **state)
+{
+    const sim_session_params_t sp = session_params();
+    start_querying(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run_with_queries();
+    assert_int_equal(ses.link.resends, 0);
+    assert_int_equal(ses.query_resends, 0);
+    assert_goodbye(1, oracle.last_seq);
+}
+
+static void test_the_policy_log_of_the_queries_is_the_batch_runners(void **state)
+{
+    net.use_policy_write = 1;
+    const sim_session_params_t sp = session_params();
+    start_querying(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run_with_queries();
+    for (int e = 0; e < EVALS; e++) { assert_int_equal(net.policy_hash[e], oracle.hash[e]); }
+}
+
+static void test_a_lost_query_step_is_sent_again_and_answered_once(void **state)
+{
+    net.lose_query = 7;
+    net.noisy = 1;
+    const sim_session_params_t sp = session_params();
+    start_querying(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run_with_queries();
+    assert_int_equal(net.publications_of_lost, 2);
+    assert_int_equal(ses.link.resends, 1);
+    assert_int_equal(ses.query_resends, 1);
+    assert_int_equal(net.publications, oracle.last_seq + 1);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { assert_int_equal(robot_link[r].duplicates, 0); }
+}
+
+static void test_a_robot_silent_in_a_query_ends_the_run(void **state)
+{
+    net.silent_query = 10;
+    const sim_session_params_t sp = session_params();
+    start_querying(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_SILENT);
+    assert_true(net.query_failed);
+    assert_int_equal(ses.query_status, SIM_SESSION_SILENT);
+    assert_int_equal(ses.link.silent_robot, 1);
+    assert_int_equal(ses.query_steps, 9);
+    assert_int_equal(net.evals_n, 0); /* the evaluation's record is not made */
+    char expected[200];
+    snprintf(expected, sizeof expected, "robot 1 silent for %.1f s at step %" PRId64 " (trial %u); run aborted",
+             (double)ses.link.silent_us / 1e6, net.silent_from, run.trials_done + 1);
+    assert_string_equal(ses.abort_reason, expected);
+    assert_goodbye(3, net.silent_from + 1);
+    /* after the run ended, the oracle has no answer */
+    uint8_t a[APQ_NUM_ROBOTS];
+    assert_int_equal(sim_session_policy(&ses, 1, a), -1);
+}
+
+static void test_policy_states_are_the_distinct_free_cells(void **state)
+{
+    sim_map_t m;
+    sim_map_error_t err;
+    assert_int_equal(sim_map_parse("A#a\nB.b\n", 8, "w.map", &m, &err), SIM_MAP_OK);
+    uint32_t js = UINT32_MAX, n = 0, prev = 0;
+    while (sim_policy_next_state(&m, &js)) {
+        const uint32_t p0 = js / 6, p1 = js % 6;
+        assert_true(p0 != p1 && p0 != 1 && p1 != 1);
+        assert_true(n == 0 || js > prev);
+        prev = js;
+        n++;
+    }
+    assert_int_equal(n, 5 * 4);
+    uint32_t st = UINT32_MAX;
+    n = 0;
+    while (sim_policy_next_state(&map, &st)) { n++; }
+    assert_int_equal(n, sim_run_states_total(&world));
+    assert_int_equal(n, STATES);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -480,6 +684,11 @@ int main(void)
         cmocka_unit_test_setup(test_a_stop_request_ends_the_run, reset),
         cmocka_unit_test_setup(test_a_failed_record_ends_the_run, reset),
         cmocka_unit_test_setup(test_samples_and_progress_lines_come_on_their_timers, reset),
+        cmocka_unit_test_setup(test_policy_queries_get_the_batch_oracles_answers_and_change_no_learning, reset),
+        cmocka_unit_test_setup(test_the_policy_log_of_the_queries_is_the_batch_runners, reset),
+        cmocka_unit_test_setup(test_a_lost_query_step_is_sent_again_and_answered_once, reset),
+        cmocka_unit_test_setup(test_a_robot_silent_in_a_query_ends_the_run, reset),
+        cmocka_unit_test_setup(test_policy_states_are_the_distinct_free_cells, reset),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
