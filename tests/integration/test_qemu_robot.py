@@ -87,7 +87,7 @@ def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id, map_name="5x5",
 
 
 def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1, map_name="5x5",
-              image_path=IMAGE):
+              image_path=IMAGE, sim_extra=()):
     """harness.run_system with robot i a bridge+QEMU (image_path) when kinds[i] == "qemu",
     or the bridge on the serial device kinds[i] when it is a path; host robots
     are the dense build/maps/<map_name>/apq_robot. The records come from the
@@ -102,7 +102,7 @@ def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
                             "--seed", str(seed),
                             "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
-                            "--records-log", str(log)],
+                            "--records-log", str(log), *sim_extra],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     res = finish_run(sim, robots, listener, log, timeout, robot_grace=20)
     shutil.rmtree(tmp, ignore_errors=True)
@@ -167,6 +167,27 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     assert q.agent_bytes == image_agent_bytes(mixed.robot_errs[1]) > 0
     assert "QEMU netduinoplus2 image" in mixed.robot_errs[1]
     assert serial_counts(mixed.robot_errs[1]) == (0, 0)  # a clean line loses nothing
+
+
+def test_the_qemu_robot_answers_policy_queries_as_the_batch_runner(image, tmp_path):
+    """Policy queries (issue 16) reach the image through the bridge like any
+    step: robot 1 under QEMU answers the greedy action in all 600 joint states
+    after each evaluation, and the policy log is the batch runner's, the run
+    (trials, Q checksums) the one without queries."""
+    init, seed, trials, every = "uninformed", 3, 40, "20"
+    log, b_log = tmp_path / "lcm.policy", tmp_path / "batch.policy"
+    mixed = run_mixed(7973, ("host", "qemu"), init, seed, trials,
+                      sim_extra=("--eval-every", every, "--policy-log", str(log)))
+    assert mixed.sim_rc == 0, mixed.sim_err
+    assert mixed.robot_rcs == [0, 0], mixed.robot_errs
+    out = batch_run("5x5", init, seed, trials, extra=("--eval-every", every, "--policy-log", str(b_log)))
+    lines = log.read_text().splitlines()
+    assert [l.split()[1] for l in lines] == ["20", "40"] and all(" states 600 " in l for l in lines)
+    assert log.read_text() == b_log.read_text()
+    plain = batch_run("5x5", init, seed, trials, extra=("--eval-every", every))
+    assert mixed.checksums() == out[1] == plain[1]
+    assert mixed.rec.reports[1].steps_answered == mixed.rec.reports[0].steps_answered == mixed.rec.reports[1].seq
+    assert serial_counts(mixed.robot_errs[1]) == (0, 0)
 
 
 def image_agent_bytes(err):
