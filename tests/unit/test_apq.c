@@ -627,6 +627,44 @@ static void test_step_eval_no_learning_no_random(void **state)
     assert_memory_equal(&agent.rng, &saved.rng, sizeof agent.rng);
 }
 
+/* apq_greedy_action is the answer to an evaluation step, a policy query
+ * included, in every joint state, after learning has filled histories and
+ * Q rows; it changes nothing at all (not even have_prev). */
+static void test_greedy_action_is_the_eval_steps_answer(void **state)
+{
+    apq_params_t p = params(1);
+    p.epsilon0 = Q16_ONE / 4;
+    assert_int_equal(apq_init(&agent, 1, &p, 99), APQ_OK);
+    uint32_t x = 12345;
+    apq_obs_t o = obs_make(APQ_MODE_LEARN, APQ_FLAG_TRIAL_START, 0, 24, 0, 0, 0, 0, 0);
+    for (int i = 0; i < 3000; i++) {
+        const uint8_t mine = apq_step(&agent, &o);
+        x = x * 1103515245u + 12345u;
+        const uint8_t theirs = (uint8_t)((x >> 16) & 3u);
+        o = obs_make(APQ_MODE_LEARN, 0, (uint16_t)((x >> 8) % APQ_NUM_CELLS), (uint16_t)((x >> 20) % APQ_NUM_CELLS),
+                     theirs, mine, -2621, -2621, (uint32_t)i / 50);
+        o.last_action[agent.robot_id] = mine;
+        o.last_action[1 - agent.robot_id] = theirs;
+    }
+    assert_true(agent.updates > 1000);
+    unsigned seen[APQ_NUM_ACTIONS] = {0};
+    for (uint32_t s = 0; s < APQ_NUM_STATES; s++) {
+        memcpy(&saved, &agent, sizeof agent);
+        const uint8_t a = apq_greedy_action(&agent, s);
+        assert_memory_equal(&agent, &saved, sizeof agent);
+        assert_true(a < APQ_NUM_ACTIONS);
+        seen[a]++;
+        const apq_obs_t q = obs_make(APQ_MODE_EVAL, APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,
+                                     (uint16_t)(s / APQ_NUM_CELLS), (uint16_t)(s % APQ_NUM_CELLS), 0, 0, 0, 0, 60);
+        assert_int_equal(apq_step(&agent, &q), a);
+        assert_int_equal(agent.have_prev, 0);
+        agent.have_prev = saved.have_prev; /* the one thing an evaluation step touches */
+        assert_memory_equal(&agent, &saved, sizeof agent);
+    }
+    for (int a = 0; a < APQ_NUM_ACTIONS; a++) { assert_true(seen[a] > 0); }
+    assert_int_equal(apq_greedy_action(&agent, APQ_NUM_STATES), APQ_ACTION_INVALID);
+}
+
 static void test_step_exploration(void **state)
 {
     /* epsilon 1: uniform random actions, even where the ROM has a strict best */
@@ -763,6 +801,7 @@ int main(void)
         cmocka_unit_test(test_step_alpha_follows_trial),
         cmocka_unit_test(test_step_trial_end),
         cmocka_unit_test(test_step_eval_no_learning_no_random),
+        cmocka_unit_test(test_greedy_action_is_the_eval_steps_answer),
         cmocka_unit_test(test_step_exploration),
         cmocka_unit_test(test_step_invalid_observations),
         cmocka_unit_test(test_step_shutdown_and_mismatch),
