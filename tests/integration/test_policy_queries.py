@@ -84,3 +84,21 @@ def test_the_robots_policy_queried_over_lcm_is_the_batch_runners(tmp_path):
         assert plain.finished[0].steps_total == res.finished[0].steps_total
         assert plain.rec.reports[0].seq + queries == res.rec.reports[0].seq
         assert batch_run("5x5", init, SEED, TRIALS, extra=("--eval-every", str(EVAL_EVERY)))[1] == res.checksums()
+
+
+def test_policy_queries_over_a_lossy_duplicating_network_get_the_same_answers(tmp_path):
+    """20% of the protocol messages dropped and 10% doubled each way: lost
+    query steps and answers are re-sent, and the answers are the same."""
+    faults = ["--drop-rate", "0.2", "--dup-rate", "0.1"]
+    log = tmp_path / "lossy.policy"
+    res = run_system(7926, init="informed", seed=SEED, trials=TRIALS,
+                     sim_extra=["--eval-every", str(EVAL_EVERY), "--policy-log", str(log), *faults,
+                                "--fault-seed", "5", "--resend-ms", "0.3"],
+                     robot_extra=[*faults, "--fault-seed", "9"])
+    assert res.sim_rc == 0, res.sim_err
+    resent = [l for l in res.sim_err.splitlines() if "policy query steps" in l]
+    assert resent and int(resent[0].split("(")[1].split()[0]) > 0, res.sim_err  # faults hit the queries
+    b_text, b_rows, b_sums = batch_policy(tmp_path, "informed")
+    assert log.read_text() == b_text
+    assert [(t.trial, t.steps, t.seq) for t in res.rec.trials] == b_rows
+    assert res.checksums() == b_sums
