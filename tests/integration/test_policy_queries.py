@@ -7,11 +7,15 @@ joint states of 5x5, and writes one line an evaluation; `apq_batch
 
 The two must be equal byte for byte, and asking must change no learning
 result: the per-trial results and the Q checksums of a run with queries are
-those of the same run without them (over LCM and in the batch runner)."""
+those of the same run without them (over LCM and in the batch runner), also
+over a lossy network and with robots killed and resumed from their checkpoints."""
 import csv
+import os
+import signal
 import subprocess
+import time
 
-from harness import REPO, batch_bin, batch_run, run_system
+from harness import REPO, ROBOTS, SIM, batch_bin, batch_run, lcm_url, read_records, reaped, robot_bin, run_system, wait_all
 
 SEED, TRIALS, EVAL_EVERY = 5, 300, 100
 
@@ -102,3 +106,45 @@ def test_policy_queries_over_a_lossy_duplicating_network_get_the_same_answers(tm
     assert log.read_text() == b_text
     assert [(t.trial, t.steps, t.seq) for t in res.rec.trials] == b_rows
     assert res.checksums() == b_sums
+
+
+def test_robots_killed_and_resumed_amid_queries_answer_as_the_batch_runner(tmp_path):
+    """Robots with checkpoints, killed (SIGKILL) four times in a run that asks
+    600 queries after every evaluation (a large share of its lockstep rounds), and
+    resumed from checkpoint and journal: the journal replays the query steps
+    like any step, and the policy log and the Q checksums are the batch runner's."""
+    port, trials, seed, init, every = 7927, 2000, 8, "uninformed", 50
+    ckpt = [tmp_path / f"robot{i}.ckpt" for i in ROBOTS]
+    log, records = tmp_path / "lcm.policy", tmp_path / "records.lcmlog"
+
+    def robot(i, *extra):
+        return subprocess.Popen([str(robot_bin("5x5")), "--id", str(i), "--init", init, "--seed", str(seed),
+                                 "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", "20",
+                                 "--checkpoint", str(ckpt[i]), "--checkpoint-interval", "0.3", *extra],
+                                stderr=subprocess.PIPE, text=True)
+
+    robots = [robot(i) for i in ROBOTS]
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed", str(seed),
+                            "--eval-every", str(every), "--lcm-url", lcm_url(port), "--progress", "0",
+                            "--timeout", "15", "--records-log", str(records), "--policy-log", str(log)],
+                           stderr=subprocess.PIPE, text=True)
+    kills = 0
+    with reaped(sim, robots):
+        for victim in (0, 1, 0, 1):
+            time.sleep(0.8 if kills == 0 else 0.6)
+            if sim.poll() is not None:
+                break
+            os.kill(robots[victim].pid, signal.SIGKILL)
+            robots[victim].wait()
+            kills += 1
+            robots[victim] = robot(victim, "--resume")
+        sim_err, errs = wait_all(sim, robots, 120, 20)
+    assert kills >= 3, "the run ended before the robots could be killed; make it longer"
+    assert sim.returncode == 0, sim_err
+    assert sum("resumed from" in e for e in errs) >= 1, errs
+    b_log = tmp_path / "batch.policy"
+    _, sums = batch_run("5x5", init, seed, trials, extra=("--eval-every", str(every), "--policy-log", str(b_log)))
+    rec = read_records(records)
+    assert [rec.reports[i].q_checksum for i in ROBOTS] == sums
+    assert log.read_text() == b_log.read_text()
+    assert len(log.read_text().splitlines()) == trials // every
