@@ -29,6 +29,26 @@ from .logs import PROBE_CHANNEL, FramingStats, scan
 from .repo import ToolError, logger_binary
 
 PROBE_INTERVAL = 0.1  # the logger flushes every 100 ms
+# The loggers' socket receive buffer (LCM's recv_buf_size; the kernel grants
+# at most net.core.rmem_max). With the default (~208 KB, a few hundred
+# datagrams) a logger that a loaded machine leaves unscheduled for a moment
+# loses the datagrams that overflow it: seen as a step log without the
+# robots' final reports. 4 MiB holds thousands.
+LOGGER_RECV_BUF = 4 * 1024 * 1024
+
+
+def with_recv_buf(url: str, size: int = LOGGER_RECV_BUF) -> str:
+    """url with recv_buf_size=size, unless it names one already."""
+    if "recv_buf_size=" in url:
+        return url
+    return url + ("&" if "?" in url else "?") + f"recv_buf_size={size}"
+
+
+def count_channel(path: Path, channel: str) -> int:
+    """Events of `channel` in the LCM log `path` (0 when there is none)."""
+    if not path.exists():
+        return 0
+    return sum(1 for ev in scan(path.read_bytes(), FramingStats()) if ev.channel == channel)
 
 
 def channel_regex(prefix: str, kinds) -> str:
@@ -74,7 +94,7 @@ class LogCapture:
             raise ToolError(f"cannot open LCM on {url}: {e}") from e
 
     def argv(self) -> list[str]:
-        return [str(logger_binary()), "-f", "-q", "-l", self.url, "-c", self.regex, str(self.log_path)]
+        return [str(logger_binary()), "-f", "-q", "-l", with_recv_buf(self.url), "-c", self.regex, str(self.log_path)]
 
     def start(self, timeout: float) -> None:
         """Start the logger and return once it demonstrably records."""

@@ -42,7 +42,7 @@ from types import ModuleType
 import lcm
 
 from .buses import CHANNELS, bus_urls, lcm_url
-from .capture import LogCapture, channel_regex, merge_logs
+from .capture import LogCapture, channel_regex, count_channel, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16, q16_text
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
@@ -380,6 +380,14 @@ class SubRun:
         if self.captures:
             parts = [c.log_path for c in self.captures]
             merge_logs(parts, self.steps_log, drop_channels={self.cfg.prefix + PROBE_CHANNEL})
+            # A multicast logger can lose datagrams (its receive buffer full on a
+            # loaded machine); the robots' final reports, the last messages of a
+            # run, show it. Said, not hidden: the records log is complete regardless.
+            reports = count_channel(self.steps_log, self.cfg.prefix + "ROBOT")
+            if self.sim is not None and reports < len(self.robots):
+                print(f"sim-run: note: the step log {self.steps_log.name} lacks {len(self.robots) - reports} of the "
+                      f"robots' final ROBOT reports: a logger's receive buffer overflowed (the records log "
+                      f"{self.outcome.log_path.name}, written by the simulator, is complete)", file=sys.stderr)
             for part in parts:
                 part.unlink(missing_ok=True)
 

@@ -142,7 +142,11 @@ def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
     assert counts["APQ_PROBE"] == 0  # written by the simulator, not by a logger sim-run had to check
     # --trials 300 <= 300: every step is logged too, by the two step-bus loggers, merged into one file.
     steps = channel_counts(both_run.folder / "informed.steps.lcmlog")
-    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0 and steps["APQ_ROBOT"] >= len(robots())
+    # A multicast logger may lose datagrams on a loaded machine (its receive
+    # buffer, 4 MiB, full): then sim-run says so, naming the step log.
+    assert steps["APQ_STEP"] > 0 and steps["APQ_ACTION"] > 0
+    assert (steps["APQ_ROBOT"] >= len(robots())
+            or "the step log informed.steps.lcmlog lacks" in both_run.result.stderr), both_run.result.stderr[-2000:]
     assert steps["APQ_TRIAL"] == 0 and steps["APQ_PROBE"] == 0
     assert not list(both_run.folder.glob("*.part.lcmlog"))
     times = [e.timestamp for e in lcm.EventLog(str(both_run.folder / "informed.steps.lcmlog"))]
