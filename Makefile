@@ -255,7 +255,7 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
-SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary
+SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary heur sim_game
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
 # the loop (sim_session), for apq_sim and the unit tests.
@@ -308,8 +308,8 @@ build/obj/tools/%.o: tools/%.c build/.cflags
 # The ROM generator needs the map and the world model, and the joint search
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
-build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/tools/heur.o build/obj/sim/sim_map.o \
-    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/firmware/rng.o \
+build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
+    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/heur.o build/obj/firmware/rng.o \
     build/obj/proc/proc_params.o build/obj/proc/proc_util.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
