@@ -3,7 +3,10 @@
  * Loads a map, builds the world and solves its joint optimum exactly as the
  * simulator does (sim_joint.h) and prints the optimum sum of arrival
  * steps, the optimum makespan, one optimal plan, whether any joint plan
- * exists, and the search's time. Exit 0: a joint plan exists, 1: none, 2: bad
+ * exists, and the search's time. With --stochastic: the optimum of the team
+ * game under the real dynamics instead (sim_game.h): V*(start), each robot's
+ * value under the optimal policy, the method, the states touched and the
+ * time. Exit 0: a joint plan exists (--stochastic: solved), 1: none, 2: bad
  * input. */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
@@ -13,6 +16,7 @@
 
 #include "proc_params.h"
 #include "proc_util.h"
+#include "sim_game.h"
 #include "sim_joint.h"
 #include "sim_world.h"
 
@@ -21,10 +25,16 @@ static sim_world_t world;
 static sim_joint_t joint; /* the map's joint optimum */
 static sim_joint_t full; /* the same search without its early stop (--full) */
 
+static sim_game_t game; /* --stochastic */
+
 static void usage(FILE *f, const char *prog)
 {
+    sim_game_params_t gp;
+    sim_game_default_params(&gp);
     fprintf(f,
             "usage: %s --map FILE [--json] [--full] [--footprint F]\n"
+            "       %s --map FILE --stochastic [--method search|vi] [--gamma G] [--success P] [--reward-step R]\n"
+            "          [--reward-collision R] [--mistime R] [--footprint F] [--tolerance T] [--max-states N] [--json]\n"
             "The joint optimum of a map under the evaluation's dynamics: every move succeeds,\n"
             "the world's collision decision, a robot at its goal stays, no stay action (a robot\n"
             "waits only by bumping a wall or the border, or by a collision).\n"
@@ -34,8 +44,85 @@ static void usage(FILE *f, const char *prog)
             "  --full         also time the search over every reachable joint state (no early\n"
             "                 stop): the worst case of the map's size\n"
             "  --footprint F  robot footprint in cells (default %g, as the simulator)\n"
-            "Exit status: 0 a joint plan exists, 1 none exists, 2 bad input.\n",
-            prog, proc_params_table[PP_FOOTPRINT].def);
+            "With --stochastic: the optimum of the team game the robots learn in (sim/sim_game.h): moves\n"
+            "succeed with probability P, collisions cost both, only the joint goal is terminal, no step\n"
+            "cap; the sum of the two discounted returns. Prints V*(start), each robot's value under the\n"
+            "optimal policy (evaluated exactly over the states it reaches), the method, the joint states\n"
+            "touched and the time.\n"
+            "  --method M     search: heuristic search (improved LAO*) from the start with the single-agent\n"
+            "                 values as the admissible heuristic (default); vi: value iteration over all\n"
+            "                 joint states\n"
+            "  --gamma G, --success P, --reward-step R, --reward-collision R, --mistime R\n"
+            "                 the world's parameters, as apq_batch's (defaults %g, %g, %g, %g, mistiming off)\n"
+            "  --tolerance T  bound on |V - V*| (default %g)\n"
+            "  --max-states N most joint states a table may hold (default %u)\n"
+            "Exit status: 0 a joint plan exists (--stochastic: solved), 1 none exists, 2 bad input.\n",
+            prog, prog, proc_params_table[PP_FOOTPRINT].def, proc_params_table[PP_GAMMA].def,
+            proc_params_table[PP_SUCCESS].def, proc_params_table[PP_REWARD_STEP].def,
+            proc_params_table[PP_REWARD_COLLISION].def, gp.tolerance, gp.max_states);
+}
+
+static const char *game_method_name(int m) { return m == SIM_GAME_VI ? "value-iteration" : "search"; }
+
+/* --stochastic: solve the team game, evaluate its optimal policy, print. */
+static int run_stochastic(const char *prog, const sim_world_t *w, const sim_game_params_t *gp, int use_vi, int json)
+{
+    char why[300];
+    if (sim_game_init(&game, w, gp, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    sim_game_solve_t sol;
+    sim_game_eval_t ev;
+    double t0 = proc_now();
+    clock_t c0 = clock();
+    int r = use_vi ? sim_game_solve_vi(&game, &sol, why, sizeof why) : sim_game_solve_search(&game, &sol, why, sizeof why);
+    double t_solve = proc_now() - t0, c_solve = (double)(clock() - c0) / CLOCKS_PER_SEC;
+    if (r != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        sim_game_free(&game);
+        return 1;
+    }
+    t0 = proc_now();
+    r = sim_game_evaluate(&game, sim_game_optimal_policy, &game, sol.v_start, &ev, why, sizeof why);
+    double t_eval = proc_now() - t0;
+    if (r != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        sim_game_free(&game);
+        return 1;
+    }
+    const char *eval_method = ev.method == SIM_GAME_EXACT ? "exact" : "monte-carlo";
+    const double share = sol.states_total ? (double)sol.states_touched / sol.states_total : 0;
+    if (json) {
+        printf("{\"map\": \"%s\", \"stochastic\": {\"method\": \"%s\", \"gamma\": %.17g, \"success\": %.17g, "
+               "\"tolerance\": %g, \"v_opt\": %.12f, \"h_start\": %.12f, \"states_touched\": %u, "
+               "\"states_total\": %u, \"share_touched\": %.6f, \"iterations\": %u, \"backups\": %llu, "
+               "\"heuristic_raises\": %u, \"seconds\": %.6f, \"cpu_seconds\": %.6f, "
+               "\"policy\": {\"method\": \"%s\", \"v_policy\": [%.12f, %.12f], \"v_sum\": %.12f, "
+               "\"ci95\": [%.3g, %.3g, %.3g], \"regret\": %.3g, \"nash_epsilon\": [%.6g, %.6g], "
+               "\"states\": %u, \"seconds\": %.6f}}}\n",
+               w->map.name, game_method_name(sol.method), gp->gamma, game.success, gp->tolerance, sol.v_start,
+               sol.h_start, sol.states_touched, sol.states_total, share, sol.iterations,
+               (unsigned long long)sol.backups, sol.heuristic_raises, t_solve, c_solve, eval_method, ev.v_robot[0],
+               ev.v_robot[1], ev.v_sum, ev.ci95_robot[0], ev.ci95_robot[1], ev.ci95_sum, ev.regret,
+               ev.nash_epsilon[0], ev.nash_epsilon[1], ev.states, t_eval);
+    } else {
+        printf("map %s: %dx%d, %u joint states; gamma %.17g, success %.17g (Q16.16), tolerance %g\n", w->map.name,
+               w->map.width, w->map.height, sol.states_total, gp->gamma, game.success, gp->tolerance);
+        printf("V*(start) %.9f (team: sum of both discounted returns), heuristic U_0 + U_1 there %.9f\n",
+               sol.v_start, sol.h_start);
+        printf("method %s: %u joint states touched (%.2f%% of %u), %u %s, %llu backups, %u heuristic raises, "
+               "%.3f s, %.3f s CPU\n",
+               game_method_name(sol.method), sol.states_touched, 100 * share, sol.states_total, sol.iterations,
+               sol.method == SIM_GAME_VI ? "sweeps" : "passes", (unsigned long long)sol.backups,
+               sol.heuristic_raises, t_solve, c_solve);
+        printf("optimal policy, evaluated %s over %u states: robot 0 %.9f, robot 1 %.9f, sum %.9f (regret %.2g); "
+               "Nash epsilon %.6g and %.6g; %.3f s\n",
+               eval_method, ev.states, ev.v_robot[0], ev.v_robot[1], ev.v_sum, ev.regret, ev.nash_epsilon[0],
+               ev.nash_epsilon[1], t_eval);
+    }
+    sim_game_free(&game);
+    return 0;
 }
 
 static char act_char(uint8_t a) { return a < 4 ? "NSWE"[a] : '-'; }
@@ -43,19 +130,46 @@ static char act_char(uint8_t a) { return a < 4 ? "NSWE"[a] : '-'; }
 int main(int argc, char **argv)
 {
     const char *prog = argv[0], *map_path = NULL;
-    int json = 0, do_full = 0, ok = 1, c;
+    int json = 0, do_full = 0, ok = 1, c, stochastic = 0, use_vi = 0;
     sim_world_params_t wp;
     proc_params_world_defaults(&wp);
-    const proc_param_t *foot = &proc_params_table[PP_FOOTPRINT];
-    enum { O_MAP = 1, O_JSON, O_FULL, O_FOOT, O_HELP };
+    sim_game_params_t gp;
+    sim_game_default_params(&gp);
+    gp.gamma = proc_params_table[PP_GAMMA].def;
+    const proc_param_t *tab = proc_params_table;
+    enum { O_MAP = 1, O_JSON, O_FULL, O_FOOT, O_HELP, O_STOCH, O_METHOD, O_GAMMA, O_SUCCESS, O_RSTEP, O_RCOLL,
+           O_MISTIME, O_TOL, O_MAXS };
     static const struct option opts[] = {{"map", 1, 0, O_MAP}, {"json", 0, 0, O_JSON}, {"full", 0, 0, O_FULL},
-                                         {"footprint", 1, 0, O_FOOT}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
+                                         {"footprint", 1, 0, O_FOOT}, {"help", 0, 0, O_HELP},
+                                         {"stochastic", 0, 0, O_STOCH}, {"method", 1, 0, O_METHOD},
+                                         {"gamma", 1, 0, O_GAMMA}, {"success", 1, 0, O_SUCCESS},
+                                         {"reward-step", 1, 0, O_RSTEP}, {"reward-collision", 1, 0, O_RCOLL},
+                                         {"mistime", 1, 0, O_MISTIME}, {"tolerance", 1, 0, O_TOL},
+                                         {"max-states", 1, 0, O_MAXS}, {0, 0, 0, 0}};
+    double max_states = gp.max_states;
     while (ok && (c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
         case O_MAP: map_path = optarg; break;
         case O_JSON: json = 1; break;
         case O_FULL: do_full = 1; break;
-        case O_FOOT: ok = proc_parse_double(prog, foot->name, optarg, foot->lo, foot->hi, &wp.footprint); break;
+#define REAL_OPT(id, dst) ok = proc_parse_double(prog, tab[id].name, optarg, tab[id].lo, tab[id].hi, dst)
+        case O_FOOT: REAL_OPT(PP_FOOTPRINT, &wp.footprint); break;
+        case O_GAMMA: ok = proc_parse_double(prog, "gamma", optarg, tab[PP_GAMMA].lo, 1 - 1e-9, &gp.gamma); break;
+        case O_SUCCESS: REAL_OPT(PP_SUCCESS, &wp.success_prob); break;
+        case O_RSTEP: REAL_OPT(PP_REWARD_STEP, &wp.reward_step); break;
+        case O_RCOLL: REAL_OPT(PP_REWARD_COLLISION, &wp.reward_collision); break;
+        case O_MISTIME: REAL_OPT(PP_MISTIME, &wp.reward_mistime); wp.mistime_enabled = 1; break;
+#undef REAL_OPT
+        case O_TOL: ok = proc_parse_double(prog, "tolerance", optarg, 1e-15, 1, &gp.tolerance); break;
+        case O_MAXS: ok = proc_parse_double(prog, "max-states", optarg, 1, 4e9, &max_states); break;
+        case O_STOCH: stochastic = 1; break;
+        case O_METHOD:
+            use_vi = strcmp(optarg, "vi") == 0;
+            if (!use_vi && strcmp(optarg, "search") != 0) {
+                fprintf(stderr, "%s: --method: search or vi, not '%s'\n", prog, optarg);
+                ok = 0;
+            }
+            break;
         case O_HELP: case 'h': usage(stdout, prog); return 0;
         default: ok = 0; break;
         }
@@ -64,6 +178,14 @@ int main(int argc, char **argv)
     if (!map_path || optind != argc) { usage(stderr, prog); return 2; }
     if (sim_map_load_or_report(prog, map_path, &map) != SIM_MAP_OK) { return 2; }
     char why[300];
+    if (stochastic) {
+        gp.max_states = (uint32_t)max_states;
+        if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
+            fprintf(stderr, "%s: %s\n", prog, why);
+            return 2;
+        }
+        return run_stochastic(prog, &world, &gp, use_vi, json);
+    }
     double t0 = proc_now();
     clock_t c0 = clock();
     if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0 ||
