@@ -197,9 +197,12 @@ static int policy_at(sim_game_t *g, uint32_t s, uint8_t act[2])
         return 0;
     }
     if (!g->policy || g->policy(g->policy_ctx, s, act) != 0) { return -1; }
+    /* No cap of its own: an evaluation asks about at most the states its
+     * tables hold (exact, the best responses: each <= max_states) or its
+     * episodes visit (Monte Carlo: <= episodes x horizon). */
     int is_new;
-    i = tab_insert(&g->memo, s, g->params.max_states, 0, &is_new);
-    if (i >= 0) { /* a full memo only costs repeated questions */
+    i = tab_insert(&g->memo, s, UINT32_MAX - 1, 0, &is_new);
+    if (i >= 0) { /* without memory only repeated questions */
         g->memo.node[i].pol[0] = act[0];
         g->memo.node[i].pol[1] = act[1];
     }
