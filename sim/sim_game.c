@@ -229,23 +229,37 @@ static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
 {
     const uint32_t s = t->node[i].key;
     const int choices = mode == MODE_TEAM ? 16 : 4;
-    double best = -INFINITY;
-    int best_c = 0;
+    const int c0 = (int)(s / (uint32_t)g->cells), c1 = (int)(s % (uint32_t)g->cells);
+    double q[16], best = -INFINITY;
     for (int c = 0; c < choices; c++) {
         uint8_t act[2];
         outcome_t out[4];
         if (mode_action(g, mode, s, c, act) != 0) { return -1; }
         int n = outcomes(g, s, act, out);
-        double q = 0;
+        q[c] = 0;
         for (int o = 0; o < n; o++) {
-            q += out[o].prob * (mode_reward(mode, &out[o]) + g->params.gamma * held_value(g, t, mode, out[o].next));
+            q[c] += out[o].prob * (mode_reward(mode, &out[o]) + g->params.gamma * held_value(g, t, mode, out[o].next));
         }
-        if (q > best) {
-            best = q;
+        best = fmax(best, q[c]);
+    }
+    /* Ties are many (every shortest path of an open grid), and rounding or a
+     * remote chance of meeting the partner makes them differ by next to
+     * nothing. Within the tie margin a node keeps the choice it has, and a
+     * new choice is the one each robot alone prefers (its single-agent Q
+     * order, g->rank), so each robot keeps to one path and the greedy graph
+     * stays small. */
+    struct sim_game_node *nd = &t->node[i];
+    const int keep = (nd->flags & F_EXPANDED) && q[nd->act] >= best - g->tie_margin;
+    int best_c = nd->act;
+    for (int c = 0, best_rank = 99; !keep && c < choices; c++) {
+        if (q[c] < best - g->tie_margin) { continue; }
+        int rank = mode == MODE_TEAM ? g->rank[0][c0][c / 4] * 4 + g->rank[1][c1][c % 4]
+                                     : g->rank[mode - MODE_BR0][mode == MODE_BR0 ? c0 : c1][c];
+        if (rank < best_rank) {
+            best_rank = rank;
             best_c = c;
         }
     }
-    struct sim_game_node *nd = &t->node[i];
     if (best > nd->v[0] + 1e-12) { g->raises++; }
     nd->v[0] = best;
     nd->act = (uint8_t)best_c;
@@ -258,7 +272,8 @@ static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
  * marked solved. 0, -1 (memory, policy), TAB_FULL. */
 static int search(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t root, uint32_t *passes)
 {
-    const double eps = g->params.tolerance * (1 - g->params.gamma) / 2;
+    const double eps = g->params.tolerance * (1 - g->params.gamma) / 3;
+    g->tie_margin = eps;
     *passes = 0;
     if (root == g->goal) { return 0; }
     for (int marking = 0;; ) {
@@ -334,6 +349,15 @@ int sim_game_init(sim_game_t *g, const sim_world_t *w, const sim_game_params_t *
             return -1;
         }
         memcpy(g->u[r], h->u, sizeof g->u[r]);
+        for (int c = 0; c < g->cells; c++) { /* the actions in the order of h->q[c], best first */
+            for (int a = 0; a < 4; a++) {
+                int rank = 0;
+                for (int b = 0; b < 4; b++) {
+                    rank += h->q[c][b] > h->q[c][a] + 1e-12 || (fabs(h->q[c][b] - h->q[c][a]) <= 1e-12 && b < a);
+                }
+                g->rank[r][c][a] = (uint8_t)rank;
+            }
+        }
     }
     free(h);
     return 0;

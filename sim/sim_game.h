@@ -35,11 +35,18 @@
  * The heuristic search (improved LAO*, Hansen & Zilberstein 2001) repeats
  * depth-first passes over the greedy solution graph from the start,
  * expanding its tips and backing up in postorder, until a pass expands
- * nothing and changes no value by more than eps = tolerance (1 - gamma) / 2;
- * with an admissible consistent heuristic V(start) is then an upper bound
- * within tolerance of V*(start). Policy evaluation is iterative (Gauss-Seidel
- * to the same tolerance) over every state the policy reaches: "exact" means
- * no sampling, to that tolerance.
+ * nothing and changes no value by more than eps = tolerance (1 - gamma) / 3.
+ * Ties: a node keeps its action while it is within eps of the best, and a
+ * new choice among those within eps is the one each robot alone prefers
+ * (its single-agent Q order), so each robot keeps to one of the many equal
+ * paths of an open grid and the greedy graph stays small (on an open 31x31
+ * with crossing diagonals: 0.6% of the joint states instead of nearly all).
+ * With an admissible consistent heuristic V >= V* everywhere, and on the
+ * greedy graph V - T^pi V <= 3 eps, so V^pi(start) >= V(start) - tolerance:
+ * V(start) is within tolerance of V*(start), from above, and its policy
+ * within tolerance of optimal. Policy evaluation is iterative (Gauss-Seidel,
+ * gamma r / (1 - gamma) <= tolerance / 2) over every state the policy
+ * reaches: "exact" means no sampling, to that tolerance.
  *
  * Memory: tables grow on the heap (malloc) up to params.max_states states,
  * 24 bytes a state plus the index; sim_game_free returns it. */
@@ -83,12 +90,14 @@ typedef struct {
     int cells;
     uint32_t start, goal;    /* joint states */
     double u[2][SIM_MAP_MAX_CELLS]; /* single-agent values, the heuristic */
+    uint8_t rank[2][SIM_MAP_MAX_CELLS][4]; /* each action's place in the single-agent Q order, 0 best */
     sim_game_table_t sol;    /* V* and the best joint action, after a solve */
     int solved;              /* 0, SIM_GAME_VI or SIM_GAME_SEARCH */
     sim_game_table_t memo, eval, br; /* an evaluation's policy answers, V^pi, best response */
     sim_game_policy_fn policy; /* the policy being evaluated, and its context */
     void *policy_ctx;
     uint32_t pass;           /* depth-first pass stamp */
+    double tie_margin;       /* a search keeps a node's action unless another beats it by more */
     uint64_t backups;
     uint32_t raises;
 } sim_game_t;
