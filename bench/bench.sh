@@ -7,7 +7,11 @@
 #     (BENCH_REPS, default 5), medians and spread (bench/interleave.py);
 #  3. the three LCM processes (simulator + two robots) in lockstep on 5x5;
 #  4. the joint optimum of a map (apq_joint, solved at every world init): the
-#     search as run, and the same over every reachable joint state (--full).
+#     search as run, and the same over every reachable joint state (--full);
+#     the optimum V* of the stochastic team game (apq_joint --stochastic, the
+#     heuristic search of sim/sim_game.h) on 23x23 and 31x31 and on open grids
+#     of those sizes with the robots crossing corner to corner, with the share
+#     of the joint states the search touched;
 #  5. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
 #     two layouts, the processes alone in the same two layouts and the sim-run
 #     pipeline, interleaved repetitions, medians with min-max and the ratios
@@ -50,6 +54,29 @@ joint() { # map
 }
 joint 23x23
 joint 31x31
+stochastic() { # map-file
+    build/bin/apq_joint --map "$1" --stochastic --json | python3 -c '
+import json, sys
+s = json.load(sys.stdin)["stochastic"]
+print("stochastic optimum, %-22s V* %.6f: %6d of %d joint states touched (%.2f%%), %.3f s (%.3f CPU)" % (
+    sys.argv[1], s["v_opt"], s["states_touched"], s["states_total"], 100 * s["share_touched"], s["seconds"],
+    s["cpu_seconds"]))' "$(basename "$1" .map)"
+}
+# Open n x n grids, A in the north-west corner bound for the south-east, B
+# in the north-east bound for the south-west: the paths must cross.
+cross_map() { # n
+    mkdir -p build/bench
+    python3 -c '
+import sys
+n = int(sys.argv[1])
+g = [["."] * n for _ in range(n)]
+g[0][0], g[n - 1][n - 1], g[0][n - 1], g[n - 1][0] = "A", "a", "B", "b"
+print("; open grid, the robots crossing corner to corner (bench/bench.sh)")
+print("\n".join("".join(r) for r in g))' "$1" > "build/bench/cross$1.map"
+}
+cross_map 23
+cross_map 31
+for m in maps/23x23.map maps/31x31.map build/bench/cross23.map build/bench/cross31.map; do stochastic "$m"; done
 url="udpm://239.255.76.67:${port}?ttl=0"
 for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')

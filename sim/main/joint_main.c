@@ -10,6 +10,7 @@
  * input. */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -97,15 +98,19 @@ static int run_stochastic(const char *prog, const sim_world_t *w, const sim_game
         printf("{\"map\": \"%s\", \"stochastic\": {\"method\": \"%s\", \"gamma\": %.17g, \"success\": %.17g, "
                "\"tolerance\": %g, \"v_opt\": %.12f, \"h_start\": %.12f, \"states_touched\": %u, "
                "\"states_total\": %u, \"share_touched\": %.6f, \"iterations\": %u, \"backups\": %llu, "
-               "\"heuristic_raises\": %u, \"seconds\": %.6f, \"cpu_seconds\": %.6f, "
-               "\"policy\": {\"method\": \"%s\", \"v_policy\": [%.12f, %.12f], \"v_sum\": %.12f, "
-               "\"ci95\": [%.3g, %.3g, %.3g], \"regret\": %.3g, \"nash_epsilon\": [%.6g, %.6g], "
-               "\"states\": %u, \"seconds\": %.6f}}}\n",
+               "\"heuristic_raises\": %u, \"seconds\": %.6f, \"cpu_seconds\": %.6f, ",
                w->map.name, game_method_name(sol.method), gp->gamma, game.success, gp->tolerance, sol.v_start,
                sol.h_start, sol.states_touched, sol.states_total, share, sol.iterations,
-               (unsigned long long)sol.backups, sol.heuristic_raises, t_solve, c_solve, eval_method, ev.v_robot[0],
-               ev.v_robot[1], ev.v_sum, ev.ci95_robot[0], ev.ci95_robot[1], ev.ci95_sum, ev.regret,
-               ev.nash_epsilon[0], ev.nash_epsilon[1], ev.states, t_eval);
+               (unsigned long long)sol.backups, sol.heuristic_raises, t_solve, c_solve);
+        printf("\"policy\": {\"method\": \"%s\", \"v_policy\": [%.12f, %.12f], \"v_sum\": %.12f, "
+               "\"ci95\": [%.3g, %.3g, %.3g], \"regret\": %.3g, \"nash_epsilon\": [",
+               eval_method, ev.v_robot[0], ev.v_robot[1], ev.v_sum, ev.ci95_robot[0], ev.ci95_robot[1], ev.ci95_sum,
+               ev.regret);
+        for (int k = 0; k < 2; k++) { /* NaN: the best response did not fit the cap */
+            if (isnan(ev.nash_epsilon[k])) { printf("%snull", k ? ", " : ""); }
+            else { printf("%s%.6g", k ? ", " : "", ev.nash_epsilon[k]); }
+        }
+        printf("], \"states\": %u, \"seconds\": %.6f}}}\n", ev.states, t_eval);
     } else {
         printf("map %s: %dx%d, %u joint states; gamma %.17g, success %.17g (Q16.16), tolerance %g\n", w->map.name,
                w->map.width, w->map.height, sol.states_total, gp->gamma, game.success, gp->tolerance);
