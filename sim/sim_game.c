@@ -510,17 +510,39 @@ static int evaluate_exact(sim_game_t *g, sim_game_eval_t *out)
             if (r < 0) { return r; }
         }
     }
+    /* The closure's transitions, once: successor node (-1: the joint goal)
+     * and rewards; the probabilities follow from the number of outcomes
+     * (outcomes() enumerates failure before success, robot 0 outer). */
+    typedef struct { int32_t next; double reward[2]; } edge_t;
+    edge_t *edge = malloc(sizeof *edge * 4 * (size_t)t->n);
+    uint8_t *nout = malloc(t->n);
+    if (!edge || !nout) {
+        free(edge);
+        free(nout);
+        return -1;
+    }
+    for (uint32_t i = 0; i < t->n; i++) {
+        outcome_t o[4];
+        int n = outcomes(g, t->node[i].key, t->node[i].pol, o);
+        nout[i] = (uint8_t)n;
+        for (int k = 0; k < n; k++) {
+            edge[4 * i + k].next = o[k].next == g->goal ? -1 : tab_find(t, o[k].next);
+            edge[4 * i + k].reward[0] = o[k].reward[0];
+            edge[4 * i + k].reward[1] = o[k].reward[1];
+        }
+    }
+    const double p = g->success, q = 1 - p;
+    const double prob[5][4] = {{0}, {1}, {q, p}, {0}, {q * q, q * p, p * q, p * p}};
     const double gamma = g->params.gamma;
+    int status = 0;
     for (uint32_t sweeps = 0;; sweeps++) {
         double change = 0;
-        for (uint32_t i = 0; i < t->n; i++) {
-            outcome_t o[4];
-            int n = outcomes(g, t->node[i].key, t->node[i].pol, o);
+        for (uint32_t i = t->n; i-- > 0;) { /* successors first, mostly */
             double v[2] = {0, 0};
-            for (int k = 0; k < n; k++) {
-                int c = o[k].next == g->goal ? -1 : tab_find(t, o[k].next);
+            for (int k = 0; k < nout[i]; k++) {
+                const edge_t *e = &edge[4 * i + k];
                 for (int rb = 0; rb < 2; rb++) {
-                    v[rb] += o[k].prob * (o[k].reward[rb] + gamma * (c < 0 ? 0 : t->node[c].v[rb]));
+                    v[rb] += prob[nout[i]][k] * (e->reward[rb] + gamma * (e->next < 0 ? 0 : t->node[e->next].v[rb]));
                 }
             }
             for (int rb = 0; rb < 2; rb++) {
@@ -529,8 +551,14 @@ static int evaluate_exact(sim_game_t *g, sim_game_eval_t *out)
             }
         }
         if (gamma * change / (1 - gamma) <= g->params.tolerance / 2) { break; }
-        if (sweeps > 10000000) { return -1; }
+        if (sweeps > 10000000) {
+            status = -1;
+            break;
+        }
     }
+    free(edge);
+    free(nout);
+    if (status != 0) { return status; }
     out->states = t->n;
     out->v_robot[0] = t->node[0].v[0];
     out->v_robot[1] = t->node[0].v[1];
