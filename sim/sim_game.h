@@ -49,7 +49,8 @@
  * reaches: "exact" means no sampling, to that tolerance.
  *
  * Memory: tables grow on the heap (malloc) up to params.max_states states,
- * 24 bytes a state plus the index; sim_game_free returns it. */
+ * 32 bytes a state and 8 to 16 of index (an exact evaluation 97 more while
+ * it runs); sim_game_free returns it. */
 #ifndef SIM_GAME_H
 #define SIM_GAME_H
 
@@ -65,7 +66,7 @@ typedef struct {
     uint64_t mc_seed;        /* the Monte Carlo's own stream (never the run's) */
 } sim_game_params_t;
 
-/* gamma 0.95, tolerance 1e-9, max_states 2,000,000, 10,000 episodes, seed 1. */
+/* gamma 0.95, tolerance 1e-9, max_states 1,000,000, 10,000 episodes, seed 1. */
 void sim_game_default_params(sim_game_params_t *p);
 
 /* A joint policy: fill actions[0..1] (APQ_ACTION_N..E) for joint_state;

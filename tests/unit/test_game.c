@@ -419,6 +419,7 @@ static void test_monte_carlo(void **state)
             }
         }
         assert_true(fabs(mc.v_sum - exact.v_sum) <= mc.ci95_sum);
+        for (int r = 0; r < 2; r++) { assert_true(isnan(mc.nash_epsilon[r])); } /* no best response fits in 1 state */
         assert_true(fabs(mc.regret - (vstar - mc.v_sum)) < 1e-12);
     }
 }
