@@ -424,6 +424,55 @@ static void test_monte_carlo(void **state)
     }
 }
 
+/* The search's policy (its tie rule included) is optimal to tolerance on
+ * the random maps too, with the mistiming penalty and a wide footprint as
+ * well: evaluated exactly, its regret against the VI optimum is ~0. */
+static void test_random_maps_policy(void **state)
+{
+    rng_t rng;
+    rng_seed(&rng, 1616);
+    for (int made = 0; made < 30;) {
+        memset(&map, 0, sizeof map);
+        map.width = 3 + (int)rng_below(&rng, 3);
+        map.height = 2 + (int)rng_below(&rng, 3);
+        const int cells = map.width * map.height;
+        int free_cells[SIM_MAP_MAX_CELLS], nf = 0;
+        for (int c = 0; c < cells; c++) {
+            map.wall[c] = rng_below(&rng, 6) == 0;
+            if (!map.wall[c]) { free_cells[nf++] = c; }
+        }
+        if (nf < 4) { continue; }
+        for (int k = 0; k < 4; k++) {
+            int j = k + (int)rng_below(&rng, (uint32_t)(nf - k));
+            int t = free_cells[k];
+            free_cells[k] = free_cells[j];
+            free_cells[j] = t;
+        }
+        map.start[0] = (uint16_t)free_cells[0];
+        map.goal[0] = (uint16_t)free_cells[1];
+        map.start[1] = (uint16_t)free_cells[2];
+        map.goal[1] = (uint16_t)free_cells[3];
+        sim_world_params_t p;
+        proc_params_world_defaults(&p);
+        p.mistime_enabled = made % 3 == 1;
+        p.footprint = made % 3 == 2 ? 0.7 : 0.4;
+        char why[200];
+        assert_int_equal(sim_world_init(&world, &map, &p, why, sizeof why), 0);
+        double vstar = solve_both();
+        check_admissible();
+        policy_ctx_t pc = {&game2, 0, 0};
+        sim_game_eval_t ev;
+        evaluate(&game, &pc, vstar, &ev);
+        assert_int_equal(ev.method, SIM_GAME_EXACT);
+        if (fabs(ev.regret) > 4 * TOL) {
+            print_error("random map %d: regret %.3g\n", made, ev.regret);
+            fail();
+        }
+        for (int r = 0; r < 2; r++) { assert_true(ev.nash_epsilon[r] > -4 * TOL); }
+        made++;
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -435,6 +484,7 @@ int main(void)
         cmocka_unit_test(test_optimal_policy),
         cmocka_unit_test(test_bad_policies),
         cmocka_unit_test(test_monte_carlo),
+        cmocka_unit_test(test_random_maps_policy),
     };
     int failed = cmocka_run_group_tests(tests, NULL, NULL);
     sim_game_free(&game);
