@@ -42,11 +42,11 @@ from types import ModuleType
 import lcm
 
 from .buses import CHANNELS, bus_urls, lcm_url
-from .capture import LogCapture, channel_regex, merge_logs
+from .capture import LogCapture, channel_regex, count_channel, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16, q16_text
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
-from .repo import (SetupError, ToolError, batch_binary, fnv1a32, import_types, num_robots, robot_binary,
+from .repo import (SetupError, ToolError, batch_binary, fnv1a32, fnv1a64, import_types, num_robots, robot_binary,
                    rom_dir, rom_values, sim_binary)
 from .summary import LogInput, analyze_logs, format_table
 
@@ -107,10 +107,7 @@ def derive_run_id(seed: int, init: str) -> int:
     kept positive for the processes' int64 option. Different inits get
     different ids, so a straggling message of one sub-run cannot be taken
     for the next one's."""
-    h = 0xCBF29CE484222325
-    for byte in f"{seed}/{init}".encode():
-        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return (h & 0x7FFFFFFFFFFFFFFF) or 1
+    return (fnv1a64(f"{seed}/{init}".encode()) & 0x7FFFFFFFFFFFFFFF) or 1
 
 
 def make_run_folder(out: Path, map_name: str, seed: int) -> Path:
@@ -383,6 +380,14 @@ class SubRun:
         if self.captures:
             parts = [c.log_path for c in self.captures]
             merge_logs(parts, self.steps_log, drop_channels={self.cfg.prefix + PROBE_CHANNEL})
+            # A multicast logger can lose datagrams (its receive buffer full on a
+            # loaded machine); the robots' final reports, the last messages of a
+            # run, show it. Said, not hidden: the records log is complete regardless.
+            reports = count_channel(self.steps_log, self.cfg.prefix + "ROBOT")
+            if self.sim is not None and reports < len(self.robots):
+                print(f"sim-run: note: the step log {self.steps_log.name} lacks {len(self.robots) - reports} of the "
+                      f"robots' final ROBOT reports: a logger's receive buffer overflowed (the records log "
+                      f"{self.outcome.log_path.name}, written by the simulator, is complete)", file=sys.stderr)
             for part in parts:
                 part.unlink(missing_ok=True)
 
