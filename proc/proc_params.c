@@ -230,6 +230,30 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                "distinct free cells) into FILE (replaced), one line an evaluation with its FNV-1a "
                                "hash; apq_sim asks the robots with policy query steps (the learning stays as "
                                "without), apq_batch asks its agents (the last run's)"},
+    /* The stochastic verdict (issue 16; sim/sim_verdict.h): off by default, so
+     * a run without it writes what it wrote before, byte for byte. The
+     * evaluator's defaults are sim_game_default_params' (test_params checks). */
+    [PP_STOCHASTIC] = {.name = "stochastic", .kind = PROC_FLAG, .scopes = SIM | BATCH, .flags = PROC_F_PROCESS,
+                       .help = "also judge the learned policy in the real (stochastic) team game: V* of the map "
+                               "by heuristic search at the run's start, and after every evaluation the greedy "
+                               "joint policy's value per robot and summed, its regret V*(start) - V(start) and "
+                               "each robot's Nash epsilon, exact or Monte Carlo (new columns of the evaluations, "
+                               "fields of EVAL, summary.json's \"stochastic\"); apq_sim asks the robots with "
+                               "policy query steps (the learning stays as without)"},
+    [PP_REGRET_TOLERANCE] = {.name = "regret-tolerance", REAL(1e-9, 100, 0.01), .scopes = SIM | BATCH,
+                             .flags = PROC_F_PROCESS, .metavar = "T",
+                             .help = "with --stochastic: an evaluation is optimal under the stochastic verdict "
+                                     "when its regret is at most T; 0.01 is a quarter of one step's reward "
+                                     "(-0.04), valued at the start: a step one robot wastes within its first 27 "
+                                     "moves costs more (0.04 x 0.95^t)"},
+    [PP_STOCHASTIC_MAX_STATES] = {.name = "stochastic-max-states", INT(1, 100000000, 1000000), .scopes = SIM | BATCH,
+                                  .flags = PROC_F_PROCESS, .metavar = "N",
+                                  .help = "with --stochastic: the most joint states the solve, an exact evaluation "
+                                          "or a best response may hold; an evaluation over it is Monte Carlo"},
+    [PP_STOCHASTIC_EPISODES] = {.name = "stochastic-episodes", INT(2, 100000000, 10000), .scopes = SIM | BATCH,
+                                .flags = PROC_F_PROCESS, .metavar = "N",
+                                .help = "with --stochastic: Monte Carlo episodes of an evaluation over "
+                                        "--stochastic-max-states (its own random stream, never the run's)"},
 };
 
 #define PROC_PARAM_NAME_(id) #id,
@@ -549,6 +573,14 @@ void proc_params_to_run(const proc_values_t *v, sim_run_params_t *out)
     out->eval_every = (uint32_t)v->v[PP_EVAL_EVERY].i64;
     out->stop_when_converged = (uint32_t)v->v[PP_STOP_WHEN_CONVERGED].i64;
     out->seed = v->v[PP_SEED].u64;
+}
+
+int proc_params_to_verdict(const proc_values_t *v, sim_verdict_params_t *out)
+{
+    out->tolerance = v->v[PP_REGRET_TOLERANCE].real;
+    out->max_states = (uint32_t)v->v[PP_STOCHASTIC_MAX_STATES].i64;
+    out->mc_episodes = (uint32_t)v->v[PP_STOCHASTIC_EPISODES].i64;
+    return v->v[PP_STOCHASTIC].flag;
 }
 
 void proc_params_world_defaults(sim_world_params_t *out)

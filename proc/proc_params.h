@@ -24,6 +24,7 @@
 #include "proc_util.h"
 #include "q16_double.h"
 #include "sim_run.h"
+#include "sim_verdict.h"
 #include "sim_world.h"
 
 /* The programs an option belongs to (bits of proc_param_t.scopes). */
@@ -69,6 +70,7 @@ enum {
     X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME)                             \
     X(DROP_RATE) X(DUP_RATE) X(FAULT_SEED) X(QUIET)                                                        \
     X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON) X(POLICY_JSON) X(POLICY_LOG) \
+    X(STOCHASTIC) X(REGRET_TOLERANCE) X(STOCHASTIC_MAX_STATES) X(STOCHASTIC_EPISODES)                   \
     X(MAX_AGENT_BYTES) X(INFO) X(ROM_VALUES)                                                               \
     X(IMAGE) X(QEMU) X(DEVICE) X(BAUD) X(BOOT_TIMEOUT) X(SERIAL_RESEND_MS)                                   \
     X(WIRE_DROP_RATE) X(WIRE_CORRUPT_RATE) X(WIRE_NOISE_RATE) X(WIRE_FAULT_SEED)
@@ -163,6 +165,9 @@ void proc_params_to_world(const proc_values_t *v, sim_world_params_t *out);
 /* trials, step cap, evaluation period, stop rule and seed (PP_SEED; a batch
  * run sets its own seed). */
 void proc_params_to_run(const proc_values_t *v, sim_run_params_t *out);
+/* --stochastic: 1 with the verdict's parameters (--regret-tolerance,
+ * --stochastic-max-states, --stochastic-episodes) in *out; 0 without it. */
+int proc_params_to_verdict(const proc_values_t *v, sim_verdict_params_t *out);
 /* The world of the table's defaults. */
 void proc_params_world_defaults(sim_world_params_t *out);
 

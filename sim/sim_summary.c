@@ -73,6 +73,15 @@ void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { s->shortest[r] = world->shortest[r]; }
 }
 
+void sim_summary_set_stochastic(sim_summary_t *s, const sim_verdict_t *v)
+{
+    s->have_stochastic = 1;
+    s->stochastic_solve = v->solve;
+    s->stochastic_track = v->track;
+    s->have_stochastic_eval = (uint8_t)(v->have_last != 0);
+    if (v->have_last) { s->stochastic_final = v->last; }
+}
+
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run)
 {
     s->trials = run->trials_done;
@@ -278,6 +287,69 @@ static void write_nash(sim_json_t *j, const sim_summary_t *s)
     sim_json_end_object(j);
 }
 
+/* A number, or null when it is not known (no evaluation yet; NaN). */
+static void key_known_double(sim_json_t *j, const char *key, int have, double v)
+{
+    sim_json_key(j, key);
+    if (have) { sim_json_double(j, v); } else { sim_json_null(j); }
+}
+
+/* "stochastic": the stochastic verdict, the final evaluation's values;
+ * absent without --stochastic (the record stays as it was). */
+static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
+{
+    if (!s->have_stochastic) { return; }
+    const sim_game_eval_t *e = &s->stochastic_final;
+    const int have = s->have_stochastic_eval;
+    sim_json_key(j, "stochastic");
+    sim_json_begin_object(j);
+    key_double(j, "v_opt", s->stochastic_solve.v_start);
+    sim_json_key(j, "solver");
+    sim_json_string(j, "search");
+    key_uint(j, "states_touched", s->stochastic_solve.states_touched);
+    key_uint(j, "states_total", s->stochastic_solve.states_total);
+    key_double(j, "tolerance", s->stochastic_track.tolerance);
+    sim_json_key(j, "v_policy");
+    if (have) {
+        sim_json_begin_object(j);
+        sim_json_key(j, "per_robot");
+        sim_json_begin_array(j);
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_json_double(j, e->v_robot[r]); }
+        sim_json_end_array(j);
+        key_double(j, "sum", e->v_sum);
+        sim_json_end_object(j);
+    } else {
+        sim_json_null(j);
+    }
+    key_known_double(j, "regret", have, e->regret);
+    sim_json_key(j, "nash_epsilon");
+    if (have) {
+        sim_json_begin_array(j);
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_json_double(j, e->nash_epsilon[r]); } /* NaN: null */
+        sim_json_end_array(j);
+    } else {
+        sim_json_null(j);
+    }
+    sim_json_key(j, "method");
+    if (have) { sim_json_string(j, sim_verdict_method_name(e)); } else { sim_json_null(j); }
+    sim_json_key(j, "ci95");
+    if (have && e->method == SIM_GAME_MONTE_CARLO) {
+        sim_json_begin_object(j);
+        key_double(j, "sum", e->ci95_sum);
+        sim_json_end_object(j);
+    } else {
+        sim_json_null(j);
+    }
+    sim_json_key(j, "converged_trial");
+    if (s->stochastic_track.converged_trial >= 0) {
+        sim_json_int(j, s->stochastic_track.converged_trial);
+    } else {
+        sim_json_null(j);
+    }
+    key_uint(j, "evaluations_within_tolerance", s->stochastic_track.within);
+    sim_json_end_object(j);
+}
+
 int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
 {
     sim_json_t j;
@@ -331,6 +403,7 @@ int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
     sim_json_string_or_null(&j, s->evals_csv);
     write_optimal(&j, s);
     write_nash(&j, s);
+    write_stochastic(&j, s);
     sim_json_end_object(&j);
     return sim_json_finish(&j);
 }

@@ -16,6 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sim_run.h"
+#include "sim_verdict.h"
 
 /* final_mean_trial_length: the mean over the last 1/SIM_SUMMARY_FINAL_DIVISOR
  * of the trials (at least one). */
@@ -89,6 +90,13 @@ typedef struct {
     uint8_t have_nash;
     uint32_t nash_checked, nash_equilibria;
     sim_joint_nash_t nash_final;
+    /* "stochastic": the stochastic verdict (sim_verdict.h), with --stochastic
+     * only: without it the key is absent, so the record is as before */
+    uint8_t have_stochastic;
+    sim_game_solve_t stochastic_solve;
+    sim_verdict_track_t stochastic_track;
+    uint8_t have_stochastic_eval; /* 0: no evaluation yet (its values null) */
+    sim_game_eval_t stochastic_final;
     /* output files the runner wrote next to summary.json; "" = null */
     char trials_csv[256], evals_csv[256];
     /* accumulated from the trials */
@@ -110,6 +118,9 @@ void sim_summary_add_nash(sim_summary_t *s, const sim_joint_nash_t *nash);
  * map's joint optimum with the run's evaluation cap. */
 void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_joint_t *joint,
                            const sim_run_params_t *run_params);
+/* The stochastic verdict as it stands (after its solve, and after each
+ * evaluation): the record gains "stochastic". */
+void sim_summary_set_stochastic(sim_summary_t *s, const sim_verdict_t *v);
 /* The run's totals (trials, states, convergence, steps) from the driver. */
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run);
 /* Append a note to the message ("; " between notes). */

@@ -17,6 +17,7 @@
 #include "apq.h"
 #include "sim_run.h"
 #include "sim_summary.h"
+#include "sim_verdict.h"
 
 typedef struct {
     int informed;
@@ -32,6 +33,8 @@ typedef struct {
     int no_trial_rows;         /* 1: no DIR/<init>_s<seed>_trials.csv */
     int greedy_json;           /* 1: DIR/<init>_s<seed>_greedy.json after the run */
     int policy_json;           /* 1: DIR/<init>_s<seed>_policy.json after the run */
+    int stochastic;            /* --stochastic: the stochastic verdict (sim_verdict.h) with `verdict` */
+    sim_verdict_params_t verdict;
     apq_params_t robot;
     sim_run_params_t sim;
     sim_world_params_t world;
@@ -62,8 +65,10 @@ void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq);
 /* The evaluations: the host tools' columns, then the equilibrium check
  * (nash, best_response_0, best_response_1), which only the batch runner
  * can make: it holds both agents. */
-void batch_evals_header(FILE *f);
-void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash);
+/* With --stochastic (`stochastic` nonzero, `verdict` not NULL) the
+ * stochastic verdict's columns follow (SIM_VERDICT_CSV_COLUMNS). */
+void batch_evals_header(FILE *f, int stochastic);
+void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash, const sim_game_eval_t *verdict);
 
 /* --bins: the learning trials in log-spaced bins, N a decade. */
 typedef struct {

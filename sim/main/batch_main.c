@@ -26,6 +26,7 @@ static sim_world_t world;
 static sim_joint_t joint; /* the map's joint optimum: solved once, for every run */
 static sim_run_t run;
 static apq_agent_t agents[APQ_NUM_ROBOTS];
+static sim_verdict_t verdict; /* --stochastic: V* solved once for every run; each run counts its own evaluations */
 static sim_joint_nash_ws_t nash_ws; /* the equilibrium check's buffers, kept between evaluations and runs */
 
 /* Robot r's evaluation-mode choice in a joint state (best reply to the whole
@@ -71,7 +72,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
         return 1;
     }
     if (csv) { batch_trials_header(csv); }
-    if (evals) { batch_evals_header(evals); }
+    if (evals) { batch_evals_header(evals, cfg->stochastic); }
     sim_drive_t drive;
     if (sim_drive_start(&drive, &run, &world, &joint, &rp, agents, &ap) != APQ_OK) {
         fprintf(stderr, "apq_batch: learning parameters rejected\n");
@@ -79,6 +80,11 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     }
     sim_summary_t sum;
     if (sim_summary_init(&sum, rp.trials) != 0) { fprintf(stderr, "apq_batch: out of memory\n"); return 1; }
+    if (cfg->stochastic) {
+        sim_verdict_track_init(&verdict.track, cfg->verdict.tolerance);
+        verdict.have_last = 0;
+        sim_summary_set_stochastic(&sum, &verdict);
+    }
     double t0 = proc_now();
     sim_drive_step_t st;
     while (sim_drive_step(&drive, &st)) {
@@ -100,9 +106,20 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
                 sim_summary_free(&sum);
                 return 1;
             }
+            /* Then the stochastic verdict, asked as apq_sim asks (after its
+             * policy log): the same queries, so the same seq numbers. */
+            if (cfg->stochastic) {
+                char why[200];
+                if (sim_verdict_evaluate(&verdict, st.eval.after_trial, sim_drive_query, &drive, why, sizeof why) != 0) {
+                    fprintf(stderr, "apq_batch: the stochastic verdict failed: %s\n", why);
+                    sim_summary_free(&sum);
+                    return 1;
+                }
+                sim_summary_set_stochastic(&sum, &verdict);
+            }
             sim_summary_add_eval(&sum, &st.eval);
             sim_summary_add_nash(&sum, &nash);
-            if (evals) { batch_eval_row(evals, &st.eval, &nash); }
+            if (evals) { batch_eval_row(evals, &st.eval, &nash, cfg->stochastic ? &verdict.last : NULL); }
         }
         if (st.events & SIM_EVENT_TRIAL) {
             sim_summary_add_trial(&sum, &st.trial);
@@ -218,6 +235,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: learning parameters rejected\n", prog);
         return 2;
     }
+    /* The stochastic verdict's V*, at the ROM's discount (the robots' objective). */
+    if (cfg->stochastic &&
+        sim_verdict_init(&verdict, &world, APQ_GAMMA_Q16 / 65536.0, &cfg->verdict, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: --stochastic: %s\n", prog, why);
+        return 2;
+    }
     if (cfg->out_dir && mkdir(cfg->out_dir, 0777) != 0 && errno != EEXIST) {
         fprintf(stderr, "%s: cannot create %s: %s\n", prog, cfg->out_dir, strerror(errno));
         return 1;
@@ -234,5 +257,6 @@ int main(int argc, char **argv)
     rc = batch_pool_run(prog, nruns, (size_t)o.jobs, run_job, &jobs);
     if (rc == 0 && cfg->out_dir) { rc = batch_write_summary(cfg->out_dir, map.name, nruns); }
     free(specs);
+    if (cfg->stochastic) { sim_verdict_free(&verdict); }
     return rc;
 }

@@ -51,6 +51,7 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
     cfg.no_trial_rows = v.v[PP_NO_TRIAL_ROWS].flag;
     cfg.greedy_json = v.v[PP_GREEDY_JSON].flag;
     cfg.policy_json = v.v[PP_POLICY_JSON].flag;
+    cfg.stochastic = proc_params_to_verdict(&v, &cfg.verdict);
     if (!cfg.out_dir && (cfg.bins_per_decade || cfg.no_trial_rows || cfg.greedy_json || cfg.policy_json)) {
         fprintf(stderr, "%s: --bins, --no-trial-rows, --greedy-json and --policy-json need --out DIR\n", prog);
         return 2;

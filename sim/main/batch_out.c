@@ -35,19 +35,21 @@ void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq)
             ts->states_explored, ts->reward_sum[0] / 65536.0, ts->reward_sum[1] / 65536.0, seq);
 }
 
-void batch_evals_header(FILE *f)
+void batch_evals_header(FILE *f, int stochastic)
 {
     fprintf(f, "after_trial,solved,arrival_step_0,arrival_step_1,shortest_0,shortest_1,collisions,"
                "converged_trial,solved_streak,steps,cap,arrival_sum,optimal_sum,optimal_makespan,"
-               "nash,best_response_0,best_response_1\n");
+               "nash,best_response_0,best_response_1%s\n", stochastic ? "," SIM_VERDICT_CSV_COLUMNS : "");
 }
 
-void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash)
+void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash, const sim_game_eval_t *verdict)
 {
-    fprintf(f, "%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d\n", es->after_trial, es->solved,
+    fprintf(f, "%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d", es->after_trial, es->solved,
             es->arrival_step[0], es->arrival_step[1], es->shortest[0], es->shortest[1], es->collisions,
             es->converged_trial, es->solved_streak, es->steps, es->cap, es->arrival_sum, es->optimal_sum,
             es->optimal_makespan, nash->nash, nash->best_response[0], nash->best_response[1]);
+    if (verdict) { sim_verdict_csv_cells(f, verdict); }
+    fputc('\n', f);
 }
 
 /* ---- --bins: the learning trials in log-spaced bins ---------------------- */

@@ -49,6 +49,7 @@
 #include "sim_run.h"
 #include "sim_session.h"
 #include "sim_summary.h"
+#include "sim_verdict.h"
 
 _Static_assert(SIM_LINK_SEQ_HELLO == APQ_ACTION_T_SEQ_HELLO, "one hello seq");
 _Static_assert(APQ_STEP_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_EVAL_T_NUM_ROBOTS == APQ_NUM_ROBOTS &&
@@ -79,6 +80,9 @@ typedef struct {
     FILE *policy_log;           /* --policy-log, or NULL */
     const char *policy_log_path;
     char policy_failure[800];
+    int stochastic;             /* --stochastic: the stochastic verdict, solved before the run */
+    sim_verdict_t verdict;
+    char verdict_failure[300];
 } sim_lcm_t;
 
 /* The session's clock: microseconds of the monotonic clock. */
@@ -113,7 +117,9 @@ typedef struct {
     double live_hz;
     sim_world_params_t wp;
     sim_run_params_t rp;
-    int32_t gamma_q16;          /* the world's discount factor: only for the robots' ROM check */
+    int32_t gamma_q16;          /* the world's discount factor: the robots' ROM check, the stochastic verdict's */
+    int stochastic;             /* --stochastic, with verdict's parameters */
+    sim_verdict_params_t verdict;
     int64_t run_id;
     double resend_ms, timeout, startup_timeout, progress, drop_rate, dup_rate;
     uint64_t fault_seed;
@@ -140,6 +146,7 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
                         .live_hz = v.v[PP_LIVE_HZ].real};
     proc_params_to_world(&v, &out->wp);
     proc_params_to_run(&v, &out->rp);
+    out->stochastic = proc_params_to_verdict(&v, &out->verdict);
     return -1;
 }
 
@@ -281,6 +288,20 @@ static void publish_eval(void *ctx, const sim_eval_summary_t *es)
         m.shortest[r] = es->shortest[r];
         m.final_pos[r] = (int16_t)es->final_pos[r];
     }
+    /* The stochastic verdict of this evaluation (after_eval made it), or all 0. */
+    const sim_verdict_t *v = &s->verdict;
+    if (s->stochastic && v->have_last && v->last_after_trial == es->after_trial) {
+        const sim_game_eval_t *e = &v->last;
+        m.stochastic_method = (int8_t)sim_verdict_method_code(e);
+        m.v_policy_sum = e->v_sum;
+        m.regret = e->regret;
+        m.ci95_sum = e->ci95_sum;
+        m.policy_states = (int32_t)e->states;
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            m.v_policy[r] = e->v_robot[r];
+            m.nash_epsilon[r] = e->nash_epsilon[r];
+        }
+    }
     RECORD(s, apq_eval_t, s->ch_eval, &m);
 }
 
@@ -297,6 +318,32 @@ static const char *log_policy(void *ctx, sim_session_t *ses, const sim_eval_summ
         return s->policy_failure;
     }
     return NULL;
+}
+
+/* --stochastic: after each evaluation (and after the policy log, as the
+ * batch runner asks), the greedy joint policy judged in the real game,
+ * asked with policy query steps. */
+static const char *judge_policy(sim_lcm_t *s, sim_session_t *ses, const sim_eval_summary_t *es)
+{
+    char why[200];
+    if (sim_verdict_evaluate(&s->verdict, es->after_trial, sim_session_policy, ses, why, sizeof why) != 0) {
+        if (ses->query_status != SIM_SESSION_FINISHED && ses->abort_reason) { return ses->abort_reason; }
+        snprintf(s->verdict_failure, sizeof s->verdict_failure, "the stochastic verdict failed: %s", why);
+        return s->verdict_failure;
+    }
+    sim_summary_set_stochastic(&s->summary, &s->verdict);
+    return NULL;
+}
+
+/* The session's after_eval: the policy log, then the stochastic verdict. */
+static const char *after_eval(void *ctx, sim_session_t *ses, const sim_eval_summary_t *es)
+{
+    sim_lcm_t *s = ctx;
+    if (s->policy_log) {
+        const char *why = log_policy(ctx, ses, es);
+        if (why) { return why; }
+    }
+    return s->stochastic ? judge_policy(s, ses, es) : NULL;
 }
 
 static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const sim_run_params_t *rp,
@@ -517,6 +564,7 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
         fprintf(stderr, "sim: error: %s\n", why);
         close_records_log(s);
         sim_summary_free(&s->summary);
+        if (s->stochastic) { sim_verdict_free(&s->verdict); }
         proc_buses_close(s->lcm);
         return status == SIM_SESSION_REFUSED ? 2 : status == SIM_SESSION_STOPPED ? 4 : 3;
     }
@@ -540,6 +588,7 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
             (double)l->longest_wait_us[1] / 1e6, (unsigned)s->report[0].q_checksum,
             (unsigned)s->report[1].q_checksum, l->seq, (double)l->seq / wall);
     sim_summary_free(&s->summary);
+    if (s->stochastic) { sim_verdict_free(&s->verdict); }
     proc_buses_close(s->lcm);
     return log_rc == 0 ? 0 : 1;
 }
@@ -560,6 +609,17 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+    /* The stochastic verdict's V*, before any robot is waited for, at the
+     * world's discount: the one the robots' ROM was built for (they refuse
+     * any other). */
+    if (o.stochastic) {
+        char why[200];
+        if (sim_verdict_init(&s.verdict, &world, o.gamma_q16 / 65536.0, &o.verdict, why, sizeof why) != 0) {
+            fprintf(stderr, "%s: --stochastic: %s\n", prog, why);
+            return 2;
+        }
+        s.stochastic = 1;
+    }
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
     proc_buses_t buses;
@@ -569,6 +629,7 @@ int main(int argc, char **argv)
     s.summary.have_run_id = 1;
     s.summary.run_id = o.run_id;
     sim_summary_set_world(&s.summary, &world, &joint, &o.rp);
+    if (s.stochastic) { sim_summary_set_stochastic(&s.summary, &s.verdict); }
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_action, on_action, &s);
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_robot, on_report, &s);
     proc_install_stop_signals();
@@ -583,7 +644,7 @@ int main(int argc, char **argv)
     const sim_session_io_t io = {.ctx = &s, .now_us = now_us, .publish_step = publish_step, .wait = wait_answers,
                                  .stop_requested = stop_requested, .trial = publish_trial, .eval = publish_eval,
                                  .sample = publish_sample, .records_failed = records_failed,
-                                 .after_eval = s.policy_log ? log_policy : NULL};
+                                 .after_eval = s.policy_log || s.stochastic ? after_eval : NULL};
     sim_session_init(&s.ses, &sp, &io, &run, &world, &joint, &o.rp);
     publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &o.rp, &o.wp, 0);
     fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "
