@@ -101,7 +101,8 @@ help: ## list the targets and the main options
 	  "SANITIZE=$(or $(SANITIZE),0)" \
 	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
 	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) (host|qemu: the Cortex-M4 image under QEMU)" \
-	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)"
+	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)" \
+	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)"
 
 all: build ## build everything (simulator, one robot per map, tests)
 
@@ -479,6 +480,9 @@ robot: deps $(ROBOT_DIR)/$(MAP_NAME)/apq_robot $(ROBOT_DIR)/$(MAP_NAME)/apq_batc
 
 # ---- running ---------------------------------------------------------------
 RUN_ARGS = $(APQ_RUN_ARGS)
+# STOCHASTIC=1: the stochastic verdict too (sim-run --stochastic, apq_sim --stochastic).
+STOCHASTIC ?= 0
+RUN_ARGS += $(if $(filter 1,$(STOCHASTIC)),--stochastic)
 
 sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uninformed) over LCM; results in runs/latest/ (QSTORE=sparse: sparse-store robots)
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from pathlib import Path
 from types import ModuleType
 
@@ -32,15 +33,42 @@ EVAL_COLUMNS = ["after_trial", "solved", "arrival_step_0", "arrival_step_1", "sh
                 "optimal_makespan"]
 
 
+# With apq_sim --stochastic (the EVAL records' stochastic_method not 0), both runners' tables end with
+# these columns, written alike: numbers as C's %.17g, NaN as an empty cell (sim/sim_verdict.c).
+STOCHASTIC_COLUMNS = ["v_policy_0", "v_policy_1", "v_policy_sum", "regret", "nash_epsilon_0", "nash_epsilon_1",
+                      "stochastic_method", "ci95_sum", "policy_states"]
+STOCHASTIC_METHODS = {1: "exact", 2: "monte-carlo"}  # eval_t.STOCHASTIC_EXACT, STOCHASTIC_MONTE_CARLO
+
+
+def has_stochastic(log: RunLog) -> bool:
+    """Whether the run judged its evaluations in the stochastic game (apq_sim --stochastic)."""
+    return any(getattr(e, "stochastic_method", 0) for e in log.evals)
+
+
+def _g17(x: float) -> str:
+    return "" if math.isnan(x) else "%.17g" % x
+
+
+def eval_columns(log: RunLog) -> list[str]:
+    return EVAL_COLUMNS + (STOCHASTIC_COLUMNS if has_stochastic(log) else [])
+
+
+def _stochastic_cells(e) -> list:
+    return [_g17(e.v_policy[0]), _g17(e.v_policy[1]), _g17(e.v_policy_sum), _g17(e.regret),
+            _g17(e.nash_epsilon[0]), _g17(e.nash_epsilon[1]), STOCHASTIC_METHODS.get(e.stochastic_method, ""),
+            _g17(e.ci95_sum), e.policy_states]
+
+
 def trial_rows(log: RunLog) -> list[list]:
     return [[t.trial, t.steps, int(t.success), t.collisions, t.states_explored,
              t.reward_sum_q16[0] / Q16, t.reward_sum_q16[1] / Q16, t.seq] for t in log.trials]
 
 
 def eval_rows(log: RunLog) -> list[list]:
+    stochastic = has_stochastic(log)
     return [[e.after_trial, int(e.solved), e.arrival_step[0], e.arrival_step[1], e.shortest[0], e.shortest[1],
              e.collisions, e.converged_trial, e.solved_streak, e.steps, e.cap, e.arrival_sum, e.optimal_sum,
-             e.optimal_makespan] for e in log.evals]
+             e.optimal_makespan, *(_stochastic_cells(e) if stochastic else [])] for e in log.evals]
 
 
 def format_csv(columns: list[str], rows: list[list]) -> str:

@@ -131,6 +131,9 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                                      f"{format_value(silent.default)} s with host robots, {QEMU_ROBOT_TIMEOUT_S:g} s "
                                      f"when a robot is the QEMU image, whose checksum of a large map's Q table "
                                      f"takes seconds)")
+    g.add_argument("--stochastic", action="store_true",
+                   help="apq_sim --stochastic: " + params["STOCHASTIC"].help.replace("%", "%%") +
+                        "; the table and fig_evaluations.png show it (default off)")
     for i in (0, 1):
         g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
                        help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
@@ -224,7 +227,7 @@ def cmd_sim_run(args) -> int:
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
         robots=(args.robot0, args.robot1), store=args.store, log_steps=args.log_steps,
-        robot_timeout=args.robot_timeout)
+        robot_timeout=args.robot_timeout, stochastic=args.stochastic)
     return sim_run(cfg)
 
 

@@ -21,6 +21,8 @@ USAGE = Path("docs") / "USAGE.md"
 _INCLUDE = re.compile(r"^-?include\s+(\S+)\s*$", re.M)
 _RUN_ARGS = re.compile(r"^RUN_ARGS\s*\+=(.*)$", re.M)
 _OPTION_VAR = re.compile(r"--([a-z0-9-]+) \$\(([A-Z0-9_]+)\)")
+# a flag the Makefile passes when VAR=1: `RUN_ARGS += $(if $(filter 1,$(VAR)),--flag)`
+_FLAG_VAR = re.compile(r"\$\(if \$\(filter 1,\$\(([A-Z0-9_]+)\)\),--([a-z0-9-]+)\)")
 _DEFAULT = re.compile(r"^([A-Z0-9_]+)\s*\?=[ \t]*(.*?)\s*$", re.M)
 
 
@@ -46,6 +48,7 @@ def makefile_run_vars(repo: Path) -> tuple[list[tuple[str, str]], dict[str, str]
         text = f.read_text()
         for line in _RUN_ARGS.findall(text):
             pairs += [(var, opt) for opt, var in _OPTION_VAR.findall(line) if (var, opt) not in pairs]
+            pairs += [(var, opt) for var, opt in _FLAG_VAR.findall(line) if (var, opt) not in pairs]
         for var, value in _DEFAULT.findall(text):
             defaults.setdefault(var, value)
     return pairs, defaults

@@ -77,6 +77,7 @@ class RunConfig:
     store: str = "dense"  # every robot's Q store: "dense" or "sparse" (firmware/qstore.mk)
     log_steps: bool = False  # the step log whatever the trials (--log-steps)
     robot_timeout: float | None = None  # apq_sim --timeout; None: the table's, or QEMU_ROBOT_TIMEOUT_S with QEMU
+    stochastic: bool = False  # apq_sim --stochastic: the stochastic verdict beside the deterministic one
 
     @property
     def sim_robot_timeout(self) -> float | None:
@@ -186,7 +187,8 @@ def sim_argv(cfg: RunConfig, url: str, run_id: int, records_log: Path) -> list[s
     timeout = cfg.sim_robot_timeout
     return [str(sim_binary(cfg.repo)), "--map", str(cfg.map_path),
             *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id),
-            "--records-log", str(records_log), *(["--timeout", format_value(timeout)] if timeout is not None else [])]
+            "--records-log", str(records_log), *(["--timeout", format_value(timeout)] if timeout is not None else []),
+            *(["--stochastic"] if cfg.stochastic else [])]
 
 
 class Child:

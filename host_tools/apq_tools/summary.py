@@ -17,7 +17,7 @@ from pathlib import Path
 from types import ModuleType
 
 from . import __version__
-from .analysis import EVAL_COLUMNS, TRIAL_COLUMNS, eval_rows, summarize, trial_rows, write_csv
+from .analysis import TRIAL_COLUMNS, eval_columns, eval_rows, summarize, trial_rows, write_csv
 from .logs import RunLog, read_run_log, require_records
 from .plots import PlotRun, plot_all
 from .policy import draw_policy_figures
@@ -91,7 +91,7 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
         stem = _stem(item.path, taken)
         trials_csv, evals_csv = out_dir / f"{stem}_trials.csv", out_dir / f"{stem}_evals.csv"
         write_csv(trials_csv, TRIAL_COLUMNS, trial_rows(log))
-        write_csv(evals_csv, EVAL_COLUMNS, eval_rows(log))
+        write_csv(evals_csv, eval_columns(log), eval_rows(log))
         run["log"] = os.path.relpath(item.path, out_dir)
         run["trials_csv"] = trials_csv.name
         run["evals_csv"] = evals_csv.name

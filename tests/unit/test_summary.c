@@ -315,11 +315,25 @@ static void test_the_largest_record_fits(void **state)
     memset(&n, 0, sizeof n);
     n.best_response[0] = n.best_response[1] = INT32_MAX;
     sim_summary_add_nash(&s, &n);
+    /* the stochastic verdict, every number 17 digits long, Monte Carlo (its interval too) */
+    sim_verdict_t v;
+    memset(&v, 0, sizeof v);
+    v.solve.v_start = -1.0 / 3.0;
+    v.solve.states_touched = v.solve.states_total = UINT32_MAX;
+    sim_verdict_track_init(&v.track, 1.0 / 3.0);
+    v.track.converged_trial = INT32_MAX;
+    v.track.within = UINT32_MAX;
+    v.have_last = 1;
+    v.last.method = SIM_GAME_MONTE_CARLO;
+    v.last.v_robot[0] = v.last.v_robot[1] = v.last.v_sum = v.last.regret = v.last.ci95_sum = -1.0 / 3.0;
+    v.last.nash_epsilon[0] = v.last.nash_epsilon[1] = -1.0 / 3.0;
+    sim_summary_set_stochastic(&s, &v);
     static char buf[SIM_SUMMARY_TEXT_MAX];
     int len = sim_summary_format(&s, buf, sizeof buf);
     print_message("the largest record: %d of %d bytes\n", len, SIM_SUMMARY_TEXT_MAX);
     assert_true(len > 0);
-    assert_non_null(strstr(buf, "\"final_best_response\": [2147483647, 2147483647]}}"));
+    assert_non_null(strstr(buf, "\"final_best_response\": [2147483647, 2147483647]}, \"stochastic\": {"));
+    assert_non_null(strstr(buf, "\"evaluations_within_tolerance\": 4294967295}}"));
     sim_summary_free(&s);
 }
 
