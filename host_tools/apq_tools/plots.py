@@ -29,6 +29,7 @@ class PlotRun:
     evals: list           # apq.eval_t records, by after_trial
     converged_trial: int | None
     states_total: int | None
+    stochastic_tolerance: float | None = None  # summary.json's stochastic.tolerance (--stochastic runs)
 
 
 def _colors(runs: list[PlotRun]) -> list[str]:
@@ -106,8 +107,16 @@ def plot_states_explored(runs: list[PlotRun], path: Path) -> None:
 def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
     """Top: solved (jointly optimal) or not. Bottom: the sum of the two arrival
     steps of each evaluation against the map's joint optimum (the line); an
-    evaluation in which a robot did not arrive within the cap is an x at the top."""
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [1, 1.4]})
+    evaluation in which a robot did not arrive within the cap is an x at the top.
+    With the stochastic verdict (apq_sim --stochastic: EVAL records with a
+    stochastic_method), a third panel: each evaluation's regret V*(start) -
+    V(start) in the real game, against the tolerance."""
+    stochastic = any(getattr(e, "stochastic_method", 0) for r in runs for e in r.evals)
+    if stochastic:
+        fig, (ax, bx, cx) = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True,
+                                         gridspec_kw={"height_ratios": [1, 1.4, 1.4]})
+    else:
+        fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [1, 1.4]})
     # A small vertical offset per run keeps coinciding markers of two runs visible.
     offsets = np.linspace(-0.08, 0.08, len(runs)) if len(runs) > 1 else [0.0]
     optima, solo, caps = set(), set(), [0]
@@ -138,17 +147,50 @@ def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
     for k, total in enumerate(sorted(solo - optima)):
         bx.axhline(total, color="0.5", linestyle=":", linewidth=1,
                    label="sum of the solo shortest paths: no joint plan reaches it" if k == 0 else None)
+    if stochastic:
+        _plot_regret(cx, runs)
+        bx.set_xlabel("")
     ax.set_yticks([0, 1], ["not solved", "solved"])
     ax.set_ylim(-0.4, 1.4)
     ax.set_ylabel("outcome")
     ax.set_title("Greedy evaluations: jointly optimal or not")
-    bx.set_xlabel("learning trials before the evaluation")
+    (cx if stochastic else bx).set_xlabel("learning trials before the evaluation")
     bx.set_ylabel("sum of the arrival steps")
     bx.set_ylim(bottom=0)
     bx.grid(True, alpha=0.3)
     if bx.get_legend_handles_labels()[0]:
         bx.legend(loc="best", fontsize="x-small")
     _save(fig, ax, path, empty=not any(r.evals for r in runs))
+
+
+def _plot_regret(cx, runs: list[PlotRun]) -> None:
+    """Each evaluation's regret in the stochastic game (Monte Carlo ones with
+    their 95% interval), and each run's tolerance."""
+    for run, color in zip(runs, _colors(runs)):
+        judged = [e for e in run.evals if getattr(e, "stochastic_method", 0)]
+        if not judged:
+            continue
+        x = [e.after_trial for e in judged]
+        y = [e.regret for e in judged]
+        cx.plot(x, y, "o-", color=color, markersize=3, linewidth=0.8, alpha=0.8, label=f"{run.label}: regret")
+        sampled = [e for e in judged if e.stochastic_method == 2]
+        if sampled:
+            cx.errorbar([e.after_trial for e in sampled], [e.regret for e in sampled],
+                        yerr=[e.ci95_sum for e in sampled], fmt="none", color=color, alpha=0.5,
+                        label=f"{run.label}: Monte Carlo, 95% interval")
+    for k, tol in enumerate(sorted({r.stochastic_tolerance for r in runs if r.stochastic_tolerance is not None})):
+        cx.axhline(tol, color="black", linestyle="--", linewidth=1.2,
+                   label=f"tolerance {tol:g} (within it: optimal under the stochastic verdict)" if k == 0 else None)
+    cx.set_yscale("symlog", linthresh=1e-3)
+    # V* bounds every policy's value: only sampling (or the solve's 1e-9) puts a regret below 0
+    lows = [e.regret - e.ci95_sum for r in runs for e in r.evals if getattr(e, "stochastic_method", 0)]
+    cx.set_ylim(bottom=min([0.0, *lows]))
+    cx.set_ylabel("regret V*(start) - V(start)")
+    cx.set_title("The stochastic verdict: the greedy policy in the real game (moves fail, collisions cost)",
+                 fontsize="small")
+    cx.grid(True, alpha=0.3)
+    if cx.get_legend_handles_labels()[0]:
+        cx.legend(loc="best", fontsize="x-small")
 
 
 FIGURES = {"fig_trial_length.png": plot_trial_length, "fig_states_explored.png": plot_states_explored,

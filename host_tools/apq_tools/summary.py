@@ -113,8 +113,10 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
 
 
 def _plot_run(label: str, run: dict, log: RunLog) -> PlotRun:
+    stochastic = run.get("stochastic") or {}
     return PlotRun(label=label, init=run["init"], trials=log.trials, evals=log.evals,
-                   converged_trial=run["converged_trial"], states_total=run["states_total"])
+                   converged_trial=run["converged_trial"], states_total=run["states_total"],
+                   stochastic_tolerance=stochastic.get("tolerance"))
 
 
 def _fmt_number(value, digits: int = 1) -> str:
@@ -148,6 +150,38 @@ def format_table(runs: list[dict]) -> str:
         total = f" = {o['final_arrival_sum']}" if o["final_arrival_sum"] is not None else " (not both arrived)"
         return f"{arrivals}{total}" + (" (optimal)" if o["final_optimal"] else " (not optimal)")
 
+    def stochastic(cell):  # a row of the stochastic verdict: "-" for a run without it
+        return lambda r: cell(r["stochastic"]) if r.get("stochastic") else "-"
+
+    def known(value, digits=4):
+        return "?" if value is None else f"{value:.{digits}f}"
+
+    def regret(st):
+        if st["regret"] is None:
+            return "-"
+        return f"{st['regret']:.4f} ({'within' if st['regret'] <= st['tolerance'] else 'over'} {st['tolerance']:g})"
+
+    def method(st):
+        if st["method"] is None:
+            return "-"
+        return st["method"] + (f" (95% +-{st['ci95']['sum']:.4f})" if st.get("ci95") else "")
+
+    def stochastic_converged(st):
+        return "not reached" if st["converged_trial"] is None else f"{st['converged_trial']:,}"
+
+    stochastic_rows = [
+        ("stochastic V*(start)", stochastic(lambda st: f"{st['v_opt']:.4f} (search: {st['states_touched']:,}/"
+                                                      f"{st['states_total']:,} states)")),
+        ("stochastic final V(start)", stochastic(lambda st: "-" if st["v_policy"] is None else
+                                                  f"{st['v_policy']['sum']:.4f}")),
+        ("stochastic final regret", stochastic(regret)),
+        ("stochastic Nash epsilons", stochastic(lambda st: "-" if st["nash_epsilon"] is None else
+                                                 " ".join(known(e) for e in st["nash_epsilon"]))),
+        ("stochastic method", stochastic(method)),
+        ("stochastic converged at trial", stochastic(stochastic_converged)),
+        ("evaluations within tolerance", stochastic(lambda st: f"{st['evaluations_within_tolerance']}")),
+    ] if any(r.get("stochastic") for r in runs) else []
+
     rows = [
         ("status", lambda r: r["status"]),
         ("trials", lambda r: f"{r['trials']:,}"),
@@ -158,6 +192,7 @@ def format_table(runs: list[dict]) -> str:
         ("evaluations solved", lambda r: f"{r['evaluations_solved']}/{r['evaluations']}"),
         ("joint optimum (arrival steps)", optimum),
         ("final evaluation arrivals", final_eval),
+        *stochastic_rows,
         ("Q checksums", lambda r: " ".join(c or "--------" for c in r["q_checksums"])),
         ("Q store used", lambda r: stores(r, lambda s: f"{s['kind']} {s['used']:,}/{s['capacity']:,}")),
         ("updates skipped", lambda r: stores(r, lambda s: f"{s['skipped_updates']:,}")),
