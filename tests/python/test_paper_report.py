@@ -29,7 +29,7 @@ from apq_tools.paper import gridmaps, mistime
 from apq_tools.paper import reference as ref
 from apq_tools.paper import report
 from apq_tools.paper.report import (s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity,
-                                    s7_maps)
+                                    s7_coordination, s8_maps)
 
 SHRINK = 100
 
@@ -43,7 +43,8 @@ def small_plan() -> ex.Plan:
     return ex.Plan("full", {k: c(v) for k, v in full.compare.items()}, {k: c(v) for k, v in full.alpha.items()},
                    {k: c(v) for k, v in full.alpha_fine.items()}, {k: c(v) for k, v in full.scale.items()},
                    {k: c(v) for k, v in full.mistime.items()}, [(label, c(v)) for label, v in full.sensitivity],
-                   {k: c(v) for k, v in full.scale_sparse.items()}, {k: c(v) for k, v in full.scale_overflow.items()})
+                   {k: c(v) for k, v in full.scale_sparse.items()}, {k: c(v) for k, v in full.scale_overflow.items()},
+                   {k: c(v) for k, v in full.coordination.items()})
 
 
 # ---- synthetic runs ----------------------------------------------------------------------------------------
@@ -193,7 +194,41 @@ def synthetic_runs(cell: ex.Cell, salt: int) -> list[ex.Run]:
             if cell.map in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
                 greedy["stats"] = _mistime_stats(cell, init, salt)
             runs.append(ex.Run(init, seed, summary, bins, evals, greedy))
+    if cell.stochastic:
+        for r in runs:
+            synthetic_stochastic(cell, r, salt)
     return runs
+
+
+def synthetic_stochastic(cell: ex.Cell, run: ex.Run, salt: int) -> None:
+    """Made-up stochastic verdicts of a run of a map where the robots must coordinate: the joint optimum
+    exceeds the solo paths; the regret is mostly within the tolerance where the evaluation is solved and
+    over it where not, with a share of either kind of disagreement that moves with the salt."""
+    tol = ex.REGRET_TOLERANCE
+    rng = _rng("stochastic", cell.key, run.init, run.seed)
+    o = run.summary["optimal"]
+    o["sum"] = sum(o["shortest"]) + 2 + salt
+    if not o["final_optimal"]:
+        o["final_arrival"], o["final_arrival_sum"] = [o["shortest"][0], o["sum"] + salt - o["shortest"][0]], o["sum"] + salt
+    solved = run.evals[:, 1] == 1
+    k = len(solved)
+    regret = np.where(solved, rng.uniform(0.1, 0.9, k), rng.uniform(1.5, 8, k)) * tol
+    flip = rng.random(k) < 0.1 * salt
+    flip[-1] = rng.random() < 0.3 * salt
+    regret[flip] = np.where(solved[flip], (3 + salt) * tol, tol / (2 + salt))
+    within = regret <= tol
+    conv = None
+    if within[-1]:
+        bad = np.nonzero(~within)[0]
+        conv = int(run.evals[bad[-1] + 1 if len(bad) else 0, 0])
+    eps = rng.uniform(0, 2 * tol, (k, 2)) + 0.0001 * salt
+    v_opt = -0.5 - 0.01 * salt - 0.001 * len(cell.map)
+    run.stoch = np.column_stack([run.evals[:, 0], regret, eps, v_opt - regret])
+    run.summary["stochastic"] = {
+        "v_opt": v_opt, "solver": "search", "tolerance": tol, "regret": float(regret[-1]),
+        "v_policy": {"per_robot": [v_opt / 2, v_opt / 2 - regret[-1]], "sum": v_opt - float(regret[-1])},
+        "nash_epsilon": [float(e) for e in eps[-1]], "method": "exact", "ci95": None, "converged_trial": conv,
+        "evaluations_within_tolerance": int(within.sum())}
 
 
 @pytest.fixture
@@ -265,12 +300,14 @@ def allowed_numbers() -> list[float]:
     for cell in plan.cells():
         vals |= {cell.trials, *cell.seeds, cell.n_seeds, 2 * cell.n_seeds, cell.gamma, cell.success}
         vals |= {v for _, v in cell.options}
+        vals.add(2 * cell.n_seeds * math.ceil(cell.trials / cell.param("eval_every")))  # a cell's evaluations
         if cell.mistime is not None:
             vals.add(cell.mistime)
         m = gridmaps.load_map(REPO, cell.map)
         vals |= {m.width, m.height, m.dense_agent_bytes()}  # what a dense robot of the map needs (apq_types.h)
     vals |= set(ex.DEFAULTS.values()) | set(ex.ROM_DEFAULT.values())
     vals |= {ex.REWARD_COLLISION, ex.REWARD_GOAL, ex.PAPER_MISTIME, ex.BINS_PER_DECADE, 100 * ex.FINAL_SHARE}
+    vals |= {ex.REGRET_TOLERANCE}
     vals |= set(ex.ALPHA0S) | set(ex.MISTIME_SWEEP)
     for o in ref.OUTCOMES.values():
         vals |= {o.states, o.trials, o.converged or 0}
@@ -406,7 +443,7 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
     those of the runs' summary records, and the sentence under it follows them."""
     plan = small_plan()
     for salt in (1, 2):
-        text = render(tmp_path, salt, [s7_maps])
+        text = render(tmp_path, salt, [s8_maps])
         ctx = report.Context(REPO, plan, tmp_path / "w", tmp_path / "d", load=lambda w, c: synthetic_runs(c, salt))
         maps = {c.map for c in [*plan.scale.values(), *plan.compare.values(), *plan.mistime.values(),
                                 *plan.scale_sparse.values()]}  # 63x63: the sparse Q store's only
@@ -419,9 +456,9 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
                  f"{o['eval_cap']}"]
         for init in ("informed", "uninformed"):
             runs = rb[init]
-            share = s7_maps.med([r.summary["nash"]["equilibria"] / r.summary["nash"]["checked"] for r in runs])
+            share = s8_maps.med([r.summary["nash"]["equilibria"] / r.summary["nash"]["checked"] for r in runs])
             cells.append(f"{sum(r.summary['optimal']['final_optimal'] for r in runs)} of {len(runs)} | "
-                         f"{sum(r.summary['nash']['final'] for r in runs)} of {len(runs)} | {s7_maps.pct(share)}")
+                         f"{sum(r.summary['nash']['final'] for r in runs)} of {len(runs)} | {s8_maps.pct(share)}")
         assert "| " + " | ".join(cells) + " |" in text
         assert "the joint optimum is the sum of the two solo shortest paths" in text
 
@@ -432,6 +469,52 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
             r.summary["nash"] = dict(r.summary["nash"], final=False)
         return runs
     ctx = report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=conflict)
-    text = "\n".join(s7_maps.render(ctx))
+    text = "\n".join(s8_maps.render(ctx))
     assert "exceeds the sum of the solo shortest paths" in text
     assert "Not every jointly optimal final evaluation is a Nash equilibrium" in text
+
+
+def test_the_coordination_section_follows_its_runs(tmp_path, no_figures):
+    """Section 7: per map and init, both verdicts' converged runs, the final regret and epsilons from the
+    runs' summaries, and the words on where the verdicts disagree follow the runs."""
+    plan = small_plan()
+    tol = ex.REGRET_TOLERANCE
+    for salt in (1, 2):
+        text = render(tmp_path, salt, [s7_coordination])
+        ctx = report.Context(REPO, plan, tmp_path / "w", tmp_path / "d", load=lambda w, c: synthetic_runs(c, salt))
+        for name, cell in plan.coordination.items():
+            assert gridmaps.load_map(REPO, name)  # a generated map of maps/
+            for init, runs in ctx.runs(cell).items():
+                st = [r.summary["stochastic"] for r in runs]
+                det = sum(r.converged is not None for r in runs)
+                sto = sum(s["converged_trial"] is not None for s in st)
+                row = next(line for line in text.splitlines() if line.startswith(f"| {name}:") and f"| {init} |" in line)
+                cols = row.split(" | ")
+                assert cols[3] == f"{st[0]['v_opt']:.4f}"
+                assert cols[4] == f"{det} of {len(runs)}" and cols[6] == f"{sto} of {len(runs)}"
+                assert cols[9] == s7_coordination.med_range([s["regret"] for s in st])
+                disagree = sum(r.summary["optimal"]["final_optimal"] != (s["regret"] <= tol) for r, s in zip(runs, st))
+                assert cols[12] == f"{disagree} of {len(runs)} |"
+        assert text.count("The deterministic verdict converges in") == len(plan.coordination)
+
+    def agree(work, cell):  # every final policy judged alike: solved and within the tolerance
+        runs = synthetic_runs(cell, 1)
+        for r in runs:
+            r.summary["optimal"]["final_optimal"] = True
+            r.summary["stochastic"]["regret"] = tol / 2
+        return runs
+
+    def disagree(work, cell):  # the first run solved but over, the second unsolved but within
+        runs = synthetic_runs(cell, 1)
+        runs[0].summary["optimal"]["final_optimal"] = True
+        runs[0].summary["stochastic"]["regret"] = 3 * tol
+        o = runs[1].summary["optimal"]
+        o.update(final_optimal=False, final_arrival_sum=o["sum"] + 1)
+        runs[1].summary["stochastic"]["regret"] = tol / 2
+        return runs
+    text = "\n".join(s7_coordination.render(report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=agree)))
+    assert text.count("No final policy is judged differently") == len(plan.coordination)
+    text = "\n".join(s7_coordination.render(report.Context(REPO, plan, tmp_path / "w3", tmp_path / "d3",
+                                                            load=disagree)))
+    assert "is jointly optimal (solved), yet the policy's regret is over the tolerance" in text
+    assert "more than the joint optimum) and yet its regret is within the tolerance" in text

@@ -61,6 +61,26 @@ def test_mistime_maps_differ_only_by_walls_next_to_the_goals():
         assert gridmaps.distances(w, w.goal[r])[w.start[r]] == 4
 
 
+def test_coordination_maps_make_the_robots_coordinate(tmp_path):
+    """Section 7's maps: each solo path alone is shortest, together they conflict (the joint optimum exceeds
+    their sum); their cells run the stochastic verdict, whose columns load_cell reads."""
+    cell = ex.Cell.make("coord_bay", 200, (1, 2), stochastic=True)
+    assert cell.key == "coord_bay_t200_s1-2_both_stochastic" and cell.describe() == "stochastic verdict"
+    assert cell.command(REPO, tmp_path, 1)[-1] == "--stochastic"
+    assert "--stochastic" not in ex.Cell.make("coord_bay", 200, (1, 2)).command(REPO, tmp_path, 1)
+    assert set(ex.full_plan().coordination) == set(gridmaps.COORDINATION)
+    for name in gridmaps.COORDINATION:
+        cell = ex.Cell.make(name, 200, (1, 2), stochastic=True)
+        ex.run_cells(REPO, tmp_path, [cell], 2, echo=lambda m: None)
+        for run in ex.load_cell(tmp_path, cell):
+            o, st = run.summary["optimal"], run.summary["stochastic"]
+            assert o["sum"] > sum(o["shortest"]), name
+            assert st["v_opt"] < 0 and len(run.stoch) == len(run.evals)
+            assert (run.stoch[:, 0] == run.evals[:, 0]).all()
+            assert run.stoch[-1, 1] == pytest.approx(st["regret"], abs=1e-12)
+            assert list(run.stoch[-1, 2:4]) == pytest.approx(st["nash_epsilon"], abs=1e-12)
+
+
 # ---- batch runner outputs --------------------------------------------------------------------------------
 
 def test_bins_add_up_to_the_trials(tmp_path):
@@ -175,7 +195,8 @@ def test_quick_plan_end_to_end(tmp_path):
     assert commit and commit in text
     assert "quick plan" in text and "make paper-quick" in text
     for name in ("fig3a_trial_length_5x5.png", "fig3b_alpha0.png", "fig2_mistiming.png", "mistiming_penalty.png",
-                 "scale.png", "states_explored.png", "trial_length_23x23.png", "map_5x5.png", "map_5x5_mistime_wall.png"):
+                 "scale.png", "states_explored.png", "trial_length_23x23.png", "map_5x5.png", "map_5x5_mistime_wall.png",
+                 "coordination_regret.png", *(f"map_{m}.png" for m in gridmaps.COORDINATION)):
         path = docs / "figures" / name
         assert path.is_file() and path.stat().st_size > 10_000, name
         assert f"figures/{name}" in text

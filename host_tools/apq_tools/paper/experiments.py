@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -35,6 +36,7 @@ REWARD_GOAL = 0.0
 BINS_PER_DECADE = 20
 PAPER_MISTIME = -0.15
 FINAL_SHARE = 0.1    # final_mean_trial_length: the mean over the last 10% of the trials (sim/main/batch_main.c)
+REGRET_TOLERANCE = next(p.default for p in _PARAMS.entries if p.id == "REGRET_TOLERANCE")  # --regret-tolerance
 
 
 def _fmt(v) -> str:
@@ -53,11 +55,12 @@ class Cell:
     mistime: float | None = None
     greedy: bool = True
     store: str = "dense"           # the robots' Q store: "dense", or "sparse" (build/maps-sparse/, QSTORE=sparse)
+    stochastic: bool = False       # --stochastic: the stochastic verdict beside the deterministic one
 
     @staticmethod
     def make(map_name: str, trials: int, seeds: tuple[int, int], inits: str = "both", gamma: float | None = None,
              success: float | None = None, mistime: float | None = None, store: str = "dense",
-             **options) -> "Cell":
+             stochastic: bool = False, **options) -> "Cell":
         for name in options:
             if name not in DEFAULTS:
                 raise ValueError(f"unknown option {name}")
@@ -66,7 +69,8 @@ class Cell:
         opts = tuple(sorted((k, v) for k, v in options.items() if v != DEFAULTS[k]))
         cell = Cell(map_name, trials, tuple(seeds), inits, opts,
                     ROM_DEFAULT["gamma"] if gamma is None else gamma,
-                    ROM_DEFAULT["success"] if success is None else success, mistime, store=store)
+                    ROM_DEFAULT["success"] if success is None else success, mistime, store=store,
+                    stochastic=stochastic)
         if store != "dense" and cell.rom_variant is not None:
             raise ValueError("a sparse-store cell runs the default ROM")  # build/paper/rom/ is dense only
         return cell
@@ -91,6 +95,8 @@ class Cell:
             parts.append(f"mistime{_fmt(self.mistime)}")
         if self.store != "dense":
             parts.append(self.store)
+        if self.stochastic:
+            parts.append("stochastic")
         return "_".join(parts)
 
     @property
@@ -116,6 +122,8 @@ class Cell:
         cmd += ["--success", _fmt(self.success), "--gamma", _fmt(self.gamma)]
         if self.mistime is not None:
             cmd += ["--mistime", _fmt(self.mistime)]
+        if self.stochastic:
+            cmd.append("--stochastic")
         return cmd
 
     def describe(self) -> str:
@@ -129,6 +137,8 @@ class Cell:
             bits.append(f"mistime={_fmt(self.mistime)}")
         if self.store != "dense":
             bits.append(f"{self.store} Q store")
+        if self.stochastic:
+            bits.append("stochastic verdict")
         return ", ".join(bits) or "defaults"
 
 
@@ -146,12 +156,15 @@ class Plan:
     # 63x63 (no dense robot fits the host budget there), and the uninformed robots' overflow
     scale_sparse: dict = field(default_factory=dict)
     scale_overflow: dict = field(default_factory=dict)
+    # section 7: the maps where the solo paths conflict (gridmaps.COORDINATION), with the stochastic verdict
+    coordination: dict = field(default_factory=dict)  # map -> Cell
 
     def cells(self) -> list[Cell]:
         seen, out = set(), []
         groups = [*self.compare.values(), *self.alpha.values(), *self.alpha_fine.values(), *self.scale.values(),
                   *self.mistime.values(),
-                  *[c for _, c in self.sensitivity], *self.scale_sparse.values(), *self.scale_overflow.values()]
+                  *[c for _, c in self.sensitivity], *self.scale_sparse.values(), *self.scale_overflow.values(),
+                  *self.coordination.values()]
         for c in groups:
             if c not in seen:
                 seen.add(c)
@@ -209,7 +222,14 @@ def full_plan() -> Plan:
         ("defaults", p.compare["23x23"]),
         ("epsilon constant 0.1", Cell.make("23x23", 400_000, few, epsilon_decay=0)),
     ]
+    # 7: the maps where the robots must coordinate, both verdicts. COORDINATION_TRIALS keeps the four
+    # cells (80 runs, every evaluation also solved exactly in the stochastic game) near 3 minutes on 2 cores.
+    for m in gridmaps.COORDINATION:
+        p.coordination[m] = Cell.make(m, COORDINATION_TRIALS, few, stochastic=True)
     return p
+
+
+COORDINATION_TRIALS = 30_000
 
 
 def quick_plan() -> Plan:
@@ -235,6 +255,8 @@ def quick_plan() -> Plan:
     p.sensitivity = [("defaults", p.compare["5x5"]),
                      ("epsilon constant 0.1", Cell.make("5x5", 3000, s, epsilon_decay=0)),
                      ("success 1.0 (deterministic moves)", Cell.make("5x5", 3000, s, success=1.0))]
+    for m in gridmaps.COORDINATION:
+        p.coordination[m] = Cell.make(m, 1000, s, stochastic=True)
     return p
 
 
@@ -324,6 +346,7 @@ class Run:
     bins: np.ndarray         # columns of BIN_COLUMNS, one row a bin
     evals: np.ndarray        # columns after_trial, solved, arrival_step_0, arrival_step_1, collisions, converged
     greedy: dict | None
+    stoch: np.ndarray | None = None  # with --stochastic: STOCH_COLUMNS per evaluation (NaN: unknown)
 
     @property
     def converged(self) -> int | None:
@@ -345,6 +368,18 @@ class Run:
 
 BIN_COLUMNS = ["first_trial", "last_trial", "trials", "mean_steps", "max_steps", "successes", "collisions",
                "states_explored", "learning_steps"]
+
+
+STOCH_COLUMNS = ["after_trial", "regret", "nash_epsilon_0", "nash_epsilon_1", "v_policy_sum"]
+
+
+def _read_stochastic(path: Path) -> np.ndarray:
+    """STOCH_COLUMNS of an evaluations CSV written with --stochastic; an empty cell (unknown) is NaN."""
+    import csv
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return np.array([[float(r[c]) if r[c] != "" else math.nan for c in STOCH_COLUMNS] for r in rows],
+                    dtype=float).reshape(-1, len(STOCH_COLUMNS))
 
 
 def _read_table(path: Path, columns: list[str] | None = None) -> np.ndarray:
@@ -369,7 +404,9 @@ def load_cell(work: Path, cell: Cell) -> list[Run]:
         evals = _read_table(out / rec["evals_csv"], ["after_trial", "solved", "arrival_step_0", "arrival_step_1",
                                                      "collisions", "converged_trial"])
         g = out / f"{stem}_greedy.json"
-        runs.append(Run(rec["init"], rec["seed"], rec, bins, evals, json.loads(g.read_text()) if g.is_file() else None))
+        stoch = _read_stochastic(out / rec["evals_csv"]) if cell.stochastic else None
+        runs.append(Run(rec["init"], rec["seed"], rec, bins, evals, json.loads(g.read_text()) if g.is_file() else None,
+                        stoch))
     return runs
 
 

@@ -520,3 +520,44 @@ def plot_mistime_threshold(sweep: dict, chain: dict, threshold: float, paper_pen
                  "and the values the robots learned")
     bx.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     return _finish(fig, path)
+
+
+# ---- section 7: the regret of the greedy policy on the maps where the robots must coordinate ------------------
+
+def plot_regret(panels: list[tuple[GridMap, dict, int]], tolerance: float, path: Path) -> Path:
+    """One panel per map: the greedy policy's regret at every evaluation against trials, per init the
+    median over the seeds and the range (lowest to highest); the tolerance dashed. Unknown regrets (NaN)
+    are left out of a column's statistics."""
+    n = len(panels)
+    cols = 2 if n > 1 else 1
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 3.9 * rows), squeeze=False)
+    for ax, (m, runs_by_init, trials) in zip(axes.flat, panels):
+        for init in INITS:
+            runs = [r for r in runs_by_init.get(init, []) if r.stoch is not None and len(r.stoch)]
+            if not runs:
+                continue
+            k = min(len(r.stoch) for r in runs)
+            x = runs[0].stoch[:k, 0]
+            reg = np.array([r.stoch[:k, 1] for r in runs])
+            ok = ~np.isnan(reg).all(axis=0)
+            x, reg = x[ok], reg[:, ok]
+            color = INIT_COLORS[init]
+            ax.plot(x, np.nanmedian(reg, axis=0), color=color, linewidth=1.6,
+                    label=f"{init}: median of {len(runs)} seeds")
+            ax.fill_between(x, np.nanmin(reg, axis=0), np.nanmax(reg, axis=0), color=color, alpha=0.2, linewidth=0,
+                            label=f"{init}: range")
+        ax.axhline(tolerance, color="black", linestyle="--", linewidth=1, label=f"tolerance {tolerance:g}")
+        ax.set_yscale("symlog", linthresh=tolerance / 10)
+        ax.set_ylim(bottom=0)
+        ax.set_xlim(0, trials)
+        ax.xaxis.set_major_formatter(PLAIN)
+        ax.set_title(f"{m.name} ({m.width}x{m.height}, {m.states_total():,} joint states)", fontsize=10)
+        ax.set_xlabel("learning trials")
+        ax.set_ylabel("regret V*(start) − V(start)")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8, loc="upper right")
+    fig.suptitle("Regret of the learned greedy policy in the real (stochastic) game, against trials", fontsize=11)
+    return _finish(fig, path)

@@ -8,8 +8,9 @@
   s4_mistiming    ## 4. The mistiming case (Fig. 2)
   s5_scale        ## 5. Scale
   s6_sensitivity  ## 6. Which of the paper's unstated parameters moves which number
-  s7_maps         ## Maps and the learned greedy joint trajectories
-  s8_runs         ## The runs
+  s7_coordination ## 7. Maps where the robots must coordinate
+  s8_maps         ## Maps and the learned greedy joint trajectories
+  s9_runs         ## The runs
 
 Each section's `render(ctx)` draws its figures and returns its lines.
 Every number in the prose is read from the runs (ctx.runs); the paper's
@@ -25,7 +26,7 @@ from pathlib import Path
 
 from .. import experiments as ex
 from . import (header, s0_setup, s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity,
-               s7_maps, s8_runs)
+               s7_coordination, s8_maps, s9_runs)
 from .context import Context
 from .header import provenance
 
@@ -33,7 +34,8 @@ __all__ = ["SECTIONS", "Context", "provenance", "render_body", "write_report"]
 
 # the sections below the title, in the order of RESULTS.md (and of first reading each cell's runs,
 # which is the order of the cells in results.json)
-SECTIONS = (s0_setup, s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity, s7_maps, s8_runs)
+SECTIONS = (s0_setup, s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity, s7_coordination,
+            s8_maps, s9_runs)
 
 
 def render_body(ctx: Context) -> list[str]:
