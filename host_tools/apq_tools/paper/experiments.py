@@ -9,6 +9,7 @@ WORK/runs/<cell key>/ in the batch runner's formats (summary.json,
 `apq_batch --help`). Experiments that need the same cell share it."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -333,6 +334,18 @@ def run_cells(repo: Path, work: Path, cells: list[Cell], jobs: int, reuse: bool 
         echo(f"paper: [{i}/{len(cells)}] {cell.key}: {runs} runs in {seconds:.1f} s "
              f"(total {time.monotonic() - total0:.0f} s)")
     return done
+
+
+@functools.lru_cache(maxsize=None)
+def team_optimum(repo: Path, map_name: str) -> dict:
+    """`apq_joint --stochastic --json` of a map at the ROM's defaults: V*, and the optimal policy's value and
+    Nash epsilons (its "policy" object), which the runs' summaries do not carry."""
+    r = subprocess.run([str(repo / "build" / "bin" / "apq_joint"), "--map", str(repo / "maps" / f"{map_name}.map"),
+                        "--stochastic", "--json"], capture_output=True, text=True, timeout=300)
+    if r.returncode != 0:
+        raise RuntimeError(f"apq_joint --stochastic on {map_name} failed: {r.stderr[-2000:]}")
+    st = json.loads(r.stdout)["stochastic"]
+    return {"v_opt": st["v_opt"], "nash_epsilon": st["policy"]["nash_epsilon"], "regret": st["policy"]["regret"]}
 
 
 # ---- reading ---------------------------------------------------------------------------------------------------

@@ -22,7 +22,9 @@ KIND = {"coord_bay": "a corridor with a passing bay", "coord_doorway": "a doorwa
 
 
 def _g(v: float, digits: int = 4) -> str:
-    return "–" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
+    if v is None or not math.isfinite(v):
+        return "–"
+    return f"{0.0 if abs(v) < 1e-9 else v:.{digits}f}"  # an epsilon of -1e-12 is 0 up to the solver's tolerance
 
 
 def med_range(values, digits: int = 4) -> str:
@@ -48,7 +50,7 @@ def run_facts(r: ex.Run, tol: float) -> dict:
 
 
 def _count(n: int, of: int) -> str:
-    return f"{words(n)} of {words(of)}"
+    return f"{'none' if n == 0 else words(n)} of {words(of)}"
 
 
 def _map_words(label: str, facts: dict, tol: float) -> str:
@@ -65,8 +67,8 @@ def _map_words(label: str, facts: dict, tol: float) -> str:
     if over:
         out.append(f"In {_count(len(over), n)} runs the final all-succeed trajectory is jointly optimal (solved), yet "
                    f"the policy's regret is over the tolerance (median {_g(med([f['regret'] for f in over]))}): "
-                   "the value is lost in states the deterministic evaluation never visits, after a failed move, "
-                   "where the robots' policies are still poor.")
+                   "the all-succeed evaluation judges one trajectory, and the value is lost in what it does not see: "
+                   "the states after a failed move, where a robot's policy may collide or go round.")
     if under:
         extra = med([f["arrival_sum"] - f["optimum"] for f in under if f["arrival_sum"] is not None])
         how = (f"its all-succeed arrivals sum to {_g(extra, 0)} step{'s' if extra != 1 else ''} more than the "
@@ -104,11 +106,13 @@ def render(ctx: Context) -> list[str]:
              "which every evaluation passes it. A robot's Nash epsilon is what it would gain by its best response "
              "to the other's fixed policy. The trial budget keeps the section's runs to a few minutes "
              "of `make paper` (the table of the runs below).", ""]
-    rows, facts_by_map, regret_panels = [], {}, []
+    rows, facts_by_map, regret_panels, team_eps = [], {}, [], []
     for name, cell in cells.items():
         rb = ctx.runs(cell)
         first = next(iter(rb.values()))[0].summary
         o, st = first["optimal"], first["stochastic"]
+        team = ex.team_optimum(ctx.repo, name)
+        team_eps.append(team["nash_epsilon"])
         facts = {init: [run_facts(r, tol) for r in runs] for init, runs in rb.items()}
         facts_by_map[name] = facts
         for init in fg.INITS:
@@ -118,6 +122,7 @@ def render(ctx: Context) -> list[str]:
             fs = facts[init]
             rows.append([f"{name}: {KIND.get(name, '')}", init,
                          f"{o['sum']} ({' + '.join(map(str, o['shortest']))})", _g(st["v_opt"]),
+                         " and ".join(_g(e) for e in team["nash_epsilon"]),
                          f"{sum(f['det'] is not None for f in fs)} of {len(fs)}",
                          q([f["det"] for f in fs], cell.trials),
                          f"{sum(f['sto'] is not None for f in fs)} of {len(fs)}",
@@ -127,7 +132,8 @@ def render(ctx: Context) -> list[str]:
                          med_range([f["eps"][0] for f in fs]), med_range([f["eps"][1] for f in fs]),
                          f"{sum(f['solved'] != f['within'] for f in fs)} of {len(fs)}"])
         regret_panels.append((ctx.gmap(name), rb, cell.trials))
-    header = ["map", "init", "joint optimum: sum (solo paths)", "V*(start)", "deterministic: converged",
+    header = ["map", "init", "joint optimum: sum (solo paths)", "V*(start)", "team optimum's Nash ε (robots 0 and 1)",
+              "deterministic: converged",
               "trials to converge: median [quartiles]", "stochastic: converged",
               "trials to converge: median [quartiles]", "states explored: median [quartiles]",
               "final regret: median [range]", "final Nash ε robot 0", "final Nash ε robot 1",
@@ -142,16 +148,21 @@ def render(ctx: Context) -> list[str]:
         label = f"{name} ({KIND.get(name, 'a map')})"
         lines += [_map_words(label, facts_by_map[name], tol), ""]
     # the team optimum against the equilibrium: what the robots' own objectives pull them to
+    not_eq = sum(max(e) > tol for e in team_eps)
+    lines += [("The team optimum itself is " + (
+        "an equilibrium within the tolerance on every map." if not not_eq else
+        f"not an equilibrium on {words(not_eq)} of the {words(len(team_eps))} maps (the table's team optimum's "
+        "Nash ε, from `apq_joint --stochastic`): against the other's part of the optimal policy, one robot would "
+        "gain more than the tolerance by deviating alone, so robots that each maximise their own return are "
+        "pulled away from V*.")), ""]
     eps = [max(f["eps"]) for fs in facts_by_map.values() for ffs in fs.values() for f in ffs
            if f["within"] and all(math.isfinite(e) for e in f["eps"])]
     if eps:
         lines += [f"Among the final policies within the tolerance, the larger of the two robots' Nash epsilons "
                   f"has median {_g(med(eps))} (largest {_g(max(eps))}): "
-                  + ("each robot is near a best response to the other, although the team optimum V* is not "
-                     "what either robot maximises alone; the yielding robot gives up some of its own return."
+                  + ("the learned policies are near-equilibria as well as near the team optimum."
                      if max(eps) <= tol else
-                     "in some of them a robot could gain more than the tolerance by deviating alone: the team "
-                     "optimum is not an equilibrium of the robots' own returns, and the yielding robot pays for it.")
+                     "in some of them a robot could gain more than the tolerance by deviating alone.")
                   , ""]
     lines += ["What the learned policies do: each map with the greedy joint trajectory (every move succeeding) "
               "of the lowest seed's final policy, per initialisation.", ""]
