@@ -86,6 +86,14 @@ def _map_words(label: str, facts: dict, tol: float) -> str:
     return " ".join(out)
 
 
+def _spent(ctx: Context, cells: dict) -> str:
+    """', here 3.2 minutes with --jobs 2' from timing.json, or nothing when a cell's time is not known."""
+    t = (ctx.timing or {}).get("cells", {})
+    if not cells or not all(c.key in t and not t[c.key].get("reused") for c in cells.values()):
+        return ""
+    return f", here {sum(t[c.key]['seconds'] for c in cells.values()) / 60:.1f} minutes with --jobs {ctx.timing['jobs']}"
+
+
 def render(ctx: Context) -> list[str]:
     plan = ctx.plan
     cells = plan.coordination
@@ -104,8 +112,8 @@ def render(ctx: Context) -> list[str]:
              "robots learn in (moves fail, collisions cost both, discounted returns) and calls it optimal when "
              f"its regret V*(start) − V(start) is at most {tol:g}; each converges at the first evaluation after "
              "which every evaluation passes it. A robot's Nash epsilon is what it would gain by its best response "
-             "to the other's fixed policy. The trial budget keeps the section's runs to a few minutes "
-             "of `make paper` (the table of the runs below).", ""]
+             f"to the other's fixed policy. The trial budget keeps the section's runs to a few minutes "
+             f"of `make paper`{_spent(ctx, cells)} (the table of the runs below).", ""]
     rows, facts_by_map, regret_panels, team_eps = [], {}, [], []
     for name, cell in cells.items():
         rb = ctx.runs(cell)
