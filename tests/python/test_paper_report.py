@@ -491,10 +491,12 @@ def test_the_coordination_section_follows_its_runs(tmp_path, no_figures):
                 row = next(line for line in text.splitlines() if line.startswith(f"| {name}:") and f"| {init} |" in line)
                 cols = row.split(" | ")
                 assert cols[3] == f"{st[0]['v_opt']:.4f}"
-                assert cols[4] == f"{det} of {len(runs)}" and cols[6] == f"{sto} of {len(runs)}"
-                assert cols[9] == s7_coordination.med_range([s["regret"] for s in st])
+                team = ex.team_optimum(REPO, name)["nash_epsilon"]
+                assert cols[4] == f"{s7_coordination._g(team[0])} and {s7_coordination._g(team[1])}"
+                assert cols[5] == f"{det} of {len(runs)}" and cols[7] == f"{sto} of {len(runs)}"
+                assert cols[10] == s7_coordination.med_range([s["regret"] for s in st])
                 disagree = sum(r.summary["optimal"]["final_optimal"] != (s["regret"] <= tol) for r, s in zip(runs, st))
-                assert cols[12] == f"{disagree} of {len(runs)} |"
+                assert cols[13] == f"{disagree} of {len(runs)} |"
         assert text.count("The deterministic verdict converges in") == len(plan.coordination)
 
     def agree(work, cell):  # every final policy judged alike: solved and within the tolerance
