@@ -87,11 +87,13 @@ def _map_words(label: str, facts: dict, tol: float) -> str:
 
 
 def _spent(ctx: Context, cells: dict) -> str:
-    """', here 3.2 minutes with --jobs 2' from timing.json, or nothing when a cell's time is not known."""
+    """', here 3.2 minutes with --jobs 2' (seconds under 90) from timing.json, or nothing when a cell's time is not known."""
     t = (ctx.timing or {}).get("cells", {})
     if not cells or not all(c.key in t and not t[c.key].get("reused") for c in cells.values()):
         return ""
-    return f", here {sum(t[c.key]['seconds'] for c in cells.values()) / 60:.1f} minutes with --jobs {ctx.timing['jobs']}"
+    seconds = sum(t[c.key]["seconds"] for c in cells.values())
+    spent = f"{seconds / 60:.1f} minutes" if seconds >= 90 else f"{seconds:.0f} seconds"
+    return f", here {spent} with --jobs {ctx.timing['jobs']}"
 
 
 def render(ctx: Context) -> list[str]:
