@@ -19,6 +19,7 @@ def _rewards_vs_paper() -> str:
 def render(ctx: Context) -> list[str]:
     p = ctx.plan
     d = ex.DEFAULTS
+    tol = next(e.default for e in ex._PARAMS.entries if e.name == "regret-tolerance")
     # the compile-time history length, as the robots of the first cell report it
     first = ctx.runs(p.cells()[0])
     history = next(iter(first.values()))[0].summary["params"]["history_len"]
@@ -61,8 +62,18 @@ def render(ctx: Context) -> list[str]:
         "- **states explored**: distinct joint states (both robots' cells) visited in learning trials, out of "
         "F·(F−1) for F free cells.",
         "- **evaluation**: a greedy trial from the starts (no exploration, no learning, every move succeeds); "
-        "*solved* when both robots reach their goals in their single-agent shortest number of moves without "
-        "a collision, the paper's equilibrium of two optimal compatible trajectories.",
+        "*solved* (the deterministic verdict) when it is jointly optimal: both robots arrive without a "
+        "collision and the sum of their arrival steps equals the map's joint optimum (`sim/sim_joint.c`). "
+        "On the maps of sections 1 to 6 the single-agent shortest paths are compatible, so solved means each "
+        "robot in exactly its shortest number of moves: the paper's equilibrium of two optimal compatible "
+        "trajectories. On the maps of section 7 they conflict, and the optimum is more than their sum.",
+        "- **stochastic verdict** (section 7, `--stochastic`): the same greedy joint policy judged in the game "
+        "the robots learn in (moves fail with probability 1 − success, collisions cost both, discount gamma): "
+        "its exact value over every joint state it can reach, the **regret** V*(start) − V(start) against the "
+        "team game's optimum V* (heuristic search), and each robot's **Nash epsilon** (what its best response "
+        f"to the other's fixed policy would gain); *within tolerance* when the regret is at most {tol:g} "
+        "(`--regret-tolerance`). "
+        "Its converged trial follows the same rule as the deterministic one.",
         "- **converged**: the trial count of the first evaluation after which *every* later evaluation of the "
         "run was solved (the project's `converged_trial`); **first solved**: the first solved evaluation "
         "(\"the trial at which an equilibrium was found\"). A run that never converged counts as "
