@@ -77,6 +77,35 @@ static void make_map(const char *rows, int width, int s0, int g0, int s1, int g1
     init_world();
 }
 
+/* A random small map into `map`: 3-5 wide, 2 to 1 + heights high, each cell
+ * a wall one time in wall_one_in, four distinct free cells (a partial
+ * shuffle) for the starts and goals. 0 when fewer than four cells are free
+ * (the caller draws again). */
+static int random_map(rng_t *rng, uint32_t heights, uint32_t wall_one_in)
+{
+    memset(&map, 0, sizeof map);
+    map.width = 3 + (int)rng_below(rng, 3);
+    map.height = 2 + (int)rng_below(rng, heights);
+    const int cells = map.width * map.height;
+    int free_cells[SIM_MAP_MAX_CELLS], nf = 0;
+    for (int c = 0; c < cells; c++) {
+        map.wall[c] = rng_below(rng, wall_one_in) == 0;
+        if (!map.wall[c]) { free_cells[nf++] = c; }
+    }
+    if (nf < 4) { return 0; }
+    for (int k = 0; k < 4; k++) {
+        int j = k + (int)rng_below(rng, (uint32_t)(nf - k));
+        int t = free_cells[k];
+        free_cells[k] = free_cells[j];
+        free_cells[j] = t;
+    }
+    map.start[0] = (uint16_t)free_cells[0];
+    map.goal[0] = (uint16_t)free_cells[1];
+    map.start[1] = (uint16_t)free_cells[2];
+    map.goal[1] = (uint16_t)free_cells[3];
+    return 1;
+}
+
 static void init_game(sim_game_t *g, uint32_t max_states)
 {
     sim_game_params_t gp;
@@ -279,26 +308,7 @@ static void test_random_maps(void **state)
     rng_seed(&rng, 16);
     int made = 0;
     while (made < 40) {
-        memset(&map, 0, sizeof map);
-        map.width = 3 + (int)rng_below(&rng, 3);
-        map.height = 2 + (int)rng_below(&rng, 4);
-        const int cells = map.width * map.height;
-        int free_cells[SIM_MAP_MAX_CELLS], nf = 0;
-        for (int c = 0; c < cells; c++) {
-            map.wall[c] = rng_below(&rng, 5) == 0;
-            if (!map.wall[c]) { free_cells[nf++] = c; }
-        }
-        if (nf < 4) { continue; }
-        for (int k = 0; k < 4; k++) { /* a partial shuffle: four distinct cells */
-            int j = k + (int)rng_below(&rng, (uint32_t)(nf - k));
-            int t = free_cells[k];
-            free_cells[k] = free_cells[j];
-            free_cells[j] = t;
-        }
-        map.start[0] = (uint16_t)free_cells[0];
-        map.goal[0] = (uint16_t)free_cells[1];
-        map.start[1] = (uint16_t)free_cells[2];
-        map.goal[1] = (uint16_t)free_cells[3];
+        if (!random_map(&rng, 4, 5)) { continue; }
         snprintf(map.name, sizeof map.name, "random%d", made);
         init_world();
         solve_both();
@@ -432,26 +442,7 @@ static void test_random_maps_policy(void **state)
     rng_t rng;
     rng_seed(&rng, 1616);
     for (int made = 0; made < 30;) {
-        memset(&map, 0, sizeof map);
-        map.width = 3 + (int)rng_below(&rng, 3);
-        map.height = 2 + (int)rng_below(&rng, 3);
-        const int cells = map.width * map.height;
-        int free_cells[SIM_MAP_MAX_CELLS], nf = 0;
-        for (int c = 0; c < cells; c++) {
-            map.wall[c] = rng_below(&rng, 6) == 0;
-            if (!map.wall[c]) { free_cells[nf++] = c; }
-        }
-        if (nf < 4) { continue; }
-        for (int k = 0; k < 4; k++) {
-            int j = k + (int)rng_below(&rng, (uint32_t)(nf - k));
-            int t = free_cells[k];
-            free_cells[k] = free_cells[j];
-            free_cells[j] = t;
-        }
-        map.start[0] = (uint16_t)free_cells[0];
-        map.goal[0] = (uint16_t)free_cells[1];
-        map.start[1] = (uint16_t)free_cells[2];
-        map.goal[1] = (uint16_t)free_cells[3];
+        if (!random_map(&rng, 3, 6)) { continue; }
         sim_world_params_t p;
         proc_params_world_defaults(&p);
         p.mistime_enabled = made % 3 == 1;
