@@ -10,12 +10,17 @@
 #include <stdint.h>
 #include "q16.h"
 
-/* The number of robots: every per-robot array and loop says this name. It
- * is a name, not a knob: Adaptive Play Q-learning here is a two-player game
- * (joint state pos0 * cells + pos1, "the other robot"), and the wire format
- * sizes its arrays with the NUM_ROBOTS constant of each type in lcmtypes/
- * (tests/unit/test_msgs.c checks they agree). */
+/* APQ_MAX_ROBOTS: the most robots a map may have (starts A-D, goals a-d),
+ * and the size of every per-robot array that crosses a layer or a bus
+ * (observations, world steps, messages); a map's own count is
+ * sim_map_t.num_robots at run time. APQ_NUM_ROBOTS: the robots of the map a
+ * robot's learner is built for. Until every layer reads the map's count,
+ * it is 2 here. */
+#define APQ_MAX_ROBOTS 4
+#ifndef APQ_NUM_ROBOTS
 #define APQ_NUM_ROBOTS 2
+#endif
+_Static_assert(APQ_NUM_ROBOTS >= 2 && APQ_NUM_ROBOTS <= APQ_MAX_ROBOTS, "2 to APQ_MAX_ROBOTS robots");
 
 enum { APQ_ACTION_N = 0, APQ_ACTION_S = 1, APQ_ACTION_W = 2, APQ_ACTION_E = 3,
        APQ_ACTION_NONE = 4, APQ_ACTION_INVALID = 0xFF };
@@ -55,9 +60,9 @@ typedef struct {
     uint32_t trial;           /* learning trials completed before this one */
     uint8_t mode;             /* APQ_MODE_* */
     uint8_t flags;            /* APQ_FLAG_* */
-    uint16_t pos[APQ_NUM_ROBOTS];         /* cell index y * width + x of robot 0 and 1 */
-    uint8_t last_action[APQ_NUM_ROBOTS];  /* actions of the previous step */
-    q16_16_t reward[APQ_NUM_ROBOTS];      /* rewards of the previous step */
+    uint16_t pos[APQ_MAX_ROBOTS];         /* cell index y * width + x of each robot */
+    uint8_t last_action[APQ_MAX_ROBOTS];  /* actions of the previous step */
+    q16_16_t reward[APQ_MAX_ROBOTS];      /* rewards of the previous step */
 } apq_obs_t;
 
 #endif
