@@ -406,7 +406,7 @@ $(1)/obj/apq_rom.o: $(2)/apq_rom.c $$(FLAGS_$(3)) | $(2)/apq_map_config.h $$(TOO
 	@mkdir -p $$(@D)
 	$$(CORE_CC_$(3)) $(4) -Ifirmware -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
-$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
+$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_multi.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
 	$$(call forbid_heap_and_float,$(3))
 	@rm -f $$@ && $$(AR_$(3)) rcs $$@ $$^
 
@@ -461,11 +461,16 @@ $(foreach m,$(ALL_MAPS),$(eval $(call ROM,build/maps/$(m),$(m),$(GAMMA),$(SUCCES
 $(call VARIANTS_PER_MAP,build/maps,host,,apq_batch apq_robot)
 # build/maps-q16/<map>: 16-bit Q values (the ROM stays Q16.16; the agent rounds it when it loads it).
 $(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
+# build/maps-multi2/<map>: the N-robot learner built for a two-robot map, with
+# room for every state of 5x5: it must learn what the pair learner does
+# (tests/integration/test_multi.py compares the two).
+MULTI2_DEFS := -DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=1024 -DAPQ_VALUE_SLOTS=16384
+$(call VARIANTS_PER_MAP,build/maps-multi2,host,$(MULTI2_DEFS),apq_batch)
 # A map over HOST_RAM_BUDGET has its ROM in build/maps/<map>/, for the sparse
 # variants, but no dense host build: asked for by file name, its objects are
 # refused before one is compiled.
 $(foreach m,$(MAPS_OVER_BUDGET),$(foreach d,build/maps/$(m) build/maps-q16/$(m),\
-  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_link apq_rom $(SIM_AGENT) robot_main port_lcm robot_fw robot_store): | over-budget.$(m))))
+  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_multi apq_link apq_rom $(SIM_AGENT) robot_main port_lcm robot_fw robot_store): | over-budget.$(m))))
 over-budget.%:
 	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
 	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); build its sparse variants instead (make build-sparse)" >&2; exit 2

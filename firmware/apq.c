@@ -5,6 +5,7 @@
 
 #include "fnv1a.h"
 
+#if !APQ_LEARNER_MULTI /* the N-robot learner is apq_multi.c */
 _Static_assert(APQ_NUM_ROBOTS == 2, "a two-player game: the joint state (pos0, pos1) and the other robot");
 
 int apq_params_check(const apq_params_t *p)
@@ -163,6 +164,11 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
 uint32_t apq_joint_state(uint16_t pos0, uint16_t pos1)
 {
     return (uint32_t)pos0 * APQ_NUM_CELLS + pos1;
+}
+
+apq_state_t apq_state_of(const uint16_t pos[APQ_MAX_ROBOTS])
+{
+    return apq_joint_state(pos[0], pos[1]);
 }
 
 /* q16_div_round(num, den) for num >= 0, den > 0, with a 32-bit division
@@ -389,7 +395,19 @@ static inline uint8_t greedy_action(const apq_agent_t *agent, uint32_t state)
     return best_reply(v.q, counts, NULL);
 }
 
-uint8_t apq_greedy_action(const apq_agent_t *agent, uint32_t state)
+uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t eu[APQ_NUM_ACTIONS],
+                           uint32_t *total, uint32_t *hist_len)
+{
+    apq_q_t tmp[APQ_ROW];
+    uint32_t counts[APQ_NUM_ACTIONS];
+    const apq_view_t v = store_read(agent, state, tmp);
+    *total = history_counts(&v, counts);
+    *hist_len = v.hist_len;
+    expected_utilities(v.q, counts, eu);
+    return choose_best(eu, NULL);
+}
+
+uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
 {
     if (state >= APQ_NUM_STATES) { return APQ_ACTION_INVALID; }
     return greedy_action(agent, state);
@@ -503,6 +521,8 @@ void apq_store_stats(const apq_agent_t *agent, apq_store_stats_t *stats)
 {
     stats->kind = APQ_STORE_KIND;
     stats->capacity = APQ_STORE_CAPACITY;
+    stats->value_capacity = 0;
+    stats->values_used = 0;
 #if APQ_QSTORE_SPARSE
     stats->used = agent->slots_used;
     stats->skipped_updates = agent->skipped_updates;
@@ -542,3 +562,4 @@ int apq_state_check(const apq_agent_t *agent)
     if (agent->robot_id > 1 || apq_params_check(&agent->params) != APQ_OK) { return APQ_ERR_PARAM; }
     return APQ_OK;
 }
+#endif /* !APQ_LEARNER_MULTI */

@@ -31,7 +31,18 @@
 #include "rng.h"
 
 #define APQ_NUM_CELLS (APQ_MAP_WIDTH * APQ_MAP_HEIGHT)
-#define APQ_NUM_STATES (APQ_NUM_CELLS * APQ_NUM_CELLS)
+
+/* Two learners share this API. The pair learner (apq.c) is the two-robot
+ * one: a dense or sparse table of whole Q rows per joint state. The
+ * N-robot learner (apq_multi.c), for maps of 3 or 4 robots, keeps only the
+ * Q values it has learned (a row has 4^N of them) in a sparse value store;
+ * built for 2 robots (make's test variant, APQ_LEARNER_MULTI=1) it learns
+ * exactly what the pair learner does (tests/unit/multi/). */
+#ifndef APQ_LEARNER_MULTI
+#define APQ_LEARNER_MULTI (APQ_NUM_ROBOTS > 2)
+#endif
+_Static_assert(APQ_LEARNER_MULTI || APQ_NUM_ROBOTS == 2, "the pair learner is for two robots");
+
 
 /* p: length of the per-state history; 2 bits an action in a uint16_t. */
 #ifndef APQ_HISTORY_LEN
@@ -71,6 +82,16 @@ typedef struct {
     uint8_t informed;              /* 1: equation 6 from ROM; 0: all zeros */
 } apq_params_t;
 
+/* Store kinds, as reports and checkpoints name them. */
+enum { APQ_STORE_DENSE = 0, APQ_STORE_SPARSE = 1, APQ_STORE_VALUES = 2 };
+
+#if APQ_LEARNER_MULTI
+#include "apq_multi.h"
+#else
+#define APQ_NUM_STATES (APQ_NUM_CELLS * APQ_NUM_CELLS)
+/* A joint state: pos0 * APQ_NUM_CELLS + pos1. */
+typedef uint32_t apq_state_t;
+
 /* ---- the Q store: QSTORE=dense (default) or QSTORE=sparse -------------------
  * Dense (APQ_QSTORE_SPARSE 0): a row of Q values and a history for every
  * joint state, APQ_NUM_STATES of them, initialised at apq_init.
@@ -85,7 +106,6 @@ typedef struct {
 #ifndef APQ_QSTORE_SPARSE
 #define APQ_QSTORE_SPARSE 0
 #endif
-enum { APQ_STORE_DENSE = 0, APQ_STORE_SPARSE = 1 };
 
 #if APQ_QSTORE_SPARSE
 /* Capacity rule (per map, overridable with make APQ_SLOTS=N): 512, the
@@ -201,6 +221,10 @@ typedef struct {
 #endif
 _Static_assert(sizeof(apq_agent_t) <= APQ_AGENT_BUDGET_BYTES, "agent over its RAM budget");
 
+
+
+#endif /* !APQ_LEARNER_MULTI: the pair learner's store */
+
 /* How full the store is (make it part of every report). Dense: capacity
  * APQ_NUM_STATES, used = states learned in (a non-empty history), never a
  * skip. Sparse: capacity APQ_SLOTS, used = slots taken. With enough slots
@@ -210,6 +234,10 @@ typedef struct {
     uint32_t capacity;
     uint32_t used;
     uint64_t skipped_updates;
+    /* The N-robot learner's value store (APQ_STORE_VALUES; 0 for the
+     * others, which keep whole rows): its capacity and values stored. */
+    uint32_t value_capacity;
+    uint32_t values_used;
 } apq_store_stats_t;
 
 /* Single-agent Q values of equation 7, per robot, cell and action (ROM). */
@@ -230,7 +258,19 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs);
  * history there, ties to the lowest action, no random draw (the very code
  * apq_step runs). Read-only: it changes nothing, not even have_prev.
  * APQ_ACTION_INVALID for a state outside the table. */
-uint8_t apq_greedy_action(const apq_agent_t *agent, uint32_t state);
+uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state);
+
+/* apq_greedy_action's choice and what it rests on: eu[a], the expected
+ * utility of each own action against the whole history times the history's
+ * weight total (*total; the uniform distribution's when the history is
+ * empty), and the state's history length. Read-only. */
+uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t eu[APQ_NUM_ACTIONS],
+                           uint32_t *total, uint32_t *hist_len);
+
+/* The joint state of the robots' cells pos[0..APQ_NUM_ROBOTS-1]:
+ * sum_k pos[k] * APQ_NUM_CELLS^(N-1-k), robot 0 most significant (for two
+ * robots pos0 * APQ_NUM_CELLS + pos1). */
+apq_state_t apq_state_of(const uint16_t pos[APQ_MAX_ROBOTS]);
 
 /* FNV-1a 32 of the whole Q table, every joint state in order, values taken
  * as little-endian int32 Q16.16 (a 16-bit table is widened first). A state
@@ -248,16 +288,21 @@ uint32_t apq_q_checksum(const apq_agent_t *agent);
  * store's few KiB do); elsewhere, and on compilers without the builtin, it
  * is nothing. */
 #define APQ_PREFETCH_MIN_BYTES (1u << 20)
+#if APQ_LEARNER_MULTI || APQ_QSTORE_SPARSE
+#define APQ_PREFETCH_USEFUL 0
+#else
 #define APQ_PREFETCH_USEFUL \
-    (!APQ_QSTORE_SPARSE && (uint64_t)APQ_NUM_STATES * APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) >= APQ_PREFETCH_MIN_BYTES)
+    ((uint64_t)APQ_NUM_STATES * APQ_NUM_ACTIONS * APQ_NUM_ACTIONS * sizeof(apq_q_t) >= APQ_PREFETCH_MIN_BYTES)
+#endif
 #if defined(__GNUC__)
 /* Always inlined: a separate function holding only prefetches counts for GCC
  * as one without effects, and its calls are then deleted as dead code. */
 __attribute__((always_inline))
 #endif
-static inline void apq_prefetch(const apq_agent_t *agent, uint16_t pos0, uint16_t pos1)
+static inline void apq_prefetch(const apq_agent_t *agent, const uint16_t pos[APQ_MAX_ROBOTS])
 {
-#if !APQ_QSTORE_SPARSE && defined(__GNUC__)
+#if !APQ_LEARNER_MULTI && !APQ_QSTORE_SPARSE && defined(__GNUC__)
+    const uint16_t pos0 = pos[0], pos1 = pos[1];
     if (!APQ_PREFETCH_USEFUL || pos0 >= APQ_NUM_CELLS || pos1 >= APQ_NUM_CELLS) { return; }
     const uint32_t s = (uint32_t)pos0 * APQ_NUM_CELLS + pos1;
     const char *row = (const char *)&agent->q[s][0][0];
@@ -266,25 +311,27 @@ static inline void apq_prefetch(const apq_agent_t *agent, uint16_t pos0, uint16_
     __builtin_prefetch(&agent->hist_bits[s]);
     __builtin_prefetch(&agent->hist_len[s]);
 #else
-    (void)agent; (void)pos0; (void)pos1;
+    (void)agent; (void)pos;
 #endif
 }
 
+void apq_store_stats(const apq_agent_t *agent, apq_store_stats_t *stats);
+
+/* Consistency of a learning state read from outside (a checkpoint): 0 when
+ * every history length is in range and every stored key is where its probe
+ * sequence finds it, and the used counts count them. */
+int apq_state_check(const apq_agent_t *agent);
+
+q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial);
+
+#if !APQ_LEARNER_MULTI
 /* Q(state, own, other) in Q16.16 and the history length of a state, from
  * either store (initial values for a state not stored). Read-only. */
 q16_16_t apq_q_value(const apq_agent_t *agent, uint32_t state, unsigned own, unsigned other);
 unsigned apq_history_len(const apq_agent_t *agent, uint32_t state);
 
-void apq_store_stats(const apq_agent_t *agent, apq_store_stats_t *stats);
-
-/* Consistency of a learning state read from outside (a checkpoint): 0 when
- * every history length is in range and, sparse, every key is a joint state
- * stored where its probe sequence finds it and slots_used counts them. */
-int apq_state_check(const apq_agent_t *agent);
-
 /* ---- the parts of apq_step, exposed for the unit tests ---- */
 uint32_t apq_joint_state(uint16_t pos0, uint16_t pos1);
-q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial);
 void apq_history_push(apq_agent_t *agent, uint32_t state, uint8_t other_action);
 /* counts[b] over the whole history; uniform 1s when it is empty. Returns the total. */
 uint32_t apq_history_counts(const apq_agent_t *agent, uint32_t state, uint32_t counts[APQ_NUM_ACTIONS]);
@@ -297,5 +344,6 @@ q16_16_t apq_state_value(const apq_agent_t *agent, uint32_t state);
 /* The Q update of one (s, a_own, a_other) with reward and next state. */
 void apq_update(apq_agent_t *agent, uint32_t state, uint8_t own, uint8_t other,
                 q16_16_t reward, uint32_t next_state, int terminal, q16_16_t alpha);
+#endif /* !APQ_LEARNER_MULTI */
 
 #endif

@@ -32,7 +32,7 @@ int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
     st->obs = *sim_run_observation(d->run);
     const int prefetch = worth_prefetching(d);
     if (prefetch) {
-        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], st->obs.pos[0], st->obs.pos[1]); }
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], st->obs.pos); }
     }
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { st->action[r] = apq_step(&d->agents[r], &st->obs); }
     st->events = 0;
@@ -42,7 +42,7 @@ int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
          * state's rows while the world decides. A guess only (walls are not
          * looked at: a wrong guess costs a wasted load, never a result). */
         const int width = d->run->world->map.width;
-        uint16_t next[APQ_NUM_ROBOTS];
+        uint16_t next[APQ_MAX_ROBOTS] = {0};
         for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
             const uint8_t a = st->action[r];
             const int delta = a == APQ_ACTION_N ? -width : a == APQ_ACTION_S ? width
@@ -50,7 +50,7 @@ int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
             const int cell = (int)st->obs.pos[r] + delta;
             next[r] = cell >= 0 && cell < APQ_NUM_CELLS ? (uint16_t)cell : st->obs.pos[r];
         }
-        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], next[0], next[1]); }
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { apq_prefetch(&d->agents[r], next); }
     }
     st->events = sim_run_advance(d->run, st->action, &st->trial, &st->eval);
     return 1;
@@ -61,7 +61,8 @@ int sim_drive_greedy(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_
     const sim_drive_t *d = drive;
     const uint32_t cells = (uint32_t)sim_map_cells(&d->run->world->map);
     if (cells != APQ_NUM_CELLS || joint_state >= cells * cells) { return -1; }
-    const uint32_t s = apq_joint_state((uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells));
+    const uint16_t pos[APQ_MAX_ROBOTS] = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)};
+    const apq_state_t s = apq_state_of(pos);
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { actions[r] = apq_greedy_action(&d->agents[r], s); }
     return 0;
 }

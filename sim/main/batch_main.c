@@ -35,9 +35,8 @@ static sim_joint_nash_ws_t nash_ws; /* the equilibrium check's buffers, kept bet
 static uint8_t nash_policy(void *ctx, int r, uint16_t p0, uint16_t p1)
 {
     (void)ctx;
-    uint32_t counts[APQ_NUM_ACTIONS], s = apq_joint_state(p0, p1);
-    apq_history_counts(&agents[r], s, counts);
-    return apq_best_reply(&agents[r], s, counts, NULL);
+    const uint16_t pos[APQ_MAX_ROBOTS] = {p0, p1};
+    return apq_greedy_action(&agents[r], apq_state_of(pos));
 }
 
 /* One run; writes its tables, prints its line and, with an output folder,

@@ -99,22 +99,16 @@ void bins_add(bins_t *b, const sim_trial_summary_t *ts)
  * to the lowest action: what apq_step does in an evaluation) and the expected
  * utility of each of its actions against that history. Reads the agent only,
  * through apq.h's accessors, so either Q store (QSTORE) serves. */
-static uint8_t greedy_action(const apq_agent_t *ag, uint32_t s, double eu[APQ_NUM_ACTIONS], uint32_t *hist_len)
+static uint8_t greedy_action(const apq_agent_t *ag, apq_state_t s, double eu[APQ_NUM_ACTIONS], uint32_t *hist_len)
 {
-    uint32_t counts[APQ_NUM_ACTIONS];
-    uint32_t total = apq_history_counts(ag, s, counts);
-    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
-        int64_t sum = 0;
-        for (int b = 0; b < APQ_NUM_ACTIONS; b++) {
-            sum += (int64_t)apq_q_value(ag, s, (unsigned)a, (unsigned)b) * counts[b];
-        }
-        eu[a] = (double)sum / total / 65536.0;
-    }
-    *hist_len = apq_history_len(ag, s);
-    return apq_best_reply(ag, s, counts, NULL);
+    int64_t sum[APQ_NUM_ACTIONS];
+    uint32_t total;
+    const uint8_t action = apq_greedy_explain(ag, s, sum, &total, hist_len);
+    for (int a = 0; a < APQ_NUM_ACTIONS; a++) { eu[a] = (double)sum[a] / total / 65536.0; }
+    return action;
 }
 
-static int at_goals(const sim_map_t *m, const uint16_t pos[APQ_NUM_ROBOTS])
+static int at_goals(const sim_map_t *m, const uint16_t pos[APQ_MAX_ROBOTS])
 {
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (pos[r] != m->goal[r]) { return 0; }
@@ -129,7 +123,7 @@ static void greedy_trajectory(FILE *f, const sim_world_t *world, const apq_agent
                               int delayed, int fail_step, int cap)
 {
     const sim_map_t *m = &world->map;
-    uint16_t pos[APQ_NUM_ROBOTS];
+    uint16_t pos[APQ_MAX_ROBOTS] = {0};
     int arrival[APQ_NUM_ROBOTS], t = 0, collisions = 0, bumps[APQ_NUM_ROBOTS];
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         pos[r] = m->start[r];
@@ -139,7 +133,7 @@ static void greedy_trajectory(FILE *f, const sim_world_t *world, const apq_agent
     if (delayed < 0) { fprintf(f, "    {\"delayed_robot\": null, \"failed_step\": null, \"steps\": ["); }
     else { fprintf(f, "    {\"delayed_robot\": %d, \"failed_step\": %d, \"steps\": [", delayed, fail_step); }
     for (; t < cap && !at_goals(m, pos); t++) {
-        uint32_t s = apq_joint_state(pos[0], pos[1]);
+        const apq_state_t s = apq_state_of(pos);
         uint8_t act[APQ_NUM_ROBOTS], success[APQ_NUM_ROBOTS];
         double eu[APQ_NUM_ROBOTS][APQ_NUM_ACTIONS];
         uint32_t hl[APQ_NUM_ROBOTS];
@@ -244,12 +238,12 @@ int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const s
                 fputs("null", f);
                 continue;
             }
-            uint16_t pos[APQ_NUM_ROBOTS];
+            uint16_t pos[APQ_MAX_ROBOTS] = {0};
             pos[r] = (uint16_t)c;
             pos[q] = m->start[q];
             double eu[APQ_NUM_ACTIONS];
             uint32_t hl;
-            fprintf(f, "%u", greedy_action(&agents[r], apq_joint_state(pos[0], pos[1]), eu, &hl));
+            fprintf(f, "%u", greedy_action(&agents[r], apq_state_of(pos), eu, &hl));
         }
         fputs("]", f);
     }
@@ -266,7 +260,8 @@ void batch_store_record(const apq_agent_t *agent, sim_summary_store_t *out)
 {
     apq_store_stats_t ss;
     apq_store_stats(agent, &ss);
-    snprintf(out->kind, sizeof out->kind, "%s", ss.kind == APQ_STORE_SPARSE ? "sparse" : "dense");
+    snprintf(out->kind, sizeof out->kind, "%s",
+             ss.kind == APQ_STORE_SPARSE ? "sparse" : ss.kind == APQ_STORE_VALUES ? "values" : "dense");
     out->capacity = ss.capacity;
     out->used = ss.used;
     out->skipped_updates = ss.skipped_updates;
