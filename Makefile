@@ -259,8 +259,8 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
-# the loop (sim_session), for apq_sim and the unit tests.
-SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o
+# the loop (sim_session) and its re-send timer (sim_rto), for apq_sim and the unit tests.
+SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o build/obj/sim/sim_rto.o
 
 # ---- layers --------------------------------------------------------------------
 # Each folder is compiled with the include paths of its own layer and those

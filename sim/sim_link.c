@@ -131,3 +131,8 @@ int sim_link_poll(sim_link_t *link, int64_t now)
     }
     return SIM_LINK_WAIT;
 }
+
+void sim_link_set_deadline(sim_link_t *link, int64_t at)
+{
+    link->next_resend_us = at;
+}

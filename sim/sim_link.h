@@ -131,4 +131,9 @@ int64_t sim_link_deadline(const sim_link_t *link);
  * else SIM_LINK_WAIT. */
 int sim_link_poll(sim_link_t *link, int64_t now);
 
+/* An owner with its own re-send timer (sim_session's adaptive one): the
+ * deadline becomes `at`, until the next sim_link_begin_step or RESEND
+ * (which set it from resend_us again; the owner sets its own after them). */
+void sim_link_set_deadline(sim_link_t *link, int64_t at);
+
 #endif

@@ -19,6 +19,95 @@ static void publish(sim_session_t *s, const apq_obs_t *obs)
     s->io.publish_step(s->io.ctx, s->link.seq, obs);
 }
 
+/* ---- the re-send timer (sim_session.h) ---------------------------------------- */
+
+static int waiting(const sim_link_t *l, int r)
+{
+    return l->shutdown ? !l->reported[r] : !l->answered[r];
+}
+
+/* Adaptive: the step is due again when the slowest robot still waiting is. */
+static void set_deadline(sim_session_t *s)
+{
+    if (!s->params.adaptive_resend) { return; }
+    int64_t due = 0;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        if (waiting(&s->link, r) && sim_rto_us(&s->rto[r]) > due) { due = sim_rto_us(&s->rto[r]); }
+    }
+    sim_link_set_deadline(&s->link, s->last_pub_us + (due > 0 ? due : s->rto[0].params.max_us));
+}
+
+/* sim_link_begin_step, and the timer's account of the new step. */
+static void begin_step(sim_session_t *s, int shutdown)
+{
+    const int64_t t = now(s);
+    sim_link_begin_step(&s->link, shutdown, t);
+    s->last_pub_us = t;
+    s->step_resent = 0;
+    s->resend_for = 0;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_rto_step(&s->rto[r]); }
+    set_deadline(s);
+}
+
+/* sim_link_poll said RESEND at t: the timeout of every robot still waiting. */
+static void on_resend(sim_session_t *s, int64_t t)
+{
+    s->last_pub_us = t;
+    s->step_resent = 1;
+    s->resend_for = s->resend_answered = s->resend_soon = 0;
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        if (!waiting(&s->link, r)) { continue; }
+        s->resend_for |= 1u << r;
+        sim_rto_timeout(&s->rto[r]);
+    }
+    set_deadline(s);
+}
+
+/* Robot r's first answer to the step, at t: a sample when the step was sent
+ * once (Karn), else a verdict on the latest re-send. */
+static void on_answer(sim_session_t *s, int r, int64_t t)
+{
+    const unsigned bit = 1u << r;
+    if (!s->step_resent) {
+        sim_rto_sample(&s->rto[r], t - s->link.sent_us);
+    } else {
+        sim_rto_ambiguous(&s->rto[r], t - s->last_pub_us);
+    }
+    if (s->step_resent && (s->resend_for & bit)) {
+        s->resend_answered |= bit;
+        if (t - s->last_pub_us < s->rto[r].min_rtt_us / 2) { s->resend_soon |= bit; }
+        if (s->resend_answered == s->resend_for) {
+            if (s->resend_soon == s->resend_for) { s->spurious_resends++; }
+            s->resend_for = 0;
+        }
+    }
+    set_deadline(s);
+}
+
+void sim_session_timer_text(const sim_session_t *s, char *buf, size_t size)
+{
+    size_t n = 0;
+    if (s->params.adaptive_resend) {
+        n += (size_t)snprintf(buf, size, "re-send timer adaptive (RFC 6298, RTO %.2f to %.0f ms):",
+                              (double)s->rto[0].params.min_us / 1e3, (double)s->rto[0].params.max_us / 1e3);
+    } else {
+        n += (size_t)snprintf(buf, size, "re-send timer fixed, every %.3f ms; measured:",
+                              (double)s->link.params.resend_us / 1e3);
+    }
+    for (int r = 0; r < APQ_NUM_ROBOTS && n < size; r++) {
+        const sim_rto_t *e = &s->rto[r];
+        n += (size_t)snprintf(buf + n, size - n,
+                              "%s robot %d SRTT %.3f ms, RTTVAR %.3f ms, RTO %.3f ms, least %.3f ms (%" PRId64
+                              " samples)",
+                              r ? "," : "", r, e->srtt_us / 1e3, e->rttvar_us / 1e3, (double)sim_rto_us(e) / 1e3,
+                              (double)e->min_rtt_us / 1e3, e->samples);
+    }
+    if (n < size) {
+        snprintf(buf + n, size - n, "; %" PRId64 " re-sends, %" PRId64 " spurious", s->link.resends,
+                 s->spurious_resends);
+    }
+}
+
 void sim_session_init(sim_session_t *s, const sim_session_params_t *params, const sim_session_io_t *io,
                       sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
                       const sim_run_params_t *rp)
@@ -28,18 +117,33 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
     s->io = *io;
     s->run = run;
     sim_link_init(&s->link, &params->link);
+    const sim_rto_params_t defaults = SIM_RTO_PARAMS_DEFAULT;
+    const sim_rto_params_t *bounds = params->rto.max_us > 0 ? &params->rto : &defaults;
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) { sim_rto_init(&s->rto[r], bounds); }
     sim_run_start(run, world, joint, rp);
 }
 
 int sim_session_on_action(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id, int action,
                           const apq_rom_values_t *rom)
 {
-    return sim_link_on_action(&s->link, run_id, seq, robot_id, action, rom, now(s));
+    const int64_t t = now(s);
+    const int was_waiting = robot_id >= 0 && robot_id < APQ_NUM_ROBOTS && waiting(&s->link, robot_id);
+    const int verdict = sim_link_on_action(&s->link, run_id, seq, robot_id, action, rom, t);
+    if (was_waiting && verdict == SIM_LINK_ACCEPTED && !waiting(&s->link, robot_id)) { on_answer(s, robot_id, t); }
+    if (was_waiting && verdict == SIM_LINK_HELLO && s->params.adaptive_resend) {
+        sim_rto_unback(&s->rto[robot_id]);
+        set_deadline(s);
+    }
+    return verdict;
 }
 
 int sim_session_on_report(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id)
 {
-    return sim_link_on_report(&s->link, run_id, seq, robot_id, now(s));
+    const int64_t t = now(s);
+    const int was_waiting = robot_id >= 0 && robot_id < APQ_NUM_ROBOTS && waiting(&s->link, robot_id);
+    const int verdict = sim_link_on_report(&s->link, run_id, seq, robot_id, t);
+    if (was_waiting && verdict == SIM_LINK_ACCEPTED && !waiting(&s->link, robot_id)) { on_answer(s, robot_id, t); }
+    return verdict;
 }
 
 void sim_session_on_undecodable(sim_session_t *s)
@@ -71,7 +175,10 @@ static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs
             s->abort_reason = s->abort_text;
             return SIM_SESSION_SILENT;
         }
-        if (todo == SIM_LINK_RESEND) { publish(s, obs); }
+        if (todo == SIM_LINK_RESEND) {
+            on_resend(s, now(s));
+            publish(s, obs);
+        }
     }
     return SIM_SESSION_FINISHED;
 }
@@ -85,7 +192,7 @@ int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_
                    .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,
                    .pos = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)}};
     const int64_t resends = s->link.resends;
-    sim_link_begin_step(&s->link, 0, now(s));
+    begin_step(s, 0);
     publish(s, &q);
     sim_session_status_t status = await_answers(s, &q);
     if (status == SIM_SESSION_FINISHED && stop_requested(s)) {
@@ -116,7 +223,7 @@ static void goodbye(sim_session_t *s)
         s->io.wait(s->io.ctx, 20000, &why);
     }
     bye.flags = APQ_FLAG_SHUTDOWN;
-    sim_link_begin_step(&s->link, 1, now(s));
+    begin_step(s, 1);
     for (int i = 0; i < 3; i++) {
         publish(s, &bye);
         s->io.wait(s->io.ctx, 20000, &why);
@@ -154,7 +261,7 @@ sim_session_status_t sim_session_run(sim_session_t *s)
     for (;;) {
         const apq_obs_t *obs = sim_run_observation(run);
         const int shutdown = (obs->flags & APQ_FLAG_SHUTDOWN) != 0;
-        sim_link_begin_step(&s->link, shutdown, now(s));
+        begin_step(s, shutdown);
         publish(s, obs);
         status = await_answers(s, obs);
         if (status == SIM_SESSION_FINISHED && stop_requested(s)) {

@@ -1,7 +1,8 @@
 /* sim_session.h - one lockstep run of the simulator, transport-free.
  *
  * The loop apq_sim runs: publish step seq, wait until every robot has
- * answered it (re-sending every resend interval), advance the run (sim_run),
+ * answered it (re-sending it while one has not, on the re-send timer
+ * below), advance the run (sim_run),
  * hand out its records; after the SHUTDOWN step (the robots' reports
  * complete it) the run is finished. Every protocol decision is sim_link's
  * (sim_link.h). A robot silent for the timeout, a robot whose ROM was built
@@ -16,7 +17,25 @@
  * fake network of in-process robots and a fake clock. The owner hands every
  * message its wait() receives to sim_session_on_*, and makes the records
  * that need the transport's own types (robot reports, the RUN and SUMMARY
- * records) itself, before and after sim_session_run. */
+ * records) itself, before and after sim_session_run.
+ *
+ * The re-send timer: a fixed interval (link.resend_us after each
+ * publication), or adaptive (params.adaptive_resend): one RFC 6298
+ * estimator per robot (sim_rto.h), fed with the time from a step's
+ * publication to the robot's first answer, but only when the step had not
+ * been re-sent before that answer (Karn's rule: the answer may be to any
+ * transmission, as a robot answers every copy). Each robot still waiting is
+ * due at the step's latest publication + its RTO; the step is re-sent when
+ * the slowest of them is due (a re-send reaches every robot), and that
+ * timeout backs off the RTO of each robot still waiting. A robot's hello
+ * (it is up and has had no step yet) forgets its backoff, so the first
+ * step reaches robots that start late soon after they say so. Both modes
+ * measure the round trips (rto[]) and count the spurious re-sends: a
+ * re-send is spurious when each robot it waited for answered sooner than
+ * half its least measured round trip after it, too soon for an answer to
+ * it, so the answer was to an earlier transmission (a lower bound: a late
+ * answer to the first transmission that comes later than that is not told
+ * from an answer to the re-send). */
 #ifndef SIM_SESSION_H
 #define SIM_SESSION_H
 
@@ -25,6 +44,7 @@
 
 #include "apq_types.h"
 #include "sim_link.h"
+#include "sim_rto.h"
 #include "sim_run.h"
 
 typedef struct sim_session sim_session_t;
@@ -63,6 +83,9 @@ typedef struct {
     int64_t sample_us;          /* a sample() every this long, and one at the end; 0: none */
     int64_t progress_us;        /* a progress line on `progress` every this long; 0: none */
     FILE *progress;
+    /* 0: re-send every link.resend_us; 1: the adaptive timer (above). */
+    int adaptive_resend;
+    sim_rto_params_t rto;       /* its bounds; all 0: SIM_RTO_PARAMS_DEFAULT */
 } sim_session_params_t;
 
 /* How a run ended, in the order the end is decided: a refused robot stands
@@ -90,6 +113,14 @@ struct sim_session {
     int64_t query_steps;        /* query steps both robots answered */
     int64_t query_resends;      /* re-sends of query steps (also in link.resends) */
     sim_session_status_t query_status; /* FINISHED, or how a query ended the run */
+    /* The re-send timer (above): each robot's estimator, and the current step's account. */
+    sim_rto_t rto[APQ_MAX_ROBOTS];
+    int64_t last_pub_us;        /* the step's latest publication */
+    int step_resent;            /* it has been re-sent: its answers are no samples */
+    unsigned resend_for;        /* bit r: robot r was waiting at its latest re-send (0: judged, or none) */
+    unsigned resend_answered;   /* bit r: ... and has answered since */
+    unsigned resend_soon;       /* bit r: ... too soon to answer that re-send */
+    int64_t spurious_resends;   /* re-sends judged spurious (above); also in link.resends */
 };
 
 /* Start `run` (the caller's, sim_run_start) and the link; nothing is sent. */
@@ -112,6 +143,11 @@ sim_session_status_t sim_session_run(sim_session_t *s);
  * failed transport, a stop request: query_status and abort_reason say
  * which, and sim_session_run ends with it once after_eval returns). */
 int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+
+/* The re-send timer's account for the closing lines: the mode, each robot's
+ * SRTT, RTTVAR, RTO, least round trip and samples, the re-sends and the
+ * spurious ones, in `buf` (one line, no newline). */
+void sim_session_timer_text(const sim_session_t *s, char *buf, size_t size);
 
 /* Incoming messages, from the owner's wait(): sim_link's verdicts
  * (SIM_LINK_ACCEPTED .. SIM_LINK_WRONG_ROM), stamped with the session's clock. */

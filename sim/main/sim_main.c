@@ -2,8 +2,9 @@
  *
  * Lockstep (sim/sim_session.h, the loop; sim/sim_link.h, its protocol):
  * publish step seq on <prefix>STEP (the step bus), wait until both robots
- * have answered seq on <prefix>ACTION (the answer bus), re-sending every
- * --resend-ms; advance the run; record trials and evaluations. A robot
+ * have answered seq on <prefix>ACTION (the answer bus), re-sending it on
+ * the session's timer (adaptive to each robot's round trip, or every
+ * --resend-ms when given); advance the run; record trials and evaluations. A robot
  * silent for --timeout seconds ends the run (exit 3) with an ABORTED record
  * on <prefix>RUN, so the log stays complete and readable. A robot whose ROM
  * was built for another gamma, success probability or step reward ends the
@@ -122,6 +123,7 @@ typedef struct {
     sim_verdict_params_t verdict;
     int64_t run_id;
     double resend_ms, timeout, startup_timeout, progress, drop_rate, dup_rate;
+    int resend_fixed;           /* --resend-ms given: a fixed interval; else the adaptive timer */
     uint64_t fault_seed;
 } sim_opts_t;
 
@@ -135,6 +137,7 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
     *out = (sim_opts_t){.map_path = v.v[PP_MAP_FILE].text, .url = v.v[PP_LCM_URL].text,
                         .prefix = v.v[PP_PREFIX].text, .gamma_q16 = q16_from_double(v.v[PP_GAMMA].real),
                         .run_id = v.v[PP_RUN_ID].i64, .resend_ms = v.v[PP_RESEND_MS].real,
+                        .resend_fixed = v.v[PP_RESEND_MS].given,
                         .timeout = v.v[PP_TIMEOUT].real, .startup_timeout = v.v[PP_STARTUP_TIMEOUT].real,
                         .progress = v.v[PP_PROGRESS].real, .drop_rate = v.v[PP_DROP_RATE].real,
                         .dup_rate = v.v[PP_DUP_RATE].real, .fault_seed = v.v[PP_FAULT_SEED].u64,
@@ -587,6 +590,9 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
             sim_run_states_total(&world), run.converged_trial, l->resends, (double)l->longest_wait_us[0] / 1e6,
             (double)l->longest_wait_us[1] / 1e6, (unsigned)s->report[0].q_checksum,
             (unsigned)s->report[1].q_checksum, l->seq, (double)l->seq / wall);
+    char timer[600];
+    sim_session_timer_text(&s->ses, timer, sizeof timer);
+    fprintf(stderr, "sim: %s\n", timer);
     sim_summary_free(&s->summary);
     if (s->stochastic) { sim_verdict_free(&s->verdict); }
     proc_buses_close(s->lcm);
@@ -640,7 +646,7 @@ int main(int argc, char **argv)
                  .world = {o.gamma_q16, world.success_q16, world.reward_step_q16}, .rom_mismatch = proc_rom_mismatch},
         .sample_us = o.live_hz > 0 ? llround(1e6 / o.live_hz) : 0,
         .progress_us = o.progress > 0 ? llround(o.progress * 1e6) : 0,
-        .progress = stderr};
+        .progress = stderr, .adaptive_resend = !o.resend_fixed, .rto = SIM_RTO_PARAMS_DEFAULT};
     const sim_session_io_t io = {.ctx = &s, .now_us = now_us, .publish_step = publish_step, .wait = wait_answers,
                                  .stop_requested = stop_requested, .trial = publish_trial, .eval = publish_eval,
                                  .sample = publish_sample, .records_failed = records_failed,
