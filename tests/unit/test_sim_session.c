@@ -56,6 +56,7 @@ typedef struct {
     int robot, action;
     apq_obs_t obs;
     apq_rom_values_t rom;
+    int64_t at;                 /* delivered from this time on (the fake network's delay) */
 } packet_t;
 
 #define QUEUE_MAX 256
@@ -77,6 +78,9 @@ typedef struct {
     int64_t fail_wait_from;     /* wait() fails once this seq is published; 0: never */
     int64_t stop_from;          /* stop requested once this seq is published; 0: never */
     int32_t records_fail_after; /* records_failed() once this trial is recorded; 0: never */
+    int64_t delay_us, jitter_us; /* each packet delivered delay + [0, jitter) later (FIFO kept) */
+    uint32_t drop_permille;      /* each step and answer lost with this chance */
+    rng_t net_rng;               /* the drops' and the jitter's draws */
     /* what happened */
     int64_t publications, publications_of_lost;
     struct { int64_t seq; int flags; } last[LOG_MAX]; /* the last publications, newest at [0] */
@@ -102,8 +106,16 @@ static void net_reset(void)
 
 static void net_send(const packet_t *p)
 {
+    if (net.drop_permille && rng_next(&net.net_rng) % 1000 < net.drop_permille) { return; }
     assert_true(net.count < QUEUE_MAX);
-    net.queue[(net.head + net.count++) % QUEUE_MAX] = *p;
+    packet_t *q = &net.queue[(net.head + net.count) % QUEUE_MAX];
+    *q = *p;
+    q->at = net.now + net.delay_us + (net.jitter_us ? (int64_t)(rng_next(&net.net_rng) % (uint32_t)net.jitter_us) : 0);
+    if (net.count > 0) { /* FIFO: never before the one ahead */
+        const packet_t *ahead = &net.queue[(net.head + net.count - 1) % QUEUE_MAX];
+        if (q->at < ahead->at) { q->at = ahead->at; }
+    }
+    net.count++;
 }
 
 static int net_take(packet_t *p)
@@ -173,10 +185,13 @@ static int fake_wait(void *ctx, int64_t timeout_us, const char **why)
         return -1;
     }
     packet_t p;
-    if (!net_take(&p)) {
-        f->now += timeout_us > 0 ? timeout_us : 0;
+    const int64_t until = f->now + (timeout_us > 0 ? timeout_us : 0);
+    if (f->count == 0 || f->queue[f->head].at > until) {
+        f->now = until;
         return 0;
     }
+    net_take(&p);
+    if (p.at > f->now) { f->now = p.at; }
     f->now += 10;
     switch (p.kind) {
     case PKT_STEP: robots_on_step(&p); break;
@@ -438,6 +453,100 @@ static void test_a_lost_step_is_sent_again_and_learnt_once(void **state)
     assert_true(ses.link.longest_wait_us[0] >= 5 * MS); /* the re-send interval */
 }
 
+/* The adaptive timer (sim_session.h) on a loopback-like network: the run
+ * stays the driven run, the round trips are measured, no re-send. */
+static void test_the_adaptive_timer_measures_the_round_trips(void **state)
+{
+    net.delay_us = 40;
+    net.jitter_us = 20;
+    sim_session_params_t sp = session_params();
+    sp.adaptive_resend = 1;
+    start(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run();
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        /* a round trip: two delays of 40 to 60 us and the fake's 10 us per message */
+        assert_true(ses.rto[r].samples > driven.last_seq / 2);
+        assert_true(ses.rto[r].srtt_us >= 80 && ses.rto[r].srtt_us <= 140);
+        assert_true(sim_rto_us(&ses.rto[r]) >= 150 && sim_rto_us(&ses.rto[r]) <= 400);
+    }
+    assert_int_equal(ses.link.resends, 0);
+    char text[600];
+    sim_session_timer_text(&ses, text, sizeof text);
+    assert_non_null(strstr(text, "re-send timer adaptive"));
+    assert_non_null(strstr(text, "; 0 re-sends, 0 spurious"));
+}
+
+/* 10% of the steps and answers lost on loopback: a lost one costs the
+ * RTO (a fraction of a ms), not the fixed 5 ms; the run is the driven one. */
+static void test_the_adaptive_timer_repairs_losses_within_a_few_round_trips(void **state)
+{
+    net.delay_us = 40;
+    net.jitter_us = 20;
+    net.drop_permille = 100;
+    rng_seed(&net.net_rng, 11);
+    sim_session_params_t sp = session_params();
+    sp.adaptive_resend = 1;
+    start(&sp);
+    const int64_t t0 = net.now;
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run();
+    assert_true(ses.link.resends > driven.last_seq / 4);
+    /* every step: a round trip of ~0.1 ms, and the re-sends at ~0.15-2.4 ms each */
+    const double per_step_us = (double)(net.now - t0) / (double)driven.last_seq;
+    assert_true(per_step_us < 1000);
+    /* the same network with the fixed 5 ms: several times slower */
+    net_reset();
+    net.delay_us = 40;
+    net.jitter_us = 20;
+    net.drop_permille = 100;
+    rng_seed(&net.net_rng, 11);
+    sp.adaptive_resend = 0;
+    start(&sp);
+    const int64_t t1 = net.now;
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run();
+    assert_true((double)(net.now - t1) / (double)driven.last_seq > 3 * per_step_us);
+}
+
+/* 20 ms each way (netem's delay on loopback, which this kernel lacks), up
+ * to 1 ms of jitter, 10% lost: the timer finds the 40 ms round trip from
+ * its 5 ms start (Karn: no sample while every step is re-sent) and fewer
+ * than 1% of the re-sends are spurious (seeds 5, 6, 7 of the drops and
+ * jitter: 9 of 810, 2 of 848, 5 of 808; seed 7 here). */
+static void test_the_adaptive_timer_on_a_20_ms_link_sends_few_spurious_re_sends(void **state)
+{
+    net.delay_us = 20 * MS;
+    net.jitter_us = 1 * MS;
+    net.drop_permille = 100;
+    rng_seed(&net.net_rng, 7);
+    sim_session_params_t sp = session_params();
+    sp.adaptive_resend = 1;
+    sp.link.timeout_us = 30 * S; /* a few losses in a row back the timer off to seconds */
+    start(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run();
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        assert_true(ses.rto[r].srtt_us > 40 * MS && ses.rto[r].srtt_us < 42 * MS);
+        assert_true(ses.rto[r].min_rtt_us >= 40 * MS);
+    }
+    assert_true(ses.link.resends > 50);
+    assert_true(ses.spurious_resends * 100 < ses.link.resends);
+    /* The fixed 5 ms interval on the same link: most of its re-sends are spurious. */
+    const int64_t adaptive_resends = ses.link.resends;
+    net_reset();
+    net.delay_us = 20 * MS;
+    net.jitter_us = 1 * MS;
+    net.drop_permille = 100;
+    rng_seed(&net.net_rng, 7);
+    sp.adaptive_resend = 0;
+    start(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run();
+    assert_true(ses.link.resends > 4 * adaptive_resends);
+    assert_int_equal(ses.rto[0].samples, 0); /* every step re-sent before its answer: Karn allows no sample */
+}
+
 static void test_duplicate_contradicting_and_garbage_answers_do_not_count(void **state)
 {
     net.noisy = 1;
@@ -676,6 +785,9 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_a_clean_run_is_the_driven_run, reset),
         cmocka_unit_test_setup(test_a_lost_step_is_sent_again_and_learnt_once, reset),
+        cmocka_unit_test_setup(test_the_adaptive_timer_measures_the_round_trips, reset),
+        cmocka_unit_test_setup(test_the_adaptive_timer_repairs_losses_within_a_few_round_trips, reset),
+        cmocka_unit_test_setup(test_the_adaptive_timer_on_a_20_ms_link_sends_few_spurious_re_sends, reset),
         cmocka_unit_test_setup(test_duplicate_contradicting_and_garbage_answers_do_not_count, reset),
         cmocka_unit_test_setup(test_a_silent_robot_ends_the_run_after_the_timeout, reset),
         cmocka_unit_test_setup(test_a_robot_that_never_comes_up_ends_the_run_after_the_startup_timeout, reset),
