@@ -117,12 +117,12 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                  .metavar = "PORT", .make_var = "PORT",
                  .help = "UDP port P of the LCM URL udpm://239.255.76.67:P?ttl=0: the step bus on P, the answer "
                          "bus on P+1, the records bus on P+2"},
-    /* Unset: the adaptive timer (sim/sim_session.h, sim/sim_rto.h); 5 ms is its RTO before a sample. */
+    /* Unset: the adaptive timer (sim/sim_session.h, sim/sim_rto.h), whose RTO before a sample is 5 ms too. */
     [PP_RESEND_MS] = {.name = "resend-ms", REAL(0.05, 60000, 5), .scopes = SIM, .flags = PROC_F_PROCESS | PROC_F_UNSET,
                       .metavar = "MS",
                       .unset_help = "adaptive: each robot's round trip measured (RFC 6298: SRTT + 4 RTTVAR, 0.15 ms "
-                                    "to 1 s, doubled per timeout), the step re-sent when the slowest robot still "
-                                    "waiting is due",
+                                    "to 1 s, doubled per timeout up to 16x a step), the step re-sent when the "
+                                    "slowest robot still waiting is due",
                       .help = "re-send an unanswered step every MS milliseconds, a fixed interval"},
     [PP_TIMEOUT] = {.name = "timeout", REAL(0.1, 86400, 5), .scopes = SIM, .flags = PROC_F_PROCESS, .metavar = "S",
                     .help = "a robot silent this long ends the run (exit 3)"},

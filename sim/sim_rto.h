@@ -14,9 +14,10 @@
  * keeps the whole backed-off RTO for the next packet until a sample. Here a
  * step begins with SRTT + max(G, 4 RTTVAR), unless the robot's answer to the
  * last re-sent step said the estimate is too small (sim_rto_ambiguous: no
- * sample yet, or the answer came later than that RTO after the latest
- * transmission, so it is not just a loss the re-send repaired): then with
- * the RTO the previous step began with, doubled. Why: the RFC's backoff is
+ * sample yet, or the answer came later than twice that RTO after the
+ * latest transmission, so it is not just a loss the re-send repaired, as an
+ * answer to the re-send comes about SRTT after it): then with the RTO the
+ * previous step began with, doubled. Why: the RFC's backoff is
  * for congestion; our losses are random (a radio, --drop-rate) and the
  * lockstep has one step in flight, so carrying the doublings of an unlucky
  * step into the next ones made a run of losses cost every following step
@@ -69,8 +70,8 @@ void sim_rto_sample(sim_rto_t *e, int64_t rtt_us);
 /* The timer expired: RTO doubles, up to max_us (and max_doublings a step). */
 void sim_rto_timeout(sim_rto_t *e);
 /* The robot answered a re-sent step (no sample: Karn's rule), since_us after
- * its latest transmission: later than SRTT + max(G, 4 RTTVAR), or before
- * any sample, the next step begins backed off (above). */
+ * its latest transmission: later than twice SRTT + max(G, 4 RTTVAR), or
+ * before any sample, the next step begins backed off (above). */
 void sim_rto_ambiguous(sim_rto_t *e, int64_t since_us);
 /* A new step: RTO = the previous step's start doubled after an ambiguous
  * answer that escalates, else SRTT + max(G, 4 RTTVAR) (above). */

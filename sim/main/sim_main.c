@@ -31,6 +31,7 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+#include <sys/prctl.h>
 
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
@@ -639,6 +640,9 @@ int main(int argc, char **argv)
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_action, on_action, &s);
     lcm_subscribe(s.lcm[PROC_BUS_ANSWER], s.ch_robot, on_report, &s);
     proc_install_stop_signals();
+    /* The re-send timer waits fractions of a millisecond in select(): without
+     * the kernel's default 50 us of timer slack its wake-ups come on time. */
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
 
     const sim_session_params_t sp = {
         .link = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0), .timeout_us = llround(o.timeout * 1e6),
