@@ -466,6 +466,11 @@ $(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
 # (tests/integration/test_multi.py compares the two).
 MULTI2_DEFS := -DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=1024 -DAPQ_VALUE_SLOTS=16384
 $(call VARIANTS_PER_MAP,build/maps-multi2,host,$(MULTI2_DEFS),apq_batch)
+$(call VARIANTS_PER_MAP,build/maps-multi2-q16,host,$(MULTI2_DEFS) -DAPQ_Q_BITS=16,apq_batch)
+.PHONY: build-multi-tests
+build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
+    build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build
+	@true
 # A map over HOST_RAM_BUDGET has its ROM in build/maps/<map>/, for the sparse
 # variants, but no dense host build: asked for by file name, its objects are
 # refused before one is compiled.
