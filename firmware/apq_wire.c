@@ -8,18 +8,21 @@
  *   ACK 'K' (60):      1 status u8, 2 history_len u8, 3 q_bits u8, 4 map_width u16,
  *                      6 map_height u16, 8 map_hash u32, 12 gamma_q16 i32,
  *                      16 agent_bytes u32, 20 q_checksum u32, 24 config body,
- *                      52 success_q16 i32, 56 reward_step_q16 i32
- *   STEP 'S' (29):     1 seq i64, 9 trial u32, 13 mode u8, 14 flags u8, 15 pos[2] u16,
- *                      19 last_action[2] u8, 21 reward_q16[2] i32
+ *                      52 success_q16 i32, 56 reward_step_q16 i32, 60 num_robots u8
+ *   STEP 'S' (44):     1 seq i64, 9 trial u32, 13 mode u8, 14 flags u8, 15 reserved u8,
+ *                      16 pos[4] u16, 24 last_action[4] u8, 28 reward_q16[4] i32
+ *                      (APQ_MAX_ROBOTS robots; those past the map's are 0)
  *   ACTION 'A' (10):   1 seq i64, 9 action u8
  *   REPORT 'R' (114):  1 seq i64, 9 q_checksum u32, 13 updates u64, 21 steps_answered u64,
  *                      29 duplicates u64, 37 dropped_stale u64, 45 dropped_invalid u64,
  *                      53 frames_ok, bad_crc, bad_cobs, runt, oversize, bad_type,
  *                      bad_len, uart_overrun, unconfigured: u32 each,
  *                      89 store u8, 90 store_capacity u32, 94 store_used u32,
- *                      98 skipped_updates u64, 106 agent_bytes u32, 110 unsynced u32
+ *                      98 skipped_updates u64, 106 agent_bytes u32, 110 unsynced u32,
+ *                      114 value_capacity u32, 118 values_used u32
  * (version 1's REPORT was the first 89 bytes, version 2's ACK the first 52
- * and its REPORT the first 110:
+ * and its REPORT the first 110, version 3's STEP had two robots (29 bytes),
+ * its ACK the first 60 bytes and its REPORT the first 114:
  * the version check of CONFIG keeps an image and a bridge of different
  * versions apart). */
 #include "apq_wire.h"
@@ -117,6 +120,7 @@ size_t apq_wire_encode_ack(uint8_t *buf, const apq_wire_ack_t *m)
     put_config(buf + 24, &m->config);
     put32(buf + 52, (uint32_t)m->success_q16);
     put32(buf + 56, (uint32_t)m->reward_step_q16);
+    buf[60] = m->num_robots;
     return APQ_WIRE_ACK_LEN;
 }
 
@@ -127,10 +131,11 @@ size_t apq_wire_encode_step(uint8_t *buf, int64_t seq, const apq_obs_t *obs)
     put32(buf + 9, obs->trial);
     buf[13] = obs->mode;
     buf[14] = obs->flags;
-    for (int i = 0; i < 2; i++) {
-        put16(buf + 15 + 2 * i, obs->pos[i]);
-        buf[19 + i] = obs->last_action[i];
-        put32(buf + 21 + 4 * i, (uint32_t)obs->reward[i]);
+    buf[15] = 0;
+    for (int i = 0; i < APQ_MAX_ROBOTS; i++) {
+        put16(buf + 16 + 2 * i, obs->pos[i]);
+        buf[24 + i] = obs->last_action[i];
+        put32(buf + 28 + 4 * i, (uint32_t)obs->reward[i]);
     }
     return APQ_WIRE_STEP_LEN;
 }
@@ -163,6 +168,8 @@ size_t apq_wire_encode_report(uint8_t *buf, const apq_wire_report_t *m)
     put64(buf + 98, m->skipped_updates);
     put32(buf + 106, m->agent_bytes);
     put32(buf + 110, m->wire.unsynced);
+    put32(buf + 114, m->value_capacity);
+    put32(buf + 118, m->values_used);
     return APQ_WIRE_REPORT_LEN;
 }
 
@@ -205,6 +212,7 @@ int apq_wire_decode_ack(const uint8_t *p, size_t len, apq_wire_ack_t *m)
     get_config(p + 24, &m->config);
     m->success_q16 = s32(get32(p + 52));
     m->reward_step_q16 = s32(get32(p + 56));
+    m->num_robots = p[60];
     return 0;
 }
 
@@ -215,10 +223,10 @@ int apq_wire_decode_step(const uint8_t *p, size_t len, int64_t *seq, apq_obs_t *
     obs->trial = get32(p + 9);
     obs->mode = p[13];
     obs->flags = p[14];
-    for (int i = 0; i < 2; i++) {
-        obs->pos[i] = get16(p + 15 + 2 * i);
-        obs->last_action[i] = p[19 + i];
-        obs->reward[i] = s32(get32(p + 21 + 4 * i));
+    for (int i = 0; i < APQ_MAX_ROBOTS; i++) {
+        obs->pos[i] = get16(p + 16 + 2 * i);
+        obs->last_action[i] = p[24 + i];
+        obs->reward[i] = s32(get32(p + 28 + 4 * i));
     }
     return 0;
 }
@@ -251,5 +259,7 @@ int apq_wire_decode_report(const uint8_t *p, size_t len, apq_wire_report_t *m)
     m->store_used = get32(p + 94);
     m->skipped_updates = get64(p + 98);
     m->agent_bytes = get32(p + 106);
+    m->value_capacity = get32(p + 114);
+    m->values_used = get32(p + 118);
     return 0;
 }

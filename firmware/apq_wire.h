@@ -22,8 +22,10 @@
 #include "apq_types.h"
 
 /* 2: the REPORT carries the store account (1 had none); 3: the ACK states
- * every ROM value (success and step reward too), for the bridge's check. */
-#define APQ_WIRE_VERSION 3
+ * every ROM value (success and step reward too), for the bridge's check;
+ * 4: up to APQ_MAX_ROBOTS robots (STEP's arrays, ACK's robot count, the
+ * REPORT's value store account). */
+#define APQ_WIRE_VERSION 4
 
 enum {
     APQ_WIRE_CONFIG = 'C',
@@ -36,11 +38,11 @@ enum {
 /* Payload lengths, type byte included. */
 enum {
     APQ_WIRE_CONFIG_LEN = 29,
-    APQ_WIRE_ACK_LEN = 60,
-    APQ_WIRE_STEP_LEN = 29,
+    APQ_WIRE_ACK_LEN = 61,
+    APQ_WIRE_STEP_LEN = 44,
     APQ_WIRE_ACTION_LEN = 10,
-    APQ_WIRE_REPORT_LEN = 114,
-    APQ_WIRE_MAX_LEN = 114
+    APQ_WIRE_REPORT_LEN = 122,
+    APQ_WIRE_MAX_LEN = 122
 };
 
 /* CONFIG_ACK status. */
@@ -54,7 +56,7 @@ enum {
 /* The run's parameters: those of firmware/host/robot_main.c's options. */
 typedef struct {
     uint8_t version;        /* APQ_WIRE_VERSION */
-    uint8_t robot_id;       /* 0 or 1 */
+    uint8_t robot_id;       /* 0 .. the build's robots - 1 */
     uint8_t informed;       /* 1: equation 6 from ROM */
     uint8_t sample_len;     /* l */
     int32_t alpha0_q16;
@@ -77,6 +79,7 @@ typedef struct {
     apq_wire_config_t config; /* the parameters in force (an echo the bridge checks) */
     uint32_t q_checksum;    /* of the table after apq_init */
     uint8_t q_bits;         /* 32 or 16 */
+    uint8_t num_robots;     /* APQ_NUM_ROBOTS: the robots of the build's map */
 } apq_wire_ack_t;
 
 /* Serial-link counters of the robot's receiver (apq_frame_stats_t and the
@@ -92,7 +95,7 @@ typedef struct {
 
 /* The REPORT's store kinds (apq.h's APQ_STORE_*, which the bridge, built for
  * no map, does not include). */
-enum { APQ_WIRE_STORE_DENSE = 0, APQ_WIRE_STORE_SPARSE = 1 };
+enum { APQ_WIRE_STORE_DENSE = 0, APQ_WIRE_STORE_SPARSE = 1, APQ_WIRE_STORE_VALUES = 2 };
 
 /* The robot's final account (robot_report_t without what the bridge knows). */
 typedef struct {
@@ -107,6 +110,7 @@ typedef struct {
     uint32_t store_capacity, store_used;
     uint64_t skipped_updates;
     uint32_t agent_bytes;
+    uint32_t value_capacity, values_used; /* the value store's (APQ_WIRE_STORE_VALUES), else 0 */
 } apq_wire_report_t;
 
 /* Encoders write exactly the APQ_WIRE_*_LEN bytes into buf (at least that

@@ -57,7 +57,7 @@ static void send_ack(uint8_t status, const apq_wire_config_t *c, uint32_t q_chec
                           .map_height = APQ_MAP_HEIGHT, .map_hash = APQ_MAP_HASH, .gamma_q16 = APQ_GAMMA_Q16,
                           .success_q16 = APQ_SUCCESS_Q16, .reward_step_q16 = APQ_REWARD_STEP_Q16,
                           .agent_bytes = (uint32_t)sizeof(apq_agent_t), .config = *c,
-                          .q_checksum = q_checksum, .q_bits = APQ_Q_BITS};
+                          .q_checksum = q_checksum, .q_bits = APQ_Q_BITS, .num_robots = APQ_NUM_ROBOTS};
     uint8_t buf[APQ_WIRE_ACK_LEN];
     send_payload(buf, apq_wire_encode_ack(buf, &ack));
 }
@@ -181,9 +181,12 @@ void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *l
                            .steps_answered = link->answered, .duplicates = link->duplicates,
                            .dropped_stale = link->dropped_stale, .dropped_invalid = link->dropped_invalid,
                            .wire = counts,
-                           .store = ss.kind == APQ_STORE_SPARSE ? APQ_WIRE_STORE_SPARSE : APQ_WIRE_STORE_DENSE,
+                           .store = ss.kind == APQ_STORE_SPARSE   ? APQ_WIRE_STORE_SPARSE
+                                    : ss.kind == APQ_STORE_VALUES ? APQ_WIRE_STORE_VALUES
+                                                                  : APQ_WIRE_STORE_DENSE,
                            .store_capacity = ss.capacity, .store_used = ss.used,
-                           .skipped_updates = ss.skipped_updates, .agent_bytes = (uint32_t)sizeof(apq_agent_t)};
+                           .skipped_updates = ss.skipped_updates, .agent_bytes = (uint32_t)sizeof(apq_agent_t),
+                           .value_capacity = ss.value_capacity, .values_used = ss.values_used};
     uint8_t buf[APQ_WIRE_REPORT_LEN];
     send_payload(buf, apq_wire_encode_report(buf, &m));
 }

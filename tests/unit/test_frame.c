@@ -43,8 +43,8 @@ static void feed(apq_frame_dec_t *dec, const uint8_t *bytes, size_t n, delivered
 static apq_obs_t sample_obs(void)
 {
     apq_obs_t o = {.trial = 123456789u, .mode = APQ_MODE_EVAL, .flags = APQ_FLAG_TRIAL_END | APQ_FLAG_GOAL,
-                   .pos = {7, 24}, .last_action = {APQ_ACTION_W, APQ_ACTION_E},
-                   .reward = {-2621 /* -0.04 */, -6554 /* -0.1 */}};
+                   .pos = {7, 24, 4095, 3}, .last_action = {APQ_ACTION_W, APQ_ACTION_E, APQ_ACTION_N, APQ_ACTION_S},
+                   .reward = {-2621 /* -0.04 */, -6554 /* -0.1 */, -9830, 0}};
     return o;
 }
 
@@ -408,11 +408,13 @@ static void test_step_and_action_round_trip(void **state)
     assert_int_equal(back.trial, o.trial);
     assert_int_equal(back.mode, o.mode);
     assert_int_equal(back.flags, o.flags);
-    for (int i = 0; i < 2; i++) {
+    for (int i = 0; i < APQ_MAX_ROBOTS; i++) { /* every robot's fields, four of them (wire version 4) */
         assert_int_equal(back.pos[i], o.pos[i]);
         assert_int_equal(back.last_action[i], o.last_action[i]);
         assert_int_equal(back.reward[i], o.reward[i]); /* negative Q16.16 survives */
     }
+    assert_int_equal(buf[16 + 2 * 2], 4095 & 0xFF); /* robot 2's cell, little-endian at 16 + 2k */
+    assert_int_equal(buf[16 + 2 * 2 + 1], 4095 >> 8);
     /* extremes of the signed fields */
     o.reward[0] = INT32_MIN;
     o.reward[1] = INT32_MAX;
@@ -455,7 +457,7 @@ static void test_config_ack_report_round_trip(void **state)
     apq_wire_ack_t a = {.status = APQ_WIRE_OK, .history_len = 8, .map_width = 23, .map_height = 23,
                         .map_hash = 0x164a7d03u, .gamma_q16 = 62259, .success_q16 = 58982,
                         .reward_step_q16 = -2621, .agent_bytes = 41944, .config = c,
-                        .q_checksum = 0x094e9d3au, .q_bits = 16}, ab;
+                        .q_checksum = 0x094e9d3au, .q_bits = 16, .num_robots = 4}, ab;
     n = apq_wire_encode_ack(buf, &a);
     assert_int_equal(n, APQ_WIRE_ACK_LEN);
     roundtrip(buf, n, &d);
@@ -471,6 +473,8 @@ static void test_config_ack_report_round_trip(void **state)
     assert_int_equal(ab.agent_bytes, 41944);
     assert_int_equal(ab.q_checksum, 0x094e9d3au);
     assert_int_equal(ab.q_bits, 16);
+    assert_int_equal(ab.num_robots, 4);
+    assert_int_equal(buf[60], 4);
     assert_true(ab.config.run_seed == c.run_seed);
     assert_int_equal(ab.config.epsilon0_q16, 6554);
 
@@ -480,7 +484,8 @@ static void test_config_ack_report_round_trip(void **state)
                                     .bad_type = 6, .bad_len = 7, .uart_overrun = 8, .unconfigured = 9,
                                     .unsynced = 10},
                            .store = APQ_WIRE_STORE_SPARSE, .store_capacity = 65536, .store_used = 0x12345678u,
-                           .skipped_updates = 0xFEDCBA9876543210ull, .agent_bytes = 36432}, rb;
+                           .skipped_updates = 0xFEDCBA9876543210ull, .agent_bytes = 36432,
+                           .value_capacity = 4096, .values_used = 0xA0B0C0D0u}, rb;
     n = apq_wire_encode_report(buf, &r);
     assert_int_equal(n, APQ_WIRE_REPORT_LEN);
     roundtrip(buf, n, &d);
@@ -508,6 +513,9 @@ static void test_config_ack_report_round_trip(void **state)
     assert_int_equal(rb.store_used, 0x12345678u);
     assert_true(rb.skipped_updates == 0xFEDCBA9876543210ull);
     assert_int_equal(rb.agent_bytes, 36432);
+    assert_int_equal(rb.value_capacity, 4096);
+    assert_int_equal(rb.values_used, 0xA0B0C0D0u);
+    assert_int_equal(buf[118], 0xD0); /* values_used at 118, little-endian */
     assert_int_equal(buf[89], APQ_WIRE_STORE_SPARSE);
     assert_int_equal(buf[98], 0x10); /* little-endian */
     assert_int_equal(buf[105], 0xFE);

@@ -600,10 +600,10 @@ static void test_robot_arrays_have_apq_num_robots(void **state)
     ROBOT_ARRAY(apq_run_t, store_capacity);
     ROBOT_ARRAY(apq_run_t, store_used);
     ROBOT_ARRAY(apq_run_t, skipped_updates);
-    /* and the observation the robots are given */
-    ROBOT_ARRAY(apq_obs_t, pos);
-    ROBOT_ARRAY(apq_obs_t, last_action);
-    ROBOT_ARRAY(apq_obs_t, reward);
+    /* and the observation the robots are given: APQ_MAX_ROBOTS of each */
+    assert_int_equal(sizeof(((apq_obs_t *)0)->pos) / sizeof(((apq_obs_t *)0)->pos[0]), APQ_MAX_ROBOTS);
+    assert_int_equal(sizeof(((apq_obs_t *)0)->last_action), APQ_MAX_ROBOTS);
+    assert_int_equal(sizeof(((apq_obs_t *)0)->reward) / sizeof(((apq_obs_t *)0)->reward[0]), APQ_MAX_ROBOTS);
     /* a robot id fits the messages' int8_t robot_id */
     assert_true(APQ_NUM_ROBOTS - 1 <= INT8_MAX);
 }
