@@ -36,8 +36,8 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
     set_name(map, file);
     map->hash = fnv1a32_bytes(FNV1A32_INIT, text, len);
 
-    int seen_start[APQ_NUM_ROBOTS] = {0}, seen_goal[APQ_NUM_ROBOTS] = {0};
-    int start_line[APQ_NUM_ROBOTS] = {0}, goal_line[APQ_NUM_ROBOTS] = {0};
+    /* where each robot's start (k = 0) and goal (k = 1) letter was seen; line 0: not seen */
+    int seen_line[APQ_MAX_ROBOTS][2] = {{0}}, seen_col[APQ_MAX_ROBOTS][2] = {{0}};
     int rows = 0, width = 0, grid_ended = 0, grid_ended_line = 0;
     int line = 1;
     size_t i = 0;
@@ -75,26 +75,27 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
                 switch (c) {
                 case '.': break;
                 case '#': map->wall[cell] = 1; break;
-                case 'A': robot = 0; break;
-                case 'B': robot = 1; break;
-                case 'a': robot = 0; is_goal = 1; break;
-                case 'b': robot = 1; is_goal = 1; break;
+                case 'A': case 'B': case 'C': case 'D': robot = c - 'A'; break;
+                case 'a': case 'b': case 'c': case 'd': robot = c - 'a'; is_goal = 1; break;
                 default:
                     if ((unsigned char)c < 32 || (unsigned char)c > 126) {
-                        return fail(err, line, x + 1, "unexpected byte 0x%02x; expected one of . # A B a b",
+                        return fail(err, line, x + 1, "unexpected byte 0x%02x; expected one of . # A-D a-d",
                                     (unsigned)(unsigned char)c);
                     }
-                    return fail(err, line, x + 1, "unexpected '%c'; expected one of . # A B a b", c);
+                    if ((c >= 'E' && c <= 'Z') || (c >= 'e' && c <= 'z')) {
+                        return fail(err, line, x + 1, "unexpected '%c'; a map has at most %d robots "
+                                    "(starts A-D, goals a-d)", c, APQ_MAX_ROBOTS);
+                    }
+                    return fail(err, line, x + 1, "unexpected '%c'; expected one of . # A-D a-d", c);
                 }
                 if (robot >= 0) {
-                    int *seen = is_goal ? &seen_goal[robot] : &seen_start[robot];
-                    int *where = is_goal ? &goal_line[robot] : &start_line[robot];
-                    if (*seen) {
+                    int *where = &seen_line[robot][is_goal];
+                    if (*where) {
                         return fail(err, line, x + 1, "second '%c'; robot %d's %s is already on line %d", c,
                                     robot, is_goal ? "goal" : "start", *where);
                     }
-                    *seen = 1;
                     *where = line;
+                    seen_col[robot][is_goal] = x + 1;
                     if (is_goal) { map->goal[robot] = (uint16_t)cell; }
                     else { map->start[robot] = (uint16_t)cell; }
                 }
@@ -108,14 +109,34 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
     map->width = width;
     map->height = rows;
     if (width * rows < 4) { return fail(err, 0, 0, "grid of %d cells; at least 4 needed", width * rows); }
-    _Static_assert(APQ_NUM_ROBOTS == 2, "the map format has the letters of two robots");
-    const char *names[APQ_NUM_ROBOTS][2] = {{"A (robot 0's start)", "a (robot 0's goal)"},
-                               {"B (robot 1's start)", "b (robot 1's goal)"}};
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
-        if (!seen_start[r]) { return fail(err, 0, 0, "missing %s", names[r][0]); }
-        if (!seen_goal[r]) { return fail(err, 0, 0, "missing %s", names[r][1]); }
+    _Static_assert(APQ_MAX_ROBOTS == 4, "the map format has the letters A-D and a-d");
+    static const char *const what[2] = {"start", "goal"};
+    int robots = 0;
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) {
+        const int present = seen_line[r][0] || seen_line[r][1];
+        const char letter[2] = {(char)('A' + r), (char)('a' + r)};
+        if (!present) {
+            if (r < 2) { return fail(err, 0, 0, "missing %c (robot %d's start)", letter[0], r); }
+            continue;
+        }
+        if (r > robots) {
+            /* the first letter of this robot seen in reading order, so the error points at it */
+            int k = !seen_line[r][0] || (seen_line[r][1] && (seen_line[r][1] < seen_line[r][0] ||
+                    (seen_line[r][1] == seen_line[r][0] && seen_col[r][1] < seen_col[r][0])));
+            return fail(err, seen_line[r][k], seen_col[r][k], "'%c' (robot %d's %s) but no robot %d (%c/%c): "
+                        "robots are lettered A, B, C, D without gaps", letter[k], r, what[k], robots,
+                        'A' + robots, 'a' + robots);
+        }
+        for (int k = 0; k < 2; k++) {
+            if (!seen_line[r][k]) {
+                return fail(err, seen_line[r][!k], seen_col[r][!k], "missing %c (robot %d's %s) for this %c",
+                            letter[k], r, what[k], letter[!k]);
+            }
+        }
+        robots = r + 1;
     }
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    map->num_robots = robots;
+    for (int r = 0; r < map->num_robots; r++) {
         if (sim_map_shortest(map, r) < 0) {
             return fail(err, 0, 0, "robot %d's goal cannot be reached from its start", r);
         }

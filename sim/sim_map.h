@@ -4,6 +4,11 @@
  *   .  free cell          #  wall
  *   A  robot 0's start    a  robot 0's goal
  *   B  robot 1's start    b  robot 1's goal
+ *   C  robot 2's start    c  robot 2's goal   (optional)
+ *   D  robot 3's start    d  robot 3's goal   (optional, only with C)
+ * A map has 2 to APQ_MAX_ROBOTS (4) robots, lettered without gaps (A B,
+ * A B C or A B C D), each start exactly once and with its goal; the number
+ * of robots is the map's num_robots. Two-robot maps read as they always did.
  * Lines whose first character is ';' are comments and so are empty lines
  * before and after the grid. The top line is the north edge. Cell index is
  * y * width + x with y counted from the top. */
@@ -21,9 +26,10 @@
 typedef struct {
     int width;
     int height;
+    int num_robots;           /* 2..APQ_MAX_ROBOTS: robots 0..num_robots-1 */
     uint8_t wall[SIM_MAP_MAX_CELLS];
-    uint16_t start[APQ_NUM_ROBOTS];
-    uint16_t goal[APQ_NUM_ROBOTS];
+    uint16_t start[APQ_MAX_ROBOTS]; /* entries from num_robots on are 0 */
+    uint16_t goal[APQ_MAX_ROBOTS];
     uint32_t hash;            /* FNV-1a 32 of the file's bytes (fnv1a.h) */
     char name[64];            /* file name without directory and .map */
 } sim_map_t;

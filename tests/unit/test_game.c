@@ -69,6 +69,7 @@ static void make_map(const char *rows, int width, int s0, int g0, int s1, int g1
     map.width = width;
     map.height = (int)strlen(rows) / width;
     for (int c = 0; c < map.width * map.height; c++) { map.wall[c] = rows[c] == '#'; }
+    map.num_robots = 2;
     map.start[0] = (uint16_t)s0;
     map.goal[0] = (uint16_t)g0;
     map.start[1] = (uint16_t)s1;
@@ -99,6 +100,7 @@ static int random_map(rng_t *rng, uint32_t heights, uint32_t wall_one_in)
         free_cells[k] = free_cells[j];
         free_cells[j] = t;
     }
+    map.num_robots = 2;
     map.start[0] = (uint16_t)free_cells[0];
     map.goal[0] = (uint16_t)free_cells[1];
     map.start[1] = (uint16_t)free_cells[2];

@@ -1,5 +1,5 @@
-/* test_map.c - the map parser: the two maps of the paper, and every syntax
- * error with its line, column and message. */
+/* test_map.c - the map parser: the two maps of the paper, maps of 3 and 4
+ * robots, and every syntax error with its line, column and message. */
 #define _POSIX_C_SOURCE 200809L
 #include <setjmp.h>
 #include <stdarg.h>
@@ -78,6 +78,12 @@ static void test_load_5x5(void **state)
     assert_int_equal(map.start[1], 3 * 5 + 3);
     assert_int_equal(map.goal[0], 1 * 5 + 3);
     assert_int_equal(map.goal[1], 1 * 5 + 1);
+    /* a two-robot map: the entries of robots 2 and 3 stay 0 */
+    assert_int_equal(map.num_robots, 2);
+    for (int r = 2; r < APQ_MAX_ROBOTS; r++) {
+        assert_int_equal(map.start[r], 0);
+        assert_int_equal(map.goal[r], 0);
+    }
     assert_int_equal(sim_map_shortest(&map, 0), 4);
     assert_int_equal(sim_map_shortest(&map, 1), 4);
     assert_int_equal(sim_map_cells(&map), 25);
@@ -228,8 +234,9 @@ static void test_parse_crlf(void **state)
 
 static void test_error_unknown_character(void **state)
 {
-    expect_error_at("; comment\n.....\n.b.a.\n..x..\n.A.B.\n", 4, 3, "unexpected 'x'; expected one of . # A B a b");
-    expect_error_at(".....\n.b.a.\n.....\n.A.BC\n", 4, 5, "unexpected 'C'");
+    expect_error_at("; comment\n.....\n.b.a.\n..x..\n.A.B.\n", 4, 3,
+                    "unexpected 'x'; a map has at most 4 robots (starts A-D, goals a-d)");
+    expect_error_at(".....\n.b.a.\n..?..\n.A.B.\n", 3, 3, "unexpected '?'; expected one of . # A-D a-d");
     expect_error_at("Z....\n.b.a.\n.....\n.A.B.\n", 1, 1, "unexpected 'Z'");
     /* a space and a tab: non-printables are shown in hex */
     expect_error_at(".....\n.b a.\n.....\n.A.B.\n", 2, 3, "unexpected ' '");
@@ -252,10 +259,92 @@ static void test_error_ragged_row(void **state)
 
 static void test_error_missing_markers(void **state)
 {
-    expect_error_at(".....\n.b.a.\n.....\n...B.\n", 0, 0, "missing A (robot 0's start)");
-    expect_error_at(".....\n.b.a.\n.....\n.A...\n", 0, 0, "missing B (robot 1's start)");
-    expect_error_at(".....\n.b...\n.....\n.A.B.\n", 0, 0, "missing a (robot 0's goal)");
-    expect_error_at(".....\n...a.\n.....\n.A.B.\n", 0, 0, "missing b (robot 1's goal)");
+    /* a letter without its partner points at the letter it has */
+    expect_error_at(".....\n.b.a.\n.....\n...B.\n", 2, 4, "missing A (robot 0's start) for this a");
+    expect_error_at(".....\n.b.a.\n.....\n.A...\n", 2, 2, "missing B (robot 1's start) for this b");
+    expect_error_at(".....\n.b...\n.....\n.A.B.\n", 4, 2, "missing a (robot 0's goal) for this A");
+    expect_error_at(".....\n...a.\n.....\n.A.B.\n", 4, 4, "missing b (robot 1's goal) for this B");
+    /* a robot with neither letter: nowhere to point */
+    expect_error_at(".....\n...a.\n.....\n.A...\n", 0, 0, "missing B (robot 1's start)");
+    expect_error_at(".....\n.....\n.....\n.....\n", 0, 0, "missing A (robot 0's start)");
+    /* robots 2 and 3 too */
+    expect_error_at(".....\n.b.a.\n.....\n.A.BC\n", 4, 5, "missing c (robot 2's goal) for this C");
+    expect_error_at("..c..\n.b.a.\n.....\n.A.B.\n", 1, 3, "missing C (robot 2's start) for this c");
+    expect_error_at("Cc.d.\n.b.a.\n.....\n.A.B.\n", 1, 4, "missing D (robot 3's start) for this d");
+    expect_error_at("Cc...\n.b.a.\n.....\n.A.BD\n", 4, 5, "missing d (robot 3's goal) for this D");
+}
+
+static void test_error_robot_letters(void **state)
+{
+    /* D without C: a gap, at the first D/d in reading order */
+    expect_error_at(".....\n.b.a.\n..d..\n.A.BD\n", 3, 3,
+                    "'d' (robot 3's goal) but no robot 2 (C/c): robots are lettered A, B, C, D without gaps");
+    expect_error_at("...D.\n.b.a.\n..d..\n.A.B.\n", 1, 4, "'D' (robot 3's start) but no robot 2");
+    expect_error_at("..dD.\n.b.a.\n.....\n.A.B.\n", 1, 3, "'d' (robot 3's goal) but no robot 2");
+    /* C and D without B: B is missing first */
+    expect_error_at("Cc.Dd\n...a.\n.....\n.A...\n", 0, 0, "missing B (robot 1's start)");
+    /* a fifth robot */
+    expect_error_at("CcDdE\n.b.a.\n.....\n.A.B.\n", 1, 5, "unexpected 'E'; a map has at most 4 robots");
+    expect_error_at("CcDde\n.b.a.\n.....\n.A.B.\n", 1, 5, "unexpected 'e'; a map has at most 4 robots");
+    /* duplicates of the new letters */
+    expect_error_at("CcC..\n.b.a.\n.....\n.A.B.\n", 1, 3, "second 'C'; robot 2's start is already on line 1");
+    expect_error_at("Cc.Dd\n.b.a.\n.d...\n.A.B.\n", 3, 2, "second 'd'; robot 3's goal is already on line 1");
+    /* a goal robot 2 cannot reach */
+    expect_error_at("C#c..\n##...\n.b.a.\n.A.B.\n", 0, 0, "robot 2's goal cannot be reached from its start");
+}
+
+/* ---- 3 and 4 robots ------------------------------------------------------------- */
+
+static void test_parse_three_and_four_robots(void **state)
+{
+    const char *three =
+        "; three robots\n"
+        "c....\n"
+        ".b.a.\n"
+        "..#..\n"
+        ".A.B.\n"
+        "....C\n";
+    assert_int_equal(parse(three), SIM_MAP_OK);
+    assert_int_equal(map.num_robots, 3);
+    assert_int_equal(map.start[0], 3 * 5 + 1);
+    assert_int_equal(map.start[1], 3 * 5 + 3);
+    assert_int_equal(map.start[2], 4 * 5 + 4);
+    assert_int_equal(map.goal[0], 1 * 5 + 3);
+    assert_int_equal(map.goal[1], 1 * 5 + 1);
+    assert_int_equal(map.goal[2], 0);
+    assert_int_equal(map.start[3], 0);
+    assert_int_equal(map.goal[3], 0);
+    assert_int_equal(sim_map_shortest(&map, 2), 8);
+    assert_int_equal(sim_map_free_cells(&map), 24);
+    assert_int_equal(map.hash, fnv1a32_bytes(FNV1A32_INIT, three, strlen(three)));
+    /* letters in any order on the grid; goals may come before starts */
+    assert_int_equal(parse("dDcC\nAaBb\n"), SIM_MAP_OK);
+    assert_int_equal(map.num_robots, 4);
+    assert_int_equal(map.start[3], 1);
+    assert_int_equal(map.goal[3], 0);
+    assert_int_equal(map.start[2], 3);
+    assert_int_equal(map.goal[2], 2);
+    assert_int_equal(map.start[0], 4);
+    assert_int_equal(map.goal[1], 7);
+    for (int r = 0; r < 4; r++) { assert_int_equal(sim_map_shortest(&map, r), 1); }
+}
+
+/* Adding robots 2 and 3 to a map leaves robots 0 and 1 where they were, and
+ * the two-robot map reads exactly as before (num_robots 2, zeros after). */
+static void test_parse_two_robot_maps_unchanged(void **state)
+{
+    static const char *const names[] = {"5x5", "9x9", "15x15", "23x23", "31x31", "63x63", "5x5_mistime_open",
+                                        "5x5_mistime_wall", "coord_bay", "coord_cross", "coord_doorway", "coord_gap"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char rel[128];
+        snprintf(rel, sizeof rel, "maps/%s.map", names[i]);
+        assert_int_equal(sim_map_load(repo_path(rel), &map, &err), SIM_MAP_OK);
+        assert_int_equal(map.num_robots, 2);
+        for (int r = 2; r < APQ_MAX_ROBOTS; r++) {
+            assert_int_equal(map.start[r], 0);
+            assert_int_equal(map.goal[r], 0);
+        }
+    }
 }
 
 static void test_error_duplicate_markers(void **state)
@@ -337,6 +426,9 @@ int main(void)
         cmocka_unit_test(test_error_unknown_character),
         cmocka_unit_test(test_error_ragged_row),
         cmocka_unit_test(test_error_missing_markers),
+        cmocka_unit_test(test_error_robot_letters),
+        cmocka_unit_test(test_parse_three_and_four_robots),
+        cmocka_unit_test(test_parse_two_robot_maps_unchanged),
         cmocka_unit_test(test_error_duplicate_markers),
         cmocka_unit_test(test_error_empty),
         cmocka_unit_test(test_error_grid_split),

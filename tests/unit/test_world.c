@@ -38,9 +38,9 @@ static void load_world(int mistime)
 
 static sim_step_result_t outcome(uint16_t p0, uint16_t p1, uint8_t a0, uint8_t a1, uint8_t s0, uint8_t s1)
 {
-    uint16_t pos[APQ_NUM_ROBOTS] = {p0, p1};
-    uint8_t act[APQ_NUM_ROBOTS] = {a0, a1};
-    uint8_t succ[APQ_NUM_ROBOTS] = {s0, s1};
+    uint16_t pos[APQ_MAX_ROBOTS] = {p0, p1};
+    uint8_t act[APQ_MAX_ROBOTS] = {a0, a1};
+    uint8_t succ[APQ_MAX_ROBOTS] = {s0, s1};
     sim_step_result_t r;
     memset(&r, 0xCD, sizeof r);
     sim_world_outcome(&world, pos, act, succ, &r);
@@ -246,12 +246,12 @@ static void test_step_success_rate_and_draws(void **state)
     load_world(0);
     rng_t rng, copy;
     rng_seed(&rng, 2024);
-    unsigned ok[APQ_NUM_ROBOTS] = {0, 0};
+    unsigned ok[APQ_MAX_ROBOTS] = {0, 0};
     const unsigned steps = 20000;
     for (unsigned i = 0; i < steps; i++) {
         /* corners 0 and 24: far apart, no bumps (E and W are open) */
-        uint16_t pos[APQ_NUM_ROBOTS] = {0, 24};
-        uint8_t act[APQ_NUM_ROBOTS] = {E, Wd};
+        uint16_t pos[APQ_MAX_ROBOTS] = {0, 24};
+        uint8_t act[APQ_MAX_ROBOTS] = {E, Wd};
         copy = rng;
         int c0 = rng_chance_q16(&copy, world.success_q16);
         int c1 = rng_chance_q16(&copy, world.success_q16);
@@ -272,8 +272,8 @@ static void test_step_success_rate_and_draws(void **state)
 
     /* robot 0 at its goal: one draw, for robot 1 */
     for (int i = 0; i < 200; i++) {
-        uint16_t pos[APQ_NUM_ROBOTS] = {8, 24};
-        uint8_t act[APQ_NUM_ROBOTS] = {N, Wd};
+        uint16_t pos[APQ_MAX_ROBOTS] = {8, 24};
+        uint8_t act[APQ_MAX_ROBOTS] = {N, Wd};
         copy = rng;
         int c1 = rng_chance_q16(&copy, world.success_q16);
         sim_step_result_t r;
@@ -284,8 +284,8 @@ static void test_step_success_rate_and_draws(void **state)
     }
     /* robot 1 at its goal: one draw, for robot 0 */
     for (int i = 0; i < 200; i++) {
-        uint16_t pos[APQ_NUM_ROBOTS] = {0, 6};
-        uint8_t act[APQ_NUM_ROBOTS] = {E, Wd};
+        uint16_t pos[APQ_MAX_ROBOTS] = {0, 6};
+        uint8_t act[APQ_MAX_ROBOTS] = {E, Wd};
         copy = rng;
         int c0 = rng_chance_q16(&copy, world.success_q16);
         sim_step_result_t r;
@@ -295,14 +295,14 @@ static void test_step_success_rate_and_draws(void **state)
     }
     /* both at their goals: no draw */
     copy = rng;
-    uint16_t pos[APQ_NUM_ROBOTS] = {8, 6};
-    uint8_t act[APQ_NUM_ROBOTS] = {N, N};
+    uint16_t pos[APQ_MAX_ROBOTS] = {8, 6};
+    uint8_t act[APQ_MAX_ROBOTS] = {N, N};
     sim_step_result_t r;
     sim_world_step(&world, pos, act, &rng, &r);
     assert_memory_equal(&rng, &copy, sizeof rng);
     /* a robot that answers no action still draws (it is not at its goal) */
-    uint16_t pos2[APQ_NUM_ROBOTS] = {0, 24};
-    uint8_t act2[APQ_NUM_ROBOTS] = {NONE, NONE};
+    uint16_t pos2[APQ_MAX_ROBOTS] = {0, 24};
+    uint8_t act2[APQ_MAX_ROBOTS] = {NONE, NONE};
     copy = rng;
     rng_next(&copy);
     rng_next(&copy);
@@ -315,8 +315,8 @@ static void test_step_without_rng_always_succeeds(void **state)
     load_world(0);
     for (uint16_t p0 = 0; p0 < 25; p0++) {
         for (uint8_t a = 0; a < 4; a++) {
-            uint16_t pos[APQ_NUM_ROBOTS] = {p0, (uint16_t)(p0 == 24 ? 0 : 24)};
-            uint8_t act[APQ_NUM_ROBOTS] = {a, N};
+            uint16_t pos[APQ_MAX_ROBOTS] = {p0, (uint16_t)(p0 == 24 ? 0 : 24)};
+            uint8_t act[APQ_MAX_ROBOTS] = {a, N};
             sim_step_result_t r;
             sim_world_step(&world, pos, act, NULL, &r);
             assert_int_equal(r.failed[0], 0);
@@ -328,8 +328,8 @@ static void test_step_without_rng_always_succeeds(void **state)
         }
     }
     /* the same as sim_world_outcome with both successes */
-    uint16_t pos[APQ_NUM_ROBOTS] = {16, 18};
-    uint8_t act[APQ_NUM_ROBOTS] = {N, Wd}, succ[APQ_NUM_ROBOTS] = {1, 1};
+    uint16_t pos[APQ_MAX_ROBOTS] = {16, 18};
+    uint8_t act[APQ_MAX_ROBOTS] = {N, Wd}, succ[APQ_MAX_ROBOTS] = {1, 1};
     sim_step_result_t a, b;
     sim_world_step(&world, pos, act, NULL, &a);
     sim_world_outcome(&world, pos, act, succ, &b);
