@@ -1,8 +1,9 @@
 /* apq_romgen.c - build-time generator of a map's robot configuration and ROM.
  *
  * Writes <out>/apq_map_config.h (the sizes and constants the firmware is
- * compiled with) and <out>/apq_rom.c (equation 7's single-agent Q values of
- * both robots as a const Q16.16 table). One firmware build per map.
+ * compiled with, the map's robot count among them) and <out>/apq_rom.c
+ * (equation 7's single-agent Q values of every robot of the map as a const
+ * Q16.16 table). One firmware build per map.
  *
  * The build asks it first about every map (--info: the sizes, and whether
  * the robot's dense agent fits the host RAM budget), and it refuses to write
@@ -20,7 +21,7 @@
 #include "sim_map.h"
 #include "sim_world.h"
 
-static heur_solution_t solution[APQ_NUM_ROBOTS];
+static heur_solution_t solution[APQ_MAX_ROBOTS];
 
 static void usage(FILE *f, const char *prog)
 {
@@ -102,11 +103,16 @@ static int romgen_parse_options(int argc, char **argv, romgen_opts_t *o)
 static int romgen_size_check(const romgen_opts_t *o, const sim_map_t *map)
 {
     const uint64_t cells = (uint64_t)sim_map_cells(map);
-    const uint64_t agent_bytes = APQ_AGENT_BYTES(cells * cells, 4);
+    /* Two robots: the pair learner's dense agent. More: the N-robot
+     * learner's value store of the default capacities (firmware/apq_multi.h:
+     * 2048 states of an 8-byte key, a history of 4 or 8 bytes and its length;
+     * 4096 values of a 4-byte key and a 32-bit value), whatever the map. */
+    const uint64_t agent_bytes = map->num_robots == 2 ? APQ_AGENT_BYTES(cells * cells, 4)
+                               : 2048u * (8u + (map->num_robots == 3 ? 4u : 8u) + 1u) + 4096u * 8u + 128u;
     const int fits = agent_bytes <= o->max_agent_bytes;
     if (o->info) {
-        printf("name=%s width=%d height=%d cells=%llu agent_bytes=%llu", map->name, map->width, map->height,
-               (unsigned long long)cells, (unsigned long long)agent_bytes);
+        printf("name=%s width=%d height=%d cells=%llu robots=%d agent_bytes=%llu", map->name, map->width,
+               map->height, (unsigned long long)cells, map->num_robots, (unsigned long long)agent_bytes);
         if (o->max_agent_bytes != UINT64_MAX) { printf(" fits=%s", fits ? "yes" : "no"); }
         printf("\n");
         return 0;
@@ -139,8 +145,20 @@ static int romgen_solve(const romgen_opts_t *o, const sim_map_t *map, const sim_
     /* The first build step of a map's robot: nothing is written for a map
      * on which no evaluation could ever be solved. */
     static sim_joint_t joint; /* only whether a plan exists: the ROM holds no optimum */
-    if (sim_joint_solve_required("apq_romgen", o->map_path, world, &joint) != 0) { return 2; }
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    if (map->num_robots == 2) {
+        if (sim_joint_solve_required("apq_romgen", o->map_path, world, &joint) != 0) { return 2; }
+    } else {
+        /* More robots: every robot must reach its goal alone (the N-robot
+         * joint search is the run's, sim_joint_solve, bounded). */
+        for (int r = 0; r < map->num_robots; r++) {
+            if (world->shortest[r] < 0) {
+                fprintf(stderr, "apq_romgen: %s: robot %d (%c) cannot reach its goal %c even alone; refused\n",
+                        o->map_path, r, 'A' + r, 'a' + r);
+                return 2;
+            }
+        }
+    }
+    for (int r = 0; r < map->num_robots; r++) {
         if (heur_solve(world, r, o->gamma, &solution[r]) != 0) {
             fprintf(stderr, "apq_romgen: value iteration for robot %d did not converge\n", r);
             return 1;
@@ -177,6 +195,9 @@ static int romgen_write_config(const romgen_opts_t *o, const sim_map_t *map, con
                "#ifndef APQ_MAP_CONFIG_H\n#define APQ_MAP_CONFIG_H\n"
                "#define APQ_MAP_NAME \"%s\"\n#define APQ_MAP_HASH 0x%08xu\n"
                "#define APQ_MAP_WIDTH %d\n#define APQ_MAP_HEIGHT %d\n"
+               "/* The map's robots: the learner's player count (apq_types.h's\n"
+               " * fallback of 2 is replaced). */\n"
+               "#undef APQ_NUM_ROBOTS\n#define APQ_NUM_ROBOTS %d\n"
                "/* discount factor %.6g and move success probability %.6g, Q16.16 */\n"
                "#define APQ_GAMMA_Q16 %d\n#define APQ_SUCCESS_Q16 %d\n"
                "#define APQ_REWARD_STEP_Q16 %d\n"
@@ -186,7 +207,8 @@ static int romgen_write_config(const romgen_opts_t *o, const sim_map_t *map, con
                "#define APQ_DEFAULT_EPSILON0_Q16 %d\n#define APQ_DEFAULT_EPSILON_DECAY %u\n"
                "#define APQ_DEFAULT_SAMPLE %u\n#define APQ_DEFAULT_SEED %llu\n"
                "#endif\n",
-            o->map_path, map->name, (unsigned)map->hash, map->width, map->height, o->gamma, wp->success_prob,
+            o->map_path, map->name, (unsigned)map->hash, map->width, map->height, map->num_robots, o->gamma,
+            wp->success_prob,
             (int)q16_from_double(o->gamma), (int)world->success_q16, (int)world->reward_step_q16,
             (int)q16_from_double(v->v[PP_ALPHA0].real), (unsigned)v->v[PP_ALPHA_DECAY].i64,
             (int)q16_from_double(v->v[PP_EPSILON0].real), (unsigned)v->v[PP_EPSILON_DECAY].i64,
@@ -194,7 +216,7 @@ static int romgen_write_config(const romgen_opts_t *o, const sim_map_t *map, con
     return romgen_close(f, path);
 }
 
-/* out_dir/apq_rom.c: equation 7's single-agent Q values of both robots (`solution`). */
+/* out_dir/apq_rom.c: equation 7's single-agent Q values of every robot (`solution`). */
 static int romgen_write_rom(const romgen_opts_t *o, const sim_map_t *map, const sim_world_t *world)
 {
     char path[1024];
@@ -209,7 +231,7 @@ static int romgen_write_rom(const romgen_opts_t *o, const sim_map_t *map, const 
                "#include \"apq.h\"\n\n#ifndef APQ_ROM_ATTR\n#define APQ_ROM_ATTR\n#endif\n\n"
                "const q16_16_t apq_rom_single_q[APQ_NUM_ROBOTS][APQ_NUM_CELLS][APQ_NUM_ACTIONS] APQ_ROM_ATTR = {\n",
             o->map_path, (int)world->success_q16, (int)world->reward_step_q16, (int)q16_from_double(o->gamma));
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < map->num_robots; r++) {
         fprintf(f, "  { /* robot %d: %d sweeps, residual %.3g */\n", r, solution[r].iterations, solution[r].residual);
         for (int cell = 0; cell < sim_map_cells(map); cell++) {
             if (cell % map->width == 0) { fprintf(f, "    /* y = %d */\n", cell / map->width); }

@@ -165,12 +165,13 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     if (!cfg->no_trial_rows) { snprintf(sum.trials_csv, sizeof sum.trials_csv, "%s", trials_name); }
     snprintf(sum.evals_csv, sizeof sum.evals_csv, "%s", evals_name);
 
-    _Static_assert(APQ_NUM_ROBOTS == 2, "the result line names two checksums");
-    char line[300];
-    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed,
+    /* seed trials explored/total converged mean-length checksum-per-robot steps steps/s init */
+    char line[300], sums[APQ_MAX_ROBOTS * 9 + 1] = "";
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { snprintf(sums + 9 * r, 10, " %08x", (unsigned)sum.q_checksum[r]); }
+    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f%s %" PRIu64 " %.0f %s\n", spec->seed,
              sum.trials, sum.states_explored, sum.states_total, sum.converged_trial,
-             sim_summary_mean_trial_length(&sum), (unsigned)sum.q_checksum[0], (unsigned)sum.q_checksum[1],
-             sum.steps_total, (double)sum.steps_total / (dt > 0 ? dt : 1e-9), init);
+             sim_summary_mean_trial_length(&sum), sums, sum.steps_total, (double)sum.steps_total / (dt > 0 ? dt : 1e-9),
+             init);
     fputs(line, stdout);
     fflush(stdout);
     if (json && sim_summary_format(&sum, json, json_size) < 0) {

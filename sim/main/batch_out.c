@@ -10,7 +10,17 @@
 #include "batch.h"
 #include "sim_json.h"
 
-_Static_assert(APQ_NUM_ROBOTS == 2, "the tables and JSON files name two robots' fields");
+/* "name_0,name_1,...": a per-robot column for each of the map's robots (for
+ * two robots the tables' columns as they always were). */
+static void robot_columns(FILE *f, const char *name)
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s_%d,", name, r); }
+}
+
+static void int_cells(FILE *f, const int32_t *v)
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, ",%d", (int)v[r]); }
+}
 
 FILE *batch_open_out(const char *dir, const char *init, uint64_t seed, const char *what, const char *ext,
                      char *name, size_t size)
@@ -26,28 +36,36 @@ FILE *batch_open_out(const char *dir, const char *init, uint64_t seed, const cha
 /* ---- the tables: the columns of the host tools' tables decoded from LCM logs ---- */
 void batch_trials_header(FILE *f)
 {
-    fprintf(f, "trial,steps,success,collisions,states_explored,reward_sum_0,reward_sum_1,seq\n");
+    fprintf(f, "trial,steps,success,collisions,states_explored,");
+    robot_columns(f, "reward_sum");
+    fprintf(f, "seq\n");
 }
 
 void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq)
 {
-    fprintf(f, "%d,%d,%d,%d,%d,%.17g,%.17g,%" PRId64 "\n", ts->trial, ts->steps, ts->success, ts->collisions,
-            ts->states_explored, ts->reward_sum[0] / 65536.0, ts->reward_sum[1] / 65536.0, seq);
+    fprintf(f, "%d,%d,%d,%d,%d,", ts->trial, ts->steps, ts->success, ts->collisions, ts->states_explored);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%.17g,", ts->reward_sum[r] / 65536.0); }
+    fprintf(f, "%" PRId64 "\n", seq);
 }
 
 void batch_evals_header(FILE *f, int stochastic)
 {
-    fprintf(f, "after_trial,solved,arrival_step_0,arrival_step_1,shortest_0,shortest_1,collisions,"
-               "converged_trial,solved_streak,steps,cap,arrival_sum,optimal_sum,optimal_makespan,"
-               "nash,best_response_0,best_response_1%s\n", stochastic ? "," SIM_VERDICT_CSV_COLUMNS : "");
+    fprintf(f, "after_trial,solved,");
+    robot_columns(f, "arrival_step");
+    robot_columns(f, "shortest");
+    fprintf(f, "collisions,converged_trial,solved_streak,steps,cap,arrival_sum,optimal_sum,optimal_makespan,nash");
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, ",best_response_%d", r); }
+    fprintf(f, "%s\n", stochastic ? "," SIM_VERDICT_CSV_COLUMNS : "");
 }
 
 void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash, const sim_game_eval_t *verdict)
 {
-    fprintf(f, "%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d,%d", es->after_trial, es->solved,
-            es->arrival_step[0], es->arrival_step[1], es->shortest[0], es->shortest[1], es->collisions,
-            es->converged_trial, es->solved_streak, es->steps, es->cap, es->arrival_sum, es->optimal_sum,
-            es->optimal_makespan, nash->nash, nash->best_response[0], nash->best_response[1]);
+    fprintf(f, "%d,%d", es->after_trial, es->solved);
+    int_cells(f, es->arrival_step);
+    int_cells(f, es->shortest);
+    fprintf(f, ",%d,%d,%d,%d,%d,%d,%d,%d,%d", es->collisions, es->converged_trial, es->solved_streak, es->steps,
+            es->cap, es->arrival_sum, es->optimal_sum, es->optimal_makespan, nash->nash);
+    int_cells(f, nash->best_response);
     if (verdict) { sim_verdict_csv_cells(f, verdict); }
     fputc('\n', f);
 }
@@ -108,6 +126,43 @@ static uint8_t greedy_action(const apq_agent_t *ag, apq_state_t s, double eu[APQ
     return action;
 }
 
+/* JSON arrays of one value per robot: "[v0, v1, ...]". */
+static void json_cells(FILE *f, const uint16_t *v)
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s%u", r ? ", " : "[", v[r]); }
+    fputc(']', f);
+}
+
+static void json_bytes(FILE *f, const uint8_t *v)
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s%u", r ? ", " : "[", v[r]); }
+    fputc(']', f);
+}
+
+static void json_ints(FILE *f, const int *v)
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s%d", r ? ", " : "[", v[r]); }
+    fputc(']', f);
+}
+
+static void json_u32s(FILE *f, const uint32_t *v)
+{
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s%u", r ? ", " : "[", v[r]); }
+    fputc(']', f);
+}
+
+/* The map's starts, goals and solo shortest paths, as the JSON files give them. */
+static void json_map_robots(FILE *f, const sim_world_t *world)
+{
+    const sim_map_t *m = &world->map;
+    fputs("\"start\": ", f);
+    json_cells(f, m->start);
+    fputs(", \"goal\": ", f);
+    json_cells(f, m->goal);
+    fputs(", \"shortest\": ", f);
+    json_ints(f, world->shortest);
+}
+
 static int at_goals(const sim_map_t *m, const uint16_t pos[APQ_MAX_ROBOTS])
 {
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
@@ -134,7 +189,7 @@ static void greedy_trajectory(FILE *f, const sim_world_t *world, const apq_agent
     else { fprintf(f, "    {\"delayed_robot\": %d, \"failed_step\": %d, \"steps\": [", delayed, fail_step); }
     for (; t < cap && !at_goals(m, pos); t++) {
         const apq_state_t s = apq_state_of(pos);
-        uint8_t act[APQ_NUM_ROBOTS], success[APQ_NUM_ROBOTS];
+        uint8_t act[APQ_MAX_ROBOTS] = {0}, success[APQ_MAX_ROBOTS] = {0};
         double eu[APQ_NUM_ROBOTS][APQ_NUM_ACTIONS];
         uint32_t hl[APQ_NUM_ROBOTS];
         for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
@@ -144,15 +199,25 @@ static void greedy_trajectory(FILE *f, const sim_world_t *world, const apq_agent
         if (delayed >= 0 && t == fail_step) { success[delayed] = 0; }
         sim_step_result_t res;
         sim_world_outcome(world, pos, act, success, &res);
-        fprintf(f, "%s\n      {\"step\": %d, \"pos\": [%u, %u], \"action\": [%u, %u], \"eu\": [", t ? "," : "", t,
-                pos[0], pos[1], act[0], act[1]);
+        fprintf(f, "%s\n      {\"step\": %d, \"pos\": ", t ? "," : "", t);
+        json_cells(f, pos);
+        fputs(", \"action\": ", f);
+        json_bytes(f, act);
+        fputs(", \"eu\": [", f);
         for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
             fprintf(f, "%s[%.8g, %.8g, %.8g, %.8g]", r ? ", " : "", eu[r][0], eu[r][1], eu[r][2], eu[r][3]);
         }
-        fprintf(f, "], \"history_len\": [%u, %u], \"next\": [%u, %u], \"failed\": [%u, %u], \"bumped\": [%u, %u], "
-                   "\"collided\": %u, \"reward\": [%.8g, %.8g]}",
-                hl[0], hl[1], res.next[0], res.next[1], res.failed[0], res.failed[1], res.bumped[0], res.bumped[1],
-                res.collided, res.reward[0] / 65536.0, res.reward[1] / 65536.0);
+        fputs("], \"history_len\": ", f);
+        json_u32s(f, hl);
+        fputs(", \"next\": ", f);
+        json_cells(f, res.next);
+        fputs(", \"failed\": ", f);
+        json_bytes(f, res.failed);
+        fputs(", \"bumped\": ", f);
+        json_bytes(f, res.bumped);
+        fprintf(f, ", \"collided\": %u, \"reward\": [", res.collided);
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s%.8g", r ? ", " : "", res.reward[r] / 65536.0); }
+        fputs("]}", f);
         collisions += res.collided;
         for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
             bumps[r] += res.bumped[r];
@@ -160,10 +225,13 @@ static void greedy_trajectory(FILE *f, const sim_world_t *world, const apq_agent
             pos[r] = res.next[r];
         }
     }
-    fprintf(f, "],\n     \"final_pos\": [%u, %u], \"arrival_step\": [%d, %d], \"bumps\": [%d, %d], "
-               "\"collisions\": %d, \"at_goals\": %s}",
-            pos[0], pos[1], arrival[0], arrival[1], bumps[0], bumps[1], collisions,
-            at_goals(m, pos) ? "true" : "false");
+    fputs("],\n     \"final_pos\": ", f);
+    json_cells(f, pos);
+    fputs(", \"arrival_step\": ", f);
+    json_ints(f, arrival);
+    fputs(", \"bumps\": ", f);
+    json_ints(f, bumps);
+    fprintf(f, ", \"collisions\": %d, \"at_goals\": %s}", collisions, at_goals(m, pos) ? "true" : "false");
 }
 
 int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const apq_agent_t agents[APQ_NUM_ROBOTS],
@@ -178,11 +246,10 @@ int batch_write_greedy(const batch_cfg_t *cfg, const sim_world_t *world, const a
         if (world->shortest[r] > shortest) { shortest = world->shortest[r]; }
     }
     int cap = 2 * shortest + 8;
-    fprintf(f, "{\"map\": \"%s\", \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, "
-               "\"start\": [%u, %u], \"goal\": [%u, %u], \"shortest\": [%d, %d], \"step_cap\": %d,\n"
-               " \"reward_mistime\": ",
-            m->name, init, seed, m->width, m->height, m->start[0], m->start[1], m->goal[0], m->goal[1],
-            world->shortest[0], world->shortest[1], cap);
+    fprintf(f, "{\"map\": \"%s\", \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, ",
+            m->name, init, seed, m->width, m->height);
+    json_map_robots(f, world);
+    fprintf(f, ", \"step_cap\": %d,\n \"reward_mistime\": ", cap);
     if (cfg->world.mistime_enabled) { fprintf(f, "%.17g", cfg->world.reward_mistime); }
     else { fprintf(f, "null"); }
     fprintf(f, ",\n \"actions\": \"NSWE\",\n \"trajectories\": [\n");
@@ -215,32 +282,35 @@ int batch_write_policy(const batch_cfg_t *cfg, const sim_world_t *world, const s
     sim_json_init(&j, map_name, sizeof map_name);
     sim_json_string(&j, m->name);
     if (sim_json_finish(&j) < 0) { snprintf(map_name, sizeof map_name, "null"); }
-    fprintf(f, "{\"map\": %s, \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, "
-               "\"start\": [%u, %u], \"goal\": [%u, %u], \"shortest\": [%d, %d],\n"
-               " \"q_checksums\": [\"%08x\", \"%08x\"],\n"
-               " \"optimal\": {\"sum\": %d, \"makespan\": %d, \"eval_cap\": %d},\n"
+    fprintf(f, "{\"map\": %s, \"init\": \"%s\", \"seed\": %" PRIu64 ", \"width\": %d, \"height\": %d, ",
+            map_name, init, seed, m->width, m->height);
+    json_map_robots(f, world);
+    fputs(",\n \"q_checksums\": [", f);
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, "%s\"%08x\"", r ? ", " : "", (unsigned)apq_q_checksum(&agents[r])); }
+    fprintf(f, "],\n \"optimal\": {\"sum\": %d, \"makespan\": %d, \"eval_cap\": %d},\n"
                " \"actions\": \"NSWE\",\n \"evaluation\":\n",
-            map_name, init, seed, m->width, m->height, m->start[0], m->start[1], m->goal[0], m->goal[1],
-            world->shortest[0], world->shortest[1], (unsigned)apq_q_checksum(&agents[0]),
-            (unsigned)apq_q_checksum(&agents[1]), joint->optimal_sum, joint->optimal_makespan,
-            eval_cap);
+            joint->optimal_sum, joint->optimal_makespan, eval_cap);
     /* the final evaluation: from the starts, no failure, the evaluation's cap */
     greedy_trajectory(f, world, agents, -1, -1, eval_cap);
-    /* robot r's greedy move in every cell c with the other robot q at its
-     * start; null on a wall, on q's start and on r's own goal (it stays) */
+    /* robot r's greedy move in every cell c with the other robots at their
+     * starts; null on a wall, on another's start and on r's own goal (it stays) */
     fprintf(f, ",\n \"other_at_start\": [");
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
-        const int q = 1 - r;
         fprintf(f, "%s\n  [", r ? "," : "");
         for (int c = 0; c < cells; c++) {
             if (c) { fputs(c % m->width ? ", " : ",\n   ", f); }
-            if (m->wall[c] || c == m->start[q] || c == m->goal[r]) {
+            uint16_t pos[APQ_MAX_ROBOTS] = {0};
+            int taken = m->wall[c] || c == m->goal[r];
+            for (int q = 0; q < APQ_NUM_ROBOTS; q++) {
+                if (q == r) { continue; }
+                pos[q] = m->start[q];
+                taken |= c == m->start[q];
+            }
+            if (taken) {
                 fputs("null", f);
                 continue;
             }
-            uint16_t pos[APQ_MAX_ROBOTS] = {0};
             pos[r] = (uint16_t)c;
-            pos[q] = m->start[q];
             double eu[APQ_NUM_ACTIONS];
             uint32_t hl;
             fprintf(f, "%u", greedy_action(&agents[r], apq_state_of(pos), eu, &hl));
