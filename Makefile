@@ -467,6 +467,23 @@ $(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
 MULTI2_DEFS := -DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=1024 -DAPQ_VALUE_SLOTS=16384
 $(call VARIANTS_PER_MAP,build/maps-multi2,host,$(MULTI2_DEFS),apq_batch)
 $(call VARIANTS_PER_MAP,build/maps-multi2-q16,host,$(MULTI2_DEFS) -DAPQ_Q_BITS=16,apq_batch)
+# The N-robot learner's unit tests (tests/unit/multi/): the core of a
+# three-robot map, with the default capacities and with 4 state and 8 value
+# slots (a full store).
+map_file.three_5x5 := tests/maps/three_5x5.map
+$(eval $(call ROM,build/tests/maps/three_5x5,three_5x5,$(GAMMA),$(SUCCESS),$(REWARD_STEP),))
+$(eval $(call VARIANT,build/tests/multi/three_5x5,build/tests/maps/three_5x5,host,,))
+$(eval $(call VARIANT,build/tests/multi-s4/three_5x5,build/tests/maps/three_5x5,host,-DAPQ_SLOTS=4 -DAPQ_VALUE_SLOTS=8,))
+build/tests/test_multi_store: tests/unit/multi/test_multi_store.c build/tests/multi/three_5x5/libapq_core.a build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC_ALL) -Ibuild/tests/maps/three_5x5 $(DEPFLAGS) $< build/tests/multi/three_5x5/libapq_core.a \
+	  -lcmocka -lm -o $@
+build/tests/test_multi_full: tests/unit/multi/test_multi_full.c build/tests/multi-s4/three_5x5/libapq_core.a build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -DAPQ_SLOTS=4 -DAPQ_VALUE_SLOTS=8 $(INC_ALL) -Ibuild/tests/maps/three_5x5 $(DEPFLAGS) $< \
+	  build/tests/multi-s4/three_5x5/libapq_core.a -lcmocka -lm -o $@
+UNIT_BINS += build/tests/test_multi_store build/tests/test_multi_full
+test-unit: build/tests/test_multi_store build/tests/test_multi_full
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
     build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build
