@@ -1,4 +1,4 @@
-"""Command line: `sim-run`, `analyze`, `csv`, `watch` and `docs-options`.
+"""Command line: `sim-run`, `analyze`, `csv`, `watch`, `docs-options` and `import-movingai`.
 
 sim-run's run parameters, their ranges and defaults come from the C
 programs' parameter table (build/apq_params.json, written by `make build`),
@@ -13,6 +13,7 @@ import re
 import sys
 from pathlib import Path
 
+from . import movingai
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, format_value, load_params
@@ -208,6 +209,11 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     d.add_argument("--check", action="store_true", help="write nothing; exit 1 when FILE's tables are stale")
     d.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR",
                    help="repository root with build/ and the Makefile (default: %(default)s)")
+
+    m = sub.add_parser("import-movingai", help="convert a MovingAI benchmark map and scenario into a map of 2..4 "
+                                               "robots", description=movingai.DESCRIPTION, epilog=movingai.EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    movingai.add_arguments(m)
     return parser
 
 
@@ -293,10 +299,13 @@ def cmd_docs_options(args) -> int:
 
 
 COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch,
-            "docs-options": cmd_docs_options}
+            "docs-options": cmd_docs_options, "import-movingai": movingai.run}
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["import-movingai"]:  # needs no parameter table, so it works before `make build`
+        return movingai.main(argv[1:])
     try:
         parser = build_parser()
     except ToolError as e:  # no build/apq_params.json: not built yet
