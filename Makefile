@@ -492,6 +492,21 @@ sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uni
 docs: deps build/apq_params.json ## rewrite the options tables of docs/USAGE.md from the parameter table (build/apq_params.json)
 	PYTHONPATH=host_tools $(PY) -m apq_tools docs-options docs/USAGE.md
 
+# The MovingAI benchmark maps (maps/movingai/<map>.map, each with its scenario
+# <map>-random-1.scen) imported with the scenario's first K agents, K = 2..4:
+# build/movingai/<map>-k<K>.map. Inputs only, so maps/movingai/ is no robot of
+# make build; make robot MAP=build/movingai/<map>-k2.map builds one.
+MOVINGAI_MAPS := $(basename $(notdir $(wildcard maps/movingai/*.map)))
+MOVINGAI_K    := 2 3 4
+MOVINGAI_OUT  := $(foreach m,$(MOVINGAI_MAPS),$(foreach k,$(MOVINGAI_K),build/movingai/$(m)-k$(k).map))
+.PHONY: movingai-maps
+movingai-maps: $(MOVINGAI_OUT) ## import the MovingAI maps of maps/movingai/ with their scenario's first K = 2, 3, 4 agents: build/movingai/<map>-k<K>.map
+define MOVINGAI_RULE
+build/movingai/$(1)-k$(2).map: maps/movingai/$(1).map maps/movingai/$(1)-random-1.scen host_tools/apq_tools/movingai.py | deps
+	PYTHONPATH=host_tools $(PY) -m apq_tools import-movingai $$(word 1,$$^) $$(word 2,$$^) --agents $(2) -o $$@
+endef
+$(foreach m,$(MOVINGAI_MAPS),$(foreach k,$(MOVINGAI_K),$(eval $(call MOVINGAI_RULE,$(m),$(k)))))
+
 bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
 	bench/bench.sh $(PORT)
 
