@@ -77,6 +77,8 @@ def _read_lines(path: Path) -> list[str]:
 def read_map(path: Path) -> Grid:
     """A MovingAI .map; ImportRefused with the line (and column) of whatever is wrong."""
     lines = _read_lines(path)
+    while lines and not lines[-1].strip():  # the file's last newline, and any blank lines after the grid
+        lines.pop()
     header = {}
     for i, key in enumerate(("type", "height", "width")):
         words = lines[i].split() if i < len(lines) else []
@@ -95,9 +97,7 @@ def read_map(path: Path) -> Grid:
     rows, row_lines = [], []
     for n, line in enumerate(lines[4:], start=5):
         if len(rows) == height:
-            if line.strip():
-                raise ImportRefused(f"{path}:{n}: a row after the {height} rows the header gives (height {height})")
-            continue
+            raise ImportRefused(f"{path}:{n}: a row after the {height} rows the header gives (height {height})")
         if len(line) != width:
             raise ImportRefused(f"{path}:{n}: row y={len(rows)} is {len(line)} cells wide, the header says width "
                                 f"{width}")
