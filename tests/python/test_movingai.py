@@ -4,9 +4,11 @@ the maps of 2..4 robots shipped in maps/movingai/ and maps/multi/ (issue 17).
 An import of a shipped benchmark map puts the scenario's first K agents
 where the scenario's own lines say (read here independently of the
 importer); every bad input exits 2 naming the scenario line or the map's
-row and column; a two-robot import loads in the C parser of today
-(apq_romgen --info, which loads a map and exits 0); the hand-made maps of
-maps/multi/ are well formed, every free cell reachable by every robot."""
+row and column; every import and every map of maps/multi/ loads in the C
+parser (apq_romgen --info, which loads a map and exits 0; two-robot
+imports already did before the parser read robots C and D); the hand-made
+maps of maps/multi/ are well formed, every free cell reachable by every
+robot and every two robots' shortest paths meeting."""
 from __future__ import annotations
 
 import re
@@ -105,11 +107,10 @@ def test_a_two_robot_import_loads_in_the_c_parser(tmp_path, name):
 
 
 def c_parser_reads(path: Path, robots: int) -> None:
-    """The C parser loads the map; skipped while it reads only A/B (robots C, D: issue 17)."""
+    """The C parser (sim_map.c, through apq_romgen --info) loads the map of 2..4 robots."""
     c = load_in_c(path)
-    if robots > 2 and c.returncode != 0 and re.search(r"unexpected '[CDcd]'", c.stderr):
-        pytest.skip(f"the C parser does not read robots C and D yet: {c.stderr.strip()}")
     assert c.returncode == 0, c.stderr
+    assert f"name={path.stem} " in c.stdout
 
 
 @pytest.mark.parametrize("k", [3, 4])
