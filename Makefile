@@ -14,6 +14,7 @@
 #   build/arm/<map>/            the Cortex-M4 core, 32-bit Q: libapq_core.a, images, fit-*.txt
 #   build/arm-q16/<map>/        the same, 16-bit Q
 #   build/arm-host/q<B>/        host vector tools; <map>/su/: the host core with stack-usage data
+#   build/movingai/             make movingai-maps: maps/movingai/ imported with K = 2, 3, 4 robots (<map>-k<K>.map)
 #   build/tests/                CMocka binaries, fuzz regression runners (objects in obj/fuzz/)
 #   build/fuzz/                 libFuzzer binaries (objects in obj/) and their corpora
 #
