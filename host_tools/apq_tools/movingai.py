@@ -104,7 +104,7 @@ def read_map(path: Path) -> Grid:
         for x, c in enumerate(line):
             if c not in FREE and c not in BLOCKED:
                 raise ImportRefused(f"{path}:{n}:{x + 1}: unexpected {c!r} at row y={len(rows)}, column x={x}; "
-                                    f"a MovingAI map has {FREE} (free) and {BLOCKED} (blocked)")
+                                    f"a MovingAI map has {' '.join(FREE)} (free) and {' '.join(BLOCKED)} (blocked)")
         rows.append(line)
         row_lines.append(n)
     if len(rows) < height:
