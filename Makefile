@@ -186,18 +186,24 @@ endif
 else
 MAP_NAME := $(MAP)
 endif
-ALL_MAPS := $(MAPS_IN_DIR) $(MAP_EXTRA)
+# The maps of 3 and 4 robots in maps/multi/ are known by name too, so that
+# make sim-run MAP=swap4_16x16 and their variants' targets work, but no
+# all-maps target builds them (a name in maps/ wins).
+MAPS_MULTI := $(filter-out $(MAPS_IN_DIR) $(MAP_EXTRA),$(sort $(patsubst %.map,%,$(shell ls -1 maps/multi 2>/dev/null | LC_ALL=C grep -xE '$(MAP_NAME_RE)\.map'))))
+$(foreach m,$(MAPS_MULTI),$(eval map_file.$(m) := maps/multi/$(m).map))
+ALL_MAPS := $(MAPS_IN_DIR) $(MAP_EXTRA) $(MAPS_MULTI)
 
-# Each map's dense agent, APQ_AGENT_BYTES(cells^2, 4) of firmware/apq_types.h,
+# Each map's dense agent, APQ_AGENT_BYTES(cells^2, 4) of firmware/apq_types.h
+# (a map of 3 or 4 robots: the N-robot learner's value store, apq_romgen --info's),
 # read from the map files without building anything (grid rows: the lines
 # that are neither empty nor start with ';'). apq_romgen --max-agent-bytes
 # refuses a map over the budget with the same numbers; test_any_map.py checks
 # that they agree with apq_romgen --info.
 MAP_BYTES := $(if $(ALL_MAPS),$(shell awk -v budget='$(HOST_RAM_BUDGET)' ' \
   FNR == 1 { f = FILENAME; rows[f] = 0 } { sub(/\r$$/, "") } $$0 == "" || /^;/ { next } \
-  { if (!rows[f]++) width[f] = length($$0) } \
+  { if (!rows[f]++) width[f] = length($$0); if (robots[f] < 3 && /C/) robots[f] = 3; if (/D/) robots[f] = 4 } \
   END { b = budget; if (b ~ /K$$/) b *= 1024; if (b ~ /M$$/) b *= 1048576; if (b ~ /G$$/) b *= 1073741824; \
-        for (f in rows) { c = rows[f] * width[f]; n = c * c * 67 + 128; \
+        for (f in rows) { c = rows[f] * width[f]; n = robots[f] > 2 ? 2048 * (robots[f] > 3 ? 17 : 13) + 4096 * 8 + 128 : c * c * 67 + 128; \
           printf "%s:%.0f:%s\n", f, n, (n > b + 0 ? "over" : "fits") } }' \
   $(foreach m,$(ALL_MAPS),$(map_file.$(m)))))
 map_bytes = $(word 2,$(subst :, ,$(filter $(map_file.$(1)):%,$(MAP_BYTES))))
