@@ -331,6 +331,11 @@ int sim_game_init(sim_game_t *g, const sim_world_t *w, const sim_game_params_t *
                                         "mc_episodes >= 2");
         return -1;
     }
+    if (w->map.num_robots != 2) {
+        snprintf(why, (size_t)why_size, "the stochastic team game is solved for two robots; map %s has %d "
+                 "(no stochastic verdict for it)", w->map.name, w->map.num_robots);
+        return -1;
+    }
     g->world = w;
     g->params = *p;
     g->success = w->success_q16 / 65536.0;

@@ -1,5 +1,6 @@
 /* sim_game.h - the two-robot team game under the real dynamics: its
  * optimum V*, and the value, regret and Nash epsilons of a joint policy.
+ * Two robots only: sim_game_init refuses a map of 3 or 4 with a message.
  *
  * The model (what the learning robots optimise; firmware/apq.c, sim/sim_run.c):
  *   - state: the joint state s = pos0 * cells + pos1 (sim_game_joint_state;
@@ -116,7 +117,8 @@ typedef struct {
     uint32_t heuristic_raises; /* backups that raised a value (0: h consistent where used) */
 } sim_game_solve_t;
 
-/* w must outlive g. 0, or -1 with `why` (bad parameters, heur_solve failed). */
+/* w must outlive g. 0, or -1 with `why` (bad parameters, heur_solve failed,
+ * a map of more than two robots: the game is the two-robot one). */
 int sim_game_init(sim_game_t *g, const sim_world_t *w, const sim_game_params_t *p, char *why, int why_size);
 void sim_game_free(sim_game_t *g);
 

@@ -12,11 +12,12 @@
 
 #include "sim_world.h"
 
+/* One step of the two robots of a two-robot world, every move succeeding. */
 static void step(const sim_world_t *w, int p0, int p1, int a0, int a1, uint16_t next[2], uint8_t *collided)
 {
-    static const uint8_t all_succeed[2] = {1, 1};
-    uint16_t pos[2] = {(uint16_t)p0, (uint16_t)p1};
-    uint8_t act[2] = {(uint8_t)a0, (uint8_t)a1};
+    static const uint8_t all_succeed[APQ_MAX_ROBOTS] = {1, 1};
+    const uint16_t pos[APQ_MAX_ROBOTS] = {(uint16_t)p0, (uint16_t)p1};
+    const uint8_t act[APQ_MAX_ROBOTS] = {(uint8_t)a0, (uint8_t)a1};
     sim_step_result_t res;
     sim_world_outcome(w, pos, act, all_succeed, &res);
     next[0] = res.next[0];
@@ -74,17 +75,54 @@ static int parked_table(const sim_world_t *w, int r, int no_collide, int32_t *R)
     return ok ? 0 : -1;
 }
 
+/* The fields every solve sets first: counts, shortest paths, nothing known yet. */
+static void solve_begin(const sim_world_t *w, sim_joint_t *out)
+{
+    const sim_map_t *m = &w->map;
+    memset(out, 0, offsetof(sim_joint_t, plan));
+    out->states_expanded = out->depth_reached = 0; /* after the plan: not cleared with the rest */
+    out->num_robots = m->num_robots;
+    out->optimal_sum = out->optimal_makespan = -1;
+    for (int r = 0; r < m->num_robots; r++) {
+        out->plan_arrival[r] = -1;
+        out->shortest[r] = sim_map_shortest(m, r);
+    }
+}
+
 int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size)
+{
+    if (w->map.num_robots == 2) { return sim_joint_solve_pair(w, flags, out, why, why_size); }
+    return sim_joint_solve_many(w, flags, out, why, why_size);
+}
+
+int sim_joint_solve_many(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size)
+{
+    (void)flags;
+    (void)why;
+    (void)why_size;
+    solve_begin(w, out);
+    /* The N-agent search (sim/sim_mapf.c) plugs in here: it fills known,
+     * exists, the optimum and the plan, or leaves them unknown when it hits
+     * a stated limit. */
+    out->known = 0;
+    snprintf(out->unknown_why, sizeof out->unknown_why,
+             "joint optimum of %d robots not computed (no N-agent search in this build)", w->map.num_robots);
+    out->eval_cap = sim_joint_eval_cap(out);
+    return 0;
+}
+
+int sim_joint_solve_pair(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size)
 {
     const sim_map_t *m = &w->map;
     const uint32_t cells = (uint32_t)sim_map_cells(m);
     const size_t n = (size_t)cells * cells;
     const int g0 = m->goal[0], g1 = m->goal[1];
-    memset(out, 0, offsetof(sim_joint_t, plan));
-    out->states_expanded = out->depth_reached = 0; /* after the plan: not cleared with the rest */
-    out->optimal_sum = out->optimal_makespan = -1;
-    out->plan_arrival[0] = out->plan_arrival[1] = -1;
-    for (int r = 0; r < 2; r++) { out->shortest[r] = sim_map_shortest(m, r); }
+    if (m->num_robots != 2) {
+        snprintf(why, (size_t)why_size, "the pair search is for two robots; map %s has %d", m->name, m->num_robots);
+        return -1;
+    }
+    solve_begin(w, out);
+    out->known = 1;
 
     uint32_t *parent = calloc(n, sizeof *parent); /* parent state + 1; 0: not reached (calloc: untouched pages stay free) */
     uint8_t *pact = malloc(n);
@@ -223,16 +261,20 @@ int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why
 
 int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size)
 {
+    if (!j->known) {
+        snprintf(why, (size_t)why_size, "%s", j->unknown_why);
+        return -1;
+    }
     if (j->exists) { return 1; }
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < j->num_robots; r++) {
         if (j->shortest[r] < 0) {
             snprintf(why, (size_t)why_size, "no joint plan: robot %d's goal cannot be reached from its start", r);
             return 0;
         }
     }
     snprintf(why, (size_t)why_size,
-             "no joint plan: each goal can be reached alone, but the two robots can never both reach "
-             "their goals (they cannot pass each other, or one's goal blocks the other's way)");
+             "no joint plan: each goal can be reached alone, but the robots can never all reach "
+             "their goals (they cannot pass each other, or one's goal blocks another's way)");
     return 0;
 }
 
@@ -243,7 +285,7 @@ int sim_joint_solve_required(const char *prog, const char *map_path, const sim_w
         fprintf(stderr, "%s: %s\n", prog, why);
         return -1;
     }
-    if (sim_joint_plan_exists(out, why, sizeof why)) { return 0; }
+    if (sim_joint_plan_exists(out, why, sizeof why) != 0) { return 0; } /* exists, or not known */
     fprintf(stderr,
             "%s: %s: %s; refused: an evaluation could never be solved on this map "
             "(build/bin/apq_joint --map %s explains the joint search)\n",
@@ -253,15 +295,31 @@ int sim_joint_solve_required(const char *prog, const char *map_path, const sim_w
 
 int32_t sim_joint_eval_cap(const sim_joint_t *j)
 {
-    if (j->exists) { return 4 * (j->optimal_makespan > 0 ? j->optimal_makespan : 1); }
-    int32_t s = j->shortest[0] > j->shortest[1] ? j->shortest[0] : j->shortest[1];
+    if (j->known && j->exists) { return 4 * (j->optimal_makespan > 0 ? j->optimal_makespan : 1); }
+    int32_t s = 0;
+    for (int r = 0; r < j->num_robots; r++) { s = j->shortest[r] > s ? j->shortest[r] : s; }
     return 4 * (s > 0 ? s : 1);
 }
 
-int sim_joint_is_optimal(const sim_joint_t *j, const int32_t arrival[2], int32_t collisions)
+int sim_joint_is_optimal(const sim_joint_t *j, const int32_t *arrival, int32_t collisions)
 {
-    return j->exists && collisions == 0 && arrival[0] >= 0 && arrival[1] >= 0 &&
-           arrival[0] + arrival[1] == j->optimal_sum;
+    if (collisions != 0 || (j->known && !j->exists)) { return 0; }
+    int32_t sum = 0;
+    int at_shortest = 1;
+    for (int r = 0; r < j->num_robots; r++) {
+        if (arrival[r] < 0) { return 0; }
+        sum += arrival[r];
+        at_shortest = at_shortest && arrival[r] == j->shortest[r];
+    }
+    return j->known ? sum == j->optimal_sum : at_shortest;
+}
+
+int sim_joint_nash_supported(const sim_world_t *w, char *why, int why_size)
+{
+    if (w->map.num_robots == 2) { return 1; }
+    snprintf(why, (size_t)why_size, "the equilibrium check of the evaluation game is for two robots; map %s has %d",
+             w->map.name, w->map.num_robots);
+    return 0;
 }
 
 /* ---- equilibrium ----------------------------------------------------------- */
@@ -368,6 +426,7 @@ int sim_joint_nash_ws(const sim_world_t *w, const sim_joint_t *j, sim_joint_nash
     const sim_map_t *m = &w->map;
     const uint32_t cells = (uint32_t)sim_map_cells(m);
     memset(out, 0, sizeof *out);
+    if (m->num_robots != 2) { return -2; }
     if (ws_reserve(ws, (size_t)cells * cells) != 0) { return -1; }
     /* a new call: the policies may have changed since the last one */
     if (ws->memo_gen == MEMO_GEN_MAX) {

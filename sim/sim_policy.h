@@ -22,11 +22,15 @@
 #include "apq_types.h"
 #include "sim_map.h"
 
-/* 0 with both actions (APQ_ACTION_N..E) in actions[], or -1 when there is
- * no answer (a state off the map; the LCM run ended: the session says why). */
-typedef int (*sim_policy_fn)(void *ctx, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+/* 0 with both actions (APQ_ACTION_N..E) in actions[0..1], or -1 when there
+ * is no answer (a state off the map; the LCM run ended: the session says why). */
+typedef int (*sim_policy_fn)(void *ctx, uint32_t joint_state, uint8_t *actions);
 
-/* The states a policy log covers, in increasing joint state: both robots on
+/* Two robots: the policy log and its joint states pos0 * cells + pos1 are
+ * the two-robot ones; for a map of more robots the log is not written
+ * (sim_policy_write returns -3; the caller says so) and there are no states.
+ *
+ * The states a policy log covers, in increasing joint state: both robots on
  * distinct free cells (sim_run_states_total of them). The next one after
  * `*state` (start with *state = UINT32_MAX): 1, or 0 after the last. */
 int sim_policy_next_state(const sim_map_t *map, uint32_t *state);
@@ -35,7 +39,8 @@ int sim_policy_next_state(const sim_map_t *map, uint32_t *state);
  * each state of sim_policy_next_state, robot 0's and robot 1's action as
  * digits 0..3 (ACTION_N..E); the hash is FNV-1a 32 of those 2K digits.
  * 0; -1 when the policy had no answer (nothing more is written); -2 when
- * the file could not be written. *hash (when not NULL) gets the hash. */
+ * the file could not be written; -3 (nothing written) for a map of more
+ * than two robots. *hash (when not NULL) gets the hash. */
 int sim_policy_write(FILE *f, const sim_map_t *map, int32_t after_trial, sim_policy_fn policy, void *ctx,
                      uint32_t *hash);
 

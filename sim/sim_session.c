@@ -133,7 +133,7 @@ static void progress_line(const sim_session_t *s, progress_t *p, double elapsed_
 {
     const sim_run_t *run = s->run;
     fprintf(s->params.progress,
-            "sim: trial %6u/%u  states %6u/%u  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
+            "sim: trial %6u/%u  states %6u/%" PRIu64 "  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
             run->trials_done, run->params.trials, run->states_explored, sim_run_states_total(run->world),
             p->window_trials ? (double)p->window_steps / (double)p->window_trials : 0.0,
             p->last_eval_trial < 0 ? "-" : (p->last_eval_solved ? "solved" : "not solved"),

@@ -11,6 +11,7 @@
 int sim_summary_init(sim_summary_t *s, uint32_t trials_requested)
 {
     memset(s, 0, sizeof *s);
+    s->num_robots = 2;
     s->converged_trial = -1;
     snprintf(s->status, sizeof s->status, "finished");
     /* ceil(trials / divisor) covers the last tenth of any shorter run too. */
@@ -55,6 +56,7 @@ void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim
                            const sim_run_params_t *run_params)
 {
     snprintf(s->map, sizeof s->map, "%s", world->map.name);
+    s->num_robots = world->map.num_robots;
     s->seed = run_params->seed;
     s->states_total = sim_run_states_total(world);
     sim_summary_params_t *p = &s->params;
@@ -70,7 +72,8 @@ void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim
     s->optimal_sum = joint->exists ? joint->optimal_sum : -1;
     s->optimal_makespan = joint->exists ? joint->optimal_makespan : -1;
     s->eval_cap = run_params->eval_cap ? (int32_t)run_params->eval_cap : joint->eval_cap;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { s->shortest[r] = world->shortest[r]; }
+    for (int r = 0; r < world->map.num_robots; r++) { s->shortest[r] = world->shortest[r]; }
+    if (!joint->known && !strstr(s->message, joint->unknown_why)) { sim_summary_note(s, joint->unknown_why); }
 }
 
 void sim_summary_set_stochastic(sim_summary_t *s, const sim_verdict_t *v)
@@ -89,6 +92,8 @@ void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run)
     s->states_total = sim_run_states_total(run->world);
     s->converged_trial = run->converged_trial;
     s->steps_total = run->steps_total;
+    static const char full[] = "states_explored is a lower bound: no memory to grow the set of visited joint states";
+    if (run->visited_overflow && !strstr(s->message, full)) { sim_summary_note(s, full); }
 }
 
 void sim_summary_note(sim_summary_t *s, const char *note)
@@ -148,10 +153,10 @@ static void write_drops(sim_json_t *j, const sim_summary_t *s)
     key_int(j, "dropped_stale", s->sim_drops.dropped_stale);
     sim_json_key(j, "longest_wait_s");
     sim_json_begin_array(j);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_json_double(j, s->sim_drops.longest_wait_s[r]); }
+    for (int r = 0; r < s->num_robots; r++) { sim_json_double(j, s->sim_drops.longest_wait_s[r]); }
     sim_json_end_array(j);
     sim_json_end_object(j);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->num_robots; r++) {
         char key[16];
         snprintf(key, sizeof key, "robot%d", r);
         sim_json_key(j, key);
@@ -174,7 +179,7 @@ static void write_store(sim_json_t *j, const sim_summary_t *s)
 {
     sim_json_key(j, "store");
     sim_json_begin_array(j);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->num_robots; r++) {
         if (!s->have_store[r]) {
             sim_json_null(j);
             continue;
@@ -240,11 +245,12 @@ static void key_steps(sim_json_t *j, const char *key, int32_t v)
     steps_or_null(j, v);
 }
 
-static void key_robot_steps(sim_json_t *j, const char *key, const int32_t v[APQ_NUM_ROBOTS])
+/* n robots' step counts */
+static void key_robot_steps(sim_json_t *j, const char *key, const int32_t *v, int n)
 {
     sim_json_key(j, key);
     sim_json_begin_array(j);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { steps_or_null(j, v[r]); }
+    for (int r = 0; r < n; r++) { steps_or_null(j, v[r]); }
     sim_json_end_array(j);
 }
 
@@ -257,15 +263,15 @@ static void key_bool_or_null(sim_json_t *j, const char *key, int have, int v)
 /* "optimal": the map's joint optimum and the final evaluation against it. */
 static void write_optimal(sim_json_t *j, const sim_summary_t *s)
 {
-    static const int32_t none[APQ_NUM_ROBOTS] = {-1, -1};
+    static const int32_t none[APQ_MAX_ROBOTS] = {-1, -1, -1, -1};
     const sim_eval_summary_t *e = &s->final_eval;
     sim_json_key(j, "optimal");
     sim_json_begin_object(j);
     key_steps(j, "sum", s->optimal_sum);
     key_steps(j, "makespan", s->optimal_makespan);
     key_steps(j, "eval_cap", s->eval_cap);
-    key_robot_steps(j, "shortest", s->shortest);
-    key_robot_steps(j, "final_arrival", s->have_final_eval ? e->arrival_step : none);
+    key_robot_steps(j, "shortest", s->shortest, s->num_robots);
+    key_robot_steps(j, "final_arrival", s->have_final_eval ? e->arrival_step : none, s->num_robots);
     key_steps(j, "final_arrival_sum", s->have_final_eval ? e->arrival_sum : -1);
     key_bool_or_null(j, "final_optimal", s->have_final_eval, e->solved);
     sim_json_end_object(j);
@@ -283,7 +289,7 @@ static void write_nash(sim_json_t *j, const sim_summary_t *s)
     key_uint(j, "checked", s->nash_checked);
     key_uint(j, "equilibria", s->nash_equilibria);
     key_bool_or_null(j, "final", 1, s->nash_final.nash);
-    key_robot_steps(j, "final_best_response", s->nash_final.best_response);
+    key_robot_steps(j, "final_best_response", s->nash_final.best_response, 2); /* a two-robot check */
     sim_json_end_object(j);
 }
 
@@ -314,7 +320,7 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
         sim_json_begin_object(j);
         sim_json_key(j, "per_robot");
         sim_json_begin_array(j);
-        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_json_double(j, e->v_robot[r]); }
+        for (int r = 0; r < 2; r++) { sim_json_double(j, e->v_robot[r]); } /* the two-robot game's */
         sim_json_end_array(j);
         key_double(j, "sum", e->v_sum);
         sim_json_end_object(j);
@@ -325,7 +331,7 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
     sim_json_key(j, "nash_epsilon");
     if (have) {
         sim_json_begin_array(j);
-        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_json_double(j, e->nash_epsilon[r]); } /* NaN: null */
+        for (int r = 0; r < 2; r++) { sim_json_double(j, e->nash_epsilon[r]); } /* NaN: null */
         sim_json_end_array(j);
     } else {
         sim_json_null(j);
@@ -369,7 +375,7 @@ int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
     key_double(&j, "final_mean_trial_length", sim_summary_final_mean_trial_length(s));
     sim_json_key(&j, "q_checksums");
     sim_json_begin_array(&j);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->num_robots; r++) {
         char hex[12];
         snprintf(hex, sizeof hex, "%08x", (unsigned)s->q_checksum[r]);
         if (s->have_checksum[r]) { sim_json_string(&j, hex); } else { sim_json_null(&j); }

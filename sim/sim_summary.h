@@ -35,7 +35,7 @@ typedef struct {
 
 typedef struct {
     int64_t resends, dropped_undecodable, dropped_foreign, dropped_stale;
-    double longest_wait_s[APQ_NUM_ROBOTS];
+    double longest_wait_s[APQ_MAX_ROBOTS];
 } sim_summary_sim_drops_t;
 
 typedef struct {
@@ -62,36 +62,39 @@ typedef struct {
     char status[16];            /* "finished", "aborted" */
     char message[600];          /* why it was aborted, notes; "" when none */
     /* results */
-    uint32_t trials, states_explored, states_total;
+    int num_robots;             /* the map's (sim_summary_set_world; 2 until then): the length of
+                                 * every per-robot array of the record */
+    uint32_t trials, states_explored;
+    uint64_t states_total;
     int32_t converged_trial;    /* -1: null */
     uint64_t steps_total;
     double wall_seconds;
     uint32_t evaluations, evaluations_solved;
-    uint8_t have_checksum[APQ_NUM_ROBOTS];
-    uint32_t q_checksum[APQ_NUM_ROBOTS];
-    uint8_t have_store[APQ_NUM_ROBOTS];       /* 0: null (the robot did not say) */
-    sim_summary_store_t store[APQ_NUM_ROBOTS];
+    uint8_t have_checksum[APQ_MAX_ROBOTS];
+    uint32_t q_checksum[APQ_MAX_ROBOTS];
+    uint8_t have_store[APQ_MAX_ROBOTS];       /* 0: null (the robot did not say) */
+    sim_summary_store_t store[APQ_MAX_ROBOTS];
     /* transport accounts: LCM runs only (null in batch runs) */
     uint8_t have_sim_drops;
     sim_summary_sim_drops_t sim_drops;
-    uint8_t have_robot_drops[APQ_NUM_ROBOTS];
-    sim_summary_robot_drops_t robot_drops[APQ_NUM_ROBOTS];
+    uint8_t have_robot_drops[APQ_MAX_ROBOTS];
+    sim_summary_robot_drops_t robot_drops[APQ_MAX_ROBOTS];
     sim_summary_params_t params;
     /* "optimal": the map's joint optimum (sim_joint_t) and the final
      * evaluation judged against it */
-    int32_t optimal_sum, optimal_makespan; /* -1: no joint plan (null) */
+    int32_t optimal_sum, optimal_makespan; /* -1: no joint plan, or not known (null) */
     int32_t eval_cap;
-    int32_t shortest[APQ_NUM_ROBOTS];
+    int32_t shortest[APQ_MAX_ROBOTS];
     uint8_t have_final_eval;    /* 0: no evaluation yet (null) */
     sim_eval_summary_t final_eval;
     /* "nash": the equilibrium check of each evaluation (sim_joint_nash);
      * only a runner that holds both agents can make it (the batch runner),
-     * null otherwise */
+     * for two robots; null otherwise */
     uint8_t have_nash;
     uint32_t nash_checked, nash_equilibria;
     sim_joint_nash_t nash_final;
     /* "stochastic": the stochastic verdict (sim_verdict.h), with --stochastic
-     * only: without it the key is absent, so the record is as before */
+     * only (two robots): without it the key is absent, so the record is as before */
     uint8_t have_stochastic;
     sim_game_solve_t stochastic_solve;
     sim_verdict_track_t stochastic_track;
@@ -113,15 +116,17 @@ void sim_summary_add_trial(sim_summary_t *s, const sim_trial_summary_t *trial);
 void sim_summary_add_eval(sim_summary_t *s, const sim_eval_summary_t *eval);
 /* The equilibrium check of the evaluation just added (batch runner). */
 void sim_summary_add_nash(sim_summary_t *s, const sim_joint_nash_t *nash);
-/* The map, seed, world and run parameters as the world runs them (rewards
- * as their Q16.16 values, the mistiming penalty 0 when it is off), and the
- * map's joint optimum with the run's evaluation cap. */
+/* The map (its robot count too), seed, world and run parameters as the
+ * world runs them (rewards as their Q16.16 values, the mistiming penalty 0
+ * when it is off), and the map's joint optimum with the run's evaluation
+ * cap; an optimum not known is null, and the message says why. */
 void sim_summary_set_world(sim_summary_t *s, const sim_world_t *world, const sim_joint_t *joint,
                            const sim_run_params_t *run_params);
 /* The stochastic verdict as it stands (after its solve, and after each
  * evaluation): the record gains "stochastic". */
 void sim_summary_set_stochastic(sim_summary_t *s, const sim_verdict_t *v);
-/* The run's totals (trials, states, convergence, steps) from the driver. */
+/* The run's totals (trials, states, convergence, steps) from the driver; a
+ * note when the visited set could not grow (states_explored then a lower bound). */
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run);
 /* Append a note to the message ("; " between notes). */
 void sim_summary_note(sim_summary_t *s, const char *note);

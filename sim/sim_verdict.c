@@ -3,6 +3,7 @@
 #include "sim_verdict.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 void sim_verdict_track_init(sim_verdict_track_t *t, double tolerance)
@@ -34,10 +35,19 @@ void sim_verdict_default_params(sim_verdict_params_t *p)
     p->mc_episodes = gp.mc_episodes;
 }
 
+int sim_verdict_supported(const sim_world_t *w, char *why, int why_size)
+{
+    if (w->map.num_robots == 2) { return 1; }
+    snprintf(why, (size_t)why_size, "the stochastic verdict is for two robots; map %s has %d",
+             w->map.name, w->map.num_robots);
+    return 0;
+}
+
 int sim_verdict_init(sim_verdict_t *v, const sim_world_t *w, double gamma, const sim_verdict_params_t *p, char *why,
                      int why_size)
 {
     memset(v, 0, sizeof *v);
+    if (!sim_verdict_supported(w, why, why_size)) { return -1; }
     sim_game_params_t gp;
     sim_game_default_params(&gp);
     gp.gamma = gamma;

@@ -59,9 +59,14 @@ typedef struct {
 void sim_verdict_default_params(sim_verdict_params_t *p);
 
 /* Solve V* of `w` (which must outlive v) at discount `gamma` (the ROM's,
- * APQ_GAMMA_Q16 / 65536). 0, or -1 with `why` (and nothing to free). */
+ * APQ_GAMMA_Q16 / 65536). 0, or -1 with `why` (and nothing to free); a map
+ * of more than two robots is refused (sim_verdict_supported). */
 int sim_verdict_init(sim_verdict_t *v, const sim_world_t *w, double gamma, const sim_verdict_params_t *p, char *why,
                      int why_size);
+/* The stochastic verdict is the two-robot team game's (sim_game.h): 1 for a
+ * two-robot map, else 0 with the reason in `why`, for a runner that skips
+ * it and says so rather than fail. */
+int sim_verdict_supported(const sim_world_t *w, char *why, int why_size);
 void sim_verdict_free(sim_verdict_t *v);
 
 /* Judge the policy `policy` (ctx) after the evaluation of `after_trial`:

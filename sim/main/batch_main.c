@@ -167,7 +167,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
 
     _Static_assert(APQ_NUM_ROBOTS == 2, "the result line names two checksums");
     char line[300];
-    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed,
+    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%" PRIu64 " %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed,
              sum.trials, sum.states_explored, sum.states_total, sum.converged_trial,
              sim_summary_mean_trial_length(&sum), (unsigned)sum.q_checksum[0], (unsigned)sum.q_checksum[1],
              sum.steps_total, (double)sum.steps_total / (dt > 0 ? dt : 1e-9), init);

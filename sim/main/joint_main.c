@@ -212,6 +212,10 @@ int main(int argc, char **argv)
     }
     const sim_joint_t *j = &joint;
     int exists = sim_joint_plan_exists(j, why, sizeof why);
+    if (exists < 0) { /* 3 or 4 robots without an N-agent search: nothing to show */
+        printf("map %s: %d robots; %s\n", map.name, map.num_robots, why);
+        return 1;
+    }
     int free_cells = sim_map_free_cells(&map);
     long long pairs = (long long)free_cells * (free_cells - 1);
     int shown = j->plan_len < SIM_JOINT_PLAN_MAX ? j->plan_len : SIM_JOINT_PLAN_MAX;

@@ -580,7 +580,7 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
                 s->ses.query_steps, s->ses.query_resends);
     }
     _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
-    fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
+    fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%" PRIu64 " states explored, "
                     "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
                     "Q checksums %08x %08x; %" PRId64 " lockstep rounds (%.0f rounds/s)\n",
             run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
@@ -647,7 +647,7 @@ int main(int argc, char **argv)
                                  .after_eval = s.policy_log || s.stochastic ? after_eval : NULL};
     sim_session_init(&s.ses, &sp, &io, &run, &world, &joint, &o.rp);
     publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &o.rp, &o.wp, 0);
-    fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "
+    fprintf(stderr, "sim: map %s (%dx%d, %" PRIu64 " joint states), %u trials, seed %" PRIu64 ", success %.3g; "
                     "%s on %s, %s on %s, records on %s%s%s\n",
             map.name, map.width, map.height, sim_run_states_total(&world), o.rp.trials, o.rp.seed,
             o.wp.success_prob, s.ch_step, buses.url[PROC_BUS_STEP], s.ch_action, buses.url[PROC_BUS_ANSWER],
