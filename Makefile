@@ -491,6 +491,11 @@ build/tests/test_multi_full: tests/unit/multi/test_multi_full.c build/tests/mult
 	  build/tests/multi-s4/three_5x5/libapq_core.a -lcmocka -lm -o $@
 UNIT_BINS += build/tests/test_multi_store build/tests/test_multi_full
 test-unit: build/tests/test_multi_store build/tests/test_multi_full
+# build/maps-values-big/<map>: the N-robot learner with room for 65,536 states
+# and 1,048,576 values (9.5 MB an agent): how much informed and uninformed
+# robots learn in when nothing is skipped (the measurement behind
+# apq_multi.h's default capacities; firmware/README.md, "The N-robot store").
+$(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
     build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build

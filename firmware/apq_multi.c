@@ -33,6 +33,10 @@ int apq_params_check(const apq_params_t *p)
 
 /* ---- keys and hashing ---------------------------------------------------- */
 
+/* A joint state of the map (a function, so that a 32-bit key compares
+ * without a warning on maps of exactly 2^32 states). */
+static int state_in_range(uint64_t s) { return s < APQ_NUM_STATES_U64; }
+
 /* Fibonacci hashing of a 64-bit key: the top bits of key * 2^64/phi. */
 static inline uint32_t home_of(uint64_t key, uint32_t slots)
 {
@@ -49,12 +53,14 @@ static inline uint32_t home_of(uint64_t key, uint32_t slots)
  * its probe sequence (-1 when none within the bound). */
 static int32_t state_find(const apq_agent_t *agent, apq_state_t s, int32_t *free_slot)
 {
-    const uint64_t key = s + 1u;
+    *free_slot = -1;
+    if (s >= APQ_KEY_FREE) { return -1; } /* never stored (see apq_multi.h) */
+    const apq_key_t key = (apq_key_t)s;
     uint32_t i = home_of(key, APQ_STATE_SLOTS);
     for (uint32_t k = 0; k < STATE_PROBES; k++) {
-        const uint64_t got = agent->state_key[i];
+        const apq_key_t got = agent->state_key[i];
         if (got == key) { return (int32_t)i; }
-        if (got == 0) {
+        if (got == APQ_KEY_FREE) {
             *free_slot = (int32_t)i;
             return -1;
         }
@@ -115,10 +121,28 @@ static inline uint32_t others_of(unsigned me, const uint8_t actions[APQ_MAX_ROBO
 
 /* ---- reading a state ----------------------------------------------------- */
 
+/* A state's history, 32 or 48 bits. */
+static inline uint64_t hist_of(const apq_agent_t *agent, uint32_t slot)
+{
+#if APQ_HIST_HIGH
+    return agent->state_hist_lo[slot] | (uint64_t)agent->state_hist_hi[slot] << 32;
+#else
+    return agent->state_hist_lo[slot];
+#endif
+}
+
+static inline void hist_set(apq_agent_t *agent, uint32_t slot, uint64_t bits)
+{
+    agent->state_hist_lo[slot] = (uint32_t)bits;
+#if APQ_HIST_HIGH
+    agent->state_hist_hi[slot] = (uint16_t)(bits >> 32);
+#endif
+}
+
 typedef struct {
     apq_state_t s;
     int32_t slot;          /* state slot, -1: not stored (all values initial) */
-    apq_hist_t hist_bits;
+    uint64_t hist_bits;
     uint8_t hist_len;
     q16_16_t init[APQ_NUM_ACTIONS]; /* Q_init(s, a), as stored and loaded */
 } view_t;
@@ -129,7 +153,7 @@ static view_t view_of(const apq_agent_t *agent, apq_state_t s)
     int32_t free_slot;
     v.slot = state_find(agent, s, &free_slot);
     if (v.slot >= 0) {
-        v.hist_bits = agent->state_hist_bits[v.slot];
+        v.hist_bits = hist_of(agent, (uint32_t)v.slot);
         v.hist_len = agent->state_hist_len[v.slot];
     }
     const uint32_t own = cell_of(s, agent->robot_id);
@@ -244,8 +268,8 @@ static void learn(apq_agent_t *agent, apq_state_t s, unsigned own, uint32_t othe
             return;
         }
         si = free_slot;
-        agent->state_key[si] = s + 1u;
-        agent->state_hist_bits[si] = 0;
+        agent->state_key[si] = (apq_key_t)s;
+        hist_set(agent, (uint32_t)si, 0);
         agent->state_hist_len[si] = 0;
         agent->states_used++;
     }
@@ -254,7 +278,7 @@ static void learn(apq_agent_t *agent, apq_state_t s, unsigned own, uint32_t othe
     if (vi < 0) {
         if (free_slot < 0) {
             if (new_state) {
-                agent->state_key[si] = 0;
+                agent->state_key[si] = APQ_KEY_FREE;
                 agent->states_used--;
             }
             agent->skipped_updates++;
@@ -270,7 +294,7 @@ static void learn(apq_agent_t *agent, apq_state_t s, unsigned own, uint32_t othe
     const int64_t delta = q16_round_shift(((int64_t)target - old) * alpha, Q16_FRAC_BITS);
     agent->value_q[vi] = apq_q_store(q16_sat64((int64_t)old + delta));
     agent->updates++;
-    agent->state_hist_bits[si] = (apq_hist_t)((agent->state_hist_bits[si] << APQ_HIST_ENTRY_BITS) | others);
+    hist_set(agent, (uint32_t)si, (hist_of(agent, (uint32_t)si) << APQ_HIST_ENTRY_BITS) | others);
     if (agent->state_hist_len[si] < APQ_HISTORY_LEN) { agent->state_hist_len[si]++; }
 }
 
@@ -288,6 +312,7 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
     agent->params.sample_len = params->sample_len;
     agent->params.informed = params->informed;
     rng_seed(&agent->rng, seed);
+    for (uint32_t i = 0; i < APQ_STATE_SLOTS; i++) { agent->state_key[i] = APQ_KEY_FREE; }
     return APQ_OK;
 }
 
@@ -300,7 +325,7 @@ q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial)
 
 uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
 {
-    if (state >= APQ_NUM_STATES_U64) { return APQ_ACTION_INVALID; }
+    if (!state_in_range(state)) { return APQ_ACTION_INVALID; }
     const view_t v = view_of(agent, state);
     int64_t eu[APQ_NUM_ACTIONS];
     whole_history(agent, &v, eu);
@@ -403,7 +428,7 @@ uint32_t apq_q_checksum(const apq_agent_t *agent)
         if (key == 0) { continue; }
         const uint32_t k = key - 1u, others = k % APQ_JOINT_OTHER, own = (k / APQ_JOINT_OTHER) % APQ_NUM_ACTIONS;
         const uint32_t slot = k / APQ_ROW_VALUES;
-        const uint64_t s = agent->state_key[slot] - 1u;
+        const uint64_t s = agent->state_key[slot];
         uint32_t h = FNV1A32_INIT;
         h = fnv1a32_u32le(h, (uint32_t)s);
         h = fnv1a32_u32le(h, (uint32_t)(s >> 32));
@@ -430,11 +455,11 @@ int apq_state_check(const apq_agent_t *agent)
 {
     uint32_t used = 0;
     for (uint32_t i = 0; i < APQ_STATE_SLOTS; i++) {
-        const uint64_t key = agent->state_key[i];
+        const apq_key_t key = agent->state_key[i];
         if (agent->state_hist_len[i] > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
-        if (key == 0) { continue; }
+        if (key == APQ_KEY_FREE) { continue; }
         int32_t free_slot;
-        if (key > APQ_NUM_STATES_U64 || state_find(agent, key - 1u, &free_slot) != (int32_t)i) { return APQ_ERR_PARAM; }
+        if (!state_in_range(key) || state_find(agent, key, &free_slot) != (int32_t)i) { return APQ_ERR_PARAM; }
         used++;
     }
     if (used != agent->states_used) { return APQ_ERR_PARAM; }
@@ -444,7 +469,8 @@ int apq_state_check(const apq_agent_t *agent)
         if (key == 0) { continue; }
         const uint32_t slot = (key - 1u) / APQ_ROW_VALUES;
         int32_t free_slot;
-        if (slot >= APQ_STATE_SLOTS || agent->state_key[slot] == 0 || value_find(agent, key, &free_slot) != (int32_t)i) {
+        if (slot >= APQ_STATE_SLOTS || agent->state_key[slot] == APQ_KEY_FREE ||
+            value_find(agent, key, &free_slot) != (int32_t)i) {
             return APQ_ERR_PARAM;
         }
         used++;

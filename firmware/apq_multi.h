@@ -17,7 +17,12 @@
  * counted, as in the pair learner's sparse store.
  *
  * Hashing and probing as the pair learner's sparse store (Fibonacci
- * hashing, triangular probing); keys are stored + 1 so that 0 is free. */
+ * hashing, triangular probing). A state key is the joint state itself, 32
+ * bits where the map's joint states fit (up to 4 robots on 256 cells, 3 on
+ * 1625), and all ones marks a free slot: that number is no joint state, or
+ * on a map of exactly 2^32 of them (4 robots, 256 cells) the state of every
+ * robot in the last cell, which never happens (robots never share a cell)
+ * and which the store refuses to hold. A value key is stored + 1, 0 free. */
 #ifndef APQ_MULTI_H
 #define APQ_MULTI_H
 
@@ -29,8 +34,18 @@
 
 /* Joint states fit 64 bits: at most 4 robots of at most 4096 cells (sim_map.h). */
 typedef uint64_t apq_state_t;
-#define APQ_NUM_STATES_U64 ((uint64_t)APQ_NUM_CELLS * APQ_NUM_CELLS * \
-    (APQ_NUM_ROBOTS > 2 ? APQ_NUM_CELLS : 1u) * (APQ_NUM_ROBOTS > 3 ? APQ_NUM_CELLS : 1u))
+/* (no casts: #if evaluates it, in 64-bit arithmetic) */
+#define APQ_NUM_STATES_PP (APQ_NUM_CELLS * APQ_NUM_CELLS * (APQ_NUM_ROBOTS > 2 ? APQ_NUM_CELLS : 1) * \
+    (APQ_NUM_ROBOTS > 3 ? APQ_NUM_CELLS : 1))
+#define APQ_NUM_STATES_U64 ((uint64_t)APQ_NUM_CELLS * APQ_NUM_CELLS * (APQ_NUM_ROBOTS > 2 ? APQ_NUM_CELLS : 1u) * \
+    (APQ_NUM_ROBOTS > 3 ? APQ_NUM_CELLS : 1u))
+#if APQ_NUM_STATES_PP <= 4294967296
+typedef uint32_t apq_key_t;
+#define APQ_KEY_FREE UINT32_MAX
+#else
+typedef uint64_t apq_key_t;
+#define APQ_KEY_FREE UINT64_MAX
+#endif
 
 /* Capacities (make APQ_SLOTS=N and APQ_VALUE_SLOTS=N override them): the
  * defaults are sized for informed robots (measured in firmware/README.md,
@@ -51,14 +66,11 @@ _Static_assert(APQ_VALUE_SLOTS >= 2 && APQ_VALUE_SLOTS <= 65536 * 64 && (APQ_VAL
 #endif
 _Static_assert(APQ_PROBE_MAX >= 1, "at least one probe");
 
-/* A history entry is one joint action of the others, 2(N-1) bits. */
+/* A history entry is one joint action of the others, 2(N-1) bits: the
+ * history is 32 bits, and for four robots (48 bits) 16 more. */
 #define APQ_HIST_ENTRY_BITS (2u * APQ_OTHERS)
-#if APQ_HIST_ENTRY_BITS * APQ_HISTORY_LEN <= 32
-typedef uint32_t apq_hist_t;
-#else
-typedef uint64_t apq_hist_t;
-#endif
-_Static_assert(APQ_HIST_ENTRY_BITS * APQ_HISTORY_LEN <= 64, "history packs into 64 bits");
+#define APQ_HIST_HIGH (2 * (APQ_NUM_ROBOTS - 1) * APQ_HISTORY_LEN > 32)
+_Static_assert(APQ_HIST_ENTRY_BITS * APQ_HISTORY_LEN <= 48, "history packs into 48 bits");
 
 #define APQ_STORE_KIND APQ_STORE_VALUES
 #define APQ_STORE_CAPACITY ((uint32_t)APQ_STATE_SLOTS)
@@ -78,15 +90,19 @@ typedef struct {
     uint32_t states_used;
     uint32_t values_used;
     /* Struct of arrays: probing reads only the keys. */
-    uint64_t state_key[APQ_STATE_SLOTS];   /* joint state + 1; 0: free */
-    apq_hist_t state_hist_bits[APQ_STATE_SLOTS]; /* newest entry in the low bits */
+    apq_key_t state_key[APQ_STATE_SLOTS];  /* joint state; APQ_KEY_FREE: free */
+    uint32_t state_hist_lo[APQ_STATE_SLOTS]; /* the history, newest entry in the low bits */
+#if APQ_HIST_HIGH
+    uint16_t state_hist_hi[APQ_STATE_SLOTS]; /* its bits 32..47 */
+#endif
     uint8_t state_hist_len[APQ_STATE_SLOTS];
     uint32_t value_key[APQ_VALUE_SLOTS];   /* (slot * 4 + own) * 4^(N-1) + others, + 1; 0: free */
     apq_q_t value_q[APQ_VALUE_SLOTS];      /* read with apq_q_load */
 } apq_agent_t;
 
 /* The learning state's RAM budget: the two tables and 128 bytes. */
-#define APQ_AGENT_BUDGET_BYTES ((uint64_t)APQ_STATE_SLOTS * (8u + sizeof(apq_hist_t) + 1u) + \
+#define APQ_STATE_BYTES (sizeof(apq_key_t) + 4u + 2u * APQ_HIST_HIGH + 1u)
+#define APQ_AGENT_BUDGET_BYTES ((uint64_t)APQ_STATE_SLOTS * APQ_STATE_BYTES + \
     (uint64_t)APQ_VALUE_SLOTS * (4u + sizeof(apq_q_t)) + 128u)
 _Static_assert(sizeof(apq_agent_t) <= APQ_AGENT_BUDGET_BYTES, "agent over its RAM budget");
 _Static_assert((uint64_t)APQ_STATE_SLOTS * 4u * APQ_JOINT_OTHER < UINT32_MAX, "value keys fit 32 bits");

@@ -64,7 +64,8 @@ void batch_trials_header(FILE *f);
 void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq);
 /* The evaluations: the host tools' columns, then the equilibrium check
  * (nash, best_response_0, best_response_1), which only the batch runner
- * can make: it holds both agents. */
+ * can make: it holds both agents. nash NULL: no check (more than two
+ * robots), the cells empty. */
 /* With --stochastic (`stochastic` nonzero, `verdict` not NULL) the
  * stochastic verdict's columns follow (SIM_VERDICT_CSV_COLUMNS). */
 void batch_evals_header(FILE *f, int stochastic);

@@ -92,7 +92,10 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
              * The agents are as the evaluation left them (it changes no
              * learning), so the check replays exactly that evaluation. */
             sim_joint_nash_t nash;
-            if (sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
+            char nash_why[200];
+            const int nash_checked = sim_joint_nash_supported(&world, nash_why, sizeof nash_why);
+            if (nash_checked &&
+                sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
                 fprintf(stderr, "apq_batch: out of memory for the equilibrium check\n");
                 sim_summary_free(&sum);
                 return 1;
@@ -117,8 +120,9 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
                 sim_summary_set_stochastic(&sum, &verdict);
             }
             sim_summary_add_eval(&sum, &st.eval);
-            sim_summary_add_nash(&sum, &nash);
-            if (evals) { batch_eval_row(evals, &st.eval, &nash, cfg->stochastic ? &verdict.last : NULL); }
+            /* (more than two robots: no equilibrium check, "nash" is null and its cells empty) */
+            if (nash_checked) { sim_summary_add_nash(&sum, &nash); }
+            if (evals) { batch_eval_row(evals, &st.eval, nash_checked ? &nash : NULL, cfg->stochastic ? &verdict.last : NULL); }
         }
         if (st.events & SIM_EVENT_TRIAL) {
             sim_summary_add_trial(&sum, &st.trial);

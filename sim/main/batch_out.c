@@ -63,9 +63,15 @@ void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_
     fprintf(f, "%d,%d", es->after_trial, es->solved);
     int_cells(f, es->arrival_step);
     int_cells(f, es->shortest);
-    fprintf(f, ",%d,%d,%d,%d,%d,%d,%d,%d,%d", es->collisions, es->converged_trial, es->solved_streak, es->steps,
-            es->cap, es->arrival_sum, es->optimal_sum, es->optimal_makespan, nash->nash);
-    int_cells(f, nash->best_response);
+    fprintf(f, ",%d,%d,%d,%d,%d,%d,%d,%d,", es->collisions, es->converged_trial, es->solved_streak, es->steps,
+            es->cap, es->arrival_sum, es->optimal_sum, es->optimal_makespan);
+    if (nash) {
+        fprintf(f, "%d", nash->nash);
+        int_cells(f, nash->best_response);
+    } else {
+        /* no equilibrium check (more than two robots): the cells are empty */
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fputc(',', f); }
+    }
     if (verdict) { sim_verdict_csv_cells(f, verdict); }
     fputc('\n', f);
 }

@@ -48,7 +48,7 @@ static void test_full_store_skips_and_counts(void **state)
     assert_int_equal(apq_state_check(&agent), APQ_OK);
     /* no state slot without a value: the slots given back are free again */
     for (uint32_t s = 0; s < APQ_STATE_SLOTS; s++) {
-        if (agent.state_key[s] == 0) { continue; }
+        if (agent.state_key[s] == APQ_KEY_FREE) { continue; }
         int has_value = 0;
         for (uint32_t i = 0; i < APQ_VALUE_SLOTS; i++) {
             has_value |= agent.value_key[i] != 0 && (agent.value_key[i] - 1u) / APQ_ROW_VALUES == s;

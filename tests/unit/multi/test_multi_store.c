@@ -150,9 +150,9 @@ static void test_accounts_and_checksum(void **state)
     assert_int_not_equal(apq_q_checksum(&agent), apq_q_checksum(&other_agent));
     other_agent = agent;
     for (uint32_t i = 0; i < APQ_STATE_SLOTS; i++) {
-        if (other_agent.state_key[i] != 0) {
+        if (other_agent.state_key[i] != APQ_KEY_FREE) {
             other_agent.state_key[(i + 1) % APQ_STATE_SLOTS] = other_agent.state_key[i];
-            other_agent.state_key[i] = 0;
+            other_agent.state_key[i] = APQ_KEY_FREE;
             break;
         }
     }
@@ -180,6 +180,20 @@ static void test_evaluation_changes_nothing(void **state)
     assert_true(agent.updates == other_agent.updates);
 }
 
+/* 32-bit keys where the joint states fit; all ones, the free mark, is no
+ * joint state of this map (on a map of exactly 2^32 joint states it is all
+ * robots in the last cell, which no run reaches, and is never stored). */
+static void test_keys_are_32_bits_and_the_free_mark_is_no_state(void **state)
+{
+    (void)state;
+    assert_int_equal(sizeof(apq_key_t), 4);
+    assert_true(APQ_NUM_STATES_U64 < (uint64_t)APQ_KEY_FREE);
+    assert_int_equal(apq_init(&agent, 0, &PARAMS, 1), APQ_OK);
+    assert_int_equal(apq_greedy_action(&agent, APQ_KEY_FREE), APQ_ACTION_INVALID);
+    for (uint32_t i = 0; i < APQ_STATE_SLOTS; i++) { assert_true(agent.state_key[i] == APQ_KEY_FREE); }
+    assert_int_equal(apq_state_check(&agent), APQ_OK);
+}
+
 static void test_bad_observations_are_counted(void **state)
 {
     (void)state;
@@ -201,6 +215,7 @@ int main(void)
         cmocka_unit_test(test_one_update_stores_one_value),
         cmocka_unit_test(test_accounts_and_checksum),
         cmocka_unit_test(test_evaluation_changes_nothing),
+        cmocka_unit_test(test_keys_are_32_bits_and_the_free_mark_is_no_state),
         cmocka_unit_test(test_bad_observations_are_counted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
