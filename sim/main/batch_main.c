@@ -92,7 +92,10 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
              * The agents are as the evaluation left them (it changes no
              * learning), so the check replays exactly that evaluation. */
             sim_joint_nash_t nash;
-            if (sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
+            char nash_why[200];
+            const int nash_checked = sim_joint_nash_supported(&world, nash_why, sizeof nash_why);
+            if (nash_checked &&
+                sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
                 fprintf(stderr, "apq_batch: out of memory for the equilibrium check\n");
                 sim_summary_free(&sum);
                 return 1;
@@ -117,8 +120,9 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
                 sim_summary_set_stochastic(&sum, &verdict);
             }
             sim_summary_add_eval(&sum, &st.eval);
-            sim_summary_add_nash(&sum, &nash);
-            if (evals) { batch_eval_row(evals, &st.eval, &nash, cfg->stochastic ? &verdict.last : NULL); }
+            /* (more than two robots: no equilibrium check, "nash" is null and its cells empty) */
+            if (nash_checked) { sim_summary_add_nash(&sum, &nash); }
+            if (evals) { batch_eval_row(evals, &st.eval, nash_checked ? &nash : NULL, cfg->stochastic ? &verdict.last : NULL); }
         }
         if (st.events & SIM_EVENT_TRIAL) {
             sim_summary_add_trial(&sum, &st.trial);
@@ -165,12 +169,13 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     if (!cfg->no_trial_rows) { snprintf(sum.trials_csv, sizeof sum.trials_csv, "%s", trials_name); }
     snprintf(sum.evals_csv, sizeof sum.evals_csv, "%s", evals_name);
 
-    _Static_assert(APQ_NUM_ROBOTS == 2, "the result line names two checksums");
-    char line[300];
-    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%u %d %.2f %08x %08x %" PRIu64 " %.0f %s\n", spec->seed,
+    /* seed trials explored/total converged mean-length checksum-per-robot steps steps/s init */
+    char line[300], sums[APQ_MAX_ROBOTS * 9 + 1] = "";
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { snprintf(sums + 9 * r, 10, " %08x", (unsigned)sum.q_checksum[r]); }
+    snprintf(line, sizeof line, "%" PRIu64 " %u %u/%" PRIu64 " %d %.2f%s %" PRIu64 " %.0f %s\n", spec->seed,
              sum.trials, sum.states_explored, sum.states_total, sum.converged_trial,
-             sim_summary_mean_trial_length(&sum), (unsigned)sum.q_checksum[0], (unsigned)sum.q_checksum[1],
-             sum.steps_total, (double)sum.steps_total / (dt > 0 ? dt : 1e-9), init);
+             sim_summary_mean_trial_length(&sum), sums, sum.steps_total, (double)sum.steps_total / (dt > 0 ? dt : 1e-9),
+             init);
     fputs(line, stdout);
     fflush(stdout);
     if (json && sim_summary_format(&sum, json, json_size) < 0) {
