@@ -15,7 +15,10 @@
 #  5. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
 #     two layouts, the processes alone in the same two layouts and the sim-run
 #     pipeline, interleaved repetitions, medians with min-max and the ratios
-#     between them.
+#     between them;
+#  6. the re-send timer under loss (bench/resend.sh): lossless against
+#     --drop-rate 0.1 on every process, interleaved, and a 20 ms link where
+#     the kernel has netem.
 # Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -104,3 +107,4 @@ else
     echo "LCM with a QEMU robot: skipped (needs build/bin/apq_bridge, $image and qemu-system-arm: make qemu-robot)"
 fi
 bench/lockstep.sh "$port"
+bench/resend.sh "$port"
