@@ -49,7 +49,7 @@ void sim_rto_timeout(sim_rto_t *e)
 
 void sim_rto_ambiguous(sim_rto_t *e, int64_t since_us)
 {
-    if (e->samples == 0 || since_us > 2 * e->base_us) { e->escalate = 1; }
+    if (e->samples == 0 || since_us > 2 * e->base_us || e->backoffs >= SIM_RTO_ESCALATE_TIMEOUTS) { e->escalate = 1; }
 }
 
 void sim_rto_step(sim_rto_t *e)

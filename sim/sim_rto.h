@@ -14,9 +14,11 @@
  * keeps the whole backed-off RTO for the next packet until a sample. Here a
  * step begins with SRTT + max(G, 4 RTTVAR), unless the robot's answer to the
  * last re-sent step said the estimate is too small (sim_rto_ambiguous: no
- * sample yet, or the answer came later than twice that RTO after the
+ * sample yet; or the answer came later than twice that RTO after the
  * latest transmission, so it is not just a loss the re-send repaired, as an
- * answer to the re-send comes about SRTT after it): then with the RTO the
+ * answer to the re-send comes about SRTT after it; or the step timed out
+ * SIM_RTO_ESCALATE_TIMEOUTS times, more than random loss explains, 4% of
+ * the steps at --drop-rate 0.1 on every process): then with the RTO the
  * previous step began with, doubled. Why: the RFC's backoff is
  * for congestion; our losses are random (a radio, --drop-rate) and the
  * lockstep has one step in flight, so carrying the doublings of an unlucky
@@ -26,11 +28,14 @@
  * the timer, while the answers come late, until the round trip fits under
  * it and gives a sample, which is what Karn's rule needs (a round trip that
  * jumps from 0.1 ms to 40 ms is found in about nine steps).
- * Within one step the RTO doubles at most max_doublings times (16 x the
- * step's start): each try fails alike under random loss, so unbounded
+ * Within one step the RTO doubles at most max_doublings times (once: 2 x
+ * the step's start): each try fails alike under random loss, so unbounded
  * doubling makes the expected wait grow with the chance of a failed try,
  * without bound once half the tries fail (as when a robot's process is not
- * scheduled for a while on a loaded machine: waits of seconds were seen).
+ * scheduled for a while on a loaded machine: waits of seconds were seen);
+ * measured interleaved at --drop-rate 0.1 on every process, 1,500 trials,
+ * 5x5 informed: 2,638 and 1,966 steps/s with one doubling, 2,290 and 1,738
+ * with two, 1,001 and 1,334 with four.
  *
  * Pure arithmetic, no clock of its own: times are microseconds the caller
  * measured (the session's clock). */
@@ -48,7 +53,9 @@ typedef struct {
 
 /* The bounds above. */
 #define SIM_RTO_PARAMS_DEFAULT                                                                                   \
-    {.initial_us = 5000, .min_us = 150, .max_us = 1000000, .granularity_us = 50, .max_doublings = 4}
+    {.initial_us = 5000, .min_us = 150, .max_us = 1000000, .granularity_us = 50, .max_doublings = 1}
+/* Timeouts in one step that make the next step begin backed off (above). */
+#define SIM_RTO_ESCALATE_TIMEOUTS 3
 
 typedef struct {
     sim_rto_params_t params;
@@ -70,8 +77,9 @@ void sim_rto_sample(sim_rto_t *e, int64_t rtt_us);
 /* The timer expired: RTO doubles, up to max_us (and max_doublings a step). */
 void sim_rto_timeout(sim_rto_t *e);
 /* The robot answered a re-sent step (no sample: Karn's rule), since_us after
- * its latest transmission: later than twice SRTT + max(G, 4 RTTVAR), or
- * before any sample, the next step begins backed off (above). */
+ * its latest transmission: later than twice SRTT + max(G, 4 RTTVAR), after
+ * SIM_RTO_ESCALATE_TIMEOUTS timeouts, or before any sample, the next step
+ * begins backed off (above). */
 void sim_rto_ambiguous(sim_rto_t *e, int64_t since_us);
 /* A new step: RTO = the previous step's start doubled after an ambiguous
  * answer that escalates, else SRTT + max(G, 4 RTTVAR) (above). */

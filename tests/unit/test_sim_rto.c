@@ -11,7 +11,7 @@
 
 #include "sim_rto.h"
 
-static const sim_rto_params_t P = SIM_RTO_PARAMS_DEFAULT; /* 5 ms, 0.15 ms .. 1 s, G 50 us, 4 doublings */
+static const sim_rto_params_t P = SIM_RTO_PARAMS_DEFAULT; /* 5 ms, 0.15 ms .. 1 s, G 50 us, 1 doubling a step */
 
 static void test_the_rto_before_a_sample_is_the_initial_one(void **state)
 {
@@ -72,18 +72,31 @@ static void test_timeouts_double_the_rto_a_bounded_number_of_times_a_step(void *
     sim_rto_t e;
     sim_rto_init(&e, &P);
     sim_rto_sample(&e, 800); /* 2400 */
+    sim_rto_timeout(&e);
+    sim_rto_timeout(&e);
+    assert_int_equal(sim_rto_us(&e), 4800); /* the default: one doubling a step */
+    /* the answer came within twice the RTO of the latest re-send, after two timeouts: a loss repaired,
+     * the next step starts at 2400 */
+    sim_rto_ambiguous(&e, 4800);
+    sim_rto_step(&e);
+    assert_int_equal(sim_rto_us(&e), 2400);
+    /* three timeouts: the next step starts backed off */
+    for (int i = 0; i < 3; i++) { sim_rto_timeout(&e); }
+    sim_rto_ambiguous(&e, 100);
+    sim_rto_step(&e);
+    assert_int_equal(sim_rto_us(&e), 4800);
+    sim_rto_params_t four = P;
+    four.max_doublings = 4;
+    sim_rto_init(&e, &four);
+    sim_rto_sample(&e, 800);
     const int64_t expect[] = {4800, 9600, 19200, 38400, 38400, 38400};
     for (int i = 0; i < 6; i++) {
         sim_rto_timeout(&e);
         assert_int_equal(sim_rto_us(&e), expect[i]);
     }
     assert_int_equal(e.timeouts, 6);
-    /* the answer came within the RTO of the latest re-send: a loss repaired, the next step starts at 2400 */
-    sim_rto_ambiguous(&e, 2400);
-    sim_rto_step(&e);
-    assert_int_equal(sim_rto_us(&e), 2400);
     /* the ceiling */
-    sim_rto_params_t low = P;
+    sim_rto_params_t low = four;
     low.max_us = 10000;
     sim_rto_init(&e, &low);
     sim_rto_sample(&e, 800);
