@@ -29,9 +29,26 @@ def test_lossy_duplicating_network_gives_exactly_the_same_run():
     end = res.finished[0]
     assert end.resends > 0  # faults really happened
     assert res.rec.reports[0].duplicates > 0
+    assert "re-send timer fixed, every 0.200 ms" in res.sim_err
     clean = run_system(7932, init="uninformed", seed=seed, trials=trials)
     assert [t.steps for t in res.rec.trials] == [t.steps for t in clean.rec.trials]
     assert [t.states_explored for t in res.rec.trials] == [t.states_explored for t in clean.rec.trials]
+
+
+def test_lossy_network_with_the_adaptive_re_send_timer_gives_exactly_the_same_run():
+    """The same faults without --resend-ms: the adaptive timer (each robot's
+    round trip measured, sim/sim_rto.h) does the re-sending."""
+    trials, seed = 400, 3
+    res = run_system(7928, init="uninformed", seed=seed, trials=trials, sim_extra=[*FAULTS, "--fault-seed", "5"],
+                     robot_extra=[*FAULTS, "--fault-seed", "9"])
+    assert res.sim_rc == 0, res.sim_err
+    _, sums = batch_run("5x5", "uninformed", seed, trials)
+    assert res.checksums() == sums
+    assert res.finished[0].resends > 0
+    assert "re-send timer adaptive (RFC 6298" in res.sim_err
+    timer = next(line for line in res.sim_err.splitlines() if "re-send timer" in line)
+    assert f"; {res.finished[0].resends} re-sends, " in timer
+    assert "robot 0 SRTT" in timer and "robot 1 SRTT" in timer
 
 
 def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
