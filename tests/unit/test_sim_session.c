@@ -512,8 +512,9 @@ static void test_the_adaptive_timer_repairs_losses_within_a_few_round_trips(void
 /* 20 ms each way (netem's delay on loopback, which this kernel lacks), up
  * to 1 ms of jitter, 10% lost: the timer finds the 40 ms round trip from
  * its 5 ms start (Karn: no sample while every step is re-sent) and fewer
- * than 1% of the re-sends are spurious (seeds 5, 6, 7 of the drops and
- * jitter: 9 of 810, 2 of 848, 5 of 808; seed 7 here). */
+ * than 1% of the re-sends are spurious (seeds 5 to 9 of the drops and
+ * jitter: 10 of 816, 2 of 848, 5 of 809, 5 of 848, 6 of 777: 0.7% of all,
+ * one seed over 1%; seed 7 here). */
 static void test_the_adaptive_timer_on_a_20_ms_link_sends_few_spurious_re_sends(void **state)
 {
     net.delay_us = 20 * MS;
