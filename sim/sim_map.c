@@ -83,8 +83,8 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
                                     (unsigned)(unsigned char)c);
                     }
                     if ((c >= 'E' && c <= 'Z') || (c >= 'e' && c <= 'z')) {
-                        return fail(err, line, x + 1, "unexpected '%c'; a map has at most %d robots "
-                                    "(starts A-D, goals a-d)", c, APQ_MAX_ROBOTS);
+                        return fail(err, line, x + 1, "unexpected '%c'; expected one of . # A-D a-d "
+                                    "(a map has at most %d robots)", c, APQ_MAX_ROBOTS);
                     }
                     return fail(err, line, x + 1, "unexpected '%c'; expected one of . # A-D a-d", c);
                 }

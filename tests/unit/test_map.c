@@ -235,7 +235,7 @@ static void test_parse_crlf(void **state)
 static void test_error_unknown_character(void **state)
 {
     expect_error_at("; comment\n.....\n.b.a.\n..x..\n.A.B.\n", 4, 3,
-                    "unexpected 'x'; a map has at most 4 robots (starts A-D, goals a-d)");
+                    "unexpected 'x'; expected one of . # A-D a-d (a map has at most 4 robots)");
     expect_error_at(".....\n.b.a.\n..?..\n.A.B.\n", 3, 3, "unexpected '?'; expected one of . # A-D a-d");
     expect_error_at("Z....\n.b.a.\n.....\n.A.B.\n", 1, 1, "unexpected 'Z'");
     /* a space and a tab: non-printables are shown in hex */
@@ -284,8 +284,8 @@ static void test_error_robot_letters(void **state)
     /* C and D without B: B is missing first */
     expect_error_at("Cc.Dd\n...a.\n.....\n.A...\n", 0, 0, "missing B (robot 1's start)");
     /* a fifth robot */
-    expect_error_at("CcDdE\n.b.a.\n.....\n.A.B.\n", 1, 5, "unexpected 'E'; a map has at most 4 robots");
-    expect_error_at("CcDde\n.b.a.\n.....\n.A.B.\n", 1, 5, "unexpected 'e'; a map has at most 4 robots");
+    expect_error_at("CcDdE\n.b.a.\n.....\n.A.B.\n", 1, 5, "unexpected 'E'; expected one of . # A-D a-d (a map has at most 4 robots)");
+    expect_error_at("CcDde\n.b.a.\n.....\n.A.B.\n", 1, 5, "unexpected 'e'; expected one of . # A-D a-d (a map has at most 4 robots)");
     /* duplicates of the new letters */
     expect_error_at("CcC..\n.b.a.\n.....\n.A.B.\n", 1, 3, "second 'C'; robot 2's start is already on line 1");
     expect_error_at("Cc.Dd\n.b.a.\n.d...\n.A.B.\n", 3, 2, "second 'd'; robot 3's goal is already on line 1");
