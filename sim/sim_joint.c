@@ -426,6 +426,7 @@ int sim_joint_nash_ws(const sim_world_t *w, const sim_joint_t *j, sim_joint_nash
     const sim_map_t *m = &w->map;
     const uint32_t cells = (uint32_t)sim_map_cells(m);
     memset(out, 0, sizeof *out);
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) { out->arrival[r] = out->best_response[r] = -1; }
     if (m->num_robots != 2) { return -2; }
     if (ws_reserve(ws, (size_t)cells * cells) != 0) { return -1; }
     /* a new call: the policies may have changed since the last one */
