@@ -138,10 +138,11 @@ int sim_joint_nash_supported(const sim_world_t *w, char *why, int why_size);
 typedef uint8_t (*sim_joint_policy_fn)(void *ctx, int robot, uint16_t pos0, uint16_t pos1);
 
 typedef struct {
-    int32_t arrival[2];       /* the pair's own arrival steps, -1 when not within the cap */
+    int32_t arrival[APQ_MAX_ROBOTS]; /* the pair's own arrival steps, -1 when not within the cap (or not checked) */
     int32_t collisions;       /* in the pair's own trajectory */
     int32_t steps;            /* length of that trajectory (both at goals, or the cap) */
-    int32_t best_response[2]; /* each robot's earliest arrival against the other's policy, -1: none within the cap */
+    int32_t best_response[APQ_MAX_ROBOTS]; /* each robot's earliest arrival against the other's policy, -1: none
+                               * within the cap (or not checked); entries from 2 on are -1 */
     uint8_t nash;             /* 1: arrival[r] == best_response[r] for both robots */
     uint8_t optimal;          /* 1: the pair's trajectory is jointly optimal (sim_joint_is_optimal) */
 } sim_joint_nash_t;
@@ -152,7 +153,8 @@ typedef struct {
  * within `cap`. The pair is a Nash equilibrium of the evaluation game when
  * neither robot could arrive earlier by deviating. `j` is w's joint optimum
  * (sim_joint_solve), for `optimal`. 0, -1 when memory cannot be had, -2
- * when w's map has more than two robots. */
+ * when w's map has more than two robots (out then says nothing: every
+ * arrival and best response -1, nash 0). */
 int sim_joint_nash(const sim_world_t *w, const sim_joint_t *j, sim_joint_policy_fn policy, void *ctx, int32_t cap,
                    sim_joint_nash_t *out);
 
