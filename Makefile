@@ -256,7 +256,7 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
-SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
+SIM_CORE := sim_map sim_collide sim_world sim_joint sim_mapf sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
 # the loop (sim_session), for apq_sim and the unit tests.

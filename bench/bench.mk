@@ -36,3 +36,12 @@ bench: build/bench/apq_float_baseline build/maps-sparse/23x23/apq_batch
 
 bench-strace: build build/bench/lcm_lockstep ## count the datagrams each process receives (strace -c -f), both layouts
 	bench/strace_count.sh $(PORT)
+
+# The N-robot joint search's benchmark (bench/mapf_bench.c: generated maps,
+# the benchmark's own; not part of the system).
+MAPF_BENCH_OBJ = build/obj/proc/proc_util.o build/obj/proc/proc_params.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o
+build/bench/apq_mapf_bench: bench/mapf_bench.c $(MAPF_BENCH_OBJ) build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< $(MAPF_BENCH_OBJ) $(CCD_LIBS) -lm -o $@
+
+bench: build/bench/apq_mapf_bench
