@@ -107,7 +107,6 @@ int sim_map_parse(const char *text, size_t len, const char *file, sim_map_t *map
     if (rows == 0) { return fail(err, 0, 0, "no grid rows found (the map is empty)"); }
     map->width = width;
     map->height = rows;
-    map->num_robots = 2;
     if (width * rows < 4) { return fail(err, 0, 0, "grid of %d cells; at least 4 needed", width * rows); }
     _Static_assert(APQ_NUM_ROBOTS == 2, "the map format has the letters of two robots");
     const char *names[APQ_NUM_ROBOTS][2] = {{"A (robot 0's start)", "a (robot 0's goal)"},

@@ -22,9 +22,8 @@ typedef struct {
     int width;
     int height;
     uint8_t wall[SIM_MAP_MAX_CELLS];
-    int num_robots;           /* TEMP shim until helper w's M1: 2..APQ_MAX_ROBOTS */
-    uint16_t start[APQ_MAX_ROBOTS];
-    uint16_t goal[APQ_MAX_ROBOTS];
+    uint16_t start[APQ_NUM_ROBOTS];
+    uint16_t goal[APQ_NUM_ROBOTS];
     uint32_t hash;            /* FNV-1a 32 of the file's bytes (fnv1a.h) */
     char name[64];            /* file name without directory and .map */
 } sim_map_t;

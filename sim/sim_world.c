@@ -56,7 +56,7 @@ int sim_world_single_next(const sim_world_t *w, int cell, int action)
     return n < 0 ? cell : n;
 }
 
-void sim_world_step(const sim_world_t *w, const uint16_t *pos, const uint8_t *act,
+void sim_world_step(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS], const uint8_t act[APQ_NUM_ROBOTS],
                     rng_t *rng, sim_step_result_t *out)
 {
     uint8_t success[APQ_NUM_ROBOTS];
@@ -67,15 +67,13 @@ void sim_world_step(const sim_world_t *w, const uint16_t *pos, const uint8_t *ac
     sim_world_outcome(w, pos, act, success, out);
 }
 
-void sim_world_outcome(const sim_world_t *w, const uint16_t *pos, const uint8_t *act,
-                       const uint8_t *success, sim_step_result_t *out)
+void sim_world_outcome(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS], const uint8_t act[APQ_NUM_ROBOTS],
+                       const uint8_t success[APQ_NUM_ROBOTS], sim_step_result_t *out)
 {
-    /* TEMP shim until helper w's M1: the N-robot rule of COMMON.md */
     const sim_map_t *m = &w->map;
-    const int n = m->num_robots ? m->num_robots : 2;
-    int move[APQ_MAX_ROBOTS], at_goal[APQ_MAX_ROBOTS], xy[APQ_MAX_ROBOTS][2], hit[APQ_MAX_ROBOTS] = {0};
+    int move[APQ_NUM_ROBOTS], at_goal[APQ_NUM_ROBOTS], xy[APQ_NUM_ROBOTS][2]; /* xy: x, y */
     memset(out, 0, sizeof *out);
-    for (int r = 0; r < n; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         at_goal[r] = pos[r] == m->goal[r];
         xy[r][0] = pos[r] % m->width;
         xy[r][1] = pos[r] / m->width;
@@ -85,26 +83,20 @@ void sim_world_outcome(const sim_world_t *w, const uint16_t *pos, const uint8_t 
         if (blocked(w, pos[r], act[r])) { out->bumped[r] = 1; continue; }
         move[r] = act[r];
     }
-    for (int again = 1; again;) {
-        again = 0;
-        for (int i = 0; i < n; i++) {
-            for (int j = i + 1; j < n; j++) {
-                if (sim_collide_robots(&w->col, xy[i][0], xy[i][1], move[i], xy[j][0], xy[j][1], move[j])) {
-                    if (!hit[i] || !hit[j] || move[i] != SIM_MOVE_STAY || move[j] != SIM_MOVE_STAY) { again = 1; }
-                    hit[i] = hit[j] = 1;
-                    move[i] = move[j] = SIM_MOVE_STAY;
-                }
-            }
+    if (sim_collide_robots(&w->col, xy[0][0], xy[0][1], move[0], xy[1][0], xy[1][1], move[1])) {
+        out->collided = 1;
+        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+            out->next[r] = pos[r];
+            out->reward[r] = w->reward_collision_q16;
         }
+        return;
     }
-    for (int r = 0; r < n; r++) {
+    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         int dx, dy;
         sim_move_delta(move[r], &dx, &dy);
         out->next[r] = (uint16_t)((xy[r][1] + dy) * m->width + xy[r][0] + dx);
-        out->reward[r] = hit[r] ? w->reward_collision_q16 : at_goal[r] ? 0 : w->reward_step_q16;
-        if (hit[r]) { out->collided = 1; }
+        out->reward[r] = at_goal[r] ? 0 : w->reward_step_q16;
     }
-    if (out->collided && n == 2) { return; }
     if (w->params.mistime_enabled) {
         _Static_assert(APQ_NUM_ROBOTS == 2, "mistiming is defined for two robots");
         int arrives[APQ_NUM_ROBOTS] = {!at_goal[0] && out->next[0] == m->goal[0],

@@ -38,11 +38,11 @@ typedef struct sim_world {
 } sim_world_t;
 
 typedef struct {
-    uint16_t next[APQ_MAX_ROBOTS];
-    q16_16_t reward[APQ_MAX_ROBOTS];
+    uint16_t next[APQ_NUM_ROBOTS];
+    q16_16_t reward[APQ_NUM_ROBOTS];
     uint8_t collided;      /* robot-robot collision: nothing moved */
-    uint8_t bumped[APQ_MAX_ROBOTS];     /* move blocked by a wall or the border */
-    uint8_t failed[APQ_MAX_ROBOTS];     /* move did not succeed (stochastic) */
+    uint8_t bumped[APQ_NUM_ROBOTS];     /* move blocked by a wall or the border */
+    uint8_t failed[APQ_NUM_ROBOTS];     /* move did not succeed (stochastic) */
 } sim_step_result_t;
 
 /* 0, or -1 with a message in `why` when a parameter is out of range. The
@@ -53,13 +53,13 @@ int sim_world_init(sim_world_t *w, const sim_map_t *map, const sim_world_params_
 /* One joint step from pos with actions act (APQ_ACTION_N..E; anything else
  * means stay). rng == NULL: every move succeeds and nothing is drawn;
  * otherwise one draw per robot not at its goal, robot 0 first. */
-void sim_world_step(const sim_world_t *w, const uint16_t *pos, const uint8_t *act,
+void sim_world_step(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS], const uint8_t act[APQ_NUM_ROBOTS],
                     rng_t *rng, sim_step_result_t *out);
 
 /* The same step with the success of each robot's move given (1: succeeds):
  * the deterministic core, used by the joint value iteration in the tests. */
-void sim_world_outcome(const sim_world_t *w, const uint16_t *pos, const uint8_t *act,
-                       const uint8_t *success, sim_step_result_t *out);
+void sim_world_outcome(const sim_world_t *w, const uint16_t pos[APQ_NUM_ROBOTS], const uint8_t act[APQ_NUM_ROBOTS],
+                       const uint8_t success[APQ_NUM_ROBOTS], sim_step_result_t *out);
 
 /* Where a robot alone at `cell` ends after a successful `action`: the
  * neighbour, or `cell` when a wall or the border blocks it (single-agent model). */
