@@ -434,12 +434,14 @@ static void make_map(const char *const *rows, int height)
 
 static void test_hand_worked(void **state)
 {
-    /* Four robots on an open 4x4 grid, each going straight to the opposite
-     * border along its own row or column, no two lines crossing:
-     *   A . . a     rows 0 and 3: robots 0 and 3 east, 3 moves each;
-     *   B . . .     columns 0..: robot 1 from (0,1) to (0,2)? no: see below
-     * Kept simpler: four parallel rows, each robot 3 moves east: no
-     * interaction, the sum is the solo sum 12, makespan 3. */
+    /* Four robots in four rows, each 3 moves east along its own row:
+     *   A . . a
+     *   B . . b
+     *   C . . c
+     *   D . . d
+     * Moving side by side in parallel rows never touches (footprint 0.4,
+     * one cell apart), so the solo paths are compatible: sum 4 x 3 = 12,
+     * makespan 3, no collision. */
     static const char *const rows4[] = {"A..a", "B..b", "C..c", "D..d"};
     make_map(rows4, 4);
     solve(NULL);
@@ -448,24 +450,20 @@ static void test_hand_worked(void **state)
     assert_int_equal(mapf.plan_collisions, 0);
     check_plan();
 
-    /* Three robots in a corridor with one bay (footprint 0.4: robots collide
-     * when they end in one cell or swap):
+    /* test_joint's corridor with one bay, two robots (worked out there):
      *   # # # . # # #
-     *   c A . . . B a      and robot 2 (C) starts at the west end, goal c is
-     * ... the corridor "a" goal at the east; three robots: robot 0 (1,1) ->
-     * (6,1), robot 1 (5,1) -> (0,1)... written as a concrete map below. */
+     *   b A . . . B a
+     * sum 13 (6 + 7: one robot yields into the bay), makespan 7. */
     static const char *const bay[] = {"###.###", "bA...Ba"};
     make_map(bay, 2);
     solve(NULL);
-    /* the two-robot corridor of test_joint: 13 and 7 */
     assert_int_equal(mapf.optimal_sum, 13);
     assert_int_equal(mapf.optimal_makespan, 7);
     check_plan();
 
-    /* A goal that blocks the only way: robot 1's goal b sits in the corridor
-     * between robot 0 and its goal, so once robot 1 is home robot 0 can
-     * never pass; and robot 1 can never leave the corridor's end to let
-     * robot 0 by first. Proven: no plan. */
+    /* One row, A . b . a B . C . c: robots 0 and 1 must pass each other in
+     * a corridor one cell wide, which only a swap (a collision) could do;
+     * robot 2 alone could arrive in 2. Proven: no plan for all three. */
     static const char *const blocked[] = {"A.b.aB.C.c"};
     make_map(blocked, 1);
     solve(NULL);
@@ -474,6 +472,7 @@ static void test_hand_worked(void **state)
     assert_int_equal(mapf.optimal_sum, -1);
     assert_int_equal(mapf.optimal_makespan, -1);
     assert_string_equal(mapf.sum_stats.limit, "");
+    assert_int_equal(mapf.shortest[2], 2);
 }
 
 /* ---- limits ------------------------------------------------------------------------- */
@@ -529,9 +528,9 @@ static void test_limits_say_unknown(void **state)
 
 static void test_bad_robot_count(void **state)
 {
-    static const char *const rows[] = {"A..a", "...."};
+    static const char *const rows[] = {"A.Ba", "..b."};
     make_map(rows, 2);
-    world.map.num_robots = 1;
+    world.map.num_robots = 1; /* a world sim_world_init would refuse */
     char why[300] = "";
     assert_int_equal(sim_mapf_solve(&world, SIM_MAPF_BOTH, NULL, &mapf, why, sizeof why), -1);
     assert_non_null(strstr(why, "2 to 4"));
