@@ -11,7 +11,8 @@
 #     the optimum V* of the stochastic team game (apq_joint --stochastic, the
 #     heuristic search of sim/sim_game.h) on 23x23 and 31x31 and on open grids
 #     of those sizes with the robots crossing corner to corner, with the share
-#     of the joint states the search touched;
+#     of the joint states the search touched; the N-robot joint optimum
+#     (bench/mapf_bench.c: 4 robots on generated 32x32 maps, 20% obstacles);
 #  5. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
 #     two layouts, the processes alone in the same two layouts and the sim-run
 #     pipeline, interleaved repetitions, medians with min-max and the ratios
@@ -77,6 +78,12 @@ print("\n".join("".join(r) for r in g))' "$1" > "build/bench/cross$1.map"
 cross_map 23
 cross_map 31
 for m in maps/23x23.map maps/31x31.map build/bench/cross23.map build/bench/cross31.map; do stochastic "$m"; done
+# The N-robot joint optimum (sim/sim_mapf.h, bench/mapf_bench.c): 4 robots on
+# generated 32x32 maps with 20% obstacles (issue 17's goal: within 10 s),
+# starts and goals anywhere, and all of them in the central 8x8 block (the
+# robots in each other's way); the median time with [min - max].
+build/bench/apq_mapf_bench --instances 15 --layout random | tail -1
+build/bench/apq_mapf_bench --instances 30 --layout centre | tail -1
 url="udpm://239.255.76.67:${port}?ttl=0"
 for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')

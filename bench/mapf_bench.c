@@ -12,7 +12,7 @@
  * usage: apq_mapf_bench [--instances K] [--seed S] [--side N] [--obstacles P] [--robots N] [--layout L]
  *                       [--max-seconds T] [--max-mib M] [--print]
  * Prints one line per instance, then the median time with [min - max] and
- * how many were solved within the limits. --print writes each map (the
+ * how many were solved within the limits (exit 0 either way; 2 for bad options). --print writes each map (the
  * text format, starts A-D, goals a-d) before its line. */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
@@ -248,10 +248,10 @@ int main(int argc, char **argv)
     }
     qsort(times, (size_t)k_inst, sizeof *times, cmp_double);
     const double median = k_inst % 2 ? times[k_inst / 2] : (times[k_inst / 2 - 1] + times[k_inst / 2]) / 2;
-    printf("joint optimum, layout %s, %d robots on %dx%d with %.0f%% obstacles, %d instances: median %.3f s [%.3f - %.3f], "
+    printf("joint optimum, layout %s, %d robots on %dx%d with %.0f%% obstacles, %d instances: median %.4f s [%.4f - %.4f], "
            "%d of %d solved (both objectives)\n",
            layouts[layout], (int)robots, (int)side, (int)side, 100 * obstacles, k_inst, median, times[0], times[k_inst - 1], solved,
            k_inst);
     free(times);
-    return solved == k_inst ? 0 : 1;
+    return 0; /* unsolved instances are a result, not an error */
 }
