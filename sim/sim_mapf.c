@@ -324,6 +324,8 @@ static int64_t run(search_t *s)
         return -1;
     }
     s->capnodes = (uint32_t)cap;
+    const uint64_t b0 = bytes_held(s->capnodes, s->hsize, s->capheap);
+    if (b0 > s->st->peak_bytes) { s->st->peak_bytes = b0; }
     node_t *st = &s->nodes[0];
     memset(st, 0, sizeof *st);
     for (int r = 0; r < s->n; r++) { st->pos[r] = m->start[r]; }

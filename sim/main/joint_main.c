@@ -6,8 +6,10 @@
  * exists, and the search's time. With --stochastic: the optimum of the team
  * game under the real dynamics instead (sim_game.h): V*(start), each robot's
  * value under the optimal policy, the method, the states touched and the
- * time. Exit 0: a joint plan exists (--stochastic: solved), 1: none, 2: bad
- * input. */
+ * time. A map of 3 or 4 robots is solved by the N-robot search instead
+ * (sim_mapf.h: A* with operator decomposition, within its limits). Exit 0:
+ * a joint plan exists (--stochastic: solved), 1: none, 2: bad input, 3: the
+ * N-robot search hit a limit (unknown). */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
 #include <math.h>
@@ -19,6 +21,7 @@
 #include "proc_util.h"
 #include "sim_game.h"
 #include "sim_joint.h"
+#include "sim_mapf.h"
 #include "sim_world.h"
 
 static sim_map_t map;
@@ -27,6 +30,7 @@ static sim_joint_t joint; /* the map's joint optimum */
 static sim_joint_t full; /* the same search without its early stop (--full) */
 
 static sim_game_t game; /* --stochastic */
+static sim_mapf_t mapf; /* maps of more than two robots */
 
 static void usage(FILE *f, const char *prog)
 {
@@ -57,10 +61,15 @@ static void usage(FILE *f, const char *prog)
             "                 the world's parameters, as apq_batch's (defaults %g, %g, %g, %g, mistiming off)\n"
             "  --tolerance T  bound on |V - V*| (default %g)\n"
             "  --max-states N most joint states a table may hold (default %u)\n"
-            "Exit status: 0 a joint plan exists (--stochastic: solved), 1 none exists, 2 bad input.\n",
+            "A map of 3 or 4 robots: the joint optimum of the same game for N robots by A* with operator\n"
+            "decomposition (sim/sim_mapf.h), the sum and the makespan each with a status: optimal, none\n"
+            "(proven) or unknown (a limit was hit: --max-states joint states a search may store, default\n"
+            "%u; 1 GiB a search). --full does not apply.\n"
+            "Exit status: 0 a joint plan exists (--stochastic: solved), 1 none exists, 2 bad input,\n"
+            "3 unknown (the N-robot search hit a limit).\n",
             prog, prog, proc_params_table[PP_FOOTPRINT].def, proc_params_table[PP_GAMMA].def,
             proc_params_table[PP_SUCCESS].def, proc_params_table[PP_REWARD_STEP].def,
-            proc_params_table[PP_REWARD_COLLISION].def, gp.tolerance, gp.max_states);
+            proc_params_table[PP_REWARD_COLLISION].def, gp.tolerance, gp.max_states, SIM_MAPF_DEFAULT_MAX_STATES);
 }
 
 static const char *game_method_name(int m) { return m == SIM_GAME_VI ? "value-iteration" : "search"; }
@@ -132,10 +141,104 @@ static int run_stochastic(const char *prog, const sim_world_t *w, const sim_game
 
 static char act_char(uint8_t a) { return a < 4 ? "NSWE"[a] : '-'; }
 
+static void print_status_value(const char *name, sim_mapf_status_t st, int32_t v)
+{
+    if (st == SIM_MAPF_OPTIMAL) { printf("\"%s\": %d", name, v); }
+    else { printf("\"%s\": null", name); }
+}
+
+/* A map of 3 or 4 robots: the joint optimum by the N-robot search
+ * (sim_mapf.h). Exit 0: optimal plan found, 1: proven none, 3: a limit hit
+ * (unknown), 2: bad input. */
+static int run_mapf(const char *prog, const sim_world_t *w, const sim_mapf_limits_t *lim, int json)
+{
+    char why[300];
+    const sim_map_t *m = &w->map;
+    const int n = m->num_robots;
+    if (sim_mapf_solve(w, SIM_MAPF_BOTH, lim, &mapf, why, sizeof why) != 0) {
+        fprintf(stderr, "%s: %s\n", prog, why);
+        return 2;
+    }
+    const sim_mapf_t *j = &mapf;
+    const int shown = j->plan_len < 0 ? 0 : j->plan_len < SIM_MAPF_PLAN_MAX ? j->plan_len : SIM_MAPF_PLAN_MAX;
+    if (json) {
+        printf("{\"map\": \"%s\", \"width\": %d, \"height\": %d, \"robots\": %d, \"footprint\": %g, "
+               "\"sum_status\": \"%s\", \"makespan_status\": \"%s\", ",
+               m->name, m->width, m->height, n, w->params.footprint, sim_mapf_status_name(j->sum_status),
+               sim_mapf_status_name(j->makespan_status));
+        print_status_value("optimal_sum", j->sum_status, j->optimal_sum);
+        printf(", ");
+        print_status_value("optimal_makespan", j->makespan_status, j->optimal_makespan);
+        printf(", \"shortest\": [");
+        for (int r = 0; r < n; r++) { printf("%s%d", r ? ", " : "", j->shortest[r]); }
+        printf("], \"plan_arrival\": [");
+        for (int r = 0; r < n && shown >= 0; r++) { printf("%s%d", r ? ", " : "", j->plan_arrival[r]); }
+        printf("], \"plan_collisions\": %d, \"plan_truncated\": %s", j->plan_collisions,
+               j->plan_truncated ? "true" : "false");
+        const sim_mapf_stats_t *st[2] = {&j->sum_stats, &j->makespan_stats};
+        for (int k = 0; k < 2; k++) {
+            printf(", \"%s_search\": {\"expanded\": %llu, \"generated\": %llu, \"stored\": %u, \"peak_bytes\": %llu, "
+                   "\"seconds\": %.6f, \"limit\": \"%s\"}",
+                   k ? "makespan" : "sum", (unsigned long long)st[k]->expanded, (unsigned long long)st[k]->generated,
+                   st[k]->stored, (unsigned long long)st[k]->peak_bytes, st[k]->seconds, st[k]->limit);
+        }
+        printf(",\n \"actions\": \"NSWE-\", \"plan\": [");
+        for (int k = 0; k < shown; k++) {
+            printf("%s{\"pos\": [", k ? ", " : "");
+            for (int r = 0; r < n; r++) { printf("%s%u", r ? ", " : "", j->plan[k].pos[r]); }
+            printf("], \"action\": [");
+            for (int r = 0; r < n; r++) { printf("%s%u", r ? ", " : "", j->plan[k].act[r]); }
+            printf("]}");
+        }
+        printf("]}\n");
+    } else {
+        printf("map %s: %dx%d, %d free cells, %d robots, footprint %g\n", m->name, m->width, m->height,
+               sim_map_free_cells(m), n, w->params.footprint);
+        int solo = 0;
+        printf("single-agent shortest:");
+        for (int r = 0; r < n; r++) {
+            printf(" %d", j->shortest[r]);
+            solo += j->shortest[r];
+        }
+        printf(" (sum %d)\n", solo);
+        printf("joint optimum (A* with operator decomposition): sum of arrival steps ");
+        if (j->sum_status == SIM_MAPF_OPTIMAL) { printf("%d", j->optimal_sum); }
+        else { printf("%s", sim_mapf_status_name(j->sum_status)); }
+        printf(", makespan ");
+        if (j->makespan_status == SIM_MAPF_OPTIMAL) { printf("%d\n", j->optimal_makespan); }
+        else { printf("%s\n", sim_mapf_status_name(j->makespan_status)); }
+        if (j->sum_status == SIM_MAPF_OPTIMAL) {
+            printf("one optimal plan (arrivals");
+            for (int r = 0; r < n; r++) { printf(" %d", j->plan_arrival[r]); }
+            printf("; %d steps with a collision)%s; cells as (x,y), actions N S W E, '-' at its goal:\n",
+                   j->plan_collisions, j->plan_truncated ? ", truncated" : "");
+            for (int k = 0; k < shown; k++) {
+                printf("  %3d ", k);
+                for (int r = 0; r < n; r++) { printf(" (%d,%d)", j->plan[k].pos[r] % m->width, j->plan[k].pos[r] / m->width); }
+                printf(" ");
+                for (int r = 0; r < n; r++) { printf(" %c", act_char(j->plan[k].act[r])); }
+                printf("\n");
+            }
+            printf("  %3d ", j->plan_len);
+            for (int r = 0; r < n; r++) { printf(" (%d,%d)", j->plan_final[r] % m->width, j->plan_final[r] / m->width); }
+            printf("  at goals\n");
+        } else if (j->sum_status == SIM_MAPF_NONE) {
+            printf("no joint plan: every joint state reachable from the starts was searched, none has all robots at their goals\n");
+        }
+        const sim_mapf_stats_t *st[2] = {&j->sum_stats, &j->makespan_stats};
+        for (int k = 0; k < 2; k++) {
+            printf("%s search: %llu joint states expanded, %u stored, %.1f MiB, %.3f s%s%s\n", k ? "makespan" : "sum",
+                   (unsigned long long)st[k]->expanded, st[k]->stored, st[k]->peak_bytes / 1048576.0, st[k]->seconds,
+                   st[k]->limit[0] ? "; limit hit: " : "", st[k]->limit);
+        }
+    }
+    return j->sum_status == SIM_MAPF_OPTIMAL ? 0 : j->sum_status == SIM_MAPF_NONE ? 1 : 3;
+}
+
 int main(int argc, char **argv)
 {
     const char *prog = argv[0], *map_path = NULL;
-    int json = 0, do_full = 0, ok = 1, c, stochastic = 0, use_vi = 0;
+    int json = 0, do_full = 0, ok = 1, c, stochastic = 0, use_vi = 0, max_states_given = 0;
     sim_world_params_t wp;
     proc_params_world_defaults(&wp);
     sim_game_params_t gp;
@@ -166,7 +269,10 @@ int main(int argc, char **argv)
         case O_MISTIME: REAL_OPT(PP_MISTIME, &wp.reward_mistime); wp.mistime_enabled = 1; break;
 #undef REAL_OPT
         case O_TOL: ok = proc_parse_double(prog, "tolerance", optarg, 1e-15, 1, &gp.tolerance); break;
-        case O_MAXS: ok = proc_parse_double(prog, "max-states", optarg, 1, 4e9, &max_states); break;
+        case O_MAXS:
+            ok = proc_parse_double(prog, "max-states", optarg, 1, 4e9, &max_states);
+            max_states_given = 1;
+            break;
         case O_STOCH: stochastic = 1; break;
         case O_METHOD:
             use_vi = strcmp(optarg, "vi") == 0;
@@ -190,6 +296,16 @@ int main(int argc, char **argv)
             return 2;
         }
         return run_stochastic(prog, &world, &gp, use_vi, json);
+    }
+    if (map.num_robots > 2) {
+        if (sim_world_init(&world, &map, &wp, why, sizeof why) != 0) {
+            fprintf(stderr, "%s: %s\n", prog, why);
+            return 2;
+        }
+        sim_mapf_limits_t lim;
+        sim_mapf_default_limits(&lim);
+        if (max_states_given) { lim.max_states = (uint32_t)max_states; }
+        return run_mapf(prog, &world, &lim, json);
     }
     double t0 = proc_now();
     clock_t c0 = clock();
