@@ -82,6 +82,7 @@ typedef struct {
     const uint8_t *canon;     /* [cell]: bit a when action a is the first with its move */
     const int32_t *dist[APQ_MAX_ROBOTS];
     int64_t upper;            /* makespan: entries with f >= upper are not pushed (0: none) */
+    int no_collide;           /* joint actions with a collision are left out */
     uint32_t max_states;
     uint64_t max_bytes;
     double max_seconds, t0;
@@ -262,6 +263,7 @@ static int child(search_t *s, uint32_t ui, uint16_t acts, int away)
     }
     sim_step_result_t res;
     sim_world_outcome(s->w, pos, act, ok, &res);
+    if (s->no_collide && res.collided) { return 0; }
     uint16_t np[APQ_MAX_ROBOTS] = {0, 0, 0, 0};
     int64_t S = 0, M = 0;
     for (int r = 0; r < s->n; r++) {
@@ -586,6 +588,7 @@ int sim_mapf_solve(const sim_world_t *w, int objectives, const sim_mapf_limits_t
     s.max_states = L.max_states;
     s.max_bytes = L.max_bytes;
     s.max_seconds = L.max_seconds;
+    s.no_collide = (objectives & SIM_MAPF_NO_COLLIDE) != 0;
     int unreachable = 0;
     for (int r = 0; r < n; r++) {
         s.dist[r] = dist + (size_t)r * cells;

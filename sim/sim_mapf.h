@@ -61,8 +61,10 @@ typedef enum {
     SIM_MAPF_UNKNOWN = 2, /* a limit was hit first: the value is unknown (-1) */
 } sim_mapf_status_t;
 
-/* Which objectives to solve. */
-enum { SIM_MAPF_SUM = 1, SIM_MAPF_MAKESPAN = 2, SIM_MAPF_BOTH = 3 };
+/* Which objectives to solve; SIM_MAPF_NO_COLLIDE leaves out every joint
+ * action in which some robots collide (waits by bumping only), for
+ * comparing with the game where collisions are allowed as waits. */
+enum { SIM_MAPF_SUM = 1, SIM_MAPF_MAKESPAN = 2, SIM_MAPF_BOTH = 3, SIM_MAPF_NO_COLLIDE = 4 };
 
 typedef struct {
     uint32_t max_states; /* joint states a search may store; 0: SIM_MAPF_DEFAULT_MAX_STATES; capped at _CAP */

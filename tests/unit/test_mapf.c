@@ -361,7 +361,7 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
 {
     rng_t rng;
     rng_seed(&rng, seed);
-    int made = 0, none = 0, collide = 0, delayed = 0;
+    int made = 0, none = 0, collide = 0, delayed = 0, need_collide = 0;
     while (made < count) {
         if (!random_map(&rng, n, wlo, whi, hlo, hhi, 5)) { continue; }
         init_world();
@@ -383,6 +383,19 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
             }
             check_plan();
             collide += mapf.plan_collisions > 0;
+            /* without collisions as waits: never better, and counted when worse */
+            char why[300];
+            const int32_t with_sum = mapf.optimal_sum, with_mk = mapf.optimal_makespan;
+            assert_int_equal(sim_mapf_solve(&world, SIM_MAPF_BOTH | SIM_MAPF_NO_COLLIDE, NULL, &mapf, why, sizeof why), 0);
+            if (mapf.sum_status == SIM_MAPF_OPTIMAL) {
+                assert_true(mapf.optimal_sum >= with_sum);
+                assert_true(mapf.optimal_makespan >= with_mk);
+                assert_int_equal(mapf.plan_collisions, 0);
+                need_collide += mapf.optimal_sum > with_sum || mapf.optimal_makespan > with_mk;
+            } else {
+                assert_int_equal(mapf.sum_status, SIM_MAPF_NONE);
+                need_collide++;
+            }
             int32_t solo = 0;
             for (int r = 0; r < n; r++) { solo += mapf.shortest[r]; }
             delayed += b.sum > solo;
@@ -390,7 +403,8 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
         made++;
     }
     print_message("N=%d: %d random maps, %d without a plan, %d where the robots delay each other, %d whose "
-                  "optimal plan has a collision\n", n, made, none, delayed, collide);
+                  "optimal plan has a collision, %d whose optimum needs one\n", n, made, none, delayed, collide,
+                  need_collide);
     assert_true(none > 0 && delayed > 0); /* the checks saw both kinds, and interaction */
 }
 
