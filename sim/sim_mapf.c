@@ -11,11 +11,14 @@
  * (collisions couple them): an intermediate entry carries only a bound.
  *
  * Costs. Sum: a step from u costs away(u), the robots still away (each
- * adds 1 to its own arrival step). Ties in the sum are broken by the plan's
- * length: costs are the pair (sum, steps) as the one integer
- * sum * BIG + steps, BIG > any path length (the number of stored states
- * bounds every path in the search tree, and SIM_MAPF_MAX_STATES_CAP < BIG).
- * Makespan: a step costs 1.
+ * adds 1 to its own arrival step). Ties in the sum are broken by the steps
+ * with a collision, then by the plan's length: costs are compared as the
+ * pair (sum, collisions * BIG + steps), BIG > any path length (the number of
+ * stored states bounds every path in the search tree, and
+ * SIM_MAPF_MAX_STATES_CAP < BIG); the heuristic of the second component is
+ * 0 for the collisions and the steps' bound below, so it is consistent too
+ * and A* is exact on the pair in lexicographic order. Makespan: a step
+ * costs 1.
  *
  * Bounds. d_r(c): robot r's single-agent BFS distance from c to its goal. A
  * robot's trajectory in the joint game is a walk of the single-agent graph
@@ -42,9 +45,9 @@
  * bumping ones: the world stays them all) give the same outcome, so keeping
  * one action per distinct move loses nothing.
  *
- * The open list is a binary heap ordered by f, then by the remaining sum
- * bound (nearer to the goal first), which is only a tie break: with a
- * consistent heuristic any order of equal f is exact. */
+ * The open list is a binary heap ordered by f (the pair, for the sum), then
+ * by the remaining sum bound (nearer to the goal first), which is only a tie
+ * break: with a consistent heuristic any order of equal f is exact. */
 #define _POSIX_C_SOURCE 200809L
 #include "sim_mapf.h"
 
@@ -54,12 +57,12 @@
 #include <string.h>
 #include <time.h>
 
-#define BIG ((int64_t)1 << 30) /* > SIM_MAPF_MAX_STATES_CAP: steps never reach it */
+#define BIG ((int64_t)1 << 29) /* > SIM_MAPF_MAX_STATES_CAP: no path's steps reach it */
 #define NO_PARENT UINT32_MAX
 
 typedef struct {
     uint16_t pos[APQ_MAX_ROBOTS];
-    int32_t gsum, glen;
+    int32_t gsum, glen, gcoll; /* the path's sum, steps, steps with a collision */
     uint32_t parent; /* node index, NO_PARENT at the start */
     uint16_t acts;   /* the step from parent: 3 bits a robot */
     uint8_t closed;
@@ -67,8 +70,8 @@ typedef struct {
 } node_t;
 
 typedef struct {
-    int64_t f;
-    int32_t tie;   /* remaining sum bound: smaller first at equal f */
+    int64_t f, f2; /* the bound, then (sum search) the collisions-and-steps bound: smaller first */
+    int32_t tie;   /* remaining sum bound: smaller first at equal f and f2 */
     uint32_t node;
     uint16_t acts; /* the k robots' chosen actions, 3 bits a robot */
     uint8_t k;     /* robots still away that have chosen */
@@ -183,6 +186,7 @@ static int hash_grow(search_t *s)
 static int entry_less(const entry_t *a, const entry_t *b)
 {
     if (a->f != b->f) { return a->f < b->f; }
+    if (a->f2 != b->f2) { return a->f2 < b->f2; }
     return a->tie < b->tie;
 }
 
@@ -224,7 +228,7 @@ static int act_of(uint16_t acts, int r) { return (acts >> (3 * r)) & 7; }
 
 /* f and tie of entry (node, k, acts): see the file comment. -1 in *tie when
  * some chosen move leads where the robot can never reach its goal. */
-static void bound(const search_t *s, const node_t *u, int k, uint16_t acts, int64_t *f, int32_t *tie)
+static void bound(const search_t *s, const node_t *u, int k, uint16_t acts, entry_t *e)
 {
     const sim_map_t *m = &s->w->map;
     int64_t S = 0, M = -1;
@@ -245,9 +249,14 @@ static void bound(const search_t *s, const node_t *u, int k, uint16_t acts, int6
         idx++;
     }
     const int64_t L = M >= 0 ? 1 + M : 0;
-    if (s->objective == SIM_MAPF_SUM) { *f = BIG * ((int64_t)u->gsum + S) + u->glen + L; }
-    else { *f = u->glen + L; }
-    *tie = (int32_t)S;
+    if (s->objective == SIM_MAPF_SUM) {
+        e->f = (int64_t)u->gsum + S;
+        e->f2 = BIG * u->gcoll + u->glen + L;
+    } else {
+        e->f = u->glen + L;
+        e->f2 = 0;
+    }
+    e->tie = (int32_t)S;
 }
 
 /* The child of u under the full joint action `acts` (robots at their goals
@@ -274,13 +283,16 @@ static int child(search_t *s, uint32_t ui, uint16_t acts, int away)
         if (d > M) { M = d; }
     }
     const int32_t gsum = s->nodes[ui].gsum + away, glen = s->nodes[ui].glen + 1;
+    const int32_t gcoll = s->nodes[ui].gcoll + (res.collided != 0);
     uint32_t *slot = hash_slot(s, np);
     uint32_t vi;
     if (*slot) {
         node_t *v = &s->nodes[*slot - 1];
         if (v->closed) { return 0; }
-        int better = s->objective == SIM_MAPF_SUM ? (gsum < v->gsum || (gsum == v->gsum && glen < v->glen))
-                                                  : glen < v->glen;
+        int better = s->objective == SIM_MAPF_SUM
+                         ? gsum < v->gsum ||
+                               (gsum == v->gsum && (gcoll < v->gcoll || (gcoll == v->gcoll && glen < v->glen)))
+                         : glen < v->glen;
         if (!better) { return 0; }
         vi = *slot - 1;
     } else {
@@ -304,11 +316,16 @@ static int child(search_t *s, uint32_t ui, uint16_t acts, int away)
     node_t *v = &s->nodes[vi];
     v->gsum = gsum;
     v->glen = glen;
+    v->gcoll = gcoll;
     v->parent = ui;
     v->acts = acts;
-    entry_t e = {0, 0, vi, 0, 0, 0};
-    if (s->objective == SIM_MAPF_SUM) { e.f = BIG * ((int64_t)gsum + S) + glen + M; }
-    else { e.f = glen + M; }
+    entry_t e = {0, 0, 0, vi, 0, 0, 0};
+    if (s->objective == SIM_MAPF_SUM) {
+        e.f = (int64_t)gsum + S;
+        e.f2 = BIG * gcoll + glen + M;
+    } else {
+        e.f = glen + M;
+    }
     e.tie = (int32_t)S;
     return push(s, &e);
 }
@@ -335,8 +352,8 @@ static int64_t run(search_t *s)
     s->nnodes = 1;
     s->st->stored = 1;
     *hash_slot(s, st->pos) = 1;
-    entry_t e0 = {0, 0, 0, 0, 0, 0};
-    bound(s, st, 0, 0, &e0.f, &e0.tie);
+    entry_t e0 = {0, 0, 0, 0, 0, 0, 0};
+    bound(s, st, 0, 0, &e0);
     if (push(s, &e0) != 0) { return -1; }
     uint64_t pops = 0;
     while (s->nheap > 0) {
@@ -365,8 +382,8 @@ static int64_t run(search_t *s)
             if (!(canon >> a & 1)) { continue; }
             uint16_t acts = (uint16_t)(e.acts | a << (3 * who));
             if (e.k + 1 < away) {
-                entry_t c = {0, 0, e.node, acts, (uint8_t)(e.k + 1), 0};
-                bound(s, &s->nodes[e.node], e.k + 1, acts, &c.f, &c.tie);
+                entry_t c = {0, 0, 0, e.node, acts, (uint8_t)(e.k + 1), 0};
+                bound(s, &s->nodes[e.node], e.k + 1, acts, &c);
                 if (push(s, &c) != 0) { return -1; }
             } else {
                 for (int r = 0; r < s->n; r++) { /* the arrived robots' "action" */
@@ -407,6 +424,7 @@ static void store_plan(const search_t *s, uint32_t gi, sim_mapf_t *out)
     const int n = s->n;
     const int32_t len = s->nodes[gi].glen;
     out->plan_len = len;
+    out->plan_collisions = s->nodes[gi].gcoll;
     out->plan_truncated = len > SIM_MAPF_PLAN_MAX;
     /* walk back: node at step k is written into plan[k] (pos) and its acts into plan[k - 1] */
     uint32_t v = gi;
@@ -436,13 +454,9 @@ static void store_plan(const search_t *s, uint32_t gi, sim_mapf_t *out)
         }
         sim_step_result_t res;
         sim_world_outcome(s->w, pos, act, ok, &res);
-        int held = 0;
         for (int r = 0; r < n; r++) {
-            /* a robot away that could move but stays was held by a collision */
-            if (pos[r] != m->goal[r] && res.next[r] == pos[r] && s->nxt[pos[r] * 4 + act[r]] != pos[r]) { held = 1; }
             if (out->plan_arrival[r] < 0 && res.next[r] == m->goal[r]) { out->plan_arrival[r] = k + 1; }
         }
-        out->plan_collisions += held;
     }
     if (out->plan_truncated) { /* the tail's arrivals: from the stored states */
         for (int r = 0; r < n; r++) {

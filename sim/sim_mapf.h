@@ -25,9 +25,11 @@
  * d_r for the sum, max for the makespan; admissible and consistent because
  * in the joint game every robot's path is a single-agent path with waits
  * inserted (bumps and collisions only delay). The sum search breaks ties in
- * the sum by the plan's length, so its plan is the shortest of the plans of
- * minimum sum (as sim_joint's). The makespan search is bounded above by that
- * plan's length.
+ * the sum by the number of steps with a collision, then by the plan's
+ * length: its plan is, of the plans of minimum sum, one with the fewest
+ * collisions and of those the shortest (for two robots no optimal plan has
+ * a collision, sim_joint.h, so it is as long as sim_joint's). The makespan
+ * search is bounded above by that plan's length.
  *
  * Limits (sim_mapf_limits_t): joint states stored, bytes held, and optionally
  * wall-clock seconds, per search. A search that hits one reports

@@ -184,7 +184,7 @@ static void test_two_robots_random_maps(void **state)
 /* ---- N = 3, 4 against the brute force ----------------------------------------------- */
 
 typedef struct {
-    int32_t sum, len, makespan; /* -1: no plan */
+    int32_t sum, coll, len, makespan; /* -1: no plan */
 } brute_t;
 
 /* Joint state index s = sum pos[k] * C^(N-1-k). */
@@ -212,7 +212,9 @@ static int all_home(const uint16_t *pos, int n)
 }
 
 /* Every successor of joint state s: all 4^away joint actions through the
- * world, the distinct outcomes kept (cached: both searches ask again). */
+ * world, the distinct outcomes kept (cached: both searches ask again), with
+ * COLL_BIT set when every joint action to it has a collision. */
+#define COLL_BIT 0x80000000u
 typedef struct {
     int32_t *first;  /* [s]: offset into next, -1 not yet asked */
     uint8_t *count;  /* [s]: distinct successors */
@@ -237,9 +239,14 @@ static int successors(succ_cache_t *sc, uint32_t s, int n, int cells, const uint
             for (int i = 0; i < na; i++) { act[away[i]] = (uint8_t)((code >> (2 * i)) & 3); }
             sim_step_result_t res;
             sim_world_outcome(&world, pos, act, ok, &res);
-            const uint32_t t = index_of(res.next, n, cells);
+            const uint32_t t = index_of(res.next, n, cells) | (res.collided ? COLL_BIT : 0);
             int seen = 0;
-            for (int i = 0; i < count && !seen; i++) { seen = got[i] == t; }
+            for (int i = 0; i < count && !seen; i++) {
+                if ((got[i] & ~COLL_BIT) == (t & ~COLL_BIT)) {
+                    seen = 1;
+                    got[i] &= t | ~COLL_BIT; /* without a collision when either is */
+                }
+            }
             if (!seen) { got[count++] = t; }
         }
         if (sc->n + (size_t)count > sc->cap) {
@@ -256,8 +263,8 @@ static int successors(succ_cache_t *sc, uint32_t s, int n, int cells, const uint
     return sc->count[s];
 }
 
-/* Dijkstra on the cost sum * 2^20 + steps (a binary heap of (cost, state)),
- * then a BFS for the makespan. */
+/* Dijkstra on the cost sum * 2^40 + collision steps * 2^20 + steps (a
+ * binary heap of (cost, state)), then a BFS for the makespan. */
 static brute_t brute_force(void)
 {
     const int n = map.num_robots, cells = sim_map_cells(&map);
@@ -273,11 +280,11 @@ static brute_t brute_force(void)
     assert_non_null(cost); assert_non_null(done); assert_non_null(depth); assert_non_null(heap); assert_non_null(queue);
     assert_non_null(sc.first); assert_non_null(sc.count);
     for (uint32_t s = 0; s < total; s++) { cost[s] = -1; depth[s] = -1; sc.first[s] = -1; }
-    const int64_t B = (int64_t)1 << 20;
+    const int64_t B = (int64_t)1 << 20, B2 = B * B;
     uint16_t start[APQ_MAX_ROBOTS] = {0};
     for (int r = 0; r < n; r++) { start[r] = map.start[r]; }
     const uint32_t s0 = index_of(start, n, cells);
-    brute_t out = {-1, -1, -1};
+    brute_t out = {-1, -1, -1, -1};
     cost[s0] = 0;
     heap[0] = 0;
     heap[1] = s0;
@@ -306,16 +313,18 @@ static brute_t brute_force(void)
         uint16_t pos[APQ_MAX_ROBOTS] = {0};
         pos_of((uint32_t)s, n, cells, pos);
         if (all_home(pos, n)) {
-            out.sum = (int32_t)(c / (uint64_t)B);
+            out.sum = (int32_t)(c / (uint64_t)B2);
+            out.coll = (int32_t)(c / (uint64_t)B % (uint64_t)B);
             out.len = (int32_t)(c % (uint64_t)B);
             break;
         }
         int away;
         int k = successors(&sc, (uint32_t)s, n, cells, &next, &away);
         for (int i = 0; i < k; i++) {
-            const int64_t nc = (int64_t)c + away * B + 1;
-            if (done[next[i]] || (cost[next[i]] >= 0 && cost[next[i]] <= nc)) { continue; }
-            cost[next[i]] = nc;
+            const uint32_t t = next[i] & ~COLL_BIT;
+            const int64_t nc = (int64_t)c + away * B2 + ((next[i] & COLL_BIT) ? B : 0) + 1;
+            if (done[t] || (cost[t] >= 0 && cost[t] <= nc)) { continue; }
+            cost[t] = nc;
             if (hn == hcap) {
                 hcap *= 2;
                 heap = realloc(heap, sizeof *heap * 2 * hcap);
@@ -328,7 +337,7 @@ static brute_t brute_force(void)
                 j = (j - 1) / 2;
             }
             heap[2 * j] = (uint64_t)nc;
-            heap[2 * j + 1] = next[i];
+            heap[2 * j + 1] = t;
         }
     }
     /* makespan: BFS by depth */
@@ -346,9 +355,10 @@ static brute_t brute_force(void)
         int away;
         int k = successors(&sc, s, n, cells, &next, &away);
         for (int i = 0; i < k; i++) {
-            if (depth[next[i]] < 0) {
-                depth[next[i]] = depth[s] + 1;
-                queue[tail++] = next[i];
+            const uint32_t t = next[i] & ~COLL_BIT;
+            if (depth[t] < 0) {
+                depth[t] = depth[s] + 1;
+                queue[tail++] = t;
             }
         }
     }
@@ -361,7 +371,7 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
 {
     rng_t rng;
     rng_seed(&rng, seed);
-    int made = 0, none = 0, collide = 0, delayed = 0, need_collide = 0;
+    int made = 0, none = 0, collide = 0, delayed = 0, need_sum = 0, need_mk = 0;
     while (made < count) {
         if (!random_map(&rng, n, wlo, whi, hlo, hhi, 5)) { continue; }
         init_world();
@@ -376,10 +386,11 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
             none++;
         } else {
             if (mapf.sum_status != SIM_MAPF_OPTIMAL || mapf.optimal_sum != b.sum || mapf.plan_len != b.len ||
-                mapf.optimal_makespan != b.makespan) {
-                fail_msg("N=%d map %d (%dx%d): mapf %s sum %d plan %d makespan %d; brute force %d %d %d", n, made,
-                         map.width, map.height, sim_mapf_status_name(mapf.sum_status), mapf.optimal_sum,
-                         mapf.plan_len, mapf.optimal_makespan, b.sum, b.len, b.makespan);
+                mapf.plan_collisions != b.coll || mapf.optimal_makespan != b.makespan) {
+                fail_msg("N=%d map %d (%dx%d): mapf %s sum %d plan %d collisions %d makespan %d; brute force %d %d "
+                         "%d %d", n, made, map.width, map.height, sim_mapf_status_name(mapf.sum_status),
+                         mapf.optimal_sum, mapf.plan_len, mapf.plan_collisions, mapf.optimal_makespan, b.sum, b.len,
+                         b.coll, b.makespan);
             }
             check_plan();
             collide += mapf.plan_collisions > 0;
@@ -391,10 +402,12 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
                 assert_true(mapf.optimal_sum >= with_sum);
                 assert_true(mapf.optimal_makespan >= with_mk);
                 assert_int_equal(mapf.plan_collisions, 0);
-                need_collide += mapf.optimal_sum > with_sum || mapf.optimal_makespan > with_mk;
+                need_sum += mapf.optimal_sum > with_sum;
+                need_mk += mapf.optimal_makespan > with_mk;
             } else {
                 assert_int_equal(mapf.sum_status, SIM_MAPF_NONE);
-                need_collide++;
+                need_sum++;
+                need_mk++;
             }
             int32_t solo = 0;
             for (int r = 0; r < n; r++) { solo += mapf.shortest[r]; }
@@ -402,9 +415,9 @@ static void against_brute(int n, int count, int wlo, int whi, int hlo, int hhi, 
         }
         made++;
     }
-    print_message("N=%d: %d random maps, %d without a plan, %d where the robots delay each other, %d whose "
-                  "optimal plan has a collision, %d whose optimum needs one\n", n, made, none, delayed, collide,
-                  need_collide);
+    print_message("N=%d: %d random maps, %d without a plan, %d where the robots delay each other; collisions as "
+                  "waits: in %d of the stored plans (fewest first), needed for the minimum sum in %d, for the "
+                  "minimum makespan in %d\n", n, made, none, delayed, collide, need_sum, need_mk);
     assert_true(none > 0 && delayed > 0); /* the checks saw both kinds, and interaction */
 }
 
