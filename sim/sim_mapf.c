@@ -284,6 +284,7 @@ static int child(search_t *s, uint32_t ui, uint16_t acts, int away)
     }
     const int32_t gsum = s->nodes[ui].gsum + away, glen = s->nodes[ui].glen + 1;
     const int32_t gcoll = s->nodes[ui].gcoll + (res.collided != 0);
+    if (s->upper > 0 && glen + M >= s->upper) { return 0; } /* the bound: not even stored */
     uint32_t *slot = hash_slot(s, np);
     uint32_t vi;
     if (*slot) {
