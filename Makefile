@@ -317,7 +317,7 @@ build/obj/tools/%.o: tools/%.c build/.cflags
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
 build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
-    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/heur.o build/obj/firmware/rng.o \
+    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/sim_mapf.o build/obj/sim/heur.o build/obj/firmware/rng.o \
     build/obj/proc/proc_params.o build/obj/proc/proc_util.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@

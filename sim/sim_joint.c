@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sim_mapf.h"
 #include "sim_world.h"
 
 /* One step of the two robots of a two-robot world, every move succeeding. */
@@ -97,17 +98,52 @@ int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why
 
 int sim_joint_solve_many(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size)
 {
-    (void)flags;
-    (void)why;
-    (void)why_size;
+    _Static_assert(SIM_JOINT_PLAN_MAX == SIM_MAPF_PLAN_MAX && SIM_JOINT_AT_GOAL == SIM_MAPF_AT_GOAL,
+                   "the N-robot search's plan is copied as it is");
     solve_begin(w, out);
-    /* The N-agent search (sim/sim_mapf.c) plugs in here: it fills known,
-     * exists, the optimum and the plan, or leaves them unknown when it hits
-     * a stated limit. */
-    out->known = 0;
-    snprintf(out->unknown_why, sizeof out->unknown_why,
-             "joint optimum of %d robots not computed (no N-agent search in this build)", w->map.num_robots);
+    /* The N-agent search (sim_mapf.h) under its default limits: known when
+     * both objectives are proven (or no plan is), otherwise not known, with
+     * the limit it hit. SIM_JOINT_FULL has no meaning there. */
+    sim_mapf_t *mf = malloc(sizeof *mf);
+    if (!mf) {
+        snprintf(why, (size_t)why_size, "no memory for the joint search of %s", w->map.name);
+        return -1;
+    }
+    const int objectives = SIM_MAPF_BOTH | ((flags & SIM_JOINT_NO_COLLIDE) ? SIM_MAPF_NO_COLLIDE : 0);
+    if (sim_mapf_solve(w, objectives, NULL, mf, why, why_size) != 0) {
+        free(mf);
+        return -1;
+    }
+    const int n = w->map.num_robots;
+    out->states_expanded = (uint32_t)(mf->sum_stats.expanded > UINT32_MAX ? UINT32_MAX : mf->sum_stats.expanded);
+    if (mf->sum_status == SIM_MAPF_NONE) {
+        out->known = 1; /* proven: every reachable joint state searched */
+    } else if (mf->sum_status == SIM_MAPF_OPTIMAL && mf->makespan_status == SIM_MAPF_OPTIMAL) {
+        out->known = 1;
+        out->exists = 1;
+        out->optimal_sum = mf->optimal_sum;
+        out->optimal_makespan = mf->optimal_makespan;
+        out->plan_len = mf->plan_len;
+        out->plan_truncated = mf->plan_truncated;
+        out->depth_reached = (uint32_t)mf->plan_len;
+        for (int r = 0; r < n; r++) {
+            out->plan_arrival[r] = mf->plan_arrival[r];
+            out->plan_final[r] = mf->plan_final[r];
+        }
+        const int32_t shown = mf->plan_len < SIM_JOINT_PLAN_MAX ? mf->plan_len : SIM_JOINT_PLAN_MAX;
+        for (int32_t k = 0; k < shown; k++) {
+            for (int r = 0; r < n; r++) {
+                out->plan[k].pos[r] = mf->plan[k].pos[r];
+                out->plan[k].act[r] = mf->plan[k].act[r];
+            }
+        }
+    } else {
+        const sim_mapf_stats_t *st = mf->sum_status != SIM_MAPF_OPTIMAL ? &mf->sum_stats : &mf->makespan_stats;
+        snprintf(out->unknown_why, sizeof out->unknown_why, "the joint search of %d robots hit a limit (%s)", n,
+                 st->limit);
+    }
     out->eval_cap = sim_joint_eval_cap(out);
+    free(mf);
     return 0;
 }
 

@@ -3,12 +3,17 @@
  *
  * Robot count. sim_joint_solve dispatches on the map's num_robots: two
  * robots get the exact joint search below (sim_joint_solve_pair); 3 and 4
- * go to sim_joint_solve_many, the seam for an N-agent search. Until one is
- * plugged in there, it returns the optimum as not known (known == 0, the
- * reason in unknown_why): no number is reported that was not computed, and
- * an evaluation then counts as solved only when every robot arrives in its
+ * go to sim_joint_solve_many, the N-agent search of sim_mapf.h (A* with
+ * operator decomposition, the same game for N robots). When it hits one of
+ * its limits the optimum is not known (known == 0, the reason in
+ * unknown_why): no number is reported that was not computed, and an
+ * evaluation then counts as solved only when every robot arrives in its
  * single-agent shortest number of moves without a collision, which is
- * optimal whatever the optimum (no robot can arrive sooner). The
+ * optimal whatever the optimum (no robot can arrive sooner). For N > 2 a
+ * collision holds only the colliding robots, so a plan of minimum sum could
+ * need one as a wait; the stored plan has the fewest collisions of the plans
+ * of minimum sum (sim_mapf.h). On test_mapf's random maps no minimum sum
+ * needed one (a minimum makespan did, in a few). The
  * equilibrium check (sim_joint_nash) is for two robots (sim_joint_nash_supported).
  *
  * The evaluation game: both robots start at their starts, every move
@@ -93,9 +98,12 @@ enum { SIM_JOINT_FULL = 1, SIM_JOINT_NO_COLLIDE = 2 };
 int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
 /* The two-robot search (num_robots must be 2). */
 int sim_joint_solve_pair(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
-/* 3 or 4 robots: the seam for the N-agent search. Fills out's robot count,
- * shortest paths and eval cap; with no search plugged in, known = 0 and
- * unknown_why says so. Same contract as sim_joint_solve. */
+/* 3 or 4 robots: the N-agent search (sim_mapf_solve, default limits).
+ * Fills out's robot count, shortest paths and eval cap, and when the search
+ * proved its answer known = 1 with exists, the optimum and one plan;
+ * otherwise known = 0 and unknown_why names the limit. SIM_JOINT_NO_COLLIDE
+ * applies; SIM_JOINT_FULL has no meaning there. Same contract as
+ * sim_joint_solve. */
 int sim_joint_solve_many(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
 
 /* 1 when some joint plan exists; 0 with the reason in `why` (a goal

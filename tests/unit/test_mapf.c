@@ -553,6 +553,45 @@ static void test_limits_say_unknown(void **state)
     assert_int_equal(mapf.makespan_status, SIM_MAPF_UNKNOWN);
 }
 
+/* sim_joint_solve hands 3 and 4 robots to the N-robot search: the same
+ * optimum and plan, known; a proven "none" is known too; a verdict of N
+ * arrivals against it. */
+static void test_sim_joint_uses_it(void **state)
+{
+    static const char *const rows[] = {"A......b", "........", "..C..d..", "........",
+                                       "........", "..D..c..", "........", "B......a"};
+    make_map(rows, 8);
+    char why[300];
+    solve(NULL);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
+    assert_int_equal(joint.num_robots, 4);
+    assert_int_equal(joint.known, 1);
+    assert_int_equal(joint.exists, 1);
+    assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), 1);
+    assert_int_equal(joint.optimal_sum, mapf.optimal_sum);
+    assert_int_equal(joint.optimal_makespan, mapf.optimal_makespan);
+    assert_int_equal(joint.plan_len, mapf.plan_len);
+    assert_int_equal(joint.eval_cap, 4 * mapf.optimal_makespan);
+    for (int k = 0; k < joint.plan_len; k++) {
+        for (int r = 0; r < 4; r++) {
+            assert_int_equal(joint.plan[k].pos[r], mapf.plan[k].pos[r]);
+            assert_int_equal(joint.plan[k].act[r], mapf.plan[k].act[r]);
+        }
+    }
+    assert_int_equal(sim_joint_is_optimal(&joint, mapf.plan_arrival, 0), mapf.plan_collisions == 0);
+    int32_t late[APQ_MAX_ROBOTS];
+    memcpy(late, mapf.plan_arrival, sizeof late);
+    late[3]++;
+    assert_int_equal(sim_joint_is_optimal(&joint, late, 0), 0);
+
+    static const char *const blocked[] = {"A.b.aB.C.c"};
+    make_map(blocked, 1);
+    assert_int_equal(sim_joint_solve(&world, 0, &joint, why, sizeof why), 0);
+    assert_int_equal(joint.known, 1);
+    assert_int_equal(joint.exists, 0);
+    assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), 0);
+}
+
 static void test_bad_robot_count(void **state)
 {
     static const char *const rows[] = {"A.Ba", "..b."};
@@ -572,6 +611,7 @@ int main(void)
         cmocka_unit_test(test_four_robots_brute_force),
         cmocka_unit_test(test_hand_worked),
         cmocka_unit_test(test_limits_say_unknown),
+        cmocka_unit_test(test_sim_joint_uses_it),
         cmocka_unit_test(test_bad_robot_count),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -105,34 +105,45 @@ static void test_joint_state_and_totals(void **state)
     assert_int_equal(sim_run_joint_state(&world, pos), 16u * 25u + 18u);
 }
 
-/* The joint optimum of 3 robots is not known here (no N-agent search):
- * nothing is made up, and the eval cap comes from the shortest paths. */
-static void test_joint_not_known(void **state)
+/* The joint optimum of 3 robots comes from the N-agent search (sim_mapf):
+ * known, the solo paths compatible here (sum 4 + 4 + 2 = 10, makespan 4). */
+static void test_joint_of_three(void **state)
 {
     load(three_map, 1.0);
     assert_int_equal(joint.num_robots, 3);
-    assert_int_equal(joint.known, 0);
-    assert_int_equal(joint.exists, 0);
-    assert_int_equal(joint.optimal_sum, -1);
-    assert_int_equal(joint.optimal_makespan, -1);
-    assert_non_null(strstr(joint.unknown_why, "joint optimum of 3 robots not computed"));
+    assert_int_equal(joint.known, 1);
+    assert_int_equal(joint.exists, 1);
+    assert_int_equal(joint.optimal_sum, 10);
+    assert_int_equal(joint.optimal_makespan, 4);
+    assert_string_equal(joint.unknown_why, "");
     assert_int_equal(joint.shortest[0], 4);
     assert_int_equal(joint.shortest[1], 4);
     assert_int_equal(joint.shortest[2], 2);
     assert_int_equal(joint.eval_cap, 16);
     char why[300];
-    assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), -1);
-    assert_non_null(strstr(why, "not computed"));
-    /* the mains go ahead (every goal is reachable alone; the parser checks) */
+    assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), 1);
     static sim_joint_t j2;
     assert_int_equal(sim_joint_solve_required("test", "n.map", &world, &j2), 0);
-    /* solved only at the single-agent lower bound, without collisions */
     const int32_t at_bound[APQ_MAX_ROBOTS] = {4, 4, 2}, late[APQ_MAX_ROBOTS] = {4, 6, 2},
                   missing[APQ_MAX_ROBOTS] = {4, 4, -1};
     assert_int_equal(sim_joint_is_optimal(&joint, at_bound, 0), 1);
     assert_int_equal(sim_joint_is_optimal(&joint, at_bound, 1), 0);
     assert_int_equal(sim_joint_is_optimal(&joint, late, 0), 0);
     assert_int_equal(sim_joint_is_optimal(&joint, missing, 0), 0);
+    /* an optimum not known (the search hit a limit): nothing is made up, the
+     * eval cap comes from the shortest paths, the mains go ahead, and an
+     * evaluation is solved only at the single-agent lower bound */
+    j2 = joint;
+    j2.known = j2.exists = 0;
+    j2.optimal_sum = j2.optimal_makespan = -1;
+    snprintf(j2.unknown_why, sizeof j2.unknown_why, "the joint search of 3 robots hit a limit (test)");
+    assert_int_equal(sim_joint_eval_cap(&j2), 16);
+    assert_int_equal(sim_joint_plan_exists(&j2, why, sizeof why), -1);
+    assert_non_null(strstr(why, "hit a limit"));
+    assert_int_equal(sim_joint_is_optimal(&j2, at_bound, 0), 1);
+    assert_int_equal(sim_joint_is_optimal(&j2, at_bound, 1), 0);
+    assert_int_equal(sim_joint_is_optimal(&j2, late, 0), 0);
+    assert_int_equal(sim_joint_is_optimal(&j2, missing, 0), 0);
     /* the pair search refuses other counts */
     assert_int_equal(sim_joint_solve_pair(&world, 0, &j2, why, sizeof why), -1);
     assert_non_null(strstr(why, "for two robots; map n has 3"));
@@ -183,8 +194,8 @@ static void test_three_robot_trials(void **state)
             assert_int_equal(e.final_pos[1], 6);
             assert_int_equal(e.final_pos[2], 0);
             assert_int_equal(e.cap, 16);
-            /* optimum not known (null), but every robot at its lower bound: solved */
-            assert_int_equal(e.optimal_sum, -1);
+            /* the optimum, every robot at its lower bound: solved */
+            assert_int_equal(e.optimal_sum, 10);
             assert_int_equal(e.solved, 1);
             assert_int_equal(e.converged_trial, 3);
         }
@@ -369,8 +380,8 @@ static void test_two_robot_parts_refuse(void **state)
     assert_int_equal(sim_joint_plan_exists(&joint, why, sizeof why), 1);
 }
 
-/* summary.json of a three-robot run: per-robot arrays of three, the optimum
- * null with the reason in the message. */
+/* summary.json of a three-robot run: per-robot arrays of three, the N-agent
+ * search's optimum. */
 static void test_summary_three_robots(void **state)
 {
     load(three_map, 1.0);
@@ -406,17 +417,15 @@ static void test_summary_three_robots(void **state)
     assert_null(strstr(buf, "\"robot3\""));
     assert_non_null(strstr(buf, "\"states_total\": 13800"));
     assert_non_null(strstr(buf, "\"states_explored\": 5"));
-    assert_non_null(strstr(buf, "\"sum\": null"));
-    assert_non_null(strstr(buf, "\"makespan\": null"));
+    assert_non_null(strstr(buf, "\"sum\": 10"));
+    assert_non_null(strstr(buf, "\"makespan\": 4"));
     assert_non_null(strstr(buf, "\"shortest\": [4, 4, 2]"));
     assert_non_null(strstr(buf, "\"final_arrival\": [4, 4, 2]"));
     assert_non_null(strstr(buf, "\"final_arrival_sum\": 10"));
     assert_non_null(strstr(buf, "\"final_optimal\": true"));
     assert_non_null(strstr(buf, "\"eval_cap\": 16"));
     assert_non_null(strstr(buf, "\"nash\": null"));
-    const char *note = strstr(buf, "joint optimum of 3 robots not computed");
-    assert_non_null(note);
-    assert_null(strstr(note + 1, "joint optimum of 3 robots not computed"));
+    assert_null(strstr(buf, "hit a limit"));
     sim_summary_free(&s);
     sim_run_free(&run);
 }
@@ -425,7 +434,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_joint_state_and_totals),
-        cmocka_unit_test(test_joint_not_known),
+        cmocka_unit_test(test_joint_of_three),
         cmocka_unit_test(test_three_robot_trials),
         cmocka_unit_test(test_three_robot_cap_and_collision),
         cmocka_unit_test(test_four_robot_visited_set),
