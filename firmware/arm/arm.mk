@@ -185,12 +185,14 @@ ARM_QDIR := $(ARM_STORE_DIR)
 # The maps the all-maps targets build: dense, those within HOST_RAM_BUDGET;
 # sparse, every map in maps/ (its agent is the same few KiB on any map).
 ARM_MAPS_dense   = $(MAPS)
-ARM_MAPS_sparse  = $(SPARSE_MAPS)
+# (and, sparse, two maps of 3 and 4 robots from maps/multi/: the N-robot learner's value store)
+MULTI_SIZE_MAPS := $(filter cross3_9x9 swap4_16x16,$(MAPS_MULTI))
+ARM_MAPS_sparse  = $(SPARSE_MAPS) $(MULTI_SIZE_MAPS)
 ARM_MAPS        := $(ARM_MAPS_$(QSTORE))
 # The linked robot images shown: dense, VEC_MAP's (5x5) as the example;
 # sparse, the large maps no dense robot fits.
 ARM_IMAGE_MAPS_dense  = $(VEC_MAP_dense)
-ARM_IMAGE_MAPS_sparse = 23x23 31x31 63x63
+ARM_IMAGE_MAPS_sparse = 23x23 31x31 63x63 $(MULTI_SIZE_MAPS)
 ARM_IMAGES := $(patsubst %,$(ARM_QDIR)/%/apq_robot.elf,$(filter $(ARM_IMAGE_MAPS_$(QSTORE)),$(ARM_MAPS)))
 
 firmware-arm: deps map-notes arm-toolchain $(patsubst %,$(ARM_QDIR)/%/libapq_core.a,$(ARM_MAPS)) $(ARM_IMAGES) $(patsubst %,$(ARM_QDIR)/%/fit-$(ARM_PART).txt,$(ARM_MAPS)) ## build the core of every map for a Cortex-M4 (QBITS=32|16, QSTORE=dense|sparse), its link for the STM32F407VG and example images
@@ -204,7 +206,7 @@ SIZE_ARM_DIRS_dense  = build/arm/$(1) build/arm-q16/$(1)
 SIZE_ARM_DIRS_sparse = build/arm-sparse/$(1) build/arm-sparse-q16/$(1)
 SIZE_INPUTS = $(foreach m,$(ARM_MAPS),$(foreach d,$(call SIZE_ARM_DIRS_$(QSTORE),$(m)),$(d)/libapq_core.a \
     $(patsubst %,$(d)/obj/%.o,sizes robot_main_arm robot_fw startup port_stub) $(patsubst %,$(d)/fit-%.txt,$(ARM_FIT_LDS))) \
-  $(foreach q,32 16,$(patsubst %,$(call ARM_HOST_DIR,$(q),$(QSTORE))/$(m)/su/%.o,apq apq_link rng sizes) \
+  $(foreach q,32 16,$(patsubst %,$(call ARM_HOST_DIR,$(q),$(QSTORE))/$(m)/su/%.o,apq apq_multi apq_link rng sizes) \
     $(call HOST_LIB,$(q),$(m),$(QSTORE))))
 
 size: deps map-notes arm-toolchain $(SIZE_INPUTS) ## print flash, RAM and worst-case stack of the core of every map: host and ARM, Q 32 and 16 bits (QSTORE=dense|sparse)

@@ -156,14 +156,15 @@ def report_build(a, m, qbits, target):
         su_dir = f"build/arm-host/{'sparse-' if sp else ''}q{qbits}/{m}/su"
         sizes_o = f"{su_dir}/sizes.o"
         nm, size_tool = "nm", "size"
-        ci = [f"{su_dir}/{n}.ci" for n in ("apq", "apq_link", "rng")]
+        ci = [f"{su_dir}/{n}.ci" for n in ("apq", "apq_multi", "apq_link", "rng")]
     else:
         d = f"build/arm{sp}{q}/{m}"
         lib = f"{d}/libapq_core.a"
         sizes_o = f"{d}/obj/sizes.o"
         nm, size_tool = a.arm_prefix + "nm", a.arm_prefix + "size"
         # the core and the robot image only (the vector image has its own main)
-        ci = [f"{d}/obj/{n}.ci" for n in ("apq", "apq_link", "rng", "apq_rom", "robot_main_arm", "robot_fw", "startup", "port_stub")]
+        ci = [f"{d}/obj/{n}.ci" for n in ("apq", "apq_multi", "apq_link", "rng", "apq_rom", "robot_main_arm", "robot_fw",
+                                          "startup", "port_stub")]
     sec = section_sizes(size_tool, lib)
     syms = nm_sizes(nm, lib)
     rom = syms.get("apq_rom_single_q", 0)
@@ -171,9 +172,10 @@ def report_build(a, m, qbits, target):
     agent, qtab = sz["apq_sizeof_agent"], sz["apq_sizeof_q"]
     hb, hl, link = sz["apq_sizeof_hist_bits"], sz["apq_sizeof_hist_len"], sz["apq_sizeof_link"]
     keys, slots = sz.get("apq_sizeof_keys", 0), sz.get("apq_sizeof_slots", 0)  # sparse store only
+    vkeys, values = sz.get("apq_sizeof_value_keys", 0), sz.get("apq_sizeof_values", 0)  # the N-robot value store
     row = dict(map=m, target=target, qbits=qbits, text=sec["text"], rodata=sec["rodata"] - rom, rom=rom,
                core_ram=sec["data"] + sec["bss"], agent=agent, q=qtab, hist=hb + hl,
-               header=agent - qtab - hb - hl - keys, link=link, slots=slots)
+               header=agent - qtab - hb - hl - keys - vkeys, link=link, slots=slots, values=values)
 
     frames, kinds, edges = read_callgraph(ci)
     for fn, k in kinds.items():
@@ -197,10 +199,17 @@ def report_build(a, m, qbits, target):
     out = []
     title = "host x86-64 (cc -O2 -mgeneral-regs-only)" if target == "host" else \
         "ARM Cortex-M4 (arm-none-eabi-gcc -O2 -mthumb -mfloat-abi=soft)"
-    out.append(f"== {m}  {title}  Q {qbits}-bit" + (f"  sparse store, {slots:,} slots" if sp else ""))
+    store = (f"  value store (N robots), {slots:,} states and {values:,} values" if values
+             else f"  sparse store, {slots:,} slots" if sp else "")
+    out.append(f"== {m}  {title}  Q {qbits}-bit" + store)
     out.append(f"  flash  core .text {row['text']:,}  .rodata {row['rodata']:,}  ROM heuristic {rom:,}"
                f"  = {row['text'] + row['rodata'] + rom:,}")
-    if sp:
+    if values:
+        out.append(f"  RAM    agent {agent:,} = {slots:,} states x {(hb + hl + keys) // max(slots, 1)}"
+                   f" (keys {keys:,} + histories {hb + hl:,}) + {values:,} values x {(qtab + vkeys) // max(values, 1)}"
+                   f" (keys {vkeys:,} + Q {qtab:,}) + header {row['header']:,};"
+                   f"  link {link:,};  core .data+.bss {row['core_ram']:,}")
+    elif sp:
         out.append(f"  RAM    agent {agent:,} = {slots:,} slots x {(qtab + hb + hl + keys) // max(slots, 1)}"
                    f" (keys {keys:,} + Q {qtab:,} + histories {hb + hl:,}) + header {row['header']:,};"
                    f"  link {link:,};  core .data+.bss {row['core_ram']:,}")
