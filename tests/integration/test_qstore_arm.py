@@ -71,6 +71,14 @@ def test_make_size_reports_the_sparse_images(size_out):
     assert "sparse store, 512 slots" in size_out
     assert "512 slots x 71 (keys 2,048 + Q 32,768 + histories 1,536)" in size_out
     assert "DOES NOT LINK" not in size_out
+    # the N-robot learner's images (issue 17): 3 and 4 informed robots' value
+    # stores fit a 64 KiB part with either Q width, stack reserve included
+    for m in ("cross3_9x9", "swap4_16x16"):
+        for q in ("32", "16"):
+            ram, line = rows[(m, "arm", q)]
+            assert ram <= 64 * 1024 and "ram64k:yes" in line, line
+    assert "value store (N robots), 2,048 states and 4,096 values" in size_out
+    assert "2,048 states x 11 (keys 8,192 + histories 14,336) + 4,096 values x 6 (keys 16,384 + Q 8,192)" in size_out
 
 
 def run_vectors(qbits):
