@@ -272,9 +272,15 @@ int sim_joint_plan_exists(const sim_joint_t *j, char *why, int why_size)
             return 0;
         }
     }
-    snprintf(why, (size_t)why_size,
-             "no joint plan: each goal can be reached alone, but the robots can never all reach "
-             "their goals (they cannot pass each other, or one's goal blocks another's way)");
+    if (j->num_robots == 2) {
+        snprintf(why, (size_t)why_size,
+                 "no joint plan: each goal can be reached alone, but the two robots can never both reach "
+                 "their goals (they cannot pass each other, or one's goal blocks the other's way)");
+    } else {
+        snprintf(why, (size_t)why_size,
+                 "no joint plan: each goal can be reached alone, but the %d robots can never all reach "
+                 "their goals (they cannot pass each other, or one's goal blocks another's way)", j->num_robots);
+    }
     return 0;
 }
 
