@@ -121,6 +121,7 @@ static void finish(sim_run_t *run)
 int sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
                   const sim_run_params_t *params)
 {
+    free(run->visited_set); /* the previous run's, if any (zeroed before the first start) */
     memset(run, 0, offsetof(sim_run_t, visited));
     /* the bitmap only where it is used: a 3-4 robot run need not touch its 2 MiB */
     if (world->map.num_robots == 2) { memset(run->visited, 0, sizeof run->visited); }

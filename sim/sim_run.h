@@ -108,9 +108,10 @@ typedef struct {
 int sim_run_check_params(const sim_run_params_t *p, char *why, int why_size);
 /* `joint` is world's joint optimum (sim_joint_solve): solved once by the
  * owner of the run, kept by it for the run's whole life. 0; -1 when the
- * visited set of a 3-4 robot run cannot be had (nothing to free). The run
- * struct is overwritten: sim_run_free a run of 3-4 robots before starting
- * it again (two-robot runs hold no heap; freeing them is a no-op). */
+ * visited set of a 3-4 robot run cannot be had. The struct must be zeroed
+ * before its first start (static storage is, as every runner's is); a later
+ * start frees the set of the run before, and sim_run_free the last one
+ * (two-robot runs hold no heap; freeing them is a no-op). */
 int sim_run_start(sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
                   const sim_run_params_t *params);
 void sim_run_free(sim_run_t *run);

@@ -375,6 +375,9 @@ static void test_summary_three_robots(void **state)
 {
     load(three_map, 1.0);
     sim_run_params_t p = params(2, 2, 100, 5);
+    /* a second start frees the first's set (valgrind --leak-check=full sees no leak) */
+    assert_int_equal(sim_run_start(&run, &world, &joint, &p), 0);
+    assert_non_null(run.visited_set);
     assert_int_equal(sim_run_start(&run, &world, &joint, &p), 0);
     static sim_summary_t s;
     assert_int_equal(sim_summary_init(&s, 2), 0);
