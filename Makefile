@@ -496,6 +496,8 @@ test-unit: build/tests/test_multi_store build/tests/test_multi_full
 # robots learn in when nothing is skipped (the measurement behind
 # apq_multi.h's default capacities; firmware/README.md, "The N-robot store").
 $(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
+# (and build/maps-values-huge/<map>: 2^21 states and 2^23 values, 90 MB an agent)
+$(call VARIANTS_PER_MAP,build/maps-values-huge,host,-DAPQ_SLOTS=2097152 -DAPQ_VALUE_SLOTS=8388608,apq_batch)
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
     build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build

@@ -57,9 +57,9 @@ typedef uint64_t apq_key_t;
 #define APQ_VALUE_SLOTS 4096
 #endif
 #define APQ_STATE_SLOTS APQ_SLOTS
-_Static_assert(APQ_STATE_SLOTS >= 2 && APQ_STATE_SLOTS <= 65536 && (APQ_STATE_SLOTS & (APQ_STATE_SLOTS - 1)) == 0,
-               "APQ_SLOTS must be a power of two from 2 to 65536");
-_Static_assert(APQ_VALUE_SLOTS >= 2 && APQ_VALUE_SLOTS <= 65536 * 64 && (APQ_VALUE_SLOTS & (APQ_VALUE_SLOTS - 1)) == 0,
+_Static_assert(APQ_STATE_SLOTS >= 2 && APQ_STATE_SLOTS <= (1u << 22) && (APQ_STATE_SLOTS & (APQ_STATE_SLOTS - 1)) == 0,
+               "APQ_SLOTS must be a power of two from 2 to 2^22");
+_Static_assert(APQ_VALUE_SLOTS >= 2 && APQ_VALUE_SLOTS <= (1u << 26) && (APQ_VALUE_SLOTS & (APQ_VALUE_SLOTS - 1)) == 0,
                "APQ_VALUE_SLOTS must be a power of two");
 #ifndef APQ_PROBE_MAX
 #define APQ_PROBE_MAX 32
