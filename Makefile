@@ -263,7 +263,7 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
-SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
+SIM_CORE := sim_map sim_collide sim_world sim_joint sim_mapf sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
 # the loop (sim_session) and its re-send timer (sim_rto), for apq_sim and the unit tests.
@@ -317,7 +317,7 @@ build/obj/tools/%.o: tools/%.c build/.cflags
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
 build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
-    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/heur.o build/obj/firmware/rng.o \
+    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/sim_mapf.o build/obj/sim/heur.o build/obj/firmware/rng.o \
     build/obj/proc/proc_params.o build/obj/proc/proc_util.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
@@ -496,6 +496,8 @@ test-unit: build/tests/test_multi_store build/tests/test_multi_full
 # robots learn in when nothing is skipped (the measurement behind
 # apq_multi.h's default capacities; firmware/README.md, "The N-robot store").
 $(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
+# (and build/maps-values-huge/<map>: 2^21 states and 2^23 values, 90 MB an agent)
+$(call VARIANTS_PER_MAP,build/maps-values-huge,host,-DAPQ_SLOTS=2097152 -DAPQ_VALUE_SLOTS=8388608,apq_batch)
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
     build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build
