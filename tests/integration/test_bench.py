@@ -2,9 +2,11 @@
 `make bench` relies on: it completes its rounds in both layouts, and with a
 port per direction the answers stay off the steps' port (a listener there
 hears the steps only), so the answerers never receive each other's answers.
-No speed is asserted; speeds come from `make bench` only."""
+The re-send timer's bench (bench/resend.sh) completes, every run on the same
+checksums. No speed is asserted; speeds come from `make bench` only."""
 from __future__ import annotations
 
+import os
 import subprocess
 import threading
 
@@ -103,3 +105,16 @@ def test_float_baseline_builds_and_learns_like_the_dense_runner():
     bad = subprocess.run([str(REPO / "build/bench/apq_float_baseline"), "--map", "maps/5x5.map", "--seeds", "2-1"],
                          capture_output=True, text=True, timeout=10)
     assert bad.returncode == 2 and "--seeds" in bad.stderr
+
+
+def test_resend_bench_completes_with_every_run_on_the_same_checksums():
+    """bench/resend.sh (make bench's re-send timer comparison), tiny: it
+    prints the three runs and the ratios, and fails when a lossy run's Q
+    checksums differ from the lossless run's."""
+    env = dict(os.environ, BENCH_RESEND_REPS="1", BENCH_RESEND_TRIALS="60")
+    r = subprocess.run(["bench/resend.sh", "7985"], cwd=REPO, capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "lossy / lossless, adaptive timer (goal >= 0.25)" in r.stdout
+    assert "DIFFER" not in r.stdout
+    assert r.stdout.count("steps/s; median") == 3
+    assert "20 ms added delay" in r.stdout
