@@ -80,6 +80,8 @@ typedef struct {
     int32_t records_fail_after; /* records_failed() once this trial is recorded; 0: never */
     int64_t delay_us, jitter_us; /* each packet delivered delay + [0, jitter) later (FIFO kept) */
     uint32_t drop_permille;      /* each step and answer lost with this chance */
+    int64_t robot1_up_at;        /* robot 1 hears nothing before this time, then says hello; 0: up from the start */
+    int robot1_hello_sent;
     rng_t net_rng;               /* the drops' and the jitter's draws */
     /* what happened */
     int64_t publications, publications_of_lost;
@@ -162,6 +164,7 @@ static void robots_on_step(const packet_t *p)
 {
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
         if (r == net.silent_robot && p->seq >= net.silent_from) { continue; }
+        if (r == 1 && net.now < net.robot1_up_at) { continue; }
         uint8_t a;
         if (apq_link_on_step(&robot_link[r], &agents[r], p->seq, &p->obs, &a) != APQ_LINK_ANSWER) { continue; }
         packet_t ans = {.kind = p->obs.flags & APQ_FLAG_SHUTDOWN ? PKT_REPORT : PKT_ACTION, .run_id = RUN,
@@ -185,7 +188,14 @@ static int fake_wait(void *ctx, int64_t timeout_us, const char **why)
         return -1;
     }
     packet_t p;
-    const int64_t until = f->now + (timeout_us > 0 ? timeout_us : 0);
+    int64_t until = f->now + (timeout_us > 0 ? timeout_us : 0);
+    if (f->robot1_up_at && !f->robot1_hello_sent && until >= f->robot1_up_at &&
+        (f->count == 0 || f->queue[f->head].at > f->robot1_up_at)) { /* robot 1 comes up: its hello */
+        if (f->now < f->robot1_up_at) { f->now = f->robot1_up_at; }
+        f->robot1_hello_sent = 1;
+        net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN, .seq = SIM_LINK_SEQ_HELLO, .robot = 1,
+                             .action = APQ_ACTION_NONE, .rom = PROC_ROM_OF_BUILD});
+    }
     if (f->count == 0 || f->queue[f->head].at > until) {
         f->now = until;
         return 0;
@@ -548,6 +558,23 @@ static void test_the_adaptive_timer_on_a_20_ms_link_sends_few_spurious_re_sends(
     assert_int_equal(ses.rto[0].samples, 0); /* every step re-sent before its answer: Karn allows no sample */
 }
 
+/* A robot that comes up 203 ms late: its hello forgets the backoff of the
+ * first step, which is re-sent at once (not when the backed-off timer, 10
+ * ms, is due). */
+static void test_a_hello_brings_the_first_step_at_once(void **state)
+{
+    net.robot1_up_at = 1 * S + 203 * MS;
+    sim_session_params_t sp = session_params();
+    sp.adaptive_resend = 1;
+    start(&sp);
+    assert_int_equal(sim_session_run(&ses), SIM_SESSION_FINISHED);
+    assert_the_driven_run();
+    assert_true(net.robot1_hello_sent);
+    /* step 1 waited for robot 1 the 203 ms and the hello's handling (10 us a message), not up to 10 ms more */
+    assert_true(ses.link.longest_wait_us[1] >= 203 * MS);
+    assert_true(ses.link.longest_wait_us[1] < 203 * MS + 1 * MS);
+}
+
 static void test_duplicate_contradicting_and_garbage_answers_do_not_count(void **state)
 {
     net.noisy = 1;
@@ -789,6 +816,7 @@ int main(void)
         cmocka_unit_test_setup(test_the_adaptive_timer_measures_the_round_trips, reset),
         cmocka_unit_test_setup(test_the_adaptive_timer_repairs_losses_within_a_few_round_trips, reset),
         cmocka_unit_test_setup(test_the_adaptive_timer_on_a_20_ms_link_sends_few_spurious_re_sends, reset),
+        cmocka_unit_test_setup(test_a_hello_brings_the_first_step_at_once, reset),
         cmocka_unit_test_setup(test_duplicate_contradicting_and_garbage_answers_do_not_count, reset),
         cmocka_unit_test_setup(test_a_silent_robot_ends_the_run_after_the_timeout, reset),
         cmocka_unit_test_setup(test_a_robot_that_never_comes_up_ends_the_run_after_the_startup_timeout, reset),
