@@ -44,7 +44,10 @@ static int64_t doubled(const sim_rto_t *e, int64_t us)
 void sim_rto_timeout(sim_rto_t *e)
 {
     e->timeouts++;
-    if (e->backoffs++ < e->params.max_doublings) { e->rto_us = doubled(e, e->rto_us); }
+    e->backoffs++;
+    if (e->backoffs <= e->params.max_doublings || e->backoffs > SIM_RTO_ESCALATE_TIMEOUTS) {
+        e->rto_us = doubled(e, e->rto_us);
+    }
 }
 
 void sim_rto_ambiguous(sim_rto_t *e, int64_t since_us)

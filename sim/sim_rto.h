@@ -28,11 +28,14 @@
  * the timer, while the answers come late, until the round trip fits under
  * it and gives a sample, which is what Karn's rule needs (a round trip that
  * jumps from 0.1 ms to 40 ms is found in about nine steps).
- * Within one step the RTO doubles at most max_doublings times (once: 2 x
- * the step's start): each try fails alike under random loss, so unbounded
- * doubling makes the expected wait grow with the chance of a failed try,
- * without bound once half the tries fail (as when a robot's process is not
- * scheduled for a while on a loaded machine: waits of seconds were seen);
+ * Within one step the first SIM_RTO_ESCALATE_TIMEOUTS timeouts double the
+ * RTO only max_doublings times (once: 2 x the step's start), every later
+ * one doubles it (up to max_us): each try fails alike under random loss, so
+ * doubling from the first timeout on makes the expected wait grow with the
+ * chance of a failed try, without bound once half the tries fail (as when a
+ * robot's process is not scheduled for a while on a loaded machine: waits
+ * of seconds were seen); after three failed tries the robot is more likely
+ * away (killed, restarting) than unlucky, and is not flooded;
  * measured interleaved at --drop-rate 0.1 on every process, 1,500 trials,
  * 5x5 informed: 2,638 and 1,966 steps/s with one doubling, 2,290 and 1,738
  * with two, 1,001 and 1,334 with four.
@@ -54,7 +57,8 @@ typedef struct {
 /* The bounds above. */
 #define SIM_RTO_PARAMS_DEFAULT                                                                                   \
     {.initial_us = 5000, .min_us = 150, .max_us = 1000000, .granularity_us = 50, .max_doublings = 1}
-/* Timeouts in one step that make the next step begin backed off (above). */
+/* Timeouts in one step that make the next step begin backed off, and
+ * after which each timeout doubles the RTO (above). */
 #define SIM_RTO_ESCALATE_TIMEOUTS 3
 
 typedef struct {
@@ -74,7 +78,8 @@ void sim_rto_init(sim_rto_t *e, const sim_rto_params_t *params);
 /* A round-trip sample of rtt_us (>= 0): SRTT, RTTVAR and RTO as above; the
  * backoff ends. */
 void sim_rto_sample(sim_rto_t *e, int64_t rtt_us);
-/* The timer expired: RTO doubles, up to max_us (and max_doublings a step). */
+/* The timer expired: RTO doubles, up to max_us (the first
+ * SIM_RTO_ESCALATE_TIMEOUTS of a step only max_doublings times). */
 void sim_rto_timeout(sim_rto_t *e);
 /* The robot answered a re-sent step (no sample: Karn's rule), since_us after
  * its latest transmission: later than twice SRTT + max(G, 4 RTTVAR), after

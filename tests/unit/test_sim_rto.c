@@ -1,7 +1,7 @@
 /* test_sim_rto.c - RFC 6298's estimator (sim/sim_rto.c) by hand-computed
  * sequences: the RTO before a sample, the first sample, steady samples down
- * to G and the floor, a jump, the doubling on timeouts (bounded a step, and
- * by the ceiling), what a new step begins with after an ambiguous answer
+ * to G and the floor, a jump, the doubling on timeouts (once in a step's
+ * first three, then each; the ceiling), what a new step begins with after an ambiguous answer
  * (Karn: no sample from it), the hello's reset, and a 20 ms link. */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -74,14 +74,18 @@ static void test_timeouts_double_the_rto_a_bounded_number_of_times_a_step(void *
     sim_rto_sample(&e, 800); /* 2400 */
     sim_rto_timeout(&e);
     sim_rto_timeout(&e);
-    assert_int_equal(sim_rto_us(&e), 4800); /* the default: one doubling a step */
+    assert_int_equal(sim_rto_us(&e), 4800); /* the default: one doubling in the first three timeouts */
     /* the answer came within twice the RTO of the latest re-send, after two timeouts: a loss repaired,
      * the next step starts at 2400 */
     sim_rto_ambiguous(&e, 4800);
     sim_rto_step(&e);
     assert_int_equal(sim_rto_us(&e), 2400);
-    /* three timeouts: the next step starts backed off */
-    for (int i = 0; i < 3; i++) { sim_rto_timeout(&e); }
+    /* three timeouts: the next step starts backed off; from the fourth on each one doubles */
+    const int64_t seq[] = {4800, 4800, 4800, 9600, 19200, 38400};
+    for (int i = 0; i < 6; i++) {
+        sim_rto_timeout(&e);
+        assert_int_equal(sim_rto_us(&e), seq[i]);
+    }
     sim_rto_ambiguous(&e, 100);
     sim_rto_step(&e);
     assert_int_equal(sim_rto_us(&e), 4800);
@@ -89,7 +93,7 @@ static void test_timeouts_double_the_rto_a_bounded_number_of_times_a_step(void *
     four.max_doublings = 4;
     sim_rto_init(&e, &four);
     sim_rto_sample(&e, 800);
-    const int64_t expect[] = {4800, 9600, 19200, 38400, 38400, 38400};
+    const int64_t expect[] = {4800, 9600, 19200, 38400, 76800, 153600};
     for (int i = 0; i < 6; i++) {
         sim_rto_timeout(&e);
         assert_int_equal(sim_rto_us(&e), expect[i]);
