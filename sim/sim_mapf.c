@@ -79,6 +79,12 @@ typedef struct {
 } entry_t;
 
 typedef struct {
+    uint64_t key;  /* the cells, 16 bits a robot */
+    uint32_t node; /* node index + 1, 0: empty */
+    uint32_t pad;
+} hslot_t;
+
+typedef struct {
     const sim_world_t *w;
     int n, cells, objective;
     const int16_t *nxt;       /* [cell * 4 + action]: the single-agent move */
@@ -91,10 +97,13 @@ typedef struct {
     double max_seconds, t0;
     node_t *nodes;
     uint32_t nnodes, capnodes;
-    uint32_t *hash;           /* node index + 1, 0 empty */
+    hslot_t *hash;            /* open addressing, linear probing, at most half full */
     uint32_t hsize;           /* power of two */
-    entry_t *heap;
+    entry_t *heap;            /* the open list */
     size_t nheap, capheap;
+    entry_t *stack;           /* entries of the current (f, f2): expanded before the heap's next */
+    size_t nstack, capstack;
+    int64_t cur_f, cur_f2;    /* the bound of the entry last taken from the heap */
     sim_mapf_stats_t *st;
     int failed;               /* a limit was hit */
 } search_t;
@@ -112,19 +121,22 @@ static void fail_limit(search_t *s, const char *fmt, unsigned long long v)
     s->failed = 1;
 }
 
-static uint64_t bytes_held(uint64_t capnodes, uint64_t hsize, uint64_t capheap)
+static uint64_t bytes_held(uint64_t capnodes, uint64_t hsize, uint64_t capentries)
 {
-    return capnodes * sizeof(node_t) + hsize * sizeof(uint32_t) + capheap * sizeof(entry_t);
+    return capnodes * sizeof(node_t) + hsize * sizeof(hslot_t) + capentries * sizeof(entry_t);
 }
 
-/* Grow one of the three buffers to hold `want` items (doubling), within
- * the byte limit. 0, or -1 with the limit noted. */
+enum { BUF_NODES, BUF_HEAP, BUF_STACK };
+
+/* Grow one of the buffers to hold `want` items (doubling), within the byte
+ * limit. 0, or -1 with the limit noted. */
 static int reserve(search_t *s, void **buf, size_t item, uint64_t *cap, uint64_t want, int which)
 {
     if (want <= *cap) { return 0; }
     uint64_t nc = *cap ? *cap : 1024;
     while (nc < want) { nc *= 2; }
-    uint64_t b = bytes_held(which == 0 ? nc : s->capnodes, s->hsize, which == 2 ? nc : s->capheap);
+    uint64_t b = bytes_held(which == BUF_NODES ? nc : s->capnodes, s->hsize,
+                            (which == BUF_HEAP ? nc : s->capheap) + (which == BUF_STACK ? nc : s->capstack));
     if (b > s->max_bytes) {
         fail_limit(s, "memory: the search would hold more than %llu bytes", (unsigned long long)s->max_bytes);
         return -1;
@@ -140,9 +152,13 @@ static int reserve(search_t *s, void **buf, size_t item, uint64_t *cap, uint64_t
     return 0;
 }
 
-static uint32_t hash_pos(const uint16_t *pos)
+static uint64_t key_of(const uint16_t *pos)
 {
-    uint64_t x = (uint64_t)pos[0] | (uint64_t)pos[1] << 16 | (uint64_t)pos[2] << 32 | (uint64_t)pos[3] << 48;
+    return (uint64_t)pos[0] | (uint64_t)pos[1] << 16 | (uint64_t)pos[2] << 32 | (uint64_t)pos[3] << 48;
+}
+
+static uint32_t hash_key(uint64_t x)
+{
     x ^= x >> 33;
     x *= 0xff51afd7ed558ccdULL;
     x ^= x >> 33;
@@ -151,13 +167,13 @@ static uint32_t hash_pos(const uint16_t *pos)
     return (uint32_t)x;
 }
 
-/* Slot of pos in the hash: holding its node, or empty. */
-static uint32_t *hash_slot(const search_t *s, const uint16_t *pos)
+/* Slot of key in the hash: holding its node, or empty. */
+static hslot_t *hash_slot(const search_t *s, uint64_t key)
 {
-    uint32_t i = hash_pos(pos) & (s->hsize - 1);
+    uint32_t i = hash_key(key) & (s->hsize - 1);
     for (;;) {
-        uint32_t *slot = &s->hash[i];
-        if (*slot == 0 || memcmp(s->nodes[*slot - 1].pos, pos, sizeof s->nodes[0].pos) == 0) { return slot; }
+        hslot_t *slot = &s->hash[i];
+        if (slot->node == 0 || slot->key == key) { return slot; }
         i = (i + 1) & (s->hsize - 1);
     }
 }
@@ -165,20 +181,23 @@ static uint32_t *hash_slot(const search_t *s, const uint16_t *pos)
 static int hash_grow(search_t *s)
 {
     uint64_t nh = (uint64_t)s->hsize * 2;
-    uint64_t b = bytes_held(s->capnodes, nh, s->capheap);
+    uint64_t b = bytes_held(s->capnodes, nh, s->capheap + s->capstack);
     if (nh > UINT32_MAX || b > s->max_bytes) {
         fail_limit(s, "memory: the search would hold more than %llu bytes", (unsigned long long)s->max_bytes);
         return -1;
     }
-    uint32_t *h = calloc(nh, sizeof *h);
+    hslot_t *h = calloc(nh, sizeof *h), *old = s->hash;
     if (!h) {
         fail_limit(s, "memory: calloc of %llu hash slots failed", (unsigned long long)nh);
         return -1;
     }
-    free(s->hash);
+    const uint32_t oldsize = s->hsize;
     s->hash = h;
     s->hsize = (uint32_t)nh;
-    for (uint32_t k = 0; k < s->nnodes; k++) { *hash_slot(s, s->nodes[k].pos) = k + 1; }
+    for (uint32_t k = 0; k < oldsize; k++) {
+        if (old[k].node) { *hash_slot(s, old[k].key) = old[k]; }
+    }
+    free(old);
     if (b > s->st->peak_bytes) { s->st->peak_bytes = b; }
     return 0;
 }
@@ -193,8 +212,18 @@ static int entry_less(const entry_t *a, const entry_t *b)
 static int push(search_t *s, const entry_t *e)
 {
     if (s->upper > 0 && e->f >= s->upper) { return 0; }
+    if (e->f == s->cur_f && e->f2 == s->cur_f2) {
+        /* as small as the open list's least (the entry being expanded had
+         * it): expand it next, without the heap (any order of equal f is exact) */
+        uint64_t cap = s->capstack;
+        if (reserve(s, (void **)&s->stack, sizeof *s->stack, &cap, s->nstack + 1, BUF_STACK) != 0) { return -1; }
+        s->capstack = cap;
+        s->stack[s->nstack++] = *e;
+        s->st->generated++;
+        return 0;
+    }
     uint64_t cap = s->capheap;
-    if (reserve(s, (void **)&s->heap, sizeof *s->heap, &cap, s->nheap + 1, 2) != 0) { return -1; }
+    if (reserve(s, (void **)&s->heap, sizeof *s->heap, &cap, s->nheap + 1, BUF_HEAP) != 0) { return -1; }
     s->capheap = cap;
     size_t i = s->nheap++;
     while (i > 0) {
@@ -285,31 +314,35 @@ static int child(search_t *s, uint32_t ui, uint16_t acts, int away)
     const int32_t gsum = s->nodes[ui].gsum + away, glen = s->nodes[ui].glen + 1;
     const int32_t gcoll = s->nodes[ui].gcoll + (res.collided != 0);
     if (s->upper > 0 && glen + M >= s->upper) { return 0; } /* the bound: not even stored */
-    uint32_t *slot = hash_slot(s, np);
+    const uint64_t key = key_of(np);
+    hslot_t *slot = hash_slot(s, key);
     uint32_t vi;
-    if (*slot) {
-        node_t *v = &s->nodes[*slot - 1];
+    if (slot->node) {
+        node_t *v = &s->nodes[slot->node - 1];
         if (v->closed) { return 0; }
         int better = s->objective == SIM_MAPF_SUM
                          ? gsum < v->gsum ||
                                (gsum == v->gsum && (gcoll < v->gcoll || (gcoll == v->gcoll && glen < v->glen)))
                          : glen < v->glen;
         if (!better) { return 0; }
-        vi = *slot - 1;
+        vi = slot->node - 1;
     } else {
         if (s->nnodes >= s->max_states) {
             fail_limit(s, "joint states: more than %llu stored", (unsigned long long)s->max_states);
             return -1;
         }
         uint64_t cap = s->capnodes;
-        if (reserve(s, (void **)&s->nodes, sizeof *s->nodes, &cap, (uint64_t)s->nnodes + 1, 0) != 0) { return -1; }
+        if (reserve(s, (void **)&s->nodes, sizeof *s->nodes, &cap, (uint64_t)s->nnodes + 1, BUF_NODES) != 0) {
+            return -1;
+        }
         s->capnodes = (uint32_t)cap;
         if ((uint64_t)(s->nnodes + 1) * 2 > s->hsize) {
             if (hash_grow(s) != 0) { return -1; }
-            slot = hash_slot(s, np);
+            slot = hash_slot(s, key);
         }
         vi = s->nnodes++;
-        *slot = vi + 1;
+        slot->key = key;
+        slot->node = vi + 1;
         memset(&s->nodes[vi], 0, sizeof s->nodes[vi]);
         memcpy(s->nodes[vi].pos, np, sizeof np);
         s->st->stored = s->nnodes;
@@ -339,12 +372,12 @@ static int64_t run(search_t *s)
     uint64_t cap = s->capnodes;
     s->hsize = 1u << 12;
     s->hash = calloc(s->hsize, sizeof *s->hash);
-    if (!s->hash || reserve(s, (void **)&s->nodes, sizeof *s->nodes, &cap, 1, 0) != 0) {
+    if (!s->hash || reserve(s, (void **)&s->nodes, sizeof *s->nodes, &cap, 1, BUF_NODES) != 0) {
         if (!s->hash) { fail_limit(s, "memory: %llu hash slots", (unsigned long long)s->hsize); }
         return -1;
     }
     s->capnodes = (uint32_t)cap;
-    const uint64_t b0 = bytes_held(s->capnodes, s->hsize, s->capheap);
+    const uint64_t b0 = bytes_held(s->capnodes, s->hsize, s->capheap + s->capstack);
     if (b0 > s->st->peak_bytes) { s->st->peak_bytes = b0; }
     node_t *st = &s->nodes[0];
     memset(st, 0, sizeof *st);
@@ -352,17 +385,26 @@ static int64_t run(search_t *s)
     st->parent = NO_PARENT;
     s->nnodes = 1;
     s->st->stored = 1;
-    *hash_slot(s, st->pos) = 1;
+    hslot_t *slot0 = hash_slot(s, key_of(st->pos));
+    slot0->key = key_of(st->pos);
+    slot0->node = 1;
     entry_t e0 = {0, 0, 0, 0, 0, 0, 0};
     bound(s, st, 0, 0, &e0);
+    s->cur_f = s->cur_f2 = INT64_MIN;
     if (push(s, &e0) != 0) { return -1; }
     uint64_t pops = 0;
-    while (s->nheap > 0) {
+    while (s->nstack > 0 || s->nheap > 0) {
         if (s->max_seconds > 0 && (++pops & 1023) == 0 && now_s() - s->t0 > s->max_seconds) {
             fail_limit(s, "time: more than %llu ms", (unsigned long long)(s->max_seconds * 1000));
             return -1;
         }
-        const entry_t e = pop(s);
+        entry_t e;
+        if (s->nstack > 0) { e = s->stack[--s->nstack]; }
+        else {
+            e = pop(s);
+            s->cur_f = e.f;
+            s->cur_f2 = e.f2;
+        }
         node_t *u = &s->nodes[e.node];
         int away = 0, who = -1;
         for (int r = 0; r < s->n; r++) {
@@ -399,10 +441,11 @@ static int64_t run(search_t *s)
 
 static void search_free(search_t *s)
 {
-    free(s->nodes); free(s->hash); free(s->heap);
+    free(s->nodes); free(s->hash); free(s->heap); free(s->stack);
     s->nodes = NULL;
     s->hash = NULL;
     s->heap = NULL;
+    s->stack = NULL;
 }
 
 void sim_mapf_default_limits(sim_mapf_limits_t *lim)
@@ -482,6 +525,7 @@ static sim_mapf_status_t solve_one(search_t *s, int objective, int64_t upper, si
     s->failed = 0;
     s->nnodes = s->capnodes = 0;
     s->nheap = s->capheap = 0;
+    s->nstack = s->capstack = 0;
     s->hsize = 0;
     s->t0 = now_s();
     int64_t gi = run(s);
