@@ -84,6 +84,9 @@ for m in maps/23x23.map maps/31x31.map build/bench/cross23.map build/bench/cross
 # robots in each other's way); the median time with [min - max].
 build/bench/apq_mapf_bench --instances 15 --layout random | tail -1
 build/bench/apq_mapf_bench --instances 30 --layout centre | tail -1
+# and the shipped MovingAI map of that kind, random-32-32-20, its scenario's
+# agents four at a time (bench/mapf_movingai.py)
+python3 bench/mapf_movingai.py --groups 25 | tail -1
 url="udpm://239.255.76.67:${port}?ttl=0"
 for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
 line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')

@@ -35,8 +35,12 @@
  * wall-clock seconds, per search. A search that hits one reports
  * SIM_MAPF_UNKNOWN, never a number it has not proven. SIM_MAPF_NONE is
  * proven: every joint state reachable from the starts was expanded and none
- * has all robots at their goals. Memory: 24 bytes a stored joint state, 4 to
- * 8 bytes of hash slot, 24 bytes an open-list entry; freed on return. */
+ * has all robots at their goals. Memory: 28 bytes a stored joint state, 32
+ * to 64 bytes of hash slots for it (at most half full), 32 bytes an
+ * open-list entry (up to 4 per expansion of a robot's choice); all of it
+ * counts against max_bytes, and all of it is freed on return. Time: one
+ * sim_world_outcome and one hash probe per distinct joint action reached
+ * through the decomposition, log(open) per heap entry. */
 #ifndef SIM_MAPF_H
 #define SIM_MAPF_H
 
