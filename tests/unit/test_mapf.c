@@ -502,6 +502,36 @@ static void test_hand_worked(void **state)
     assert_int_equal(mapf.shortest[2], 2);
 }
 
+/* A map where the minimum makespan needs a collision as a wait (found among
+ * the random four-robot maps; the numbers are the brute force's, checked
+ * here again):
+ *   D B .      A (0,1) -> a (0,2)   B (1,0) -> b (1,2)
+ *   A c .      C (2,3) -> c (1,1)   D (0,0) -> d (0,3)
+ *   a b #
+ *   d . C
+ * D's shortest way, down column 0, runs through A's start and A's goal, so
+ * A must get out of its way first. The minimum sum (15) has a plan without
+ * a collision; the minimum makespan is 4 with collisions allowed as waits
+ * and 5 without (SIM_MAPF_NO_COLLIDE). */
+static void test_collision_needed(void **state)
+{
+    static const char *const rows[] = {"DB.", "Ac.", "ab#", "d.C"};
+    make_map(rows, 4);
+    solve(NULL);
+    check_plan();
+    assert_int_equal(mapf.optimal_sum, 15);
+    assert_int_equal(mapf.optimal_makespan, 4);
+    assert_int_equal(mapf.plan_collisions, 0);
+    const brute_t b = brute_force();
+    assert_int_equal(b.sum, 15);
+    assert_int_equal(b.makespan, 4);
+    char why[300];
+    assert_int_equal(sim_mapf_solve(&world, SIM_MAPF_BOTH | SIM_MAPF_NO_COLLIDE, NULL, &mapf, why, sizeof why), 0);
+    assert_int_equal(mapf.sum_status, SIM_MAPF_OPTIMAL);
+    assert_int_equal(mapf.optimal_sum, 15);
+    assert_int_equal(mapf.optimal_makespan, 5);
+}
+
 /* ---- limits ------------------------------------------------------------------------- */
 
 static void test_limits_say_unknown(void **state)
@@ -610,6 +640,7 @@ int main(void)
         cmocka_unit_test(test_three_robots_brute_force),
         cmocka_unit_test(test_four_robots_brute_force),
         cmocka_unit_test(test_hand_worked),
+        cmocka_unit_test(test_collision_needed),
         cmocka_unit_test(test_limits_say_unknown),
         cmocka_unit_test(test_sim_joint_uses_it),
         cmocka_unit_test(test_bad_robot_count),
