@@ -187,8 +187,8 @@ static void run_seed(uint64_t seed, long trials)
         if (sim_run_advance(&run, act, &ts, &es) & SIM_EVENT_TRIAL) { len_sum += (uint64_t)ts.steps; }
     }
     double dt = proc_now() - t0;
-    printf("%llu %u %u/%u %d %.2f %llu %.0f uninformed\n", (unsigned long long)seed, run.trials_done,
-           run.states_explored, sim_run_states_total(&world), run.converged_trial, (double)len_sum / run.trials_done,
+    printf("%llu %u %u/%llu %d %.2f %llu %.0f uninformed\n", (unsigned long long)seed, run.trials_done,
+           run.states_explored, (unsigned long long)sim_run_states_total(&world), run.converged_trial, (double)len_sum / run.trials_done,
            (unsigned long long)run.steps_total, (double)run.steps_total / (dt > 0 ? dt : 1e-9));
     fflush(stdout);
     for (int r = 0; r < 2; r++) {

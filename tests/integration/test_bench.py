@@ -103,3 +103,27 @@ def test_float_baseline_builds_and_learns_like_the_dense_runner():
     bad = subprocess.run([str(REPO / "build/bench/apq_float_baseline"), "--map", "maps/5x5.map", "--seeds", "2-1"],
                          capture_output=True, text=True, timeout=10)
     assert bad.returncode == 2 and "--seeds" in bad.stderr
+
+
+def test_mapf_benches_run():
+    """`make bench`'s N-robot joint search benchmarks (bench/mapf_bench.c,
+    bench/mapf_movingai.py) build and run: every instance solved, the summary
+    line with its median, and bad options refused with exit 2."""
+    r = subprocess.run(["make", "-s", "build/bench/apq_mapf_bench", "build/bin/apq_joint"], cwd=REPO,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    b = str(REPO / "build" / "bench" / "apq_mapf_bench")
+    for layout in ("random", "cross", "centre"):
+        r = subprocess.run([b, "--instances", "3", "--side", "12", "--layout", layout], capture_output=True,
+                           text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert f"layout {layout}, 4 robots on 12x12 with 20% obstacles, 3 instances: median" in r.stdout
+        assert "3 of 3 solved (both objectives)" in r.stdout
+    for bad in (["--layout", "spiral"], ["--robots", "5"], ["--side", "x"]):
+        r = subprocess.run([b, *bad], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2, bad
+    r = subprocess.run(["python3", str(REPO / "bench" / "mapf_movingai.py"), "--groups", "2", "--robots", "3",
+                        "--out", str(REPO / "build" / "bench" / "movingai-test")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "3 agents, 2 instances: median" in r.stdout and "2 of 2 solved (both objectives)" in r.stdout
