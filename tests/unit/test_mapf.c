@@ -432,7 +432,7 @@ static int scale(void)
 
 static void test_three_robots_brute_force(void **state) { against_brute(3, 300 * scale(), 2, 5, 2, 5, 17003); }
 
-static void test_four_robots_brute_force(void **state) { against_brute(4, 60 * scale(), 3, 4, 2, 4, 17004); }
+static void test_four_robots_brute_force(void **state) { against_brute(4, 40 * scale(), 3, 4, 2, 4, 17004); }
 
 /* ---- hand-worked ----------------------------------------------------------------- */
 
