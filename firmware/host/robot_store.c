@@ -240,7 +240,7 @@ static uint32_t get32(const uint8_t *p)
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
-_Static_assert(APQ_NUM_ROBOTS == 2, "a journal entry holds the fields of two robots");
+_Static_assert(APQ_NUM_ROBOTS != 2 || STORE_JOURNAL_ENTRY == 36, "a two-robot journal entry as it always was");
 
 void store_journal_encode(uint8_t out[STORE_JOURNAL_ENTRY], int64_t seq, const apq_obs_t *obs)
 {
@@ -251,28 +251,29 @@ void store_journal_encode(uint8_t out[STORE_JOURNAL_ENTRY], int64_t seq, const a
     put32(out + 12, obs->trial);
     out[16] = obs->mode;
     out[17] = obs->flags;
-    out[18] = obs->last_action[0];
-    out[19] = obs->last_action[1];
-    put32(out + 20, (uint32_t)obs->pos[0] | (uint32_t)obs->pos[1] << 16);
-    put32(out + 24, (uint32_t)obs->reward[0]);
-    put32(out + 28, (uint32_t)obs->reward[1]);
-    put32(out + 32, (uint32_t)store_fnv64(out, 32, FNV64_INIT));
+    for (unsigned r = 0; r < APQ_NUM_ROBOTS; r++) {
+        out[STORE_J_ACTION + r] = obs->last_action[r];
+        out[STORE_J_POS + 2 * r] = (uint8_t)obs->pos[r];
+        out[STORE_J_POS + 2 * r + 1] = (uint8_t)(obs->pos[r] >> 8);
+        put32(out + STORE_J_REWARD + 4 * r, (uint32_t)obs->reward[r]);
+    }
+    put32(out + STORE_J_HASH, (uint32_t)store_fnv64(out, STORE_J_HASH, FNV64_INIT));
 }
 
 int store_journal_decode(const uint8_t in[STORE_JOURNAL_ENTRY], int64_t *seq, apq_obs_t *obs)
 {
-    if (get32(in) != JOURNAL_MAGIC || get32(in + 32) != (uint32_t)store_fnv64(in, 32, FNV64_INIT)) { return 0; }
+    if (get32(in) != JOURNAL_MAGIC || get32(in + STORE_J_HASH) != (uint32_t)store_fnv64(in, STORE_J_HASH, FNV64_INIT)) {
+        return 0;
+    }
     *seq = (int64_t)((uint64_t)get32(in + 4) | (uint64_t)get32(in + 8) << 32);
     memset(obs, 0, sizeof *obs);
     obs->trial = get32(in + 12);
     obs->mode = in[16];
     obs->flags = in[17];
-    obs->last_action[0] = in[18];
-    obs->last_action[1] = in[19];
-    uint32_t pos = get32(in + 20);
-    obs->pos[0] = (uint16_t)(pos & 0xFFFFu);
-    obs->pos[1] = (uint16_t)(pos >> 16);
-    obs->reward[0] = (int32_t)get32(in + 24);
-    obs->reward[1] = (int32_t)get32(in + 28);
+    for (unsigned r = 0; r < APQ_NUM_ROBOTS; r++) {
+        obs->last_action[r] = in[STORE_J_ACTION + r];
+        obs->pos[r] = (uint16_t)(in[STORE_J_POS + 2 * r] | in[STORE_J_POS + 2 * r + 1] << 8);
+        obs->reward[r] = (int32_t)get32(in + STORE_J_REWARD + 4 * r);
+    }
     return 1;
 }

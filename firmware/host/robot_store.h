@@ -11,7 +11,8 @@
  * slots). Version 2 added the store to the header; a version 1 checkpoint
  * (dense only, before QSTORE) is refused, as is one of the other store.
  *
- * Journal: every new step the robot accepts is appended (36 bytes, with its
+ * Journal: every new step the robot accepts is appended (STORE_JOURNAL_ENTRY
+ * bytes, 36 for two robots, with its
  * own checksum) before the robot acts on it, with write(2): it survives the
  * process being killed at any moment. After a checkpoint the journal is
  * emptied. To resume: load the checkpoint, replay the journal through the
@@ -26,7 +27,15 @@
 #include "apq_link.h"
 
 #define STORE_VERSION 2u
-#define STORE_JOURNAL_ENTRY 36u
+/* A journal entry, little-endian: magic, seq (low, high), trial (u32 each),
+ * mode and flags (u8), last_action[] (u8 each), pos[] (u16 each, 2-aligned),
+ * reward[] (i32 each, 4-aligned), FNV-1a 64's low half of the bytes before
+ * it; for the build's APQ_NUM_ROBOTS robots (36 bytes for two, as always). */
+#define STORE_J_ACTION 18u
+#define STORE_J_POS ((STORE_J_ACTION + APQ_NUM_ROBOTS + 1u) & ~1u)
+#define STORE_J_REWARD ((STORE_J_POS + 2u * APQ_NUM_ROBOTS + 3u) & ~3u)
+#define STORE_J_HASH (STORE_J_REWARD + 4u * APQ_NUM_ROBOTS)
+#define STORE_JOURNAL_ENTRY (STORE_J_HASH + 4u)
 
 typedef struct {
     uint64_t dropped_undecodable;
