@@ -91,11 +91,12 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 .summary_key = "stop_when_converged",
                                 .help = "end after N solved evaluations in a row; 0 = run all trials"},
     /* ---- process options ---- */
-    [PP_ID] = {.name = "id", INT(0, 1, 0), .scopes = ROBOT | BRIDGE, .flags = PROC_F_PROCESS | PROC_F_REQUIRED,
-               .metavar = "0|1", .help = "robot index"},
+    [PP_ID] = {.name = "id", INT(0, APQ_MAX_ROBOTS - 1, 0), .scopes = ROBOT | BRIDGE,
+               .flags = PROC_F_PROCESS | PROC_F_REQUIRED, .metavar = "0..3",
+               .help = "robot index, below the map's robot count"},
     [PP_RUN_ID] = {.name = "run-id", INT(1, INT64_MAX, 1), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                    .metavar = "N", .summary_key = "run_id",
-                   .help = "identifier every message of the run carries (the same for its three processes)"},
+                   .help = "identifier every message of the run carries (the same for all its processes)"},
     [PP_LCM_URL] = {.name = "lcm-url", .kind = PROC_TEXT, .max_len = 500, .sdef = PROC_DEFAULT_LCM_URL,
                     .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS, .metavar = "URL",
                     .help = "LCM URL of the run: a udpm URL with port P puts the step bus on P, the answer bus on "

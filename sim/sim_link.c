@@ -20,7 +20,7 @@ int64_t sim_link_begin_step(sim_link_t *link, int shutdown, int64_t now)
     link->shutdown = shutdown != 0;
     link->sent_us = now;
     link->next_resend_us = now + link->params.resend_us;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < link->params.num_robots; r++) {
         link->answered[r] = 0;
         link->reported[r] = 0;
         link->last_heard_us[r] = now;
@@ -35,7 +35,7 @@ void sim_link_on_undecodable(sim_link_t *link)
 
 static int foreign(const sim_link_t *link, int64_t run_id, int robot_id)
 {
-    return run_id != link->params.run_id || robot_id < 0 || robot_id >= APQ_NUM_ROBOTS;
+    return run_id != link->params.run_id || robot_id < 0 || robot_id >= link->params.num_robots;
 }
 
 /* The text without the parameter table: each differing value, no fix. */
@@ -91,7 +91,7 @@ static int waiting(const sim_link_t *link, int r)
 int sim_link_step_done(const sim_link_t *link)
 {
     if (link->refused_robot >= 0) { return 0; }
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < link->params.num_robots; r++) {
         if (waiting(link, r)) { return 0; }
     }
     return 1;
@@ -112,7 +112,7 @@ int sim_link_poll(sim_link_t *link, int64_t now)
     if (link->refused_robot >= 0) { return SIM_LINK_REFUSED; }
     const int64_t limit = link->seq == 1 ? link->params.startup_timeout_us : link->params.timeout_us;
     int silent = 0;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < link->params.num_robots; r++) {
         if (!waiting(link, r)) { continue; }
         if (now - link->sent_us > link->longest_wait_us[r]) { link->longest_wait_us[r] = now - link->sent_us; }
         if (now - link->last_heard_us[r] > limit) {

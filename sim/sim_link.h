@@ -25,7 +25,7 @@
  * A message's verdict (SIM_LINK_*, in this order of checks):
  *   undecodable                      the transport says so: dropped_undecodable
  *   other run id, robot id outside
- *   0 .. APQ_NUM_ROBOTS - 1          DROP_FOREIGN, dropped_foreign
+ *   0 .. num_robots - 1              DROP_FOREIGN, dropped_foreign
  *   action or hello whose stated ROM values differ from the world's
  *                                    WRONG_ROM: the link is refused (see
  *                                    sim_link_poll), whatever its seq
@@ -52,6 +52,7 @@
 #define SIM_LINK_SEQ_HELLO 0
 
 typedef struct {
+    int num_robots;             /* the map's, 2 .. APQ_MAX_ROBOTS: the robots every step waits for */
     int64_t run_id;             /* messages of other runs are dropped */
     int64_t resend_us;          /* re-send an unanswered step after this long, > 0 */
     int64_t timeout_us;         /* a robot silent this long ends the run */
@@ -87,11 +88,12 @@ typedef struct {
     int shutdown;               /* it is a SHUTDOWN step: reports complete it */
     int64_t sent_us;            /* when it was first published */
     int64_t next_resend_us;     /* sim_link_deadline */
-    uint8_t answered[APQ_NUM_ROBOTS];
-    uint8_t reported[APQ_NUM_ROBOTS];
-    uint8_t action[APQ_NUM_ROBOTS];          /* the counted answers of this step */
-    int64_t last_heard_us[APQ_NUM_ROBOTS];   /* step sent, or last message that counted */
-    int64_t longest_wait_us[APQ_NUM_ROBOTS]; /* longest a robot kept one step waiting */
+    /* Per robot, entries 0 .. num_robots - 1 (the rest stay 0). */
+    uint8_t answered[APQ_MAX_ROBOTS];
+    uint8_t reported[APQ_MAX_ROBOTS];
+    uint8_t action[APQ_MAX_ROBOTS];          /* the counted answers of this step */
+    int64_t last_heard_us[APQ_MAX_ROBOTS];   /* step sent, or last message that counted */
+    int64_t longest_wait_us[APQ_MAX_ROBOTS]; /* longest a robot kept one step waiting */
     int silent_robot;           /* after SIM_LINK_SILENT: who, for how long */
     int64_t silent_us;
     int refused_robot;          /* the first robot whose ROM differed, or -1 */
@@ -100,6 +102,8 @@ typedef struct {
     int64_t dropped_undecodable, dropped_foreign, dropped_stale, dropped_bad_action;
 } sim_link_t;
 
+/* params->num_robots must be 2 .. APQ_MAX_ROBOTS (the map's count, checked
+ * when the map loaded). */
 void sim_link_init(sim_link_t *link, const sim_link_params_t *params);
 
 /* Begin the next step (shutdown != 0: a SHUTDOWN step) at `now`; returns its

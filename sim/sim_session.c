@@ -14,6 +14,14 @@ static int stop_requested(const sim_session_t *s)
     return s->io.stop_requested && s->io.stop_requested(s->io.ctx);
 }
 
+/* The map's robot count. Stand-in until sim_map_t has num_robots (issue
+ * 17, the world for N): every map has two robots. */
+static int map_robots(const sim_map_t *map)
+{
+    (void)map;
+    return 2;
+}
+
 static void publish(sim_session_t *s, const apq_obs_t *obs)
 {
     s->io.publish_step(s->io.ctx, s->link.seq, obs);
@@ -27,7 +35,10 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
     s->params = *params;
     s->io = *io;
     s->run = run;
-    sim_link_init(&s->link, &params->link);
+    sim_link_params_t lp = params->link;
+    lp.num_robots = map_robots(&world->map);
+    s->params.link.num_robots = lp.num_robots;
+    sim_link_init(&s->link, &lp);
     sim_run_start(run, world, joint, rp);
 }
 
@@ -76,11 +87,13 @@ static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs
     return SIM_SESSION_FINISHED;
 }
 
-int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+int sim_session_policy(void *session, uint32_t joint_state, uint8_t *actions)
 {
     sim_session_t *s = session;
     const uint32_t cells = (uint32_t)sim_map_cells(&s->run->world->map);
-    if (s->query_status != SIM_SESSION_FINISHED || joint_state >= cells * cells) { return -1; }
+    if (s->query_status != SIM_SESSION_FINISHED || s->link.params.num_robots != 2 || joint_state >= cells * cells) {
+        return -1;
+    }
     apq_obs_t q = {.trial = s->run->trials_done, .mode = APQ_MODE_EVAL,
                    .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,
                    .pos = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)}};
@@ -99,7 +112,7 @@ int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_
     }
     s->query_steps++;
     const uint8_t *a = sim_link_actions(&s->link);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { actions[r] = a[r]; }
+    for (int r = 0; r < s->link.params.num_robots; r++) { actions[r] = a[r]; }
     return 0;
 }
 

@@ -92,7 +92,9 @@ struct sim_session {
     sim_session_status_t query_status; /* FINISHED, or how a query ended the run */
 };
 
-/* Start `run` (the caller's, sim_run_start) and the link; nothing is sent. */
+/* Start `run` (the caller's, sim_run_start) and the link; nothing is sent.
+ * The link waits for the world's robots (its map's count, whatever
+ * params->link.num_robots says). */
 void sim_session_init(sim_session_t *s, const sim_session_params_t *params, const sim_session_io_t *io,
                       sim_run_t *run, const sim_world_t *world, const sim_joint_t *joint,
                       const sim_run_params_t *rp);
@@ -102,7 +104,9 @@ sim_session_status_t sim_session_run(sim_session_t *s);
 
 /* The LCM path's policy oracle (a sim_policy_fn of sim_policy.h, with
  * `session` a sim_session_t *), for the owner's after_eval: both robots'
- * greedy actions at joint state pos0 * cells + pos1 (cells: sim_map_cells).
+ * greedy actions at joint state pos0 * cells + pos1 (cells: sim_map_cells),
+ * on a two-robot map only (-1 on another: the log's states are pairs);
+ * actions has room for the two.
  * One policy query step: seq the link's next, MODE_EVAL, flags TRIAL_START
  * | QUERY, the two positions, trial the learning trials done; published,
  * re-sent and timed out as every step, and answered by each robot as an
@@ -111,7 +115,7 @@ sim_session_status_t sim_session_run(sim_session_t *s);
  * off the map, or when the run must end (a silent or refused robot, a
  * failed transport, a stop request: query_status and abort_reason say
  * which, and sim_session_run ends with it once after_eval returns). */
-int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+int sim_session_policy(void *session, uint32_t joint_state, uint8_t *actions);
 
 /* Incoming messages, from the owner's wait(): sim_link's verdicts
  * (SIM_LINK_ACCEPTED .. SIM_LINK_WRONG_ROM), stamped with the session's clock. */

@@ -10,17 +10,23 @@
 #   build/tests/test_frame               CMocka tests of the framing and codec
 #
 #   make qemu-robot [MAP=5x5]            build both (and install QEMU if missing)
-#   make sim-run ROBOT1=qemu             robot 1 is the image under QEMU (ROBOT0 too)
+#   make sim-run ROBOT1=qemu             robot 1 is the image under QEMU (ROBOT0, and on a
+#                                        map of 3 or 4 robots ROBOT2, ROBOT3, too)
 #   make qemu-robot MAP=23x23 QSTORE=sparse, make sim-run MAP=23x23 ROBOT1=qemu QSTORE=sparse:
 #                                        the same with the sparse store (build/arm-sparse/<map>/)
 #   make sim-run ... ROBOT_TIMEOUT=S     the simulator's silent-robot timeout (sim-run's default:
 #                                        5 s, 30 s with a QEMU robot)
 
+# ROBOTk for robot k = 0..3 (APQ_MAX_ROBOTS); sim-run refuses qemu for a robot the map does not have.
+ROBOT_VARS := ROBOT0 ROBOT1 ROBOT2 ROBOT3
 ROBOT0 ?= host
 ROBOT1 ?= host
-$(foreach r,ROBOT0 ROBOT1,$(if $(filter-out host qemu,$($(r))),$(error $(r) must be host or qemu, not '$($(r))')))
-QEMU_ROBOTS := $(filter qemu,$(ROBOT0) $(ROBOT1))
-RUN_ARGS += --robot0 $(ROBOT0) --robot1 $(ROBOT1) $(if $(ROBOT_TIMEOUT),--robot-timeout $(ROBOT_TIMEOUT))
+ROBOT2 ?= host
+ROBOT3 ?= host
+$(foreach r,$(ROBOT_VARS),$(if $(filter-out host qemu,$($(r))),$(error $(r) must be host or qemu, not '$($(r))')))
+QEMU_ROBOTS := $(filter qemu,$(foreach r,$(ROBOT_VARS),$($(r))))
+RUN_ARGS += --robot0 $(ROBOT0) --robot1 $(ROBOT1) --robot2 $(ROBOT2) --robot3 $(ROBOT3)
+RUN_ARGS += $(if $(ROBOT_TIMEOUT),--robot-timeout $(ROBOT_TIMEOUT))
 
 # ---- host side: the codec and the bridge ------------------------------------
 FRAME_CORE := apq_frame apq_wire

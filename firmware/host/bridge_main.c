@@ -51,6 +51,10 @@
 #include "rng.h"
 #include "robot_lcm.h"
 
+/* The robots of a run a bridge can join: the serial wire's STEP (version
+ * APQ_WIRE_VERSION, firmware/apq_wire.c) carries two robots' fields. */
+#define BRIDGE_NUM_ROBOTS 2
+
 /* Seeded damage of the byte stream in one direction. */
 typedef struct {
     rng_t rng;
@@ -567,6 +571,11 @@ static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int 
     int prc = proc_params_parse(&cli, argc, argv, v);
     if (prc != PROC_PARSE_OK) { return prc == PROC_PARSE_HELP ? 0 : 2; }
     const int64_t id = v->v[PP_ID].i64;
+    if (id >= BRIDGE_NUM_ROBOTS) {
+        fprintf(stderr, "%s: --id %" PRId64 ": the serial wire carries %d robots (ids 0..%d)\n", prog, id,
+                BRIDGE_NUM_ROBOTS, BRIDGE_NUM_ROBOTS - 1);
+        return 2;
+    }
     b->qemu = v->v[PP_QEMU].text;
     b->image = v->v[PP_IMAGE].given ? v->v[PP_IMAGE].text : NULL;
     b->device = v->v[PP_DEVICE].given ? v->v[PP_DEVICE].text : NULL;
@@ -626,6 +635,7 @@ static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int 
 static void bridge_join(bridge_t *b)
 {
     b->rl.map_hash = b->ack.map_hash;
+    b->rl.num_robots = BRIDGE_NUM_ROBOTS;
     snprintf(b->rl.built_for, sizeof b->rl.built_for, "the robot image was built for a %ux%u map", b->ack.map_width,
              b->ack.map_height);
     b->rl.rebuild = "build the image for the simulator's map";

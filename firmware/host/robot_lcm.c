@@ -10,6 +10,8 @@
 #include "apq_robot_report_t.h"
 #include "proc_params.h"
 
+_Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS, "a step carries the observation's robots");
+
 static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     (void)channel;
@@ -66,12 +68,21 @@ static int accept_step(robot_lcm_t *l, const apq_step_t *msg, int64_t last_seq)
         l->fatal = 2;
         return 0;
     }
-    /* A new step's world must be the one the ROM was built for; checked
-     * before anything is learned from it (re-sends, stale and future steps
-     * are the link's to drop). Before its first step a robot takes any step
-     * of its run as telling the world: one that starts late may first hear
-     * a simulator that is already ending the run. */
+    /* A new step's robot count and world must be the ones the robot was
+     * built for; checked before anything is learned from it (re-sends, stale
+     * and future steps are the link's to drop, so a spoofed out-of-sequence
+     * step cannot make a robot leave). Before its first step a robot takes
+     * any step of its run as telling the world: one that starts late may
+     * first hear a simulator that is already ending the run. The map hash
+     * pins the robot count of a consistent simulator; the count is checked
+     * anyway, as the learner's arrays are built for it. */
     if (msg->seq == last_seq + 1 || last_seq == 0) {
+        if (msg->num_robots != l->num_robots) {
+            fprintf(stderr, "%s: the simulator runs %d robots; this robot can join runs of %u (its map build's "
+                            "robot count); %s\n", l->who, msg->num_robots, (unsigned)l->num_robots, l->rebuild);
+            l->fatal = 2;
+            return 0;
+        }
         const apq_rom_values_t world = {msg->gamma_q16, msg->success_q16, msg->reward_step_q16};
         char why[600];
         if (proc_rom_mismatch(&l->rom, &world, why, sizeof why)) {
@@ -93,7 +104,7 @@ int robot_lcm_next_step(robot_lcm_t *l, int64_t last_seq, int64_t *seq, apq_obs_
         if (!accept_step(l, msg, last_seq)) { continue; }
         *seq = msg->seq;
         *obs = (apq_obs_t){.trial = (uint32_t)msg->trial, .mode = (uint8_t)msg->mode, .flags = (uint8_t)msg->flags};
-        for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
+        for (int i = 0; i < APQ_MAX_ROBOTS; i++) { /* entries from num_robots on are 0 */
             obs->pos[i] = (uint16_t)msg->pos[i];
             obs->last_action[i] = (uint8_t)msg->last_action[i];
             obs->reward[i] = msg->reward_q16[i];

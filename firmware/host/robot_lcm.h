@@ -3,8 +3,9 @@
  * The host robot (port_lcm.c under robot_main.c) and the serial bridge
  * (bridge_main.c) join the run through this one module: the steps heard on
  * the step bus (<prefix>STEP) are decoded and filtered here (another run's
- * are dropped and counted; another map's, or a new step whose world has
- * other ROM values than the robot's, end the robot with exit 2), the hellos
+ * are dropped and counted; another map's, another robot count's, or a new
+ * step whose world has other ROM values than the robot's, end the robot
+ * with exit 2), the hellos
  * and answers go out on <prefix>ACTION and the final account on
  * <prefix>ROBOT, both on the answer bus, with the run id, the robot id and
  * the robot's ROM values, each message subject to --drop-rate/--dup-rate
@@ -28,6 +29,7 @@ typedef struct {
     int64_t run_id;
     uint8_t robot_id;
     uint32_t map_hash;        /* of the map the robot was built for */
+    uint8_t num_robots;       /* the robots of a run it can join (its map build's); another count ends it */
     char built_for[160];      /* "this robot was built for map '5x5'": for another map's step */
     const char *rebuild;      /* and what to do about it */
     apq_rom_values_t rom;     /* stated in every action_t; each new step's world must agree */

@@ -201,6 +201,7 @@ static void join_setup(robot_t *r, const proc_values_t *v)
     l->run_id = v->v[PP_RUN_ID].i64;
     l->robot_id = r->id.robot_id;
     l->map_hash = APQ_MAP_HASH;
+    l->num_robots = APQ_NUM_ROBOTS; /* the learner's, from the map build */
     snprintf(l->built_for, sizeof l->built_for, "this robot was built for map '%s'", APQ_MAP_NAME);
     l->rebuild = "rebuild with the simulator's map";
     l->rom = (apq_rom_values_t)PROC_ROM_OF_BUILD; /* the world values this robot's ROM was built for */
@@ -227,6 +228,11 @@ static int robot_setup(robot_t *r, proc_values_t *v, int argc, char **argv)
         return 2;
     }
     const int64_t id = v->v[PP_ID].i64;
+    if (id >= APQ_NUM_ROBOTS) {
+        fprintf(stderr, "%s: --id %" PRId64 ": this robot was built for map '%s', which has %d robots (ids 0..%d)\n",
+                prog, id, APQ_MAP_NAME, APQ_NUM_ROBOTS, APQ_NUM_ROBOTS - 1);
+        return 2;
+    }
     const int informed = v->v[PP_INIT_ROBOT].choice == 0; /* informed|uninformed */
     r->v = v;
     r->prog = prog;

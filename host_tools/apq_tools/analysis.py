@@ -20,23 +20,40 @@ from pathlib import Path
 from types import ModuleType
 
 from .logs import RunLog
-from .repo import num_robots
 
 Q16 = 65536.0
 FINAL_DIVISOR = 10  # final_mean_trial_length: mean over the last 10% of the trials (at least one)
 
-TRIAL_COLUMNS = ["trial", "steps", "success", "collisions", "states_explored", "reward_sum_0", "reward_sum_1", "seq"]
-# The batch runner's evaluation tables have these columns and then nash, best_response_0 and
-# best_response_1 (its equilibrium check, which needs both agents: an LCM log has no such fields).
-EVAL_COLUMNS = ["after_trial", "solved", "arrival_step_0", "arrival_step_1", "shortest_0", "shortest_1",
-                "collisions", "converged_trial", "solved_streak", "steps", "cap", "arrival_sum", "optimal_sum",
-                "optimal_makespan"]
+def _per_robot(name: str, n: int) -> list[str]:
+    """A per-robot column for each of n robots: name_0, name_1, ..."""
+    return [f"{name}_{r}" for r in range(n)]
+
+
+def trial_columns(n: int = 2) -> list[str]:
+    """The trial table's columns for a run of n robots."""
+    return ["trial", "steps", "success", "collisions", "states_explored", *_per_robot("reward_sum", n), "seq"]
+
+
+def eval_base_columns(n: int = 2) -> list[str]:
+    """The batch runner's evaluation tables have these columns and then nash, best_response_0 and
+    best_response_1 (its equilibrium check, which needs every agent: an LCM log has no such fields)."""
+    return ["after_trial", "solved", *_per_robot("arrival_step", n), *_per_robot("shortest", n),
+            "collisions", "converged_trial", "solved_streak", "steps", "cap", "arrival_sum", "optimal_sum",
+            "optimal_makespan"]
+
+
+TRIAL_COLUMNS = trial_columns(2)  # a two-robot run's
+EVAL_COLUMNS = eval_base_columns(2)
 
 
 # With apq_sim --stochastic (the EVAL records' stochastic_method not 0), both runners' tables end with
 # these columns, written alike: numbers as C's %.17g, NaN as an empty cell (sim/sim_verdict.c).
-STOCHASTIC_COLUMNS = ["v_policy_0", "v_policy_1", "v_policy_sum", "regret", "nash_epsilon_0", "nash_epsilon_1",
-                      "stochastic_method", "ci95_sum", "policy_states"]
+def stochastic_columns(n: int = 2) -> list[str]:
+    return [*_per_robot("v_policy", n), "v_policy_sum", "regret", *_per_robot("nash_epsilon", n),
+            "stochastic_method", "ci95_sum", "policy_states"]
+
+
+STOCHASTIC_COLUMNS = stochastic_columns(2)
 STOCHASTIC_METHODS = {1: "exact", 2: "monte-carlo"}  # eval_t.STOCHASTIC_EXACT, STOCHASTIC_MONTE_CARLO
 
 
@@ -50,25 +67,27 @@ def _g17(x: float) -> str:
 
 
 def eval_columns(log: RunLog) -> list[str]:
-    return EVAL_COLUMNS + (STOCHASTIC_COLUMNS if has_stochastic(log) else [])
+    n = log.num_robots
+    return eval_base_columns(n) + (stochastic_columns(n) if has_stochastic(log) else [])
 
 
-def _stochastic_cells(e) -> list:
-    return [_g17(e.v_policy[0]), _g17(e.v_policy[1]), _g17(e.v_policy_sum), _g17(e.regret),
-            _g17(e.nash_epsilon[0]), _g17(e.nash_epsilon[1]), STOCHASTIC_METHODS.get(e.stochastic_method, ""),
+def _stochastic_cells(e, n: int) -> list:
+    return [*(_g17(v) for v in e.v_policy[:n]), _g17(e.v_policy_sum), _g17(e.regret),
+            *(_g17(v) for v in e.nash_epsilon[:n]), STOCHASTIC_METHODS.get(e.stochastic_method, ""),
             _g17(e.ci95_sum), e.policy_states]
 
 
 def trial_rows(log: RunLog) -> list[list]:
+    n = log.num_robots
     return [[t.trial, t.steps, int(t.success), t.collisions, t.states_explored,
-             t.reward_sum_q16[0] / Q16, t.reward_sum_q16[1] / Q16, t.seq] for t in log.trials]
+             *(v / Q16 for v in t.reward_sum_q16[:n]), t.seq] for t in log.trials]
 
 
 def eval_rows(log: RunLog) -> list[list]:
-    stochastic = has_stochastic(log)
-    return [[e.after_trial, int(e.solved), e.arrival_step[0], e.arrival_step[1], e.shortest[0], e.shortest[1],
+    stochastic, n = has_stochastic(log), log.num_robots
+    return [[e.after_trial, int(e.solved), *e.arrival_step[:n], *e.shortest[:n],
              e.collisions, e.converged_trial, e.solved_streak, e.steps, e.cap, e.arrival_sum, e.optimal_sum,
-             e.optimal_makespan, *(_stochastic_cells(e) if stochastic else [])] for e in log.evals]
+             e.optimal_makespan, *(_stochastic_cells(e, n) if stochastic else [])] for e in log.evals]
 
 
 def format_csv(columns: list[str], rows: list[list]) -> str:
@@ -178,7 +197,7 @@ def _rebuilt_record(log: RunLog, types: ModuleType, init_hint: str | None) -> di
         steps_total = sum(steps)
         wall = ((log.last_timestamp - log.first_timestamp) / 1e6) if log.first_timestamp is not None else 0.0
 
-    reports = [log.reports.get(r) for r in range(num_robots(types))]
+    reports = [log.reports.get(r) for r in range(log.num_robots)]
     inits = {init_name(types, r.init) for r in reports if r is not None}
     if len(inits) > 1:
         notes.append("the robots report different initialisations")
@@ -234,11 +253,12 @@ def _optimal(log: RunLog, types: ModuleType) -> dict:
     (sim_summary.c's "optimal"; null where the log holds no evaluation)."""
     last = log.evals[-1] if log.evals else None
     if last is None:
-        none = [None] * num_robots(types)
+        none = [None] * log.num_robots
         return {"sum": None, "makespan": None, "eval_cap": None, "shortest": none, "final_arrival": none,
                 "final_arrival_sum": None, "final_optimal": None}
     return {"sum": _steps(last.optimal_sum), "makespan": _steps(last.optimal_makespan), "eval_cap": _steps(last.cap),
-            "shortest": [_steps(v) for v in last.shortest], "final_arrival": [_steps(v) for v in last.arrival_step],
+            "shortest": [_steps(v) for v in last.shortest[:log.num_robots]],
+            "final_arrival": [_steps(v) for v in last.arrival_step[:log.num_robots]],
             "final_arrival_sum": _steps(last.arrival_sum), "final_optimal": bool(last.solved)}
 
 
@@ -247,7 +267,7 @@ def _dropped(log: RunLog, reports: list) -> dict:
     sim = None
     if log.ended is not None:
         sim = {k: getattr(log.ended, k) for k in ("resends", "dropped_undecodable", "dropped_foreign", "dropped_stale")}
-        sim["longest_wait_s"] = list(log.ended.longest_wait_s)  # how long each robot kept a step waiting
+        sim["longest_wait_s"] = list(log.ended.longest_wait_s[:log.num_robots])  # how long each robot kept a step waiting
     out = {"sim": sim}
     for i, r in enumerate(reports):
         out[f"robot{i}"] = None if r is None else {

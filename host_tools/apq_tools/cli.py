@@ -13,11 +13,11 @@ import re
 import sys
 from pathlib import Path
 
-from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_rows
+from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_columns, trial_rows
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, format_value, load_params
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S
-from .repo import DEFAULT_REPO, MAP_NAME, STORES, SetupError, ToolError, import_types, is_map_path
+from .repo import DEFAULT_REPO, MAP_NAME, MAP_STARTS, STORES, SetupError, ToolError, import_types, is_map_path
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
 
@@ -97,8 +97,9 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     run = sub.add_parser(
         "sim-run", help="run the experiment over LCM and analyse it",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Run the simulator and two robots over LCM for each initialisation (the simulator\n"
-                    "writes the run's records into <init>.lcmlog itself), then write CSVs, figures and\n"
+        description="Run the simulator and one process per robot of the map (2 to 4) over LCM for each\n"
+                    "initialisation (the simulator writes the run's records into <init>.lcmlog itself),\n"
+                    "then write CSVs, figures and\n"
                     "summary.json into OUT/<YYYYmmdd-HHMMSS>-<map>-s<seed>/ and point OUT/latest at it.\n"
                     "The run uses three LCM buses from --port P: steps on P, answers on P+1, records on P+2.",
         epilog="Files per init in the run folder: <init>.lcmlog (the records), <init>.steps.lcmlog (the step log,\n"
@@ -134,10 +135,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     g.add_argument("--stochastic", action="store_true",
                    help="apq_sim --stochastic: " + params["STOCHASTIC"].help.replace("%", "%%") +
                         "; the table and fig_evaluations.png show it (default off)")
-    for i in (0, 1):
+    for i in range(len(MAP_STARTS)):  # APQ_MAX_ROBOTS; a map has 2 to 4 robots
         g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
                        help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
-                            f"bridge (make qemu-robot builds it) (default host)")
+                            f"bridge (make qemu-robot builds it)" + ("; on a map of 3 or 4 robots" if i == 2 else
+                                                                     "; on a map of 4 robots" if i == 3 else "") +
+                            " (default host)")
     g.add_argument("--store", choices=STORES, default="dense",
                    help="every robot's Q store (firmware/README.md, \"The sparse Q store\"): dense, or sparse, "
                         "a fixed table of slots: host robots build/maps-sparse/<map>/apq_robot (make robot "
@@ -226,7 +229,7 @@ def cmd_sim_run(args) -> int:
         repo=repo, map_name=map_name, map_path=map_path, inits=INITS[values.pop("INIT_RUN")],
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
-        robots=(args.robot0, args.robot1), store=args.store, log_steps=args.log_steps,
+        robots=tuple(getattr(args, f"robot{i}") for i in range(len(MAP_STARTS))), store=args.store, log_steps=args.log_steps,
         robot_timeout=args.robot_timeout, stochastic=args.stochastic)
     return sim_run(cfg)
 
@@ -246,7 +249,7 @@ def cmd_csv(args) -> int:
     types = import_types(args.repo)
     log = read_run_log(args.log, types, args.prefix)
     require_records(log)
-    text = format_csv(TRIAL_COLUMNS, trial_rows(log))
+    text = format_csv(trial_columns(log.num_robots), trial_rows(log))
     if args.out is None:
         sys.stdout.write(text)
     else:

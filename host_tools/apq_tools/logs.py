@@ -21,7 +21,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Iterator
 
-from .repo import ToolError, num_robots
+from .repo import ToolError, max_robots
 
 SYNC = b"\xed\xa1\xda\x01"
 _HEADER = struct.Struct(">4sqqii")
@@ -127,6 +127,15 @@ class RunLog:
     first_timestamp: int | None = None  # of this run's records, microseconds
     last_timestamp: int | None = None
 
+    @property
+    def num_robots(self) -> int:
+        """The run's robot count, as its RUN, TRIAL or EVAL records state it (num_robots: the map's;
+        entries of their per-robot arrays from it on are 0); 2 for a log with none of them."""
+        for rec in (self.started, self.ended, *self.trials[:1], *self.evals[:1]):
+            if rec is not None and 2 <= rec.num_robots <= type(rec).MAX_ROBOTS:
+                return rec.num_robots
+        return 2
+
 
 def read_run_log(path: Path, types: ModuleType, prefix: str = "APQ_") -> RunLog:
     """Decode the run in `path`.
@@ -189,7 +198,7 @@ def read_run_log(path: Path, types: ModuleType, prefix: str = "APQ_") -> RunLog:
             if log.summary is not None:
                 log.counts["duplicate_records"] += 1
             log.summary = msg
-        elif 0 <= msg.robot_id < num_robots(types):
+        elif 0 <= msg.robot_id < max_robots(types):
             log.reports[msg.robot_id] = msg  # re-sent while the simulator repeats SHUTDOWN
         else:
             log.counts["undecodable"] += 1

@@ -124,7 +124,7 @@ def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
         for e in run.evals:
             if e.optimal_sum >= 0:
                 optima.add(e.optimal_sum)
-            solo.add(e.shortest[0] + e.shortest[1])
+            solo.add(sum(e.shortest[:e.num_robots]))
             caps.append(e.cap)
     unfinished = 2 * max(caps) if runs and max(caps) > 0 else 1
     for run, color, offset in zip(runs, _colors(runs), offsets):
@@ -137,7 +137,8 @@ def plot_evaluations(runs: list[PlotRun], path: Path) -> None:
         sums = [(e.after_trial, e.arrival_sum) for e in run.evals if e.arrival_sum >= 0]
         missed = [e.after_trial for e in run.evals if e.arrival_sum < 0]
         if sums:
-            bx.plot(*zip(*sums), "o", color=color, markersize=3, alpha=0.8, label=f"{run.label}: both arrived")
+            every = "both" if run.evals[0].num_robots == 2 else "all"
+            bx.plot(*zip(*sums), "o", color=color, markersize=3, alpha=0.8, label=f"{run.label}: {every} arrived")
         if missed:
             bx.plot(missed, [unfinished] * len(missed), "x", color=color, markersize=4,
                     label=f"{run.label}: a robot did not arrive within the cap")

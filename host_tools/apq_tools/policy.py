@@ -1,7 +1,7 @@
 """The learned policies of a run folder, drawn: fig_policy.png (the map, the
 learned greedy trajectory of both robots beside one optimal joint plan),
 fig_policy_arrows.png (each robot's greedy move in every cell with the other
-robot at its start) and greedy.gif (the final greedy evaluation, animated).
+robots at their starts), for 2 to 4 robots, a colour each and greedy.gif (the final greedy evaluation, animated).
 
 The learned policies live in the robot processes, which keep nothing after
 the run. The batch runner gives the LCM run's result bit for bit from the
@@ -122,9 +122,9 @@ def plan_trajectory(joint: dict) -> dict:
         nxt = plan[i + 1]["pos"] if i + 1 < len(plan) else joint["final_pos"]
         # a robot whose action is a move but which stays waited by bumping (an optimal plan never collides)
         bumped = [int(a < 4 and p == n) for a, p, n in zip(st["action"], st["pos"], nxt)]
-        steps.append({"step": i, "pos": st["pos"], "action": st["action"], "next": nxt, "failed": [0, 0],
-                      "bumped": bumped, "collided": 0})
-    bumps = [sum(s["bumped"][r] for s in steps) for r in range(2)]
+        steps.append({"step": i, "pos": st["pos"], "action": st["action"], "next": nxt,
+                      "failed": [0] * len(st["pos"]), "bumped": bumped, "collided": 0})
+    bumps = [sum(s["bumped"][r] for s in steps) for r in range(len(joint["final_pos"]))]
     return {"steps": steps, "final_pos": joint["final_pos"], "arrival_step": joint["plan_arrival"],
             "bumps": bumps, "collisions": 0, "at_goals": True}
 
@@ -184,10 +184,10 @@ def _aspect(gm, zoom) -> float:
 def _summary(traj: dict) -> str:
     a = traj["arrival_step"]
     if min(a) < 0:
-        return "not both at their goals within the cap"
-    text = f"arrivals {a[0]} + {a[1]} = {a[0] + a[1]}"
+        return ("not both" if len(a) == 2 else "not all") + " at their goals within the cap"
+    text = f"arrivals {' + '.join(map(str, a))} = {sum(a)}"
     if sum(traj["bumps"]):
-        text += f", waits (bumps) {traj['bumps'][0]} / {traj['bumps'][1]}"
+        text += f", waits (bumps) {' / '.join(map(str, traj['bumps']))}"
     if traj["collisions"]:
         text += f", {traj['collisions']} collision(s)"
     return text
@@ -218,7 +218,7 @@ def plot_policy(gm, replays: list[Replay], joint: dict | None, path: Path) -> Pa
         optimum = f"; joint optimum: sum {joint['optimal_sum']}, makespan {joint['optimal_makespan']}"
     fig.suptitle(f"Map {gm.name} ({gm.width}x{gm.height}): the final greedy evaluation beside an optimal joint plan "
                  f"(every move succeeds){optimum}", fontsize=10.5)
-    fig.legend(handles=_legend_handles(fail=False), loc="lower center", ncol=2, fontsize=8.5)
+    fig.legend(handles=_legend_handles(fail=False, robots=len(gm.start)), loc="lower center", ncol=2, fontsize=8.5)
     fig.tight_layout(rect=(0, 0.16 if _aspect(gm, zoom) < 0.75 else 0.12, 1, 0.93))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
@@ -237,10 +237,11 @@ def plot_policy_arrows(gm, replays: list[Replay], path: Path) -> Path:
     length = 0.32
     for row, rp in zip(axes, replays):
         for r, ax in enumerate(row):
-            q = 1 - r
+            others = [q for q in range(n) if q != r]
             draw_grid(ax, gm)
-            qx, qy = gm.start[q]
-            ax.add_patch(Rectangle((qx - 0.45, qy - 0.45), 0.9, 0.9, color=ROBOT_COLORS[q], alpha=0.35, zorder=2))
+            for q in others:
+                qx, qy = gm.start[q]
+                ax.add_patch(Rectangle((qx - 0.45, qy - 0.45), 0.9, 0.9, color=ROBOT_COLORS[q], alpha=0.35, zorder=2))
             for cell, action in enumerate(rp.policy["other_at_start"][r]):
                 if action is None:
                     continue
@@ -249,8 +250,8 @@ def plot_policy_arrows(gm, replays: list[Replay], path: Path) -> Path:
                 ax.annotate("", xy=(x + length * dx, y + length * dy), xytext=(x - length * dx, y - length * dy),
                             zorder=5, arrowprops=dict(arrowstyle="-|>", color=ROBOT_COLORS[r], lw=1.4,
                                                       mutation_scale=10))
-            ax.set_title(f"{rp.label}: robot {r}'s greedy move in each cell\n"
-                         f"robot {q} at its start {'AB'[q]} (shaded)", fontsize=9.5)
+            where = " and ".join(f"robot {q} at its start {'ABCD'[q]}" for q in others)
+            ax.set_title(f"{rp.label}: robot {r}'s greedy move in each cell\n{where} (shaded)", fontsize=9.5)
     fig.suptitle(f"Map {gm.name}: the learned greedy policies (best reply to the whole history, as in an "
                  "evaluation)", fontsize=10.5)
     fig.tight_layout(rect=(0, 0, 1, 0.96))

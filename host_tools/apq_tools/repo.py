@@ -157,11 +157,23 @@ def import_types(repo: Path) -> ModuleType:
     return importlib.import_module("apq")
 
 
-def num_robots(types: ModuleType | None = None) -> int:
-    """The number of robots, APQ_NUM_ROBOTS of firmware/apq_types.h: the
-    NUM_ROBOTS constant of the generated LCM types (`types`, by default this
-    checkout's), the one place the Python side learns it."""
-    return (types if types is not None else import_types(DEFAULT_REPO)).step_t.NUM_ROBOTS
+def max_robots(types: ModuleType | None = None) -> int:
+    """The most robots a map may have, APQ_MAX_ROBOTS of firmware/apq_types.h:
+    the MAX_ROBOTS constant of the generated LCM types (`types`, by default
+    this checkout's), the size of every per-robot array of the messages. How
+    many of a run's entries count is the records' num_robots (the map's)."""
+    return (types if types is not None else import_types(DEFAULT_REPO)).step_t.MAX_ROBOTS
+
+
+MAP_STARTS = "ABCD"  # robot k's start; its goal is the lower-case letter (sim/sim_map.h)
+
+
+def map_robots(text: str) -> int:
+    """The robot count of a map file's text: how many of the starts A, B, C, D
+    it has (sim/sim_map.h; the simulator refuses a map whose letters are not
+    A B, A B C or A B C D, each once with its goal)."""
+    grid = "".join(line for line in text.splitlines() if not line.startswith(";"))
+    return sum(1 for letter in MAP_STARTS if letter in grid)
 
 
 def git_commit(repo: Path) -> str | None:

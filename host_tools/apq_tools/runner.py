@@ -1,6 +1,7 @@
 """`sim-run`: one experiment end to end over LCM.
 
-For each initialisation: start the two robots and wait for their hellos on
+For each initialisation: start one robot process per robot of the map (its
+letters A-D: 2 to 4) and wait for their hellos on
 the answer bus (so a robot that refuses its options fails in a second, not
 after the simulator's 30 s first-step timeout), run the simulator with its
 progress lines passed through, stop everything in order, then analyse all
@@ -46,12 +47,12 @@ from .capture import LogCapture, channel_regex, count_channel, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16, q16_text
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
-from .repo import (SetupError, ToolError, batch_binary, fnv1a32, fnv1a64, import_types, num_robots, robot_binary,
+from .repo import (SetupError, ToolError, batch_binary, fnv1a32, fnv1a64, import_types, map_robots, robot_binary,
                    rom_dir, rom_values, sim_binary)
 from .summary import LogInput, analyze_logs, format_table
 
 LOGGER_START_TIMEOUT = 10.0  # s for a step logger to record its first probe
-HELLO_TIMEOUT = 10.0         # s for both robots to say they are up
+HELLO_TIMEOUT = 10.0         # s for every robot to say it is up
 ROBOT_EXIT_GRACE = 5.0       # s; robots leave 1 s after the simulator's SHUTDOWN goes quiet
 SIM_STOP_GRACE = 5.0         # s between SIGINT and SIGKILL of the simulator
 FINAL_SYNC_TIMEOUT = 10.0    # s for a step logger to write the last probe
@@ -73,7 +74,9 @@ class RunConfig:
     prefix: str
     run_id: int | None
     timeout: float  # whole invocation, seconds; 0 = none
-    robots: tuple[str, str] = ("host", "host")  # per robot: "host" process or "qemu" (the ARM image)
+    # Per robot id: "host" process or "qemu" (the ARM image); entries from the map's robot count on are unused
+    # (and must be "host").
+    robots: tuple[str, ...] = ("host", "host")
     store: str = "dense"  # every robot's Q store: "dense" or "sparse" (firmware/qstore.mk)
     log_steps: bool = False  # the step log whatever the trials (--log-steps)
     robot_timeout: float | None = None  # apq_sim --timeout; None: the table's, or QEMU_ROBOT_TIMEOUT_S with QEMU
@@ -84,7 +87,17 @@ class RunConfig:
         """The simulator's silent-robot timeout, None for its own default."""
         if self.robot_timeout is not None:
             return self.robot_timeout
-        return QEMU_ROBOT_TIMEOUT_S if "qemu" in self.robots else None
+        return QEMU_ROBOT_TIMEOUT_S if "qemu" in self.map_robots else None
+
+    @property
+    def num_robots(self) -> int:
+        """The map's robot count (its letters A-D): one robot process each."""
+        return map_robots(self.map_path.read_text(errors="replace"))
+
+    @property
+    def map_robots(self) -> tuple[str, ...]:
+        """host or qemu for each robot of the map."""
+        return tuple(self.robots[i] if i < len(self.robots) else "host" for i in range(self.num_robots))
 
     @property
     def trials(self) -> int:
@@ -144,7 +157,12 @@ def check_setup(cfg: RunConfig) -> list[str]:
     for path, what in needed:
         if not path.exists():
             raise ToolError(f"{what} not found: {path}")
-    if "qemu" in cfg.robots:
+    n = cfg.num_robots
+    extra = [i for i, kind in enumerate(cfg.robots) if i >= n and kind != "host"]
+    if extra:
+        raise SetupError(f"ROBOT{extra[0]}={cfg.robots[extra[0]]} (--robot{extra[0]}), but map {cfg.map_name} has "
+                         f"{n} robots (ids 0..{n - 1})")
+    if "qemu" in cfg.map_robots:
         check_qemu_setup(cfg.repo, cfg.map_name, cfg.store)
     built = rom_values(batch, make_robot)
     if built.map_hash != fnv1a32(cfg.map_path.read_bytes()):
@@ -178,7 +196,7 @@ def _table_args(cfg: RunConfig, program: str) -> list[str]:
 def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
     argv = [str(robot_binary(cfg.repo, cfg.map_name, cfg.store)), "--id", str(robot_id), "--init", init,
             *_table_args(cfg, "apq_robot"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
-    if cfg.robots[robot_id] == "qemu":
+    if cfg.map_robots[robot_id] == "qemu":
         return qemu_robot_argv(cfg.repo, cfg.map_name, argv, cfg.store)
     return argv
 
@@ -251,9 +269,10 @@ class Child:
 
 def wait_for_hellos(url: str, prefix: str, run_id: int, types: ModuleType, robots: list[Child],
                     deadline: float) -> str | None:
-    """Wait for every robot's hello (ACTION seq SEQ_HELLO) on the answer bus `url`; an error text if one
-    exits or stays silent. The listener leaves before the simulator starts: no passenger on the run."""
-    seen, everyone = set(), set(range(num_robots(types)))
+    """Wait for every robot's hello (ACTION seq SEQ_HELLO) on the answer bus `url` (robots 0 .. len(robots) - 1);
+    an error text if one exits or stays silent. The listener leaves before the simulator starts: no passenger on
+    the run."""
+    seen, everyone = set(), set(range(len(robots)))
 
     def on_action(_channel, data):
         try:
@@ -312,7 +331,7 @@ class SubRun:
         """commands.txt: what ran, to repeat a run by hand."""
         argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id, self.outcome.log_path),
                  *(robot_argv(self.cfg, i, self.init, self.url, self.run_id)
-                   for i in range(num_robots(self.types)))]
+                   for i in range(self.cfg.num_robots))]
         with open(self.folder / "commands.txt", "a") as f:
             f.write(f"# {self.init} (run id {self.run_id})\n" + "".join(shlex.join(a) + "\n" for a in argvs))
 
@@ -335,8 +354,8 @@ class SubRun:
         return self.outcome
 
     def _run_processes(self) -> None:
-        """Robots first; the simulator once both said hello; wait for it (or --timeout)."""
-        for i in range(num_robots(self.types)):
+        """Robots first; the simulator once every robot said hello; wait for it (or --timeout)."""
+        for i in range(self.cfg.num_robots):
             self.robots.append(Child(f"robot {i}", robot_argv(self.cfg, i, self.init, self.url, self.run_id),
                                      self.folder / f"{self.init}.robot{i}.stderr"))
         remaining = self.deadline.remaining()

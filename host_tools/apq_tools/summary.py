@@ -17,7 +17,7 @@ from pathlib import Path
 from types import ModuleType
 
 from . import __version__
-from .analysis import TRIAL_COLUMNS, eval_columns, eval_rows, summarize, trial_rows, write_csv
+from .analysis import eval_columns, eval_rows, summarize, trial_columns, trial_rows, write_csv
 from .logs import RunLog, read_run_log, require_records
 from .plots import PlotRun, plot_all
 from .policy import draw_policy_figures
@@ -90,7 +90,7 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
             run["message"] = "; ".join(filter(None, [*annotations[i], run["message"]]))
         stem = _stem(item.path, taken)
         trials_csv, evals_csv = out_dir / f"{stem}_trials.csv", out_dir / f"{stem}_evals.csv"
-        write_csv(trials_csv, TRIAL_COLUMNS, trial_rows(log))
+        write_csv(trials_csv, trial_columns(log.num_robots), trial_rows(log))
         write_csv(evals_csv, eval_columns(log), eval_rows(log))
         run["log"] = os.path.relpath(item.path, out_dir)
         run["trials_csv"] = trials_csv.name
@@ -147,7 +147,8 @@ def format_table(runs: list[dict]) -> str:
         if o.get("final_optimal") is None:
             return "-"
         arrivals = " + ".join("-" if a is None else str(a) for a in o["final_arrival"])
-        total = f" = {o['final_arrival_sum']}" if o["final_arrival_sum"] is not None else " (not both arrived)"
+        missing = " (not both arrived)" if len(o["final_arrival"]) == 2 else " (not all arrived)"
+        total = f" = {o['final_arrival_sum']}" if o["final_arrival_sum"] is not None else missing
         return f"{arrivals}{total}" + (" (optimal)" if o["final_optimal"] else " (not optimal)")
 
     def stochastic(cell):  # a row of the stochastic verdict: "-" for a run without it

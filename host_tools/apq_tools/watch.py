@@ -177,6 +177,14 @@ class WatchState:
         self.map_view = load_map_view(path, map_hash, width, height)
 
     # ---- derived numbers for the frame ---------------------------------------------
+    @property
+    def num_robots(self) -> int:
+        """The run's robot count (the map's), as its records or samples state it; 2 before any says."""
+        for rec in (self.started, self.ended, self.sample, self.last_trial, *list(self.evals)[-1:]):
+            if rec is not None and 2 <= rec.num_robots <= type(rec).MAX_ROBOTS:
+                return rec.num_robots
+        return 2
+
     def trials_done(self) -> int | None:
         candidates = [self.last_trial.trial if self.last_trial else None,
                       self.sample.trial if self.sample else None,
@@ -276,8 +284,9 @@ def render(st: WatchState, now: float, url: str, started_at: float, ascii_only: 
     marks = "".join(yes if e.solved else no for e in st.evals)
     if st.evals:
         e = st.evals[-1]
+        n = st.num_robots
         detail = (f"after trial {e.after_trial:,}: " + ("solved" if e.solved else "not solved") +
-                  f", arrival {e.arrival_step[0]}/{e.arrival_step[1]} (shortest {e.shortest[0]}/{e.shortest[1]})"
+                  f", arrival {'/'.join(map(str, e.arrival_step[:n]))} (shortest {'/'.join(map(str, e.shortest[:n]))})"
                   f", collisions {e.collisions}")
         lines.append(f"evaluations (newest last): {marks}   {detail}")
     else:
@@ -296,22 +305,23 @@ def render(st: WatchState, now: float, url: str, started_at: float, ascii_only: 
                      f"{sparkline(lengths, ramp)}")
     else:
         lines.append("trial lengths: no TRIAL record heard yet")
-    if len(st.reports) == 2:
-        lines.append("Q checksums " + " ".join(f"{st.reports[i].q_checksum & 0xFFFFFFFF:08x}" for i in (0, 1)))
+    if len(st.reports) == st.num_robots and all(i in st.reports for i in range(st.num_robots)):
+        lines.append("Q checksums " + " ".join(f"{st.reports[i].q_checksum & 0xFFFFFFFF:08x}"
+                                               for i in range(st.num_robots)))
     return lines
 
 
 def _map_lines(st: WatchState) -> list[str]:
     grid = st.map_view.grid
-    pos = list(st.sample.pos) if st.sample is not None else None
+    pos = list(st.sample.pos[:st.num_robots]) if st.sample is not None else None
     if grid is None:
         out = [f"map not drawn: {st.map_view.problem or 'the RUN record names it; not heard yet'}"]
         if pos is not None:
-            out.append(f"robot cells: 0 at {pos[0]}, 1 at {pos[1]}")
+            out.append("robot cells: " + ", ".join(f"{i} at {cell}" for i, cell in enumerate(pos)))
         return out
     cells = [["#" if (x, y) in grid.walls else "." for x in range(grid.width)] for y in range(grid.height)]
     for i, (gx, gy) in enumerate(grid.goal):
-        cells[gy][gx] = "ab"[i]
+        cells[gy][gx] = "abcd"[i]
     robots = []
     if pos is not None:
         for i, cell in enumerate(pos):
@@ -326,7 +336,9 @@ def _map_lines(st: WatchState) -> list[str]:
         robots.append("robots: no SAMPLE heard (the simulator's few-a-second snapshot gives their cells)")
     border = "+" + "-" * grid.width + "+"
     rows = [border, *("|" + "".join(r) + "|" for r in cells), border]
-    side = [f"{st.map_view.source.name}: 0 1 robots, a b their goals, # wall", *robots]
+    n = len(grid.goal)
+    side = [f"{st.map_view.source.name}: {' '.join(map(str, range(n)))} robots, {' '.join('abcd'[:n])} their goals, "
+            "# wall", *robots]
     width = len(border)
     return [(row.ljust(width) + "   " + (side[i] if i < len(side) else "")).rstrip() for i, row in enumerate(rows)] + \
         [" " * (width + 3) + s for s in side[len(rows):]]

@@ -1,8 +1,8 @@
 /* sim_main.c - the grid simulator as a process: the world core behind LCM.
  *
  * Lockstep (sim/sim_session.h, the loop; sim/sim_link.h, its protocol):
- * publish step seq on <prefix>STEP (the step bus), wait until both robots
- * have answered seq on <prefix>ACTION (the answer bus), re-sending every
+ * publish step seq on <prefix>STEP (the step bus), wait until every robot
+ * of the map (ids 0 .. num_robots - 1) has answered seq on <prefix>ACTION (the answer bus), re-sending every
  * --resend-ms; advance the run; record trials and evaluations. A robot
  * silent for --timeout seconds ends the run (exit 3) with an ABORTED record
  * on <prefix>RUN, so the log stays complete and readable. A robot whose ROM
@@ -52,9 +52,10 @@
 #include "sim_verdict.h"
 
 _Static_assert(SIM_LINK_SEQ_HELLO == APQ_ACTION_T_SEQ_HELLO, "one hello seq");
-_Static_assert(APQ_STEP_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_EVAL_T_NUM_ROBOTS == APQ_NUM_ROBOTS &&
-               APQ_TRIAL_T_NUM_ROBOTS == APQ_NUM_ROBOTS && APQ_RUN_T_NUM_ROBOTS == APQ_NUM_ROBOTS,
-               "the messages carry APQ_NUM_ROBOTS robots");
+_Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS && APQ_EVAL_T_MAX_ROBOTS == APQ_MAX_ROBOTS &&
+                   APQ_TRIAL_T_MAX_ROBOTS == APQ_MAX_ROBOTS && APQ_RUN_T_MAX_ROBOTS == APQ_MAX_ROBOTS &&
+                   APQ_SAMPLE_T_MAX_ROBOTS == APQ_MAX_ROBOTS,
+               "the messages carry up to APQ_MAX_ROBOTS robots");
 
 static sim_map_t map;
 static sim_world_t world;
@@ -64,8 +65,9 @@ static sim_run_t run;
 typedef struct {
     lcm_t *lcm[PROC_NUM_BUSES]; /* step, answer, records (proc_util.h); equal URLs share one */
     sim_session_t ses;          /* the lockstep loop and its link */
-    apq_robot_report_t report[APQ_NUM_ROBOTS]; /* the last counted report of each robot */
-    uint8_t have_report[APQ_NUM_ROBOTS];
+    int num_robots;             /* the map's (the link waits for them) */
+    apq_robot_report_t report[APQ_MAX_ROBOTS]; /* the last counted report of each robot */
+    uint8_t have_report[APQ_MAX_ROBOTS];
     proc_fault_t fault_tx, fault_rx;
     char ch_step[96], ch_action[96], ch_trial[96], ch_eval[96], ch_robot[96], ch_run[96], ch_summary[96],
         ch_sample[96];
@@ -103,7 +105,7 @@ static int64_t wall_us(void)
 static void usage(FILE *f, const char *prog)
 {
     fprintf(f, "usage: %s --map FILE [options]\n"
-               "The two-robot grid world simulator; robots talk to it over LCM.\n", prog);
+               "The grid world simulator (2 to 4 robots, the map's); robots talk to it over LCM.\n", prog);
     proc_params_help(f, &(proc_cli_t){.scope = PROC_SIM});
     fprintf(f, "SIGINT or SIGTERM ends the run cleanly: an ABORTED record, robots told to stop, exit 4.\n"
                "A robot whose ROM was built for another gamma, success probability or step reward\n"
@@ -232,9 +234,9 @@ static void publish_step(void *ctx, int64_t seq, const apq_obs_t *obs)
     const sim_link_params_t *lp = &s->ses.link.params;
     apq_step_t m = {.run_id = lp->run_id, .seq = seq, .map_hash = (int32_t)map.hash,
                     .trial = (int32_t)obs->trial, .mode = (int8_t)obs->mode, .flags = (int8_t)obs->flags,
-                    .gamma_q16 = lp->world.gamma_q16, .success_q16 = lp->world.success_q16,
+                    .num_robots = (int8_t)s->num_robots, .gamma_q16 = lp->world.gamma_q16, .success_q16 = lp->world.success_q16,
                     .reward_step_q16 = lp->world.reward_step_q16};
-    for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
+    for (int i = 0; i < s->num_robots; i++) {
         m.pos[i] = (int16_t)obs->pos[i];
         m.last_action[i] = (int8_t)obs->last_action[i];
         m.reward_q16[i] = obs->reward[i];
@@ -268,8 +270,8 @@ static void publish_trial(void *ctx, const sim_trial_summary_t *ts)
     sim_summary_add_trial(&s->summary, ts);
     apq_trial_t m = {.run_id = s->ses.link.params.run_id, .trial = ts->trial, .steps = ts->steps,
                      .success = ts->success, .collisions = ts->collisions, .states_explored = ts->states_explored,
-                     .seq = s->ses.link.seq};
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { m.reward_sum_q16[r] = ts->reward_sum[r]; }
+                     .seq = s->ses.link.seq, .num_robots = (int8_t)s->num_robots};
+    for (int r = 0; r < s->num_robots; r++) { m.reward_sum_q16[r] = ts->reward_sum[r]; }
     RECORD(s, apq_trial_t, s->ch_trial, &m);
 }
 
@@ -282,8 +284,8 @@ static void publish_eval(void *ctx, const sim_eval_summary_t *es)
                     .collisions = es->collisions, .converged_trial = es->converged_trial,
                     .solved_streak = es->solved_streak, .steps = es->steps, .cap = es->cap,
                     .arrival_sum = es->arrival_sum, .optimal_sum = es->optimal_sum,
-                    .optimal_makespan = es->optimal_makespan};
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+                    .optimal_makespan = es->optimal_makespan, .num_robots = (int8_t)s->num_robots};
+    for (int r = 0; r < s->num_robots; r++) {
         m.arrival_step[r] = es->arrival_step[r];
         m.shortest[r] = es->shortest[r];
         m.final_pos[r] = (int16_t)es->final_pos[r];
@@ -297,7 +299,7 @@ static void publish_eval(void *ctx, const sim_eval_summary_t *es)
         m.regret = e->regret;
         m.ci95_sum = e->ci95_sum;
         m.policy_states = (int32_t)e->states;
-        for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+        for (int r = 0; r < s->num_robots; r++) {
             m.v_policy[r] = e->v_robot[r];
             m.nash_epsilon[r] = e->nash_epsilon[r];
         }
@@ -357,6 +359,7 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
     m.message = (char *)message;
     m.map_name = map.name;
     m.map_hash = (int32_t)map.hash;
+    m.num_robots = (int8_t)s->num_robots;
     m.width = map.width;
     m.height = map.height;
     m.seed = (int64_t)rp->seed;
@@ -372,14 +375,14 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
     m.trials_done = (int32_t)run.trials_done;
     m.steps_total = (int64_t)run.steps_total;
     m.states_explored = (int32_t)run.states_explored;
-    m.states_total = (int32_t)sim_run_states_total(&world);
+    m.states_total = (int64_t)sim_run_states_total(&world);
     m.converged_trial = run.converged_trial;
     m.resends = l->resends;
     m.dropped_undecodable = l->dropped_undecodable;
     m.dropped_foreign = l->dropped_foreign;
     m.dropped_stale = l->dropped_stale + l->dropped_bad_action;
     m.wall_seconds = wall;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->num_robots; r++) {
         m.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6;
         /* the Q stores as the robots reported them (none yet when the run starts) */
         const apq_robot_report_t *rep = s->have_report[r] ? &s->report[r] : NULL;
@@ -406,7 +409,7 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
                                                .dropped_foreign = l->dropped_foreign,
                                                .dropped_stale = l->dropped_stale + l->dropped_bad_action};
     int init_code = -1, inits_differ = 0;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->num_robots; r++) {
         sum->sim_drops.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6;
         if (!s->have_report[r]) {
             char note[40];
@@ -473,8 +476,8 @@ static void publish_sample(void *ctx, double now)
                       .mode = (int8_t)obs->mode, .trial_step = (int32_t)run.steps_in_trial,
                       .steps_total = (int64_t)run.steps_total, .states_explored = (int32_t)run.states_explored,
                       .steps_per_s = dt > 0 ? (double)(run.steps_total - s->sample_steps) / dt : 0.0,
-                      .elapsed_s = now, .resends = s->ses.link.resends};
-    for (int i = 0; i < APQ_NUM_ROBOTS; i++) { m.pos[i] = (int16_t)obs->pos[i]; }
+                      .elapsed_s = now, .resends = s->ses.link.resends, .num_robots = (int8_t)s->num_robots};
+    for (int i = 0; i < s->num_robots; i++) { m.pos[i] = (int16_t)obs->pos[i]; }
     s->sample_t = now;
     s->sample_steps = run.steps_total;
     RECORD(s, apq_sample_t, s->ch_sample, &m);
@@ -505,10 +508,23 @@ static int close_records_log(sim_lcm_t *s)
     return rc;
 }
 
+/* The map's robot count. Stand-in until sim_map_t has num_robots (issue 17,
+ * the world for N): every map has two robots. */
+static int map_robots(const sim_map_t *m)
+{
+    (void)m;
+    return 2;
+}
+
 /* The map, the world and its joint optimum (the run's). 0, or the exit code after a message. */
 static int load_world(const char *prog, const sim_opts_t *o)
 {
     if (sim_map_load_or_report(prog, o->map_path, &map) != SIM_MAP_OK) { return 2; }
+    if (o->policy_log && map_robots(&map) != 2) {
+        fprintf(stderr, "%s: --policy-log: the policy log lists two-robot joint states; %s has %d robots\n", prog,
+                o->map_path, map_robots(&map));
+        return 2;
+    }
     char why[200];
     if (sim_world_init(&world, &map, &o->wp, why, sizeof why) != 0 ||
         sim_run_check_params(&o->rp, why, sizeof why) != 0) {
@@ -579,14 +595,19 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
         fprintf(stderr, "sim: %" PRId64 " policy query steps (%" PRId64 " re-sent), not counted in the run's steps\n",
                 s->ses.query_steps, s->ses.query_resends);
     }
-    _Static_assert(APQ_NUM_ROBOTS == 2, "the closing line names two robots' numbers");
-    fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %u/%u states explored, "
-                    "converged at trial %d, %" PRId64 " re-sends (longest wait %.3f s / %.3f s); "
-                    "Q checksums %08x %08x; %" PRId64 " lockstep rounds (%.0f rounds/s)\n",
-            run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, run.states_explored,
-            sim_run_states_total(&world), run.converged_trial, l->resends, (double)l->longest_wait_us[0] / 1e6,
-            (double)l->longest_wait_us[1] / 1e6, (unsigned)s->report[0].q_checksum,
-            (unsigned)s->report[1].q_checksum, l->seq, (double)l->seq / wall);
+    /* One number per robot, in robot order: "0.001 s / 0.002 s", "0a1b2c3d 4e5f6a7b". */
+    char waits[APQ_MAX_ROBOTS * 24] = "", sums[APQ_MAX_ROBOTS * 12] = "";
+    for (int r = 0, nw = 0, ns = 0; r < s->num_robots; r++) {
+        nw += snprintf(waits + nw, sizeof waits - (size_t)nw, "%s%.3f s", r ? " / " : "",
+                       (double)l->longest_wait_us[r] / 1e6);
+        ns += snprintf(sums + ns, sizeof sums - (size_t)ns, "%s%08x", r ? " " : "", (unsigned)s->report[r].q_checksum);
+    }
+    fprintf(stderr, "sim: done: %u trials, %" PRIu64 " steps in %.1f s (%.0f steps/s), %" PRIu64 "/%" PRIu64
+                    " states explored, converged at trial %d, %" PRId64 " re-sends (longest wait %s); "
+                    "Q checksums %s; %" PRId64 " lockstep rounds (%.0f rounds/s)\n",
+            run.trials_done, run.steps_total, wall, (double)run.steps_total / wall, (uint64_t)run.states_explored,
+            (uint64_t)sim_run_states_total(&world), run.converged_trial, l->resends, waits, sums, l->seq,
+            (double)l->seq / wall);
     sim_summary_free(&s->summary);
     if (s->stochastic) { sim_verdict_free(&s->verdict); }
     proc_buses_close(s->lcm);
@@ -646,10 +667,11 @@ int main(int argc, char **argv)
                                  .sample = publish_sample, .records_failed = records_failed,
                                  .after_eval = s.policy_log || s.stochastic ? after_eval : NULL};
     sim_session_init(&s.ses, &sp, &io, &run, &world, &joint, &o.rp);
+    s.num_robots = s.ses.link.params.num_robots; /* the map's */
     publish_run(&s, APQ_RUN_T_STATUS_STARTED, "", &o.rp, &o.wp, 0);
-    fprintf(stderr, "sim: map %s (%dx%d, %u joint states), %u trials, seed %" PRIu64 ", success %.3g; "
+    fprintf(stderr, "sim: map %s (%dx%d, %d robots, %" PRIu64 " joint states), %u trials, seed %" PRIu64 ", success %.3g; "
                     "%s on %s, %s on %s, records on %s%s%s\n",
-            map.name, map.width, map.height, sim_run_states_total(&world), o.rp.trials, o.rp.seed,
+            map.name, map.width, map.height, s.num_robots, (uint64_t)sim_run_states_total(&world), o.rp.trials, o.rp.seed,
             o.wp.success_prob, s.ch_step, buses.url[PROC_BUS_STEP], s.ch_action, buses.url[PROC_BUS_ANSWER],
             buses.url[PROC_BUS_RECORDS], s.log ? " and in " : "", s.log ? s.log_path : "");
     return finish(&s, sim_session_run(&s.ses), &o);

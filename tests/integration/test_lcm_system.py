@@ -77,7 +77,7 @@ def test_batch_runner_equals_the_lcm_system_trial_for_trial(tmp_path, map_name, 
     fields = ("after_trial", "solved", "arrival_step_0", "arrival_step_1", "collisions", "converged_trial", "steps",
               "cap", "arrival_sum", "optimal_sum", "optimal_makespan")
     assert [tuple(int(r[f]) for f in fields) for r in evals] == \
-           [(e.after_trial, int(e.solved), *e.arrival_step, e.collisions, e.converged_trial, e.steps, e.cap,
+           [(e.after_trial, int(e.solved), *e.arrival_step[:e.num_robots], e.collisions, e.converged_trial, e.steps, e.cap,
              e.arrival_sum, e.optimal_sum, e.optimal_makespan) for e in lcm_res.rec.evals]
     assert all(r["nash"] in ("0", "1") for r in evals)
     run = json.load(open(out / "summary.json"))["runs"][0]

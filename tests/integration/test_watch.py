@@ -79,7 +79,7 @@ def sample_msg(seq, trial_rec, pos, run_id, map_hash):
     s = apq.sample_t()
     s.run_id, s.sample_seq, s.map_hash = run_id, seq, map_hash
     s.trial, s.trials_requested, s.mode, s.trial_step = trial_rec.trial, TRIALS, apq.step_t.MODE_LEARN, 3
-    s.pos = list(pos)
+    s.num_robots, s.pos = len(pos), list(pos) + [0] * (apq.sample_t.MAX_ROBOTS - len(pos))
     s.steps_total, s.states_explored = trial_rec.seq, trial_rec.states_explored
     s.steps_per_s, s.elapsed_s, s.resends = 12345.0, 1.0, 7
     return s
@@ -203,7 +203,7 @@ def test_watch_on_a_live_run_draws_the_robots_and_its_totals(tmp_path):
     # Both robots drawn on the map at the last sample's cells, and named beside it.
     grid = [ln.split()[0][1:-1] for ln in last if ln.startswith("|")]
     assert len(grid) == 5
-    for i, cell in enumerate(final.pos):
+    for i, cell in enumerate(final.pos[:final.num_robots]):
         assert grid[cell // 5][cell % 5] == str(i), (i, cell, grid)
         assert f"robot {i}: cell {cell} (x {cell % 5}, y {cell // 5})" in "\n".join(last)
     assert sum(row.count("0") + row.count("1") for row in grid) == 2

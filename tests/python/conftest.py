@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[2]
 HOST_TOOLS = REPO / "host_tools"
 sys.path.insert(0, str(HOST_TOOLS))
 
-from apq_tools.repo import import_types, num_robots, robot_binary, sim_binary  # noqa: E402
+from apq_tools.repo import import_types, robot_binary, sim_binary  # noqa: E402
 
 PY = sys.executable
 _BLOCK = os.getpid() % 20
@@ -45,8 +45,8 @@ def tool(*args, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
 
 
 def robots() -> range:
-    """The robots' ids, range(APQ_NUM_ROBOTS) as the generated LCM types say."""
-    return range(num_robots(import_types(REPO)))
+    """The robots' ids on the two-robot maps these tests run."""
+    return range(2)
 
 
 def random_run_id() -> int:

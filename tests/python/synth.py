@@ -14,7 +14,7 @@ def run_record(types, status, run_id=7, trials_done=0, **fields):
     m = types.run_t()
     m.run_id, m.status, m.message, m.map_name = run_id, status, fields.pop("message", ""), "5x5"
     m.seed, m.trials_requested, m.eval_every, m.step_cap = 3, 20, 10, 2000
-    m.success_prob, m.footprint, m.states_total = 0.9, 0.4, 600
+    m.success_prob, m.footprint, m.states_total, m.num_robots = 0.9, 0.4, 600, 2
     m.trials_done, m.converged_trial, m.wall_seconds = trials_done, -1, 2.0
     for name, value in fields.items():
         setattr(m, name, value)
@@ -25,7 +25,7 @@ def trial_record(types, trial, steps, run_id=7, states=None):
     m = types.trial_t()
     m.run_id, m.trial, m.steps, m.success = run_id, trial, steps, True
     m.states_explored = states if states is not None else trial
-    m.reward_sum_q16 = [-steps * 2621, -steps * 2621 - Q16 // 2]
+    m.num_robots, m.reward_sum_q16 = 2, [-steps * 2621, -steps * 2621 - Q16 // 2, 0, 0]
     m.seq = trial * 10
     return m
 
@@ -34,7 +34,8 @@ def eval_record(types, after_trial, solved, converged=-1, run_id=7):
     """5x5's evaluation: solved, or robot 1 not arriving within the cap of 16 steps."""
     m = types.eval_t()
     m.run_id, m.after_trial, m.solved = run_id, after_trial, solved
-    m.arrival_step, m.shortest, m.final_pos = [4, 4 if solved else -1], [4, 4], [0, 0]
+    m.num_robots = 2
+    m.arrival_step, m.shortest, m.final_pos = [4, 4 if solved else -1, 0, 0], [4, 4, 0, 0], [0, 0, 0, 0]
     m.converged_trial, m.solved_streak = converged, 1 if solved else 0
     m.steps, m.cap, m.arrival_sum = 4 if solved else 16, 16, 8 if solved else -1
     m.optimal_sum, m.optimal_makespan = 8, 4

@@ -4,7 +4,6 @@ from __future__ import annotations
 import lcm
 
 from apq_tools.logs import FramingStats, iter_events, read_run_log, scan
-from apq_tools.repo import num_robots
 from synth import eval_record, run_record, simple_run, trial_record, write_log
 
 
@@ -25,7 +24,7 @@ def test_truncated_last_event_is_counted_not_fatal(tmp_path, types):
     log = read_run_log(cut, types)
     assert log.framing.truncated_tail_bytes > 7  # the whole partial event, header included
     assert log.ended is None  # the FINISHED record was the cut one
-    assert len(log.trials) == 20 and len(log.reports) == num_robots(types)
+    assert len(log.trials) == 20 and len(log.reports) == log.num_robots == 2
 
 
 def test_corrupt_bytes_are_skipped_and_later_events_recovered(tmp_path, types):

@@ -23,8 +23,8 @@ def stochastic_run(types):
     msgs = simple_run(types)
     evals = [m for m in msgs if type(m).__name__ == "eval_t"]
     for e, regret, method in zip(evals, (0.5, 0.0028), (2, 1)):
-        e.stochastic_method, e.v_policy, e.v_policy_sum, e.regret = method, [-0.4, -0.4], -0.8, regret
-        e.nash_epsilon, e.ci95_sum, e.policy_states = [0.1, math.nan], (0.02 if method == 2 else 0.0), 0 if method == 2 else 30
+        e.stochastic_method, e.v_policy, e.v_policy_sum, e.regret = method, [-0.4, -0.4, 0.0, 0.0], -0.8, regret
+        e.nash_epsilon, e.ci95_sum, e.policy_states = [0.1, math.nan, 0.0, 0.0], (0.02 if method == 2 else 0.0), 0 if method == 2 else 30
     for i, m in enumerate(msgs):
         if type(m).__name__ == "summary_t":
             msgs[i] = summary_record(types, trials=20, mean_trial_length=10.5, final_mean_trial_length=19.5,

@@ -20,7 +20,8 @@ def signed(h: int) -> int:
 def sample(types, seq, pos=(16, 18), run_id=7, trial=5, map_hash=HASH):
     s = types.sample_t()
     s.run_id, s.sample_seq, s.map_hash, s.trial, s.trials_requested = run_id, seq, signed(map_hash), trial, 20
-    s.mode, s.trial_step, s.pos, s.steps_total, s.states_explored = types.step_t.MODE_EVAL, 2, list(pos), 99, 42
+    s.mode, s.trial_step, s.steps_total, s.states_explored = types.step_t.MODE_EVAL, 2, 99, 42
+    s.num_robots, s.pos = len(pos), list(pos) + [0] * (types.sample_t.MAX_ROBOTS - len(pos))
     s.steps_per_s, s.elapsed_s, s.resends = 1500.0, 3.0, 0
     return s
 

@@ -81,12 +81,19 @@ static void fill_step(void *m)
     s->trial = 2147483647;
     s->mode = APQ_STEP_T_MODE_EVAL;
     s->flags = APQ_STEP_T_FLAG_TRIAL_END | APQ_STEP_T_FLAG_GOAL;
+    s->num_robots = 4;
     s->pos[0] = 528;
     s->pos[1] = -1;
+    s->pos[2] = 7;
+    s->pos[3] = INT16_MAX;
     s->last_action[0] = APQ_ACTION_T_ACTION_E;
     s->last_action[1] = -128;
+    s->last_action[2] = APQ_ACTION_T_ACTION_N;
+    s->last_action[3] = 127;
     s->reward_q16[0] = -2621;
     s->reward_q16[1] = INT32_MIN;
+    s->reward_q16[2] = -6554;
+    s->reward_q16[3] = INT32_MAX;
     s->gamma_q16 = 62259;
     s->success_q16 = 0;
     s->reward_step_q16 = -2621;
@@ -99,6 +106,7 @@ static void fill_eval(void *m)
     e->run_id = INT64_MIN;
     e->after_trial = 250000;
     e->solved = 1;
+    e->num_robots = 3;
     e->arrival_step[0] = 4;
     e->arrival_step[1] = -1;
     e->shortest[0] = 4;
@@ -125,6 +133,7 @@ static void fill_trial(void *m)
     t->success = 0;
     t->collisions = -5;
     t->states_explored = 279312;
+    t->num_robots = 2;
     t->reward_sum_q16[0] = -5242000;
     t->reward_sum_q16[1] = INT64_MIN + 1;
     t->seq = 123456789012345;
@@ -169,6 +178,7 @@ static void fill_run(void *m)
     r->message = run_message;
     r->map_name = run_map_name;
     r->map_hash = -123;
+    r->num_robots = 4;
     r->width = 23;
     r->height = 23;
     r->seed = 7;
@@ -184,14 +194,14 @@ static void fill_run(void *m)
     r->trials_done = 399999;
     r->steps_total = INT64_C(123456789012);
     r->states_explored = 10000;
-    r->states_total = 279312;
+    r->states_total = INT64_C(78310985281); /* 529^4 */
     r->converged_trial = -1;
     r->resends = 11;
     r->dropped_undecodable = 12;
     r->dropped_foreign = 13;
     r->dropped_stale = 14;
     r->wall_seconds = 1234.5678e-3;
-    for (int i = 0; i < APQ_NUM_ROBOTS; i++) {
+    for (int i = 0; i < APQ_MAX_ROBOTS; i++) {
         r->store[i] = i ? APQ_RUN_T_STORE_UNKNOWN : APQ_ROBOT_REPORT_T_STORE_DENSE;
         r->store_capacity[i] = 279841 + i;
         r->store_used[i] = 212 - i;
@@ -210,8 +220,11 @@ static void fill_sample(void *m)
     p->trials_requested = 20000;
     p->mode = APQ_STEP_T_MODE_EVAL;
     p->trial_step = 1999;
+    p->num_robots = 3;
     p->pos[0] = 528;
     p->pos[1] = 0;
+    p->pos[2] = 24;
+    p->pos[3] = 0;
     p->steps_total = INT64_C(123456789012);
     p->states_explored = 279311;
     p->steps_per_s = 15467.25;
@@ -296,7 +309,7 @@ static void test_step_round_trip(void **state)
 {
     const codec_t *c = &codecs[1];
     int size = encode_sample(c);
-    assert_int_equal(size, 8 + 8 + 8 + 4 + 4 + 1 + 1 + 2 * 2 + 2 * 1 + 2 * 4 + 3 * 4);
+    assert_int_equal(size, 8 + 8 + 8 + 4 + 4 + 1 + 1 + 1 + 4 * 2 + 4 * 1 + 4 * 4 + 3 * 4);
     decode_and_reencode(c, size);
     const apq_step_t *i = &msg_in.s, *o = &msg_out.s;
     assert_true(o->run_id == i->run_id);
@@ -305,7 +318,8 @@ static void test_step_round_trip(void **state)
     assert_int_equal(o->trial, i->trial);
     assert_int_equal(o->mode, i->mode);
     assert_int_equal(o->flags, i->flags);
-    for (int k = 0; k < APQ_NUM_ROBOTS; k++) {
+    assert_int_equal(o->num_robots, i->num_robots);
+    for (int k = 0; k < APQ_MAX_ROBOTS; k++) {
         assert_int_equal(o->pos[k], i->pos[k]);
         assert_int_equal(o->last_action[k], i->last_action[k]);
         assert_int_equal(o->reward_q16[k], i->reward_q16[k]);
@@ -327,6 +341,7 @@ static void test_step_round_trip(void **state)
     memset(&msg_out, 0, sizeof msg_out);
     assert_int_equal(apq_step_t_decode(buf, 5, size, &msg_out.s), size);
     assert_int_equal(msg_out.s.reward_q16[1], INT32_MIN);
+    assert_int_equal(msg_out.s.reward_q16[3], INT32_MAX);
 }
 
 static void test_eval_round_trip(void **state)
@@ -338,7 +353,8 @@ static void test_eval_round_trip(void **state)
     assert_true(o->run_id == i->run_id);
     assert_int_equal(o->after_trial, i->after_trial);
     assert_int_equal(o->solved, i->solved);
-    for (int k = 0; k < APQ_NUM_ROBOTS; k++) {
+    assert_int_equal(o->num_robots, i->num_robots);
+    for (int k = 0; k < APQ_MAX_ROBOTS; k++) {
         assert_int_equal(o->arrival_step[k], i->arrival_step[k]);
         assert_int_equal(o->shortest[k], i->shortest[k]);
         assert_int_equal(o->final_pos[k], i->final_pos[k]);
@@ -418,6 +434,7 @@ static void test_run_round_trip(void **state)
     assert_string_equal(o->message, i->message);
     assert_string_equal(o->map_name, i->map_name);
     assert_int_equal(o->map_hash, i->map_hash);
+    assert_int_equal(o->num_robots, i->num_robots);
     assert_int_equal(o->width, i->width);
     assert_int_equal(o->height, i->height);
     assert_true(o->seed == i->seed);
@@ -433,14 +450,14 @@ static void test_run_round_trip(void **state)
     assert_int_equal(o->trials_done, i->trials_done);
     assert_true(o->steps_total == i->steps_total);
     assert_int_equal(o->states_explored, i->states_explored);
-    assert_int_equal(o->states_total, i->states_total);
+    assert_true(o->states_total == i->states_total);
     assert_int_equal(o->converged_trial, i->converged_trial);
     assert_true(o->resends == i->resends);
     assert_true(o->dropped_undecodable == i->dropped_undecodable);
     assert_true(o->dropped_foreign == i->dropped_foreign);
     assert_true(o->dropped_stale == i->dropped_stale);
     assert_memory_equal(&o->wall_seconds, &i->wall_seconds, sizeof(double));
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) {
         assert_int_equal(o->store[r], i->store[r]);
         assert_int_equal(o->store_capacity[r], i->store_capacity[r]);
         assert_int_equal(o->store_used[r], i->store_used[r]);
@@ -576,18 +593,19 @@ static void test_run_corrupt_string_length(void **state)
     }
 }
 
-/* Every robot-sized array of the messages has APQ_NUM_ROBOTS elements: the
- * .lcm files size them with their own NUM_ROBOTS constant (an .lcm file
+/* Every robot-sized array of the messages has APQ_MAX_ROBOTS elements: the
+ * .lcm files size them with their own MAX_ROBOTS constant (an .lcm file
  * cannot name a C macro), and these are the places that must agree. */
 #define ROBOT_ARRAY(T, field) \
-    assert_int_equal(sizeof(((T *)0)->field) / sizeof(((T *)0)->field[0]), APQ_NUM_ROBOTS)
+    assert_int_equal(sizeof(((T *)0)->field) / sizeof(((T *)0)->field[0]), APQ_MAX_ROBOTS)
 
-static void test_robot_arrays_have_apq_num_robots(void **state)
+static void test_robot_arrays_have_apq_max_robots(void **state)
 {
-    assert_int_equal(APQ_STEP_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
-    assert_int_equal(APQ_EVAL_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
-    assert_int_equal(APQ_TRIAL_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
-    assert_int_equal(APQ_RUN_T_NUM_ROBOTS, APQ_NUM_ROBOTS);
+    assert_int_equal(APQ_STEP_T_MAX_ROBOTS, APQ_MAX_ROBOTS);
+    assert_int_equal(APQ_EVAL_T_MAX_ROBOTS, APQ_MAX_ROBOTS);
+    assert_int_equal(APQ_TRIAL_T_MAX_ROBOTS, APQ_MAX_ROBOTS);
+    assert_int_equal(APQ_RUN_T_MAX_ROBOTS, APQ_MAX_ROBOTS);
+    assert_int_equal(APQ_SAMPLE_T_MAX_ROBOTS, APQ_MAX_ROBOTS);
     ROBOT_ARRAY(apq_step_t, pos);
     ROBOT_ARRAY(apq_step_t, last_action);
     ROBOT_ARRAY(apq_step_t, reward_q16);
@@ -600,12 +618,15 @@ static void test_robot_arrays_have_apq_num_robots(void **state)
     ROBOT_ARRAY(apq_run_t, store_capacity);
     ROBOT_ARRAY(apq_run_t, store_used);
     ROBOT_ARRAY(apq_run_t, skipped_updates);
+    ROBOT_ARRAY(apq_eval_t, v_policy);
+    ROBOT_ARRAY(apq_eval_t, nash_epsilon);
+    ROBOT_ARRAY(apq_sample_t, pos);
     /* and the observation the robots are given */
     ROBOT_ARRAY(apq_obs_t, pos);
     ROBOT_ARRAY(apq_obs_t, last_action);
     ROBOT_ARRAY(apq_obs_t, reward);
-    /* a robot id fits the messages' int8_t robot_id */
-    assert_true(APQ_NUM_ROBOTS - 1 <= INT8_MAX);
+    /* a robot id and the count fit the messages' int8_t robot_id and num_robots */
+    assert_true(APQ_MAX_ROBOTS <= INT8_MAX);
 }
 
 int main(void)
@@ -622,7 +643,7 @@ int main(void)
         cmocka_unit_test(test_random_garbage_fails),
         cmocka_unit_test(test_garbage_after_valid_fingerprint),
         cmocka_unit_test(test_run_corrupt_string_length),
-        cmocka_unit_test(test_robot_arrays_have_apq_num_robots),
+        cmocka_unit_test(test_robot_arrays_have_apq_max_robots),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -142,7 +142,8 @@ static void test_bad_command_lines_are_refused(void **state)
     assert_int_equal(parse(PROC_ROBOT, &v, NULL), PROC_PARSE_ERROR);
     /* choices, the program's own limit, text length, seed ranges */
     assert_int_equal(parse(PROC_ROBOT, &v, "--id", "0", "--init", "both", NULL), PROC_PARSE_ERROR);
-    assert_int_equal(parse(PROC_ROBOT, &v, "--id", "2", NULL), PROC_PARSE_ERROR);
+    assert_int_equal(parse(PROC_ROBOT, &v, "--id", "4", NULL), PROC_PARSE_ERROR); /* APQ_MAX_ROBOTS */
+    assert_int_equal(parse(PROC_ROBOT, &v, "--id", "3", NULL), PROC_PARSE_OK);  /* the build refuses it */
     assert_int_equal(parse(PROC_ROBOT, &v, "--id", "0", "--sample", "9", NULL), PROC_PARSE_ERROR);
     assert_int_equal(parse(PROC_ROBOT, &v, "--id", "0", "--sample", "8", NULL), PROC_PARSE_OK);
     assert_int_equal(parse(PROC_ROBOT, &v, "--id", "0", "--prefix",

@@ -31,7 +31,7 @@
 
 static sim_link_t lk;
 static const sim_link_params_t params = {
-    .run_id = RUN, .resend_us = 5 * MS, .timeout_us = 2 * S, .startup_timeout_us = 30 * S,
+    .num_robots = 2, .run_id = RUN, .resend_us = 5 * MS, .timeout_us = 2 * S, .startup_timeout_us = 30 * S,
     .world = {GAMMA_Q16, SUCCESS_Q16, REWARD_STEP_Q16}, .rom_mismatch = proc_rom_mismatch};
 
 /* A link whose step 1 was published at t0 (and, with step2, step 2 at t0 too). */
@@ -48,7 +48,7 @@ static void start(int64_t t0, int step2)
 
 static void answer_both(int64_t seq, int64_t now)
 {
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < lk.params.num_robots; r++) {
         assert_int_equal(sim_link_on_action(&lk, RUN, seq, r, APQ_ACTION_E, NULL, now), SIM_LINK_ACCEPTED);
     }
 }
@@ -441,7 +441,7 @@ static uint32_t lossy_run(const sim_run_params_t *rp, const apq_params_t *ap, ui
         packet_t step = {.kind = 0, .run_id = RUN, .seq = sim_link_begin_step(&lk, shutdown, now), .obs = *obs};
         net_send(&step);
         /* a stranger on the network */
-        net_send(&(packet_t){.kind = 1, .run_id = RUN, .seq = lk.seq, .robot = APQ_NUM_ROBOTS, .action = 0});
+        net_send(&(packet_t){.kind = 1, .run_id = RUN, .seq = lk.seq, .robot = params.num_robots, .action = 0});
         while (!sim_link_step_done(&lk)) {
             packet_t p;
             if (!net_take(&p)) {
@@ -511,6 +511,41 @@ static void test_lossy_network_gives_the_driven_run(void **state)
     }
 }
 
+/* A map of 3 or 4 robots: every step waits for all of them, ids from the
+ * count on are foreign, the silent one is named, a SHUTDOWN step needs
+ * every report. */
+static void test_every_robot_of_the_map_is_waited_for(void **state)
+{
+    for (int n = 3; n <= APQ_MAX_ROBOTS; n++) {
+        sim_link_params_t pn = params;
+        pn.num_robots = n;
+        sim_link_init(&lk, &pn);
+        assert_int_equal(sim_link_begin_step(&lk, 0, 0), 1);
+        for (int r = 0; r < n - 1; r++) {
+            assert_int_equal(sim_link_on_action(&lk, RUN, 1, r, r, NULL, 10), SIM_LINK_ACCEPTED);
+            assert_false(sim_link_step_done(&lk));
+        }
+        assert_int_equal(sim_link_on_action(&lk, RUN, 1, n, APQ_ACTION_N, NULL, 10), SIM_LINK_DROP_FOREIGN);
+        assert_int_equal(lk.dropped_foreign, 1);
+        assert_false(sim_link_step_done(&lk));
+        /* the last robot is the one still waited for: silent past the startup timeout */
+        assert_int_equal(sim_link_poll(&lk, 30 * S + 1), SIM_LINK_SILENT);
+        assert_int_equal(lk.silent_robot, n - 1);
+        assert_int_equal(sim_link_on_action(&lk, RUN, 1, n - 1, APQ_ACTION_W, NULL, 30 * S + 2), SIM_LINK_ACCEPTED);
+        assert_true(sim_link_step_done(&lk));
+        for (int r = 0; r < n - 1; r++) { assert_int_equal(sim_link_actions(&lk)[r], r); }
+        assert_int_equal(sim_link_actions(&lk)[n - 1], APQ_ACTION_W);
+        assert_true(lk.longest_wait_us[n - 1] >= 30 * S + 1);
+        /* SHUTDOWN: every robot's report */
+        sim_link_begin_step(&lk, 1, 31 * S);
+        for (int r = n - 1; r >= 0; r--) {
+            assert_false(sim_link_step_done(&lk));
+            assert_int_equal(sim_link_on_report(&lk, RUN, 2, r, 31 * S), SIM_LINK_ACCEPTED);
+        }
+        assert_true(sim_link_step_done(&lk));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -531,6 +566,7 @@ int main(void)
         cmocka_unit_test(test_rom_is_compared_for_every_message_of_a_known_robot),
         cmocka_unit_test(test_without_the_parameter_table_the_link_names_the_values_itself),
         cmocka_unit_test(test_lossy_network_gives_the_driven_run),
+        cmocka_unit_test(test_every_robot_of_the_map_is_waited_for),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

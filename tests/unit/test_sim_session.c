@@ -126,7 +126,7 @@ static void send_garbage(int64_t seq)
     const apq_rom_values_t rom = PROC_ROM_OF_BUILD;
     net_send(&(packet_t){.kind = PKT_GARBAGE});
     net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN + 1, .seq = seq, .robot = 0, .rom = rom});
-    net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN, .seq = seq, .robot = APQ_NUM_ROBOTS, .rom = rom});
+    net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN, .seq = seq, .robot = ses.link.params.num_robots, .rom = rom});
     net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN, .seq = seq - 1, .robot = 1, .action = 2, .rom = rom});
     net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN, .seq = seq + 1, .robot = 0, .action = 3, .rom = rom});
     net_send(&(packet_t){.kind = PKT_ACTION, .run_id = RUN, .seq = seq, .robot = 1, .action = 99, .rom = rom});

@@ -16,14 +16,13 @@ from matplotlib.patches import Patch, Rectangle  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ..plots import INIT_COLORS  # the sim-run figures' colours: informed blue, uninformed orange  # noqa: E402
-from ..repo import num_robots  # noqa: E402
 from . import analysis as an  # noqa: E402
 from . import reference as ref  # noqa: E402
 from .analysis import steps_until  # noqa: E402
 from .experiments import BINS_PER_DECADE, Run  # noqa: E402
 from .gridmaps import MOVES, GridMap  # noqa: E402
 
-ROBOT_COLORS = ["tab:green", "tab:purple"]
+ROBOT_COLORS = ["tab:green", "tab:purple", "tab:orange", "tab:cyan"]  # robot 0, 1, 2, 3
 PAPER_STYLE = dict(color="black", marker="*", markersize=13, linestyle="none", zorder=5)
 INITS = ("informed", "uninformed")
 DPI = 110
@@ -333,14 +332,14 @@ def draw_grid(ax, m: GridMap, zoom: tuple | None = None):
     ax.add_patch(Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0 + 1, y1 - y0 + 1, fill=False, edgecolor="0.25",
                            linewidth=2.5, zorder=1))
     fs = 13 if (x1 - x0) < 12 else 8
-    for r in range(num_robots()):
+    for r in range(len(m.start)):
         sx, sy = m.start[r]
         gx, gy = m.goal[r]
         ax.add_patch(Rectangle((sx - 0.42, sy - 0.42), 0.84, 0.84, fill=False, edgecolor=ROBOT_COLORS[r],
                                linewidth=2, zorder=2))
-        ax.text(sx, sy, "AB"[r], color=ROBOT_COLORS[r], ha="center", va="center", fontsize=fs, weight="bold", zorder=3)
+        ax.text(sx, sy, "ABCD"[r], color=ROBOT_COLORS[r], ha="center", va="center", fontsize=fs, weight="bold", zorder=3)
         ax.add_patch(plt.Circle((gx, gy), 0.42, fill=False, edgecolor=ROBOT_COLORS[r], linewidth=2, zorder=2))
-        ax.text(gx, gy, "ab"[r], color=ROBOT_COLORS[r], ha="center", va="center", fontsize=fs, weight="bold", zorder=3)
+        ax.text(gx, gy, "abcd"[r], color=ROBOT_COLORS[r], ha="center", va="center", fontsize=fs, weight="bold", zorder=3)
     ax.set_xticks([])
     ax.set_yticks([])
 
@@ -349,9 +348,9 @@ def draw_trajectory(ax, m: GridMap, traj: dict, label_steps: bool = True):
     """Both robots' paths of one greedy trajectory, step numbers at the cells
     (a robot that stays has two numbers), a bump as a red bar against the wall,
     a forced failure as a black cross."""
-    off = [(-0.12, -0.12), (0.12, 0.12)]
-    times = [{} for _ in range(num_robots())]
-    for r in range(num_robots()):
+    off = [(-0.12, -0.12), (0.12, 0.12), (0.12, -0.12), (-0.12, 0.12)]
+    times = [{} for _ in range(len(m.start))]
+    for r in range(len(m.start)):
         pts = [m.cell_xy(s["pos"][r]) for s in traj["steps"]]
         pts.append(m.cell_xy(traj["final_pos"][r]))
         for t, p in enumerate(pts):
@@ -376,16 +375,16 @@ def draw_trajectory(ax, m: GridMap, traj: dict, label_steps: bool = True):
             if s["failed"][r]:
                 ax.plot([x + off[r][0]], [y + off[r][1]], marker="X", color="black", markersize=11, zorder=7)
     if label_steps:
-        for r in range(num_robots()):
+        for r in range(len(m.start)):
             for (x, y), ts in times[r].items():
                 ax.text(x + off[r][0] * 2.6, y + off[r][1] * 2.6 + (0.0 if r else 0.0), ",".join(map(str, ts)),
                         color=ROBOT_COLORS[r], fontsize=8, ha="center", va="center", zorder=8,
                         bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.8))
 
 
-def _legend_handles(bump=True, fail=True):
-    h = [Line2D([], [], color=ROBOT_COLORS[0], lw=2.2, label="robot 0: start A → goal a"),
-         Line2D([], [], color=ROBOT_COLORS[1], lw=2.2, label="robot 1: start B → goal b"),
+def _legend_handles(bump=True, fail=True, robots=2):
+    h = [*(Line2D([], [], color=ROBOT_COLORS[r], lw=2.2, label=f"robot {r}: start {'ABCD'[r]} → goal {'abcd'[r]}")
+           for r in range(robots)),
          Patch(color="0.25", label="wall")]
     if bump:
         h.append(Line2D([], [], color="red", lw=4, label="bump: moves into the wall, stays (waits)"))
@@ -417,7 +416,7 @@ def _zoom_box(m: GridMap, trajs: list[dict], margin: int = 2) -> tuple[int, int,
                 x, y = m.cell_xy(c)
                 xs.append(x)
                 ys.append(y)
-    for r in range(num_robots()):
+    for r in range(len(m.start)):
         for p in (m.start[r], m.goal[r]):
             xs.append(p[0])
             ys.append(p[1])

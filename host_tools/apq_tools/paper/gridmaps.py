@@ -57,7 +57,7 @@ class GridMap:
     width: int
     height: int
     walls: set            # {(x, y)}
-    start: list           # [(x, y) robot 0, (x, y) robot 1]
+    start: list           # [(x, y) robot 0, (x, y) robot 1, ...]: 2 to 4 robots
     goal: list
 
     def free_cells(self) -> int:
@@ -82,22 +82,24 @@ class GridMap:
 
 
 def parse_map(text: str, name: str) -> GridMap:
-    """The format of sim/sim_map.h (';' comment lines, '.#AaBb' cells)."""
+    """The format of sim/sim_map.h (';' comment lines, '.#' and the robots' 'AaBbCcDd' cells)."""
     rows = [line.rstrip("\r") for line in text.splitlines()]
     rows = [r for r in rows if r and not r.startswith(";")]
     if not rows or len({len(r) for r in rows}) != 1:
         raise ValueError(f"{name}: rows missing or of different widths")
-    walls, start, goal = set(), [None, None], [None, None]
+    walls, start, goal = set(), [None] * 4, [None] * 4
     for y, row in enumerate(rows):
         for x, ch in enumerate(row):
             if ch == "#":
                 walls.add((x, y))
-            elif ch in "AB":
-                start["AB".index(ch)] = (x, y)
-            elif ch in "ab":
-                goal["ab".index(ch)] = (x, y)
+            elif ch in "ABCD":
+                start["ABCD".index(ch)] = (x, y)
+            elif ch in "abcd":
+                goal["abcd".index(ch)] = (x, y)
             elif ch != ".":
                 raise ValueError(f"{name}:{y + 1}:{x + 1}: unexpected {ch!r}")
+    n = 2 + sum(1 for k in (2, 3) if start[k] is not None or goal[k] is not None)
+    start, goal = start[:n], goal[:n]
     if None in start or None in goal:
         raise ValueError(f"{name}: starts or goals missing")
     return GridMap(name, len(rows[0]), len(rows), walls, start, goal)
