@@ -14,6 +14,7 @@
 #   build/arm/<map>/            the Cortex-M4 core, 32-bit Q: libapq_core.a, images, fit-*.txt
 #   build/arm-q16/<map>/        the same, 16-bit Q
 #   build/arm-host/q<B>/        host vector tools; <map>/su/: the host core with stack-usage data
+#   build/movingai/             make movingai-maps: maps/movingai/ imported with K = 2, 3, 4 robots (<map>-k<K>.map)
 #   build/tests/                CMocka binaries, fuzz regression runners (objects in obj/fuzz/)
 #   build/fuzz/                 libFuzzer binaries (objects in obj/) and their corpora
 #
@@ -186,18 +187,24 @@ endif
 else
 MAP_NAME := $(MAP)
 endif
-ALL_MAPS := $(MAPS_IN_DIR) $(MAP_EXTRA)
+# The maps of 3 and 4 robots in maps/multi/ are known by name too, so that
+# make sim-run MAP=swap4_16x16 and their variants' targets work, but no
+# all-maps target builds them (a name in maps/ wins).
+MAPS_MULTI := $(filter-out $(MAPS_IN_DIR) $(MAP_EXTRA),$(sort $(patsubst %.map,%,$(shell ls -1 maps/multi 2>/dev/null | LC_ALL=C grep -xE '$(MAP_NAME_RE)\.map'))))
+$(foreach m,$(MAPS_MULTI),$(eval map_file.$(m) := maps/multi/$(m).map))
+ALL_MAPS := $(MAPS_IN_DIR) $(MAP_EXTRA) $(MAPS_MULTI)
 
-# Each map's dense agent, APQ_AGENT_BYTES(cells^2, 4) of firmware/apq_types.h,
+# Each map's dense agent, APQ_AGENT_BYTES(cells^2, 4) of firmware/apq_types.h
+# (a map of 3 or 4 robots: the N-robot learner's value store, apq_romgen --info's),
 # read from the map files without building anything (grid rows: the lines
 # that are neither empty nor start with ';'). apq_romgen --max-agent-bytes
 # refuses a map over the budget with the same numbers; test_any_map.py checks
 # that they agree with apq_romgen --info.
 MAP_BYTES := $(if $(ALL_MAPS),$(shell awk -v budget='$(HOST_RAM_BUDGET)' ' \
   FNR == 1 { f = FILENAME; rows[f] = 0 } { sub(/\r$$/, "") } $$0 == "" || /^;/ { next } \
-  { if (!rows[f]++) width[f] = length($$0) } \
+  { if (!rows[f]++) width[f] = length($$0); if (robots[f] < 3 && /C/) robots[f] = 3; if (/D/) robots[f] = 4 } \
   END { b = budget; if (b ~ /K$$/) b *= 1024; if (b ~ /M$$/) b *= 1048576; if (b ~ /G$$/) b *= 1073741824; \
-        for (f in rows) { c = rows[f] * width[f]; n = c * c * 67 + 128; \
+        for (f in rows) { c = rows[f] * width[f]; n = robots[f] > 2 ? 2048 * (robots[f] > 3 ? 17 : 13) + 4096 * 8 + 128 : c * c * 67 + 128; \
           printf "%s:%.0f:%s\n", f, n, (n > b + 0 ? "over" : "fits") } }' \
   $(foreach m,$(ALL_MAPS),$(map_file.$(m)))))
 map_bytes = $(word 2,$(subst :, ,$(filter $(map_file.$(1)):%,$(MAP_BYTES))))
@@ -407,7 +414,7 @@ $(1)/obj/apq_rom.o: $(2)/apq_rom.c $$(FLAGS_$(3)) | $(2)/apq_map_config.h $$(TOO
 	@mkdir -p $$(@D)
 	$$(CORE_CC_$(3)) $(4) -Ifirmware -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
-$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
+$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_multi.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
 	$$(call forbid_heap_and_float,$(3))
 	@rm -f $$@ && $$(AR_$(3)) rcs $$@ $$^
 
@@ -462,11 +469,38 @@ $(foreach m,$(ALL_MAPS),$(eval $(call ROM,build/maps/$(m),$(m),$(GAMMA),$(SUCCES
 $(call VARIANTS_PER_MAP,build/maps,host,,apq_batch apq_robot)
 # build/maps-q16/<map>: 16-bit Q values (the ROM stays Q16.16; the agent rounds it when it loads it).
 $(call VARIANTS_PER_MAP,build/maps-q16,host,-DAPQ_Q_BITS=16,apq_batch)
+# build/maps-multi2/<map>: the N-robot learner built for a two-robot map, with
+# room for every state of 5x5: it must learn what the pair learner does
+# (tests/integration/test_multi.py compares the two).
+MULTI2_DEFS := -DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=1024 -DAPQ_VALUE_SLOTS=16384
+$(call VARIANTS_PER_MAP,build/maps-multi2,host,$(MULTI2_DEFS),apq_batch)
+$(call VARIANTS_PER_MAP,build/maps-multi2-q16,host,$(MULTI2_DEFS) -DAPQ_Q_BITS=16,apq_batch)
+# The N-robot learner's unit tests (tests/unit/multi/): the core of a
+# three-robot map, with the default capacities and with 4 state and 8 value
+# slots (a full store).
+map_file.three_5x5 := tests/maps/three_5x5.map
+$(eval $(call ROM,build/tests/maps/three_5x5,three_5x5,$(GAMMA),$(SUCCESS),$(REWARD_STEP),))
+$(eval $(call VARIANT,build/tests/multi/three_5x5,build/tests/maps/three_5x5,host,,))
+$(eval $(call VARIANT,build/tests/multi-s4/three_5x5,build/tests/maps/three_5x5,host,-DAPQ_SLOTS=4 -DAPQ_VALUE_SLOTS=8,))
+build/tests/test_multi_store: tests/unit/multi/test_multi_store.c build/tests/multi/three_5x5/libapq_core.a build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC_ALL) -Ibuild/tests/maps/three_5x5 $(DEPFLAGS) $< build/tests/multi/three_5x5/libapq_core.a \
+	  -lcmocka -lm -o $@
+build/tests/test_multi_full: tests/unit/multi/test_multi_full.c build/tests/multi-s4/three_5x5/libapq_core.a build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -DAPQ_SLOTS=4 -DAPQ_VALUE_SLOTS=8 $(INC_ALL) -Ibuild/tests/maps/three_5x5 $(DEPFLAGS) $< \
+	  build/tests/multi-s4/three_5x5/libapq_core.a -lcmocka -lm -o $@
+UNIT_BINS += build/tests/test_multi_store build/tests/test_multi_full
+test-unit: build/tests/test_multi_store build/tests/test_multi_full
+.PHONY: build-multi-tests
+build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
+    build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build
+	@true
 # A map over HOST_RAM_BUDGET has its ROM in build/maps/<map>/, for the sparse
 # variants, but no dense host build: asked for by file name, its objects are
 # refused before one is compiled.
 $(foreach m,$(MAPS_OVER_BUDGET),$(foreach d,build/maps/$(m) build/maps-q16/$(m),\
-  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_link apq_rom $(SIM_AGENT) robot_main port_lcm robot_fw robot_store): | over-budget.$(m))))
+  $(eval $(patsubst %,$(d)/obj/%.o,apq apq_multi apq_link apq_rom $(SIM_AGENT) robot_main port_lcm robot_fw robot_store): | over-budget.$(m))))
 over-budget.%:
 	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
 	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); build its sparse variants instead (make build-sparse)" >&2; exit 2
@@ -492,6 +526,21 @@ sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uni
 # tests/python/test_docs.py fails when the committed ones are stale.
 docs: deps build/apq_params.json ## rewrite the options tables of docs/USAGE.md from the parameter table (build/apq_params.json)
 	PYTHONPATH=host_tools $(PY) -m apq_tools docs-options docs/USAGE.md
+
+# The MovingAI benchmark maps (maps/movingai/<map>.map, each with its scenario
+# <map>-random-1.scen) imported with the scenario's first K agents, K = 2..4:
+# build/movingai/<map>-k<K>.map. Inputs only, so maps/movingai/ is no robot of
+# make build; make robot MAP=build/movingai/<map>-k2.map builds one.
+MOVINGAI_MAPS := $(basename $(notdir $(wildcard maps/movingai/*.map)))
+MOVINGAI_K    := 2 3 4
+MOVINGAI_OUT  := $(foreach m,$(MOVINGAI_MAPS),$(foreach k,$(MOVINGAI_K),build/movingai/$(m)-k$(k).map))
+.PHONY: movingai-maps
+movingai-maps: $(MOVINGAI_OUT) ## import the MovingAI maps of maps/movingai/ with their scenario's first K = 2, 3, 4 agents: build/movingai/<map>-k<K>.map
+define MOVINGAI_RULE
+build/movingai/$(1)-k$(2).map: maps/movingai/$(1).map maps/movingai/$(1)-random-1.scen host_tools/apq_tools/movingai.py | deps
+	PYTHONPATH=host_tools $(PY) -m apq_tools import-movingai $$(word 1,$$^) $$(word 2,$$^) --agents $(2) -o $$@
+endef
+$(foreach m,$(MOVINGAI_MAPS),$(foreach k,$(MOVINGAI_K),$(eval $(call MOVINGAI_RULE,$(m),$(k)))))
 
 bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
 	bench/bench.sh $(PORT)

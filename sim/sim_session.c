@@ -14,14 +14,6 @@ static int stop_requested(const sim_session_t *s)
     return s->io.stop_requested && s->io.stop_requested(s->io.ctx);
 }
 
-/* The map's robot count. Stand-in until sim_map_t has num_robots (issue
- * 17, the world for N): every map has two robots. */
-static int map_robots(const sim_map_t *map)
-{
-    (void)map;
-    return 2;
-}
-
 static void publish(sim_session_t *s, const apq_obs_t *obs)
 {
     s->io.publish_step(s->io.ctx, s->link.seq, obs);
@@ -36,7 +28,7 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
     s->io = *io;
     s->run = run;
     sim_link_params_t lp = params->link;
-    lp.num_robots = map_robots(&world->map);
+    lp.num_robots = world->map.num_robots;
     s->params.link.num_robots = lp.num_robots;
     sim_link_init(&s->link, &lp);
     sim_run_start(run, world, joint, rp);
@@ -146,7 +138,7 @@ static void progress_line(const sim_session_t *s, progress_t *p, double elapsed_
 {
     const sim_run_t *run = s->run;
     fprintf(s->params.progress,
-            "sim: trial %6u/%u  states %6u/%u  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
+            "sim: trial %6u/%u  states %6u/%" PRIu64 "  mean length %7.1f  last eval %s%s  %.0f steps/s\n",
             run->trials_done, run->params.trials, run->states_explored, sim_run_states_total(run->world),
             p->window_trials ? (double)p->window_steps / (double)p->window_trials : 0.0,
             p->last_eval_trial < 0 ? "-" : (p->last_eval_solved ? "solved" : "not solved"),

@@ -508,21 +508,13 @@ static int close_records_log(sim_lcm_t *s)
     return rc;
 }
 
-/* The map's robot count. Stand-in until sim_map_t has num_robots (issue 17,
- * the world for N): every map has two robots. */
-static int map_robots(const sim_map_t *m)
-{
-    (void)m;
-    return 2;
-}
-
 /* The map, the world and its joint optimum (the run's). 0, or the exit code after a message. */
 static int load_world(const char *prog, const sim_opts_t *o)
 {
     if (sim_map_load_or_report(prog, o->map_path, &map) != SIM_MAP_OK) { return 2; }
-    if (o->policy_log && map_robots(&map) != 2) {
+    if (o->policy_log && map.num_robots != 2) {
         fprintf(stderr, "%s: --policy-log: the policy log lists two-robot joint states; %s has %d robots\n", prog,
-                o->map_path, map_robots(&map));
+                o->map_path, map.num_robots);
         return 2;
     }
     char why[200];
