@@ -421,11 +421,12 @@ static void send_report(bridge_t *b, const apq_wire_report_t *r)
         .alpha0_q16 = c->alpha0_q16, .epsilon0_q16 = c->epsilon0_q16, .gamma_q16 = b->ack.gamma_q16,
         .alpha_decay_trials = c->alpha_decay_trials, .epsilon_decay_trials = c->epsilon_decay_trials,
         .seed = c->run_seed,
-        .store = r->store == APQ_WIRE_STORE_SPARSE  ? APQ_ROBOT_REPORT_T_STORE_SPARSE
-                 : r->store == APQ_WIRE_STORE_DENSE ? APQ_ROBOT_REPORT_T_STORE_DENSE
-                                                    : APQ_ROBOT_REPORT_T_STORE_UNKNOWN,
+        .store = r->store == APQ_WIRE_STORE_SPARSE   ? APQ_ROBOT_REPORT_T_STORE_SPARSE
+                 : r->store == APQ_WIRE_STORE_DENSE  ? APQ_ROBOT_REPORT_T_STORE_DENSE
+                 : r->store == APQ_WIRE_STORE_VALUES ? APQ_ROBOT_REPORT_T_STORE_VALUES
+                                                     : APQ_ROBOT_REPORT_T_STORE_UNKNOWN,
         .store_capacity = r->store_capacity, .store_used = r->store_used, .skipped_updates = r->skipped_updates,
-        .agent_bytes = r->agent_bytes};
+        .agent_bytes = r->agent_bytes, .value_capacity = r->value_capacity, .values_used = r->values_used};
     robot_lcm_send_report(&b->rl, &a);
 }
 
@@ -713,7 +714,7 @@ static void bridge_print_account(const bridge_t *b)
         fprintf(stderr, "robot %u: %s%" PRIu64 " steps answered, %" PRIu64 " re-sends, %" PRIu64 " updates, "
                         "Q checksum %08x, %s store %" PRIu32 "/%" PRIu32 " states, %" PRIu64 " updates skipped\n",
                 id, proc_stop_requested ? "stopped by a signal; " : "", r->steps_answered, r->duplicates, r->updates,
-                (unsigned)r->q_checksum, r->store == APQ_WIRE_STORE_SPARSE ? "sparse" : "dense", r->store_used,
+                (unsigned)r->q_checksum, r->store == APQ_WIRE_STORE_SPARSE ? "sparse" : r->store == APQ_WIRE_STORE_VALUES ? "values" : "dense", r->store_used,
                 r->store_capacity, r->skipped_updates);
         fprintf(stderr, "robot %u: serial: image received %" PRIu32 " frames, dropped %" PRIu32
                         " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu32

@@ -59,9 +59,11 @@ void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *l
         .alpha0_q16 = p->alpha0, .epsilon0_q16 = p->epsilon0, .gamma_q16 = APQ_GAMMA_Q16,
         .alpha_decay_trials = p->alpha_decay_trials, .epsilon_decay_trials = p->epsilon_decay_trials,
         .seed = port->run_seed,
-        .store = ss.kind == APQ_STORE_SPARSE ? APQ_ROBOT_REPORT_T_STORE_SPARSE : APQ_ROBOT_REPORT_T_STORE_DENSE,
+        .store = ss.kind == APQ_STORE_SPARSE   ? APQ_ROBOT_REPORT_T_STORE_SPARSE
+                 : ss.kind == APQ_STORE_VALUES ? APQ_ROBOT_REPORT_T_STORE_VALUES
+                                               : APQ_ROBOT_REPORT_T_STORE_DENSE,
         .store_capacity = ss.capacity, .store_used = ss.used, .skipped_updates = ss.skipped_updates,
-        .agent_bytes = sizeof *agent};
+        .agent_bytes = sizeof *agent, .value_capacity = ss.value_capacity, .values_used = ss.values_used};
     robot_lcm_send_report(&port->lcm, &a);
 }
 

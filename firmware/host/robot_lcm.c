@@ -186,6 +186,8 @@ void robot_lcm_send_report(robot_lcm_t *l, const robot_lcm_account_t *a)
     m.store_used = (int32_t)a->store_used;
     m.skipped_updates = (int64_t)a->skipped_updates;
     m.agent_bytes = (int64_t)a->agent_bytes;
+    m.value_capacity = (int32_t)a->value_capacity;
+    m.values_used = (int32_t)a->values_used;
     uint8_t buf[256];
     int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
     publish_faulty(l, l->ch_robot, buf, len);

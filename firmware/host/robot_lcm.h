@@ -60,6 +60,7 @@ typedef struct {
     int8_t store;             /* APQ_ROBOT_REPORT_T_STORE_* */
     uint32_t store_capacity, store_used;
     uint64_t skipped_updates, agent_bytes;
+    uint32_t value_capacity, values_used; /* STORE_VALUES's, else 0 */
 } robot_lcm_account_t;
 
 /* Open the step and answer buses and name the channels; 0, or -1 after a message. */

@@ -181,7 +181,7 @@ static int on_ready(port_lcm_t *p)
         fprintf(stderr, "robot %d: map %s, %s, seed %" PRIu64 ", %zu bytes of learning state (%s store, %u states), "
                         "listening on %s %s, answering on %s\n",
                 r->id.robot_id, APQ_MAP_NAME, p->params.informed ? "informed" : "uninformed", r->id.seed,
-                sizeof(apq_agent_t), APQ_STORE_KIND == APQ_STORE_SPARSE ? "sparse" : "dense",
+                sizeof(apq_agent_t), APQ_STORE_KIND == APQ_STORE_SPARSE ? "sparse" : APQ_STORE_KIND == APQ_STORE_VALUES ? "values" : "dense",
                 (unsigned)APQ_STORE_CAPACITY, p->lcm.ch_step, buses.url[PROC_BUS_STEP], buses.url[PROC_BUS_ANSWER]);
     }
     return 0;

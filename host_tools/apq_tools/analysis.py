@@ -237,7 +237,8 @@ def _rebuilt_record(log: RunLog, types: ModuleType, init_hint: str | None) -> di
 
 def _store(types: ModuleType, report) -> dict | None:
     """A robot's Q store account as it reported it; None when it did not (or could not tell)."""
-    kinds = {types.robot_report_t.STORE_DENSE: "dense", types.robot_report_t.STORE_SPARSE: "sparse"}
+    kinds = {types.robot_report_t.STORE_DENSE: "dense", types.robot_report_t.STORE_SPARSE: "sparse",
+             types.robot_report_t.STORE_VALUES: "values"}
     if report is None or report.store not in kinds:
         return None
     return {"kind": kinds[report.store], "capacity": report.store_capacity, "used": report.store_used,

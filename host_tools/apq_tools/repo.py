@@ -41,7 +41,10 @@ def robot_binary(repo: Path, map_name: str, store: str = "dense") -> Path:
 
 
 def map_file(repo: Path, map_name: str) -> Path:
-    return repo / "maps" / f"{map_name}.map"
+    """maps/<name>.map, or maps/multi/<name>.map (the maps of 3 and 4 robots, which the Makefile knows by
+    name too) when only that one exists."""
+    own, multi = repo / "maps" / f"{map_name}.map", repo / "maps" / "multi" / f"{map_name}.map"
+    return multi if not own.exists() and multi.exists() else own
 
 
 # A map's name is its file name without .map: it names build/maps/<name>/
@@ -55,7 +58,7 @@ def is_map_path(text: str) -> bool:
 
 
 def resolve_map(repo: Path, text: str) -> tuple[str, Path]:
-    """(name, file) of --map TEXT: a name in maps/ or the path of a .map file
+    """(name, file) of --map TEXT: a name in maps/ (or maps/multi/) or the path of a .map file
     anywhere. A file elsewhere may not take the name of one in maps/: that
     name's robot, build/maps/<name>/, is built from maps/<name>.map."""
     if not is_map_path(text):

@@ -425,11 +425,14 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
                                                           .dropped_undecodable = rep->dropped_undecodable,
                                                           .dropped_foreign = rep->dropped_foreign,
                                                           .dropped_stale = rep->dropped_stale};
-        if (rep->store == APQ_ROBOT_REPORT_T_STORE_DENSE || rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE) {
+        if (rep->store == APQ_ROBOT_REPORT_T_STORE_DENSE || rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE ||
+            rep->store == APQ_ROBOT_REPORT_T_STORE_VALUES) {
             sim_summary_store_t *st = &sum->store[r];
             sum->have_store[r] = 1;
             snprintf(st->kind, sizeof st->kind, "%s",
-                     rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE ? "sparse" : "dense");
+                     rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE   ? "sparse"
+                     : rep->store == APQ_ROBOT_REPORT_T_STORE_VALUES ? "values"
+                                                                     : "dense");
             st->capacity = (uint32_t)rep->store_capacity;
             st->used = (uint32_t)rep->store_used;
             st->skipped_updates = (uint64_t)rep->skipped_updates;

@@ -122,6 +122,32 @@ def test_robot_answers_a_world_its_rom_was_built_for(world):
     assert robot.returncode == 0, err
 
 
+@pytest.mark.parametrize("count", [3, 0])
+def test_robot_refuses_a_run_of_another_robot_count(count):
+    """A step of the robot's map (its hash) but another robot count (step_t.num_robots): the robot's
+    learner is built for its map's count, so it refuses the run, naming both counts (exit 2)."""
+    fake = FakeSimulator(7945, ROM_5X5)
+    fake.step.num_robots = count
+    robot = start_robot(7945)
+    try:
+        fake.drive(robot, until=lambda f: False)
+        _, err = robot.communicate(timeout=10)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.wait()
+    assert robot.returncode == 2, err
+    assert f"the simulator runs {count} robots; this robot can join runs of 2" in err, err
+    assert not any(a.seq == 1 for a in fake.actions)  # nothing answered, nothing learned
+
+
+def test_a_robot_id_beyond_its_maps_robots_is_refused():
+    r = subprocess.run([str(robot_bin("5x5")), "--id", "2"], capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "has 2 robots (ids 0..1)" in r.stderr, r.stderr
+    r = subprocess.run([str(robot_bin("5x5")), "--id", "4"], capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "--id" in r.stderr, r.stderr
+
+
 def test_batch_runner_takes_every_world_option_of_the_simulator():
     def world(program):
         return {p["name"] for p in PARAMS if program in p["scopes"] and not p["process"]}

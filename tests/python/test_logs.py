@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import lcm
 
-from apq_tools.logs import FramingStats, iter_events, read_run_log, scan
+from apq_tools.logs import SYNC, FramingStats, iter_events, read_run_log, scan
 from synth import eval_record, run_record, simple_run, trial_record, write_log
 
 
@@ -29,7 +29,11 @@ def test_truncated_last_event_is_counted_not_fatal(tmp_path, types):
 
 def test_corrupt_bytes_are_skipped_and_later_events_recovered(tmp_path, types):
     data = write_log(tmp_path / "full.lcmlog", simple_run(types)).read_bytes()
-    start = len(data) // 3
+    # In the middle of an event a third into the log (garbage in a sync word would cost the event before it
+    # too: that one is then not followed by a sync word).
+    syncs = [i for i in range(len(data)) if data.startswith(SYNC, i)]
+    k = next(j for j, at in enumerate(syncs) if at >= len(data) // 3)
+    start = (syncs[k] + syncs[k + 1]) // 2
     bad = tmp_path / "bad.lcmlog"
     bad.write_bytes(data[:start] + b"\x00garbage" * 40 + data[start:])
     log = read_run_log(bad, types)

@@ -22,6 +22,7 @@
 #include "apq_sample_t.h"
 #include "apq_step_t.h"
 #include "apq_trial_t.h"
+#include "apq.h"
 #include "apq_types.h"
 #include "rng.h"
 
@@ -167,6 +168,8 @@ static void fill_report(void *m)
     r->store_used = 511;
     r->skipped_updates = INT64_C(0x123456789);
     r->agent_bytes = 36432;
+    r->value_capacity = 65536;
+    r->values_used = -1;
 }
 
 static void fill_run(void *m)
@@ -418,6 +421,9 @@ static void test_robot_report_round_trip(void **state)
     assert_int_equal(o->store_used, i->store_used);
     assert_true(o->skipped_updates == i->skipped_updates);
     assert_true(o->agent_bytes == i->agent_bytes);
+    assert_int_equal(o->value_capacity, i->value_capacity);
+    assert_int_equal(o->values_used, i->values_used);
+    assert_int_equal(APQ_ROBOT_REPORT_T_STORE_VALUES, APQ_STORE_VALUES);
     c->cleanup(&msg_out);
 }
 
