@@ -111,3 +111,22 @@ def test_sparkline_scales_to_the_longest_trial():
     assert line[0] == line[2] == SPARK_ASCII[0] and line[1] == SPARK_ASCII[-1]
 
 
+
+
+def test_three_robots_are_drawn_with_a_digit_and_a_goal_letter_each(types):
+    """A map of three robots (maps/multi/cross3_9x9.map): the RUN and SAMPLE records' num_robots say how many
+    of their fixed MAX_ROBOTS entries count; every robot is drawn and named, and the three checksums shown."""
+    path = REPO / "maps" / "multi" / "cross3_9x9.map"
+    h = fnv1a32(path.read_bytes())
+    st = WatchState(types, map_file=path)
+    run = run_record(types, types.run_t.STATUS_STARTED, map_hash=signed(h), width=9, height=9, num_robots=3,
+                     map_name="cross3_9x9")
+    reports = [report_record(types, r, 0x1000 + r) for r in range(3)]
+    now = feed(st, [run, sample(types, 1, pos=(46, 52, 12), map_hash=h), *reports])
+    text = frame(st, now)
+    assert "cross3_9x9.map: 0 1 2 robots, a b c their goals, # wall" in text
+    for r, cell in enumerate((46, 52, 12)):
+        assert f"robot {r}: cell {cell} (x {cell % 9}, y {cell // 9})" in text
+    assert "robot 3" not in text
+    assert "Q checksums 00001000 00001001 00001002" in text
+    assert "|...2.....|" in text  # robot 2 at cell 12 (x 3, y 1), its start
