@@ -3,12 +3,17 @@
  *
  * Robot count. sim_joint_solve dispatches on the map's num_robots: two
  * robots get the exact joint search below (sim_joint_solve_pair); 3 and 4
- * go to sim_joint_solve_many, the seam for an N-agent search. Until one is
- * plugged in there, it returns the optimum as not known (known == 0, the
- * reason in unknown_why): no number is reported that was not computed, and
- * an evaluation then counts as solved only when every robot arrives in its
+ * go to sim_joint_solve_many, the N-agent search of sim_mapf.h (A* with
+ * operator decomposition, the same game for N robots). When it hits one of
+ * its limits the optimum is not known (known == 0, the reason in
+ * unknown_why): no number is reported that was not computed, and an
+ * evaluation then counts as solved only when every robot arrives in its
  * single-agent shortest number of moves without a collision, which is
- * optimal whatever the optimum (no robot can arrive sooner). The
+ * optimal whatever the optimum (no robot can arrive sooner). For N > 2 a
+ * collision holds only the colliding robots, so a plan of minimum sum could
+ * need one as a wait; the stored plan has the fewest collisions of the plans
+ * of minimum sum (sim_mapf.h). On test_mapf's random maps no minimum sum
+ * needed one (a minimum makespan did, in a few). The
  * equilibrium check (sim_joint_nash) is for two robots (sim_joint_nash_supported).
  *
  * The evaluation game: both robots start at their starts, every move
@@ -93,9 +98,12 @@ enum { SIM_JOINT_FULL = 1, SIM_JOINT_NO_COLLIDE = 2 };
 int sim_joint_solve(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
 /* The two-robot search (num_robots must be 2). */
 int sim_joint_solve_pair(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
-/* 3 or 4 robots: the seam for the N-agent search. Fills out's robot count,
- * shortest paths and eval cap; with no search plugged in, known = 0 and
- * unknown_why says so. Same contract as sim_joint_solve. */
+/* 3 or 4 robots: the N-agent search (sim_mapf_solve, default limits).
+ * Fills out's robot count, shortest paths and eval cap, and when the search
+ * proved its answer known = 1 with exists, the optimum and one plan;
+ * otherwise known = 0 and unknown_why names the limit. SIM_JOINT_NO_COLLIDE
+ * applies; SIM_JOINT_FULL has no meaning there. Same contract as
+ * sim_joint_solve. */
 int sim_joint_solve_many(const sim_world_t *w, int flags, sim_joint_t *out, char *why, int why_size);
 
 /* 1 when some joint plan exists; 0 with the reason in `why` (a goal
@@ -138,10 +146,11 @@ int sim_joint_nash_supported(const sim_world_t *w, char *why, int why_size);
 typedef uint8_t (*sim_joint_policy_fn)(void *ctx, int robot, uint16_t pos0, uint16_t pos1);
 
 typedef struct {
-    int32_t arrival[2];       /* the pair's own arrival steps, -1 when not within the cap */
+    int32_t arrival[APQ_MAX_ROBOTS]; /* the pair's own arrival steps, -1 when not within the cap (or not checked) */
     int32_t collisions;       /* in the pair's own trajectory */
     int32_t steps;            /* length of that trajectory (both at goals, or the cap) */
-    int32_t best_response[2]; /* each robot's earliest arrival against the other's policy, -1: none within the cap */
+    int32_t best_response[APQ_MAX_ROBOTS]; /* each robot's earliest arrival against the other's policy, -1: none
+                               * within the cap (or not checked); entries from 2 on are -1 */
     uint8_t nash;             /* 1: arrival[r] == best_response[r] for both robots */
     uint8_t optimal;          /* 1: the pair's trajectory is jointly optimal (sim_joint_is_optimal) */
 } sim_joint_nash_t;
@@ -152,7 +161,8 @@ typedef struct {
  * within `cap`. The pair is a Nash equilibrium of the evaluation game when
  * neither robot could arrive earlier by deviating. `j` is w's joint optimum
  * (sim_joint_solve), for `optimal`. 0, -1 when memory cannot be had, -2
- * when w's map has more than two robots. */
+ * when w's map has more than two robots (out then says nothing: every
+ * arrival and best response -1, nash 0). */
 int sim_joint_nash(const sim_world_t *w, const sim_joint_t *j, sim_joint_policy_fn policy, void *ctx, int32_t cap,
                    sim_joint_nash_t *out);
 

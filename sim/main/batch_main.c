@@ -92,10 +92,9 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
              * The agents are as the evaluation left them (it changes no
              * learning), so the check replays exactly that evaluation. */
             sim_joint_nash_t nash;
-            char nash_why[200];
-            const int nash_checked = sim_joint_nash_supported(&world, nash_why, sizeof nash_why);
-            if (nash_checked &&
-                sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL, (int32_t)sim_run_eval_cap(&run), &nash) != 0) {
+            const int nash_rc = sim_joint_nash_ws(&world, &joint, &nash_ws, nash_policy, NULL,
+                                                  (int32_t)sim_run_eval_cap(&run), &nash);
+            if (nash_rc == -1) {
                 fprintf(stderr, "apq_batch: out of memory for the equilibrium check\n");
                 sim_summary_free(&sum);
                 return 1;
@@ -120,9 +119,10 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
                 sim_summary_set_stochastic(&sum, &verdict);
             }
             sim_summary_add_eval(&sum, &st.eval);
-            /* (more than two robots: no equilibrium check, "nash" is null and its cells empty) */
-            if (nash_checked) { sim_summary_add_nash(&sum, &nash); }
-            if (evals) { batch_eval_row(evals, &st.eval, nash_checked ? &nash : NULL, cfg->stochastic ? &verdict.last : NULL); }
+            if (nash_rc == 0) { sim_summary_add_nash(&sum, &nash); } /* -2: a map of more than two robots, not checked */
+            if (evals) {
+                batch_eval_row(evals, &st.eval, nash_rc == 0 ? &nash : NULL, cfg->stochastic ? &verdict.last : NULL);
+            }
         }
         if (st.events & SIM_EVENT_TRIAL) {
             sim_summary_add_trial(&sum, &st.trial);
@@ -237,6 +237,11 @@ int main(int argc, char **argv)
     }
     if (apq_params_check(&cfg->robot) != APQ_OK) {
         fprintf(stderr, "%s: learning parameters rejected\n", prog);
+        return 2;
+    }
+    if (cfg->policy_log && map.num_robots != 2) {
+        fprintf(stderr, "%s: --policy-log: the policy log is for two-robot maps; %s has %d robots\n", prog, map.name,
+                map.num_robots);
         return 2;
     }
     /* The stochastic verdict's V*, at the ROM's discount (the robots' objective). */
