@@ -241,8 +241,11 @@ def _store(types: ModuleType, report) -> dict | None:
              types.robot_report_t.STORE_VALUES: "values"}
     if report is None or report.store not in kinds:
         return None
-    return {"kind": kinds[report.store], "capacity": report.store_capacity, "used": report.store_used,
-            "skipped_updates": report.skipped_updates, "agent_bytes": report.agent_bytes}
+    store = {"kind": kinds[report.store], "capacity": report.store_capacity, "used": report.store_used,
+             "skipped_updates": report.skipped_updates, "agent_bytes": report.agent_bytes}
+    if report.store == types.robot_report_t.STORE_VALUES:  # as sim_summary.c writes it
+        store.update(value_capacity=report.value_capacity, values_used=report.values_used)
+    return store
 
 
 def _steps(v: int) -> int | None:

@@ -207,7 +207,8 @@ def plot_policy(gm, replays: list[Replay], joint: dict | None, path: Path) -> Pa
         panels.append((f"{rp.label}: learned greedy policies (seed {rp.run['seed']})\n"
                        f"{_summary(rp.policy['evaluation'])}: {verdict}", rp.policy["evaluation"]))
     zoom = _zoom(gm, [t for _, t in panels])
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 5.6 * min(1.0, _aspect(gm, zoom)) + 2.2),
+    width = max(5.6 * len(panels), 9.0)  # one panel (no joint plan known): room for the title
+    fig, axes = plt.subplots(1, len(panels), figsize=(width, 5.6 * min(1.0, _aspect(gm, zoom)) + 2.2),
                              squeeze=False)
     for ax, (title, traj) in zip(axes[0], panels):
         draw_grid(ax, gm, zoom=zoom)
