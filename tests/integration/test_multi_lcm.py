@@ -6,17 +6,19 @@ trial rows and summary record (but for what only a transport has)."""
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
-from harness import REPO, udp_port
+from harness import REPO, SIM, lcm_url, read_records, reaped, udp_port, wait_all
 
 MAP = "cross3_9x9"  # maps/multi/: three robots whose shortest paths all cross
 MAP_FILE = REPO / "maps" / "multi" / f"{MAP}.map"
 TRIALS, SEED = 300, 3
-PORT = 7946  # and 7947 for the refusal
+PORT = 7946  # and 7947 for the refusal, 7948 for the resumed robots
 TRANSPORT = {"runner", "run_id", "wall_seconds", "dropped", "log_events", "log", "trials_csv", "evals_csv",
              "message", "missing_trial_records"}
 
@@ -81,3 +83,40 @@ def test_a_qemu_robot_the_map_does_not_have_is_refused(built, tmp_path):
     r = sim_run(tmp_path, PORT + 1, "--robot3", "qemu")
     assert r.returncode == 2, r.stderr
     assert f"ROBOT3=qemu (--robot3), but map {MAP} has 3 robots (ids 0..2)" in r.stderr
+
+
+def test_three_robots_killed_and_resumed_lose_and_repeat_nothing(built, tmp_path):
+    """Checkpoints and resume per robot on a map of three: robots 2 and 0 killed (SIGKILL) and resumed from
+    their checkpoint and journal (robot_store.c: an entry holds the build's three robots); the run's Q
+    checksums and trials are the batch runner's."""
+    port, trials, seed, init = 7948, 3000, 5, "informed"
+    robot = REPO / "build" / "maps" / MAP / "apq_robot"
+
+    def cmd(i, *extra):
+        return [str(robot), "--id", str(i), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
+                "--checkpoint", str(tmp_path / f"robot{i}.ckpt"), "--checkpoint-interval", "0.3", *extra]
+    log = tmp_path / "records.lcmlog"
+    robots = [subprocess.Popen(cmd(i), stderr=subprocess.PIPE, text=True) for i in range(3)]
+    sim = subprocess.Popen([str(SIM), "--map", str(MAP_FILE), "--trials", str(trials), "--seed", str(seed),
+                            "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15", "--records-log",
+                            str(log)], stderr=subprocess.PIPE, text=True)
+    kills = 0
+    with reaped(sim, robots):
+        for victim in (2, 0):
+            time.sleep(1.0)
+            if sim.poll() is not None:
+                break
+            os.kill(robots[victim].pid, signal.SIGKILL)
+            robots[victim].wait()
+            kills += 1
+            robots[victim] = subprocess.Popen(cmd(victim, "--resume"), stderr=subprocess.PIPE, text=True)
+        sim_err, errs = wait_all(sim, robots, 300, 20)
+    assert kills == 2, "the run ended before the robots could be killed; make it longer"
+    assert sim.returncode == 0, sim_err
+    assert sum("resumed from" in e for e in errs) == 2, errs
+    line = subprocess.run([str(REPO / "build" / "maps" / MAP / "apq_batch"), "--map", str(MAP_FILE), "--init", init,
+                           "--seeds", str(seed), "--trials", str(trials)],
+                          check=True, capture_output=True, text=True, timeout=300).stdout.split()
+    rec = read_records(log)
+    assert [rec.reports[i].q_checksum for i in range(3)] == [int(c, 16) for c in line[5:8]]
+    assert len(rec.trials) == trials and rec.trials[-1].num_robots == 3
