@@ -31,7 +31,7 @@ static void set_deadline(sim_session_t *s)
 {
     if (!s->params.adaptive_resend) { return; }
     int64_t due = 0;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->link.params.num_robots; r++) {
         if (waiting(&s->link, r) && sim_rto_us(&s->rto[r]) > due) { due = sim_rto_us(&s->rto[r]); }
     }
     sim_link_set_deadline(&s->link, s->last_pub_us + (due > 0 ? due : s->rto[0].params.max_us));
@@ -45,7 +45,7 @@ static void begin_step(sim_session_t *s, int shutdown)
     s->last_pub_us = t;
     s->step_resent = 0;
     s->resend_for = 0;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { sim_rto_step(&s->rto[r]); }
+    for (int r = 0; r < s->link.params.num_robots; r++) { sim_rto_step(&s->rto[r]); }
     set_deadline(s);
 }
 
@@ -55,7 +55,7 @@ static void on_resend(sim_session_t *s, int64_t t)
     s->last_pub_us = t;
     s->step_resent = 1;
     s->resend_for = s->resend_answered = s->resend_soon = 0;
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) {
+    for (int r = 0; r < s->link.params.num_robots; r++) {
         if (!waiting(&s->link, r)) { continue; }
         s->resend_for |= 1u << r;
         sim_rto_timeout(&s->rto[r]);
@@ -94,7 +94,7 @@ void sim_session_timer_text(const sim_session_t *s, char *buf, size_t size)
         n += (size_t)snprintf(buf, size, "re-send timer fixed, every %.3f ms; measured:",
                               (double)s->link.params.resend_us / 1e3);
     }
-    for (int r = 0; r < APQ_NUM_ROBOTS && n < size; r++) {
+    for (int r = 0; r < s->link.params.num_robots && n < size; r++) {
         const sim_rto_t *e = &s->rto[r];
         n += (size_t)snprintf(buf + n, size - n,
                               "%s robot %d SRTT %.3f ms, RTTVAR %.3f ms, RTO %.3f ms, least %.3f ms (%" PRId64
@@ -116,7 +116,10 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
     s->params = *params;
     s->io = *io;
     s->run = run;
-    sim_link_init(&s->link, &params->link);
+    sim_link_params_t lp = params->link;
+    lp.num_robots = world->map.num_robots;
+    s->params.link.num_robots = lp.num_robots;
+    sim_link_init(&s->link, &lp);
     const sim_rto_params_t defaults = SIM_RTO_PARAMS_DEFAULT;
     const sim_rto_params_t *bounds = params->rto.max_us > 0 ? &params->rto : &defaults;
     for (int r = 0; r < APQ_MAX_ROBOTS; r++) { sim_rto_init(&s->rto[r], bounds); }
@@ -127,7 +130,7 @@ int sim_session_on_action(sim_session_t *s, int64_t run_id, int64_t seq, int rob
                           const apq_rom_values_t *rom)
 {
     const int64_t t = now(s);
-    const int was_waiting = robot_id >= 0 && robot_id < APQ_NUM_ROBOTS && waiting(&s->link, robot_id);
+    const int was_waiting = robot_id >= 0 && robot_id < s->link.params.num_robots && waiting(&s->link, robot_id);
     const int verdict = sim_link_on_action(&s->link, run_id, seq, robot_id, action, rom, t);
     if (was_waiting && verdict == SIM_LINK_ACCEPTED && !waiting(&s->link, robot_id)) { on_answer(s, robot_id, t); }
     if (was_waiting && verdict == SIM_LINK_HELLO && s->params.adaptive_resend) {
@@ -140,7 +143,7 @@ int sim_session_on_action(sim_session_t *s, int64_t run_id, int64_t seq, int rob
 int sim_session_on_report(sim_session_t *s, int64_t run_id, int64_t seq, int robot_id)
 {
     const int64_t t = now(s);
-    const int was_waiting = robot_id >= 0 && robot_id < APQ_NUM_ROBOTS && waiting(&s->link, robot_id);
+    const int was_waiting = robot_id >= 0 && robot_id < s->link.params.num_robots && waiting(&s->link, robot_id);
     const int verdict = sim_link_on_report(&s->link, run_id, seq, robot_id, t);
     if (was_waiting && verdict == SIM_LINK_ACCEPTED && !waiting(&s->link, robot_id)) { on_answer(s, robot_id, t); }
     return verdict;
@@ -183,11 +186,13 @@ static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs
     return SIM_SESSION_FINISHED;
 }
 
-int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+int sim_session_policy(void *session, uint32_t joint_state, uint8_t *actions)
 {
     sim_session_t *s = session;
     const uint32_t cells = (uint32_t)sim_map_cells(&s->run->world->map);
-    if (s->query_status != SIM_SESSION_FINISHED || joint_state >= cells * cells) { return -1; }
+    if (s->query_status != SIM_SESSION_FINISHED || s->link.params.num_robots != 2 || joint_state >= cells * cells) {
+        return -1;
+    }
     apq_obs_t q = {.trial = s->run->trials_done, .mode = APQ_MODE_EVAL,
                    .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,
                    .pos = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)}};
@@ -206,7 +211,7 @@ int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_
     }
     s->query_steps++;
     const uint8_t *a = sim_link_actions(&s->link);
-    for (int r = 0; r < APQ_NUM_ROBOTS; r++) { actions[r] = a[r]; }
+    for (int r = 0; r < s->link.params.num_robots; r++) { actions[r] = a[r]; }
     return 0;
 }
 
