@@ -122,7 +122,7 @@ const proc_param_t proc_params_table[PP_COUNT] = {
     [PP_RESEND_MS] = {.name = "resend-ms", REAL(0.05, 60000, 5), .scopes = SIM, .flags = PROC_F_PROCESS | PROC_F_UNSET,
                       .metavar = "MS",
                       .unset_help = "adaptive: each robot's round trip measured (RFC 6298: SRTT + 4 RTTVAR, 0.15 ms "
-                                    "to 1 s, doubled on a timeout), the step re-sent when the "
+                                    "to 1 s or a fiftieth of --timeout, doubled on a timeout), the step re-sent when the "
                                     "slowest robot still waiting is due",
                       .help = "re-send an unanswered step every MS milliseconds, a fixed interval"},
     [PP_TIMEOUT] = {.name = "timeout", REAL(0.1, 86400, 5), .scopes = SIM, .flags = PROC_F_PROCESS, .metavar = "S",
