@@ -495,7 +495,7 @@ test-unit: build/tests/test_multi_store build/tests/test_multi_full
 # and 1,048,576 values (9.5 MB an agent): how much informed and uninformed
 # robots learn in when nothing is skipped (the measurement behind
 # apq_multi.h's default capacities; firmware/README.md, "The N-robot store").
-$(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
+$(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
     build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build

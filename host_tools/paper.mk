@@ -7,13 +7,15 @@
 #   make paper            every experiment, fresh, then the report (~10 min on 2 cores)
 #   make paper-report     the report again from the runs already in $(PAPER_WORK)
 #   make paper-quick      the same pipeline with tiny runs, into build/paper-quick/ (not docs/)
+#   make paper-robots     only section 8 ("More robots", ~5 min): its runs, then its part of docs/RESULTS.md
+#                         and its figure rewritten; the other sections' text and numbers stay as they are
 #   make paper-maps       regenerate maps/<N>x<N>.map and maps/mistime_*.map (committed inputs)
 
 PAPER_WORK ?= build/paper
 PAPER_JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 PAPER_PY    = PYTHONPATH=host_tools $(PY) -m apq_tools.paper
 
-.PHONY: paper paper-report paper-quick paper-maps
+.PHONY: paper paper-report paper-quick paper-maps paper-robots
 
 paper: build ## run every experiment of the paper (several seeds) and write docs/RESULTS.md, docs/figures/
 	$(PAPER_PY) run --plan full --work $(PAPER_WORK) --docs docs --jobs $(PAPER_JOBS)
@@ -23,6 +25,9 @@ paper-report: deps ## rewrite docs/RESULTS.md and docs/figures/ from the runs ma
 
 paper-quick: build ## make paper with tiny runs (pipeline check), into build/paper-quick/
 	$(PAPER_PY) run --plan quick --work build/paper-quick --docs build/paper-quick/docs --jobs $(PAPER_JOBS)
+
+paper-robots: build ## run only section 8 of make paper ("More robots") and rewrite only its part of docs/RESULTS.md
+	$(PAPER_PY) run --plan full --section robots --work $(PAPER_WORK) --docs docs --jobs $(PAPER_JOBS)
 
 paper-maps: deps ## regenerate the scale and mistiming maps in maps/ (then make build)
 	$(PAPER_PY) maps

@@ -192,6 +192,10 @@ static void write_store(sim_json_t *j, const sim_summary_t *s)
         key_uint(j, "used", st->used);
         key_uint(j, "skipped_updates", st->skipped_updates);
         key_uint(j, "agent_bytes", st->agent_bytes);
+        if (st->value_capacity > 0) {
+            key_uint(j, "value_capacity", st->value_capacity);
+            key_uint(j, "values_used", st->values_used);
+        }
         sim_json_end_object(j);
     }
     sim_json_end_array(j);

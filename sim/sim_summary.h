@@ -44,11 +44,14 @@ typedef struct {
 
 /* A robot's Q store (apq_store_stats, robot_report_t): which store, the
  * joint states it can hold, those it holds, the updates it skipped because a
- * new state found no slot, and the bytes of its learning state. */
+ * new state found no slot, and the bytes of its learning state; the N-robot
+ * learner's value store also its value slots and the values it holds
+ * (written only when value_capacity > 0, so the other records stay as they were). */
 typedef struct {
-    char kind[8];               /* "dense" or "sparse" */
+    char kind[8];               /* "dense", "sparse" or "values" */
     uint32_t capacity, used;
     uint64_t skipped_updates, agent_bytes;
+    uint32_t value_capacity, values_used;
 } sim_summary_store_t;
 
 typedef struct {

@@ -342,6 +342,8 @@ void batch_store_record(const apq_agent_t *agent, sim_summary_store_t *out)
     out->used = ss.used;
     out->skipped_updates = ss.skipped_updates;
     out->agent_bytes = sizeof *agent;
+    out->value_capacity = ss.value_capacity;
+    out->values_used = ss.values_used;
 }
 
 /* The one place that knows a batch run's summary.json record. */

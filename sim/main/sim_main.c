@@ -431,6 +431,7 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
             st->used = (uint32_t)rep->store_used;
             st->skipped_updates = (uint64_t)rep->skipped_updates;
             st->agent_bytes = (uint64_t)rep->agent_bytes;
+            st->value_capacity = st->values_used = 0; /* not in the robot's report */
         }
         if (init_code >= 0 && init_code != rep->init) { inits_differ = 1; }
         if (init_code < 0) {

@@ -29,7 +29,7 @@ from apq_tools.paper import gridmaps, mistime
 from apq_tools.paper import reference as ref
 from apq_tools.paper import report
 from apq_tools.paper.report import (s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity,
-                                    s7_coordination, s8_maps)
+                                    s7_coordination, s8_robots, s9_maps)
 
 SHRINK = 100
 
@@ -44,7 +44,7 @@ def small_plan() -> ex.Plan:
                    {k: c(v) for k, v in full.alpha_fine.items()}, {k: c(v) for k, v in full.scale.items()},
                    {k: c(v) for k, v in full.mistime.items()}, [(label, c(v)) for label, v in full.sensitivity],
                    {k: c(v) for k, v in full.scale_sparse.items()}, {k: c(v) for k, v in full.scale_overflow.items()},
-                   {k: c(v) for k, v in full.coordination.items()})
+                   {k: c(v) for k, v in full.coordination.items()}, {k: c(v) for k, v in full.robots.items()})
 
 
 # ---- synthetic runs ----------------------------------------------------------------------------------------
@@ -95,6 +95,16 @@ def synthetic_store(cell: ex.Cell, states: int, learning_steps: float, salt: int
     """Made-up Q store accounts of both robots: the dense table of every joint state, or a sparse one of
     a few hundred slots that the uninformed robots fill and overflow; every number moves with the salt."""
     m = gridmaps.load_map(REPO, cell.map)
+    n = len(m.start)
+    if cell.store == "values-big" or n > 2:
+        # the N-robot learner's value store: a fixed table, the big one or the default one
+        cap = 65536 + 1024 * salt if cell.store == "values-big" else 2048 * salt
+        vcap = 16 * cap
+        use = min(cap, states - salt)
+        one = {"kind": "values", "capacity": cap, "used": use,
+               "skipped_updates": 0 if use < cap else int(learning_steps * (0.5 + 0.01 * salt)),
+               "agent_bytes": 11 * cap + 8 * vcap + 88, "value_capacity": vcap, "values_used": min(vcap, 9 * use)}
+        return [dict(one) for _ in range(n)]
     if cell.store == "dense":
         cap = (m.width * m.height) ** 2
         one = {"kind": "dense", "capacity": cap, "used": states - salt, "skipped_updates": 0,
@@ -193,6 +203,19 @@ def synthetic_runs(cell: ex.Cell, salt: int) -> list[ex.Run]:
             greedy = {"seed": seed}
             if cell.map in (gridmaps.MISTIME_OPEN, gridmaps.MISTIME_WALL):
                 greedy["stats"] = _mistime_stats(cell, init, salt)
+            if cell in small_plan().robots.values():
+                # more robots: more states (informed), each a robot more; N q_checksums, evaluations
+                nr = len(gm.start)
+                if informed:
+                    states = states * (5 + 2 * salt) ** (nr - 2) + salt * nr
+                elif nr > 2 and (seed + salt) % 3 == 0:
+                    summary["converged_trial"] = None
+                summary.update(states_explored=states, q_checksums=["0"] * nr, evaluations=k,
+                               evaluations_solved=int(solved.sum()),
+                               store=synthetic_store(cell, states, bins[-1, col["learning_steps"]], salt))
+                bins[:, col["states_explored"]] = np.minimum(states, np.linspace(1, states, len(last)))
+                if nr > 2:
+                    optimal.update(sum=None, makespan=None)
             runs.append(ex.Run(init, seed, summary, bins, evals, greedy))
     if cell.stochastic:
         for r in runs:
@@ -307,7 +330,12 @@ def allowed_numbers() -> list[float]:
         vals |= {m.width, m.height, m.dense_agent_bytes()}  # what a dense robot of the map needs (apq_types.h)
     vals |= set(ex.DEFAULTS.values()) | set(ex.ROM_DEFAULT.values())
     vals |= {ex.REWARD_COLLISION, ex.REWARD_GOAL, ex.PAPER_MISTIME, ex.BINS_PER_DECADE, 100 * ex.FINAL_SHARE}
-    vals |= {ex.REGRET_TOLERANCE}
+    vals |= {ex.REGRET_TOLERANCE, s8_robots.KIB64 // 1024, s8_robots.KIB64}
+    # section 8: a family's runs of one init (robot counts x seeds), how its maps' joint spaces grow
+    vals |= {len(ex.ROBOT_COUNTS) * plan.robots[next(iter(plan.robots))].n_seeds}
+    for fam, pattern in ex.ROBOT_FAMILIES.items():
+        tot = [gridmaps.load_map(REPO, pattern.format(n=n)).states_total() for n in ex.ROBOT_COUNTS]
+        vals |= {b / a for a, b in zip(tot, tot[1:])}
     vals |= set(ex.ALPHA0S) | set(ex.MISTIME_SWEEP)
     for o in ref.OUTCOMES.values():
         vals |= {o.states, o.trials, o.converged or 0}
@@ -443,7 +471,7 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
     those of the runs' summary records, and the sentence under it follows them."""
     plan = small_plan()
     for salt in (1, 2):
-        text = render(tmp_path, salt, [s8_maps])
+        text = render(tmp_path, salt, [s9_maps])
         ctx = report.Context(REPO, plan, tmp_path / "w", tmp_path / "d", load=lambda w, c: synthetic_runs(c, salt))
         maps = {c.map for c in [*plan.scale.values(), *plan.compare.values(), *plan.mistime.values(),
                                 *plan.scale_sparse.values()]}  # 63x63: the sparse Q store's only
@@ -456,9 +484,9 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
                  f"{o['eval_cap']}"]
         for init in ("informed", "uninformed"):
             runs = rb[init]
-            share = s8_maps.med([r.summary["nash"]["equilibria"] / r.summary["nash"]["checked"] for r in runs])
+            share = s9_maps.med([r.summary["nash"]["equilibria"] / r.summary["nash"]["checked"] for r in runs])
             cells.append(f"{sum(r.summary['optimal']['final_optimal'] for r in runs)} of {len(runs)} | "
-                         f"{sum(r.summary['nash']['final'] for r in runs)} of {len(runs)} | {s8_maps.pct(share)}")
+                         f"{sum(r.summary['nash']['final'] for r in runs)} of {len(runs)} | {s9_maps.pct(share)}")
         assert "| " + " | ".join(cells) + " |" in text
         assert "the joint optimum is the sum of the two solo shortest paths" in text
 
@@ -469,7 +497,7 @@ def test_the_maps_section_reports_each_maps_optimum_and_equilibria_from_the_runs
             r.summary["nash"] = dict(r.summary["nash"], final=False)
         return runs
     ctx = report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=conflict)
-    text = "\n".join(s8_maps.render(ctx))
+    text = "\n".join(s9_maps.render(ctx))
     assert "exceeds the sum of the solo shortest paths" in text
     assert "Not every jointly optimal final evaluation is a Nash equilibrium" in text
 
@@ -520,3 +548,32 @@ def test_the_coordination_section_follows_its_runs(tmp_path, no_figures):
                                                             load=disagree)))
     assert "is jointly optimal (solved), yet the policy's regret is over the tolerance" in text
     assert "more than the joint optimum) and yet its regret is within the tolerance" in text
+
+
+def test_the_more_robots_section_follows_its_runs(tmp_path, no_figures):
+    """Section 8: states explored per family and robot count, the stores' counts and bytes, the 64 KiB verdict
+    and the overflow words come from the runs' records; "solved" is named after what the records judge by."""
+    plan = small_plan()
+    for salt in (1, 2):
+        text = render(tmp_path, salt, [s8_robots])
+        ctx = report.Context(REPO, plan, tmp_path / "w", tmp_path / "d", load=lambda w, c: synthetic_runs(c, salt))
+        for fam in ex.ROBOT_FAMILIES:
+            inf = [s8_robots.med([r.states for r in ctx.runs(plan.robots[(fam, n, "values-big", "informed")])
+                                  ["informed"]]) for n in ex.ROBOT_COUNTS]
+            assert f"On {fam} the informed robots explore {', '.join(f'{v:,.0f}' for v in inf)} joint states" in text
+            d = ctx.runs(plan.robots[(fam, 3, "dense", "informed")])["informed"][0]
+            assert f"({2048 * salt:,} states, {s8_robots.agent_bytes(d):,} bytes, " \
+                   f"{'within' if s8_robots.agent_bytes(d) <= 65536 else 'over'} 64 KiB)" in text
+        assert f"room for {65536 + 1024 * salt:,} states and {16 * (65536 + 1024 * salt):,} values" in text
+        assert "for more, as fast as the solo shortest paths" in text
+        assert "The uninformed robots cannot fit even the big store" in text
+        rows = [line for line in text.splitlines() if line.startswith("| ") and "x9 (" in line]
+        assert len(rows) == 2 * len(ex.ROBOT_COUNTS)
+
+    def optimum(work, cell):  # every record with a joint optimum: the verdict's words follow
+        runs = synthetic_runs(cell, 1)
+        for r in runs:
+            r.summary["optimal"]["sum"] = sum(r.summary["optimal"]["shortest"]) + 1
+        return runs
+    text = "\n".join(s8_robots.render(report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=optimum)))
+    assert "for more, as fast as the joint optimum (the deterministic" in text

@@ -33,8 +33,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--reuse", action="store_true",
                      help="keep finished cells whose command, binary and map are unchanged (default: rerun all)")
     run.add_argument("--no-report", action="store_true", help="only run")
+    from .report import SECTION_CELLS
+    run.add_argument("--section", choices=sorted(SECTION_CELLS), default=None,
+                     help="run only this section's cells and rewrite only its part of RESULTS.md (and its "
+                          "figures, its cells in results.json); the other sections stay as they are")
     rep = sub.add_parser("report", help="write RESULTS.md and the figures from the runs in --work")
     common(rep)
+    rep.add_argument("--section", choices=sorted(SECTION_CELLS), default=None,
+                     help="rewrite only this section's part of RESULTS.md from its runs")
     maps = sub.add_parser("maps", help="write the generated maps into maps/ (--check: only compare)")
     maps.add_argument("--check", action="store_true")
     maps.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR", help="repository root")
@@ -53,11 +59,20 @@ def cmd_run(args) -> int:
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     cells = plan.cells()
+    if args.section:
+        from .report import SECTION_CELLS
+        cells = SECTION_CELLS[args.section][1](plan)
     print(f"paper: plan {plan.name}: {len(cells)} batch-runner invocations, --jobs {args.jobs}, runs in {work}/runs/",
           flush=True)
     timing = experiments.run_cells(repo, work, cells, args.jobs, reuse=args.reuse,
                                    echo=lambda m: print(m, flush=True))
     seconds = time.monotonic() - t0
+    if args.section:  # the whole plan's timing.json stays; this section's cells and time beside it
+        (work / f"timing-{args.section}.json").write_text(json.dumps(
+            {"section": args.section, "plan": plan.name, "jobs": args.jobs, "run_seconds": seconds,
+             "machine": experiments.machine(), "cells": timing, "finished": time.time()}, indent=1) + "\n")
+        print(f"paper: the {args.section} section's runs done in {seconds:.0f} s", flush=True)
+        return 0 if args.no_report else cmd_report(args)
     from . import report
     prov = report.provenance(repo)
     (work / "timing.json").write_text(json.dumps({"plan": plan.name, "jobs": args.jobs, "run_seconds": seconds,
@@ -76,6 +91,10 @@ def cmd_report(args) -> int:
     repo = args.repo.resolve()
     plan = experiments.PLANS[args.plan]()
     t0 = time.monotonic()
+    if getattr(args, "section", None):
+        path = report.write_section(repo, plan, _abs(repo, args.work), _abs(repo, args.docs), args.section)
+        print(f"paper: rewrote the {args.section} section of {path} and its figures in {time.monotonic() - t0:.0f} s")
+        return 0
     path = report.write_report(repo, plan, _abs(repo, args.work), _abs(repo, args.docs))
     print(f"paper: wrote {path} and its figures in {time.monotonic() - t0:.0f} s")
     return 0

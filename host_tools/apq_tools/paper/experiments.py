@@ -32,7 +32,11 @@ CELL_OPTIONS = ("alpha0", "alpha_decay", "epsilon0", "epsilon_decay", "sample", 
 DEFAULTS = {k: _PARAMS.default(k, "apq_batch") for k in CELL_OPTIONS}
 ROM_DEFAULT = {p.summary_key: p.default for p in _PARAMS.entries if p.rom}
 REWARD_COLLISION = _PARAMS.default("reward_collision")
-STORES = ("dense", "sparse")
+# the robots' store: "dense" the default build (build/maps/: the pair learner's dense table for two robots, the
+# N-robot learner's fixed value store for more), "sparse" the pair learner's sparse store (build/maps-sparse/),
+# "values-big" the N-robot learner with room for 65,536 states (build/maps-values-big/, for any robot count)
+STORES = ("dense", "sparse", "values-big")
+BUILD_DIRS = {"dense": "maps", "sparse": "maps-sparse", "values-big": "maps-values-big"}
 REWARD_GOAL = 0.0
 BINS_PER_DECADE = 20
 PAPER_MISTIME = -0.15
@@ -55,7 +59,7 @@ class Cell:
     success: float = ROM_DEFAULT["success"]
     mistime: float | None = None
     greedy: bool = True
-    store: str = "dense"           # the robots' Q store: "dense", or "sparse" (build/maps-sparse/, QSTORE=sparse)
+    store: str = "dense"           # the robots' Q store and build: STORES
     stochastic: bool = False       # --stochastic: the stochastic verdict beside the deterministic one
 
     @staticmethod
@@ -73,7 +77,7 @@ class Cell:
                     ROM_DEFAULT["success"] if success is None else success, mistime, store=store,
                     stochastic=stochastic)
         if store != "dense" and cell.rom_variant is not None:
-            raise ValueError("a sparse-store cell runs the default ROM")  # build/paper/rom/ is dense only
+            raise ValueError("a sparse-store or values-big cell runs the default ROM")  # build/paper/rom/: dense only
         return cell
 
     def param(self, name: str):
@@ -105,14 +109,16 @@ class Cell:
         return self.seeds[1] - self.seeds[0] + 1
 
     def binary(self, repo: Path) -> Path:
-        if self.store == "sparse":
-            return repo / "build" / "maps-sparse" / self.map / "apq_batch"
         if self.rom_variant is None:
-            return repo / "build" / "maps" / self.map / "apq_batch"
+            return repo / "build" / BUILD_DIRS[self.store] / self.map / "apq_batch"
         return repo / "build" / "paper" / "rom" / self.rom_variant / self.map / "apq_batch"
 
+    def map_file(self, repo: Path) -> Path:
+        """maps/<map>.map, maps/multi/<map>.map or a MovingAI import in build/movingai/ (gridmaps.map_path)."""
+        return gridmaps.map_path(repo, self.map)
+
     def command(self, repo: Path, out: Path, jobs: int) -> list[str]:
-        cmd = [str(self.binary(repo)), "--map", str(repo / "maps" / f"{self.map}.map"), "--init", self.inits,
+        cmd = [str(self.binary(repo)), "--map", str(self.map_file(repo)), "--init", self.inits,
                "--seeds", f"{self.seeds[0]}-{self.seeds[1]}", "--trials", str(self.trials), "--jobs", str(jobs),
                "--out", str(out), "--bins", str(BINS_PER_DECADE), "--no-trial-rows"]
         if self.greedy:
@@ -136,7 +142,9 @@ class Cell:
             bits.append(f"success={_fmt(self.success)}")
         if self.mistime is not None:
             bits.append(f"mistime={_fmt(self.mistime)}")
-        if self.store != "dense":
+        if self.store == "values-big":
+            bits.append("N-robot learner, 65,536 states")
+        elif self.store != "dense":
             bits.append(f"{self.store} Q store")
         if self.stochastic:
             bits.append("stochastic verdict")
@@ -159,13 +167,16 @@ class Plan:
     scale_overflow: dict = field(default_factory=dict)
     # section 7: the maps where the solo paths conflict (gridmaps.COORDINATION), with the stochastic verdict
     coordination: dict = field(default_factory=dict)  # map -> Cell
+    # section 8, "More robots": (family, robots, store, init) -> Cell; the families of ROBOT_FAMILIES, the
+    # default build ("dense") and the N-robot learner with room for 65,536 states ("values-big")
+    robots: dict = field(default_factory=dict)
 
     def cells(self) -> list[Cell]:
         seen, out = set(), []
         groups = [*self.compare.values(), *self.alpha.values(), *self.alpha_fine.values(), *self.scale.values(),
                   *self.mistime.values(),
                   *[c for _, c in self.sensitivity], *self.scale_sparse.values(), *self.scale_overflow.values(),
-                  *self.coordination.values()]
+                  *self.coordination.values(), *self.robots.values()]
         for c in groups:
             if c not in seen:
                 seen.add(c)
@@ -227,10 +238,34 @@ def full_plan() -> Plan:
     # cells (80 runs, every evaluation also solved exactly in the stochastic game) near 3 minutes on 2 cores.
     for m in gridmaps.COORDINATION:
         p.coordination[m] = Cell.make(m, COORDINATION_TRIALS, few, stochastic=True)
+    p.robots = robots_cells(ROBOT_TRIALS, few)
     return p
 
 
 COORDINATION_TRIALS = 30_000
+
+# Section 8, "More robots": family -> the name of its N-robot map (2, 3, 4 robots, the same layout): the 9x9
+# grid of robots swapping sides around a central block (maps/multi/, gridmaps.SWAP_FAMILIES) and the MovingAI
+# room map with its scenario's first N agents (imported into build/movingai/).
+ROBOT_FAMILIES = {"9x9": "cross{n}_9x9", "room-32-32-4": "room-32-32-4-k{n}"}
+ROBOT_COUNTS = (2, 3, 4)
+# Trials, by family and init. The informed robots: 20,000 on 9x9, where four robots converge near the end of
+# them; 5,000 on the room map, where they converge within the first 2,000 and every further trial only adds
+# states along the same paths. The uninformed robots: a few hundred trials, enough to fill any store (four of
+# them visit over 100,000 joint states of 9x9 in 500 trials), at most 2,000 steps each: more would only cost time.
+ROBOT_TRIALS = {("9x9", "informed"): 20_000, ("9x9", "uninformed"): 500,
+                ("room-32-32-4", "informed"): 5_000, ("room-32-32-4", "uninformed"): 100}
+
+
+def robots_cells(trials: dict, seeds: tuple[int, int], counts=ROBOT_COUNTS) -> dict:
+    out = {}
+    for fam, pattern in ROBOT_FAMILIES.items():
+        for n in counts:
+            for store in ("dense", "values-big"):
+                for init in ("informed", "uninformed"):
+                    out[(fam, n, store, init)] = Cell.make(pattern.format(n=n), trials[(fam, init)], seeds,
+                                                           inits=init, store=store)
+    return out
 
 
 def quick_plan() -> Plan:
@@ -258,6 +293,8 @@ def quick_plan() -> Plan:
                      ("success 1.0 (deterministic moves)", Cell.make("5x5", 3000, s, success=1.0))]
     for m in gridmaps.COORDINATION:
         p.coordination[m] = Cell.make(m, 1000, s, stochastic=True)
+    p.robots = robots_cells({(f, i): 200 if i == "informed" else 5 for f in ROBOT_FAMILIES
+                             for i in ("informed", "uninformed")}, (1, 2))
     return p
 
 
@@ -271,11 +308,14 @@ def _sha256(path: Path) -> str:
 
 
 def ensure_binary(repo: Path, cell: Cell) -> Path:
-    """The default builds come from `make build`; a ROM variant and a sparse-store build on demand."""
+    """The default builds of maps/ come from `make build`; a ROM variant, another store's build and the
+    builds of maps elsewhere (maps/multi/, build/movingai/: given to make as MAP=path) on demand."""
     binary = cell.binary(repo)
-    if cell.rom_variant is not None or cell.store != "dense":
+    map_file = cell.map_file(repo)
+    if cell.rom_variant is not None or cell.store != "dense" or map_file.parent != repo / "maps":
         rel = binary.relative_to(repo)
-        r = subprocess.run(["make", "-s", "--no-print-directory", str(rel)], cwd=repo, capture_output=True,
+        extra = [f"MAP={map_file.relative_to(repo)}"] if map_file.parent.name == "movingai" else []
+        r = subprocess.run(["make", "-s", "--no-print-directory", str(rel), *extra], cwd=repo, capture_output=True,
                            text=True)
         if r.returncode != 0:
             raise RuntimeError(f"make {rel} failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
@@ -294,7 +334,7 @@ def _fingerprint(repo: Path, cell: Cell) -> dict:
     cmd = _strip_jobs(cell.command(repo, Path("WORK"), 1))
     return {"command": [a.replace(str(repo), "REPO") for a in cmd[1:]],
             "binary_sha256": _sha256(cell.binary(repo)),
-            "map_sha256": _sha256(repo / "maps" / f"{cell.map}.map")}
+            "map_sha256": _sha256(cell.map_file(repo))}
 
 
 def _strip_jobs(cmd: list[str]) -> list[str]:

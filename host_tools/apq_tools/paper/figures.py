@@ -561,3 +561,52 @@ def plot_regret(panels: list[tuple[GridMap, dict, int]], tolerance: float, path:
     axes.flat[0].legend(fontsize=8, loc="upper right")
     fig.suptitle("Regret of the learned greedy policy in the real (stochastic) game, against trials", fontsize=11)
     return _finish(fig, path)
+
+
+# ---- section 8: more robots ------------------------------------------------------------------------------------
+
+def plot_robots(data: dict, families: list[str], counts: list[int], trials: dict, n_seeds: int, budget: int,
+                path: Path) -> Path:
+    """Left: states explored against the number of robots (log), informed and uninformed, one line style a
+    family, with the joint space. Right: a robot's memory against the number of robots (log): the bytes of
+    what the N-robot learner with room for every state stores (hollow where even that store filled: a lower
+    bound), the default build's learning state, and the 64 KiB line.
+    data: (family, n, init) -> {"states": [..], "total", "stored_bytes": [..], "full", "default_bytes"};
+    trials: init -> {family: trials}."""
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(15, 6.4))
+    styles = ["-", "--", ":", "-."]
+    markers = ["o", "s", "^", "D"]
+    for k, fam in enumerate(families):
+        ls, mk = styles[k % len(styles)], markers[k % len(markers)]
+        tot = [data[(fam, n, "informed")]["total"] for n in counts]
+        ax.plot(counts, tot, color="0.5", linestyle=ls, linewidth=5, alpha=0.35, label=f"{fam}: all joint states")
+        for init in INITS:
+            col = INIT_COLORS[init]
+            sp = [an.spread(data[(fam, n, init)]["states"]) for n in counts]
+            med = np.array([s.median for s in sp])
+            err = np.array([[s.median - s.q1 for s in sp], [s.q3 - s.median for s in sp]])
+            ax.errorbar(counts, med, yerr=err, color=col, linestyle=ls, marker=mk, capsize=4,
+                        label=f"{fam}, {init} ({trials[init][fam]:,} trials)")
+            b = [an.spread([v for v in data[(fam, n, init)]["stored_bytes"] if math.isfinite(v)]).median
+                 if any(math.isfinite(v) for v in data[(fam, n, init)]["stored_bytes"]) else math.nan for n in counts]
+            bx.plot(counts, b, color=col, linestyle=ls, linewidth=1.8, label=f"{fam}, {init}: what it stores")
+            for n, v in zip(counts, b):
+                full = data[(fam, n, init)]["full"]
+                bx.plot([n], [v], marker=mk, color=col, markerfacecolor="white" if full else col, markersize=8)
+        d = [data[(fam, n, "informed")]["default_bytes"] for n in counts]
+        bx.plot(counts, d, color="black", linestyle=ls, marker=mk, markersize=5, linewidth=1,
+                label=f"{fam}: the default build's robot")
+    bx.axhline(budget, color="tab:red", linewidth=1.2, linestyle="--", label=f"{budget // 1024} KiB")
+    for a in (ax, bx):
+        a.set_yscale("log")
+        a.set_xticks(counts)
+        a.set_xlabel("robots N")
+        a.grid(True, which="major", alpha=0.3)
+    ax.set_ylabel("joint states explored (median, quartiles)")
+    ax.set_title(f"States explored against the number of robots ({n_seeds} seeds)")
+    ax.legend(fontsize=8, loc="upper left")
+    bx.set_ylabel("bytes of a robot's learning state")
+    bx.set_title("Memory per robot: what it stores (hollow: the 65,536-state store filled, a lower bound)",
+                 fontsize=10)
+    bx.legend(fontsize=8, loc="upper left")
+    return _finish(fig, path)

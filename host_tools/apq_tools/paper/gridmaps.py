@@ -6,11 +6,19 @@ generated ones (run once; the .map files are committed as inputs).
 writes maps/<N>x<N>.map for the scale sides that are not shipped (9, 15,
 31, 63: the 3x3 start/goal block of 5x5.map in the centre of an open N x N
 grid), the two mistiming maps of the paper's Fig. 2 and the four maps where
-the robots must coordinate (maps/coord_*.map: their solo paths conflict). With --check it
-writes nothing and fails if a file differs from what it would write (the
-shipped 5x5.map and 23x23.map are compared grid for grid)."""
+the robots must coordinate (maps/coord_*.map: their solo paths conflict), and
+the families of section 8 ("More robots", maps/multi/): 2, 3 and 4 robots
+swapping sides around a central block on one grid. With --check it writes
+nothing and fails if a file differs from what it would write (the shipped
+5x5.map, 23x23.map and the hand-written maps/multi/ maps of a family are
+compared grid for grid).
+
+A map is found by name in maps/, maps/multi/ or, for a MovingAI import
+(<map>-k<K>), build/movingai/, imported there when missing
+(`make movingai-maps` writes the same files)."""
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,15 +65,18 @@ class GridMap:
     width: int
     height: int
     walls: set            # {(x, y)}
-    start: list           # [(x, y) robot 0, (x, y) robot 1]
+    start: list           # [(x, y) robot 0, (x, y) robot 1, ...]: 2 to 4 robots
     goal: list
 
     def free_cells(self) -> int:
         return self.width * self.height - len(self.walls)
 
     def states_total(self) -> int:
-        f = self.free_cells()
-        return f * (f - 1)
+        """Joint states: the robots on distinct free cells (f (f - 1) ... for N robots)."""
+        f, total = self.free_cells(), 1
+        for k in range(len(self.start)):
+            total *= f - k
+        return total
 
     def dense_agent_bytes(self, q_bytes: int = 4) -> int:
         """A dense-store robot's learning state: APQ_AGENT_BYTES of firmware/apq_types.h, a row of
@@ -82,29 +93,103 @@ class GridMap:
 
 
 def parse_map(text: str, name: str) -> GridMap:
-    """The format of sim/sim_map.h (';' comment lines, '.#AaBb' cells)."""
+    """The format of sim/sim_map.h (';' comment lines, '.#' cells, starts A-D, goals a-d; robots A, B
+    and C, D in order)."""
     rows = [line.rstrip("\r") for line in text.splitlines()]
     rows = [r for r in rows if r and not r.startswith(";")]
     if not rows or len({len(r) for r in rows}) != 1:
         raise ValueError(f"{name}: rows missing or of different widths")
-    walls, start, goal = set(), [None, None], [None, None]
+    walls, start, goal = set(), [None] * 4, [None] * 4
     for y, row in enumerate(rows):
         for x, ch in enumerate(row):
             if ch == "#":
                 walls.add((x, y))
-            elif ch in "AB":
-                start["AB".index(ch)] = (x, y)
-            elif ch in "ab":
-                goal["ab".index(ch)] = (x, y)
+            elif ch in "ABCD":
+                start["ABCD".index(ch)] = (x, y)
+            elif ch in "abcd":
+                goal["abcd".index(ch)] = (x, y)
             elif ch != ".":
                 raise ValueError(f"{name}:{y + 1}:{x + 1}: unexpected {ch!r}")
-    if None in start or None in goal:
+    n = next((k for k in range(4) if start[k] is None and goal[k] is None), 4)
+    if n < 2 or None in start[:n] or None in goal[:n] or any(c is not None for c in [*start[n:], *goal[n:]]):
         raise ValueError(f"{name}: starts or goals missing")
-    return GridMap(name, len(rows[0]), len(rows), walls, start, goal)
+    return GridMap(name, len(rows[0]), len(rows), walls, start[:n], goal[:n])
 
 
 def load_map(repo: Path, name: str) -> GridMap:
-    return parse_map((repo / "maps" / f"{name}.map").read_text(), name)
+    return parse_map(map_path(repo, name).read_text(), name)
+
+
+# MovingAI imports (maps/movingai/<map>.map with its scenario's first K agents): <map>-k<K>
+MOVINGAI_DIR = "build/movingai"
+
+
+def map_path(repo: Path, name: str) -> Path:
+    """The file of a map by name: maps/, maps/multi/, or a MovingAI import in build/movingai/ (imported
+    there, as `make movingai-maps` does, when missing)."""
+    for folder in ("maps", "maps/multi"):
+        path = repo / folder / f"{name}.map"
+        if path.is_file():
+            return path
+    base, _, k = name.rpartition("-k")
+    src = repo / "maps" / "movingai" / f"{base}.map"
+    if base and k.isdigit() and src.is_file():
+        path = repo / MOVINGAI_DIR / f"{name}.map"
+        if not path.is_file():
+            from .. import movingai
+            text = movingai.convert(src, src.with_name(f"{base}-random-1.scen"), int(k), path.name)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".tmp{id(text)}")
+            tmp.write_text(text)
+            tmp.replace(path)
+        return path
+    raise ValueError(f"no map {name} in maps/, maps/multi/ or maps/movingai/")
+
+
+# ---- the "More robots" families (section 8): N = 2, 3, 4 on the same layout ------------------------------------
+# side -> (block side, name pattern). Robot 0 (A) goes west to east, 1 (B) east to west, 2 (C) north to south,
+# 3 (D) south to north, each one cell in from the border and ending on the far side of the central block, its
+# far column or row: every shortest path goes around the block, so any two robots' shortest paths share cells.
+# The 3- and 4-robot 9x9 and the 4-robot 16x16 maps were written by hand first (their comments are kept).
+SWAP_FAMILIES = {9: (3, "cross{n}_9x9"), 16: (4, "swap{n}_16x16")}
+SWAP_HANDWRITTEN = ("cross3_9x9", "cross4_9x9", "swap4_16x16")
+
+
+def swap_grid(side: int, block: int, n: int) -> list[str]:
+    if not 2 <= n <= 4 or side < block + 6:
+        raise ValueError("2 to 4 robots, and a side of at least the block + 6")
+    x0 = (side - block) // 2
+    x1 = x0 + block - 1
+    rows = [["."] * side for _ in range(side)]
+    for y in range(x0, x1 + 1):
+        for x in range(x0, x1 + 1):
+            rows[y][x] = "#"
+    far = side - 2
+    cells = [("A", (1, x1)), ("a", (far, x0)), ("B", (far, x1)), ("b", (1, x0)),
+             ("C", (x0, 1)), ("c", (x1, far)), ("D", (x0, far)), ("d", (x1, 1))]
+    for ch, (x, y) in cells[:2 * n]:
+        rows[y][x] = ch
+    return ["".join(r) for r in rows]
+
+
+def swap_map_text(side: int, n: int) -> str:
+    block, pattern = SWAP_FAMILIES[side]
+    dirs = ["robot 0 (A) goes west to east", "robot 1 (B) east to west", "robot 2 (C) north to south",
+            "robot 3 (D) south to north"][:n]
+    return "\n".join([
+        f"; {pattern.format(n=n)}.map - {n} robots swapping sides around a central {block}x{block} block, the",
+        f"; {n}-robot map of the {side}x{side} family of `make paper` section 8 (generated by",
+        "; host_tools/apq_tools/paper/gridmaps.py; the same layout for 2, 3 and 4 robots):",
+        *textwrap.wrap(f"{', '.join(dirs)}, each ending on the far side of the block: every shortest path "
+                       "goes around it, so the robots' paths cross.", 78, initial_indent="; ",
+                       subsequent_indent="; "),
+        "; Legend: . free  # wall  A-D starts  a-d goals. Top line is north.",
+        *swap_grid(side, block, n), ""])
+
+
+def swap_maps() -> dict[str, tuple[int, int]]:
+    """name -> (side, robots) of every family map."""
+    return {pattern.format(n=n): (side, n) for side, (_, pattern) in SWAP_FAMILIES.items() for n in (2, 3, 4)}
 
 
 def grid_rows(text: str) -> list[str]:
@@ -174,6 +259,17 @@ def check_or_write(repo: Path, write: bool) -> list[str]:
         shipped = grid_rows((repo / "maps" / f"{name}.map").read_text())
         if shipped != scale_grid(side):
             msgs.append(f"maps/{name}.map is not the {side}x{side} scale grid")
+    for name, (side, n) in swap_maps().items():
+        path = repo / "maps" / "multi" / f"{name}.map"
+        if name in SWAP_HANDWRITTEN:
+            if not path.is_file() or grid_rows(path.read_text()) != swap_grid(side, SWAP_FAMILIES[side][0], n):
+                msgs.append(f"maps/multi/{name}.map is not the {n}-robot map of the {side}x{side} family")
+        elif write:
+            if not path.exists() or path.read_text() != swap_map_text(side, n):
+                path.write_text(swap_map_text(side, n))
+                msgs.append(f"wrote {path.relative_to(repo)}")
+        elif not path.exists() or path.read_text() != swap_map_text(side, n):
+            msgs.append(f"maps/multi/{name}.map differs from what gridmaps.py generates")
     for name, text in generated_maps().items():
         path = repo / "maps" / f"{name}.map"
         if write:

@@ -9,8 +9,9 @@
   s5_scale        ## 5. Scale
   s6_sensitivity  ## 6. Which of the paper's unstated parameters moves which number
   s7_coordination ## 7. Maps where the robots must coordinate
-  s8_maps         ## Maps and the learned greedy joint trajectories
-  s9_runs         ## The runs
+  s8_robots       ## 8. More robots: the curse of dimensionality, measured
+  s9_maps         ## Maps and the learned greedy joint trajectories
+  s10_runs        ## The runs
 
 Each section's `render(ctx)` draws its figures and returns its lines.
 Every number in the prose is read from the runs (ctx.runs); the paper's
@@ -26,16 +27,21 @@ from pathlib import Path
 
 from .. import experiments as ex
 from . import (header, s0_setup, s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity,
-               s7_coordination, s8_maps, s9_runs)
+               s7_coordination, s8_robots, s9_maps, s10_runs)
 from .context import Context
 from .header import provenance
 
-__all__ = ["SECTIONS", "Context", "provenance", "render_body", "write_report"]
+__all__ = ["SECTIONS", "SECTION_CELLS", "Context", "provenance", "render_body", "write_report", "write_section"]
 
 # the sections below the title, in the order of RESULTS.md (and of first reading each cell's runs,
 # which is the order of the cells in results.json)
 SECTIONS = (s0_setup, s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity, s7_coordination,
-            s8_maps, s9_runs)
+            s8_robots, s9_maps, s10_runs)
+
+
+# The sections that can be run and rewritten on their own (`python -m apq_tools.paper run|report --section
+# NAME`): name -> (module, its cells of a plan). The other sections' text and numbers stay as they are.
+SECTION_CELLS = {"robots": (s8_robots, lambda plan: list(plan.robots.values()))}
 
 
 def render_body(ctx: Context) -> list[str]:
@@ -70,3 +76,40 @@ def _plain(o):
     if isinstance(o, float) and (math.isinf(o) or math.isnan(o)):
         return None
     return o
+
+
+def write_section(repo: Path, plan: ex.Plan, work: Path, docs: Path, name: str) -> Path:
+    """Rewrite one section of docs/RESULTS.md (SECTION_CELLS) from its runs in `work`: its text between its
+    heading and the next section's, its figures, and its cells' entries in results.json; the title, the
+    other sections and their numbers are left as they are (the runs table of "The runs" too)."""
+    module, _ = SECTION_CELLS[name]
+    path = docs / "RESULTS.md"
+    if not path.is_file():
+        raise RuntimeError(f"{path} is missing: write the whole report first")
+    ctx = Context(repo, plan, work, docs)
+    new = module.render(ctx)
+    heading = new[0]
+    old = path.read_text().split("\n")
+    headings = [i for i, line in enumerate(old) if line.startswith("## ")]
+    order = [m.render.__module__ for m in SECTIONS]
+    if heading in old:
+        start = old.index(heading)
+        end = next((i for i in headings if i > start), len(old))
+    else:  # not there yet: before the first heading of a later section
+        later = [_heading_of(m) for m in SECTIONS[order.index(module.__name__) + 1:]]
+        start = end = next((i for i in headings if any(old[i].startswith(h) for h in later if h)), len(old))
+    body = [*new]
+    while body and body[-1] == "":
+        body.pop()
+    text = "\n".join([*old[:start], *body, "", *old[end:]]).rstrip() + "\n"
+    path.write_text(text)
+    rj = ctx.figdir / "results.json"
+    data = json.loads(rj.read_text()) if rj.is_file() else {"cells": {}}
+    data.setdefault("cells", {}).update(_plain(ctx.data["cells"]))
+    rj.write_text(json.dumps(data, indent=1) + "\n")
+    return path
+
+
+def _heading_of(module) -> str:
+    """The start of a section's heading, from its docstring ("## 8. More robots: ..." -> "## 8. More robots")."""
+    return module.__doc__.split(":")[0].strip()

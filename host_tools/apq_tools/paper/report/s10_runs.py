@@ -16,8 +16,11 @@ def render(ctx: Context) -> list[str]:
     jobs = timing["jobs"] if timing else "J"
     cmd = (f"build/maps/<map>/apq_batch --map maps/<map>.map --init both --seeds A-B --trials N --jobs {jobs} "
            f"--out DIR --bins {ex.BINS_PER_DECADE} --no-trial-rows --greedy-json [--mistime R] [parameters]")
-    sparse = " (`build/maps-sparse/<map>/apq_batch` for the cells with the sparse Q store)" \
-        if any(c.store == "sparse" for c in ctx.plan.cells()) else ""
+    other = {s: f"`build/{ex.BUILD_DIRS[s]}/<map>/apq_batch` for the cells with the {s} store"
+             for s in ex.STORES if s != "dense" and any(c.store == s for c in ctx.plan.cells())}
+    sparse = f" ({'; '.join(other.values())})" if other else ""
+    if any(c.map_file(ctx.repo).parent.name != "maps" for c in ctx.plan.cells()):
+        sparse += " (a map of maps/multi/ or build/movingai/ is given by its path there)"
     return ["## The runs", "",
             f"Every batch-runner invocation (`{cmd}`){sparse}, with its wall time in seconds:", "",
             table(["cell (folder in build/paper/runs/)", "map", "trials", "seeds", "inits", "parameters",
