@@ -103,7 +103,8 @@ def synthetic_store(cell: ex.Cell, states: int, learning_steps: float, salt: int
         use = min(cap, states - salt)
         one = {"kind": "values", "capacity": cap, "used": use,
                "skipped_updates": 0 if use < cap else int(learning_steps * (0.5 + 0.01 * salt)),
-               "agent_bytes": 11 * cap + 8 * vcap + 88, "value_capacity": vcap, "values_used": min(vcap, 9 * use)}
+               "agent_bytes": s8_robots.state_bytes(n, m.width * m.height) * cap + 8 * vcap + 88,
+               "value_capacity": vcap, "values_used": min(vcap, 9 * use)}
         return [dict(one) for _ in range(n)]
     if cell.store == "dense":
         cap = (m.width * m.height) ** 2

@@ -307,21 +307,38 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def ensure_binary(repo: Path, cell: Cell) -> Path:
-    """The default builds of maps/ come from `make build`; a ROM variant, another store's build and the
-    builds of maps elsewhere (maps/multi/, build/movingai/: given to make as MAP=path) on demand."""
-    binary = cell.binary(repo)
+def _make_args(repo: Path, cell: Cell) -> tuple[tuple, str] | None:
+    """(the MAP= argument make needs, the target) of a binary `make build` does not make, else None."""
     map_file = cell.map_file(repo)
-    if cell.rom_variant is not None or cell.store != "dense" or map_file.parent != repo / "maps":
-        rel = binary.relative_to(repo)
-        extra = [f"MAP={map_file.relative_to(repo)}"] if map_file.parent.name == "movingai" else []
-        r = subprocess.run(["make", "-s", "--no-print-directory", str(rel), *extra], cwd=repo, capture_output=True,
-                           text=True)
+    if cell.rom_variant is None and cell.store == "dense" and map_file.parent == repo / "maps":
+        return None
+    extra = (f"MAP={map_file.relative_to(repo)}",) if map_file.parent.name == "movingai" else ()
+    return extra, str(cell.binary(repo).relative_to(repo))
+
+
+def ensure_binaries(repo: Path, cells: list[Cell], jobs: int = 1) -> None:
+    """The default builds of maps/ come from `make build`; a ROM variant, another store's build and the
+    builds of maps elsewhere (maps/multi/, build/movingai/: given to make as MAP=path) on demand, one make
+    call for all that share their MAP= (each call reads the whole Makefile)."""
+    groups: dict[tuple, list[str]] = {}
+    for cell in cells:
+        args = _make_args(repo, cell)
+        if args is not None:
+            groups.setdefault(args[0], []).append(args[1])
+    for extra, targets in groups.items():
+        targets = sorted(set(targets))
+        r = subprocess.run(["make", "-s", "--no-print-directory", f"-j{max(1, jobs)}", *targets, *extra], cwd=repo,
+                           capture_output=True, text=True)
         if r.returncode != 0:
-            raise RuntimeError(f"make {rel} failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
-    if not binary.is_file():
-        raise RuntimeError(f"{binary} is missing: run `make build` first")
-    return binary
+            raise RuntimeError(f"make {' '.join(targets)} failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
+    for cell in cells:
+        if not cell.binary(repo).is_file():
+            raise RuntimeError(f"{cell.binary(repo)} is missing: run `make build` first")
+
+
+def ensure_binary(repo: Path, cell: Cell) -> Path:
+    ensure_binaries(repo, [cell])
+    return cell.binary(repo)
 
 
 def cell_dir(work: Path, cell: Cell) -> Path:
@@ -347,8 +364,8 @@ def run_cells(repo: Path, work: Path, cells: list[Cell], jobs: int, reuse: bool 
     binary and map are unchanged). Returns key -> {"seconds", "reused"}."""
     done = {}
     total0 = time.monotonic()
+    ensure_binaries(repo, cells, jobs)
     for i, cell in enumerate(cells, 1):
-        ensure_binary(repo, cell)
         out = cell_dir(work, cell)
         meta_path = out / "cell.json"
         fp = _fingerprint(repo, cell)

@@ -608,5 +608,5 @@ def plot_robots(data: dict, families: list[str], counts: list[int], trials: dict
     bx.set_ylabel("bytes of a robot's learning state")
     bx.set_title("Memory per robot: what it stores (hollow: the 65,536-state store filled, a lower bound)",
                  fontsize=10)
-    bx.legend(fontsize=8, loc="upper left")
+    bx.legend(fontsize=8, loc="upper right")
     return _finish(fig, path)

@@ -18,6 +18,7 @@ from .fmt import fig, med, pct, q, reached, table, words
 KIB64 = 64 * 1024     # a 64 KiB microcontroller's RAM
 VALUE_BYTES = 8       # a value slot of the N-robot store: its key (4 bytes) and a 32-bit Q value (apq_multi.h)
 OVERHEAD = 128        # APQ_AGENT_BUDGET_BYTES's bytes beside the two tables
+SMALL = 0.01          # a store "is too small" from this share of skipped updates on ("nearly holds" below)
 
 
 def _stores(run) -> list[dict]:
@@ -56,21 +57,22 @@ def skipped_share(run) -> float:
     return sum(s["skipped_updates"] for s in st) / (len(st) * steps) if steps else 0.0
 
 
-def state_bytes(run, cells: int) -> int:
+def state_bytes(n: int, cells: int) -> int:
     """A state slot of the N-robot store (APQ_STATE_BYTES): its key (32 bits where cells^N fits, else 64),
     the history's low 32 bits, 16 more for four robots, and its length."""
-    n = robots(run)
     key = 4 if cells ** n < 2 ** 32 - 1 else 8
     return key + 4 + (2 if 2 * (n - 1) * 8 > 32 else 0) + 1
 
 
 def stored_bytes(run, cells: int) -> float:
     """The bytes of what a robot of the N-robot learner stores, its tables sized to it exactly: the states
-    and values it holds times their slot sizes, and the learner's 128 bytes (NaN without the value count)."""
-    v = values_used(run)
-    if v is None:
+    and values it holds times their slot sizes, and the learner's 128 bytes. NaN without the value count, or
+    where the slot sizes do not add up to the record's agent_bytes (another layout than apq_multi.h's)."""
+    v, st = values_used(run), _stores(run)[0]
+    sb = state_bytes(robots(run), cells)
+    if v is None or not 0 <= st["agent_bytes"] - st["capacity"] * sb - st["value_capacity"] * VALUE_BYTES <= OVERHEAD:
         return math.nan
-    return used(run) * state_bytes(run, cells) + v * VALUE_BYTES + OVERHEAD
+    return used(run) * sb + v * VALUE_BYTES + OVERHEAD
 
 
 def verdict_basis(runs: list) -> str:
@@ -81,6 +83,13 @@ def verdict_basis(runs: list) -> str:
     if all(s is None for s in sums):
         return "the solo shortest paths (every robot on its own shortest path; no joint optimum in the records)"
     return "the joint optimum where the records have one, else the solo shortest paths"
+
+
+def _steps(runs) -> str:
+    """Joint steps of learning until convergence, median [quartiles]; a dash when no run converged."""
+    if all(r.converged is None for r in runs):
+        return "–"
+    return q([an.steps_until(r, r.converged) for r in runs])
 
 
 def _x(ratio: float) -> str:
@@ -119,8 +128,7 @@ def render(ctx: Context) -> list[str]:
                         pct(med([skipped_share(r) for r in rs]), 2),
                         f"{q([r.converged for r in rs], c.trials)} ({reached([r.converged for r in rs])})",
                         f"{q([r.first_solved for r in rs], c.trials)}",
-                        q([an.steps_until(r, r.converged) for r in rs]),
-                        q([r.summary["steps_total"] for r in rs])]
+                        _steps(rs), q([r.summary["steps_total"] for r in rs])]
             rows1.append(row)
             row = [f"{f} ({cell(f, n, 'dense', 'informed').map})", str(n)]
             d_inf, d_un = dflt(f, n, "informed"), dflt(f, n, "uninformed")
@@ -202,8 +210,8 @@ def render(ctx: Context) -> list[str]:
             c = cell(f, n, "values-big", "informed")
             conv = [r.converged for r in rs]
             bits.append(f"{reached(conv)} runs converge with {words(n)} robots"
-                        + (f" (after {q(conv, c.trials)} trials, {q([an.steps_until(r, r.converged) for r in rs])}"
-                           " steps)" if any(v is not None for v in conv) else ""))
+                        + (f" (after {q(conv, c.trials)} trials, {_steps(rs)} steps)"
+                           if any(v is not None for v in conv) else ""))
         un_conv = sum(r.converged is not None for n in counts for r in big(f, n, "uninformed"))
         un_all = sum(len(big(f, n, "uninformed")) for n in counts)
         bits_s = "; ".join(bits)
@@ -233,12 +241,13 @@ def render(ctx: Context) -> list[str]:
         fits = agent_bytes(di[0]) <= KIB64
         s = (f"With {words(n)} robots on {f} the default store ({capacity(di[0]):,} states, "
              f"{agent_bytes(di[0]):,} bytes, {'within' if fits else 'over'} 64 KiB) ")
-        if ski == 0:
+        if max(sum(x["skipped_updates"] for x in _stores(r)) for r in di) == 0:
             s += "holds what the informed robots learn in, without a skipped update"
         else:
-            s += (f"is too small for the informed robots: they meet {med([r.states for r in bi]):,.0f} states "
-                  f"(stored by the big learner in {need:,.0f} bytes a robot"
-                  + (", within 64 KiB" if need <= KIB64 else ", over 64 KiB") + f"), so {pct(ski, 1)} of their "
+            s += (f"{'is too small for' if ski >= SMALL else 'nearly holds'} the informed robots: they meet "
+                  f"{med([r.states for r in bi]):,.0f} states and {med([values_used(r) or 0 for r in bi]):,.0f} "
+                  f"values (what the big learner stores of them takes {need:,.0f} bytes a robot"
+                  + (", within 64 KiB" if need <= KIB64 else ", over 64 KiB") + f"), {pct(ski, 2)} of their "
                   f"updates are skipped, and {reached([r.converged for r in di])} runs converge "
                   f"(against {reached([r.converged for r in bi])} with room for every state)")
         s += f"; the uninformed robots skip {pct(sku, 1)} of theirs."
