@@ -186,7 +186,8 @@ endif
 else
 MAP_NAME := $(MAP)
 endif
-# The maps of 3 and 4 robots in maps/multi/ are known by name too, so that
+# The maps of 3 and 4 robots in maps/multi/ (and the two-robot maps of
+# make paper's families there, gridmaps.SWAP_FAMILIES) are known by name too, so that
 # make sim-run MAP=swap4_16x16 and their variants' targets work, but no
 # all-maps target builds them (a name in maps/ wins).
 MAPS_MULTI := $(filter-out $(MAPS_IN_DIR) $(MAP_EXTRA),$(sort $(patsubst %.map,%,$(shell ls -1 maps/multi 2>/dev/null | LC_ALL=C grep -xE '$(MAP_NAME_RE)\.map'))))
@@ -494,7 +495,9 @@ test-unit: build/tests/test_multi_store build/tests/test_multi_full
 # build/maps-values-big/<map>: the N-robot learner with room for 65,536 states
 # and 1,048,576 values (9.5 MB an agent): how much informed and uninformed
 # robots learn in when nothing is skipped (the measurement behind
-# apq_multi.h's default capacities; firmware/README.md, "The N-robot store").
+# apq_multi.h's default capacities; firmware/README.md, "The N-robot store";
+# section 8 of docs/RESULTS.md). Built for a two-robot map too
+# (APQ_LEARNER_MULTI=1), where it learns what the pair learner does.
 $(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \

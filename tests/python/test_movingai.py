@@ -299,7 +299,9 @@ def test_help_describes_the_command():
 
 # ---- maps/multi -------------------------------------------------------------------
 
-MULTI_MAPS = {"cross3_9x9": 3, "cross4_9x9": 4, "swap4_16x16": 4, "doorway3": 3}
+MULTI_MAPS = {"cross3_9x9": 3, "cross4_9x9": 4, "swap4_16x16": 4, "doorway3": 3,
+              # the other maps of section 8's families (paper/gridmaps.py, SWAP_FAMILIES)
+              "cross2_9x9": 2, "swap2_16x16": 2, "swap3_16x16": 3}
 
 
 def test_maps_multi_holds_the_maps_named_here():

@@ -331,7 +331,7 @@ def allowed_numbers() -> list[float]:
         vals |= {m.width, m.height, m.dense_agent_bytes()}  # what a dense robot of the map needs (apq_types.h)
     vals |= set(ex.DEFAULTS.values()) | set(ex.ROM_DEFAULT.values())
     vals |= {ex.REWARD_COLLISION, ex.REWARD_GOAL, ex.PAPER_MISTIME, ex.BINS_PER_DECADE, 100 * ex.FINAL_SHARE}
-    vals |= {ex.REGRET_TOLERANCE, s8_robots.KIB64 // 1024, s8_robots.KIB64}
+    vals |= {ex.REGRET_TOLERANCE, s8_robots.KIB64 // 1024, s8_robots.KIB64, 100 * s8_robots.SHARE_FLOOR}
     # section 8: a family's runs of one init (robot counts x seeds), how its maps' joint spaces grow
     vals |= {len(ex.ROBOT_COUNTS) * plan.robots[next(iter(plan.robots))].n_seeds}
     for fam, pattern in ex.ROBOT_FAMILIES.items():
@@ -578,3 +578,32 @@ def test_the_more_robots_section_follows_its_runs(tmp_path, no_figures):
         return runs
     text = "\n".join(s8_robots.render(report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=optimum)))
     assert "for more, as fast as the joint optimum (the deterministic" in text
+
+
+def test_one_section_is_rewritten_and_nothing_else(tmp_path, no_figures):
+    """`run|report --section robots` (make paper-robots): RESULTS.md keeps every other line as it was, and
+    the section is put back in its place when it is missing; results.json keeps the other cells."""
+    plan = small_plan()
+    docs = tmp_path / "docs"
+    (docs / "figures").mkdir(parents=True)
+    committed = (REPO / "docs" / "RESULTS.md").read_text()
+    heading = "## 8. More robots: the curse of dimensionality, measured"
+    lines = committed.split("\n")
+    if heading in lines:  # the committed file without the section
+        i = lines.index(heading)
+        j = next(k for k in range(i + 1, len(lines)) if lines[k].startswith("## "))
+        lines = lines[:i] + lines[j:]
+    without = "\n".join(lines)
+    (docs / "RESULTS.md").write_text(without)
+    (docs / "figures" / "results.json").write_text(json.dumps({"cells": {"other": {"map": "5x5"}}, "plan": "full"}))
+    for salt in (1, 2):
+        report.write_section(REPO, plan, tmp_path / "work", docs, "robots", load=lambda w, c: synthetic_runs(c, salt))
+        text = (docs / "RESULTS.md").read_text()
+        section = "\n".join(s8_robots.render(report.Context(REPO, plan, tmp_path / "w", tmp_path / "d",
+                                                             load=lambda w, c: synthetic_runs(c, salt)))).rstrip()
+        assert section in text
+        assert text.replace(section + "\n\n", "") == without.rstrip() + "\n"
+        assert text.index(heading) < text.index("## Maps and the learned") and text.index(heading) > text.index("## 7.")
+        data = json.loads((docs / "figures" / "results.json").read_text())
+        assert data["cells"]["other"] == {"map": "5x5"} and data["plan"] == "full"
+        assert {c.key for c in plan.robots.values()} <= set(data["cells"])

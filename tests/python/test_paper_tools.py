@@ -196,7 +196,7 @@ def test_quick_plan_end_to_end(tmp_path):
     assert "quick plan" in text and "make paper-quick" in text
     for name in ("fig3a_trial_length_5x5.png", "fig3b_alpha0.png", "fig2_mistiming.png", "mistiming_penalty.png",
                  "scale.png", "states_explored.png", "trial_length_23x23.png", "map_5x5.png", "map_5x5_mistime_wall.png",
-                 "coordination_regret.png", *(f"map_{m}.png" for m in gridmaps.COORDINATION)):
+                 "coordination_regret.png", "more_robots.png", *(f"map_{m}.png" for m in gridmaps.COORDINATION)):
         path = docs / "figures" / name
         assert path.is_file() and path.stat().st_size > 10_000, name
         assert f"figures/{name}" in text

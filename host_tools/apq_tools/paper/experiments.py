@@ -9,6 +9,7 @@ WORK/runs/<cell key>/ in the batch runner's formats (summary.json,
 `apq_batch --help`). Experiments that need the same cell share it."""
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -245,15 +246,19 @@ def full_plan() -> Plan:
 COORDINATION_TRIALS = 30_000
 
 # Section 8, "More robots": family -> the name of its N-robot map (2, 3, 4 robots, the same layout): the 9x9
-# grid of robots swapping sides around a central block (maps/multi/, gridmaps.SWAP_FAMILIES) and the MovingAI
-# room map with its scenario's first N agents (imported into build/movingai/).
-ROBOT_FAMILIES = {"9x9": "cross{n}_9x9", "room-32-32-4": "room-32-32-4-k{n}"}
+# and 16x16 grids of robots swapping sides around a central block (maps/multi/, gridmaps.SWAP_FAMILIES) and
+# the MovingAI room map with its scenario's first N agents (imported into build/movingai/).
+ROBOT_FAMILIES = {"9x9": "cross{n}_9x9", "16x16": "swap{n}_16x16", "room-32-32-4": "room-32-32-4-k{n}"}
 ROBOT_COUNTS = (2, 3, 4)
-# Trials, by family and init. The informed robots: 20,000 on 9x9, where four robots converge near the end of
-# them; 5,000 on the room map, where they converge within the first 2,000 and every further trial only adds
-# states along the same paths. The uninformed robots: a few hundred trials, enough to fill any store (four of
-# them visit over 100,000 joint states of 9x9 in 500 trials), at most 2,000 steps each: more would only cost time.
+# Trials, by family and init, so that the section costs about 5 minutes of `make paper` on 2 cores. The
+# informed robots: 20,000 on 9x9, where four robots converge near the end of them; 5,000 on 16x16, after which
+# four robots have filled nearly all of the 65,536 states of the big store (more trials would measure the
+# store, not the robots); 5,000 on the room map, where they converge within the first 2,000. The uninformed
+# robots: 500 trials on 9x9 and 100 on the larger maps, of up to 2,000 steps each; in these they already visit
+# more joint states than the informed robots in all of theirs and fill the big store with four robots (about
+# 125,000 states on 9x9): more would only cost time.
 ROBOT_TRIALS = {("9x9", "informed"): 20_000, ("9x9", "uninformed"): 500,
+                ("16x16", "informed"): 5_000, ("16x16", "uninformed"): 100,
                 ("room-32-32-4", "informed"): 5_000, ("room-32-32-4", "uninformed"): 100}
 
 
@@ -263,8 +268,10 @@ def robots_cells(trials: dict, seeds: tuple[int, int], counts=ROBOT_COUNTS) -> d
         for n in counts:
             for store in ("dense", "values-big"):
                 for init in ("informed", "uninformed"):
-                    out[(fam, n, store, init)] = Cell.make(pattern.format(n=n), trials[(fam, init)], seeds,
-                                                           inits=init, store=store)
+                    # no --greedy-json: the section reads none, and four robots' files take a second each to read
+                    out[(fam, n, store, init)] = dataclasses.replace(
+                        Cell.make(pattern.format(n=n), trials[(fam, init)], seeds, inits=init, store=store),
+                        greedy=False)
     return out
 
 

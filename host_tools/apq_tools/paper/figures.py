@@ -570,7 +570,7 @@ def plot_robots(data: dict, families: list[str], counts: list[int], trials: dict
     """Left: states explored against the number of robots (log), informed and uninformed, one line style a
     family, with the joint space. Right: a robot's memory against the number of robots (log): the bytes of
     what the N-robot learner with room for every state stores (hollow where even that store filled: a lower
-    bound), the default build's learning state, and the 64 KiB line.
+    bound), the default build's learning state, and the 64 KiB line. "full": some run skipped updates.
     data: (family, n, init) -> {"states": [..], "total", "stored_bytes": [..], "full", "default_bytes"};
     trials: init -> {family: trials}."""
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(15, 6.4))
@@ -606,7 +606,7 @@ def plot_robots(data: dict, families: list[str], counts: list[int], trials: dict
     ax.set_title(f"States explored against the number of robots ({n_seeds} seeds)")
     ax.legend(fontsize=8, loc="upper left")
     bx.set_ylabel("bytes of a robot's learning state")
-    bx.set_title("Memory per robot: what it stores (hollow: the 65,536-state store filled, a lower bound)",
-                 fontsize=10)
+    bx.set_title("Memory per robot: what it stores (hollow: even the 65,536-state store skipped updates, "
+                 "a lower bound)", fontsize=10)
     bx.legend(fontsize=8, loc="upper right")
     return _finish(fig, path)

@@ -78,7 +78,7 @@ def _plain(o):
     return o
 
 
-def write_section(repo: Path, plan: ex.Plan, work: Path, docs: Path, name: str) -> Path:
+def write_section(repo: Path, plan: ex.Plan, work: Path, docs: Path, name: str, load=ex.load_cell) -> Path:
     """Rewrite one section of docs/RESULTS.md (SECTION_CELLS) from its runs in `work`: its text between its
     heading and the next section's, its figures, and its cells' entries in results.json; the title, the
     other sections and their numbers are left as they are (the runs table of "The runs" too)."""
@@ -86,7 +86,7 @@ def write_section(repo: Path, plan: ex.Plan, work: Path, docs: Path, name: str) 
     path = docs / "RESULTS.md"
     if not path.is_file():
         raise RuntimeError(f"{path} is missing: write the whole report first")
-    ctx = Context(repo, plan, work, docs)
+    ctx = Context(repo, plan, work, docs, load=load)
     new = module.render(ctx)
     heading = new[0]
     old = path.read_text().split("\n")

@@ -18,6 +18,7 @@ from .fmt import fig, med, pct, q, reached, table, words
 KIB64 = 64 * 1024     # a 64 KiB microcontroller's RAM
 VALUE_BYTES = 8       # a value slot of the N-robot store: its key (4 bytes) and a 32-bit Q value (apq_multi.h)
 OVERHEAD = 128        # APQ_AGENT_BUDGET_BYTES's bytes beside the two tables
+SHARE_FLOOR = 1e-5    # a share of the joint space under half of this reads "< 0.001%"
 SMALL = 0.01          # a store "is too small" from this share of skipped updates on ("nearly holds" below)
 
 
@@ -58,9 +59,10 @@ def skipped_share(run) -> float:
 
 
 def state_bytes(n: int, cells: int) -> int:
-    """A state slot of the N-robot store (APQ_STATE_BYTES): its key (32 bits where cells^N fits, else 64),
+    """A state slot of the N-robot store (APQ_STATE_BYTES): its key (32 bits where the cells^N indices fit:
+    all ones, the free slot's mark, is no reachable state as the robots stand on distinct cells; else 64),
     the history's low 32 bits, 16 more for four robots, and its length."""
-    key = 4 if cells ** n < 2 ** 32 - 1 else 8
+    key = 4 if cells ** n <= 2 ** 32 else 8
     return key + 4 + (2 if 2 * (n - 1) * 8 > 32 else 0) + 1
 
 
@@ -83,6 +85,19 @@ def verdict_basis(runs: list) -> str:
     if all(s is None for s in sums):
         return "the solo shortest paths (every robot on its own shortest path; no joint optimum in the records)"
     return "the joint optimum where the records have one, else the solo shortest paths"
+
+
+def share(v: float) -> str:
+    """A share of the joint space: three decimals of a percent, or under a thousandth of one."""
+    return pct(v, 3) if v >= SHARE_FLOOR / 2 else f"< {pct(SHARE_FLOOR, 3)}"
+
+
+def skips(run) -> bool:
+    return any(x["skipped_updates"] for x in _stores(run))
+
+
+def _bytes(v: float) -> str:
+    return f"{v:,.0f}" if math.isfinite(v) else "unknown"
 
 
 def _steps(runs) -> str:
@@ -111,7 +126,7 @@ def render(ctx: Context) -> list[str]:
     n_seeds = cell(fams[0], counts[0], "dense", "informed").n_seeds
 
     # ---- the tables -------------------------------------------------------------------------------------------
-    rows1, rows2 = [], []
+    rows1, rows2, head_rows = [], [], []
     fig_data = {}
     for f in fams:
         for n in counts:
@@ -122,7 +137,7 @@ def render(ctx: Context) -> list[str]:
                 rs, c = big(f, n, init), cb[init]
                 vals = [values_used(r) for r in rs]
                 row += [f"{c.trials:,}",
-                        f"{q([r.states for r in rs])} ({pct(med([r.states for r in rs]) / total, 3)})",
+                        f"{q([r.states for r in rs])} ({share(med([r.states for r in rs]) / total)})",
                         f"{q([used(r) for r in rs])} of {capacity(rs[0]):,}",
                         q(vals) if None not in vals else "–",
                         pct(med([skipped_share(r) for r in rs]), 2),
@@ -139,11 +154,22 @@ def render(ctx: Context) -> list[str]:
                         f"{q([r.converged for r in rs], c.trials)} ({reached([r.converged for r in rs])})",
                         f"{sum(r.summary['evaluations_solved'] for r in rs) / max(1, sum(r.summary['evaluations'] for r in rs)):.0%}"]
             rows2.append(row)
+            hb = {}
+            for init in ("informed", "uninformed"):
+                rs = big(f, n, init)
+                v = med([stored_bytes(r, cells_of[(f, n)]) for r in rs])
+                hb[init] = (("≥ " if any(skips(r) for r in rs) else "") + _bytes(v)
+                            if math.isfinite(v) else "unknown")
+            st = {i: med([r.states for r in big(f, n, i)]) for i in ("informed", "uninformed")}
+            head_rows.append([f, str(n), f"{total:,}", f"{st['informed']:,.0f} ({share(st['informed'] / total)})",
+                              f"{st['uninformed']:,.0f} ({share(st['uninformed'] / total)})",
+                              hb["informed"], hb["uninformed"],
+                              f"{b:,} ({'yes' if b <= KIB64 else 'no'})"])
             for init in ("informed", "uninformed"):
                 fig_data[(f, n, init)] = {
                     "states": [r.states for r in big(f, n, init)], "total": total,
                     "stored_bytes": [stored_bytes(r, cells_of[(f, n)]) for r in big(f, n, init)],
-                    "full": any(used(r) >= capacity(r) for r in big(f, n, init)),
+                    "full": any(skips(r) for r in big(f, n, init)),
                     "default_bytes": agent_bytes(dflt(f, n, init)[0])}
     fg.plot_robots(fig_data, fams, counts, {i: {f: cell(f, counts[0], "values-big", i).trials for f in fams}
                                             for i in ("informed", "uninformed")},
@@ -154,6 +180,8 @@ def render(ctx: Context) -> list[str]:
     vcap_big = max(s.get("value_capacity", 0) for s in _stores(big(fams[0], counts[-1], "informed")[0]))
     multi_default = [(f, n) for f in fams for n in counts if kind(dflt(f, n, "informed")[0]) == "values"]
     d0 = dflt(*multi_default[0], "informed")[0] if multi_default else None
+    more_un = all(med([r.states for r in big(f, n, "uninformed")]) > med([r.states for r in big(f, n, "informed")])
+                  for f in fams for n in counts)
     lines = [
         "## 8. More robots: the curse of dimensionality, measured", "",
         "The paper's abstract names the problem the heuristic addresses: the joint space grows exponentially "
@@ -169,13 +197,22 @@ def render(ctx: Context) -> list[str]:
         "ones where nothing is skipped. "
         + " ".join(f"On {f} the informed robots run {cell(f, counts[0], 'dense', 'informed').trials:,} trials and "
                    f"the uninformed {cell(f, counts[0], 'dense', 'uninformed').trials:,}." for f in fams)
-        + " The uninformed robots get few trials on purpose: a few hundred trials of up to "
-        f"{cell(fams[0], counts[0], 'dense', 'uninformed').param('step_cap'):,} steps fill any store, and more "
-        "would only cost time (`ROBOT_TRIALS` in experiments.py). An evaluation is solved when the robots' "
+        + " The uninformed robots get few trials on purpose (`ROBOT_TRIALS` in experiments.py): trials of up to "
+        f"{cell(fams[0], counts[0], 'dense', 'uninformed').param('step_cap'):,} steps, "
+        + ("and in these few they already visit more joint states than the informed robots meet in all of theirs, "
+           "on every map and for every N; more would only cost time." if more_un else
+           "too few for them to meet as many joint states as the informed robots everywhere (see the table).")
+        + " An evaluation is solved when the robots' "
         "greedy policies arrive as fast as the joint optimum for two robots and, for more, as fast as "
         f"{verdict_basis([r for k, rs in R.items() if k[1] > 2 for r in rs])}.", "",
         fig("more_robots.png", "states explored and memory per robot against the number of robots, informed "
             "against uninformed"), "",
+        "**The figure's numbers** (medians over the seeds; a robot's bytes: what the N-robot learner with room "
+        "for every state stores, its states and values times their slot sizes; '≥' where even that store skipped "
+        "updates, so what the robots met took more):", "",
+        table(["map", "robots", "joint states", "informed: states explored (share)",
+               "uninformed: states explored (share)", "informed: bytes a robot", "uninformed: bytes a robot",
+               "default build: bytes a robot (fits 64 KiB)"], head_rows), "",
         "**Exploration, and the learner with room for every state it meets** (`build/maps-values-big/`; "
         "median [quartiles] over the seeds; steps are joint steps of learning):", "",
         table(["map", "robots", "joint states",
@@ -197,7 +234,7 @@ def render(ctx: Context) -> list[str]:
             f"On {f} the informed robots explore {', '.join(f'{v:,.0f}' for v in inf)} joint states for "
             f"N = {', '.join(map(str, counts))} ({', '.join(_x(b / a) for a, b in zip(inf, inf[1:]))} a robot more, "
             f"while the joint space grows {', '.join(_x(b / a) for a, b in zip(tot, tot[1:]))}): "
-            f"{', '.join(pct(v / t, 3) for v, t in zip(inf, tot))} of it. The uninformed robots visit "
+            f"{', '.join(share(v / t) for v, t in zip(inf, tot))} of it. The uninformed robots visit "
             f"{', '.join(f'{v:,.0f}' for v in un)} in only {cu.trials:,} trials, "
             f"{', '.join(_x(u / i) for u, i in zip(un, inf))} the informed robots' count in {ci.trials:,}.")
     lines += [" ".join(para), ""]
@@ -246,12 +283,21 @@ def render(ctx: Context) -> list[str]:
         else:
             s += (f"{'is too small for' if ski >= SMALL else 'nearly holds'} the informed robots: they meet "
                   f"{med([r.states for r in bi]):,.0f} states and {med([values_used(r) or 0 for r in bi]):,.0f} "
-                  f"values (what the big learner stores of them takes {need:,.0f} bytes a robot"
-                  + (", within 64 KiB" if need <= KIB64 else ", over 64 KiB") + f"), {pct(ski, 2)} of their "
+                  f"values (what the big learner stores of them takes {_bytes(need)} bytes a robot"
+                  + ((", within 64 KiB" if need <= KIB64 else ", over 64 KiB") if math.isfinite(need) else "")
+                  + f"), {pct(ski, 2)} of their "
                   f"updates are skipped, and {reached([r.converged for r in di])} runs converge "
                   f"(against {reached([r.converged for r in bi])} with room for every state)")
         s += f"; the uninformed robots skip {pct(sku, 1)} of theirs."
         mpara.append(s)
+    big_inf = [(f, n) for f in fams for n in counts if max(skipped_share(r) for r in big(f, n, "informed")) > 0]
+    if big_inf:
+        mpara.append("Even the big store skips some of the informed robots' updates: "
+                     + ", ".join(f"{words(n)} robots on {f} ({q([used(r) for r in big(f, n, 'informed')])} of "
+                                 f"{capacity(big(f, n, 'informed')[0]):,} states stored, "
+                                 f"{pct(med([skipped_share(r) for r in big(f, n, 'informed')]), 2)} of the updates "
+                                 "skipped)" for f, n in big_inf)
+                     + "; their counts there are what fitted.")
     full_un = [(f, n) for f in fams for n in counts if any(used(r) >= capacity(r) for r in big(f, n, "uninformed"))]
     if full_un:
         mpara.append("The uninformed robots cannot fit even the big store: it fills ("
