@@ -101,7 +101,8 @@ help: ## list the targets and the main options
 	@echo "  build: HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) QBITS=$(QBITS) QSTORE=$(QSTORE) APQ_SLOTS=$(or $(APQ_SLOTS),per-map)" \
 	  "SANITIZE=$(or $(SANITIZE),0)" \
 	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
-	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) (host|qemu: the Cortex-M4 image under QEMU)" \
+	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) ROBOT2=$(ROBOT2) ROBOT3=$(ROBOT3) (robot k of the map:" \
+	  "host|qemu, the Cortex-M4 image under QEMU)" \
 	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)" \
 	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)"
 
@@ -264,11 +265,11 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 # ---- map-independent objects -----------------------------------------------
-SIM_CORE := sim_map sim_collide sim_world sim_joint sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
+SIM_CORE := sim_map sim_collide sim_world sim_joint sim_mapf sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
-# the loop (sim_session), for apq_sim and the unit tests.
-SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o
+# the loop (sim_session) and its re-send timer (sim_rto), for apq_sim and the unit tests.
+SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o build/obj/sim/sim_rto.o
 
 # ---- layers --------------------------------------------------------------------
 # Each folder is compiled with the include paths of its own layer and those
@@ -318,7 +319,7 @@ build/obj/tools/%.o: tools/%.c build/.cflags
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
 build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
-    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/heur.o build/obj/firmware/rng.o \
+    build/obj/sim/sim_collide.o build/obj/sim/sim_world.o build/obj/sim/sim_joint.o build/obj/sim/sim_mapf.o build/obj/sim/heur.o build/obj/firmware/rng.o \
     build/obj/proc/proc_params.o build/obj/proc/proc_util.o
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
@@ -499,6 +500,8 @@ test-unit: build/tests/test_multi_store build/tests/test_multi_full
 # section 8 of docs/RESULTS.md). Built for a two-robot map too
 # (APQ_LEARNER_MULTI=1), where it learns what the pair learner does.
 $(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
+# (and build/maps-values-huge/<map>: 2^21 states and 2^23 values, 90 MB an agent)
+$(call VARIANTS_PER_MAP,build/maps-values-huge,host,-DAPQ_SLOTS=2097152 -DAPQ_VALUE_SLOTS=8388608,apq_batch)
 .PHONY: build-multi-tests
 build-multi-tests: build build/maps-multi2/5x5/apq_batch build/maps-multi2-q16/5x5/apq_batch build/maps-q16/5x5/apq_batch \
     build/maps-multi2/23x23/apq_batch ## what tests/integration/test_multi.py runs besides make build

@@ -67,7 +67,8 @@ void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq);
  * can make: it holds both agents. nash NULL: no check (more than two
  * robots), the cells empty. */
 /* With --stochastic (`stochastic` nonzero, `verdict` not NULL) the
- * stochastic verdict's columns follow (SIM_VERDICT_CSV_COLUMNS). */
+ * stochastic verdict's columns follow (SIM_VERDICT_CSV_COLUMNS). `nash`
+ * NULL (a map of more than two robots: not checked) leaves its cells empty. */
 void batch_evals_header(FILE *f, int stochastic);
 void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash, const sim_game_eval_t *verdict);
 

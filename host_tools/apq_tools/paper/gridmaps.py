@@ -93,8 +93,7 @@ class GridMap:
 
 
 def parse_map(text: str, name: str) -> GridMap:
-    """The format of sim/sim_map.h (';' comment lines, '.#' cells, starts A-D, goals a-d; robots A, B
-    and C, D in order)."""
+    """The format of sim/sim_map.h (';' comment lines, '.#' and the robots' 'AaBbCcDd' cells)."""
     rows = [line.rstrip("\r") for line in text.splitlines()]
     rows = [r for r in rows if r and not r.startswith(";")]
     if not rows or len({len(r) for r in rows}) != 1:
@@ -110,8 +109,9 @@ def parse_map(text: str, name: str) -> GridMap:
                 goal["abcd".index(ch)] = (x, y)
             elif ch != ".":
                 raise ValueError(f"{name}:{y + 1}:{x + 1}: unexpected {ch!r}")
-    n = next((k for k in range(4) if start[k] is None and goal[k] is None), 4)
-    if n < 2 or None in start[:n] or None in goal[:n] or any(c is not None for c in [*start[n:], *goal[n:]]):
+    n = 2 + sum(1 for k in (2, 3) if start[k] is not None or goal[k] is not None)
+    start, goal = start[:n], goal[:n]
+    if None in start or None in goal:
         raise ValueError(f"{name}: starts or goals missing")
     return GridMap(name, len(rows[0]), len(rows), walls, start[:n], goal[:n])
 
