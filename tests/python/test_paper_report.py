@@ -578,6 +578,7 @@ def test_the_more_robots_section_follows_its_runs(tmp_path, no_figures):
         return runs
     text = "\n".join(s8_robots.render(report.Context(REPO, plan, tmp_path / "w2", tmp_path / "d2", load=optimum)))
     assert "for more, as fast as the joint optimum (the deterministic" in text
+    assert "The joint optimum exceeds the sum of the solo shortest paths on " in text
 
 
 def test_one_section_is_rewritten_and_nothing_else(tmp_path, no_figures):

@@ -107,6 +107,24 @@ def _steps(runs) -> str:
     return q([an.steps_until(r, r.converged) for r in runs])
 
 
+def optimum_words(R: dict, maps: dict) -> str:
+    """Where the records have the joint optimum for more than two robots: whether it exceeds the sum of the
+    solo shortest paths (the robots must give way to each other) on each map."""
+    over, equal = [], []
+    for (fam, n, _store, _init), runs in R.items():
+        o = runs[0].summary["optimal"]
+        if n > 2 and o.get("sum") is not None:
+            (over if o["sum"] > sum(o["shortest"]) else equal).append(maps[(fam, n)].name)
+    over, equal = sorted(set(over)), sorted(set(equal) - set(over))
+    if not over and not equal:
+        return ""
+    if not over:
+        return (" On every map of more than two robots the joint optimum is the sum of the solo shortest paths: "
+                "the robots can keep out of each other's way without a detour.")
+    return (f" The joint optimum exceeds the sum of the solo shortest paths on {', '.join(over)}"
+            + (f" and equals it on {', '.join(equal)}." if equal else "."))
+
+
 def _x(ratio: float) -> str:
     return f"×{ratio:,.1f}" if math.isfinite(ratio) else "–"
 
@@ -204,7 +222,7 @@ def render(ctx: Context) -> list[str]:
            "too few for them to meet as many joint states as the informed robots everywhere (see the table).")
         + " An evaluation is solved when the robots' "
         "greedy policies arrive as fast as the joint optimum for two robots and, for more, as fast as "
-        f"{verdict_basis([r for k, rs in R.items() if k[1] > 2 for r in rs])}.", "",
+        f"{verdict_basis([r for k, rs in R.items() if k[1] > 2 for r in rs])}." + optimum_words(R, gm), "",
         fig("more_robots.png", "states explored and memory per robot against the number of robots, informed "
             "against uninformed"), "",
         "**The figure's numbers** (medians over the seeds; a robot's bytes: what the N-robot learner with room "
