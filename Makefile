@@ -187,7 +187,8 @@ endif
 else
 MAP_NAME := $(MAP)
 endif
-# The maps of 3 and 4 robots in maps/multi/ are known by name too, so that
+# The maps of 3 and 4 robots in maps/multi/ (and the two-robot maps of
+# make paper's families there, gridmaps.SWAP_FAMILIES) are known by name too, so that
 # make sim-run MAP=swap4_16x16 and their variants' targets work, but no
 # all-maps target builds them (a name in maps/ wins).
 MAPS_MULTI := $(filter-out $(MAPS_IN_DIR) $(MAP_EXTRA),$(sort $(patsubst %.map,%,$(shell ls -1 maps/multi 2>/dev/null | LC_ALL=C grep -xE '$(MAP_NAME_RE)\.map'))))
@@ -495,8 +496,10 @@ test-unit: build/tests/test_multi_store build/tests/test_multi_full
 # build/maps-values-big/<map>: the N-robot learner with room for 65,536 states
 # and 1,048,576 values (9.5 MB an agent): how much informed and uninformed
 # robots learn in when nothing is skipped (the measurement behind
-# apq_multi.h's default capacities; firmware/README.md, "The N-robot store").
-$(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
+# apq_multi.h's default capacities; firmware/README.md, "The N-robot store";
+# section 8 of docs/RESULTS.md). Built for a two-robot map too
+# (APQ_LEARNER_MULTI=1), where it learns what the pair learner does.
+$(call VARIANTS_PER_MAP,build/maps-values-big,host,-DAPQ_LEARNER_MULTI=1 -DAPQ_SLOTS=65536 -DAPQ_VALUE_SLOTS=1048576,apq_batch)
 # (and build/maps-values-huge/<map>: 2^21 states and 2^23 values, 90 MB an agent)
 $(call VARIANTS_PER_MAP,build/maps-values-huge,host,-DAPQ_SLOTS=2097152 -DAPQ_VALUE_SLOTS=8388608,apq_batch)
 .PHONY: build-multi-tests
