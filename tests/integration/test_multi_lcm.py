@@ -120,3 +120,31 @@ def test_three_robots_killed_and_resumed_lose_and_repeat_nothing(built, tmp_path
     rec = read_records(log)
     assert [rec.reports[i].q_checksum for i in range(3)] == [int(c, 16) for c in line[5:8]]
     assert len(rec.trials) == trials and rec.trials[-1].num_robots == 3
+
+
+def test_four_robots_over_lcm_learn_what_the_batch_runner_learns(tmp_path):
+    """Four robot processes (maps/multi/cross4_9x9): the same Q checksums and
+    run record as the batch runner, both initialisations."""
+    m, trials = "cross4_9x9", 40
+    r = subprocess.run(["make", "-s", "-j2", "robot", f"MAP={m}"], cwd=REPO, capture_output=True, text=True,
+                       timeout=900)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    env = dict(os.environ, PYTHONPATH=str(REPO / "host_tools"))
+    r = subprocess.run([sys.executable, "-m", "apq_tools", "sim-run", "--map", m, "--init", "both",
+                        "--trials", str(trials), "--seed", "5", "--port", str(udp_port(7949)),
+                        "--out", str(tmp_path / "runs"), "--log-steps-max-trials", "0"],
+                       cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    folder = (tmp_path / "runs" / "latest").resolve()
+    lcm_runs = {run["init"]: run for run in json.loads((folder / "summary.json").read_text())["runs"]}
+    assert "--id 3 --init informed" in (folder / "commands.txt").read_text()
+    out = tmp_path / "batch"
+    subprocess.run([str(REPO / "build" / "maps" / m / "apq_batch"), "--map", str(REPO / "maps" / "multi" / f"{m}.map"),
+                    "--init", "both", "--seeds", "5", "--trials", str(trials), "--jobs", "2", "--out", str(out)],
+                   check=True, capture_output=True, timeout=300)
+    batch_runs = {run["init"]: run for run in json.loads((out / "summary.json").read_text())["runs"]}
+    assert set(lcm_runs) == set(batch_runs) == {"informed", "uninformed"}
+    for init, lr in lcm_runs.items():
+        assert len(lr["q_checksums"]) == 4 and None not in lr["q_checksums"]
+        assert {k: v for k, v in lr.items() if k not in TRANSPORT} == \
+               {k: v for k, v in batch_runs[init].items() if k not in TRANSPORT}, init
