@@ -56,18 +56,24 @@ int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st)
     return 1;
 }
 
-int sim_drive_greedy(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+int sim_drive_greedy(void *drive, uint64_t joint_state, uint8_t *actions)
 {
     const sim_drive_t *d = drive;
-    const uint32_t cells = (uint32_t)sim_map_cells(&d->run->world->map);
-    if (cells != APQ_NUM_CELLS || joint_state >= cells * cells) { return -1; }
-    const uint16_t pos[APQ_MAX_ROBOTS] = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)};
+    const uint64_t cells = (uint64_t)sim_map_cells(&d->run->world->map);
+    if (cells != APQ_NUM_CELLS) { return -1; }
+    uint16_t pos[APQ_MAX_ROBOTS] = {0};
+    uint64_t rest = joint_state;
+    for (int r = APQ_NUM_ROBOTS; r-- > 0;) { /* the last robot the least significant digit */
+        pos[r] = (uint16_t)(rest % cells);
+        rest /= cells;
+    }
+    if (rest != 0) { return -1; }
     const apq_state_t s = apq_state_of(pos);
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { actions[r] = apq_greedy_action(&d->agents[r], s); }
     return 0;
 }
 
-int sim_drive_query(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+int sim_drive_query(void *drive, uint64_t joint_state, uint8_t *actions)
 {
     sim_drive_t *d = drive;
     if (sim_drive_greedy(d, joint_state, actions) != 0) { return -1; }

@@ -46,17 +46,17 @@ int sim_drive_start(sim_drive_t *d, sim_run_t *run, const sim_world_t *world, co
 int sim_drive_step(sim_drive_t *d, sim_drive_step_t *st);
 
 /* The batch path's policy oracle (sim_policy.h; a sim_policy_fn, with
- * `drive` a sim_drive_t *): both agents' answer to an evaluation step at
- * joint state pos0 * cells + pos1, through apq_greedy_action, the code
- * apq_step answers it with. Reads the agents only. 0, or -1 for a state off
- * the map. */
-int sim_drive_greedy(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+ * `drive` a sim_drive_t *): every agent's answer to an evaluation step at
+ * joint state sum_k pos[k] * cells^(N-1-k) (two robots: pos0 * cells +
+ * pos1), through apq_greedy_action, the code apq_step answers it with.
+ * Reads the agents only. 0, or -1 for a state off the map. */
+int sim_drive_greedy(void *drive, uint64_t joint_state, uint8_t *actions);
 
 /* sim_drive_greedy numbered as apq_sim numbers a policy query step
  * (sim_session_policy): the same answers, and the step takes the next seq
  * (so the steps after it are numbered as over LCM) and counts in
  * query_steps. For a batch run that is to match, seq for seq, an LCM run
  * that queries its robots at the same points. */
-int sim_drive_query(void *drive, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+int sim_drive_query(void *drive, uint64_t joint_state, uint8_t *actions);
 
 #endif

@@ -17,18 +17,20 @@ enum { MODE_TEAM = -1, MODE_BR0 = 0 };
 enum { TAB_FULL = -2 };
 
 struct sim_game_node {
-    uint32_t key;            /* joint state */
+    uint64_t key;            /* joint state */
     uint32_t stamp;          /* the depth-first pass that last reached it */
-    double v[2];             /* team / own value in v[0]; per robot under a policy */
-    uint8_t act;             /* best joint action a0 * 4 + a1 (team), or own action (best response) */
-    uint8_t pol[2];          /* the policy's answer (memo, evaluation) */
+    uint8_t act;             /* best joint action sum_k a_k 4^(N-1-k) (team), or own action (best response) */
+    uint8_t pol[APQ_MAX_ROBOTS]; /* the policy's answer (memo, evaluation) */
     uint8_t flags;
+    double v[APQ_MAX_ROBOTS]; /* team / own value in v[0]; per robot under a policy */
 };
 
+enum { MAX_OUTCOMES = 1 << APQ_MAX_ROBOTS, MAX_CHOICES = 1 << (2 * APQ_MAX_ROBOTS) };
+
 typedef struct {
-    uint32_t next;           /* joint state */
+    uint64_t next;           /* joint state */
     double prob;
-    double reward[2];
+    double reward[APQ_MAX_ROBOTS];
 } outcome_t;
 
 void sim_game_default_params(sim_game_params_t *p)
@@ -56,15 +58,16 @@ static void tab_clear(sim_game_table_t *t)
     t->n = 0;
 }
 
-static uint32_t tab_hash(uint32_t key)
+/* Where a key is stored changes no result: nodes are numbered in the order inserted. */
+static uint32_t tab_hash(uint64_t key)
 {
-    key ^= key >> 16;
-    key *= 0x45d9f3bu;
-    key ^= key >> 16;
-    return key;
+    key ^= key >> 33;
+    key *= 0xff51afd7ed558ccdull;
+    key ^= key >> 33;
+    return (uint32_t)key;
 }
 
-static int tab_find(const sim_game_table_t *t, uint32_t key)
+static int tab_find(const sim_game_table_t *t, uint64_t key)
 {
     if (!t->slot) { return -1; }
     for (uint32_t i = tab_hash(key) & t->slot_mask;; i = (i + 1) & t->slot_mask) {
@@ -91,7 +94,7 @@ static int tab_rehash(sim_game_table_t *t, uint32_t slots)
 
 /* The node of key: its index, *is_new set when inserted now (value v, no
  * flags). -1: memory; TAB_FULL: `max` nodes held already. */
-static int tab_insert(sim_game_table_t *t, uint32_t key, uint32_t max, double v, int *is_new)
+static int tab_insert(sim_game_table_t *t, uint64_t key, uint32_t max, double v, int *is_new)
 {
     *is_new = 0;
     int found = tab_find(t, key);
@@ -113,7 +116,7 @@ static int tab_insert(sim_game_table_t *t, uint32_t key, uint32_t max, double v,
     struct sim_game_node *nd = &t->node[t->n];
     memset(nd, 0, sizeof *nd);
     nd->key = key;
-    nd->v[0] = nd->v[1] = v;
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) { nd->v[r] = v; }
     t->slot[i] = ++t->n;
     *is_new = 1;
     return (int)(t->n - 1);
@@ -134,53 +137,81 @@ static int stack_push(sim_game_table_t *t, uint32_t *sp, uint32_t e)
 
 /* ---- the model -------------------------------------------------------------------- */
 
-/* The outcomes of joint action act from joint state s: 1, 2 or 4 (each robot
- * not at its goal succeeds or fails), as sim_world_outcome decides them. */
-static int outcomes(const sim_game_t *g, uint32_t s, const uint8_t act[2], outcome_t out[4])
+uint64_t sim_game_state_of(const sim_game_t *g, const uint16_t *pos)
+{
+    uint64_t s = 0;
+    for (int k = 0; k < g->robots; k++) { s += (uint64_t)pos[k] * g->place[k]; }
+    return s;
+}
+
+void sim_game_pos_of(const sim_game_t *g, uint64_t s, uint16_t *pos)
+{
+    for (int k = 0; k < g->robots; k++) { pos[k] = (uint16_t)(s / g->place[k] % (uint64_t)g->cells); }
+}
+
+/* The outcomes of joint action act from joint state s: 1 to 2^N (each robot
+ * not at its goal succeeds or fails; robot 0 the outermost, failure first),
+ * as sim_world_outcome decides them. */
+static int outcomes(const sim_game_t *g, uint64_t s, const uint8_t *act, outcome_t *out)
 {
     const sim_world_t *w = g->world;
-    const uint16_t pos[2] = {(uint16_t)(s / (uint32_t)g->cells), (uint16_t)(s % (uint32_t)g->cells)};
-    const int away[2] = {pos[0] != w->map.goal[0], pos[1] != w->map.goal[1]};
+    const int nr = g->robots;
+    uint16_t pos[APQ_MAX_ROBOTS] = {0};
+    int away[APQ_MAX_ROBOTS] = {0};
+    sim_game_pos_of(g, s, pos);
+    for (int k = 0; k < nr; k++) { away[k] = pos[k] != w->map.goal[k]; }
     const double p = g->success;
     int n = 0;
-    for (int s0 = away[0] ? 0 : 1; s0 <= 1; s0++) {
-        for (int s1 = away[1] ? 0 : 1; s1 <= 1; s1++) {
-            const uint8_t succ[2] = {(uint8_t)s0, (uint8_t)s1};
-            sim_step_result_t res;
-            sim_world_outcome(w, pos, act, succ, &res);
-            double pr = 1;
-            if (away[0]) { pr *= s0 ? p : 1 - p; }
-            if (away[1]) { pr *= s1 ? p : 1 - p; }
-            out[n].next = sim_game_joint_state(g, res.next[0], res.next[1]);
-            out[n].prob = pr;
-            out[n].reward[0] = res.reward[0] / 65536.0;
-            out[n].reward[1] = res.reward[1] / 65536.0;
-            n++;
+    for (unsigned m = 0; m < (1u << nr); m++) { /* bit N-1-k: robot k's success */
+        uint8_t succ[APQ_MAX_ROBOTS] = {0};
+        int skip = 0;
+        for (int k = 0; k < nr; k++) {
+            succ[k] = (uint8_t)((m >> (nr - 1 - k)) & 1u);
+            skip |= !away[k] && !succ[k]; /* no draw at the goal: its one outcome is "success" */
         }
+        if (skip) { continue; }
+        sim_step_result_t res;
+        sim_world_outcome(w, pos, act, succ, &res);
+        double pr = 1;
+        for (int k = 0; k < nr; k++) {
+            if (away[k]) { pr *= succ[k] ? p : 1 - p; }
+        }
+        out[n].next = sim_game_state_of(g, res.next);
+        out[n].prob = pr;
+        for (int k = 0; k < nr; k++) { out[n].reward[k] = res.reward[k] / 65536.0; }
+        n++;
     }
     return n;
 }
 
-double sim_game_heuristic(const sim_game_t *g, uint32_t s)
+double sim_game_heuristic(const sim_game_t *g, uint64_t s)
 {
     if (s == g->goal) { return 0; }
-    return g->u[0][s / (uint32_t)g->cells] + g->u[1][s % (uint32_t)g->cells];
+    uint16_t pos[APQ_MAX_ROBOTS];
+    sim_game_pos_of(g, s, pos);
+    double h = 0;
+    for (int k = 0; k < g->robots; k++) { h += g->u[k][pos[k]]; }
+    return h;
 }
 
-static double mode_heuristic(const sim_game_t *g, int mode, uint32_t s)
+static double mode_heuristic(const sim_game_t *g, int mode, uint64_t s)
 {
     if (s == g->goal) { return 0; }
     if (mode == MODE_TEAM) { return sim_game_heuristic(g, s); }
-    return mode == MODE_BR0 ? g->u[0][s / (uint32_t)g->cells] : g->u[1][s % (uint32_t)g->cells];
+    const int r = mode - MODE_BR0;
+    return g->u[r][s / g->place[r] % (uint64_t)g->cells];
 }
 
-static double mode_reward(int mode, const outcome_t *o)
+static double mode_reward(const sim_game_t *g, int mode, const outcome_t *o)
 {
-    return mode == MODE_TEAM ? o->reward[0] + o->reward[1] : o->reward[mode - MODE_BR0];
+    if (mode != MODE_TEAM) { return o->reward[mode - MODE_BR0]; }
+    double sum = 0;
+    for (int k = 0; k < g->robots; k++) { sum += o->reward[k]; }
+    return sum;
 }
 
 /* The value a table holds for s: 0 at the joint goal, the heuristic where it holds none. */
-static double held_value(const sim_game_t *g, const sim_game_table_t *t, int mode, uint32_t s)
+static double held_value(const sim_game_t *g, const sim_game_table_t *t, int mode, uint64_t s)
 {
     if (s == g->goal) { return 0; }
     int i = tab_find(t, s);
@@ -188,34 +219,34 @@ static double held_value(const sim_game_t *g, const sim_game_table_t *t, int mod
 }
 
 /* The policy's answer at s, asked once per evaluation (g->memo). */
-static int policy_at(sim_game_t *g, uint32_t s, uint8_t act[2])
+static int policy_at(sim_game_t *g, uint64_t s, uint8_t *act)
 {
     int i = tab_find(&g->memo, s);
     if (i >= 0) {
-        act[0] = g->memo.node[i].pol[0];
-        act[1] = g->memo.node[i].pol[1];
+        memcpy(act, g->memo.node[i].pol, (size_t)g->robots);
         return 0;
     }
-    if (!g->policy || g->policy(g->policy_ctx, s, act) != 0) { return -1; }
+    uint8_t a[APQ_MAX_ROBOTS] = {0};
+    if (!g->policy || g->policy(g->policy_ctx, s, a) != 0) { return -1; }
+    for (int k = 0; k < g->robots; k++) {
+        if (a[k] >= APQ_NUM_ACTIONS) { return -1; }
+    }
+    memcpy(act, a, (size_t)g->robots);
     /* No cap of its own: an evaluation asks about at most the states its
      * tables hold (exact, the best responses: each <= max_states) or its
      * episodes visit (Monte Carlo: <= episodes x horizon). */
     int is_new;
     i = tab_insert(&g->memo, s, UINT32_MAX - 1, 0, &is_new);
-    if (i >= 0) { /* without memory only repeated questions */
-        g->memo.node[i].pol[0] = act[0];
-        g->memo.node[i].pol[1] = act[1];
-    }
+    if (i >= 0) { memcpy(g->memo.node[i].pol, act, (size_t)g->robots); } /* without memory only repeated questions */
     return 0;
 }
 
-/* The joint action of choice c in mode: c = a0 * 4 + a1 (team), or robot r's
- * own action with the other's the policy's. */
-static int mode_action(sim_game_t *g, int mode, uint32_t s, int c, uint8_t act[2])
+/* The joint action of choice c in mode: c = sum_k a_k 4^(N-1-k) (team), or
+ * robot r's own action with the others' the policy's. */
+static int mode_action(sim_game_t *g, int mode, uint64_t s, int c, uint8_t *act)
 {
     if (mode == MODE_TEAM) {
-        act[0] = (uint8_t)(c / 4);
-        act[1] = (uint8_t)(c % 4);
+        for (int k = 0; k < g->robots; k++) { act[k] = (uint8_t)((c >> (2 * (g->robots - 1 - k))) & 3); }
         return 0;
     }
     if (policy_at(g, s, act) != 0) { return -1; }
@@ -227,18 +258,32 @@ static int mode_action(sim_game_t *g, int mode, uint32_t s, int c, uint8_t act[2
  * policy did not answer. */
 static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
 {
-    const uint32_t s = t->node[i].key;
-    const int choices = mode == MODE_TEAM ? 16 : 4;
-    const int c0 = (int)(s / (uint32_t)g->cells), c1 = (int)(s % (uint32_t)g->cells);
-    double q[16], best = -INFINITY;
+    const uint64_t s = t->node[i].key;
+    const int nr = g->robots;
+    const int choices = mode == MODE_TEAM ? 1 << (2 * nr) : 4;
+    uint16_t pos[APQ_MAX_ROBOTS];
+    sim_game_pos_of(g, s, pos);
+    /* A robot at its goal stays whatever it chooses: in the team's choices
+     * its action digit is immaterial, so a choice with a nonzero digit there
+     * has the value of the same choice with that digit 0 (computed before). */
+    int at_goal_mask = 0;
+    for (int k = 0; mode == MODE_TEAM && k < nr; k++) {
+        if (pos[k] == g->world->map.goal[k]) { at_goal_mask |= 3 << (2 * (nr - 1 - k)); }
+    }
+    double q[MAX_CHOICES], best = -INFINITY;
     for (int c = 0; c < choices; c++) {
-        uint8_t act[2];
-        outcome_t out[4];
+        if (c & at_goal_mask) {
+            q[c] = q[c & ~at_goal_mask];
+            best = fmax(best, q[c]);
+            continue;
+        }
+        uint8_t act[APQ_MAX_ROBOTS] = {0};
+        outcome_t out[MAX_OUTCOMES];
         if (mode_action(g, mode, s, c, act) != 0) { return -1; }
         int n = outcomes(g, s, act, out);
         q[c] = 0;
         for (int o = 0; o < n; o++) {
-            q[c] += out[o].prob * (mode_reward(mode, &out[o]) + g->params.gamma * held_value(g, t, mode, out[o].next));
+            q[c] += out[o].prob * (mode_reward(g, mode, &out[o]) + g->params.gamma * held_value(g, t, mode, out[o].next));
         }
         best = fmax(best, q[c]);
     }
@@ -251,10 +296,14 @@ static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
     struct sim_game_node *nd = &t->node[i];
     const int keep = (nd->flags & F_EXPANDED) && q[nd->act] >= best - g->tie_margin;
     int best_c = nd->act;
-    for (int c = 0, best_rank = 99; !keep && c < choices; c++) {
+    for (int c = 0, best_rank = INT32_MAX; !keep && c < choices; c++) {
         if (q[c] < best - g->tie_margin) { continue; }
-        int rank = mode == MODE_TEAM ? g->rank[0][c0][c / 4] * 4 + g->rank[1][c1][c % 4]
-                                     : g->rank[mode - MODE_BR0][mode == MODE_BR0 ? c0 : c1][c];
+        int rank = 0;
+        if (mode == MODE_TEAM) {
+            for (int k = 0; k < nr; k++) { rank = rank * 4 + g->rank[k][pos[k]][(c >> (2 * (nr - 1 - k))) & 3]; }
+        } else {
+            rank = g->rank[mode - MODE_BR0][pos[mode - MODE_BR0]][c];
+        }
         if (rank < best_rank) {
             best_rank = rank;
             best_c = c;
@@ -270,7 +319,7 @@ static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
 /* Improved LAO*: depth-first passes over the greedy graph from root until
  * one expands nothing and moves no value by eps; then the greedy closure is
  * marked solved. 0, -1 (memory, policy), TAB_FULL. */
-static int search(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t root, uint32_t *passes)
+static int search(sim_game_t *g, sim_game_table_t *t, int mode, uint64_t root, uint32_t *passes)
 {
     const double eps = g->params.tolerance * (1 - g->params.gamma) / 3;
     g->tie_margin = eps;
@@ -301,8 +350,8 @@ static int search(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t root, u
                 t->node[i].flags |= F_EXPANDED;
                 expanded++;
             }
-            uint8_t act[2];
-            outcome_t out[4];
+            uint8_t act[APQ_MAX_ROBOTS] = {0};
+            outcome_t out[MAX_OUTCOMES];
             if (mode_action(g, mode, t->node[i].key, t->node[i].act, act) != 0) { return -1; }
             int n = outcomes(g, t->node[i].key, act, out);
             for (int o = 0; o < n; o++) {
@@ -331,23 +380,27 @@ int sim_game_init(sim_game_t *g, const sim_world_t *w, const sim_game_params_t *
                                         "mc_episodes >= 2");
         return -1;
     }
-    if (w->map.num_robots != 2) {
-        snprintf(why, (size_t)why_size, "the stochastic team game is solved for two robots; map %s has %d "
-                 "(no stochastic verdict for it)", w->map.name, w->map.num_robots);
+    if (w->map.num_robots < 2 || w->map.num_robots > APQ_MAX_ROBOTS) {
+        snprintf(why, (size_t)why_size, "the team game is for 2 to %d robots; map %s has %d", APQ_MAX_ROBOTS,
+                 w->map.name, w->map.num_robots);
         return -1;
     }
     g->world = w;
     g->params = *p;
     g->success = w->success_q16 / 65536.0;
     g->cells = sim_map_cells(&w->map);
-    g->start = sim_game_joint_state(g, w->map.start[0], w->map.start[1]);
-    g->goal = sim_game_joint_state(g, w->map.goal[0], w->map.goal[1]);
+    g->robots = w->map.num_robots;
+    for (int k = g->robots; k-- > 0;) {
+        g->place[k] = k == g->robots - 1 ? 1 : g->place[k + 1] * (uint64_t)g->cells;
+    }
+    g->start = sim_game_state_of(g, w->map.start);
+    g->goal = sim_game_state_of(g, w->map.goal);
     heur_solution_t *h = malloc(sizeof *h);
     if (!h) {
         snprintf(why, (size_t)why_size, "no memory for the single-agent solution");
         return -1;
     }
-    for (int r = 0; r < 2; r++) {
+    for (int r = 0; r < g->robots; r++) {
         if (heur_solve(w, r, p->gamma, h) != 0) {
             free(h);
             snprintf(why, (size_t)why_size, "the single-agent value iteration of robot %d did not converge", r);
@@ -376,10 +429,12 @@ void sim_game_free(sim_game_t *g)
     tab_free(&g->br);
 }
 
-static uint32_t states_total(const sim_game_t *g)
+static uint64_t states_total(const sim_game_t *g)
 {
-    uint32_t f = (uint32_t)sim_map_free_cells(&g->world->map);
-    return f * (f - 1);
+    const uint64_t f = (uint64_t)sim_map_free_cells(&g->world->map);
+    uint64_t n = 1;
+    for (int k = 0; k < g->robots; k++) { n *= f > (uint64_t)k ? f - (uint64_t)k : 0; }
+    return n;
 }
 
 static void fill_solve(const sim_game_t *g, int method, uint32_t iterations, uint64_t backups0, uint32_t raises0,
@@ -402,22 +457,38 @@ int sim_game_solve_vi(sim_game_t *g, sim_game_solve_t *out, char *why, int why_s
     g->solved = 0;
     tab_clear(&g->sol);
     if (states_total(g) > g->params.max_states) {
-        snprintf(why, (size_t)why_size, "%u joint states, more than the cap of %u", states_total(g),
-                 g->params.max_states);
+        snprintf(why, (size_t)why_size, "%llu joint states, more than the cap of %u",
+                 (unsigned long long)states_total(g), g->params.max_states);
         return -1;
     }
     const uint64_t backups0 = g->backups;
     const uint32_t raises0 = g->raises;
-    for (int p0 = 0; p0 < g->cells; p0++) {
-        for (int p1 = 0; p1 < g->cells; p1++) {
-            uint32_t s = sim_game_joint_state(g, p0, p1);
-            if (p0 == p1 || m->wall[p0] || m->wall[p1] || s == g->goal) { continue; }
-            int is_new;
-            if (tab_insert(&g->sol, s, g->params.max_states, sim_game_heuristic(g, s), &is_new) < 0) {
-                snprintf(why, (size_t)why_size, "no memory for %u joint states", states_total(g));
-                return -1;
-            }
+    /* Every joint state of distinct free cells, in increasing order (an
+     * odometer over the free cells, robot 0 the most significant digit). */
+    static uint16_t free_cell[SIM_MAP_MAX_CELLS];
+    int nfree = 0;
+    for (int c = 0; c < g->cells; c++) {
+        if (!m->wall[c]) { free_cell[nfree++] = (uint16_t)c; }
+    }
+    const int nr = g->robots;
+    int digit[APQ_MAX_ROBOTS] = {0};
+    for (int done = nfree == 0; !done;) {
+        uint16_t pos[APQ_MAX_ROBOTS];
+        int distinct = 1;
+        for (int k = 0; k < nr; k++) {
+            pos[k] = free_cell[digit[k]];
+            for (int j = 0; j < k; j++) { distinct &= pos[j] != pos[k]; }
         }
+        const uint64_t s = sim_game_state_of(g, pos);
+        int is_new;
+        if (distinct && s != g->goal &&
+            tab_insert(&g->sol, s, g->params.max_states, sim_game_heuristic(g, s), &is_new) < 0) {
+            snprintf(why, (size_t)why_size, "no memory for %llu joint states", (unsigned long long)states_total(g));
+            return -1;
+        }
+        int k = nr - 1;
+        while (k >= 0 && ++digit[k] == nfree) { digit[k--] = 0; }
+        done = k < 0;
     }
     const double gamma = g->params.gamma;
     uint32_t sweeps = 0;
@@ -453,9 +524,12 @@ int sim_game_solve_search(sim_game_t *g, sim_game_solve_t *out, char *why, int w
     if (r != 0) {
         if (r == TAB_FULL) {
             snprintf(why, (size_t)why_size, "the search needs more than the cap of %u joint states", g->params.max_states);
-        } else {
-            snprintf(why, (size_t)why_size, "no memory for the search");
+            out->states_touched = g->sol.n;
+            out->states_total = states_total(g);
+            out->v_start = NAN;
+            return -2;
         }
+        snprintf(why, (size_t)why_size, "no memory for the search");
         return -1;
     }
     g->solved = SIM_GAME_SEARCH;
@@ -463,20 +537,28 @@ int sim_game_solve_search(sim_game_t *g, sim_game_solve_t *out, char *why, int w
     return 0;
 }
 
-double sim_game_value(const sim_game_t *g, uint32_t s)
+double sim_game_value(const sim_game_t *g, uint64_t s)
 {
     if (s == g->goal) { return 0; }
     int i = tab_find(&g->sol, s);
     return i >= 0 ? g->sol.node[i].v[0] : NAN;
 }
 
-int sim_game_optimal_policy(void *ctx, uint32_t s, uint8_t actions[2])
+int sim_game_optimal_policy(void *ctx, uint64_t s, uint8_t *actions)
 {
     sim_game_t *g = ctx;
     const sim_map_t *m = &g->world->map;
-    const int p0 = (int)(s / (uint32_t)g->cells), p1 = (int)(s % (uint32_t)g->cells);
-    if (!g->solved || p0 >= g->cells || p0 == p1 || m->wall[p0] || m->wall[p1]) { return -1; }
-    actions[0] = actions[1] = APQ_ACTION_N;
+    const int nr = g->robots;
+    if (!g->solved || s / g->place[0] >= (uint64_t)g->cells) { return -1; }
+    uint16_t pos[APQ_MAX_ROBOTS];
+    sim_game_pos_of(g, s, pos);
+    for (int k = 0; k < nr; k++) {
+        if (m->wall[pos[k]]) { return -1; }
+        for (int j = 0; j < k; j++) {
+            if (pos[j] == pos[k]) { return -1; }
+        }
+        actions[k] = APQ_ACTION_N;
+    }
     if (s == g->goal) { return 0; }
     int i = tab_find(&g->sol, s);
     if ((i < 0 || !(g->sol.node[i].flags & F_SOLVED)) && g->solved == SIM_GAME_SEARCH) {
@@ -485,8 +567,7 @@ int sim_game_optimal_policy(void *ctx, uint32_t s, uint8_t actions[2])
         i = tab_find(&g->sol, s);
     }
     if (i < 0) { return -1; }
-    actions[0] = (uint8_t)(g->sol.node[i].act / 4);
-    actions[1] = (uint8_t)(g->sol.node[i].act % 4);
+    for (int k = 0; k < nr; k++) { actions[k] = (uint8_t)((g->sol.node[i].act >> (2 * (nr - 1 - k))) & 3); }
     return 0;
 }
 
@@ -497,17 +578,17 @@ int sim_game_optimal_policy(void *ctx, uint32_t s, uint8_t actions[2])
 static int evaluate_exact(sim_game_t *g, sim_game_eval_t *out)
 {
     sim_game_table_t *t = &g->eval;
+    const int nr = g->robots;
     tab_clear(t);
     if (g->start == g->goal) { return 0; }
     int is_new;
     int r = tab_insert(t, g->start, g->params.max_states, 0, &is_new);
     if (r < 0) { return r; }
     for (uint32_t i = 0; i < t->n; i++) { /* nodes are appended: breadth first */
-        uint8_t act[2];
-        outcome_t o[4];
+        uint8_t act[APQ_MAX_ROBOTS] = {0};
+        outcome_t o[MAX_OUTCOMES];
         if (policy_at(g, t->node[i].key, act) != 0) { return -1; }
-        t->node[i].pol[0] = act[0];
-        t->node[i].pol[1] = act[1];
+        memcpy(t->node[i].pol, act, sizeof act);
         int n = outcomes(g, t->node[i].key, act, o);
         for (int k = 0; k < n; k++) {
             if (o[k].next == g->goal) { continue; }
@@ -515,11 +596,11 @@ static int evaluate_exact(sim_game_t *g, sim_game_eval_t *out)
             if (r < 0) { return r; }
         }
     }
-    /* The closure's transitions, once: successor node (-1: the joint goal)
-     * and rewards; the probabilities follow from the number of outcomes
-     * (outcomes() enumerates failure before success, robot 0 outer). */
-    typedef struct { int32_t next; double reward[2]; } edge_t;
-    edge_t *edge = malloc(sizeof *edge * 4 * (size_t)t->n);
+    /* The closure's transitions, once: successor node (-1: the joint goal),
+     * probability and rewards. */
+    typedef struct { int32_t next; double prob; double reward[APQ_MAX_ROBOTS]; } edge_t;
+    const size_t per = (size_t)1 << nr;
+    edge_t *edge = malloc(sizeof *edge * per * (size_t)t->n);
     uint8_t *nout = malloc(t->n);
     if (!edge || !nout) {
         free(edge);
@@ -527,30 +608,29 @@ static int evaluate_exact(sim_game_t *g, sim_game_eval_t *out)
         return -1;
     }
     for (uint32_t i = 0; i < t->n; i++) {
-        outcome_t o[4];
+        outcome_t o[MAX_OUTCOMES];
         int n = outcomes(g, t->node[i].key, t->node[i].pol, o);
         nout[i] = (uint8_t)n;
         for (int k = 0; k < n; k++) {
-            edge[4 * i + k].next = o[k].next == g->goal ? -1 : tab_find(t, o[k].next);
-            edge[4 * i + k].reward[0] = o[k].reward[0];
-            edge[4 * i + k].reward[1] = o[k].reward[1];
+            edge_t *e = &edge[per * i + (size_t)k];
+            e->next = o[k].next == g->goal ? -1 : tab_find(t, o[k].next);
+            e->prob = o[k].prob;
+            memcpy(e->reward, o[k].reward, sizeof e->reward);
         }
     }
-    const double p = g->success, q = 1 - p;
-    const double prob[5][4] = {{0}, {1}, {q, p}, {0}, {q * q, q * p, p * q, p * p}};
     const double gamma = g->params.gamma;
     int status = 0;
     for (uint32_t sweeps = 0;; sweeps++) {
         double change = 0;
         for (uint32_t i = t->n; i-- > 0;) { /* successors first, mostly */
-            double v[2] = {0, 0};
+            double v[APQ_MAX_ROBOTS] = {0};
             for (int k = 0; k < nout[i]; k++) {
-                const edge_t *e = &edge[4 * i + k];
-                for (int rb = 0; rb < 2; rb++) {
-                    v[rb] += prob[nout[i]][k] * (e->reward[rb] + gamma * (e->next < 0 ? 0 : t->node[e->next].v[rb]));
+                const edge_t *e = &edge[per * i + (size_t)k];
+                for (int rb = 0; rb < nr; rb++) {
+                    v[rb] += e->prob * (e->reward[rb] + gamma * (e->next < 0 ? 0 : t->node[e->next].v[rb]));
                 }
             }
-            for (int rb = 0; rb < 2; rb++) {
+            for (int rb = 0; rb < nr; rb++) {
                 change = fmax(change, fabs(v[rb] - t->node[i].v[rb]));
                 t->node[i].v[rb] = v[rb];
             }
@@ -565,55 +645,64 @@ static int evaluate_exact(sim_game_t *g, sim_game_eval_t *out)
     free(nout);
     if (status != 0) { return status; }
     out->states = t->n;
-    out->v_robot[0] = t->node[0].v[0];
-    out->v_robot[1] = t->node[0].v[1];
+    for (int rb = 0; rb < nr; rb++) { out->v_robot[rb] = t->node[0].v[rb]; }
     return 0;
 }
 
+/* V^pi per robot and their sum as the means of mc_episodes episodes from the
+ * start (the game's own stream, seeded mc_seed at every evaluation), each cut
+ * at a horizon past which no return can change by the tolerance; the 95%
+ * intervals by the normal approximation on the episode returns. */
 static int evaluate_mc(sim_game_t *g, sim_game_eval_t *out)
 {
     const sim_world_t *w = g->world;
+    const int nr = g->robots;
     const double gamma = g->params.gamma;
     const sim_world_params_t *wp = &w->params;
     double rmax = fmax(fabs(wp->reward_step), fmax(fabs(wp->reward_collision), fabs(wp->reward_mistime))) + 1e-3;
     uint32_t horizon = (uint32_t)ceil(log(g->params.tolerance * (1 - gamma) / rmax) / log(gamma));
     rng_t rng;
     rng_seed(&rng, g->params.mc_seed);
-    double sum[3] = {0, 0, 0}, sq[3] = {0, 0, 0};
+    double sum[APQ_MAX_ROBOTS + 1] = {0}, sq[APQ_MAX_ROBOTS + 1] = {0};
     const uint32_t n = g->params.mc_episodes;
     for (uint32_t e = 0; e < n; e++) {
-        uint16_t pos[2] = {w->map.start[0], w->map.start[1]};
-        double ret[2] = {0, 0}, disc = 1;
+        uint16_t pos[APQ_MAX_ROBOTS] = {0};
+        double ret[APQ_MAX_ROBOTS] = {0}, disc = 1;
+        memcpy(pos, w->map.start, sizeof pos);
         for (uint32_t step = 0; step < horizon; step++) {
-            if (pos[0] == w->map.goal[0] && pos[1] == w->map.goal[1]) { break; }
-            uint8_t act[2];
-            if (policy_at(g, sim_game_joint_state(g, pos[0], pos[1]), act) != 0) { return -1; }
+            if (sim_game_state_of(g, pos) == g->goal) { break; }
+            uint8_t act[APQ_MAX_ROBOTS] = {0};
+            if (policy_at(g, sim_game_state_of(g, pos), act) != 0) { return -1; }
             sim_step_result_t res;
             sim_world_step(w, pos, act, &rng, &res);
-            for (int r = 0; r < 2; r++) {
+            for (int r = 0; r < nr; r++) {
                 ret[r] += disc * res.reward[r] / 65536.0;
                 pos[r] = res.next[r];
             }
             disc *= gamma;
         }
-        const double x[3] = {ret[0], ret[1], ret[0] + ret[1]};
-        for (int k = 0; k < 3; k++) {
+        double x[APQ_MAX_ROBOTS + 1] = {0};
+        for (int r = 0; r < nr; r++) {
+            x[r] = ret[r];
+            x[nr] += ret[r];
+        }
+        for (int k = 0; k <= nr; k++) {
             sum[k] += x[k];
             sq[k] += x[k] * x[k];
         }
     }
-    double mean[3], half[3];
-    for (int k = 0; k < 3; k++) {
+    double mean[APQ_MAX_ROBOTS + 1], half[APQ_MAX_ROBOTS + 1];
+    for (int k = 0; k <= nr; k++) {
         mean[k] = sum[k] / n;
         double var = fmax(0, (sq[k] - n * mean[k] * mean[k]) / (n - 1));
         half[k] = 1.96 * sqrt(var / n);
     }
-    out->v_robot[0] = mean[0];
-    out->v_robot[1] = mean[1];
-    out->v_sum = mean[2];
-    out->ci95_robot[0] = half[0];
-    out->ci95_robot[1] = half[1];
-    out->ci95_sum = half[2];
+    for (int r = 0; r < nr; r++) {
+        out->v_robot[r] = mean[r];
+        out->ci95_robot[r] = half[r];
+    }
+    out->v_sum = mean[nr];
+    out->ci95_sum = half[nr];
     out->episodes = n;
     out->horizon = horizon;
     return 0;
@@ -622,7 +711,13 @@ static int evaluate_mc(sim_game_t *g, sim_game_eval_t *out)
 int sim_game_evaluate(sim_game_t *g, sim_game_policy_fn policy, void *ctx, double v_opt, sim_game_eval_t *out,
                       char *why, int why_size)
 {
+    const int nr = g->robots;
     memset(out, 0, sizeof *out);
+    out->robots = nr;
+    for (int rb = nr; rb < APQ_MAX_ROBOTS; rb++) {
+        out->best_response[rb] = out->nash_epsilon[rb] = NAN;
+        out->nash_method[rb] = SIM_GAME_UNKNOWN;
+    }
     tab_clear(&g->memo);
     g->policy = policy;
     g->policy_ctx = ctx;
@@ -633,7 +728,8 @@ int sim_game_evaluate(sim_game_t *g, sim_game_policy_fn policy, void *ctx, doubl
         r = evaluate_mc(g, out);
     } else {
         out->method = SIM_GAME_EXACT;
-        out->v_sum = out->v_robot[0] + out->v_robot[1];
+        out->v_sum = 0;
+        for (int rb = 0; rb < nr; rb++) { out->v_sum += out->v_robot[rb]; }
     }
     if (r != 0) {
         snprintf(why, (size_t)why_size, "the policy did not answer, or no memory for its evaluation");
@@ -642,14 +738,16 @@ int sim_game_evaluate(sim_game_t *g, sim_game_policy_fn policy, void *ctx, doubl
     }
     out->v_opt = v_opt;
     out->regret = v_opt - out->v_sum;
+    out->regret_method = isnan(v_opt) ? SIM_GAME_UNKNOWN : out->method;
     const uint32_t raises0 = g->raises;
-    for (int rb = 0; rb < 2; rb++) {
+    for (int rb = 0; rb < nr; rb++) {
         tab_clear(&g->br);
         uint32_t passes;
         r = search(g, &g->br, MODE_BR0 + rb, g->start, &passes);
         out->br_states[rb] = g->br.n;
         if (r == TAB_FULL) {
             out->best_response[rb] = out->nash_epsilon[rb] = NAN;
+            out->nash_method[rb] = SIM_GAME_UNKNOWN;
             continue;
         }
         if (r != 0) {
@@ -659,6 +757,7 @@ int sim_game_evaluate(sim_game_t *g, sim_game_policy_fn policy, void *ctx, doubl
         }
         out->best_response[rb] = held_value(g, &g->br, MODE_BR0 + rb, g->start);
         out->nash_epsilon[rb] = out->best_response[rb] - out->v_robot[rb];
+        out->nash_method[rb] = out->method;
     }
     out->heuristic_raises = g->raises - raises0;
     out->policy_calls = g->memo.n;

@@ -22,9 +22,12 @@
 #include "apq_types.h"
 #include "sim_map.h"
 
-/* 0 with both actions (APQ_ACTION_N..E) in actions[0..1], or -1 when there
- * is no answer (a state off the map; the LCM run ended: the session says why). */
-typedef int (*sim_policy_fn)(void *ctx, uint32_t joint_state, uint8_t *actions);
+/* 0 with every robot's action (APQ_ACTION_N..E) in actions[0..N-1] (room
+ * for APQ_MAX_ROBOTS), or -1 when there is no answer (a state off the map;
+ * the LCM run ended: the session says why). joint_state: sum_k pos[k] *
+ * cells^(N-1-k), pos0 * cells + pos1 for two robots; uint64_t, as four
+ * robots on a large map need. The same type as sim_game_policy_fn. */
+typedef int (*sim_policy_fn)(void *ctx, uint64_t joint_state, uint8_t *actions);
 
 /* Two robots: the policy log and its joint states pos0 * cells + pos1 are
  * the two-robot ones; for a map of more robots the log is not written

@@ -76,10 +76,10 @@ static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs
     return SIM_SESSION_FINISHED;
 }
 
-int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS])
+int sim_session_policy(void *session, uint64_t joint_state, uint8_t *actions)
 {
     sim_session_t *s = session;
-    const uint32_t cells = (uint32_t)sim_map_cells(&s->run->world->map);
+    const uint64_t cells = (uint64_t)sim_map_cells(&s->run->world->map);
     if (s->query_status != SIM_SESSION_FINISHED || joint_state >= cells * cells) { return -1; }
     apq_obs_t q = {.trial = s->run->trials_done, .mode = APQ_MODE_EVAL,
                    .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,

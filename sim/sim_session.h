@@ -111,7 +111,7 @@ sim_session_status_t sim_session_run(sim_session_t *s);
  * off the map, or when the run must end (a silent or refused robot, a
  * failed transport, a stop request: query_status and abort_reason say
  * which, and sim_session_run ends with it once after_eval returns). */
-int sim_session_policy(void *session, uint32_t joint_state, uint8_t actions[APQ_NUM_ROBOTS]);
+int sim_session_policy(void *session, uint64_t joint_state, uint8_t *actions);
 
 /* Incoming messages, from the owner's wait(): sim_link's verdicts
  * (SIM_LINK_ACCEPTED .. SIM_LINK_WRONG_ROM), stamped with the session's clock. */

@@ -83,6 +83,9 @@ void sim_summary_set_stochastic(sim_summary_t *s, const sim_verdict_t *v)
     s->stochastic_track = v->track;
     s->have_stochastic_eval = (uint8_t)(v->have_last != 0);
     if (v->have_last) { s->stochastic_final = v->last; }
+    static const char unknown[] = "stochastic: V* unknown, its search needed more than --stochastic-max-states "
+                                  "joint states (regret unknown)";
+    if (v->v_opt_unknown && !strstr(s->message, unknown)) { sim_summary_note(s, unknown); }
 }
 
 void sim_summary_take_run(sim_summary_t *s, const sim_run_t *run)
@@ -311,9 +314,10 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
     if (!s->have_stochastic) { return; }
     const sim_game_eval_t *e = &s->stochastic_final;
     const int have = s->have_stochastic_eval;
+    const int nr = sim_verdict_robots(e);
     sim_json_key(j, "stochastic");
     sim_json_begin_object(j);
-    key_double(j, "v_opt", s->stochastic_solve.v_start);
+    key_double(j, "v_opt", s->stochastic_solve.v_start); /* NaN (over the state cap, 3-4 robots): null */
     sim_json_key(j, "solver");
     sim_json_string(j, "search");
     key_uint(j, "states_touched", s->stochastic_solve.states_touched);
@@ -324,7 +328,7 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
         sim_json_begin_object(j);
         sim_json_key(j, "per_robot");
         sim_json_begin_array(j);
-        for (int r = 0; r < 2; r++) { sim_json_double(j, e->v_robot[r]); } /* the two-robot game's */
+        for (int r = 0; r < nr; r++) { sim_json_double(j, e->v_robot[r]); }
         sim_json_end_array(j);
         key_double(j, "sum", e->v_sum);
         sim_json_end_object(j);
@@ -335,7 +339,7 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
     sim_json_key(j, "nash_epsilon");
     if (have) {
         sim_json_begin_array(j);
-        for (int r = 0; r < 2; r++) { sim_json_double(j, e->nash_epsilon[r]); } /* NaN: null */
+        for (int r = 0; r < nr; r++) { sim_json_double(j, e->nash_epsilon[r]); } /* NaN: null */
         sim_json_end_array(j);
     } else {
         sim_json_null(j);
@@ -346,6 +350,10 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
     if (have && e->method == SIM_GAME_MONTE_CARLO) {
         sim_json_begin_object(j);
         key_double(j, "sum", e->ci95_sum);
+        sim_json_key(j, "per_robot");
+        sim_json_begin_array(j);
+        for (int r = 0; r < nr; r++) { sim_json_double(j, e->ci95_robot[r]); }
+        sim_json_end_array(j);
         sim_json_end_object(j);
     } else {
         sim_json_null(j);
@@ -357,6 +365,24 @@ static void write_stochastic(sim_json_t *j, const sim_summary_t *s)
         sim_json_null(j);
     }
     key_uint(j, "evaluations_within_tolerance", s->stochastic_track.within);
+    /* Which method gave each number (sim_verdict_number_method). */
+    sim_json_key(j, "methods");
+    sim_json_begin_object(j);
+    sim_json_key(j, "v_opt");
+    sim_json_string(j, isnan(s->stochastic_solve.v_start) ? "unknown" : "exact");
+    sim_json_key(j, "v_policy");
+    if (have) { sim_json_string(j, sim_verdict_method_name(e)); } else { sim_json_null(j); }
+    sim_json_key(j, "regret");
+    if (have) { sim_json_string(j, sim_verdict_number_method(e->regret_method)); } else { sim_json_null(j); }
+    sim_json_key(j, "nash_epsilon");
+    if (have) {
+        sim_json_begin_array(j);
+        for (int r = 0; r < nr; r++) { sim_json_string(j, sim_verdict_number_method(e->nash_method[r])); }
+        sim_json_end_array(j);
+    } else {
+        sim_json_null(j);
+    }
+    sim_json_end_object(j);
     sim_json_end_object(j);
 }
 

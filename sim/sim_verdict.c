@@ -37,8 +37,8 @@ void sim_verdict_default_params(sim_verdict_params_t *p)
 
 int sim_verdict_supported(const sim_world_t *w, char *why, int why_size)
 {
-    if (w->map.num_robots == 2) { return 1; }
-    snprintf(why, (size_t)why_size, "the stochastic verdict is for two robots; map %s has %d",
+    if (w->map.num_robots >= 2 && w->map.num_robots <= APQ_MAX_ROBOTS) { return 1; }
+    snprintf(why, (size_t)why_size, "the stochastic verdict is for 2 to %d robots; map %s has %d", APQ_MAX_ROBOTS,
              w->map.name, w->map.num_robots);
     return 0;
 }
@@ -54,7 +54,12 @@ int sim_verdict_init(sim_verdict_t *v, const sim_world_t *w, double gamma, const
     gp.max_states = p->max_states;
     gp.mc_episodes = p->mc_episodes;
     if (sim_game_init(&v->game, w, &gp, why, why_size) != 0) { return -1; }
-    if (sim_game_solve_search(&v->game, &v->solve, why, why_size) != 0) {
+    const int rc = sim_game_solve_search(&v->game, &v->solve, why, why_size);
+    /* Two robots: a solve over the cap is refused, as it always was. More:
+     * V* is unknown (NaN, and so every regret), the verdict goes on. */
+    if (rc == -2 && w->map.num_robots > 2) {
+        v->v_opt_unknown = 1;
+    } else if (rc != 0) {
         sim_game_free(&v->game);
         return -1;
     }
@@ -87,20 +92,46 @@ const char *sim_verdict_method_name(const sim_game_eval_t *e)
     return e->method == SIM_GAME_MONTE_CARLO ? "monte-carlo" : "exact";
 }
 
+const char *sim_verdict_number_method(int method)
+{
+    return method == SIM_GAME_EXACT ? "exact" : method == SIM_GAME_MONTE_CARLO ? "monte-carlo" : "unknown";
+}
+
+int sim_verdict_robots(const sim_game_eval_t *e)
+{
+    return e->robots >= 2 && e->robots <= APQ_MAX_ROBOTS ? e->robots : 2;
+}
+
 static void cell(FILE *f, double x)
 {
     if (isnan(x)) { fputs(",", f); } else { fprintf(f, ",%.17g", x); }
 }
 
+void sim_verdict_csv_header(FILE *f, int robots)
+{
+    if (robots <= 2) {
+        fputs("," SIM_VERDICT_CSV_COLUMNS, f);
+        return;
+    }
+    for (int r = 0; r < robots; r++) { fprintf(f, ",v_policy_%d", r); }
+    fputs(",v_policy_sum,regret", f);
+    for (int r = 0; r < robots; r++) { fprintf(f, ",nash_epsilon_%d", r); }
+    fputs(",stochastic_method,ci95_sum,policy_states,regret_method", f);
+    for (int r = 0; r < robots; r++) { fprintf(f, ",nash_method_%d", r); }
+}
+
 void sim_verdict_csv_cells(FILE *f, const sim_game_eval_t *e)
 {
-    cell(f, e->v_robot[0]);
-    cell(f, e->v_robot[1]);
+    const int nr = sim_verdict_robots(e);
+    for (int r = 0; r < nr; r++) { cell(f, e->v_robot[r]); }
     cell(f, e->v_sum);
     cell(f, e->regret);
-    cell(f, e->nash_epsilon[0]);
-    cell(f, e->nash_epsilon[1]);
+    for (int r = 0; r < nr; r++) { cell(f, e->nash_epsilon[r]); }
     fprintf(f, ",%s", sim_verdict_method_name(e));
     cell(f, e->ci95_sum);
     fprintf(f, ",%u", (unsigned)e->states);
+    if (nr > 2) {
+        fprintf(f, ",%s", sim_verdict_number_method(e->regret_method));
+        for (int r = 0; r < nr; r++) { fprintf(f, ",%s", sim_verdict_number_method(e->nash_method[r])); }
+    }
 }

@@ -49,6 +49,7 @@ int sim_verdict_track_add(sim_verdict_track_t *t, int32_t after_trial, double re
 typedef struct {
     sim_game_t game;
     sim_game_solve_t solve;     /* V*(start) and the search's account */
+    int v_opt_unknown;          /* the solve hit max_states (3-4 robots): solve.v_start NaN */
     sim_verdict_track_t track;
     int have_last;              /* 0 before the first evaluation */
     int32_t last_after_trial;
@@ -59,13 +60,14 @@ typedef struct {
 void sim_verdict_default_params(sim_verdict_params_t *p);
 
 /* Solve V* of `w` (which must outlive v) at discount `gamma` (the ROM's,
- * APQ_GAMMA_Q16 / 65536). 0, or -1 with `why` (and nothing to free); a map
- * of more than two robots is refused (sim_verdict_supported). */
+ * APQ_GAMMA_Q16 / 65536). 0, or -1 with `why` (and nothing to free). A
+ * solve that needs more than max_states joint states: refused for two
+ * robots (as issue 16 made it); for 3-4, 0 with v_opt_unknown set and the
+ * reason in `why` (V* and every regret unknown). */
 int sim_verdict_init(sim_verdict_t *v, const sim_world_t *w, double gamma, const sim_verdict_params_t *p, char *why,
                      int why_size);
-/* The stochastic verdict is the two-robot team game's (sim_game.h): 1 for a
- * two-robot map, else 0 with the reason in `why`, for a runner that skips
- * it and says so rather than fail. */
+/* The stochastic verdict is the team game's of 2 to APQ_MAX_ROBOTS robots
+ * (sim_game.h): 1 for such a map, else 0 with the reason in `why`. */
 int sim_verdict_supported(const sim_world_t *w, char *why, int why_size);
 void sim_verdict_free(sim_verdict_t *v);
 
@@ -79,13 +81,23 @@ int sim_verdict_evaluate(sim_verdict_t *v, int32_t after_trial, sim_game_policy_
  * 1 exact, 2 Monte Carlo (eval_t.STOCHASTIC_*), and "exact" / "monte-carlo". */
 int sim_verdict_method_code(const sim_game_eval_t *e);
 const char *sim_verdict_method_name(const sim_game_eval_t *e);
+/* A number's method (sim_game_eval_t's regret_method, nash_method[r]):
+ * "exact", "monte-carlo", "unknown". */
+const char *sim_verdict_number_method(int method);
+/* The robots an evaluation is of (2 for one never made). */
+int sim_verdict_robots(const sim_game_eval_t *e);
 
 /* The columns the evaluations tables gain (appended after their own), and
  * one row's cells, each with a leading comma: doubles as %.17g, NaN as an
- * empty cell (host_tools/apq_tools/analysis.py writes LCM runs' the same). */
+ * empty cell (host_tools/apq_tools/analysis.py writes LCM runs' the same).
+ * Two robots: SIM_VERDICT_CSV_COLUMNS, as issue 16 made them. N = 3..4
+ * (sim_verdict_csv_header): v_policy_0..N-1, v_policy_sum, regret,
+ * nash_epsilon_0..N-1, stochastic_method, ci95_sum, policy_states, then
+ * regret_method and nash_method_0..N-1 (sim_verdict_number_method's names). */
 #define SIM_VERDICT_CSV_COLUMNS                                                                                   \
     "v_policy_0,v_policy_1,v_policy_sum,regret,nash_epsilon_0,nash_epsilon_1,stochastic_method,ci95_sum,"        \
     "policy_states"
+void sim_verdict_csv_header(FILE *f, int robots);
 void sim_verdict_csv_cells(FILE *f, const sim_game_eval_t *e);
 
 #endif

@@ -250,6 +250,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: --stochastic: %s\n", prog, why);
         return 2;
     }
+    if (cfg->stochastic && verdict.v_opt_unknown) { /* 3-4 robots: the verdict goes on, V* and regret unknown */
+        fprintf(stderr, "%s: --stochastic: V* unknown: %s\n", prog, why);
+    }
     if (cfg->out_dir && mkdir(cfg->out_dir, 0777) != 0 && errno != EEXIST) {
         fprintf(stderr, "%s: cannot create %s: %s\n", prog, cfg->out_dir, strerror(errno));
         return 1;

@@ -55,7 +55,8 @@ void batch_evals_header(FILE *f, int stochastic)
     robot_columns(f, "shortest");
     fprintf(f, "collisions,converged_trial,solved_streak,steps,cap,arrival_sum,optimal_sum,optimal_makespan,nash");
     for (int r = 0; r < APQ_NUM_ROBOTS; r++) { fprintf(f, ",best_response_%d", r); }
-    fprintf(f, "%s\n", stochastic ? "," SIM_VERDICT_CSV_COLUMNS : "");
+    if (stochastic) { sim_verdict_csv_header(f, APQ_NUM_ROBOTS); }
+    fputc('\n', f);
 }
 
 void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash, const sim_game_eval_t *verdict)

@@ -106,10 +106,10 @@ static int run_stochastic(const char *prog, const sim_world_t *w, const sim_game
     if (json) {
         printf("{\"map\": \"%s\", \"stochastic\": {\"method\": \"%s\", \"gamma\": %.17g, \"success\": %.17g, "
                "\"tolerance\": %g, \"v_opt\": %.12f, \"h_start\": %.12f, \"states_touched\": %u, "
-               "\"states_total\": %u, \"share_touched\": %.6f, \"iterations\": %u, \"backups\": %llu, "
+               "\"states_total\": %llu, \"share_touched\": %.6f, \"iterations\": %u, \"backups\": %llu, "
                "\"heuristic_raises\": %u, \"seconds\": %.6f, \"cpu_seconds\": %.6f, ",
                w->map.name, game_method_name(sol.method), gp->gamma, game.success, gp->tolerance, sol.v_start,
-               sol.h_start, sol.states_touched, sol.states_total, share, sol.iterations,
+               sol.h_start, sol.states_touched, (unsigned long long)sol.states_total, share, sol.iterations,
                (unsigned long long)sol.backups, sol.heuristic_raises, t_solve, c_solve);
         printf("\"policy\": {\"method\": \"%s\", \"v_policy\": [%.12f, %.12f], \"v_sum\": %.12f, "
                "\"ci95\": [%.3g, %.3g, %.3g], \"regret\": %.3g, \"nash_epsilon\": [",
@@ -121,13 +121,13 @@ static int run_stochastic(const char *prog, const sim_world_t *w, const sim_game
         }
         printf("], \"states\": %u, \"seconds\": %.6f}}}\n", ev.states, t_eval);
     } else {
-        printf("map %s: %dx%d, %u joint states; gamma %.17g, success %.17g (Q16.16), tolerance %g\n", w->map.name,
-               w->map.width, w->map.height, sol.states_total, gp->gamma, game.success, gp->tolerance);
+        printf("map %s: %dx%d, %llu joint states; gamma %.17g, success %.17g (Q16.16), tolerance %g\n", w->map.name,
+               w->map.width, w->map.height, (unsigned long long)sol.states_total, gp->gamma, game.success, gp->tolerance);
         printf("V*(start) %.9f (team: sum of both discounted returns), heuristic U_0 + U_1 there %.9f\n",
                sol.v_start, sol.h_start);
-        printf("method %s: %u joint states touched (%.2f%% of %u), %u %s, %llu backups, %u heuristic raises, "
+        printf("method %s: %u joint states touched (%.2f%% of %llu), %u %s, %llu backups, %u heuristic raises, "
                "%.3f s, %.3f s CPU\n",
-               game_method_name(sol.method), sol.states_touched, 100 * share, sol.states_total, sol.iterations,
+               game_method_name(sol.method), sol.states_touched, 100 * share, (unsigned long long)sol.states_total, sol.iterations,
                sol.method == SIM_GAME_VI ? "sweeps" : "passes", (unsigned long long)sol.backups,
                sol.heuristic_raises, t_solve, c_solve);
         printf("optimal policy, evaluated %s over %u states: robot 0 %.9f, robot 1 %.9f, sum %.9f (regret %.2g); "

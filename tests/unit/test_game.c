@@ -328,9 +328,10 @@ typedef struct {
                                * 3: g's optimal one with a random action in a quarter of the states */
 } policy_ctx_t;
 
-static int test_policy(void *ctx, uint32_t s, uint8_t act[2])
+static int test_policy(void *ctx, uint64_t s64, uint8_t *act)
 {
     policy_ctx_t *pc = ctx;
+    const uint32_t s = (uint32_t)s64; /* two robots: the state fits, and the hashes are 32-bit */
     pc->calls++;
     if (pc->kind == 0 || (pc->kind == 3 && (s * 2654435761u) >> 30 != 0)) {
         return sim_game_optimal_policy(pc->g, s, act);

@@ -335,14 +335,15 @@ static uint8_t never_called(void *ctx, int robot, uint16_t p0, uint16_t p1)
     return 0;
 }
 
-static int no_policy(void *ctx, uint32_t s, uint8_t *a)
+static int no_policy(void *ctx, uint64_t s, uint8_t *a)
 {
     (void)ctx; (void)s; (void)a;
     fail();
     return -1;
 }
 
-/* The two-robot-only parts refuse a three-robot map with a reason, no number. */
+/* The two-robot-only parts refuse a three-robot map with a reason, no number
+ * (the stochastic verdict is for N robots now). */
 static void test_two_robot_parts_refuse(void **state)
 {
     load(three_map, 1.0);
@@ -351,18 +352,14 @@ static void test_two_robot_parts_refuse(void **state)
     assert_non_null(strstr(why, "equilibrium check of the evaluation game is for two robots; map n has 3"));
     sim_joint_nash_t nash;
     assert_int_equal(sim_joint_nash(&world, &joint, never_called, NULL, 16, &nash), -2);
-    assert_int_equal(sim_verdict_supported(&world, why, sizeof why), 0);
-    assert_non_null(strstr(why, "stochastic verdict is for two robots; map n has 3"));
+    /* the stochastic verdict is for N robots (test_game_n has its numbers) */
+    assert_int_equal(sim_verdict_supported(&world, why, sizeof why), 1);
     static sim_verdict_t v;
     sim_verdict_params_t vp;
     sim_verdict_default_params(&vp);
-    assert_int_equal(sim_verdict_init(&v, &world, 0.95, &vp, why, sizeof why), -1);
-    assert_non_null(strstr(why, "for two robots"));
-    static sim_game_t g;
-    sim_game_params_t gp;
-    sim_game_default_params(&gp);
-    assert_int_equal(sim_game_init(&g, &world, &gp, why, sizeof why), -1);
-    assert_non_null(strstr(why, "team game is solved for two robots; map n has 3"));
+    assert_int_equal(sim_verdict_init(&v, &world, 0.95, &vp, why, sizeof why), 0);
+    assert_true(v.solve.v_start < 0 && !v.v_opt_unknown);
+    sim_verdict_free(&v);
     uint32_t st = UINT32_MAX;
     assert_int_equal(sim_policy_next_state(&map, &st), 0);
     FILE *f = tmpfile();

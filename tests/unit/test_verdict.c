@@ -76,7 +76,7 @@ static void load_5x5(void)
 }
 
 /* Both robots always north: they never arrive (walls hold them). */
-static int always_north(void *ctx, uint32_t s, uint8_t act[2])
+static int always_north(void *ctx, uint64_t s, uint8_t *act)
 {
     (void)ctx;
     (void)s;
@@ -123,11 +123,14 @@ static void test_the_optimal_policy_is_within_and_a_bad_one_is_not(void **state)
     assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
     assert_non_null(strstr(buf, "\"solver\": \"search\", \"states_touched\": "));
     assert_non_null(strstr(buf, "\"v_policy\": null, \"regret\": null, \"nash_epsilon\": null, \"method\": null, "
-                                "\"ci95\": null, \"converged_trial\": null, \"evaluations_within_tolerance\": 0}"));
+                                "\"ci95\": null, \"converged_trial\": null, \"evaluations_within_tolerance\": 0, "
+                                "\"methods\": {\"v_opt\": \"exact\", \"v_policy\": null, \"regret\": null, "
+                                "\"nash_epsilon\": null}}"));
     sim_summary_set_stochastic(&s, &v);
     assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
     assert_non_null(strstr(buf, "\"method\": \"exact\", \"ci95\": null, \"converged_trial\": null, "
-                                "\"evaluations_within_tolerance\": 1}"));
+                                "\"evaluations_within_tolerance\": 1, \"methods\": {\"v_opt\": \"exact\", "
+                                "\"v_policy\": \"exact\", \"regret\": \"exact\", \"nash_epsilon\": [\"exact\", \"exact\"]}}"));
     sim_summary_free(&s);
 
     /* the table's cells: 9 of them, NaN empty */
