@@ -33,6 +33,13 @@ typedef struct {
     double reward[APQ_MAX_ROBOTS];
 } outcome_t;
 
+struct sim_game_outcome {
+    uint64_t next;
+    double reward[APQ_MAX_ROBOTS];
+};
+
+enum { OC_SIZE = 5 * 5 * 5 * 5 }; /* 5^APQ_MAX_ROBOTS move vectors */
+
 void sim_game_default_params(sim_game_params_t *p)
 {
     p->gamma = 0.95;
@@ -152,13 +159,20 @@ void sim_game_pos_of(const sim_game_t *g, uint64_t s, uint16_t *pos)
 /* The outcomes of joint action act from joint state s: 1 to 2^N (each robot
  * not at its goal succeeds or fails; robot 0 the outermost, failure first),
  * as sim_world_outcome decides them. */
-static int outcomes(const sim_game_t *g, uint64_t s, const uint8_t *act, outcome_t *out)
+static int outcomes(sim_game_t *g, uint64_t s, const uint8_t *act, outcome_t *out)
 {
     const sim_world_t *w = g->world;
     const int nr = g->robots;
-    uint16_t pos[APQ_MAX_ROBOTS] = {0};
+    if (s != g->oc_state || g->oc_epoch == 0) {
+        g->oc_state = s;
+        sim_game_pos_of(g, s, g->oc_pos);
+        if (++g->oc_epoch == 0) { /* wrapped: forget every stamp */
+            memset(g->oc_stamp, 0, sizeof *g->oc_stamp * OC_SIZE);
+            g->oc_epoch = 1;
+        }
+    }
+    const uint16_t *pos = g->oc_pos;
     int away[APQ_MAX_ROBOTS] = {0};
-    sim_game_pos_of(g, s, pos);
     for (int k = 0; k < nr; k++) { away[k] = pos[k] != w->map.goal[k]; }
     const double p = g->success;
     int n = 0;
@@ -170,15 +184,27 @@ static int outcomes(const sim_game_t *g, uint64_t s, const uint8_t *act, outcome
             skip |= !away[k] && !succ[k]; /* no draw at the goal: its one outcome is "success" */
         }
         if (skip) { continue; }
-        sim_step_result_t res;
-        sim_world_outcome(w, pos, act, succ, &res);
+        /* the moves sim_world_outcome starts its collision rounds with */
+        unsigned key = 0;
+        for (int k = 0; k < nr; k++) {
+            const int stays = !away[k] || act[k] > 3 || !succ[k] || g->blocked[pos[k]][act[k]];
+            key = key * 5u + (stays ? 4u : act[k]);
+        }
+        struct sim_game_outcome *oc = &g->oc[key];
+        if (g->oc_stamp[key] != g->oc_epoch) {
+            sim_step_result_t res;
+            sim_world_outcome(w, pos, act, succ, &res);
+            oc->next = sim_game_state_of(g, res.next);
+            for (int k = 0; k < nr; k++) { oc->reward[k] = res.reward[k] / 65536.0; }
+            g->oc_stamp[key] = g->oc_epoch;
+        }
         double pr = 1;
         for (int k = 0; k < nr; k++) {
             if (away[k]) { pr *= succ[k] ? p : 1 - p; }
         }
-        out[n].next = sim_game_state_of(g, res.next);
+        out[n].next = oc->next;
         out[n].prob = pr;
-        for (int k = 0; k < nr; k++) { out[n].reward[k] = res.reward[k] / 65536.0; }
+        for (int k = 0; k < nr; k++) { out[n].reward[k] = oc->reward[k]; }
         n++;
     }
     return n;
@@ -395,14 +421,26 @@ int sim_game_init(sim_game_t *g, const sim_world_t *w, const sim_game_params_t *
     }
     g->start = sim_game_state_of(g, w->map.start);
     g->goal = sim_game_state_of(g, w->map.goal);
+    for (int c = 0; c < g->cells; c++) {
+        for (int a = 0; a < 4; a++) { g->blocked[c][a] = (uint8_t)(sim_world_single_next(w, c, a) == c); }
+    }
+    g->oc = malloc(sizeof *g->oc * OC_SIZE);
+    g->oc_stamp = calloc(OC_SIZE, sizeof *g->oc_stamp);
+    if (!g->oc || !g->oc_stamp) {
+        sim_game_free(g);
+        snprintf(why, (size_t)why_size, "no memory for the outcome cache");
+        return -1;
+    }
     heur_solution_t *h = malloc(sizeof *h);
     if (!h) {
+        sim_game_free(g);
         snprintf(why, (size_t)why_size, "no memory for the single-agent solution");
         return -1;
     }
     for (int r = 0; r < g->robots; r++) {
         if (heur_solve(w, r, p->gamma, h) != 0) {
             free(h);
+            sim_game_free(g);
             snprintf(why, (size_t)why_size, "the single-agent value iteration of robot %d did not converge", r);
             return -1;
         }
@@ -423,6 +461,10 @@ int sim_game_init(sim_game_t *g, const sim_world_t *w, const sim_game_params_t *
 
 void sim_game_free(sim_game_t *g)
 {
+    free(g->oc);
+    free(g->oc_stamp);
+    g->oc = NULL;
+    g->oc_stamp = NULL;
     tab_free(&g->sol);
     tab_free(&g->memo);
     tab_free(&g->eval);

@@ -106,6 +106,15 @@ typedef struct {
     uint64_t start, goal;    /* joint states */
     double u[APQ_MAX_ROBOTS][SIM_MAP_MAX_CELLS]; /* single-agent values, the heuristic */
     uint8_t rank[APQ_MAX_ROBOTS][SIM_MAP_MAX_CELLS][4]; /* each action's place in the single-agent Q order, 0 best */
+    uint8_t blocked[SIM_MAP_MAX_CELLS][4]; /* a move from the cell the walls or the border stop */
+    /* The world's outcomes from one joint state, by the moves left after
+     * failures and walls (5^N vectors; the collisions and rewards follow
+     * from them alone): a backup's 4^N x 2^N outcomes need at most 5^N
+     * calls of sim_world_outcome. Valid for oc_state while stamped oc_epoch. */
+    struct sim_game_outcome *oc;
+    uint32_t *oc_stamp, oc_epoch;
+    uint64_t oc_state;
+    uint16_t oc_pos[APQ_MAX_ROBOTS]; /* oc_state's positions */
     sim_game_table_t sol;    /* V* and the best joint action, after a solve */
     int solved;              /* 0, SIM_GAME_VI or SIM_GAME_SEARCH */
     sim_game_table_t memo, eval, br; /* an evaluation's policy answers, V^pi, best response */
