@@ -1,0 +1,96 @@
+"""The stochastic verdict for three robots (issue 17; sim/sim_game.h, sim/sim_verdict.h).
+
+apq_batch --stochastic on maps/multi/doorway3 (three robots through one
+doorway, 21,924 joint states): V* by the heuristic search, each evaluation's
+policy judged exactly, summary.json valid against the schema with three-robot
+arrays and the method of every number; with a state cap too small for the
+search, V* and the regret are unknown (null, never a number), the values are
+Monte Carlo with 95% intervals, and the record says so. apq_sim (the LCM
+path, two robots' EVAL fields) refuses --stochastic for three robots."""
+import csv
+import json
+import math
+import subprocess
+
+import pytest
+
+from harness import REPO, batch_bin
+
+from apq_tools.summary import schema_errors
+
+MAP = "doorway3"
+MAP_FILE = REPO / "maps" / "multi" / f"{MAP}.map"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def doorway3_build():
+    r = subprocess.run(["make", "-s", "-j2", f"build/maps/{MAP}/apq_batch"], cwd=REPO, capture_output=True,
+                       text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+
+
+def run_batch(out, *extra):
+    cmd = [str(batch_bin(MAP)), "--map", str(MAP_FILE), "--init", "informed", "--seeds", "1", "--trials", "100",
+           "--eval-every", "50", "--stochastic", "--out", str(out), *extra]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "summary.json").read_text())
+    assert schema_errors(doc) == []
+    with open(out / "informed_s1_evals.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return doc["runs"][0], rows, r.stderr
+
+
+def test_three_robots_exact(tmp_path):
+    run, rows, _ = run_batch(tmp_path / "exact")
+    st = run["stochastic"]
+    assert st["solver"] == "search" and st["states_total"] == 29 * 28 * 27
+    assert 0 < st["states_touched"] <= st["states_total"]
+    # V* is the team's: below the sum of the solo values (all three meet at the doorway), and negative
+    assert st["v_opt"] < 0
+    assert len(st["v_policy"]["per_robot"]) == 3 and len(st["nash_epsilon"]) == 3
+    assert st["v_policy"]["sum"] == pytest.approx(sum(st["v_policy"]["per_robot"]), abs=1e-12)
+    assert st["regret"] == pytest.approx(st["v_opt"] - st["v_policy"]["sum"], abs=1e-12)
+    assert st["regret"] > -1e-8  # V* is the optimum of the team
+    assert all(e > -1e-8 for e in st["nash_epsilon"])  # a robot's own policy is one of its responses
+    assert st["method"] == "exact" and st["ci95"] is None
+    assert st["methods"] == {"v_opt": "exact", "v_policy": "exact", "regret": "exact",
+                             "nash_epsilon": ["exact"] * 3}
+    assert [int(r["after_trial"]) for r in rows] == [50, 100]
+    for r in rows:
+        assert r["stochastic_method"] == "exact" and int(r["policy_states"]) > 0
+        assert r["regret_method"] == "exact" and [r[f"nash_method_{k}"] for k in range(3)] == ["exact"] * 3
+        v = [float(r[f"v_policy_{k}"]) for k in range(3)]
+        assert float(r["v_policy_sum"]) == pytest.approx(sum(v), abs=1e-12)
+    last = rows[-1]
+    assert float(last["regret"]) == st["regret"]
+    assert [float(last[f"nash_epsilon_{k}"]) for k in range(3)] == st["nash_epsilon"]
+
+
+def test_three_robots_over_the_cap(tmp_path):
+    """500 states: the search (thousands) and the exact evaluation do not
+    fit; V* unknown, Monte Carlo values with intervals, no regret, no
+    epsilon that was not solved."""
+    run, rows, err = run_batch(tmp_path / "mc", "--stochastic-max-states", "500", "--stochastic-episodes", "2000")
+    assert "V* unknown" in err
+    st = run["stochastic"]
+    assert st["v_opt"] is None and st["regret"] is None
+    assert st["states_touched"] == 500
+    assert st["method"] == "monte-carlo"
+    assert st["ci95"]["sum"] > 0 and len(st["ci95"]["per_robot"]) == 3
+    assert st["methods"]["v_opt"] == "unknown" and st["methods"]["regret"] == "unknown"
+    assert st["methods"]["v_policy"] == "monte-carlo"
+    for eps, how in zip(st["nash_epsilon"], st["methods"]["nash_epsilon"]):
+        assert (eps is None) == (how == "unknown") and how in ("unknown", "monte-carlo")
+    assert st["converged_trial"] is None and st["evaluations_within_tolerance"] == 0
+    assert "V* unknown" in run["message"]
+    for r in rows:
+        assert r["stochastic_method"] == "monte-carlo" and r["regret"] == "" and r["regret_method"] == "unknown"
+        assert float(r["ci95_sum"]) > 0 and not math.isnan(float(r["v_policy_sum"]))
+
+
+def test_the_lcm_simulator_refuses_three_robots():
+    r = subprocess.run([str(REPO / "build" / "bin" / "apq_sim"), "--map", str(MAP_FILE), "--stochastic",
+                        "--trials", "10"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert "--stochastic: over LCM the stochastic verdict is for two robots; map doorway3 has 3" in r.stderr
