@@ -31,6 +31,7 @@ typedef struct {
     uint64_t next;           /* joint state */
     double prob;
     double reward[APQ_MAX_ROBOTS];
+    uint16_t key;            /* the move vector (the outcome cache's index) */
 } outcome_t;
 
 struct sim_game_outcome {
@@ -163,6 +164,8 @@ static int outcomes(sim_game_t *g, uint64_t s, const uint8_t *act, outcome_t *ou
 {
     const sim_world_t *w = g->world;
     const int nr = g->robots;
+    const uint16_t *pos = g->oc_pos;
+    const uint8_t *away = g->oc_away;
     if (s != g->oc_state || g->oc_epoch == 0) {
         g->oc_state = s;
         sim_game_pos_of(g, s, g->oc_pos);
@@ -170,20 +173,27 @@ static int outcomes(sim_game_t *g, uint64_t s, const uint8_t *act, outcome_t *ou
             memset(g->oc_stamp, 0, sizeof *g->oc_stamp * OC_SIZE);
             g->oc_epoch = 1;
         }
-    }
-    const uint16_t *pos = g->oc_pos;
-    int away[APQ_MAX_ROBOTS] = {0};
-    for (int k = 0; k < nr; k++) { away[k] = pos[k] != w->map.goal[k]; }
-    const double p = g->success;
-    int n = 0;
-    for (unsigned m = 0; m < (1u << nr); m++) { /* bit N-1-k: robot k's success */
-        uint8_t succ[APQ_MAX_ROBOTS] = {0};
-        int skip = 0;
-        for (int k = 0; k < nr; k++) {
-            succ[k] = (uint8_t)((m >> (nr - 1 - k)) & 1u);
-            skip |= !away[k] && !succ[k]; /* no draw at the goal: its one outcome is "success" */
+        for (int k = 0; k < nr; k++) { g->oc_away[k] = pos[k] != w->map.goal[k]; }
+        const double p = g->success;
+        g->oc_nmask = 0;
+        for (unsigned m = 0; m < (1u << nr); m++) { /* bit N-1-k: robot k's success */
+            int skip = 0;
+            double pr = 1;
+            for (int k = 0; k < nr; k++) {
+                const int succ = (m >> (nr - 1 - k)) & 1u;
+                skip |= !away[k] && !succ; /* no draw at the goal: its one outcome is "success" */
+                if (away[k]) { pr *= succ ? p : 1 - p; }
+            }
+            if (skip) { continue; }
+            g->oc_mask[g->oc_nmask] = (uint8_t)m;
+            g->oc_prob[g->oc_nmask++] = pr;
         }
-        if (skip) { continue; }
+    }
+    int n = 0;
+    for (int mi = 0; mi < g->oc_nmask; mi++) {
+        const unsigned m = g->oc_mask[mi];
+        uint8_t succ[APQ_MAX_ROBOTS] = {0};
+        for (int k = 0; k < nr; k++) { succ[k] = (uint8_t)((m >> (nr - 1 - k)) & 1u); }
         /* the moves sim_world_outcome starts its collision rounds with */
         unsigned key = 0;
         for (int k = 0; k < nr; k++) {
@@ -198,13 +208,10 @@ static int outcomes(sim_game_t *g, uint64_t s, const uint8_t *act, outcome_t *ou
             for (int k = 0; k < nr; k++) { oc->reward[k] = res.reward[k] / 65536.0; }
             g->oc_stamp[key] = g->oc_epoch;
         }
-        double pr = 1;
-        for (int k = 0; k < nr; k++) {
-            if (away[k]) { pr *= succ[k] ? p : 1 - p; }
-        }
         out[n].next = oc->next;
-        out[n].prob = pr;
+        out[n].prob = g->oc_prob[mi];
         for (int k = 0; k < nr; k++) { out[n].reward[k] = oc->reward[k]; }
+        out[n].key = (uint16_t)key;
         n++;
     }
     return n;
@@ -297,6 +304,11 @@ static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
         if (pos[k] == g->world->map.goal[k]) { at_goal_mask |= 3 << (2 * (nr - 1 - k)); }
     }
     double q[MAX_CHOICES], best = -INFINITY;
+    /* r + gamma V(next) of each move vector, once a backup (the values are
+     * read, not written, until the backup ends): at most 5^N table lookups */
+    double val[OC_SIZE];
+    uint8_t have[OC_SIZE];
+    memset(have, 0, sizeof have);
     for (int c = 0; c < choices; c++) {
         if (c & at_goal_mask) {
             q[c] = q[c & ~at_goal_mask];
@@ -309,7 +321,12 @@ static int backup(sim_game_t *g, sim_game_table_t *t, int mode, uint32_t i)
         int n = outcomes(g, s, act, out);
         q[c] = 0;
         for (int o = 0; o < n; o++) {
-            q[c] += out[o].prob * (mode_reward(g, mode, &out[o]) + g->params.gamma * held_value(g, t, mode, out[o].next));
+            const unsigned key = out[o].key;
+            if (!have[key]) {
+                val[key] = mode_reward(g, mode, &out[o]) + g->params.gamma * held_value(g, t, mode, out[o].next);
+                have[key] = 1;
+            }
+            q[c] += out[o].prob * val[key];
         }
         best = fmax(best, q[c]);
     }

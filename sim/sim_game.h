@@ -115,6 +115,10 @@ typedef struct {
     uint32_t *oc_stamp, oc_epoch;
     uint64_t oc_state;
     uint16_t oc_pos[APQ_MAX_ROBOTS]; /* oc_state's positions */
+    uint8_t oc_away[APQ_MAX_ROBOTS]; /* not at its goal there */
+    int oc_nmask;                    /* its success draws (robots away only), in order */
+    uint8_t oc_mask[1 << APQ_MAX_ROBOTS];
+    double oc_prob[1 << APQ_MAX_ROBOTS];
     sim_game_table_t sol;    /* V* and the best joint action, after a solve */
     int solved;              /* 0, SIM_GAME_VI or SIM_GAME_SEARCH */
     sim_game_table_t memo, eval, br; /* an evaluation's policy answers, V^pi, best response */
