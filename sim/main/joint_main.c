@@ -111,29 +111,38 @@ static int run_stochastic(const char *prog, const sim_world_t *w, const sim_game
                w->map.name, game_method_name(sol.method), gp->gamma, game.success, gp->tolerance, sol.v_start,
                sol.h_start, sol.states_touched, (unsigned long long)sol.states_total, share, sol.iterations,
                (unsigned long long)sol.backups, sol.heuristic_raises, t_solve, c_solve);
-        printf("\"policy\": {\"method\": \"%s\", \"v_policy\": [%.12f, %.12f], \"v_sum\": %.12f, "
-               "\"ci95\": [%.3g, %.3g, %.3g], \"regret\": %.3g, \"nash_epsilon\": [",
-               eval_method, ev.v_robot[0], ev.v_robot[1], ev.v_sum, ev.ci95_robot[0], ev.ci95_robot[1], ev.ci95_sum,
-               ev.regret);
-        for (int k = 0; k < 2; k++) { /* NaN: the best response did not fit the cap */
+        const int nr = ev.robots;
+        printf("\"policy\": {\"method\": \"%s\", \"v_policy\": [", eval_method);
+        for (int k = 0; k < nr; k++) { printf("%s%.12f", k ? ", " : "", ev.v_robot[k]); }
+        printf("], \"v_sum\": %.12f, \"ci95\": [", ev.v_sum);
+        for (int k = 0; k < nr; k++) { printf("%.3g, ", ev.ci95_robot[k]); }
+        printf("%.3g], \"regret\": %.3g, \"nash_epsilon\": [", ev.ci95_sum, ev.regret);
+        for (int k = 0; k < nr; k++) { /* NaN: the best response did not fit the cap */
             if (isnan(ev.nash_epsilon[k])) { printf("%snull", k ? ", " : ""); }
             else { printf("%s%.6g", k ? ", " : "", ev.nash_epsilon[k]); }
         }
         printf("], \"states\": %u, \"seconds\": %.6f}}}\n", ev.states, t_eval);
     } else {
+        const int nr = ev.robots;
         printf("map %s: %dx%d, %llu joint states; gamma %.17g, success %.17g (Q16.16), tolerance %g\n", w->map.name,
                w->map.width, w->map.height, (unsigned long long)sol.states_total, gp->gamma, game.success, gp->tolerance);
-        printf("V*(start) %.9f (team: sum of both discounted returns), heuristic U_0 + U_1 there %.9f\n",
-               sol.v_start, sol.h_start);
+        if (nr == 2) {
+            printf("V*(start) %.9f (team: sum of both discounted returns), heuristic U_0 + U_1 there %.9f\n",
+                   sol.v_start, sol.h_start);
+        } else {
+            printf("V*(start) %.9f (team: sum of the %d robots' discounted returns), heuristic sum of U_r there %.9f\n",
+                   sol.v_start, nr, sol.h_start);
+        }
         printf("method %s: %u joint states touched (%.2f%% of %llu), %u %s, %llu backups, %u heuristic raises, "
                "%.3f s, %.3f s CPU\n",
                game_method_name(sol.method), sol.states_touched, 100 * share, (unsigned long long)sol.states_total, sol.iterations,
                sol.method == SIM_GAME_VI ? "sweeps" : "passes", (unsigned long long)sol.backups,
                sol.heuristic_raises, t_solve, c_solve);
-        printf("optimal policy, evaluated %s over %u states: robot 0 %.9f, robot 1 %.9f, sum %.9f (regret %.2g); "
-               "Nash epsilon %.6g and %.6g; %.3f s\n",
-               eval_method, ev.states, ev.v_robot[0], ev.v_robot[1], ev.v_sum, ev.regret, ev.nash_epsilon[0],
-               ev.nash_epsilon[1], t_eval);
+        printf("optimal policy, evaluated %s over %u states: ", eval_method, ev.states);
+        for (int k = 0; k < nr; k++) { printf("robot %d %.9f, ", k, ev.v_robot[k]); }
+        printf("sum %.9f (regret %.2g); Nash epsilon ", ev.v_sum, ev.regret);
+        for (int k = 0; k < nr; k++) { printf("%s%.6g", k == 0 ? "" : k == nr - 1 ? " and " : ", ", ev.nash_epsilon[k]); }
+        printf("; %.3f s\n", t_eval);
     }
     sim_game_free(&game);
     return 0;
