@@ -24,14 +24,14 @@ MAP_FILE = REPO / "maps" / "multi" / f"{MAP}.map"
 
 @pytest.fixture(scope="module", autouse=True)
 def doorway3_build():
-    r = subprocess.run(["make", "-s", "-j2", f"build/maps/{MAP}/apq_batch"], cwd=REPO, capture_output=True,
-                       text=True, timeout=900)
+    r = subprocess.run(["make", "-s", "-j2", f"build/maps/{MAP}/apq_batch", "build/maps/cross4_9x9/apq_batch"],
+                       cwd=REPO, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
 
 
-def run_batch(out, *extra):
-    cmd = [str(batch_bin(MAP)), "--map", str(MAP_FILE), "--init", "informed", "--seeds", "1", "--trials", "100",
-           "--eval-every", "50", "--stochastic", "--out", str(out), *extra]
+def run_batch(out, *extra, map_name=MAP, trials=100):
+    cmd = [str(batch_bin(map_name)), "--map", str(REPO / "maps" / "multi" / f"{map_name}.map"), "--init", "informed",
+           "--seeds", "1", "--trials", str(trials), "--eval-every", "50", "--stochastic", "--out", str(out), *extra]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "summary.json").read_text())
@@ -87,6 +87,23 @@ def test_three_robots_over_the_cap(tmp_path):
     for r in rows:
         assert r["stochastic_method"] == "monte-carlo" and r["regret"] == "" and r["regret_method"] == "unknown"
         assert float(r["ci95_sum"]) > 0 and not math.isnan(float(r["v_policy_sum"]))
+
+
+def test_four_robots_over_the_cap(tmp_path):
+    """cross4_9x9 (24,690,960 joint states) with a cap of 20,000: V* and the
+    best responses unknown, the values by Monte Carlo, four of each."""
+    run, rows, err = run_batch(tmp_path / "four", "--stochastic-max-states", "20000", "--stochastic-episodes", "1000",
+                               map_name="cross4_9x9", trials=50)
+    st = run["stochastic"]
+    assert st["states_total"] == 72 * 71 * 70 * 69 and st["states_touched"] == 20000
+    assert st["v_opt"] is None and st["regret"] is None and st["method"] == "monte-carlo"
+    assert len(st["v_policy"]["per_robot"]) == 4 and len(st["ci95"]["per_robot"]) == 4
+    assert st["v_policy"]["sum"] == pytest.approx(sum(st["v_policy"]["per_robot"]), abs=1e-9)
+    assert len(st["nash_epsilon"]) == 4 and len(st["methods"]["nash_epsilon"]) == 4
+    for eps, how in zip(st["nash_epsilon"], st["methods"]["nash_epsilon"]):
+        assert (eps is None) == (how == "unknown")
+    assert [r["regret_method"] for r in rows] == ["unknown"]
+    assert "nash_method_3" in rows[0]
 
 
 def test_the_lcm_simulator_refuses_three_robots():
