@@ -101,7 +101,8 @@ help: ## list the targets and the main options
 	@echo "  build: HOST_RAM_BUDGET=$(HOST_RAM_BUDGET) QBITS=$(QBITS) QSTORE=$(QSTORE) APQ_SLOTS=$(or $(APQ_SLOTS),per-map)" \
 	  "SANITIZE=$(or $(SANITIZE),0)" \
 	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
-	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) (host|qemu: the Cortex-M4 image under QEMU)" \
+	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) ROBOT2=$(ROBOT2) ROBOT3=$(ROBOT3) (robot k of the map:" \
+	  "host|qemu, the Cortex-M4 image under QEMU)" \
 	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)" \
 	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)"
 
@@ -266,8 +267,8 @@ build/obj/lcmtypes/%.o: build/lcmtypes/c/%.c build/.cflags
 SIM_CORE := sim_map sim_collide sim_world sim_joint sim_mapf sim_run sim_json sim_summary heur sim_game sim_policy sim_verdict
 SIM_CORE_OBJ := $(patsubst %,build/obj/sim/%.o,$(SIM_CORE))
 # The simulator's lockstep over any transport: the protocol (sim_link) and
-# the loop (sim_session), for apq_sim and the unit tests.
-SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o
+# the loop (sim_session) and its re-send timer (sim_rto), for apq_sim and the unit tests.
+SIM_LOCKSTEP_OBJ := build/obj/sim/sim_link.o build/obj/sim/sim_session.o build/obj/sim/sim_rto.o
 
 # ---- layers --------------------------------------------------------------------
 # Each folder is compiled with the include paths of its own layer and those

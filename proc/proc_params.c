@@ -91,11 +91,12 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 .summary_key = "stop_when_converged",
                                 .help = "end after N solved evaluations in a row; 0 = run all trials"},
     /* ---- process options ---- */
-    [PP_ID] = {.name = "id", INT(0, 1, 0), .scopes = ROBOT | BRIDGE, .flags = PROC_F_PROCESS | PROC_F_REQUIRED,
-               .metavar = "0|1", .help = "robot index"},
+    [PP_ID] = {.name = "id", INT(0, APQ_MAX_ROBOTS - 1, 0), .scopes = ROBOT | BRIDGE,
+               .flags = PROC_F_PROCESS | PROC_F_REQUIRED, .metavar = "0..3",
+               .help = "robot index, below the map's robot count"},
     [PP_RUN_ID] = {.name = "run-id", INT(1, INT64_MAX, 1), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                    .metavar = "N", .summary_key = "run_id",
-                   .help = "identifier every message of the run carries (the same for its three processes)"},
+                   .help = "identifier every message of the run carries (the same for all its processes)"},
     [PP_LCM_URL] = {.name = "lcm-url", .kind = PROC_TEXT, .max_len = 500, .sdef = PROC_DEFAULT_LCM_URL,
                     .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS, .metavar = "URL",
                     .help = "LCM URL of the run: a udpm URL with port P puts the step bus on P, the answer bus on "
@@ -117,8 +118,13 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                  .metavar = "PORT", .make_var = "PORT",
                  .help = "UDP port P of the LCM URL udpm://239.255.76.67:P?ttl=0: the step bus on P, the answer "
                          "bus on P+1, the records bus on P+2"},
-    [PP_RESEND_MS] = {.name = "resend-ms", REAL(0.05, 60000, 5), .scopes = SIM, .flags = PROC_F_PROCESS,
-                      .metavar = "MS", .help = "re-send an unanswered step after MS milliseconds"},
+    /* Unset: the adaptive timer (sim/sim_session.h, sim/sim_rto.h), whose RTO before a sample is 5 ms too. */
+    [PP_RESEND_MS] = {.name = "resend-ms", REAL(0.05, 60000, 5), .scopes = SIM, .flags = PROC_F_PROCESS | PROC_F_UNSET,
+                      .metavar = "MS",
+                      .unset_help = "adaptive: each robot's round trip measured (RFC 6298: SRTT + 4 RTTVAR, 0.15 ms "
+                                    "to 1 s, doubled on a timeout), the step re-sent when the "
+                                    "slowest robot still waiting is due",
+                      .help = "re-send an unanswered step every MS milliseconds, a fixed interval"},
     [PP_TIMEOUT] = {.name = "timeout", REAL(0.1, 86400, 5), .scopes = SIM, .flags = PROC_F_PROCESS, .metavar = "S",
                     .help = "a robot silent this long ends the run (exit 3)"},
     [PP_STARTUP_TIMEOUT] = {.name = "startup-timeout", REAL(0.1, 86400, 30), .scopes = SIM,

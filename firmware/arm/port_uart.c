@@ -66,7 +66,7 @@ static uint8_t check_config(const apq_wire_config_t *c)
 {
     if (c->version != APQ_WIRE_VERSION) { return APQ_WIRE_ERR_VERSION; }
     apq_params_t p = params_of(c);
-    if (c->robot_id > 1 || apq_params_check(&p) != APQ_OK) { return APQ_WIRE_ERR_PARAMS; }
+    if (c->robot_id >= APQ_NUM_ROBOTS || apq_params_check(&p) != APQ_OK) { return APQ_WIRE_ERR_PARAMS; }
     return APQ_WIRE_OK;
 }
 

@@ -3,8 +3,9 @@
  * The host robot (port_lcm.c under robot_main.c) and the serial bridge
  * (bridge_main.c) join the run through this one module: the steps heard on
  * the step bus (<prefix>STEP) are decoded and filtered here (another run's
- * are dropped and counted; another map's, or a new step whose world has
- * other ROM values than the robot's, end the robot with exit 2), the hellos
+ * are dropped and counted; another map's, another robot count's, or a new
+ * step whose world has other ROM values than the robot's, end the robot
+ * with exit 2), the hellos
  * and answers go out on <prefix>ACTION and the final account on
  * <prefix>ROBOT, both on the answer bus, with the run id, the robot id and
  * the robot's ROM values, each message subject to --drop-rate/--dup-rate
@@ -28,6 +29,7 @@ typedef struct {
     int64_t run_id;
     uint8_t robot_id;
     uint32_t map_hash;        /* of the map the robot was built for */
+    uint8_t num_robots;       /* the robots of a run it can join (its map build's); another count ends it */
     char built_for[160];      /* "this robot was built for map '5x5'": for another map's step */
     const char *rebuild;      /* and what to do about it */
     apq_rom_values_t rom;     /* stated in every action_t; each new step's world must agree */
@@ -58,6 +60,7 @@ typedef struct {
     int8_t store;             /* APQ_ROBOT_REPORT_T_STORE_* */
     uint32_t store_capacity, store_used;
     uint64_t skipped_updates, agent_bytes;
+    uint32_t value_capacity, values_used; /* STORE_VALUES's, else 0 */
 } robot_lcm_account_t;
 
 /* Open the step and answer buses and name the channels; 0, or -1 after a message. */

@@ -41,7 +41,10 @@ def robot_binary(repo: Path, map_name: str, store: str = "dense") -> Path:
 
 
 def map_file(repo: Path, map_name: str) -> Path:
-    return repo / "maps" / f"{map_name}.map"
+    """maps/<name>.map, or maps/multi/<name>.map (the maps of 3 and 4 robots, which the Makefile knows by
+    name too) when only that one exists."""
+    own, multi = repo / "maps" / f"{map_name}.map", repo / "maps" / "multi" / f"{map_name}.map"
+    return multi if not own.exists() and multi.exists() else own
 
 
 # A map's name is its file name without .map: it names build/maps/<name>/
@@ -55,7 +58,7 @@ def is_map_path(text: str) -> bool:
 
 
 def resolve_map(repo: Path, text: str) -> tuple[str, Path]:
-    """(name, file) of --map TEXT: a name in maps/ or the path of a .map file
+    """(name, file) of --map TEXT: a name in maps/ (or maps/multi/) or the path of a .map file
     anywhere. A file elsewhere may not take the name of one in maps/: that
     name's robot, build/maps/<name>/, is built from maps/<name>.map."""
     if not is_map_path(text):
@@ -157,11 +160,23 @@ def import_types(repo: Path) -> ModuleType:
     return importlib.import_module("apq")
 
 
-def num_robots(types: ModuleType | None = None) -> int:
-    """The number of robots, APQ_NUM_ROBOTS of firmware/apq_types.h: the
-    NUM_ROBOTS constant of the generated LCM types (`types`, by default this
-    checkout's), the one place the Python side learns it."""
-    return (types if types is not None else import_types(DEFAULT_REPO)).step_t.NUM_ROBOTS
+def max_robots(types: ModuleType | None = None) -> int:
+    """The most robots a map may have, APQ_MAX_ROBOTS of firmware/apq_types.h:
+    the MAX_ROBOTS constant of the generated LCM types (`types`, by default
+    this checkout's), the size of every per-robot array of the messages. How
+    many of a run's entries count is the records' num_robots (the map's)."""
+    return (types if types is not None else import_types(DEFAULT_REPO)).step_t.MAX_ROBOTS
+
+
+MAP_STARTS = "ABCD"  # robot k's start; its goal is the lower-case letter (sim/sim_map.h)
+
+
+def map_robots(text: str) -> int:
+    """The robot count of a map file's text: how many of the starts A, B, C, D
+    it has (sim/sim_map.h; the simulator refuses a map whose letters are not
+    A B, A B C or A B C D, each once with its goal)."""
+    grid = "".join(line for line in text.splitlines() if not line.startswith(";"))
+    return sum(1 for letter in MAP_STARTS if letter in grid)
 
 
 def git_commit(repo: Path) -> str | None:
