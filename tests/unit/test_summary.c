@@ -326,14 +326,21 @@ static void test_the_largest_record_fits(void **state)
     v.have_last = 1;
     v.last.method = SIM_GAME_MONTE_CARLO;
     v.last.v_robot[0] = v.last.v_robot[1] = v.last.v_sum = v.last.regret = v.last.ci95_sum = -1.0 / 3.0;
-    v.last.nash_epsilon[0] = v.last.nash_epsilon[1] = -1.0 / 3.0;
+    v.last.robots = APQ_MAX_ROBOTS; /* the stochastic object's arrays at their longest */
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) {
+        v.last.v_robot[r] = v.last.ci95_robot[r] = v.last.nash_epsilon[r] = -1.0 / 3.0;
+        v.last.nash_method[r] = SIM_GAME_MONTE_CARLO;
+    }
+    v.last.regret_method = SIM_GAME_MONTE_CARLO;
     sim_summary_set_stochastic(&s, &v);
     static char buf[SIM_SUMMARY_TEXT_MAX];
     int len = sim_summary_format(&s, buf, sizeof buf);
     print_message("the largest record: %d of %d bytes\n", len, SIM_SUMMARY_TEXT_MAX);
     assert_true(len > 0);
     assert_non_null(strstr(buf, "\"final_best_response\": [2147483647, 2147483647]}, \"stochastic\": {"));
-    assert_non_null(strstr(buf, "\"evaluations_within_tolerance\": 4294967295}}"));
+    assert_non_null(strstr(buf, "\"evaluations_within_tolerance\": 4294967295, \"methods\": {\"v_opt\": \"exact\", "
+                                "\"v_policy\": \"monte-carlo\", \"regret\": \"monte-carlo\", \"nash_epsilon\": "
+                                "[\"monte-carlo\", \"monte-carlo\", \"monte-carlo\", \"monte-carlo\"]}}}"));
     sim_summary_free(&s);
 }
 
