@@ -171,7 +171,8 @@ def format_table(runs: list[dict]) -> str:
         return "not reached" if st["converged_trial"] is None else f"{st['converged_trial']:,}"
 
     stochastic_rows = [
-        ("stochastic V*(start)", stochastic(lambda st: f"{st['v_opt']:.4f} (search: {st['states_touched']:,}/"
+        ("stochastic V*(start)", stochastic(lambda st: ("unknown" if st["v_opt"] is None else f"{st['v_opt']:.4f}")
+                                                      + f" (search: {st['states_touched']:,}/"
                                                       f"{st['states_total']:,} states)")),
         ("stochastic final V(start)", stochastic(lambda st: "-" if st["v_policy"] is None else
                                                   f"{st['v_policy']['sum']:.4f}")),

@@ -55,3 +55,21 @@ def test_without_it_nothing_changes(tmp_path, types):
     assert "stochastic" not in doc["runs"][0]
     assert next(csv.reader(open(tmp_path / "out" / doc["runs"][0]["evals_csv"]))) == EVAL_COLUMNS
     assert "stochastic" not in format_table(doc["runs"])
+
+
+
+def test_an_unknown_optimum_is_said_so(tmp_path):
+    """3-4 robots over --stochastic-max-states: V* null (apq_batch's record)."""
+    import json
+    import subprocess
+    subprocess.run([str(REPO / "build" / "maps" / "5x5" / "apq_batch"), "--map", str(REPO / "maps" / "5x5.map"),
+                    "--trials", "5", "--seeds", "1", "--init", "informed", "--out", str(tmp_path)],
+                   capture_output=True, check=True)
+    run = json.loads((tmp_path / "summary.json").read_text())["runs"][0]
+    run["stochastic"] = dict(STOCHASTIC, v_opt=None, regret=None, states_touched=500, states_total=21924,
+                             v_policy={"per_robot": [-0.1, -0.2, -0.3], "sum": -0.6}, nash_epsilon=[None, 0.01, None],
+                             method="monte-carlo", ci95={"sum": 0.02, "per_robot": [0.01, 0.01, 0.01]},
+                             converged_trial=None, evaluations_within_tolerance=0)
+    table = format_table([run])
+    assert "unknown (search: 500/21,924 states)" in table
+    assert "monte-carlo (95% +-0.0200)" in table
