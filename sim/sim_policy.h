@@ -1,8 +1,9 @@
 /* sim_policy.h - the learned greedy joint policy, asked state by state.
  *
- * A policy oracle answers, for a joint state s = pos0 * cells + pos1 (cells:
- * sim_map_cells, as sim_run numbers the states it visits), both robots'
- * evaluation-mode actions there: what each robot answers an evaluation step
+ * A policy oracle answers, for a joint state s = sum_k pos[k] *
+ * cells^(N-1-k) (pos0 * cells + pos1 for two robots; cells: sim_map_cells,
+ * as sim_run numbers the states it visits), every robot's evaluation-mode
+ * action there: what each robot answers an evaluation step
  * at s (apq_greedy_action: a best reply to the whole history of s, ties to
  * the lowest action, no draw). Two oracles give the same answers:
  *   sim_drive_greedy (sim_drive.h)    the batch path: the agents in process

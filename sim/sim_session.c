@@ -190,12 +190,15 @@ int sim_session_policy(void *session, uint64_t joint_state, uint8_t *actions)
 {
     sim_session_t *s = session;
     const uint64_t cells = (uint64_t)sim_map_cells(&s->run->world->map);
-    if (s->query_status != SIM_SESSION_FINISHED || s->link.params.num_robots != 2 || joint_state >= cells * cells) {
-        return -1;
-    }
+    if (s->query_status != SIM_SESSION_FINISHED) { return -1; }
     apq_obs_t q = {.trial = s->run->trials_done, .mode = APQ_MODE_EVAL,
-                   .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY,
-                   .pos = {(uint16_t)(joint_state / cells), (uint16_t)(joint_state % cells)}};
+                   .flags = APQ_FLAG_TRIAL_START | APQ_FLAG_QUERY};
+    uint64_t rest = joint_state; /* sum_k pos[k] cells^(N-1-k): the last robot the least significant digit */
+    for (int r = s->link.params.num_robots; r-- > 0;) {
+        q.pos[r] = (uint16_t)(rest % cells);
+        rest /= cells;
+    }
+    if (rest != 0) { return -1; }
     const int64_t resends = s->link.resends;
     begin_step(s, 0);
     publish(s, &q);

@@ -134,12 +134,11 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
 sim_session_status_t sim_session_run(sim_session_t *s);
 
 /* The LCM path's policy oracle (a sim_policy_fn of sim_policy.h, with
- * `session` a sim_session_t *), for the owner's after_eval: both robots'
- * greedy actions at joint state pos0 * cells + pos1 (cells: sim_map_cells),
- * on a two-robot map only (-1 on another: the log's states are pairs);
- * actions has room for the two.
+ * `session` a sim_session_t *), for the owner's after_eval: every robot's
+ * greedy action at joint state sum_k pos[k] * cells^(N-1-k) (pos0 * cells +
+ * pos1 for two; cells: sim_map_cells) into actions[0..N-1].
  * One policy query step: seq the link's next, MODE_EVAL, flags TRIAL_START
- * | QUERY, the two positions, trial the learning trials done; published,
+ * | QUERY, the N positions, trial the learning trials done; published,
  * re-sent and timed out as every step, and answered by each robot as an
  * evaluation step (apq_greedy_action), which changes nothing it learns
  * with. Counted in query_steps, not in the run's steps. 0; -1 for a state

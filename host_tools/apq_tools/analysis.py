@@ -49,8 +49,11 @@ EVAL_COLUMNS = eval_base_columns(2)
 # With apq_sim --stochastic (the EVAL records' stochastic_method not 0), both runners' tables end with
 # these columns, written alike: numbers as C's %.17g, NaN as an empty cell (sim/sim_verdict.c).
 def stochastic_columns(n: int = 2) -> list[str]:
+    """Two robots: issue 16's columns; 3-4 also which method gave the regret and each epsilon
+    (sim_verdict_csv_header)."""
     return [*_per_robot("v_policy", n), "v_policy_sum", "regret", *_per_robot("nash_epsilon", n),
-            "stochastic_method", "ci95_sum", "policy_states"]
+            "stochastic_method", "ci95_sum", "policy_states",
+            *(["regret_method", *_per_robot("nash_method", n)] if n > 2 else [])]
 
 
 STOCHASTIC_COLUMNS = stochastic_columns(2)
@@ -72,9 +75,11 @@ def eval_columns(log: RunLog) -> list[str]:
 
 
 def _stochastic_cells(e, n: int) -> list:
+    method = STOCHASTIC_METHODS.get(e.stochastic_method, "")
+    # a number's method: the evaluation's, or unknown where it is NaN (sim_game.h: V* or a best response over the cap)
+    methods = [("unknown" if math.isnan(x) else method) for x in (e.regret, *e.nash_epsilon[:n])] if n > 2 else []
     return [*(_g17(v) for v in e.v_policy[:n]), _g17(e.v_policy_sum), _g17(e.regret),
-            *(_g17(v) for v in e.nash_epsilon[:n]), STOCHASTIC_METHODS.get(e.stochastic_method, ""),
-            _g17(e.ci95_sum), e.policy_states]
+            *(_g17(v) for v in e.nash_epsilon[:n]), method, _g17(e.ci95_sum), e.policy_states, *methods]
 
 
 def trial_rows(log: RunLog) -> list[list]:

@@ -638,13 +638,6 @@ int main(int argc, char **argv)
     /* The stochastic verdict's V*, before any robot is waited for, at the
      * world's discount: the one the robots' ROM was built for (they refuse
      * any other). */
-    if (o.stochastic && world.map.num_robots > 2) {
-        /* The policy queries (sim_session_policy) ask two positions, and the host
-         * tools' stochastic columns of LCM runs are two robots': not yet N. */
-        fprintf(stderr, "%s: --stochastic: over LCM the stochastic verdict is for two robots; map %s has %d "
-                "(apq_batch --stochastic judges it)\n", prog, map.name, map.num_robots);
-        return 2;
-    }
     if (o.stochastic) {
         char why[200];
         if (sim_verdict_init(&s.verdict, &world, o.gamma_q16 / 65536.0, &o.verdict, why, sizeof why) != 0) {

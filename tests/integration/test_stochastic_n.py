@@ -1,25 +1,29 @@
-"""The stochastic verdict for three robots (issue 17; sim/sim_game.h, sim/sim_verdict.h).
+"""The stochastic verdict for three and four robots (issue 17; sim/sim_game.h, sim/sim_verdict.h).
 
 apq_batch --stochastic on maps/multi/doorway3 (three robots through one
 doorway, 21,924 joint states): V* by the heuristic search, each evaluation's
 policy judged exactly, summary.json valid against the schema with three-robot
 arrays and the method of every number; with a state cap too small for the
 search, V* and the regret are unknown (null, never a number), the values are
-Monte Carlo with 95% intervals, and the record says so. apq_sim (the LCM
-path, two robots' EVAL fields) refuses --stochastic for three robots."""
+Monte Carlo with 95% intervals, and the record says so. Four robots on
+cross4_9x9 over the cap. Over LCM (sim-run, a robot process each, policy
+query steps of three positions) the verdict is the batch runner's."""
 import csv
 import json
 import math
+import os
 import subprocess
+import sys
 
 import pytest
 
-from harness import REPO, batch_bin
+from harness import REPO, batch_bin, udp_port
 
 from apq_tools.summary import schema_errors
 
 MAP = "doorway3"
 MAP_FILE = REPO / "maps" / "multi" / f"{MAP}.map"
+PORT = 7977
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -106,8 +110,42 @@ def test_four_robots_over_the_cap(tmp_path):
     assert "nash_method_3" in rows[0]
 
 
-def test_the_lcm_simulator_refuses_three_robots():
-    r = subprocess.run([str(REPO / "build" / "bin" / "apq_sim"), "--map", str(MAP_FILE), "--stochastic",
-                        "--trials", "10"], capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2
-    assert "--stochastic: over LCM the stochastic verdict is for two robots; map doorway3 has 3" in r.stderr
+def test_three_robots_over_lcm_give_the_batch_runners_verdict(tmp_path):
+    """apq_sim asks its three robots with policy query steps (three positions each) what the batch
+    runner asks its agents: the same stochastic record and columns, the same learning (checksums,
+    trial rows with their seq numbers)."""
+    r = subprocess.run(["make", "-s", "-j2", "robot", f"MAP={MAP}"], cwd=REPO, capture_output=True, text=True,
+                       timeout=900)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    env = dict(os.environ, PYTHONPATH=str(REPO / "host_tools"))
+    r = subprocess.run([sys.executable, "-m", "apq_tools", "sim-run", "--map", MAP, "--init", "both", "--trials", "100",
+                        "--seed", "3", "--eval-every", "50", "--stochastic", "--port", str(udp_port(PORT)),
+                        "--out", str(tmp_path / "runs"), "--log-steps-max-trials", "0"],
+                       cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    folder = (tmp_path / "runs" / "latest").resolve()
+    doc = json.loads((folder / "summary.json").read_text())
+    assert schema_errors(doc) == []
+    lcm_runs = {run["init"]: run for run in doc["runs"]}
+    out = tmp_path / "batch"
+    subprocess.run([str(batch_bin(MAP)), "--map", str(MAP_FILE), "--init", "both", "--seeds", "3", "--trials", "100",
+                    "--eval-every", "50", "--stochastic", "--out", str(out)], check=True, capture_output=True, timeout=600)
+    batch_runs = {run["init"]: run for run in json.loads((out / "summary.json").read_text())["runs"]}
+    assert set(lcm_runs) == set(batch_runs) == {"informed", "uninformed"}
+    for init, lr in lcm_runs.items():
+        br = batch_runs[init]
+        assert lr["q_checksums"] == br["q_checksums"], init
+        assert lr["stochastic"] == br["stochastic"], init
+        assert len(lr["stochastic"]["nash_epsilon"]) == 3
+        with open(folder / lr["evals_csv"], newline="") as f:
+            lcm_rows = list(csv.DictReader(f))
+        with open(out / f"{init}_s3_evals.csv", newline="") as f:
+            batch_rows = list(csv.DictReader(f))
+        cols = [c for c in lcm_rows[0] if c.startswith(("v_policy", "regret", "nash_", "stochastic", "ci95", "policy_"))]
+        assert "nash_method_2" in cols and "regret_method" in cols
+        assert [[row[c] for c in cols] for row in lcm_rows] == [[row[c] for c in cols] for row in batch_rows], init
+        with open(folder / lr["trials_csv"], newline="") as f:
+            lcm_trials = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        with open(out / f"{init}_s3_trials.csv", newline="") as f:
+            batch_trials = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        assert lcm_trials == batch_trials, init  # seq numbers too: the query steps are numbered alike
