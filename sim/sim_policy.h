@@ -1,8 +1,9 @@
 /* sim_policy.h - the learned greedy joint policy, asked state by state.
  *
- * A policy oracle answers, for a joint state s = pos0 * cells + pos1 (cells:
- * sim_map_cells, as sim_run numbers the states it visits), both robots'
- * evaluation-mode actions there: what each robot answers an evaluation step
+ * A policy oracle answers, for a joint state s = sum_k pos[k] *
+ * cells^(N-1-k) (pos0 * cells + pos1 for two robots; cells: sim_map_cells,
+ * as sim_run numbers the states it visits), every robot's evaluation-mode
+ * action there: what each robot answers an evaluation step
  * at s (apq_greedy_action: a best reply to the whole history of s, ties to
  * the lowest action, no draw). Two oracles give the same answers:
  *   sim_drive_greedy (sim_drive.h)    the batch path: the agents in process
@@ -22,9 +23,12 @@
 #include "apq_types.h"
 #include "sim_map.h"
 
-/* 0 with both actions (APQ_ACTION_N..E) in actions[0..1], or -1 when there
- * is no answer (a state off the map; the LCM run ended: the session says why). */
-typedef int (*sim_policy_fn)(void *ctx, uint32_t joint_state, uint8_t *actions);
+/* 0 with every robot's action (APQ_ACTION_N..E) in actions[0..N-1] (room
+ * for APQ_MAX_ROBOTS), or -1 when there is no answer (a state off the map;
+ * the LCM run ended: the session says why). joint_state: sum_k pos[k] *
+ * cells^(N-1-k), pos0 * cells + pos1 for two robots; uint64_t, as four
+ * robots on a large map need. The same type as sim_game_policy_fn. */
+typedef int (*sim_policy_fn)(void *ctx, uint64_t joint_state, uint8_t *actions);
 
 /* Two robots: the policy log and its joint states pos0 * cells + pos1 are
  * the two-robot ones; for a map of more robots the log is not written
