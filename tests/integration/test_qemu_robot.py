@@ -221,8 +221,10 @@ def test_sparse_qemu_robot_on_23x23_gives_the_host_robots_run(sparse_image):
     assert q.agent_bytes == image_agent_bytes(mixed.robot_errs[1]) < 40_000 < h.agent_bytes
     # the RUN record carries both accounts
     end = mixed.finished[0]
-    assert list(end.store) == [apq.robot_report_t.STORE_DENSE, apq.robot_report_t.STORE_SPARSE]
-    assert list(end.store_used) == [mixed.rec.reports[0].store_used, q.store_used]
+    # (MAX_ROBOTS entries, the map's num_robots of them used, the rest 0)
+    assert end.num_robots == 2 and list(end.store[2:]) == list(end.store_used[2:]) == [0, 0]
+    assert list(end.store[:2]) == [apq.robot_report_t.STORE_DENSE, apq.robot_report_t.STORE_SPARSE]
+    assert list(end.store_used[:2]) == [mixed.rec.reports[0].store_used, q.store_used]
     assert f"sparse store {q.store_used}/512 states, 0 updates skipped" in mixed.robot_errs[1]
     # The line loses nothing, but a busy image (the REPORT's Q checksum passes all
     # 279,841 joint states) may fill its receive ring with re-sends: the bytes that
