@@ -307,6 +307,13 @@ build/obj/firmware/rng.o: firmware/rng.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) $(DEPFLAGS) -c $< -o $@
 
+# Message signing (firmware/apq_sig.h): BLAKE2s and the trailer, map-independent,
+# firmware code (no heap, no float) that every process of a keyed run links.
+SIG_OBJ := build/obj/firmware/apq_blake2s.o build/obj/firmware/apq_sig.o
+$(SIG_OBJ): build/obj/firmware/%.o: firmware/%.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware $(DEPFLAGS) -c $< -o $@
+
 build/obj/host/%.o: firmware/host/%.c build/.cflags | build/lcmtypes/.stamp
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(LAYER_INC_host) $(LCM_CFLAGS) $(DEPFLAGS) -c $< -o $@
@@ -325,7 +332,7 @@ build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 build/bin/apq_sim: build/obj/sim-main/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
-    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(LCM_C_OBJ)
+    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(SIG_OBJ) $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 

@@ -9,7 +9,7 @@ UNIT_SRC  := $(wildcard tests/unit/test_*.c)
 UNIT_BINS := $(patsubst tests/unit/%.c,build/tests/%,$(UNIT_SRC))
 TEST_MAP  := 5x5
 TEST_LIBS_OBJ = $(SIM_CORE_OBJ) $(SIM_LOCKSTEP_OBJ) build/maps/$(TEST_MAP)/obj/sim_drive.o \
-  build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
+  build/obj/proc/proc_params.o build/obj/proc/proc_util.o $(SIG_OBJ) \
   build/maps/$(TEST_MAP)/libapq_core.a $(LCM_C_OBJ)
 
 # One source each, compiled and linked in one step: its headers go to build/tests/test_<module>.d.
@@ -27,9 +27,9 @@ test-integration: build ## run the multi-process LCM tests (pytest)
 
 # The host's C conversions and hash on stdin, for tests/python/test_facts.py
 # (it compares the Python ones with them).
-build/tests/facts_probe: tests/python/facts_probe.c build/.cflags
+build/tests/facts_probe: tests/python/facts_probe.c $(SIG_OBJ) build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< -o $@
+	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< $(SIG_OBJ) -o $@
 
 test-python: build build/tests/facts_probe ## run the host-tool tests (pytest)
 	PYTHONPATH=host_tools $(PY) -m pytest -q tests/python

@@ -140,3 +140,44 @@ def test_rom_values_errors_are_clear(tmp_path):
         rom_values(fake, "run `make x`")
     with pytest.raises(ToolError, match="cannot ask"):
         rom_values(tmp_path / "missing", "run `make x`")
+
+
+def test_blake2s_agrees_with_hashlib_on_random_inputs():
+    """firmware/apq_blake2s.c against hashlib.blake2s: random digest and key
+    lengths (0 = unkeyed) and messages of 0..300 bytes (block edges included)."""
+    import hashlib
+    rng = random.Random(18)
+    cases = []
+    for n in list(range(0, 130)) + [rng.randrange(130, 300) for _ in range(60)]:
+        out_len, key_len = rng.randrange(1, 33), rng.choice([0, 1, 16, 31, 32, rng.randrange(0, 33)])
+        cases.append((out_len, rng.randbytes(key_len), rng.randbytes(n)))
+    answers = probe([f"b2s {o} {k.hex() or '-'} {m.hex() or '-'}" for o, k, m in cases])
+    for (o, k, m), got in zip(cases, answers):
+        assert got == hashlib.blake2s(m, key=k, digest_size=o).hexdigest(), (o, k.hex(), m.hex())
+    assert probe(["b2s 33 - -", "b2s 0 - -"]) == ["refused", "refused"]
+
+
+def test_signing_trailer_agrees_with_the_c_recipe():
+    """apq_tools.sign's trailer is apq_sig_trailer's, byte for byte, and opens;
+    one flipped bit anywhere in message or trailer tag is a bad MAC."""
+    from apq_tools import sign
+    rng = random.Random(19)
+    cases = [(rng.randbytes(32), rng.randrange(16), rng.getrandbits(64),
+              rng.choice(["APQ_STEP", "APQ_ACTION", "run7_ROBOT", "X" * 63]), rng.randbytes(rng.randrange(0, 200)))
+             for _ in range(80)]
+    answers = probe([f"sig {k.hex()} {s} {c} {ch} {m.hex() or '-'}" for k, s, c, ch, m in cases])
+    for (k, s, c, ch, m), got in zip(cases, answers):
+        t = sign.trailer(k, s, c, ch, m)
+        assert got == t.hex()
+        o = sign.open_signed(k, ch, m + t)
+        assert (o.verdict, o.msg, o.sender, o.counter) == (sign.OK, m, s, c)
+        bit = rng.randrange(8 * (len(m) + 8)) if m else rng.randrange(64)
+        data = bytearray(m + t)
+        pos = bit // 8 if bit // 8 < len(m) else len(m) + 16 + (bit // 8 - len(m)) % 8
+        data[pos] ^= 1 << (bit % 8)
+        assert sign.open_signed(k, ch, bytes(data)).verdict == sign.BAD_MAC
+    r = sign.Receiver()
+    k = bytes(32)
+    a, b = sign.sign(k, 8, 5, "C", b"m"), sign.sign(k, 8, 6, "C", b"m")
+    assert [r.accept(k, "C", d, {8}).verdict for d in (a, b, a, b"m", sign.sign(k, 1, 9, "C", b"m"))] == \
+        [sign.OK, sign.OK, sign.REPLAYED, sign.UNSIGNED, sign.UNKNOWN_SENDER]
