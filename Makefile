@@ -104,7 +104,9 @@ help: ## list the targets and the main options
 	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) ROBOT2=$(ROBOT2) ROBOT3=$(ROBOT3) (robot k of the map:" \
 	  "host|qemu, the Cortex-M4 image under QEMU)" \
 	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)" \
-	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)"
+	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)" \
+	  "KEY_FILE=$(or $(KEY_FILE),new-per-run) (the run's key, mode 0600; default runs/<run>/run.key)" \
+	  "INSECURE=$(INSECURE) (1: processes accept unsigned messages)"
 
 all: build ## build everything (simulator, one robot per map, tests)
 
@@ -535,6 +537,12 @@ RUN_ARGS = $(APQ_RUN_ARGS)
 # STOCHASTIC=1: the stochastic verdict too (sim-run --stochastic, apq_sim --stochastic).
 STOCHASTIC ?= 0
 RUN_ARGS += $(if $(filter 1,$(STOCHASTIC)),--stochastic)
+# Signed messages (issue 18, lcmtypes/README.md): KEY_FILE=FILE: the run's key (mode 0600; default: a new
+# random key per run in the run folder, run.key); INSECURE=1: processes accept unsigned messages (no key
+# made unless KEY_FILE).
+RUN_ARGS += $(if $(KEY_FILE),--key-file $(KEY_FILE))
+INSECURE ?= 0
+RUN_ARGS += $(if $(filter 1,$(INSECURE)),--insecure)
 
 sim-run: build robot ## run the experiment on MAP (default 5x5; informed and uninformed) over LCM; results in runs/latest/ (QSTORE=sparse: sparse-store robots)
 	PYTHONPATH=host_tools $(PY) -m apq_tools sim-run $(RUN_ARGS)

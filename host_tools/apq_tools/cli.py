@@ -1,4 +1,4 @@
-"""Command line: `sim-run`, `analyze`, `csv`, `watch`, `docs-options` and `import-movingai`.
+"""Command line: `sim-run`, `analyze`, `csv`, `verify`, `watch`, `docs-options` and `import-movingai`.
 
 sim-run's run parameters, their ranges and defaults come from the C
 programs' parameter table (build/apq_params.json, written by `make build`),
@@ -19,6 +19,7 @@ from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, format_value, load_params
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S
 from .repo import DEFAULT_REPO, MAP_NAME, MAP_STARTS, STORES, SetupError, ToolError, import_types, is_map_path
+from .verify import cmd_verify, require_verified
 
 INITS = {"informed": ["informed"], "uninformed": ["uninformed"], "both": ["uninformed", "informed"]}
 
@@ -80,6 +81,14 @@ def _argument(p: Param):
     rom = "; built into the robots' ROM (make " + p.make_var + "=...)" if p.rom else ""
     kw["help"] = f"{p.help}{rng}{choices}{rom} (default {p.default})".replace("%", "%%")
     return kw
+
+
+def _verify_options(p) -> None:
+    p.add_argument("--key", type=Path, default=None, metavar="FILE",
+                   help="the run's key file, to verify the logs with (default: run.key beside each log, where "
+                        "sim-run writes it)")
+    p.add_argument("--no-verify", action="store_true",
+                   help="read the logs without verifying their signatures (e.g. the log of an --insecure run)")
 
 
 def _common(p, params: Params) -> None:
@@ -147,6 +156,14 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                         "a fixed table of slots: host robots build/maps-sparse/<map>/apq_robot (make robot "
                         "QSTORE=sparse), QEMU robots build/arm-sparse/<map>/apq_robot_uart.elf (make qemu-robot "
                         "QSTORE=sparse) (default dense)")
+    g.add_argument("--key-file", type=Path, default=None, metavar="FILE",
+                   help="the run's key (32 raw bytes or 64 hex digits; mode 0600), handed to every process; "
+                        "linked as run.key in the run folder (default: a new random key per run, written to "
+                        "run.key, mode 0600)")
+    g.add_argument("--insecure", action="store_true",
+                   help="every process runs with --insecure and accepts unsigned messages (e.g. an unsigned "
+                        "third-party robot); without --key-file no key is made and nothing is signed; the records "
+                        "logs are then analysed unverified")
     _common(g, params)
 
     ana = sub.add_parser("analyze", help="analyse existing logs into CSVs, figures and summary.json",
@@ -157,13 +174,29 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     ana.add_argument("--map", type=Path, default=None, metavar="FILE", dest="map_file",
                      help="the runs' map file, for the learned policies' figures (default: maps/<map>.map of "
                           "--repo, the map the RUN record names)")
+    _verify_options(ana)
     _common(ana, params)
 
     table = sub.add_parser("csv", help="write a log's per-trial table as CSV",
                            description="Write the per-trial table (" + ", ".join(TRIAL_COLUMNS) + ") of one log.")
     table.add_argument("log", type=Path, metavar="LOG", help="lcm-logger file of one run")
     table.add_argument("--out", type=Path, default=None, metavar="FILE", help="CSV file (default: stdout)")
+    _verify_options(table)
     _common(table, params)
+
+    v = sub.add_parser(
+        "verify", help="check that every event of a log is a signed message of the run",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Check every event of an LCM log of a keyed run: signed (the 24-byte trailer of\n"
+                    "lcmtypes/README.md, \"Signed messages\"), its MAC right under the key, its sender one its\n"
+                    "channel expects (the simulator for STEP and the records, robot k for robot k's ACTION and\n"
+                    "ROBOT) and its counter above that sender's last one in the log.",
+        epilog="Exit status: 0 every event verified (their count is printed); 1 an event does not (the first\n"
+               "is named: its place, channel, timestamp and why); 2 bad options, or an unreadable log or key.")
+    v.add_argument("log", type=Path, metavar="LOG", help="LCM log file (e.g. runs/latest/informed.lcmlog)")
+    v.add_argument("--key", type=Path, default=None, metavar="FILE",
+                   help="the run's key file (default: run.key beside LOG, where sim-run writes it)")
+    _common(v, params)
 
     w = sub.add_parser(
         "watch", help="live view of a running system (or of a replay) from another terminal",
@@ -236,7 +269,8 @@ def cmd_sim_run(args) -> int:
         values=values, port=args.port, out=(args.out or args.repo / "runs").resolve(),
         log_steps_max_trials=args.log_steps_max_trials, prefix=args.prefix, run_id=args.run_id, timeout=args.timeout,
         robots=tuple(getattr(args, f"robot{i}") for i in range(len(MAP_STARTS))), store=args.store, log_steps=args.log_steps,
-        robot_timeout=args.robot_timeout, stochastic=args.stochastic)
+        robot_timeout=args.robot_timeout, stochastic=args.stochastic, key_file=args.key_file,
+        insecure=args.insecure)
     return sim_run(cfg)
 
 
@@ -244,6 +278,8 @@ def cmd_analyze(args) -> int:
     from .summary import LogInput, analyze_logs, format_table, guess_init
 
     types = import_types(args.repo)
+    if not args.no_verify:
+        require_verified(args.logs, args.key, types, args.prefix)
     doc = analyze_logs([LogInput(p, guess_init(p)) for p in args.logs], args.out, types, args.repo, args.prefix,
                        strict=True, map_path=args.map_file)
     print(format_table(doc["runs"]))
@@ -253,6 +289,8 @@ def cmd_analyze(args) -> int:
 
 def cmd_csv(args) -> int:
     types = import_types(args.repo)
+    if not args.no_verify:
+        require_verified([args.log], args.key, types, args.prefix)
     log = read_run_log(args.log, types, args.prefix)
     require_records(log)
     text = format_csv(trial_columns(log.num_robots), trial_rows(log))
@@ -301,7 +339,7 @@ def cmd_docs_options(args) -> int:
     return 0
 
 
-COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch,
+COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "verify": cmd_verify, "watch": cmd_watch,
             "docs-options": cmd_docs_options, "import-movingai": movingai.run}
 
 

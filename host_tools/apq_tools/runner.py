@@ -49,7 +49,9 @@ from .params import SIM_RUN, format_value, load_params, q16, q16_text
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S, check_qemu_setup, qemu_robot_argv
 from .repo import (SetupError, ToolError, batch_binary, fnv1a32, fnv1a64, import_types, map_robots, robot_binary,
                    rom_dir, rom_values, sim_binary)
+from .sign import KEY_ENV, KEY_FILE_NAME, KeyFileError, read_key, write_new_key
 from .summary import LogInput, analyze_logs, format_table
+from .verify import verify_log
 
 LOGGER_START_TIMEOUT = 10.0  # s for a step logger to record its first probe
 HELLO_TIMEOUT = 10.0         # s for every robot to say it is up
@@ -81,6 +83,11 @@ class RunConfig:
     log_steps: bool = False  # the step log whatever the trials (--log-steps)
     robot_timeout: float | None = None  # apq_sim --timeout; None: the table's, or QEMU_ROBOT_TIMEOUT_S with QEMU
     stochastic: bool = False  # apq_sim --stochastic: the stochastic verdict beside the deterministic one
+    # The run's key (--key-file, make KEY_FILE=): None makes a new one per run in the run folder (run.key).
+    key_file: Path | None = None
+    insecure: bool = False  # --insecure (make INSECURE=1): every process accepts unsigned messages; no key unless
+    # key_file. Set by sim_run: the key file every process of this invocation reads (None: insecure, no key).
+    key_path: Path | None = None
 
     @property
     def sim_robot_timeout(self) -> float | None:
@@ -184,6 +191,45 @@ def check_setup(cfg: RunConfig) -> list[str]:
     return []
 
 
+def key_args(cfg: RunConfig) -> list[str]:
+    """What every process (simulator, robot, bridge) is told about the key: --key-file and/or --insecure."""
+    if cfg.key_path is None and not cfg.insecure:
+        raise ToolError("internal: no key file chosen for a keyed run")
+    return [*(["--key-file", str(cfg.key_path)] if cfg.key_path is not None else []),
+            *(["--insecure"] if cfg.insecure else [])]
+
+
+def key_env(cfg: RunConfig) -> dict[str, str]:
+    """The environment a third-party robot command needs besides its options: APQ_KEY_FILE, the key's
+    path (nothing in an --insecure run without a key)."""
+    return {} if cfg.key_path is None else {KEY_ENV: str(cfg.key_path)}
+
+
+def choose_key(cfg: RunConfig, folder: Path) -> Path | None:
+    """The run's key file: the user's --key-file (checked before anything starts, as the processes check it),
+    linked as folder/run.key so `verify` and `analyze` find it beside the logs; else, unless --insecure, a new
+    random key written to folder/run.key (mode 0600 from its creation). None: an --insecure run without a key.
+    The key itself is never printed nor logged: commands.txt and the messages name its path only."""
+    if cfg.key_file is not None:
+        path = cfg.key_file.resolve()
+        (folder / KEY_FILE_NAME).symlink_to(path)
+        return path
+    if cfg.insecure:
+        return None
+    path = folder / KEY_FILE_NAME
+    write_new_key(path)
+    return path
+
+
+def check_key_file(cfg: RunConfig) -> None:
+    """A --key-file the processes would refuse is refused here (exit 2), before the run folder exists."""
+    if cfg.key_file is not None:
+        try:
+            read_key(cfg.key_file)
+        except KeyFileError as e:
+            raise SetupError(f"--key-file (make KEY_FILE=): {e}") from None
+
+
 def _table_args(cfg: RunConfig, program: str) -> list[str]:
     """The run parameters sim-run hands to `program`: those both take, per the table."""
     args = []
@@ -195,7 +241,8 @@ def _table_args(cfg: RunConfig, program: str) -> list[str]:
 
 def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
     argv = [str(robot_binary(cfg.repo, cfg.map_name, cfg.store)), "--id", str(robot_id), "--init", init,
-            *_table_args(cfg, "apq_robot"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
+            *_table_args(cfg, "apq_robot"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id),
+            *key_args(cfg)]
     if cfg.map_robots[robot_id] == "qemu":
         return qemu_robot_argv(cfg.repo, cfg.map_name, argv, cfg.store)
     return argv
@@ -206,6 +253,7 @@ def sim_argv(cfg: RunConfig, url: str, run_id: int, records_log: Path) -> list[s
     return [str(sim_binary(cfg.repo)), "--map", str(cfg.map_path),
             *_table_args(cfg, "apq_sim"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id),
             "--records-log", str(records_log), *(["--timeout", format_value(timeout)] if timeout is not None else []),
+            *key_args(cfg),
             *(["--stochastic"] if cfg.stochastic else [])]
 
 
@@ -418,6 +466,17 @@ class SubRun:
                 proc.kill()
 
 
+def verify_notes(cfg: RunConfig, log: Path, types: ModuleType) -> list[str]:
+    """sim-run checks its records logs as `verify` does; one that does not verify is said in the table and
+    summary.json (and the run fails), but still analysed: the run just happened here."""
+    if cfg.key_path is None or cfg.insecure:  # an --insecure run may hold unsigned messages on purpose
+        return []
+    result = verify_log(log, read_key(cfg.key_path), types, cfg.prefix)
+    if result.ok:
+        return []
+    return [f"the records log does not verify: {result.bad}"]
+
+
 def _interrupt(signum, _frame):
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
@@ -439,9 +498,14 @@ def sim_run(cfg: RunConfig) -> int:
 def _sim_run(cfg: RunConfig) -> int:
     for warning in check_setup(cfg):
         print(f"sim-run: warning: {warning}", file=sys.stderr)
+    check_key_file(cfg)
     types = import_types(cfg.repo)
     folder = make_run_folder(cfg.out, cfg.map_name, cfg.seed)
     print(f"sim-run: results in {folder}", file=sys.stderr)
+    cfg.key_path = choose_key(cfg, folder)
+    if cfg.insecure:
+        print("sim-run: --insecure: every process accepts unsigned messages" +
+              ("" if cfg.key_path else " and signs nothing (no key)"), file=sys.stderr)
     deadline = Deadline(cfg.timeout)
     outcomes = []
     for init in cfg.inits:
@@ -463,6 +527,10 @@ def _sim_run(cfg: RunConfig) -> int:
     logged = [o for o in outcomes if o.log_path.exists()]
     if not logged:
         raise ToolError("nothing was logged; see the errors above and the *.stderr files in " + str(folder))
+    for o in logged:
+        for note in verify_notes(cfg, o.log_path, types):
+            print(f"sim-run: [{o.init}] error: {note}", file=sys.stderr)
+            o.failures.append(note)
     doc = analyze_logs([LogInput(o.log_path, o.init) for o in logged], folder, types, cfg.repo, cfg.prefix,
                        annotations=[o.failures for o in logged], map_path=cfg.map_path)
     print(format_table(doc["runs"]))

@@ -83,3 +83,60 @@ class Receiver:
             self.last[o.sender] = o.counter
         self.counts[o.verdict] += 1
         return o
+
+
+# ---- the run's key file ------------------------------------------------------
+# The C processes' --key-file rules (proc_util.c): 32 raw bytes, or 64 hex
+# digits and an optional newline; no group or other permission bits, since
+# whoever reads the key can forge every message of the run.
+
+KEY_FILE_NAME = "run.key"     # sim-run writes each run's key here, in the run folder
+KEY_ENV = "APQ_KEY_FILE"      # a third-party robot command (sim-run's cmd: robots) finds the key's path here
+
+
+class KeyFileError(ValueError):
+    """A key file that cannot be used (missing, readable by others, wrong length): exit 2."""
+
+
+def read_key(path, check_mode: bool = True) -> bytes:
+    """The 32-byte key in `path`; KeyFileError when it cannot be used."""
+    import os
+    import stat
+
+    try:
+        with open(path, "rb") as f:
+            st = os.fstat(f.fileno())
+            data = f.read(200)
+    except OSError as e:
+        raise KeyFileError(f"cannot read key file {path}: {e.strerror or e}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise KeyFileError(f"key file {path} is not a regular file")
+    if check_mode and st.st_mode & 0o077:
+        raise KeyFileError(f"key file {path} has mode {stat.S_IMODE(st.st_mode):04o}: group and others may read "
+                           f"it; `chmod 600 {path}`")
+    if len(data) == KEY_BYTES:
+        return data
+    text = data[:-1] if data.endswith(b"\n") else data
+    if len(text) == 2 * KEY_BYTES:
+        try:
+            return bytes.fromhex(text.decode("ascii"))
+        except (UnicodeDecodeError, ValueError):
+            pass
+    raise KeyFileError(f"key file {path}: expected {KEY_BYTES} raw bytes or {2 * KEY_BYTES} hex digits "
+                       f"(and an optional newline), got {len(data)} bytes")
+
+
+def write_new_key(path) -> bytes:
+    """A new random key written to `path`, which must not exist; mode 0600 from
+    the start (os.open's mode, not a chmod after), so no one else ever can read it."""
+    import os
+    import secrets
+
+    key = secrets.token_bytes(KEY_BYTES)
+    fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+    try:
+        os.write(fd, key)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    return key
