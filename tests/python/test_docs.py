@@ -147,3 +147,32 @@ def test_the_link_check_sees_a_broken_link_and_anchor(tmp_path):
                   "```\n[fenced](#not-a-link-either)\n```\n")
     assert list(links(md)) == ["#title-here", "#no-such"]
     assert anchors(md) == {"title-here"}
+
+
+def test_the_signing_example_is_right_and_the_third_party_snippet_signs_it(types):
+    """lcmtypes/README.md, "Signed messages": the worked example is what apq_tools.sign computes, and the
+    hashlib-only snippet for a third-party robot, run as written, makes the same trailer and opens it."""
+    from apq_tools import sign
+    from apq_tools.repo import fnv1a32
+
+    text = (REPO / "lcmtypes" / "README.md").read_text()
+    start, end = text.index(sign.EXAMPLE_BEGIN) + len(sign.EXAMPLE_BEGIN) + 1, text.index(sign.EXAMPLE_END)
+    map_hash = fnv1a32((REPO / "maps" / "5x5.map").read_bytes())
+    assert text[start:end] == sign.worked_example(types, map_hash), \
+        "lcmtypes/README.md's signing example is stale: paste `PYTHONPATH=host_tools python -m apq_tools.sign`"
+    example = text[start:end]
+    msg = sign.example_step(types, map_hash).encode()
+    trailer_hex = example.split("trailer:\n")[-1].split("\n")[0].replace(" ", "")
+    assert bytes.fromhex(trailer_hex) == sign.trailer(sign.EXAMPLE_KEY, 8, sign.EXAMPLE_COUNTER, "APQ_STEP", msg)
+
+    snippet = text[text.index("```python", text.index("### Signing in a third-party robot")) + len("```python"):]
+    snippet = snippet[:snippet.index("```")]
+    scope: dict = {}
+    exec(compile(snippet, "lcmtypes/README.md", "exec"), scope)
+    signed = scope["apq_sign"](sign.EXAMPLE_KEY, 8, sign.EXAMPLE_COUNTER, "APQ_STEP", msg)
+    assert signed == msg + bytes.fromhex(trailer_hex)
+    assert scope["apq_open"](sign.EXAMPLE_KEY, "APQ_STEP", signed) == (msg, 8, sign.EXAMPLE_COUNTER)
+    assert scope["apq_open"](bytes(32), "APQ_STEP", signed) is None  # another key
+    assert scope["apq_open"](sign.EXAMPLE_KEY, "APQ_ACTION", signed) is None  # another channel
+    assert scope["apq_open"](sign.EXAMPLE_KEY, "APQ_STEP", msg) is None  # unsigned
+    assert list(types.step_t.decode(signed).pos) == [16, 18, 0, 0]  # LCM's decoder ignores the trailer
