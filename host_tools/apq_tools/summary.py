@@ -123,6 +123,39 @@ def _fmt_number(value, digits: int = 1) -> str:
     return "-" if value is None else f"{value:,.{digits}f}"
 
 
+SIG_DROPS = ("unsigned", "bad_mac", "unknown_sender", "replayed")
+
+
+def _signing_processes(signing: dict) -> list[tuple[str, dict | None]]:
+    """("sim", counts), ("robot0", counts or None), ... of summary.json's "signing" object."""
+    return [("sim", signing.get("sim"))] + sorted((k, v) for k, v in signing.items() if k.startswith("robot"))
+
+
+def _signing_mode(signing: dict | None) -> str:
+    if not signing:
+        return "-"
+    if signing.get("keyed"):
+        return "keyed, unsigned accepted (--insecure)" if signing.get("insecure") else "keyed"
+    return "off (--insecure, no key)" if signing.get("insecure") else "off"
+
+
+def _forgeries(signing: dict | None) -> str:
+    """Per process, the messages its receiver dropped: bad MAC, unknown sender, replayed, and unsigned
+    unless it ran --insecure (then they were taken, and are shown apart)."""
+    if not signing:
+        return "-"
+    cells = []
+    for name, c in _signing_processes(signing):
+        if c is None:
+            cells.append(f"{name} ?")
+            continue
+        insecure = c.get("insecure", signing.get("insecure"))
+        dropped = sum(c.get(k, 0) for k in SIG_DROPS if not (insecure and k == "unsigned"))
+        taken = f" (+{c['unsigned']} unsigned taken)" if insecure and c.get("unsigned") else ""
+        cells.append(f"{name} {dropped}{taken}")
+    return ", ".join(cells)
+
+
 def format_table(runs: list[dict]) -> str:
     """The side-by-side comparison printed at the end of sim-run and analyze."""
     def explored(r):
@@ -184,6 +217,11 @@ def format_table(runs: list[dict]) -> str:
         ("evaluations within tolerance", stochastic(lambda st: f"{st['evaluations_within_tolerance']}")),
     ] if any(r.get("stochastic") for r in runs) else []
 
+    signing_rows = [
+        ("signing", lambda r: _signing_mode(r.get("signing"))),
+        ("forgeries dropped", lambda r: _forgeries(r.get("signing"))),
+    ] if any(r.get("signing") for r in runs) else []
+
     rows = [
         ("status", lambda r: r["status"]),
         ("trials", lambda r: f"{r['trials']:,}"),
@@ -201,6 +239,7 @@ def format_table(runs: list[dict]) -> str:
         ("wall time", lambda r: _fmt_number(r["wall_seconds"]) + " s"),
         ("steps/s", rate),
         ("missing trial records", lambda r: str(r["missing_trial_records"])),
+        *signing_rows,
     ]
     header = ["", *_labels(runs)]
     table = [header, *[[name, *[cell(r) for r in runs]] for name, cell in rows]]
