@@ -332,7 +332,8 @@ build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 build/bin/apq_sim: build/obj/sim-main/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
-    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(SIG_OBJ) $(LCM_C_OBJ)
+    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o build/obj/proc/proc_key.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o \
+    $(SIG_OBJ) $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
@@ -343,7 +344,7 @@ build/bin/apq_joint: build/obj/sim-main/joint_main.o build/obj/proc/proc_params.
 
 # What every robot process links (apq_robot, apq_bridge): the LCM half of a robot and the process helpers.
 ROBOT_HOST_OBJ := build/obj/host/robot_lcm.o build/obj/proc/proc_util.o build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o \
-  build/obj/proc/proc_params.o
+  build/obj/proc/proc_params.o build/obj/proc/proc_key.o $(SIG_OBJ)
 
 # ---- a map's ROM -----------------------------------------------------------------
 # $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP[,ANY_SIZE]): DIR/apq_map_config.h and

@@ -152,6 +152,17 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                 .help = "seconds between checkpoints (also at exit and on a signal)"},
     [PP_RESUME] = {.name = "resume", .kind = PROC_FLAG, .scopes = ROBOT, .flags = PROC_F_PROCESS,
                    .help = "start from the checkpoint FILE and its journal instead of the initial state"},
+    /* Signed messages (firmware/apq_sig.h, proc/proc_key.h): without a key a
+     * process must be told --insecure, so an unsigned run is never an accident. */
+    [PP_KEY_FILE] = {.name = "key-file", .kind = PROC_TEXT, .max_len = 500, .scopes = SIM | ROBOT | BRIDGE,
+                     .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE",
+                     .unset_help = "none: refused unless --insecure",
+                     .help = "the run's key: a file of exactly 32 bytes, or of 64 hex digits (and a newline), not "
+                             "readable or writable by group or others; every message sent is signed with it and "
+                             "every message received must be (drops counted in the ROBOT and RUN records)"},
+    [PP_INSECURE] = {.name = "insecure", .kind = PROC_FLAG, .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
+                     .help = "accept unsigned messages (without --key-file: sign nothing); bad MACs and replays "
+                             "are still dropped"},
     [PP_DROP_RATE] = {.name = "drop-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                       .metavar = "P", .help = "drop each protocol message sent or received with probability P"},
     [PP_DUP_RATE] = {.name = "dup-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,

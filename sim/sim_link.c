@@ -59,6 +59,14 @@ static int wrong_rom(sim_link_t *link, int robot_id, const apq_rom_values_t *rom
     return 1;
 }
 
+void sim_link_refuse(sim_link_t *link, int robot_id, const char *why)
+{
+    if (link->refused_robot >= 0) { return; }
+    link->refused_robot = robot_id;
+    link->refusal_own = 1;
+    snprintf(link->refusal, sizeof link->refusal, "robot %d: %s", robot_id, why);
+}
+
 int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
                        const apq_rom_values_t *rom, int64_t now)
 {

@@ -98,6 +98,7 @@ typedef struct {
     int64_t silent_us;
     int refused_robot;          /* the first robot whose ROM differed, or -1 */
     char refusal[720];          /* why: "robot 0: the ROM was built for ..." */
+    int refusal_own;            /* sim_link_refuse's: the refusal says it all (not a ROM's) */
     int64_t resends;
     int64_t dropped_undecodable, dropped_foreign, dropped_stale, dropped_bad_action;
 } sim_link_t;
@@ -116,6 +117,11 @@ void sim_link_on_undecodable(sim_link_t *link);
 int sim_link_on_action(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int action,
                        const apq_rom_values_t *rom, int64_t now);
 int sim_link_on_report(sim_link_t *link, int64_t run_id, int64_t seq, int robot_id, int64_t now);
+
+/* Refuse robot `robot_id` for a reason of the owner's (its messages cannot
+ * be verified, proc/proc_key.h): as a ROM mismatch ends the run (exit 2),
+ * refusal = "robot <id>: <why>". Only the first refusal stands. */
+void sim_link_refuse(sim_link_t *link, int robot_id, const char *why);
 
 /* Every robot has answered the current step (reported, for a SHUTDOWN step);
  * never once the link is refused. */

@@ -173,7 +173,12 @@ static sim_session_status_t await_answers(sim_session_t *s, const apq_obs_t *obs
         }
         int todo = sim_link_poll(l, now(s));
         if (todo == SIM_LINK_REFUSED) {
-            snprintf(s->abort_text, sizeof s->abort_text, "refusing a robot built for another world: %s", l->refusal);
+            if (l->refusal_own) {
+                snprintf(s->abort_text, sizeof s->abort_text, "%s", l->refusal);
+            } else {
+                snprintf(s->abort_text, sizeof s->abort_text, "refusing a robot built for another world: %s",
+                         l->refusal);
+            }
             s->abort_reason = s->abort_text;
             return SIM_SESSION_REFUSED;
         }

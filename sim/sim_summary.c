@@ -178,6 +178,48 @@ static void write_drops(sim_json_t *j, const sim_summary_t *s)
     sim_json_end_object(j);
 }
 
+static void write_sig_counts(sim_json_t *j, const sim_summary_sig_counts_t *c)
+{
+    key_int(j, "accepted", c->accepted);
+    key_int(j, "unsigned", c->unsigned_);
+    key_int(j, "bad_mac", c->bad_mac);
+    key_int(j, "unknown_sender", c->unknown_sender);
+    key_int(j, "replayed", c->replayed);
+}
+
+/* "signing": absent unless the runner signs (the LCM simulator). */
+static void write_signing(sim_json_t *j, const sim_summary_t *s)
+{
+    if (!s->have_signing) { return; }
+    sim_json_key(j, "signing");
+    sim_json_begin_object(j);
+    sim_json_key(j, "keyed");
+    sim_json_bool(j, s->sig_keyed);
+    sim_json_key(j, "insecure");
+    sim_json_bool(j, s->sig_insecure);
+    sim_json_key(j, "sim");
+    sim_json_begin_object(j);
+    write_sig_counts(j, &s->sig_sim);
+    sim_json_end_object(j);
+    for (int r = 0; r < s->num_robots; r++) {
+        char key[16];
+        snprintf(key, sizeof key, "robot%d", r);
+        sim_json_key(j, key);
+        if (!s->have_robot_sig[r]) {
+            sim_json_null(j);
+            continue;
+        }
+        sim_json_begin_object(j);
+        sim_json_key(j, "keyed");
+        sim_json_bool(j, s->robot_sig_keyed[r]);
+        sim_json_key(j, "insecure");
+        sim_json_bool(j, s->robot_sig_insecure[r]);
+        write_sig_counts(j, &s->robot_sig[r]);
+        sim_json_end_object(j);
+    }
+    sim_json_end_object(j);
+}
+
 static void write_store(sim_json_t *j, const sim_summary_t *s)
 {
     sim_json_key(j, "store");
@@ -440,6 +482,7 @@ int sim_summary_format(const sim_summary_t *s, char *buf, size_t size)
     write_optimal(&j, s);
     write_nash(&j, s);
     write_stochastic(&j, s);
+    write_signing(&j, s);
     sim_json_end_object(&j);
     return sim_json_finish(&j);
 }

@@ -42,6 +42,12 @@ typedef struct {
     int64_t duplicates, dropped_undecodable, dropped_foreign, dropped_stale;
 } sim_summary_robot_drops_t;
 
+/* What a receiver did with signed messages (firmware/apq_sig.h): accepted,
+ * and dropped by kind (unsigned: with --insecure taken unverified). */
+typedef struct {
+    int64_t accepted, unsigned_, bad_mac, unknown_sender, replayed;
+} sim_summary_sig_counts_t;
+
 /* A robot's Q store (apq_store_stats, robot_report_t): which store, the
  * joint states it can hold, those it holds, the updates it skipped because a
  * new state found no slot, and the bytes of its learning state; the
@@ -102,6 +108,15 @@ typedef struct {
     sim_verdict_track_t stochastic_track;
     uint8_t have_stochastic_eval; /* 0: no evaluation yet (its values null) */
     sim_game_eval_t stochastic_final;
+    /* "signing": the run's signed messages (LCM runs only; absent in batch
+     * runs, so their record is as before): whether the simulator had a key
+     * and --insecure, its counts, each reporting robot's */
+    uint8_t have_signing;
+    uint8_t sig_keyed, sig_insecure;
+    sim_summary_sig_counts_t sig_sim;
+    uint8_t have_robot_sig[APQ_MAX_ROBOTS];
+    uint8_t robot_sig_keyed[APQ_MAX_ROBOTS], robot_sig_insecure[APQ_MAX_ROBOTS];
+    sim_summary_sig_counts_t robot_sig[APQ_MAX_ROBOTS];
     /* output files the runner wrote next to summary.json; "" = null */
     char trials_csv[256], evals_csv[256];
     /* accumulated from the trials */

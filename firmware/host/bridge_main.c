@@ -596,6 +596,8 @@ static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int 
             return 2;
         }
     }
+    /* The run's key (proc_key.h): the LCM side signs and verifies with it. */
+    if (proc_sig_from_options(v, prog, &b->rl.sig) != 0) { return 2; }
     b->rl.run_id = v->v[PP_RUN_ID].i64;
     b->rl.robot_id = (uint8_t)id;
     b->rl.dropped_undecodable = &b->dropped_undecodable;

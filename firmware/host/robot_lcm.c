@@ -12,13 +12,41 @@
 
 _Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS, "a step carries the observation's robots");
 
+/* Before its first step, a keyed robot that hears only steps it cannot
+ * verify (for the start window) ends with exit 2: the simulator is unkeyed
+ * or has another key. Once a valid step came, forgeries are only counted. */
+static void check_sig_start(robot_lcm_t *l, apq_sig_verdict_t v)
+{
+    const apq_sig_rx_t *rx = &l->sig.rx;
+    if (l->got_step || rx->accepted > 0 || (v != APQ_SIG_UNSIGNED && v != APQ_SIG_BAD_MAC)) { return; }
+    const double now = proc_now();
+    if (l->first_bad_step == 0) { l->first_bad_step = now; }
+    const uint32_t unsigned_n = rx->dropped[APQ_SIG_UNSIGNED], bad_n = rx->dropped[APQ_SIG_BAD_MAC];
+    if (now - l->first_bad_step < ROBOT_LCM_SIG_START_S || unsigned_n + bad_n < ROBOT_LCM_SIG_START_N) { return; }
+    if (bad_n == 0) {
+        fprintf(stderr, "%s: the simulator's steps are unsigned (%u dropped): run the simulator with --key-file "
+                        "(the run's key) or start this robot with --insecure\n", l->who, (unsigned)unsigned_n);
+    } else {
+        fprintf(stderr, "%s: the simulator's steps fail their MAC (%u dropped%s): wrong key? give this robot the "
+                        "run's key (--key-file)\n", l->who, (unsigned)bad_n,
+                unsigned_n ? ", and unsigned ones" : "");
+    }
+    l->fatal = 2;
+}
+
 static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    (void)channel;
     robot_lcm_t *l = user;
     int n = proc_fault_copies(&l->fault_rx);
+    if (n == 0) { return; }
+    apq_sig_verdict_t v;
+    if (!proc_sig_accept(&l->sig, APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_SIM), channel, rbuf->data,
+                         (size_t)rbuf->data_size, &v)) {
+        check_sig_start(l, v);
+        return;
+    }
     apq_step_t msg;
-    if (n > 0 && apq_step_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+    if (apq_step_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
         *l->dropped_undecodable += (uint64_t)n;
         return;
     }
@@ -35,6 +63,7 @@ int robot_lcm_open(robot_lcm_t *l, const proc_buses_t *buses, const char *prefix
     snprintf(l->ch_action, sizeof l->ch_action, "%sACTION", prefix);
     snprintf(l->ch_robot, sizeof l->ch_robot, "%sROBOT", prefix);
     l->last_message = proc_now();
+    proc_sig_start(&l->sig, l->robot_id);
     return proc_buses_open(buses, 1u << PROC_BUS_STEP | 1u << PROC_BUS_ANSWER, l->lcm, prog);
 }
 
@@ -114,10 +143,14 @@ int robot_lcm_next_step(robot_lcm_t *l, int64_t last_seq, int64_t *seq, apq_obs_
     return 0;
 }
 
-static void publish_faulty(robot_lcm_t *l, const char *channel, const void *data, int len)
+/* Sign once (a copy proc_fault makes is the same bytes: a replay), then publish. */
+static void publish_faulty(robot_lcm_t *l, const char *channel, uint8_t *data, int len, size_t cap)
 {
+    if (len < 0) { return; }
+    size_t signed_len = proc_sig_sign(&l->sig, channel, data, (size_t)len, cap);
+    if (signed_len == 0) { return; }
     for (int n = proc_fault_copies(&l->fault_tx); n > 0; n--) {
-        lcm_publish(l->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)len);
+        lcm_publish(l->lcm[PROC_BUS_ANSWER], channel, data, (unsigned)signed_len);
     }
 }
 
@@ -126,9 +159,9 @@ void robot_lcm_send_action(robot_lcm_t *l, int64_t seq, uint8_t action)
     apq_action_t msg = {.run_id = l->run_id, .seq = seq, .robot_id = (int8_t)l->robot_id, .action = (int8_t)action,
                         .rom_gamma_q16 = l->rom.gamma_q16, .rom_success_q16 = l->rom.success_q16,
                         .rom_reward_step_q16 = l->rom.reward_step_q16};
-    uint8_t buf[64];
-    int len = apq_action_t_encode(buf, 0, (int)sizeof buf, &msg);
-    publish_faulty(l, l->ch_action, buf, len);
+    uint8_t buf[64 + APQ_SIG_TRAILER_BYTES];
+    int len = apq_action_t_encode(buf, 0, (int)sizeof buf - APQ_SIG_TRAILER_BYTES, &msg);
+    publish_faulty(l, l->ch_action, buf, len, sizeof buf);
 }
 
 void robot_lcm_hello_if_due(robot_lcm_t *l, double now)
@@ -188,8 +221,16 @@ void robot_lcm_send_report(robot_lcm_t *l, const robot_lcm_account_t *a)
     m.agent_bytes = (int64_t)a->agent_bytes;
     m.value_capacity = (int32_t)a->value_capacity;
     m.values_used = (int32_t)a->values_used;
-    uint8_t buf[256];
-    int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf, &m);
-    publish_faulty(l, l->ch_robot, buf, len);
+    const apq_sig_rx_t *rx = &l->sig.rx;
+    m.sig_keyed = (int8_t)l->sig.keyed;
+    m.sig_insecure = (int8_t)l->sig.insecure;
+    m.sig_accepted = (int32_t)rx->accepted;
+    m.sig_unsigned = (int32_t)rx->dropped[APQ_SIG_UNSIGNED];
+    m.sig_bad_mac = (int32_t)rx->dropped[APQ_SIG_BAD_MAC];
+    m.sig_unknown_sender = (int32_t)rx->dropped[APQ_SIG_UNKNOWN_SENDER];
+    m.sig_replayed = (int32_t)rx->dropped[APQ_SIG_REPLAYED];
+    uint8_t buf[256 + APQ_SIG_TRAILER_BYTES];
+    int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf - APQ_SIG_TRAILER_BYTES, &m);
+    publish_faulty(l, l->ch_robot, buf, len, sizeof buf);
     l->shutdown_seen = 1;
 }

@@ -10,7 +10,17 @@
  * <prefix>ROBOT, both on the answer bus, with the run id, the robot id and
  * the robot's ROM values, each message subject to --drop-rate/--dup-rate
  * (proc_fault.h). It holds no agent and links no map: the caller says
- * which seq it answered last and what its account is. */
+ * which seq it answered last and what its account is.
+ *
+ * Signed messages (proc/proc_key.h, firmware/apq_sig.h): with the run's key
+ * every ACTION and ROBOT message is signed as sender robot_id (each copy
+ * proc_fault makes is the same bytes) and every step must be signed by the
+ * simulator (sender APQ_SIG_SENDER_SIM) with a counter above the last one:
+ * others are dropped and counted (the ROBOT record states the counts). A
+ * robot that has taken no step yet and hears only unsigned or only
+ * bad-MAC steps for ROBOT_LCM_SIG_START_S (at least ROBOT_LCM_SIG_START_N
+ * of them) ends with exit 2 and says why: the simulator is not keyed, or
+ * has another key. */
 #ifndef ROBOT_LCM_H
 #define ROBOT_LCM_H
 
@@ -21,7 +31,12 @@
 #include "apq_step_t.h"
 #include "apq_types.h"
 #include "proc_fault.h"
+#include "proc_key.h"
 #include "proc_util.h"
+
+/* The start window of the signature refusal (see above). */
+#define ROBOT_LCM_SIG_START_S 1.0
+#define ROBOT_LCM_SIG_START_N 5
 
 typedef struct {
     /* Set by the caller before robot_lcm_open. */
@@ -35,6 +50,7 @@ typedef struct {
     apq_rom_values_t rom;     /* stated in every action_t; each new step's world must agree */
     proc_fault_t fault_tx, fault_rx;
     uint64_t *dropped_undecodable, *dropped_foreign; /* the caller's counters (a host robot checkpoints them) */
+    proc_sig_t sig;           /* proc_sig_from_options; robot_lcm_open starts it as sender robot_id */
     /* The module's. */
     lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
     char ch_step[96], ch_action[96], ch_robot[96];
@@ -45,6 +61,7 @@ typedef struct {
     int fatal;                /* the exit status that ends the robot, 0 while it runs */
     int refused_rom;          /* the world differs from the ROM: say so in hellos before leaving */
     double last_message, last_hello;
+    double first_bad_step;    /* when the first dropped unsigned or bad-MAC step came (0: none yet) */
 } robot_lcm_t;
 
 /* A robot's final account, as <prefix>ROBOT states it (apq_robot_report_t

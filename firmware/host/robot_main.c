@@ -248,7 +248,11 @@ static int robot_setup(robot_t *r, proc_values_t *v, int argc, char **argv)
         fprintf(stderr, "%s: learning parameters rejected\n", prog);
         return 2;
     }
+    proc_sig_t sig; /* --key-file / --insecure (proc_key.h) */
+    if (proc_sig_from_options(v, prog, &sig) != 0) { return 2; }
     join_setup(r, v);
+    r->port.lcm.sig = sig;
+    memset(&sig, 0, sizeof sig);
     return PORT_RUN;
 }
 

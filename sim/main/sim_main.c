@@ -22,7 +22,20 @@
  * flushed to the kernel (one write(2) per record) before the run goes on: a
  * killed simulator loses no record it made. The file is fsynced once, at the
  * end of the run (finished or aborted): a power cut can still lose what the
- * kernel had not written back. The buses: proc_util.h, lcmtypes/README.md. */
+ * kernel had not written back. The buses: proc_util.h, lcmtypes/README.md.
+ *
+ * Signed messages (--key-file, proc/proc_key.h, firmware/apq_sig.h): every
+ * step publication (re-sends too) is signed anew as the simulator (sender
+ * APQ_SIG_SENDER_SIM); proc_fault's duplicates are the same bytes, replays
+ * the robots drop. Every record is signed once, and the records log and the
+ * records bus get the same bytes; a robot's report is relayed with its own
+ * trailer. An ACTION or ROBOT message must be signed by the robot it names,
+ * with a counter above that robot's last: others are dropped and counted
+ * (the RUN record and summary.json's "signing"). While the first step
+ * waits for its answers, a robot whose messages are all unsigned or all
+ * fail their MAC (SIM_SIG_START_N of them over SIM_SIG_START_S) is refused
+ * at once (exit 2, saying which robot and why); later forgeries are only
+ * counted. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <inttypes.h>
@@ -46,6 +59,7 @@
 #include "apq_summary_t.h"
 #include "apq_trial_t.h"
 #include "proc_fault.h"
+#include "proc_key.h"
 #include "proc_params.h"
 #include "proc_util.h"
 #include "sim_policy.h"
@@ -59,6 +73,10 @@ _Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS && APQ_EVAL_T_MAX_ROBOTS 
                    APQ_TRIAL_T_MAX_ROBOTS == APQ_MAX_ROBOTS && APQ_RUN_T_MAX_ROBOTS == APQ_MAX_ROBOTS &&
                    APQ_SAMPLE_T_MAX_ROBOTS == APQ_MAX_ROBOTS,
                "the messages carry up to APQ_MAX_ROBOTS robots");
+
+/* The start-phase refusal of a robot whose messages cannot be verified. */
+#define SIM_SIG_START_N 3
+#define SIM_SIG_START_S 0.4
 
 static sim_map_t map;
 static sim_world_t world;
@@ -88,6 +106,10 @@ typedef struct {
     int stochastic;             /* --stochastic: the stochastic verdict, solved before the run */
     sim_verdict_t verdict;
     char verdict_failure[300];
+    proc_sig_t sig;             /* --key-file, --insecure: the signer and the receiver of ACTION and ROBOT */
+    uint32_t sig_bad[APQ_MAX_ROBOTS][APQ_SIG_VERDICTS]; /* per claimed robot, before it was first verified */
+    uint8_t sig_verified[APQ_MAX_ROBOTS];               /* a message of the robot was accepted */
+    double sig_first_bad[APQ_MAX_ROBOTS];
 } sim_lcm_t;
 
 /* The session's clock: microseconds of the monotonic clock. */
@@ -129,6 +151,7 @@ typedef struct {
     double resend_ms, timeout, startup_timeout, progress, drop_rate, dup_rate;
     int resend_fixed;           /* --resend-ms given: a fixed interval; else the adaptive timer */
     uint64_t fault_seed;
+    proc_sig_t sig;             /* --key-file, --insecure */
 } sim_opts_t;
 
 /* -1: run with *out; else the exit code (0 after --help, 2 for bad options). */
@@ -154,6 +177,7 @@ static int parse_options(int argc, char **argv, sim_opts_t *out)
     proc_params_to_world(&v, &out->wp);
     proc_params_to_run(&v, &out->rp);
     out->stochastic = proc_params_to_verdict(&v, &out->verdict);
+    if (proc_sig_from_options(&v, argv[0], &out->sig) != 0) { return 2; }
     return -1;
 }
 
@@ -168,52 +192,97 @@ static void log_record(sim_lcm_t *s, const char *channel, const void *data, int 
     if (lcm_eventlog_write_event(s->log, &ev) != 0 || fflush(s->log->f) != 0) { s->log_errno = errno ? errno : EIO; }
 }
 
-/* One record: into the records log first (the copy no listener can lose),
- * then on the records bus for anyone listening. */
-static void record(sim_lcm_t *s, const char *channel, const void *data, int len)
+/* One record, signed once (buf has room for the trailer: cap): into the
+ * records log first (the copy no listener can lose), then the same bytes
+ * on the records bus for anyone listening. */
+static void record(sim_lcm_t *s, const char *channel, uint8_t *buf, int len, size_t cap)
 {
     if (len < 0) { return; }
-    log_record(s, channel, data, len);
-    lcm_publish(s->lcm[PROC_BUS_RECORDS], channel, data, (unsigned)len);
+    const size_t n = proc_sig_sign(&s->sig, channel, buf, (size_t)len, cap);
+    if (n == 0) { return; }
+    log_record(s, channel, buf, (int)n);
+    lcm_publish(s->lcm[PROC_BUS_RECORDS], channel, buf, (unsigned)n);
 }
 
 /* Encode a message of lcm-gen type T into a buffer and record it. */
 #define RECORD(s, T, channel, msg)                                                                               \
     do {                                                                                                         \
-        static uint8_t buf_[SIM_SUMMARY_TEXT_MAX + 1024];                                                        \
-        if (T##_encoded_size(msg) > (int)sizeof buf_) {                                                          \
+        static uint8_t buf_[SIM_SUMMARY_TEXT_MAX + 1024 + APQ_SIG_TRAILER_BYTES];                                \
+        const int cap_ = (int)sizeof buf_ - APQ_SIG_TRAILER_BYTES;                                               \
+        if (T##_encoded_size(msg) > cap_) {                                                                      \
             fprintf(stderr, "sim: error: a %s record of %d bytes does not fit; not recorded\n", #T,             \
                     T##_encoded_size(msg));                                                                      \
             break;                                                                                               \
         }                                                                                                        \
-        record(s, channel, buf_, T##_encode(buf_, 0, (int)sizeof buf_, msg));                                    \
+        record(s, channel, buf_, T##_encode(buf_, 0, cap_, msg), sizeof buf_);                                   \
     } while (0)
 
-static void action_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
+/* Before the first step is answered: a robot none of whose messages
+ * verified, that sent SIM_SIG_START_N unsigned or bad-MAC ones over
+ * SIM_SIG_START_S, is refused (exit 2), with what to do about it. */
+static void sig_start_check(sim_lcm_t *s, int robot_id, apq_sig_verdict_t v)
 {
-    apq_action_t msg;
-    if (apq_action_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
-        sim_session_on_undecodable(&s->ses);
+    if (robot_id < 0 || robot_id >= s->num_robots || s->sig_verified[robot_id] || s->ses.link.seq > 1 ||
+        (v != APQ_SIG_UNSIGNED && v != APQ_SIG_BAD_MAC)) {
         return;
     }
-    const proc_rom_t rom = {msg.rom_gamma_q16, msg.rom_success_q16, msg.rom_reward_step_q16};
-    sim_session_on_action(&s->ses, msg.run_id, msg.seq, msg.robot_id, msg.action, &rom);
+    uint32_t *bad = s->sig_bad[robot_id];
+    const double now = proc_now();
+    if (bad[APQ_SIG_UNSIGNED] + bad[APQ_SIG_BAD_MAC] == 0) { s->sig_first_bad[robot_id] = now; }
+    bad[v]++;
+    const uint32_t total = bad[APQ_SIG_UNSIGNED] + bad[APQ_SIG_BAD_MAC];
+    if (total < SIM_SIG_START_N || now - s->sig_first_bad[robot_id] < SIM_SIG_START_S) { return; }
+    char why[300];
+    if (bad[APQ_SIG_BAD_MAC] == 0) {
+        snprintf(why, sizeof why, "its messages are unsigned (%u dropped): start it with --key-file (the run's key) "
+                                  "or run the simulator with --insecure", (unsigned)total);
+    } else {
+        snprintf(why, sizeof why, "its messages fail their MAC (%u dropped): wrong key? start it with --key-file "
+                                  "and the run's key", (unsigned)bad[APQ_SIG_BAD_MAC]);
+    }
+    sim_link_refuse(&s->ses.link, robot_id, why);
+}
+
+/* The signature of a robot's message: 1 to take it. The signer must be
+ * the robot the message names (robot_id: -1 when it did not decode). */
+static int sig_accept(sim_lcm_t *s, const lcm_recv_buf_t *rbuf, const char *channel, int robot_id)
+{
+    const uint16_t allowed =
+        robot_id >= 0 && robot_id < s->num_robots ? APQ_SIG_SENDER_BIT(robot_id) : 0;
+    apq_sig_verdict_t v;
+    if (proc_sig_accept(&s->sig, allowed, channel, rbuf->data, (size_t)rbuf->data_size, &v)) {
+        if (v == APQ_SIG_OK && s->sig.keyed && allowed) { s->sig_verified[robot_id] = 1; }
+        return 1;
+    }
+    sig_start_check(s, robot_id, v);
+    return 0;
 }
 
 static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    (void)channel;
     sim_lcm_t *s = user;
-    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { action_message(s, rbuf); }
+    int n = proc_fault_copies(&s->fault_rx);
+    if (n == 0) { return; }
+    apq_action_t msg;
+    const int ok = apq_action_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) >= 0;
+    if (!sig_accept(s, rbuf, channel, ok ? msg.robot_id : -1)) { return; }
+    for (; n > 0; n--) { /* proc_fault's copies of one verified datagram */
+        if (!ok) {
+            sim_session_on_undecodable(&s->ses);
+            continue;
+        }
+        const proc_rom_t rom = {msg.rom_gamma_q16, msg.rom_success_q16, msg.rom_reward_step_q16};
+        sim_session_on_action(&s->ses, msg.run_id, msg.seq, msg.robot_id, msg.action, &rom);
+    }
 }
 
-static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
+static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf, int ok, const apq_robot_report_t *m)
 {
-    apq_robot_report_t msg;
-    if (apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) < 0) {
+    if (!ok) {
         sim_session_on_undecodable(&s->ses);
         return;
     }
+    const apq_robot_report_t msg = *m;
     if (sim_session_on_report(&s->ses, msg.run_id, msg.seq, msg.robot_id) == SIM_LINK_ACCEPTED) {
         s->report[msg.robot_id] = msg;
         s->have_report[msg.robot_id] = 1;
@@ -228,9 +297,13 @@ static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf)
 
 static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
-    (void)channel;
     sim_lcm_t *s = user;
-    for (int n = proc_fault_copies(&s->fault_rx); n > 0; n--) { report_message(s, rbuf); }
+    int n = proc_fault_copies(&s->fault_rx);
+    if (n == 0) { return; }
+    apq_robot_report_t msg;
+    const int ok = apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) >= 0;
+    if (!sig_accept(s, rbuf, channel, ok ? msg.robot_id : -1)) { return; }
+    for (; n > 0; n--) { report_message(s, rbuf, ok, &msg); }
 }
 
 static void publish_step(void *ctx, int64_t seq, const apq_obs_t *obs)
@@ -246,10 +319,12 @@ static void publish_step(void *ctx, int64_t seq, const apq_obs_t *obs)
         m.last_action[i] = (int8_t)obs->last_action[i];
         m.reward_q16[i] = obs->reward[i];
     }
-    uint8_t buf[128];
-    int len = apq_step_t_encode(buf, 0, (int)sizeof buf, &m);
+    uint8_t buf[128 + APQ_SIG_TRAILER_BYTES];
+    int len = apq_step_t_encode(buf, 0, 128, &m);
+    /* Signed anew each publication (a re-send too); proc_fault's copies are the same bytes. */
+    const size_t n_bytes = len < 0 ? 0 : proc_sig_sign(&s->sig, s->ch_step, buf, (size_t)len, sizeof buf);
     for (int n = proc_fault_copies(&s->fault_tx); n > 0; n--) {
-        lcm_publish(s->lcm[PROC_BUS_STEP], s->ch_step, buf, (unsigned)len);
+        if (n_bytes) { lcm_publish(s->lcm[PROC_BUS_STEP], s->ch_step, buf, (unsigned)n_bytes); }
     }
 }
 
@@ -396,6 +471,14 @@ static void publish_run(sim_lcm_t *s, int8_t status, const char *message, const 
         m.store_used[r] = rep ? rep->store_used : 0;
         m.skipped_updates[r] = rep ? rep->skipped_updates : 0;
     }
+    const apq_sig_rx_t *rx = &s->sig.rx;
+    m.sig_keyed = (int8_t)s->sig.keyed;
+    m.sig_insecure = (int8_t)s->sig.insecure;
+    m.sig_accepted = (int32_t)rx->accepted;
+    m.sig_unsigned = (int32_t)rx->dropped[APQ_SIG_UNSIGNED];
+    m.sig_bad_mac = (int32_t)rx->dropped[APQ_SIG_BAD_MAC];
+    m.sig_unknown_sender = (int32_t)rx->dropped[APQ_SIG_UNKNOWN_SENDER];
+    m.sig_replayed = (int32_t)rx->dropped[APQ_SIG_REPLAYED];
     RECORD(s, apq_run_t, s->ch_run, &m);
 }
 
@@ -413,6 +496,14 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
     sum->sim_drops = (sim_summary_sim_drops_t){.resends = l->resends, .dropped_undecodable = l->dropped_undecodable,
                                                .dropped_foreign = l->dropped_foreign,
                                                .dropped_stale = l->dropped_stale + l->dropped_bad_action};
+    const apq_sig_rx_t *rx = &s->sig.rx;
+    sum->have_signing = 1;
+    sum->sig_keyed = (uint8_t)s->sig.keyed;
+    sum->sig_insecure = (uint8_t)s->sig.insecure;
+    sum->sig_sim = (sim_summary_sig_counts_t){.accepted = rx->accepted, .unsigned_ = rx->dropped[APQ_SIG_UNSIGNED],
+                                              .bad_mac = rx->dropped[APQ_SIG_BAD_MAC],
+                                              .unknown_sender = rx->dropped[APQ_SIG_UNKNOWN_SENDER],
+                                              .replayed = rx->dropped[APQ_SIG_REPLAYED]};
     int init_code = -1, inits_differ = 0;
     for (int r = 0; r < s->num_robots; r++) {
         sum->sim_drops.longest_wait_s[r] = (double)l->longest_wait_us[r] / 1e6;
@@ -430,6 +521,13 @@ static void publish_summary(sim_lcm_t *s, const char *status, const char *messag
                                                           .dropped_undecodable = rep->dropped_undecodable,
                                                           .dropped_foreign = rep->dropped_foreign,
                                                           .dropped_stale = rep->dropped_stale};
+        sum->have_robot_sig[r] = 1;
+        sum->robot_sig_keyed[r] = (uint8_t)(rep->sig_keyed != 0);
+        sum->robot_sig_insecure[r] = (uint8_t)(rep->sig_insecure != 0);
+        sum->robot_sig[r] = (sim_summary_sig_counts_t){.accepted = rep->sig_accepted, .unsigned_ = rep->sig_unsigned,
+                                                       .bad_mac = rep->sig_bad_mac,
+                                                       .unknown_sender = rep->sig_unknown_sender,
+                                                       .replayed = rep->sig_replayed};
         if (rep->store == APQ_ROBOT_REPORT_T_STORE_DENSE || rep->store == APQ_ROBOT_REPORT_T_STORE_SPARSE ||
             rep->store == APQ_ROBOT_REPORT_T_STORE_VALUES) {
             sim_summary_store_t *st = &sum->store[r];
@@ -646,6 +744,9 @@ int main(int argc, char **argv)
         }
         s.stochastic = 1;
     }
+    s.sig = o.sig;
+    memset(&o.sig, 0, sizeof o.sig);
+    proc_sig_start(&s.sig, APQ_SIG_SENDER_SIM);
     proc_fault_init(&s.fault_tx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 100);
     proc_fault_init(&s.fault_rx, o.drop_rate, o.dup_rate, o.fault_seed * 4 + 101);
     proc_buses_t buses;
