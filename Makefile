@@ -422,7 +422,7 @@ $(1)/obj/apq_rom.o: $(2)/apq_rom.c $$(FLAGS_$(3)) | $(2)/apq_map_config.h $$(TOO
 	@mkdir -p $$(@D)
 	$$(CORE_CC_$(3)) $(4) -Ifirmware -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
-$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_multi.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
+$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_multi.o $(1)/obj/apq_common.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
 	$$(call forbid_heap_and_float,$(3))
 	@rm -f $$@ && $$(AR_$(3)) rcs $$@ $$^
 

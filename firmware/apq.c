@@ -3,19 +3,11 @@
 
 #include <string.h>
 
+#include "apq_common.h"
 #include "fnv1a.h"
 
 #if !APQ_LEARNER_MULTI /* the N-robot learner is apq_multi.c */
 _Static_assert(APQ_NUM_ROBOTS == 2, "a two-player game: the joint state (pos0, pos1) and the other robot");
-
-int apq_params_check(const apq_params_t *p)
-{
-    if (p->alpha0 <= 0 || p->alpha0 > Q16_ONE) { return APQ_ERR_PARAM; }
-    if (p->epsilon0 < 0 || p->epsilon0 > Q16_ONE) { return APQ_ERR_PARAM; }
-    if (p->sample_len < 1 || p->sample_len > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
-    if (p->informed > 1) { return APQ_ERR_PARAM; }
-    return APQ_OK;
-}
 
 /* ---- the store seam ------------------------------------------------------
  * The learning algorithm below sees a joint state only through these two
@@ -148,14 +140,7 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
     if (robot_id >= APQ_NUM_ROBOTS || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
     memset(agent, 0, sizeof(*agent));
     agent->robot_id = robot_id;
-    /* Field by field, not a struct copy: the caller's padding bytes would
-     * make two equal agents differ byte for byte (checkpoints are bytes). */
-    agent->params.alpha0 = params->alpha0;
-    agent->params.alpha_decay_trials = params->alpha_decay_trials;
-    agent->params.epsilon0 = params->epsilon0;
-    agent->params.epsilon_decay_trials = params->epsilon_decay_trials;
-    agent->params.sample_len = params->sample_len;
-    agent->params.informed = params->informed;
+    apq_params_copy(&agent->params, params);
     rng_seed(&agent->rng, seed);
     store_reset(agent);
     return APQ_OK;
@@ -169,24 +154,6 @@ uint32_t apq_joint_state(uint16_t pos0, uint16_t pos1)
 apq_state_t apq_state_of(const uint16_t pos[APQ_MAX_ROBOTS])
 {
     return apq_joint_state(pos[0], pos[1]);
-}
-
-/* q16_div_round(num, den) for num >= 0, den > 0, with a 32-bit division
- * when the operands fit (the schedules' always do with the default decays):
- * one UDIV on the Cortex-M4 instead of a call to __aeabi_ldivmod, and a
- * cheaper division on x86-64. Same result. */
-static inline int64_t div_round_nonneg(int64_t num, int64_t den)
-{
-    const int64_t n = num + den / 2;
-    if (n <= (int64_t)UINT32_MAX && den <= (int64_t)UINT32_MAX) { return (int64_t)((uint32_t)n / (uint32_t)den); }
-    return n / den;
-}
-
-q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial)
-{
-    if (decay_trials == 0) { return x0; }
-    const int64_t num = (int64_t)x0 * decay_trials, den = (int64_t)decay_trials + trial;
-    return (q16_16_t)(num >= 0 ? div_round_nonneg(num, den) : q16_div_round(num, den));
 }
 
 static inline void history_push(const apq_rec_t *r, uint8_t other_action)
@@ -257,28 +224,11 @@ static inline void expected_utilities(const apq_q_t *q, const uint32_t counts[AP
     }
 }
 
-/* The action of the best expected utility; random ties when rng != NULL,
- * else the lowest action. */
-static inline uint8_t choose_best(const int64_t eu[APQ_NUM_ACTIONS], rng_t *rng)
-{
-    int64_t best = eu[0];
-    for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] > best) { best = eu[a]; }
-    }
-    uint8_t ties[APQ_NUM_ACTIONS];
-    uint32_t nties = 0;
-    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] == best) { ties[nties++] = (uint8_t)a; }
-    }
-    if (nties == 1 || rng == NULL) { return ties[0]; }
-    return ties[rng_below(rng, nties)];
-}
-
 static inline uint8_t best_reply(const apq_q_t *q, const uint32_t counts[APQ_NUM_ACTIONS], rng_t *rng)
 {
     int64_t eu[APQ_NUM_ACTIONS];
     expected_utilities(q, counts, eu);
-    return choose_best(eu, rng);
+    return apq_choose_best(eu, rng);
 }
 
 /* V(s) of a state; eu gets its expected utilities against the whole history. */
@@ -287,15 +237,7 @@ static inline q16_16_t state_value(const apq_view_t *v, int64_t eu[APQ_NUM_ACTIO
     uint32_t counts[APQ_NUM_ACTIONS];
     uint32_t total = history_counts(v, counts);
     expected_utilities(v->q, counts, eu);
-    int64_t best = eu[0];
-    for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] > best) { best = eu[a]; }
-    }
-    /* q16_div_round(best, total), total 1..APQ_HISTORY_LEN, the magnitude
-     * divided unsigned (32-bit when it fits) and the sign put back. */
-    const uint64_t mag = (best >= 0 ? (uint64_t)best : -(uint64_t)best) + total / 2u;
-    const uint64_t quo = mag <= UINT32_MAX ? (uint32_t)mag / total : mag / total;
-    return q16_sat64(best >= 0 ? (int64_t)quo : -(int64_t)quo);
+    return apq_best_value(eu, total);
 }
 
 /* r + gamma * V(s'), V(terminal) = 0, with s' already looked up; eu as
@@ -317,10 +259,7 @@ static inline q16_16_t td_target(const apq_agent_t *agent, q16_16_t reward, uint
 
 static inline void q_learn(apq_agent_t *agent, apq_q_t *q, q16_16_t target, q16_16_t alpha)
 {
-    const q16_16_t old = apq_q_load(*q);
-    int64_t diff = (int64_t)target - old;
-    int64_t delta = q16_round_shift(diff * alpha, Q16_FRAC_BITS);
-    *q = apq_q_store(q16_sat64((int64_t)old + delta));
+    *q = apq_q_store(apq_learned_value(apq_q_load(*q), target, alpha));
     agent->updates++;
 }
 
@@ -404,7 +343,7 @@ uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t 
     *total = history_counts(&v, counts);
     *hist_len = v.hist_len;
     expected_utilities(v.q, counts, eu);
-    return choose_best(eu, NULL);
+    return apq_choose_best(eu, NULL);
 }
 
 uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
@@ -413,27 +352,10 @@ uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
     return greedy_action(agent, state);
 }
 
-static int obs_valid(const apq_obs_t *obs)
-{
-    if (obs->mode > APQ_MODE_EVAL) { return 0; }
-    if (obs->pos[0] >= APQ_NUM_CELLS || obs->pos[1] >= APQ_NUM_CELLS) { return 0; }
-    if (!(obs->flags & APQ_FLAG_TRIAL_START) &&
-        (obs->last_action[0] >= APQ_NUM_ACTIONS || obs->last_action[1] >= APQ_NUM_ACTIONS)) {
-        return 0;
-    }
-    return 1;
-}
-
 uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 {
-    if (obs->flags & APQ_FLAG_SHUTDOWN) {
-        agent->have_prev = 0;
-        return APQ_ACTION_NONE;
-    }
-    if (!obs_valid(obs)) {
-        agent->invalid_obs++;
-        return APQ_ACTION_INVALID;
-    }
+    const int screened = apq_step_screen(agent, obs);
+    if (screened >= 0) { return (uint8_t)screened; }
     const unsigned me = agent->robot_id;
     const unsigned other = (me + 1u) % APQ_NUM_ROBOTS; /* the other player */
     const uint32_t state = apq_joint_state(obs->pos[0], obs->pos[1]);
@@ -477,7 +399,7 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
         } else {
             const apq_view_t v = next_valid ? next : store_read(agent, state, tmp);
             if (eu_next_valid && v.hist_len <= agent->params.sample_len) {
-                action = choose_best(eu_next, &agent->rng); /* the sample is the whole history: no draw */
+                action = apq_choose_best(eu_next, &agent->rng); /* the sample is the whole history: no draw */
             } else {
                 history_sample(&v, agent->params.sample_len, &agent->rng, counts);
                 action = best_reply(v.q, counts, &agent->rng);

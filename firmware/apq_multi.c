@@ -18,18 +18,10 @@
 
 #include <string.h>
 
+#include "apq_common.h"
 #include "fnv1a.h"
 
 #if APQ_LEARNER_MULTI
-
-int apq_params_check(const apq_params_t *p)
-{
-    if (p->alpha0 <= 0 || p->alpha0 > Q16_ONE) { return APQ_ERR_PARAM; }
-    if (p->epsilon0 < 0 || p->epsilon0 > Q16_ONE) { return APQ_ERR_PARAM; }
-    if (p->sample_len < 1 || p->sample_len > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
-    if (p->informed > 1) { return APQ_ERR_PARAM; }
-    return APQ_OK;
-}
 
 /* ---- keys and hashing ---------------------------------------------------- */
 
@@ -220,34 +212,13 @@ static void sampled_history(apq_agent_t *agent, const view_t *v, int64_t eu[APQ_
     utilities(agent, v, idx, l, eu);
 }
 
-static uint8_t choose_best(const int64_t eu[APQ_NUM_ACTIONS], rng_t *rng)
-{
-    int64_t best = eu[0];
-    for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] > best) { best = eu[a]; }
-    }
-    uint8_t ties[APQ_NUM_ACTIONS];
-    uint32_t nties = 0;
-    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] == best) { ties[nties++] = (uint8_t)a; }
-    }
-    if (nties == 1 || rng == NULL) { return ties[0]; }
-    return ties[rng_below(rng, nties)];
-}
-
 /* V(s): the best expected utility against the whole history, divided by
  * the total and rounded to nearest, half away from zero (apq.c's). */
 static q16_16_t state_value(const apq_agent_t *agent, const view_t *v)
 {
     int64_t eu[APQ_NUM_ACTIONS];
     const uint32_t total = whole_history(agent, v, eu);
-    int64_t best = eu[0];
-    for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] > best) { best = eu[a]; }
-    }
-    const uint64_t mag = (best >= 0 ? (uint64_t)best : -(uint64_t)best) + total / 2u;
-    const uint64_t quo = mag / total;
-    return q16_sat64(best >= 0 ? (int64_t)quo : -(int64_t)quo);
+    return apq_best_value(eu, total);
 }
 
 /* ---- writing ------------------------------------------------------------- */
@@ -290,9 +261,7 @@ static void learn(apq_agent_t *agent, apq_state_t s, unsigned own, uint32_t othe
         agent->value_q[vi] = apq_q_store(agent->params.informed ? apq_rom_single_q[agent->robot_id][cell][own] : 0);
         agent->values_used++;
     }
-    const q16_16_t old = apq_q_load(agent->value_q[vi]);
-    const int64_t delta = q16_round_shift(((int64_t)target - old) * alpha, Q16_FRAC_BITS);
-    agent->value_q[vi] = apq_q_store(q16_sat64((int64_t)old + delta));
+    agent->value_q[vi] = apq_q_store(apq_learned_value(apq_q_load(agent->value_q[vi]), target, alpha));
     agent->updates++;
     hist_set(agent, (uint32_t)si, (hist_of(agent, (uint32_t)si) << APQ_HIST_ENTRY_BITS) | others);
     if (agent->state_hist_len[si] < APQ_HISTORY_LEN) { agent->state_hist_len[si]++; }
@@ -305,22 +274,10 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
     if (robot_id >= APQ_NUM_ROBOTS || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
     memset(agent, 0, sizeof(*agent));
     agent->robot_id = robot_id;
-    agent->params.alpha0 = params->alpha0;
-    agent->params.alpha_decay_trials = params->alpha_decay_trials;
-    agent->params.epsilon0 = params->epsilon0;
-    agent->params.epsilon_decay_trials = params->epsilon_decay_trials;
-    agent->params.sample_len = params->sample_len;
-    agent->params.informed = params->informed;
+    apq_params_copy(&agent->params, params);
     rng_seed(&agent->rng, seed);
     for (uint32_t i = 0; i < APQ_STATE_SLOTS; i++) { agent->state_key[i] = APQ_KEY_FREE; }
     return APQ_OK;
-}
-
-q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial)
-{
-    if (decay_trials == 0) { return x0; }
-    const int64_t num = (int64_t)x0 * decay_trials, den = (int64_t)decay_trials + trial;
-    return (q16_16_t)(num >= 0 ? (num + den / 2) / den : q16_div_round(num, den));
 }
 
 uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
@@ -329,7 +286,7 @@ uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
     const view_t v = view_of(agent, state);
     int64_t eu[APQ_NUM_ACTIONS];
     whole_history(agent, &v, eu);
-    return choose_best(eu, NULL);
+    return apq_choose_best(eu, NULL);
 }
 
 uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t eu[APQ_NUM_ACTIONS],
@@ -338,29 +295,13 @@ uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t 
     const view_t v = view_of(agent, state);
     *total = whole_history(agent, &v, eu);
     *hist_len = v.hist_len;
-    return choose_best(eu, NULL);
-}
-
-static int obs_valid(const apq_obs_t *obs)
-{
-    if (obs->mode > APQ_MODE_EVAL) { return 0; }
-    for (unsigned r = 0; r < APQ_NUM_ROBOTS; r++) {
-        if (obs->pos[r] >= APQ_NUM_CELLS) { return 0; }
-        if (!(obs->flags & APQ_FLAG_TRIAL_START) && obs->last_action[r] >= APQ_NUM_ACTIONS) { return 0; }
-    }
-    return 1;
+    return apq_choose_best(eu, NULL);
 }
 
 uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 {
-    if (obs->flags & APQ_FLAG_SHUTDOWN) {
-        agent->have_prev = 0;
-        return APQ_ACTION_NONE;
-    }
-    if (!obs_valid(obs)) {
-        agent->invalid_obs++;
-        return APQ_ACTION_INVALID;
-    }
+    const int screened = apq_step_screen(agent, obs);
+    if (screened >= 0) { return (uint8_t)screened; }
     const unsigned me = agent->robot_id;
     const apq_state_t state = apq_state_of(obs->pos);
     const int learning = obs->mode == APQ_MODE_LEARN;
@@ -389,7 +330,7 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
             const view_t v = view_of(agent, state);
             int64_t eu[APQ_NUM_ACTIONS];
             sampled_history(agent, &v, eu);
-            action = choose_best(eu, &agent->rng);
+            action = apq_choose_best(eu, &agent->rng);
         }
         agent->have_prev = 1;
         agent->prev_state = state;
