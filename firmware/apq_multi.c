@@ -33,9 +33,8 @@ static int state_in_range(uint64_t s) { return s < APQ_NUM_STATES_U64; }
 static inline uint32_t home_of(uint64_t key, uint32_t slots)
 {
     const uint64_t h = key * 11400714819323198485ull;
-    uint32_t bits = 0;
-    while ((1u << bits) < slots) { bits++; }
-    return (uint32_t)(h >> (64u - bits));
+    /* slots: a power of two known at compile time, so its log2 folds to a constant */
+    return (uint32_t)(h >> (64u - (uint32_t)__builtin_ctz(slots)));
 }
 
 #define STATE_PROBES (APQ_PROBE_MAX < APQ_STATE_SLOTS ? APQ_PROBE_MAX : APQ_STATE_SLOTS)
@@ -95,6 +94,11 @@ apq_state_t apq_state_of(const uint16_t pos[APQ_MAX_ROBOTS])
 /* The cell of robot r in joint state s. */
 static inline uint32_t cell_of(apq_state_t s, unsigned r)
 {
+    if (APQ_NUM_STATES_U64 <= UINT32_MAX) { /* 32-bit divisions: no __aeabi_uldivmod on the M4 */
+        uint32_t s32 = (uint32_t)s;
+        for (unsigned k = APQ_NUM_ROBOTS - 1u; k > r; k--) { s32 /= APQ_NUM_CELLS; }
+        return s32 % APQ_NUM_CELLS;
+    }
     for (unsigned k = APQ_NUM_ROBOTS - 1u; k > r; k--) { s /= APQ_NUM_CELLS; }
     return (uint32_t)(s % APQ_NUM_CELLS);
 }
@@ -139,7 +143,9 @@ typedef struct {
     q16_16_t init[APQ_NUM_ACTIONS]; /* Q_init(s, a), as stored and loaded */
 } view_t;
 
-static view_t view_of(const apq_agent_t *agent, apq_state_t s)
+/* State s read for robot `agent`, whose cell in s is own (the step knows it
+ * from the observation; view_of decodes it from s). */
+static view_t view_at(const apq_agent_t *agent, apq_state_t s, uint32_t own)
 {
     view_t v = {.s = s, .slot = -1};
     int32_t free_slot;
@@ -148,12 +154,16 @@ static view_t view_of(const apq_agent_t *agent, apq_state_t s)
         v.hist_bits = hist_of(agent, (uint32_t)v.slot);
         v.hist_len = agent->state_hist_len[v.slot];
     }
-    const uint32_t own = cell_of(s, agent->robot_id);
     for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
         /* equation 6: Q(s, <a_j, a_-j>) = Q_single(s_j, a_j) */
         v.init[a] = apq_q_load(apq_q_store(agent->params.informed ? apq_rom_single_q[agent->robot_id][own][a] : 0));
     }
     return v;
+}
+
+static view_t view_of(const apq_agent_t *agent, apq_state_t s)
+{
+    return view_at(agent, s, cell_of(s, agent->robot_id));
 }
 
 static inline q16_16_t value_at(const apq_agent_t *agent, const view_t *v, unsigned own, uint32_t others)
@@ -305,30 +315,36 @@ uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
     const unsigned me = agent->robot_id;
     const apq_state_t state = apq_state_of(obs->pos);
     const int learning = obs->mode == APQ_MODE_LEARN;
+    /* s' read once, for V(s') and to act, unless the update wrote to it. */
+    view_t v;
+    int have_view = 0;
 
     if (learning && !(obs->flags & APQ_FLAG_TRIAL_START) && agent->have_prev) {
         if (obs->last_action[me] != agent->prev_action) { agent->action_mismatches++; }
         const q16_16_t alpha = apq_schedule(agent->params.alpha0, agent->params.alpha_decay_trials, obs->trial);
         q16_16_t target = obs->reward[me];
         if (!(obs->flags & APQ_FLAG_GOAL)) {
-            const view_t next = view_of(agent, state);
-            target = q16_add(target, q16_mul(APQ_GAMMA_Q16, state_value(agent, &next)));
+            v = view_at(agent, state, obs->pos[me]);
+            have_view = 1;
+            target = q16_add(target, q16_mul(APQ_GAMMA_Q16, state_value(agent, &v)));
         }
         learn(agent, agent->prev_state, agent->prev_action, others_of(me, obs->last_action), target, alpha);
+        if (agent->prev_state == state) { have_view = 0; } /* its history just grew */
     }
     agent->have_prev = 0;
     if (obs->flags & APQ_FLAG_TRIAL_END) { return APQ_ACTION_NONE; }
+    if (!have_view) { v = view_at(agent, state, obs->pos[me]); }
 
     uint8_t action;
+    int64_t eu[APQ_NUM_ACTIONS];
     if (!learning) {
-        action = apq_greedy_action(agent, state);
+        whole_history(agent, &v, eu);
+        action = apq_choose_best(eu, NULL);
     } else {
         const q16_16_t eps = apq_schedule(agent->params.epsilon0, agent->params.epsilon_decay_trials, obs->trial);
         if (rng_chance_q16(&agent->rng, eps)) {
             action = (uint8_t)rng_below(&agent->rng, APQ_NUM_ACTIONS);
         } else {
-            const view_t v = view_of(agent, state);
-            int64_t eu[APQ_NUM_ACTIONS];
             sampled_history(agent, &v, eu);
             action = apq_choose_best(eu, &agent->rng);
         }
