@@ -334,7 +334,8 @@ build/bin/apq_romgen: build/obj/tools/apq_romgen.o build/obj/sim/sim_map.o \
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) -lm -o $@
 
 build/bin/apq_sim: build/obj/sim-main/sim_main.o $(SIM_LOCKSTEP_OBJ) build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
-    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o $(SIG_OBJ) $(LCM_C_OBJ)
+    build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o build/obj/proc/proc_key.o $(SIM_CORE_OBJ) build/obj/firmware/rng.o \
+    $(SIG_OBJ) $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
@@ -345,7 +346,7 @@ build/bin/apq_joint: build/obj/sim-main/joint_main.o build/obj/proc/proc_params.
 
 # What every robot process links (apq_robot, apq_bridge): the LCM half of a robot and the process helpers.
 ROBOT_HOST_OBJ := build/obj/host/robot_lcm.o build/obj/proc/proc_util.o build/obj/proc/proc_fault.o build/obj/proc/proc_lcm.o \
-  build/obj/proc/proc_params.o
+  build/obj/proc/proc_params.o build/obj/proc/proc_key.o $(SIG_OBJ)
 
 # ---- a map's ROM -----------------------------------------------------------------
 # $(call ROM,DIR,MAP,GAMMA,SUCCESS,REWARD_STEP[,ANY_SIZE]): DIR/apq_map_config.h and
@@ -424,7 +425,7 @@ $(1)/obj/apq_rom.o: $(2)/apq_rom.c $$(FLAGS_$(3)) | $(2)/apq_map_config.h $$(TOO
 	@mkdir -p $$(@D)
 	$$(CORE_CC_$(3)) $(4) -Ifirmware -I$(2) $$(DEPFLAGS) -c $$< -o $$@
 
-$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_multi.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
+$(1)/libapq_core.a: $(1)/obj/apq.o $(1)/obj/apq_multi.o $(1)/obj/apq_common.o $(1)/obj/apq_link.o $(1)/obj/apq_rom.o $(call rng_$(3),$(1))
 	$$(call forbid_heap_and_float,$(3))
 	@rm -f $$@ && $$(AR_$(3)) rcs $$@ $$^
 
