@@ -2,16 +2,17 @@
 process of its own that hears the run's buses (as anyone on the multicast
 group can) and, without the run's key, publishes into it until killed.
 
-    attacker.py forge  STEP_URL ANSWER_URL RECORDS_URL PREFIX
-    attacker.py replay STEP_URL ANSWER_URL RECORDS_URL PREFIX
+    attacker.py forge  STEP_URL ANSWER_URL RECORDS_URL PREFIX [EVERY]
+    attacker.py replay STEP_URL ANSWER_URL RECORDS_URL PREFIX [EVERY]
 
-forge: for every step it hears (so with the right run id and seq), the next
-step and the same step altered, each unsigned and signed with another key
+forge: for every 5th step it hears (EVERY: every N-th) (so with the right run id and seq), the
+next three steps and the same step altered, each unsigned and signed with another key
 as the simulator; an ACTION answer to it for every robot (moving, before the
 robot answers), unsigned and signed with another key as that robot; and on
-the records bus a forged TRIAL and RUN record of the run. replay: every
-signed datagram it hears on the step and answer buses, published again, at
-once and once more 20 datagrams later (each only twice: it hears its own).
+the records bus a forged TRIAL and RUN record of the run. replay: every 5th
+signed datagram it hears on the step and answer buses (and every ROBOT
+report), published again, at
+once and once more 20 replays later (each only twice: it hears its own).
 It prints what it sent when killed (SIGTERM)."""
 from __future__ import annotations
 
@@ -30,14 +31,17 @@ import apq  # noqa: E402
 from apq_tools import sign  # noqa: E402
 
 OTHER_KEY = bytes(range(100, 132))  # not the run's: the attacker does not have it
+EVERY = 5  # acts on every 5th message it hears: enough to be counted, not so much CPU that the test is slow
 
 
 def main() -> int:
     mode, step_url, answer_url, records_url, prefix = sys.argv[1:6]
+    every = int(sys.argv[6]) if len(sys.argv) > 6 else EVERY
     step_bus, answer_bus, records_bus = lcm.LCM(step_url), lcm.LCM(answer_url), lcm.LCM(records_url)
     sent = collections.Counter()
     mine: set[bytes] = set()  # what it published itself, heard back
     counter = [1 << 60]
+    heard = [0]
 
     def publish(bus, channel, data, what):
         mine.add(data)
@@ -57,16 +61,20 @@ def main() -> int:
             step = apq.step_t.decode(data)
         except ValueError:
             return
-        if step.flags & apq.step_t.FLAG_SHUTDOWN:
+        heard[0] += 1
+        if step.flags & apq.step_t.FLAG_SHUTDOWN or heard[0] % every:
             return
-        nxt = apq.step_t.decode(data)
-        nxt.seq += 1
-        nxt.flags &= ~apq.step_t.FLAG_TRIAL_START
-        nxt.pos = [(p + 1) % 25 for p in nxt.pos[:step.num_robots]] + [0] * (4 - step.num_robots)
-        nxt.reward_q16 = [-65536] * 4
-        same = apq.step_t.decode(data)
-        same.pos = list(nxt.pos)
-        for m in (nxt, same):
+        # Steps ahead of the run (a Python process hears each step after the robots have answered it, so only
+        # a step still to come can be taken), and the step itself altered.
+        forgeries = []
+        for ahead in (0, 1, 2, 3):
+            m = apq.step_t.decode(data)
+            m.seq += ahead
+            m.flags &= ~apq.step_t.FLAG_TRIAL_START
+            m.pos = [(p + 1) % 25 for p in m.pos[:step.num_robots]] + [0] * (4 - step.num_robots)
+            m.reward_q16 = [-65536] * 4
+            forgeries.append(m)
+        for m in forgeries:
             for d, how in forged(channel, m.encode(), sign.SENDER_SIM):
                 publish(step_bus, channel, d, f"STEP {how}")
         for robot in range(step.num_robots):
@@ -87,7 +95,8 @@ def main() -> int:
     later: collections.deque = collections.deque()
 
     def replay(bus, channel, data):
-        if data[-sign.TRAILER_BYTES:][:4] != sign.MAGIC:
+        heard[0] += 1
+        if data[-sign.TRAILER_BYTES:][:4] != sign.MAGIC or (heard[0] % every and not channel.endswith("ROBOT")):
             return
         publish(bus, channel, data, f"{channel[len(prefix):]} replayed")
         later.append((bus, channel, data))

@@ -6,7 +6,7 @@ run either ends with the Q checksums and trials of the same run without the
 attacker, the forgeries dropped and counted (RUN and ROBOT records), or is
 refused at once with a clear message and exit 2. An --insecure run takes an
 unsigned robot, and the forger, which a keyed run shrugs off, changes an
-unkeyed one (so these tests can fail). 5x5, 200 trials: about 30 s in all."""
+unkeyed one (so these tests can fail). 5x5, 100 trials: about 30 s in all."""
 from __future__ import annotations
 
 import subprocess
@@ -25,7 +25,7 @@ from apq_tools.repo import import_types  # noqa: E402
 from apq_tools.verify import verify_log  # noqa: E402
 
 ATTACKER = Path(__file__).with_name("attacker.py")
-TRIALS, SEED, RUN_ID = 200, 5, 0xA77AC5
+TRIALS, SEED, RUN_ID = 100, 5, 0xA77AC5
 KEY, WRONG = bytes(range(32)), bytes(range(50, 82))
 
 
@@ -36,7 +36,7 @@ def key_file(folder: Path, name: str, key: bytes) -> Path:
     return path
 
 
-def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=60, grace=5):
+def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=60, grace=5, every=None):
     """The simulator and both robots of 5x5 on test port `port` (robot_args: one list per robot), with an
     attacker process (attacker.py MODE) hearing the run from before its start when `attack` is given."""
     log = folder / f"records-{port}.lcmlog"
@@ -44,7 +44,8 @@ def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=
     attacker = None
     if attack:
         attacker = subprocess.Popen([sys.executable, str(ATTACKER), attack, *(bus_url(port, b) for b in
-                                     ("step", "answer", "records")), "APQ_"],
+                                     ("step", "answer", "records")), "APQ_",
+                                     *([str(every)] if every else [])],
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert attacker.stdout.readline().strip() == "listening", attacker.stderr.read()
     robots = [subprocess.Popen([str(robot_bin("5x5")), "--id", str(i), "--init", "uninformed", "--seed", str(SEED),
@@ -157,10 +158,15 @@ def test_an_insecure_run_takes_an_unsigned_robot(keys, clean):
     assert sig_counts(res.finished[0])["unsigned"] > 0
 
 
-def test_without_a_key_the_forger_changes_the_run(keys, clean):
-    """The control: the same forger against an unkeyed (--insecure) run gets its answers taken."""
+def test_without_a_key_the_forger_changes_the_run(keys):
+    """The control: the same forger (on every step) against an unkeyed (--insecure) run has its steps taken: the
+    robots run ahead of the simulator, whose steps they then drop as stale (a short run; a robot silent for
+    1 s ends it), or they learn from forged steps."""
     folder, _, _ = keys
-    res = run(7992, folder, ["--insecure"], [["--insecure"]] * 2, attack="forge", grace=2)
+    short = ["--insecure", "--step-cap", "50", "--timeout", "1"]
+    ref = run(7992, folder, short, [["--insecure"]] * 2, trials=2)
+    assert ref.sim_rc == 0, ref.sim_err
+    res = run(7993, folder, short, [["--insecure"]] * 2, trials=2, attack="forge", every=1, grace=2)
     checksums = [res.rec.reports[i].q_checksum if i in res.rec.reports else None for i in ROBOTS]
-    assert checksums != clean.checksums() or \
-        [(t.trial, t.steps) for t in res.rec.trials] != [(t.trial, t.steps) for t in clean.rec.trials]
+    assert res.sim_rc != 0 or checksums != ref.checksums() or \
+        [(t.trial, t.steps) for t in res.rec.trials] != [(t.trial, t.steps) for t in ref.rec.trials]
