@@ -7,6 +7,7 @@ import json
 import os
 import re
 import signal
+import stat
 import subprocess
 import time
 from pathlib import Path
@@ -91,11 +92,11 @@ def test_batch_runner_gives_the_same_summary_records(both_run, tmp_path):
     assert schema_errors(batch) == []
     # nash: only the batch runner holds both agents and checks the equilibrium
     transport = {"runner", "run_id", "wall_seconds", "dropped", "log_events", "log", "trials_csv", "evals_csv",
-                 "message", "missing_trial_records", "nash"}
+                 "message", "missing_trial_records", "nash", "signing"}
     by_init = {r["init"]: r for r in batch["runs"]}
     for lcm_run in both_run.summary["runs"]:
         b = by_init[lcm_run["init"]]
-        assert set(b) == set(lcm_run)
+        assert set(b) | {"signing"} == set(lcm_run)  # only an LCM run signs
         assert {k: v for k, v in b.items() if k not in transport} == \
                {k: v for k, v in lcm_run.items() if k not in transport}
         assert b["runner"] == "batch" and lcm_run["runner"] == "lcm"
@@ -117,6 +118,55 @@ def test_run_folder_layout(both_run):
     for row in ("states explored", "converged at trial", "final mean trial length", "Q checksums", "Q store used",
                 "updates skipped", "steps/s"):
         assert row in both_run.result.stdout
+
+
+def test_a_sim_run_is_keyed_and_its_logs_verify(both_run):
+    """A new key per run in run.key (mode 0600), its path handed to every process, the key itself nowhere
+    else in the folder; both records logs verify with it; the table says so."""
+    key_path = both_run.folder / "run.key"
+    assert stat.S_IMODE(key_path.lstat().st_mode) == 0o600 and len(key_path.read_bytes()) == 32
+    key = key_path.read_bytes()
+    for path in both_run.folder.iterdir():
+        if path != key_path and path.is_file():
+            data = path.read_bytes()
+            assert key not in data and key.hex().encode() not in data, path.name
+    assert key.hex() not in both_run.result.stdout + both_run.result.stderr
+    commands = (both_run.folder / "commands.txt").read_text().splitlines()
+    assert all(f"--key-file {key_path}" in c for c in commands if c.startswith(str(REPO)))
+    for init in ("uninformed", "informed"):
+        r = tool("verify", both_run.folder / f"{init}.lcmlog")  # the key beside the log
+        assert r.returncode == 0 and " events verified (robot 0: 1, robot 1: 1, simulator: " in r.stdout, r.stdout
+    for run in both_run.summary["runs"]:
+        signing = run["signing"]
+        assert signing["keyed"] and not signing["insecure"]
+        assert signing["sim"]["accepted"] > 0 and all(signing[f"robot{i}"]["keyed"] for i in robots())
+    table = both_run.result.stdout
+    assert re.search(r"^signing +keyed +keyed$", table, re.M), table
+    assert re.search(r"^forgeries dropped +sim 0, robot0 0, robot1 0 +sim 0, robot0 0, robot1 0$", table, re.M)
+
+
+def test_a_bad_key_file_is_refused_before_anything_starts(tmp_path):
+    (tmp_path / "open.key").write_bytes(bytes(32))
+    (tmp_path / "open.key").chmod(0o644)
+    (tmp_path / "short.key").write_bytes(b"0123")
+    (tmp_path / "short.key").chmod(0o600)
+    for name, words in (("open.key", "mode 0644"), ("short.key", "64 hex digits"), ("none.key", "cannot read")):
+        result = tool("sim-run", "--key-file", tmp_path / name, "--out", tmp_path / "runs")
+        assert result.returncode == 2 and "--key-file" in result.stderr and words in result.stderr, result.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_an_insecure_sim_run_signs_nothing_and_is_analysed_unverified(tmp_path):
+    result = tool("sim-run", "--insecure", "--init", "informed", "--trials", "20", "--port", port(3),
+                  "--out", tmp_path, "--run-id", random_run_id(), timeout=60)
+    assert result.returncode == 0, result.stderr
+    folder = (tmp_path / "latest").resolve()
+    assert not (folder / "run.key").exists() and "--insecure" in result.stderr
+    assert "--insecure" in (folder / "commands.txt").read_text()
+    assert re.search(r"^signing +off \(--insecure, no key\)$", result.stdout, re.M), result.stdout
+    r = tool("verify", folder / "informed.lcmlog")
+    assert r.returncode == 2 and "no key" in r.stderr
+    assert tool("csv", folder / "informed.lcmlog", "--no-verify").returncode == 0
 
 
 def test_csv_rows_match_the_logged_trial_records(both_run, types):
@@ -317,7 +367,7 @@ def test_the_simulators_robot_timeout_follows_the_robots(tmp_path):
     def timeout_of(robots, given):
         cfg = RunConfig(repo=REPO, map_name="5x5", map_path=REPO / "maps/5x5.map", inits=["informed"], values={},
                         port=7667, out=tmp_path, log_steps_max_trials=0, prefix="APQ_", run_id=1, timeout=0,
-                        robots=robots, robot_timeout=given)
+                        robots=robots, robot_timeout=given, key_path=tmp_path / "run.key")
         argv = sim_argv(cfg, "udpm://239.255.76.67:7667?ttl=0", 1, tmp_path / "x.lcmlog")
         return argv[argv.index("--timeout") + 1] if "--timeout" in argv else None
     assert timeout_of(("host", "host"), None) is None  # the simulator's own default (the table's 5 s)
@@ -470,13 +520,15 @@ def test_damaged_logs_give_a_clear_error_or_a_counted_partial_result(both_run, t
         log.write_bytes(os.urandom(5000))
     elif damage == "empty":
         log.write_bytes(b"")
+    key = both_run.folder / "run.key"
     for command in (["analyze", log, "--out", tmp_path / "out"], ["csv", log]):
-        result = tool(*command)
+        result = tool(*command, "--key", key)
         assert "Traceback" not in result.stderr, result.stderr
-        if damage in ("truncated", "garbage_inside"):
+        assert result.returncode == 1 and "error:" in result.stderr
+        if damage in ("truncated", "garbage_inside"):  # the signatures say it is damaged; read anyway, it counts
+            assert "does not verify" in result.stderr and "--no-verify" in result.stderr
+            result = tool(*command, "--no-verify")
             assert result.returncode == 0, result.stderr
-        else:
-            assert result.returncode == 1 and "error:" in result.stderr
     if damage in ("truncated", "garbage_inside"):
         run = json.loads((tmp_path / "out" / "summary.json").read_text())["runs"][0]
         if damage == "truncated":
