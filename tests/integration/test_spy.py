@@ -3,7 +3,8 @@ javac), it holds a class for every type in lcmtypes/, and lcm-spy's own type
 database, given the jar the way `make spy` gives it (CLASSPATH), finds each
 type by its fingerprint and decodes messages the Python side encoded (the
 same bytes as the C side: one lcm-gen wire format, checked for the C side by
-tests/unit/test_msgs.c). lcm-spy itself is a window and is not started here."""
+tests/unit/test_msgs.c), unsigned and with a keyed run's signature trailer,
+which the decoders do not read. lcm-spy itself is a window and is not started here."""
 from __future__ import annotations
 
 import os
@@ -17,6 +18,7 @@ import lcm
 import pytest
 
 from harness import REPO, apq
+from apq_tools import sign
 
 JAR = REPO / "build" / "java" / "apq_types.jar"
 LCM_JAVA = Path(lcm.__file__).resolve().parents[1] / "share" / "java"  # the wheel's lcm.jar and lcm-spy's jars
@@ -100,10 +102,12 @@ def test_lcm_spy_finds_and_decodes_every_type(jar, tmp_path):
     for name in types:
         cls = getattr(apq, name.split(".")[-1])
         m = filled(cls)
-        path = tmp_path / f"{name}.bin"
-        path.write_bytes(m.encode())
-        files.append(str(path))
-        expected[str(path)] = (name, {slot: java_text(getattr(m, slot)) for slot in cls.__slots__})
+        # As sent, unsigned and signed (a keyed run's 24-byte trailer, which the decoder does not read).
+        for suffix, data in (("", m.encode()), (".signed", sign.sign(bytes(range(32)), 8, 1, "APQ_X", m.encode()))):
+            path = tmp_path / f"{name}{suffix}.bin"
+            path.write_bytes(data)
+            files.append(str(path))
+            expected[str(path)] = (name, {slot: java_text(getattr(m, slot)) for slot in cls.__slots__})
     bad = tmp_path / "bad.bin"
     bad.write_bytes(b"\x00" * 8 + apq.step_t().encode()[8:])  # a fingerprint no type has
     files.append(str(bad))
