@@ -12,17 +12,25 @@
 
 _Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS, "a step carries the observation's robots");
 
-/* Before its first step, a keyed robot that hears only steps it cannot
- * verify (for the start window) ends with exit 2: the simulator is unkeyed
- * or has another key. Once a valid step came, forgeries are only counted. */
-static void check_sig_start(robot_lcm_t *l, apq_sig_verdict_t v)
+/* Before its first valid step, a keyed robot that hears only steps it
+ * cannot verify ends with exit 2 (robot_lcm.h): the simulator is unkeyed or
+ * has another key. Once a valid step came, forgeries are only counted. */
+static void note_bad_step(robot_lcm_t *l, apq_sig_verdict_t v)
+{
+    if (!l->got_step && l->sig.rx.accepted == 0 && l->first_bad_step == 0 &&
+        (v == APQ_SIG_UNSIGNED || v == APQ_SIG_BAD_MAC)) {
+        l->first_bad_step = proc_now();
+    }
+}
+
+/* On the robot's clock (every wait), so that it refuses even when the
+ * simulator has refused it first and gone quiet. */
+static void check_sig_start(robot_lcm_t *l, double now)
 {
     const apq_sig_rx_t *rx = &l->sig.rx;
-    if (l->got_step || rx->accepted > 0 || (v != APQ_SIG_UNSIGNED && v != APQ_SIG_BAD_MAC)) { return; }
-    const double now = proc_now();
-    if (l->first_bad_step == 0) { l->first_bad_step = now; }
+    if (l->got_step || rx->accepted > 0 || l->first_bad_step == 0 || l->fatal) { return; }
     const uint32_t unsigned_n = rx->dropped[APQ_SIG_UNSIGNED], bad_n = rx->dropped[APQ_SIG_BAD_MAC];
-    if (now - l->first_bad_step < ROBOT_LCM_SIG_START_S || unsigned_n + bad_n < ROBOT_LCM_SIG_START_N) { return; }
+    if (unsigned_n + bad_n < ROBOT_LCM_SIG_START_N || now - l->first_bad_step < ROBOT_LCM_SIG_START_S) { return; }
     if (bad_n == 0) {
         fprintf(stderr, "%s: the simulator's steps are unsigned (%u dropped): run the simulator with --key-file "
                         "(the run's key) or start this robot with --insecure\n", l->who, (unsigned)unsigned_n);
@@ -42,7 +50,7 @@ static void on_step(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
     apq_sig_verdict_t v;
     if (!proc_sig_accept(&l->sig, APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_SIM), channel, rbuf->data,
                          (size_t)rbuf->data_size, &v)) {
-        check_sig_start(l, v);
+        note_bad_step(l, v);
         return;
     }
     apq_step_t msg;
@@ -166,6 +174,7 @@ void robot_lcm_send_action(robot_lcm_t *l, int64_t seq, uint8_t action)
 
 void robot_lcm_hello_if_due(robot_lcm_t *l, double now)
 {
+    check_sig_start(l, now);
     if (!l->got_step && now - l->last_hello >= 0.2) {
         robot_lcm_send_action(l, APQ_ACTION_T_SEQ_HELLO, APQ_ACTION_NONE);
         l->last_hello = now;

@@ -17,10 +17,13 @@
  * proc_fault makes is the same bytes) and every step must be signed by the
  * simulator (sender APQ_SIG_SENDER_SIM) with a counter above the last one:
  * others are dropped and counted (the ROBOT record states the counts). A
- * robot that has taken no step yet and hears only unsigned or only
- * bad-MAC steps for ROBOT_LCM_SIG_START_S (at least ROBOT_LCM_SIG_START_N
- * of them) ends with exit 2 and says why: the simulator is not keyed, or
- * has another key. */
+ * robot that has taken no valid step yet and heard ROBOT_LCM_SIG_START_N
+ * unsigned or bad-MAC steps, the first ROBOT_LCM_SIG_START_S ago, ends with
+ * exit 2 and says why: the simulator is not keyed, or has another key (the
+ * wait lets the simulator hear the robot's hellos and refuse it first,
+ * naming it). Once a valid step came, forgeries are only counted; before,
+ * a forger on the network can stop a waiting robot (a denial of service,
+ * as a flood is) but never make it learn anything. */
 #ifndef ROBOT_LCM_H
 #define ROBOT_LCM_H
 
@@ -34,9 +37,9 @@
 #include "proc_key.h"
 #include "proc_util.h"
 
-/* The start window of the signature refusal (see above). */
+/* The unverifiable steps before the first valid one that end the robot (see above). */
+#define ROBOT_LCM_SIG_START_N 3
 #define ROBOT_LCM_SIG_START_S 1.0
-#define ROBOT_LCM_SIG_START_N 5
 
 typedef struct {
     /* Set by the caller before robot_lcm_open. */
@@ -61,7 +64,7 @@ typedef struct {
     int fatal;                /* the exit status that ends the robot, 0 while it runs */
     int refused_rom;          /* the world differs from the ROM: say so in hellos before leaving */
     double last_message, last_hello;
-    double first_bad_step;    /* when the first dropped unsigned or bad-MAC step came (0: none yet) */
+    double first_bad_step;    /* when the first unverifiable step came before a valid one (0: none) */
 } robot_lcm_t;
 
 /* A robot's final account, as <prefix>ROBOT states it (apq_robot_report_t
@@ -95,7 +98,8 @@ int robot_lcm_handle(robot_lcm_t *l, int ms);
  * against the ROM before anything is learned from it. */
 int robot_lcm_next_step(robot_lcm_t *l, int64_t last_seq, int64_t *seq, apq_obs_t *obs);
 
-/* The hello ("I am up", seq 0) every 0.2 s until the first step. */
+/* The hello ("I am up", seq 0) every 0.2 s until the first step; and the
+ * refusal of a simulator whose steps do not verify (exit 2, fatal). */
 void robot_lcm_hello_if_due(robot_lcm_t *l, double now);
 /* After a wait: -1 to go on, or the exit status: 0 once
  * the simulator went quiet for 1 s after the final account, 3 (with a

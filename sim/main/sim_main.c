@@ -32,10 +32,10 @@
  * trailer. An ACTION or ROBOT message must be signed by the robot it names,
  * with a counter above that robot's last: others are dropped and counted
  * (the RUN record and summary.json's "signing"). While the first step
- * waits for its answers, a robot whose messages are all unsigned or all
- * fail their MAC (SIM_SIG_START_N of them over SIM_SIG_START_S) is refused
- * at once (exit 2, saying which robot and why); later forgeries are only
- * counted. */
+ * waits for its answers, a robot none of whose messages verified that sent
+ * SIM_SIG_START_N unsigned or bad-MAC ones (its hellos come every 0.2 s) is
+ * refused at once (exit 2, saying which robot and why); later forgeries are
+ * only counted. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <inttypes.h>
@@ -76,7 +76,6 @@ _Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS && APQ_EVAL_T_MAX_ROBOTS 
 
 /* The start-phase refusal of a robot whose messages cannot be verified. */
 #define SIM_SIG_START_N 3
-#define SIM_SIG_START_S 0.4
 
 static sim_map_t map;
 static sim_world_t world;
@@ -109,7 +108,6 @@ typedef struct {
     proc_sig_t sig;             /* --key-file, --insecure: the signer and the receiver of ACTION and ROBOT */
     uint32_t sig_bad[APQ_MAX_ROBOTS][APQ_SIG_VERDICTS]; /* per claimed robot, before it was first verified */
     uint8_t sig_verified[APQ_MAX_ROBOTS];               /* a message of the robot was accepted */
-    double sig_first_bad[APQ_MAX_ROBOTS];
 } sim_lcm_t;
 
 /* The session's clock: microseconds of the monotonic clock. */
@@ -218,8 +216,8 @@ static void record(sim_lcm_t *s, const char *channel, uint8_t *buf, int len, siz
     } while (0)
 
 /* Before the first step is answered: a robot none of whose messages
- * verified, that sent SIM_SIG_START_N unsigned or bad-MAC ones over
- * SIM_SIG_START_S, is refused (exit 2), with what to do about it. */
+ * verified that sent SIM_SIG_START_N unsigned or bad-MAC ones is refused
+ * (exit 2), with what to do about it. */
 static void sig_start_check(sim_lcm_t *s, int robot_id, apq_sig_verdict_t v)
 {
     if (robot_id < 0 || robot_id >= s->num_robots || s->sig_verified[robot_id] || s->ses.link.seq > 1 ||
@@ -227,11 +225,9 @@ static void sig_start_check(sim_lcm_t *s, int robot_id, apq_sig_verdict_t v)
         return;
     }
     uint32_t *bad = s->sig_bad[robot_id];
-    const double now = proc_now();
-    if (bad[APQ_SIG_UNSIGNED] + bad[APQ_SIG_BAD_MAC] == 0) { s->sig_first_bad[robot_id] = now; }
     bad[v]++;
     const uint32_t total = bad[APQ_SIG_UNSIGNED] + bad[APQ_SIG_BAD_MAC];
-    if (total < SIM_SIG_START_N || now - s->sig_first_bad[robot_id] < SIM_SIG_START_S) { return; }
+    if (total < SIM_SIG_START_N) { return; }
     char why[300];
     if (bad[APQ_SIG_BAD_MAC] == 0) {
         snprintf(why, sizeof why, "its messages are unsigned (%u dropped): start it with --key-file (the run's key) "

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from harness import (REPO, ROBOTS, SIM, apq, batch_run, kill_after, lcm_url, robot_bin, run_system,
+from harness import (INSECURE, KEY_ARGS, REPO, ROBOTS, SIM, apq, batch_run, kill_after, lcm_url, robot_bin, run_system,
                      start_robots)
 
 
@@ -139,8 +139,11 @@ def hostile_publisher(listener, procs):
 
 
 def test_hostile_traffic_is_dropped_and_counted_and_changes_nothing():
+    # An unsigned run (--insecure): the filters behind the signature check
+    # (run id, robot id, seq, decoding) on their own. test_signing.py floods a keyed run.
     clean = run_system(7908, init="uninformed", seed=5, trials=1500, run_id=RUN_ID)
-    dirty = run_system(7909, init="uninformed", seed=5, trials=1500, during=hostile_publisher, run_id=RUN_ID)
+    dirty = run_system(7909, init="uninformed", seed=5, trials=1500, during=hostile_publisher, run_id=RUN_ID,
+                       key=INSECURE)
     assert dirty.sim_rc == 0, dirty.sim_err
     assert dirty.robot_rcs == [0, 0], dirty.robot_errs
     assert dirty.checksums() == clean.checksums()
@@ -159,7 +162,7 @@ def test_hostile_traffic_is_dropped_and_counted_and_changes_nothing():
 def test_bad_map_is_refused_with_position(tmp_path):
     bad = tmp_path / "bad.map"
     bad.write_text(".....\n.A.B.\n..x..\n.a.b.\n")
-    r = subprocess.run([str(SIM), "--map", str(bad), "--lcm-url", lcm_url(7910)], capture_output=True, text=True)
+    r = subprocess.run([str(SIM), *KEY_ARGS, "--map", str(bad), "--lcm-url", lcm_url(7910)], capture_output=True, text=True)
     assert r.returncode == 2
     assert f"{bad}:3:3:" in r.stderr and "'x'" in r.stderr
 
@@ -167,21 +170,21 @@ def test_bad_map_is_refused_with_position(tmp_path):
 @pytest.mark.parametrize("args", [["--trials", "-5"], ["--success", "1.5"], ["--footprint", "1"],
                                   ["--bogus"], ["--trials", "ten"]])
 def test_bad_simulator_options_exit_2(args):
-    r = subprocess.run([str(SIM), "--map", str(REPO / "maps/5x5.map"), *args], capture_output=True, text=True)
+    r = subprocess.run([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), *args], capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip()
 
 
 @pytest.mark.parametrize("args", [["--id", "2"], ["--init", "smart"], ["--alpha0", "0"], ["--sample", "9"], []])
 def test_bad_robot_options_exit_2(args):
-    r = subprocess.run([str(robot_bin("5x5")), *args], capture_output=True, text=True)
+    r = subprocess.run([str(robot_bin("5x5")), *KEY_ARGS, *args], capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip()
 
 
 def test_robot_built_for_another_map_refuses():
     robots = start_robots(7911, map_name="23x23")
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--startup-timeout", "2",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--startup-timeout", "2",
                             "--lcm-url", lcm_url(7911), "--progress", "0"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     errs = [p.communicate(timeout=30)[1] for p in robots]

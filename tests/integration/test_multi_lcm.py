@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from harness import REPO, SIM, lcm_url, read_records, reaped, udp_port, wait_all
+from harness import KEY_ARGS, REPO, SIM, lcm_url, read_records, reaped, udp_port, wait_all
 
 MAP = "cross3_9x9"  # maps/multi/: three robots whose shortest paths all cross
 MAP_FILE = REPO / "maps" / "multi" / f"{MAP}.map"
@@ -93,11 +93,11 @@ def test_three_robots_killed_and_resumed_lose_and_repeat_nothing(built, tmp_path
     robot = REPO / "build" / "maps" / MAP / "apq_robot"
 
     def cmd(i, *extra):
-        return [str(robot), "--id", str(i), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
+        return [str(robot), *KEY_ARGS, "--id", str(i), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
                 "--checkpoint", str(tmp_path / f"robot{i}.ckpt"), "--checkpoint-interval", "0.3", *extra]
     log = tmp_path / "records.lcmlog"
     robots = [subprocess.Popen(cmd(i), stderr=subprocess.PIPE, text=True) for i in range(3)]
-    sim = subprocess.Popen([str(SIM), "--map", str(MAP_FILE), "--trials", str(trials), "--seed", str(seed),
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(MAP_FILE), "--trials", str(trials), "--seed", str(seed),
                             "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15", "--records-log",
                             str(log)], stderr=subprocess.PIPE, text=True)
     kills = 0

@@ -16,7 +16,7 @@ import subprocess
 import pytest
 
 import netns
-from harness import REPO, SIM, batch_run, robot_bin, udp_port
+from harness import KEY_ARGS, REPO, SIM, batch_run, robot_bin, udp_port
 
 HOSTS = ["sim", "robot0", "robot1"]
 
@@ -32,10 +32,10 @@ def lab():
 
 
 def run_across_hosts(lab, url, init, seed, trials, sim_extra=(), idle_timeout=20, robot_extra=()):
-    robots = [lab.popen(f"robot{i}", [str(robot_bin("5x5")), "--id", str(i), "--init", init, "--seed", str(seed),
+    robots = [lab.popen(f"robot{i}", [str(robot_bin("5x5")), *KEY_ARGS, "--id", str(i), "--init", init, "--seed", str(seed),
                                       "--lcm-url", url, "--idle-timeout", str(idle_timeout), *robot_extra],
                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for i in (0, 1)]
-    sim = lab.run("sim", [str(SIM), "--map", str(REPO / "maps" / "5x5.map"), "--trials", str(trials),
+    sim = lab.run("sim", [str(SIM), *KEY_ARGS, "--map", str(REPO / "maps" / "5x5.map"), "--trials", str(trials),
                           "--seed", str(seed), "--lcm-url", url, "--progress", "0", *sim_extra],
                   capture_output=True, text=True, timeout=300)
     robot_errs = []

@@ -9,7 +9,7 @@ import subprocess
 import lcm
 import pytest
 
-from harness import REPO, ROM_5X5, SIM, FakeSimulator, apq, batch_bin, bus_url, lcm_url, reaped, robot_bin, wait_all
+from harness import KEY_ARGS, REPO, ROM_5X5, SIM, FakeSimulator, apq, batch_bin, bus_url, lcm_url, reaped, robot_bin, wait_all
 
 PARAMS = json.loads((REPO / "build" / "apq_params.json").read_text())["params"]
 ROMGEN = REPO / "build" / "bin" / "apq_romgen"
@@ -54,7 +54,7 @@ def test_every_program_takes_exactly_the_options_the_table_gives_it(program):
 
 
 def test_out_of_range_values_name_the_option_and_the_range():
-    r = subprocess.run([str(robot_bin("5x5")), "--id", "0", "--epsilon0", "1.5"], capture_output=True, text=True)
+    r = subprocess.run([str(robot_bin("5x5")), *KEY_ARGS, "--id", "0", "--epsilon0", "1.5"], capture_output=True, text=True)
     assert r.returncode == 2 and "--epsilon0 1.5 is out of range [0, 1]" in r.stderr
     r = subprocess.run([str(ROMGEN), "--map", str(REPO / "maps/5x5.map"), "--out", "/nonexistent",
                         "--success", "1.5"], capture_output=True, text=True)
@@ -75,7 +75,7 @@ def test_make_takes_its_defaults_from_the_table():
 
 
 def start_robot(port):
-    return subprocess.Popen([str(robot_bin("5x5")), "--id", "0", "--lcm-url", lcm_url(port), "--idle-timeout", "20"],
+    return subprocess.Popen([str(robot_bin("5x5")), *KEY_ARGS, "--id", "0", "--lcm-url", lcm_url(port), "--idle-timeout", "20"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
@@ -142,9 +142,9 @@ def test_robot_refuses_a_run_of_another_robot_count(count):
 
 
 def test_a_robot_id_beyond_its_maps_robots_is_refused():
-    r = subprocess.run([str(robot_bin("5x5")), "--id", "2"], capture_output=True, text=True, timeout=10)
+    r = subprocess.run([str(robot_bin("5x5")), *KEY_ARGS, "--id", "2"], capture_output=True, text=True, timeout=10)
     assert r.returncode == 2 and "has 2 robots (ids 0..1)" in r.stderr, r.stderr
-    r = subprocess.run([str(robot_bin("5x5")), "--id", "4"], capture_output=True, text=True, timeout=10)
+    r = subprocess.run([str(robot_bin("5x5")), *KEY_ARGS, "--id", "4"], capture_output=True, text=True, timeout=10)
     assert r.returncode == 2 and "--id" in r.stderr, r.stderr
 
 
@@ -188,7 +188,7 @@ def test_simulator_and_robots_refuse_each_other_when_the_rom_was_built_for_anoth
     listener = Listener(port)
     robots = start_robots(port)
     wait_for_hellos(port, robots)  # both listen: each hears the world it refuses
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
                             "--lcm-url", lcm_url(port), "--progress", "0"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     with reaped(sim, robots):
@@ -225,7 +225,7 @@ def test_a_bus_url_without_room_for_three_buses_is_refused(program):
              "apq_bridge": ["--id", "0", "--image", "build/no-such-image.elf"]}[program]
     for url, words in (("udpm://239.255.76.67:65534?ttl=0", "has port '65534': the buses need ports P, P+1, P+2"),
                        ("udpm://239.255.76.67?ttl=0", "names no port")):
-        r = subprocess.run([str(PROGRAMS[program]), *extra, "--lcm-url", url], cwd=REPO, capture_output=True,
+        r = subprocess.run([str(PROGRAMS[program]), *KEY_ARGS, *extra, "--lcm-url", url], cwd=REPO, capture_output=True,
                            text=True, timeout=10)
         assert r.returncode == 2, (program, url, r.stderr)
         assert r.stderr.startswith(f"{PROGRAMS[program]}: the udpm URL '{url}' {words}"), r.stderr

@@ -15,7 +15,7 @@ import signal
 import subprocess
 import time
 
-from harness import REPO, ROBOTS, SIM, batch_bin, batch_run, lcm_url, read_records, reaped, robot_bin, run_system, wait_all
+from harness import KEY_ARGS, REPO, ROBOTS, SIM, batch_bin, batch_run, lcm_url, read_records, reaped, robot_bin, run_system, wait_all
 
 SEED, TRIALS, EVAL_EVERY = 5, 300, 100
 
@@ -118,13 +118,13 @@ def test_robots_killed_and_resumed_amid_queries_answer_as_the_batch_runner(tmp_p
     log, records = tmp_path / "lcm.policy", tmp_path / "records.lcmlog"
 
     def robot(i, *extra):
-        return subprocess.Popen([str(robot_bin("5x5")), "--id", str(i), "--init", init, "--seed", str(seed),
+        return subprocess.Popen([str(robot_bin("5x5")), *KEY_ARGS, "--id", str(i), "--init", init, "--seed", str(seed),
                                  "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", "20",
                                  "--checkpoint", str(ckpt[i]), "--checkpoint-interval", "0.3", *extra],
                                 stderr=subprocess.PIPE, text=True)
 
     robots = [robot(i) for i in ROBOTS]
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed", str(seed),
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed", str(seed),
                             "--eval-every", str(every), "--lcm-url", lcm_url(port), "--progress", "0",
                             "--timeout", "15", "--records-log", str(records), "--policy-log", str(log)],
                            stderr=subprocess.PIPE, text=True)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from harness import (REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
+from harness import (KEY_ARGS, REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
                      reaped, robot_bin, run_system, udp_port, wait_all, wait_for_hellos)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
@@ -66,12 +66,12 @@ def sparse_image():
 
 
 def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20):
-    return [str(BRIDGE), "--id", str(rid), "--init", init, "--seed", str(seed), "--image", str(image_path),
+    return [str(BRIDGE), *KEY_ARGS, "--id", str(rid), "--init", init, "--seed", str(seed), "--image", str(image_path),
             "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *extra]
 
 
 def host_cmd(port, rid, init, seed, run_id=1, idle=20, map_name="5x5"):
-    return [str(robot_bin(map_name)), "--id", str(rid), "--init", init, "--seed", str(seed),
+    return [str(robot_bin(map_name)), *KEY_ARGS, "--id", str(rid), "--init", init, "--seed", str(seed),
             "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
 
 
@@ -99,7 +99,7 @@ def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
               for i, k in enumerate(kinds)]
     # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
                             "--seed", str(seed),
                             "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
                             "--records-log", str(log), *sim_extra],
@@ -336,7 +336,7 @@ def test_missing_image_or_qemu_is_a_clear_error(image, tmp_path):
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 1
     assert "exited with code 1 before it connected" in r.stderr
-    r = subprocess.run([str(BRIDGE), "--id", "1"], capture_output=True, text=True, timeout=30)
+    r = subprocess.run([str(BRIDGE), *KEY_ARGS, "--id", "1"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "--image ELF" in r.stderr
 
 
@@ -351,7 +351,7 @@ def test_image_refuses_parameters_it_cannot_run(image):
 def test_image_built_for_another_map_refuses(image):
     bridge = subprocess.Popen(bridge_cmd(7966, 1, "informed", 1), stderr=subprocess.PIPE, text=True)
     robot0 = subprocess.Popen(host_cmd(7966, 0, "informed", 1, idle=5), stderr=subprocess.DEVNULL)
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "tests/maps/wall5x5.map"), "--trials", "10",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "tests/maps/wall5x5.map"), "--trials", "10",
                             "--startup-timeout", "10", "--lcm-url", lcm_url(7966), "--progress", "0"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -423,7 +423,7 @@ def test_simulator_and_qemu_robots_refuse_each_other_when_the_rom_was_built_for_
             p.kill()
             p.wait()
         raise
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
                             "--lcm-url", lcm_url(port), "--progress", "0"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     with reaped(sim, robots):

@@ -22,7 +22,7 @@ import time
 import pytest
 
 import harness
-from harness import REPO, SIM, Listener, apq, lcm_url, reaped, run_system, wait_all
+from harness import KEY_ARGS, REPO, SIM, Listener, apq, lcm_url, reaped, run_system, wait_all
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -206,7 +206,7 @@ def test_full_table_over_lcm_is_counted_and_equals_the_batch_runner(tmp_path, mo
 
 # ---- checkpoints ------------------------------------------------------------------------
 def robot_cmd(variant, port, rid, init, seed, extra=()):
-    return [str(REPO / "build" / variant / "5x5" / "apq_robot"), "--id", str(rid), "--init", init, "--seed",
+    return [str(REPO / "build" / variant / "5x5" / "apq_robot"), *KEY_ARGS, "--id", str(rid), "--init", init, "--seed",
             str(seed), "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", "20", *extra]
 
 
@@ -265,7 +265,7 @@ def test_sparse_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
     listener = Listener(port)
     robots = [subprocess.Popen(robot_cmd("maps-sparse", port, i, init, seed, extra(i)), stderr=subprocess.PIPE,
                                text=True) for i in (0, 1)]
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed",
                             str(seed), "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15"],
                            stderr=subprocess.PIPE, text=True)
     kills = 0

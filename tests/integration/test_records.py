@@ -23,7 +23,7 @@ import time
 
 import lcm
 
-from harness import REPO, ROBOTS, SIM, apq, bus_url, lcm_url, run_system, start_robots
+from harness import KEY_ARGS, REPO, ROBOTS, SIM, apq, bus_url, lcm_url, run_system, start_robots
 
 TRIALS = 600
 
@@ -59,7 +59,7 @@ def test_the_records_log_holds_the_whole_run_as_heard_on_the_records_bus(tmp_pat
 def test_a_killed_simulator_leaves_every_record_it_made(tmp_path):
     log = tmp_path / "records.lcmlog"
     robots = start_robots(7941, init="uninformed", seed=4)
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--seed", "4",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--seed", "4",
                             "--lcm-url", lcm_url(7941), "--progress", "0", "--records-log", str(log)],
                            stderr=subprocess.PIPE, text=True)
     try:
@@ -90,7 +90,7 @@ def test_a_killed_simulator_leaves_every_record_it_made(tmp_path):
 
 
 def test_a_records_log_that_cannot_be_written_is_refused_or_ends_the_run(tmp_path):
-    r = subprocess.run([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--lcm-url", lcm_url(7942),
+    r = subprocess.run([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--lcm-url", lcm_url(7942),
                         "--records-log", str(tmp_path / "no" / "such" / "dir.lcmlog")],
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "cannot create the records log" in r.stderr, r.stderr

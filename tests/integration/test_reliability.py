@@ -7,14 +7,14 @@ import signal
 import subprocess
 import time
 
-from harness import (REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, read_records, reaped, robot_bin, run_system,
+from harness import (KEY_ARGS, REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, read_records, reaped, robot_bin, run_system,
                      wait_all)
 
 FAULTS = ["--drop-rate", "0.2", "--dup-rate", "0.1"]
 
 
 def robot_cmd(port, rid, init, seed, extra=()):
-    return [str(robot_bin("5x5")), "--id", str(rid), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
+    return [str(robot_bin("5x5")), *KEY_ARGS, "--id", str(rid), "--init", init, "--seed", str(seed), "--lcm-url", lcm_url(port),
             "--quiet", "--idle-timeout", "20", *extra]
 
 
@@ -58,7 +58,7 @@ def test_robots_killed_and_resumed_lose_and_repeat_nothing(tmp_path):
     log = tmp_path / "records.lcmlog"
     robots = [subprocess.Popen(robot_cmd(port, i, init, seed, extra(i)), stderr=subprocess.PIPE, text=True)
               for i in ROBOTS]
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", str(trials), "--seed",
                             str(seed), "--lcm-url", lcm_url(port), "--progress", "0", "--timeout", "15",
                             "--records-log", str(log)],
                            stderr=subprocess.PIPE, text=True)
@@ -131,7 +131,7 @@ def test_sigterm_ends_every_process_cleanly(tmp_path):
     log = tmp_path / "records.lcmlog"
     robots = [subprocess.Popen(robot_cmd(port, i, "uninformed", 2, ["--checkpoint", str(tmp_path / f"r{i}")]),
                                stderr=subprocess.PIPE, text=True) for i in ROBOTS]
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--lcm-url",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--lcm-url",
                             lcm_url(port), "--seed", "2", "--progress", "0", "--records-log", str(log)],
                            stderr=subprocess.PIPE, text=True)
     time.sleep(1.0)
