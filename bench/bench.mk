@@ -45,3 +45,10 @@ build/bench/apq_mapf_bench: bench/mapf_bench.c $(MAPF_BENCH_OBJ) build/.cflags
 	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< $(MAPF_BENCH_OBJ) $(CCD_LIBS) -lm -o $@
 
 bench: build/bench/apq_mapf_bench
+
+# The host cost of a step message's signature and its check (bench/sig_bench.c).
+build/bench/apq_sig_bench: bench/sig_bench.c $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Ifirmware $(LCM_CFLAGS) $(DEPFLAGS) $< $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o $(LCM_LIBS) -o $@
+
+bench: build/bench/apq_sig_bench

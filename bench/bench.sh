@@ -13,16 +13,19 @@
 #     of those sizes with the robots crossing corner to corner, with the share
 #     of the joint states the search touched; the N-robot joint optimum
 #     (bench/mapf_bench.c: 4 robots on generated 32x32 maps, 20% obstacles);
-#  5. the lockstep comparison (bench/lockstep.sh): a bare C LCM lockstep in
-#     two layouts, the processes alone in the same two layouts and the sim-run
-#     pipeline, interleaved repetitions, medians with min-max and the ratios
-#     between them;
+#  5. the host cost of a step message's signature and its check
+#     (bench/sig_bench.c), and the lockstep comparison (bench/lockstep.sh): a
+#     bare C LCM lockstep in two layouts, the processes alone in the same two
+#     layouts, signed (every process here has the benchmark's key,
+#     bench/key.sh) and unsigned (--insecure), and the sim-run pipeline,
+#     interleaved repetitions, medians with min-max and the ratios between them;
 #  6. the re-send timer under loss (bench/resend.sh): lossless against
 #     --drop-rate 0.1 on every process, interleaved, and a 20 ms link where
 #     the kernel has netem.
 # Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. bench/key.sh
 port=${1:-7699}
 export REPS=${BENCH_REPS:-${REPS:-5}}  # bench/interleave.py's repetitions, as lockstep.sh's
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
@@ -91,21 +94,21 @@ build/bench/apq_mapf_bench --instances 30 --layout centre | tail -1
 # agents four at a time (bench/mapf_movingai.py)
 python3 bench/mapf_movingai.py --groups 25 | tail -1
 url="udpm://239.255.76.67:${port}?ttl=0"
-for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
-line=$(build/bin/apq_sim --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')
+for i in 0 1; do build/maps/5x5/apq_robot "${KEY_ARGS[@]}" --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet & done
+line=$(build/bin/apq_sim "${KEY_ARGS[@]}" --map maps/5x5.map --trials 5000 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done')
 wait
 echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\).*/LCM, 3 processes, 5x5 uninformed, \1 trials                \2 joint steps in \3 s = \4 steps\/s/'
 faults="--drop-rate 0.2 --dup-rate 0.1"
-for i in 0 1; do build/maps/5x5/apq_robot --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet $faults & done
-line=$(build/bin/apq_sim --map maps/5x5.map --trials 500 --seed 1 --lcm-url "$url" --progress 0 $faults --resend-ms 0.3 2>&1 | grep 'sim: done')
+for i in 0 1; do build/maps/5x5/apq_robot "${KEY_ARGS[@]}" --id $i --init uninformed --seed 1 --lcm-url "$url" --quiet $faults & done
+line=$(build/bin/apq_sim "${KEY_ARGS[@]}" --map maps/5x5.map --trials 500 --seed 1 --lcm-url "$url" --progress 0 $faults --resend-ms 0.3 2>&1 | grep 'sim: done')
 wait
 echo "$line" | sed -E 's/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\), .* ([0-9]+) re-sends.*/LCM, 20% drops + 10% dups each way, \1 trials         \2 joint steps in \3 s = \4 steps\/s (\5 re-sends)/'
 # 3. the same run with robot 1 the Cortex-M4 image under QEMU behind the serial
 #    bridge (make qemu-robot), beside the host robots on the same 200 trials.
 qemu_run() { # robot1 command...
-    build/maps/5x5/apq_robot --id 0 --init uninformed --seed 1 --lcm-url "$url" --quiet &
-    "$@" --id 1 --init uninformed --seed 1 --lcm-url "$url" --quiet &
-    build/bin/apq_sim --map maps/5x5.map --trials 200 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done'
+    build/maps/5x5/apq_robot "${KEY_ARGS[@]}" --id 0 --init uninformed --seed 1 --lcm-url "$url" --quiet &
+    "$@" "${KEY_ARGS[@]}" --id 1 --init uninformed --seed 1 --lcm-url "$url" --quiet &
+    build/bin/apq_sim "${KEY_ARGS[@]}" --map maps/5x5.map --trials 200 --seed 1 --lcm-url "$url" --progress 0 2>&1 | grep 'sim: done'
     wait
 }
 fmt() { sed -E "s/.*: ([0-9]+) trials, ([0-9]+) steps in ([0-9.]+) s \(([0-9]+) steps\/s\).*/$1, \1 trials  \2 joint steps in \3 s = \4 steps\/s/"; }
@@ -116,5 +119,6 @@ if [ -x build/bin/apq_bridge ] && [ -f "$image" ] && command -v qemu-system-arm 
 else
     echo "LCM with a QEMU robot: skipped (needs build/bin/apq_bridge, $image and qemu-system-arm: make qemu-robot)"
 fi
+build/bench/apq_sig_bench
 bench/lockstep.sh "$port"
 bench/resend.sh "$port"

@@ -9,6 +9,10 @@
 #   alone_one the same processes with every bus on one URL (--step-url,
 #             --answer-url, --records-url all the same: the one-group/port
 #             layout, as before issue 11's phase 2);
+#   alone_unsigned  the processes alone, a bus per direction, unsigned
+#             (--insecure, no key): every other process run here is signed
+#             (bench/key.sh), so signed / unsigned is the signatures' cost
+#             (issue 18's goal: >= 0.9);
 #   simrun    the `make sim-run` pipeline (python -m apq_tools sim-run: the
 #             same processes, the simulator writing the records log), one init.
 # BENCH_REPS interleaved repetitions (the order rotates each time), then the
@@ -17,6 +21,7 @@
 # Usage: bench/lockstep.sh [PORT]   uses PORT .. PORT+8
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. bench/key.sh
 port=${1:-7699}
 reps=${BENCH_REPS:-7}
 trials=${BENCH_TRIALS:-5000}
@@ -42,20 +47,22 @@ bare_run() { # rep layout(one|split)
     echo "$1 bare_$2 $(echo "$line" | sed -E 's/.* = ([0-9]+) rounds\/s.*/\1/')" >> "$results"
 }
 
-alone_run() { # rep layout(split|one)
-    local u line one=()
+alone_run() { # rep layout(split|one) [unsigned]
+    local u line one=() keys=("${KEY_ARGS[@]}")
+    [ "${3:-}" = unsigned ] && keys=(--insecure)
     if [ "$2" = one ]; then
         u=$(url $((port + 5)))
         one=(--step-url "$u" --answer-url "$u")
     else
         u=$(url $((port + 2)))
     fi
-    for i in 0 1; do build/maps/$map/apq_robot --id "$i" --init "$init" --seed 1 --lcm-url "$u" "${one[@]}" --quiet & done
+    for i in 0 1; do build/maps/$map/apq_robot "${keys[@]}" --id "$i" --init "$init" --seed 1 --lcm-url "$u" "${one[@]}" --quiet & done
     [ "$2" = one ] && one+=(--records-url "$u")
-    line=$(build/bin/apq_sim --map maps/$map.map --trials "$trials" --seed 1 --lcm-url "$u" "${one[@]}" --progress 0 2>&1 | grep 'sim: done')
+    line=$(build/bin/apq_sim "${keys[@]}" --map maps/$map.map --trials "$trials" --seed 1 --lcm-url "$u" "${one[@]}" --progress 0 2>&1 | grep 'sim: done')
     wait
     local kind=alone
     [ "$2" = one ] && kind=alone_one
+    [ "${3:-}" = unsigned ] && kind=alone_unsigned
     record "$1" "$kind" "$line"
 }
 
@@ -76,7 +83,9 @@ simrun_run() { # rep
     record "$1" simrun "$(grep 'sim: done' "$out/latest/$init.sim.stderr")"
 }
 
-kinds=(bare_one bare_split alone alone_one simrun)
+kinds=(bare_one bare_split alone alone_one alone_unsigned simrun)
+# BENCH_LOCKSTEP_KINDS: a subset (e.g. "alone alone_unsigned": the signing cost alone)
+[ -n "${BENCH_LOCKSTEP_KINDS:-}" ] && read -r -a kinds <<< "$BENCH_LOCKSTEP_KINDS"
 echo "lockstep comparison: $map $init, $trials trials (processes, sim-run), bare lockstep $rounds rounds;"
 echo "  $reps interleaved repetitions, median [min - max]"
 for ((r = 0; r < reps; r++)); do
@@ -87,6 +96,7 @@ for ((r = 0; r < reps; r++)); do
             bare_split) bare_run "$r" split ;;
             alone) alone_run "$r" split ;;
             alone_one) alone_run "$r" one ;;
+            alone_unsigned) alone_run "$r" split unsigned ;;
             simrun) simrun_run "$r" ;;
         esac
     done
@@ -101,10 +111,12 @@ for line in open(sys.argv[1]):
     by_rep[int(rep)][kind] = float(value)
 names = {"bare_one": "bare C LCM lockstep, one group/port (rounds/s)",
          "bare_split": "bare C LCM lockstep, a port per direction (rounds/s)",
-         "alone": "apq_sim + 2 apq_robot, a bus per direction (steps/s)",
+         "alone": "apq_sim + 2 apq_robot, a bus per direction, signed (steps/s)",
          "alone_rounds": "  the same in lockstep rounds/s",
          "alone_one": "apq_sim + 2 apq_robot, every bus on one port (steps/s)",
          "alone_one_rounds": "  the same in lockstep rounds/s",
+         "alone_unsigned": "apq_sim + 2 apq_robot, a bus per direction, unsigned (--insecure) (steps/s)",
+         "alone_unsigned_rounds": "  the same in lockstep rounds/s",
          "simrun": "make sim-run pipeline, records log by apq_sim (steps/s)",
          "simrun_rounds": "  the same in lockstep rounds/s"}
 
@@ -112,6 +124,8 @@ def spread(values, fmt):
     return f"{fmt(statistics.median(values)):>8} [{fmt(min(values))} - {fmt(max(values))}]"
 
 for kind, name in names.items():
+    if any(kind not in r for r in by_rep.values()):
+        continue  # not measured (BENCH_LOCKSTEP_KINDS)
     print(f"  {name:<68} {spread([r[kind] for r in by_rep.values()], lambda v: f'{v:,.0f}')}")
 print("  ratios within each repetition, median [min - max]:")
 for num, den, what in (("simrun", "alone", "sim-run pipeline / processes alone, steps/s (goal >= 0.8)"),
@@ -119,7 +133,10 @@ for num, den, what in (("simrun", "alone", "sim-run pipeline / processes alone, 
                        ("alone_rounds", "bare_split", "processes / bare lockstep, rounds/s, port per direction"),
                        ("alone_one_rounds", "bare_one", "processes / bare lockstep, rounds/s, one port"),
                        ("alone", "alone_one", "processes: a bus per direction / one port, steps/s"),
-                       ("bare_split", "bare_one", "bare lockstep: port per direction / one port")):
+                       ("bare_split", "bare_one", "bare lockstep: port per direction / one port"),
+                       ("alone", "alone_unsigned", "processes signed / unsigned, steps/s (goal >= 0.9)")):
+    if any(num not in r or den not in r for r in by_rep.values()):
+        continue
     ratios = [r[num] / r[den] for r in by_rep.values()]
     print(f"  {what:<68} {spread(ratios, lambda v: f'{v:.2f}')}")
 EOF

@@ -14,6 +14,7 @@
 # Usage: bench/resend.sh [PORT]   uses PORT .. PORT+2
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. bench/key.sh
 port=${1:-7699}
 reps=${BENCH_RESEND_REPS:-3}
 trials=${BENCH_RESEND_TRIALS:-3000}
@@ -27,12 +28,12 @@ system_run() { # url trials extra-args...
     local url=$1 n=$2
     shift 2
     for i in 0 1; do
-        build/maps/5x5/apq_robot --id "$i" --init informed --seed 1 --lcm-url "$url" --quiet \
+        build/maps/5x5/apq_robot "${KEY_ARGS[@]}" --id "$i" --init informed --seed 1 --lcm-url "$url" --quiet \
             --fault-seed $((i + 7)) "$@" &
     done
     local sim_args=()
     for a in "$@"; do sim_args+=("$a"); done
-    build/bin/apq_sim --map maps/5x5.map --trials "$n" --seed 1 --lcm-url "$url" --progress 0 \
+    build/bin/apq_sim "${KEY_ARGS[@]}" --map maps/5x5.map --trials "$n" --seed 1 --lcm-url "$url" --progress 0 \
         "${sim_args[@]}" ${RESEND_SIM_EXTRA:-} 2>&1 | grep -E '^sim: (done|re-send timer)'
     wait
 }

@@ -16,6 +16,7 @@
 # Usage: bench/strace_count.sh [PORT]   uses PORT .. PORT+3
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. bench/key.sh
 port=${1:-7699}
 trials=${BENCH_STRACE_TRIALS:-2000}
 init=${BENCH_STRACE_INIT:-informed}
@@ -55,10 +56,10 @@ for layout in split one; do
     one=()
     [ $layout = one ] && one=(--step-url "$u" --answer-url "$u")
     for i in 0 1; do
-        traced robot$i build/maps/5x5/apq_robot --id "$i" --init "$init" --seed 1 --lcm-url "$u" "${one[@]}" --quiet &
+        traced robot$i build/maps/5x5/apq_robot "${KEY_ARGS[@]}" --id "$i" --init "$init" --seed 1 --lcm-url "$u" "${one[@]}" --quiet &
     done
     [ $layout = one ] && one+=(--records-url "$u")
-    line=$(traced sim build/bin/apq_sim --map maps/5x5.map --trials "$trials" --seed 1 --lcm-url "$u" "${one[@]}" \
+    line=$(traced sim build/bin/apq_sim "${KEY_ARGS[@]}" --map maps/5x5.map --trials "$trials" --seed 1 --lcm-url "$u" "${one[@]}" \
            --progress 0 2>&1 | grep 'sim: done')
     wait
     steps=$(echo "$line" | sed -E 's/.* trials, ([0-9]+) steps in .*/\1/')

@@ -57,7 +57,7 @@ def test_underivable_urls_are_refused(base, words):
 def test_the_simulator_uses_the_derived_buses(base, extra):
     """Its start line names the three URLs; with nobody to answer it gives up at once (exit 3)."""
     base, extra = base.format(p=port(4)), [e.format(p=port(4)) for e in extra]
-    r = subprocess.run([str(SIM), "--map", str(REPO / "maps" / "5x5.map"), "--lcm-url", base, *extra,
+    r = subprocess.run([str(SIM), "--insecure", "--map", str(REPO / "maps" / "5x5.map"), "--lcm-url", base, *extra,
                         "--startup-timeout", "0.1", "--progress", "0"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 3, r.stderr
     m = re.search(r"APQ_STEP on (\S+), APQ_ACTION on (\S+), records on (\S+)\n", r.stderr)
@@ -69,7 +69,9 @@ def test_the_simulator_uses_the_derived_buses(base, extra):
 
 def test_a_url_without_port_is_refused_by_every_process():
     robot = REPO / "build" / "maps" / "5x5" / "apq_robot"
-    for argv in ([str(SIM), "--map", str(REPO / "maps" / "5x5.map")], [str(robot), "--id", "0"]):
+    # --insecure: no run key needed to be refused for the URL (the key is checked first)
+    for argv in ([str(SIM), "--insecure", "--map", str(REPO / "maps" / "5x5.map")],
+                 [str(robot), "--insecure", "--id", "0"]):
         r = subprocess.run([*argv, "--lcm-url", "udpm://239.255.76.67?ttl=0"], capture_output=True, text=True,
                            timeout=30)
         assert r.returncode == 2 and "names no port" in r.stderr, r.stderr
