@@ -4,7 +4,9 @@ Each event must carry the 24-byte trailer of firmware/apq_sig.h (sign.py)
 with a tag that matches under the run's key, come from a sender its channel
 expects (the simulator, 8, for STEP and every record; robot k, k, for the
 ACTION answers and ROBOT reports with robot_id k), and have a counter above
-the last one of its sender earlier in the log (log order). A log that holds
+the last one of its sender earlier in the log (log order); `sim-run`'s
+PROBE events (a logger's check that it records, which analysis never reads)
+are counted, not checked. A log that holds
 a forged, altered, replayed or unsigned message, or damaged bytes, does not
 verify; the first such event is named. The records log the simulator writes
 (sim-run's <init>.lcmlog) verifies; so does a merged step log of a run no
@@ -21,7 +23,7 @@ from pathlib import Path
 from types import ModuleType
 
 from . import sign
-from .logs import FramingStats, iter_events
+from .logs import PROBE_CHANNEL, FramingStats, iter_events
 from .repo import SetupError, ToolError
 
 # Who may sign on each channel (without the prefix); None: the message's robot_id.
@@ -47,6 +49,7 @@ class BadEvent:
 class Verified:
     path: Path
     events: int = 0
+    probes: int = 0  # <prefix>PROBE events: sim-run's checks that a logger records, which no analysis reads
     by_sender: dict[int, int] = field(default_factory=dict)
     bad: BadEvent | None = None
 
@@ -81,6 +84,9 @@ def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_") 
         if stats.skipped_bytes:
             return bad(f"{stats.skipped_bytes} corrupt bytes before this event")
         kind = ev.channel[len(prefix):] if ev.channel.startswith(prefix) else None
+        if kind == PROBE_CHANNEL:
+            result.probes += 1
+            continue
         if kind not in SENDERS:
             return bad(f"not a channel of an APQ run with prefix {prefix!r}")
         opened = sign.open_signed(key, ev.channel, ev.data)
@@ -150,5 +156,6 @@ def cmd_verify(args) -> int:
     if not result.ok:
         print(f"{args.log}: does not verify: {result.bad} ({result.events} events verified before it)")
         return 1
-    print(f"{args.log}: {result.events} events verified ({result.senders_text() or 'empty log'})")
+    probes = f"; {result.probes} PROBE events of a logger check not read" if result.probes else ""
+    print(f"{args.log}: {result.events} events verified ({result.senders_text() or 'empty log'}){probes}")
     return 0

@@ -23,7 +23,7 @@ import time
 
 import lcm
 
-from harness import KEY_ARGS, REPO, ROBOTS, SIM, apq, bus_url, lcm_url, run_system, start_robots
+from harness import KEY_ARGS, REPO, ROBOTS, SIM, TEST_KEY_FILE, apq, bus_url, lcm_url, run_system, start_robots
 
 TRIALS = 600
 
@@ -81,9 +81,10 @@ def test_a_killed_simulator_leaves_every_record_it_made(tmp_path):
     trials = [apq.trial_t.decode(e.data).trial for e in evs if e.channel == "APQ_TRIAL"]
     assert trials == list(range(1, len(trials) + 1)) and len(trials) > 100
     assert evs[0].channel == "APQ_RUN" and not any(e.channel == "APQ_SUMMARY" for e in evs)
-    # The host tools read it as a run cut short, every trial of it there.
+    # The host tools read it as a run cut short, every trial of it there, every record of it signed.
     env = dict(os.environ, PYTHONPATH=str(REPO / "host_tools"))
-    r = subprocess.run([sys.executable, "-m", "apq_tools", "csv", str(log)], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "apq_tools", "csv", str(log), "--key", str(TEST_KEY_FILE)],
+                       capture_output=True, text=True,
                        env=env, cwd=REPO, timeout=60)
     assert r.returncode == 0, r.stderr
     assert len(r.stdout.splitlines()) == len(trials) + 1

@@ -79,7 +79,7 @@ def test_replayed_records_give_the_same_tables(original, tmp_path):
 
     a, b = tmp_path / "a", tmp_path / "b"
     for logs_, out in ((logs, a), ([replayed / log.name for log in logs], b)):
-        r = tool("analyze", *logs_, "--out", out)
+        r = tool("analyze", *logs_, "--out", out, "--key", original / "run.key")  # the replay's bytes are signed
         assert r.returncode == 0, r.stderr
     csvs = sorted(p.name for p in a.glob("*.csv"))
     assert csvs == ["informed_evals.csv", "informed_trials.csv", "uninformed_evals.csv", "uninformed_trials.csv"]

@@ -36,11 +36,11 @@ def key_file(path, key=KEY, mode=0o600, text=False):
 
 
 def test_a_signed_log_verifies_and_is_analysed(types, tmp_path):
-    log = write_log(tmp_path / "informed.lcmlog", signed_events(types))
+    log = write_log(tmp_path / "informed.lcmlog", [("APQ_PROBE", b"sim-run probe"), *signed_events(types)])
     key_file(tmp_path / "run.key")
     r = tool("verify", log)  # the key beside the log
     assert r.returncode == 0, r.stderr
-    assert "27 events verified (robot 0: 1, robot 1: 1, simulator: 25)" in r.stdout
+    assert "27 events verified (robot 0: 1, robot 1: 1, simulator: 25); 1 PROBE events" in r.stdout
     r = tool("verify", log, "--key", key_file(tmp_path / "hex.key", text=True))
     assert r.returncode == 0, r.stderr
     assert tool("analyze", log, "--out", tmp_path / "out").returncode == 0
