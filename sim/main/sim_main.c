@@ -272,14 +272,17 @@ static void on_action(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     }
 }
 
-static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf, int ok, const apq_robot_report_t *m)
+/* relay: 0 for --dup-rate's extra copies of one datagram, which the records
+ * log must not hold twice (the same counter twice would not verify). */
+static void report_message(sim_lcm_t *s, const lcm_recv_buf_t *rbuf, int ok, const apq_robot_report_t *m,
+                           int relay)
 {
     if (!ok) {
         sim_session_on_undecodable(&s->ses);
         return;
     }
     const apq_robot_report_t msg = *m;
-    if (sim_session_on_report(&s->ses, msg.run_id, msg.seq, msg.robot_id) == SIM_LINK_ACCEPTED) {
+    if (sim_session_on_report(&s->ses, msg.run_id, msg.seq, msg.robot_id) == SIM_LINK_ACCEPTED && relay) {
         s->report[msg.robot_id] = msg;
         s->have_report[msg.robot_id] = 1;
         /* Into the records log, and onto the records bus unless that is the
@@ -299,7 +302,7 @@ static void on_report(const lcm_recv_buf_t *rbuf, const char *channel, void *use
     apq_robot_report_t msg;
     const int ok = apq_robot_report_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) >= 0;
     if (!sig_accept(s, rbuf, channel, ok ? msg.robot_id : -1)) { return; }
-    for (; n > 0; n--) { report_message(s, rbuf, ok, &msg); }
+    for (int relay = 1; n > 0; n--, relay = 0) { report_message(s, rbuf, ok, &msg, relay); }
 }
 
 static void publish_step(void *ctx, int64_t seq, const apq_obs_t *obs)

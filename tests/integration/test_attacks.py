@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from harness import REPO, ROBOTS, SIM, Listener, bus_url, finish_run, lcm_url, robot_bin
+from harness import REPO, ROBOTS, SIM, TEST_KEY, Listener, bus_url, finish_run, lcm_url, robot_bin, run_system
 
 sys.path.insert(0, str(REPO / "host_tools"))
 from apq_tools import sign  # noqa: E402
@@ -143,3 +143,15 @@ def test_without_a_key_the_forger_changes_the_run(keys):
     checksums = [res.rec.reports[i].q_checksum if i in res.rec.reports else None for i in ROBOTS]
     assert res.sim_rc != 0 or checksums != ref.checksums() or \
         [(t.trial, t.steps) for t in res.rec.trials] != [(t.trial, t.steps) for t in ref.rec.trials]
+
+
+def test_a_duplicating_network_still_gives_a_records_log_that_verifies(tmp_path):
+    """The simulator's --dup-rate receives some datagrams twice: a robot's report, taken twice, is relayed into
+    the records log once (the same counter twice would be a replay)."""
+    log = tmp_path / "records.lcmlog"
+    res = run_system(7994, trials=50, seed=2, sim_extra=["--dup-rate", "0.5", "--fault-seed", "2",
+                                                         "--records-log", str(log)])
+    assert res.sim_rc == 0, res.sim_err
+    result = verify_log(log, TEST_KEY, import_types(REPO))
+    assert result.ok, result.bad
+    assert result.by_sender[0] >= 1 and result.by_sender[1] >= 1
