@@ -282,6 +282,31 @@ static void test_nash_counts_the_checks_and_keeps_the_last(void **state)
 
 /* The longest record a runner can make (every field known, the longest map
  * name and message, the largest numbers) fits the buffer both runners use. */
+/* Only a runner that signs (the LCM simulator) writes "signing": a batch
+ * run's record stays as it was. */
+static void test_signing_only_when_signed(void **state)
+{
+    (void)state;
+    sim_summary_t s;
+    assert_int_equal(sim_summary_init(&s, 1), 0);
+    static char buf[SIM_SUMMARY_TEXT_MAX];
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_null(strstr(buf, "signing"));
+    s.have_signing = 1;
+    s.sig_keyed = 1;
+    s.sig_sim = (sim_summary_sig_counts_t){.accepted = 5, .unsigned_ = 1, .bad_mac = 2, .unknown_sender = 3,
+                                           .replayed = 4};
+    s.have_robot_sig[1] = 1;
+    s.robot_sig[1] = (sim_summary_sig_counts_t){.accepted = 9};
+    assert_true(sim_summary_format(&s, buf, sizeof buf) > 0);
+    assert_non_null(strstr(buf, "\"signing\": {\"keyed\": true, \"insecure\": false, \"sim\": {\"accepted\": 5, "
+                                "\"unsigned\": 1, \"bad_mac\": 2, \"unknown_sender\": 3, \"replayed\": 4}, "
+                                "\"robot0\": null, \"robot1\": {\"keyed\": false, \"insecure\": false, "
+                                "\"accepted\": 9, \"unsigned\": 0, \"bad_mac\": 0, \"unknown_sender\": 0, "
+                                "\"replayed\": 0}}}"));
+    sim_summary_free(&s);
+}
+
 static void test_the_largest_record_fits(void **state)
 {
     (void)state;
@@ -333,6 +358,14 @@ static void test_the_largest_record_fits(void **state)
     }
     v.last.regret_method = SIM_GAME_MONTE_CARLO;
     sim_summary_set_stochastic(&s, &v);
+    /* signing (an LCM run's), every count at its longest */
+    const sim_summary_sig_counts_t big = {INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN, INT64_MIN};
+    s.have_signing = s.sig_keyed = s.sig_insecure = 1;
+    s.sig_sim = big;
+    for (int r = 0; r < APQ_MAX_ROBOTS; r++) {
+        s.have_robot_sig[r] = s.robot_sig_keyed[r] = s.robot_sig_insecure[r] = 1;
+        s.robot_sig[r] = big;
+    }
     static char buf[SIM_SUMMARY_TEXT_MAX];
     int len = sim_summary_format(&s, buf, sizeof buf);
     print_message("the largest record: %d of %d bytes\n", len, SIM_SUMMARY_TEXT_MAX);
@@ -340,7 +373,13 @@ static void test_the_largest_record_fits(void **state)
     assert_non_null(strstr(buf, "\"final_best_response\": [2147483647, 2147483647]}, \"stochastic\": {"));
     assert_non_null(strstr(buf, "\"evaluations_within_tolerance\": 4294967295, \"methods\": {\"v_opt\": \"exact\", "
                                 "\"v_policy\": \"monte-carlo\", \"regret\": \"monte-carlo\", \"nash_epsilon\": "
-                                "[\"monte-carlo\", \"monte-carlo\", \"monte-carlo\", \"monte-carlo\"]}}}"));
+                                "[\"monte-carlo\", \"monte-carlo\", \"monte-carlo\", \"monte-carlo\"]}}, "
+                                "\"signing\": {\"keyed\": true, \"insecure\": true, \"sim\": {\"accepted\": "
+                                "-9223372036854775808, "));
+    assert_non_null(strstr(buf, "\"robot1\": {\"keyed\": true, \"insecure\": true, \"accepted\": "
+                                "-9223372036854775808, \"unsigned\": -9223372036854775808, \"bad_mac\": "
+                                "-9223372036854775808, \"unknown_sender\": -9223372036854775808, \"replayed\": "
+                                "-9223372036854775808}}}"));
     sim_summary_free(&s);
 }
 
@@ -356,6 +395,7 @@ int main(void)
         cmocka_unit_test(test_record_with_everything_known),
         cmocka_unit_test(test_optimal_is_the_maps_and_the_final_evaluations),
         cmocka_unit_test(test_nash_counts_the_checks_and_keeps_the_last),
+        cmocka_unit_test(test_signing_only_when_signed),
         cmocka_unit_test(test_the_largest_record_fits),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
