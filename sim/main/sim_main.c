@@ -707,6 +707,16 @@ static int finish(sim_lcm_t *s, sim_session_status_t status, const sim_opts_t *o
     char timer[600];
     sim_session_timer_text(&s->ses, timer, sizeof timer);
     fprintf(stderr, "sim: %s\n", timer);
+    const apq_sig_rx_t *rx = &s->sig.rx;
+    if (s->sig.keyed) {
+        fprintf(stderr, "sim: signed messages%s: %" PRIu32 " accepted; dropped %" PRIu32 " unsigned, %" PRIu32
+                        " bad MAC, %" PRIu32 " unknown sender, %" PRIu32 " replayed\n",
+                s->sig.insecure ? " (--insecure: unsigned ones taken)" : "", rx->accepted,
+                rx->dropped[APQ_SIG_UNSIGNED], rx->dropped[APQ_SIG_BAD_MAC], rx->dropped[APQ_SIG_UNKNOWN_SENDER],
+                rx->dropped[APQ_SIG_REPLAYED]);
+    } else {
+        fprintf(stderr, "sim: an unsigned run (--insecure, no --key-file): nothing signed or checked\n");
+    }
     sim_summary_free(&s->summary);
     if (s->stochastic) { sim_verdict_free(&s->verdict); }
     proc_buses_close(s->lcm);
