@@ -111,7 +111,9 @@ void proc_sig_start(proc_sig_t *s, uint8_t sender)
     struct timespec ts;
     clock_gettime(CLOCK_REALTIME, &ts);
     const uint64_t base = (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
-    apq_sig_tx_init(&s->tx, &s->tx.key, sender, base);
+    apq_sig_key_t key = s->tx.key; /* not the signer's own copy: no overlapping copy */
+    apq_sig_tx_init(&s->tx, &key, sender, base);
+    wipe(&key, sizeof key);
     apq_sig_rx_init(&s->rx);
 }
 
