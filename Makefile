@@ -102,7 +102,7 @@ help: ## list the targets and the main options
 	  "SANITIZE=$(or $(SANITIZE),0)" \
 	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
 	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) ROBOT2=$(ROBOT2) ROBOT3=$(ROBOT3) (robot k of the map:" \
-	  "host|qemu, the Cortex-M4 image under QEMU)" \
+	  "host|qemu, the Cortex-M4 image under QEMU|'cmd:PROGRAM ARGS', a program of yours)" \
 	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)" \
 	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)"
 

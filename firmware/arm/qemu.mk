@@ -12,20 +12,28 @@
 #   make qemu-robot [MAP=5x5]            build both (and install QEMU if missing)
 #   make sim-run ROBOT1=qemu             robot 1 is the image under QEMU (ROBOT0, and on a
 #                                        map of 3 or 4 robots ROBOT2, ROBOT3, too)
+#   make sim-run ROBOT1='cmd:python my_robot.py'
+#                                        robot 1 is your program (any k too)
 #   make qemu-robot MAP=23x23 QSTORE=sparse, make sim-run MAP=23x23 ROBOT1=qemu QSTORE=sparse:
 #                                        the same with the sparse store (build/arm-sparse/<map>/)
 #   make sim-run ... ROBOT_TIMEOUT=S     the simulator's silent-robot timeout (sim-run's default:
 #                                        5 s, 30 s with a QEMU robot)
 
 # ROBOTk for robot k = 0..3 (APQ_MAX_ROBOTS); sim-run refuses qemu for a robot the map does not have.
+# ROBOTk='cmd:PROGRAM ARGS...' runs a program of your own as robot k (lcmtypes/README.md, "Any program as
+# a robot"): the value goes to sim-run as one word, which splits it (shlex) and runs it without a shell.
 ROBOT_VARS := ROBOT0 ROBOT1 ROBOT2 ROBOT3
 ROBOT0 ?= host
 ROBOT1 ?= host
 ROBOT2 ?= host
 ROBOT3 ?= host
-$(foreach r,$(ROBOT_VARS),$(if $(filter-out host qemu,$($(r))),$(error $(r) must be host or qemu, not '$($(r))')))
-QEMU_ROBOTS := $(filter qemu,$(foreach r,$(ROBOT_VARS),$($(r))))
-RUN_ARGS += --robot0 $(ROBOT0) --robot1 $(ROBOT1) --robot2 $(ROBOT2) --robot3 $(ROBOT3)
+robot_kind = $(if $(filter cmd:%,$(firstword $(1))),cmd,$(1))
+$(foreach r,$(ROBOT_VARS),$(if $(filter-out host qemu cmd,$(call robot_kind,$($(r)))),\
+  $(error $(r) must be host, qemu or cmd:PROGRAM ARGS..., not '$($(r))')))
+QEMU_ROBOTS := $(filter qemu,$(foreach r,$(ROBOT_VARS),$(call robot_kind,$($(r)))))
+# One shell word: the value in single quotes, each ' in it as '\''.
+shell_word = '$(subst ','\'',$(1))'
+RUN_ARGS += $(foreach r,$(ROBOT_VARS),--robot$(subst ROBOT,,$(r)) $(call shell_word,$($(r))))
 RUN_ARGS += $(if $(ROBOT_TIMEOUT),--robot-timeout $(ROBOT_TIMEOUT))
 
 # ---- host side: the codec and the bridge ------------------------------------

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from . import movingai
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_columns, trial_rows
+from .cmd_robot import CMD_PREFIX, cmd_robot_argv
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, format_value, load_params
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S
@@ -40,6 +41,19 @@ def _number(kind, lo, hi, what: str):
 def _prefix(text: str) -> str:
     if not re.fullmatch(r"[A-Za-z0-9_./-]{1,60}", text):
         raise argparse.ArgumentTypeError("a channel prefix is 1..60 of A-Z a-z 0-9 _ . / -")
+    return text
+
+
+def _robot(text: str) -> str:
+    """--robotK: host, qemu or cmd:PROGRAM ARGS... (runner.cmd_robot_argv)."""
+    if text in ("host", "qemu"):
+        return text
+    if not text.startswith(CMD_PREFIX):
+        raise argparse.ArgumentTypeError(f"expected host, qemu or cmd:PROGRAM ARGS..., got {text!r}")
+    try:
+        cmd_robot_argv(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"{text!r}: {e}") from None
     return text
 
 
@@ -137,10 +151,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                    help="apq_sim --stochastic: " + params["STOCHASTIC"].help.replace("%", "%%") +
                         "; the table and fig_evaluations.png show it (default off)")
     for i in range(len(MAP_STARTS)):  # APQ_MAX_ROBOTS; a map has 2 to 4 robots
-        g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
-                       help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
-                            f"bridge (make qemu-robot builds it)" + ("; on a map of 3 or 4 robots" if i == 2 else
-                                                                     "; on a map of 4 robots" if i == 3 else "") +
+        g.add_argument(f"--robot{i}", type=_robot, default="host", metavar="host|qemu|cmd:PROGRAM",
+                       help=f"robot {i}: the host process, the Cortex-M4 image under QEMU behind the serial "
+                            f"bridge (make qemu-robot builds it), or cmd:PROGRAM ARGS..., a program of your own "
+                            f"(split like a shell would, no shell runs it; told the run in APQ_* environment "
+                            f"variables, lcmtypes/README.md)" + ("; on a map of 3 or 4 robots" if i == 2 else
+                                                                "; on a map of 4 robots" if i == 3 else "") +
                             " (default host)")
     g.add_argument("--store", choices=STORES, default="dense",
                    help="every robot's Q store (firmware/README.md, \"The sparse Q store\"): dense, or sparse, "

@@ -130,11 +130,16 @@ def plan_trajectory(joint: dict) -> dict:
 
 
 def draw_policy_figures(repo: Path, runs: list[dict], labels: list[str], out_dir: Path,
-                        map_path: Path | None = None) -> list[Path]:
+                        map_path: Path | None = None, no_replay: str | None = None) -> list[Path]:
     """Replay each finished run and draw the three figures into out_dir; a run
-    that cannot be replayed gets a note in its message. Returns the files written."""
+    that cannot be replayed (every run, with a reason `no_replay`) gets a note
+    in its message. Returns the files written."""
     for name in FIGURES:
         (out_dir / name).unlink(missing_ok=True)  # never a figure of an earlier analysis
+    if no_replay:
+        for run in runs:
+            _note(run, no_replay)
+        return []
     if not runs:
         return []
     map_name = runs[0]["map"]

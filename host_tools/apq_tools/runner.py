@@ -31,6 +31,7 @@ from __future__ import annotations
 import collections
 import os
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -43,6 +44,7 @@ from types import ModuleType
 import lcm
 
 from .buses import CHANNELS, bus_urls, lcm_url
+from .cmd_robot import cmd_robot_argv, robot_kind
 from .capture import LogCapture, channel_regex, count_channel, merge_logs
 from .logs import PROBE_CHANNEL
 from .params import SIM_RUN, format_value, load_params, q16, q16_text
@@ -74,8 +76,8 @@ class RunConfig:
     prefix: str
     run_id: int | None
     timeout: float  # whole invocation, seconds; 0 = none
-    # Per robot id: "host" process or "qemu" (the ARM image); entries from the map's robot count on are unused
-    # (and must be "host").
+    # Per robot id: "host" process, "qemu" (the ARM image) or "cmd:PROGRAM ARGS..." (a program of the
+    # user's, cmd_robot_env); entries from the map's robot count on are unused (and must be "host").
     robots: tuple[str, ...] = ("host", "host")
     store: str = "dense"  # every robot's Q store: "dense" or "sparse" (firmware/qstore.mk)
     log_steps: bool = False  # the step log whatever the trials (--log-steps)
@@ -164,6 +166,12 @@ def check_setup(cfg: RunConfig) -> list[str]:
                          f"{n} robots (ids 0..{n - 1})")
     if "qemu" in cfg.map_robots:
         check_qemu_setup(cfg.repo, cfg.map_name, cfg.store)
+    for i, spec in enumerate(cfg.map_robots):
+        if robot_kind(spec) == "cmd":
+            program = cmd_robot_argv(spec)[0]
+            if shutil.which(program, path=cmd_robot_path()) is None:
+                raise SetupError(f"ROBOT{i}={spec} (--robot{i}): no program {program!r} (not an executable file, "
+                                 f"nor found in PATH)")
     built = rom_values(batch, make_robot)
     if built.map_hash != fnv1a32(cfg.map_path.read_bytes()):
         raise ToolError(f"{robot} was built for another {cfg.map_name}.map than "
@@ -193,6 +201,51 @@ def _table_args(cfg: RunConfig, program: str) -> list[str]:
     return args
 
 
+def cmd_robot_path() -> str:
+    """A cmd robot's PATH: the directory of the Python that runs sim-run first (the project's .venv, with
+    lcm, numpy and the rest of host_tools/requirements.txt), so `cmd:python my_robot.py` has them."""
+    return os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", os.defpath)])
+
+
+def cmd_robot_env(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> dict[str, str]:
+    """What a cmd robot is told, as environment variables (lcmtypes/README.md, "Any program as a robot",
+    documents each): besides these it inherits sim-run's environment, with cmd_robot_path's PATH."""
+    buses = bus_urls(url)
+    env = {
+        "APQ_URL": url,                       # the run's one URL; the buses below come from it
+        "APQ_STEP_URL": buses["step"],        # subscribe to <prefix>STEP here
+        "APQ_ANSWER_URL": buses["answer"],    # publish <prefix>ACTION and <prefix>ROBOT here
+        "APQ_RECORDS_URL": buses["records"],  # RUN, TRIAL, EVAL, ... (a robot need not listen)
+        "APQ_PREFIX": cfg.prefix,
+        "APQ_RUN_ID": str(run_id),
+        "APQ_ROBOT_ID": str(robot_id),
+        "APQ_NUM_ROBOTS": str(cfg.num_robots),
+        "APQ_MAP": str(cfg.map_path.resolve()),
+        "APQ_MAP_NAME": cfg.map_name,
+        "APQ_MAP_HASH": str(fnv1a32(cfg.map_path.read_bytes())),  # step_t.map_hash & 0xffffffff
+        "APQ_INIT": init,                     # what robot_report_t.init should say
+        "APQ_TRIALS": str(cfg.trials),
+        "APQ_LCMTYPES_PYTHON": str(cfg.repo / "build" / "lcmtypes" / "python"),  # the generated `apq` package
+        "PATH": cmd_robot_path(),
+    }
+    # The run parameters the project's robots take (--seed, --alpha0, ...): APQ_SEED, APQ_ALPHA0, ...
+    for p in load_params().shared(SIM_RUN, "apq_robot"):
+        if not p.process and p.id in cfg.values:
+            env[f"APQ_{p.id}"] = format_value(cfg.values[p.id])
+    # Issue 18 (signed messages) adds the run's key file here, as APQ_KEY_FILE.
+    return env
+
+
+def robot_command(cfg: RunConfig, robot_id: int, init: str, url: str,
+                  run_id: int) -> tuple[list[str], dict[str, str] | None]:
+    """Robot `robot_id`'s argv and, for a cmd robot, the environment variables it is told (None: sim-run's
+    own environment, the others' options are on their command line)."""
+    spec = cfg.map_robots[robot_id]
+    if robot_kind(spec) == "cmd":
+        return cmd_robot_argv(spec), cmd_robot_env(cfg, robot_id, init, url, run_id)
+    return robot_argv(cfg, robot_id, init, url, run_id), None
+
+
 def robot_argv(cfg: RunConfig, robot_id: int, init: str, url: str, run_id: int) -> list[str]:
     argv = [str(robot_binary(cfg.repo, cfg.map_name, cfg.store)), "--id", str(robot_id), "--init", init,
             *_table_args(cfg, "apq_robot"), "--lcm-url", url, "--prefix", cfg.prefix, "--run-id", str(run_id)]
@@ -212,15 +265,22 @@ def sim_argv(cfg: RunConfig, url: str, run_id: int, records_log: Path) -> list[s
 class Child:
     """A started process with its stderr saved to a file, and optionally echoed."""
 
-    def __init__(self, name: str, argv: list[str], stderr_path: Path, echo_prefix: str | None = None):
+    def __init__(self, name: str, argv: list[str], stderr_path: Path, echo_prefix: str | None = None,
+                 env: dict[str, str] | None = None):
+        """env: variables added to sim-run's environment (a cmd robot's); then its stdout goes into the
+        stderr file too, since a program of the user's may print its progress there."""
         self.name, self.stderr_path = name, stderr_path
         self.tail = collections.deque(maxlen=STDERR_TAIL_LINES)
         self.stopped_by_us: str | None = None
         self._file = open(stderr_path, "w")
         self._echo_prefix = echo_prefix
         try:
-            self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                         stderr=subprocess.PIPE, text=True, errors="replace",
+            # A cmd robot's stdout and stderr share one pipe (stdout is then the pump's stream).
+            self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL,
+                                         stdout=subprocess.DEVNULL if env is None else subprocess.PIPE,
+                                         stderr=subprocess.PIPE if env is None else subprocess.STDOUT,
+                                         text=True, errors="replace",
+                                         env=None if env is None else {**os.environ, **env},
                                          process_group=0)  # see the module docstring
         except OSError as e:
             self._file.close()
@@ -229,7 +289,7 @@ class Child:
         self._reader.start()
 
     def _pump(self) -> None:
-        for line in self.proc.stderr:
+        for line in self.proc.stderr or self.proc.stdout:
             self._file.write(line)
             self._file.flush()
             self.tail.append(line.rstrip("\n"))
@@ -329,9 +389,11 @@ class SubRun:
 
     def write_commands(self) -> None:
         """commands.txt: what ran, to repeat a run by hand."""
-        argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id, self.outcome.log_path),
-                 *(robot_argv(self.cfg, i, self.init, self.url, self.run_id)
-                   for i in range(self.cfg.num_robots))]
+        argvs = [*(c.argv() for c in self.captures), sim_argv(self.cfg, self.url, self.run_id, self.outcome.log_path)]
+        for i in range(self.cfg.num_robots):
+            argv, env = robot_command(self.cfg, i, self.init, self.url, self.run_id)
+            # a cmd robot's line sets what it is told: `env APQ_URL=... program args`
+            argvs.append(argv if env is None else ["env", *(f"{k}={v}" for k, v in env.items()), *argv])
         with open(self.folder / "commands.txt", "a") as f:
             f.write(f"# {self.init} (run id {self.run_id})\n" + "".join(shlex.join(a) + "\n" for a in argvs))
 
@@ -356,8 +418,8 @@ class SubRun:
     def _run_processes(self) -> None:
         """Robots first; the simulator once every robot said hello; wait for it (or --timeout)."""
         for i in range(self.cfg.num_robots):
-            self.robots.append(Child(f"robot {i}", robot_argv(self.cfg, i, self.init, self.url, self.run_id),
-                                     self.folder / f"{self.init}.robot{i}.stderr"))
+            argv, env = robot_command(self.cfg, i, self.init, self.url, self.run_id)
+            self.robots.append(Child(f"robot {i}", argv, self.folder / f"{self.init}.robot{i}.stderr", env=env))
         remaining = self.deadline.remaining()
         hello_timeout = HELLO_TIMEOUT if remaining is None else min(HELLO_TIMEOUT, remaining)
         problem = wait_for_hellos(self.buses["answer"], self.cfg.prefix, self.run_id, self.types, self.robots,
@@ -463,8 +525,12 @@ def _sim_run(cfg: RunConfig) -> int:
     logged = [o for o in outcomes if o.log_path.exists()]
     if not logged:
         raise ToolError("nothing was logged; see the errors above and the *.stderr files in " + str(folder))
+    own = [i for i, spec in enumerate(cfg.map_robots) if robot_kind(spec) == "cmd"]
+    # The policy figures replay the run with the project's learners: not a run with a program of the user's.
+    no_replay = (f"robot{'s' if len(own) > 1 else ''} {', '.join(map(str, own))} ran a program of your own "
+                 f"(cmd:), which the batch runner cannot replay") if own else None
     doc = analyze_logs([LogInput(o.log_path, o.init) for o in logged], folder, types, cfg.repo, cfg.prefix,
-                       annotations=[o.failures for o in logged], map_path=cfg.map_path)
+                       annotations=[o.failures for o in logged], map_path=cfg.map_path, no_replay=no_replay)
     print(format_table(doc["runs"]))
     print(f"\nresults: {folder}/ (summary.json, fig_*.png, greedy.gif, *_trials.csv, *_evals.csv, *.lcmlog)")
     if any(o.interrupted for o in outcomes):

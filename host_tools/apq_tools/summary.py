@@ -69,7 +69,7 @@ def _labels(runs: list[dict]) -> list[str]:
 
 def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo: Path,
                  prefix: str = "APQ_", annotations: list[list[str]] | None = None, strict: bool = False,
-                 map_path: Path | None = None) -> dict:
+                 map_path: Path | None = None, no_replay: str | None = None) -> dict:
     """Write CSVs, figures and summary.json for `inputs` into `out_dir`.
 
     `annotations` adds per-run notes (e.g. a process that failed during
@@ -77,7 +77,8 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
     a run is an error (for `analyze`: probably not an APQ log at all); sim-run
     reports such a run as incomplete instead. The learned policies' figures
     (policy.py) replay the runs with `repo`'s batch runner on `map_path`
-    (default: maps/<the runs' map>.map of `repo`). Returns the summary document."""
+    (default: maps/<the runs' map>.map of `repo`); `no_replay`, why they cannot (a robot that is not the
+    project's: sim-run's cmd robots), noted in each run's message instead. Returns the summary document."""
     logs = [read_run_log(item.path, types, prefix) for item in inputs]
     if strict:
         for log in logs:
@@ -97,7 +98,7 @@ def analyze_logs(inputs: list[LogInput], out_dir: Path, types: ModuleType, repo:
         run["evals_csv"] = evals_csv.name
         runs.append(run)
     plot_all([_plot_run(label, run, log) for label, run, log in zip(_labels(runs), runs, logs)], out_dir)
-    draw_policy_figures(repo, runs, _labels(runs), out_dir, map_path)  # notes what it cannot draw in the messages
+    draw_policy_figures(repo, runs, _labels(runs), out_dir, map_path, no_replay)  # notes what it cannot draw
     doc = {
         "generated_by": f"apq_tools {__version__}",
         "commit": git_commit(repo),
