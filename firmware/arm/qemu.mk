@@ -33,7 +33,7 @@ $(foreach r,$(ROBOT_VARS),$(if $(filter-out host qemu cmd,$(call robot_kind,$($(
 QEMU_ROBOTS := $(filter qemu,$(foreach r,$(ROBOT_VARS),$(call robot_kind,$($(r)))))
 # One shell word: the value in single quotes, each ' in it as '\''.
 shell_word = '$(subst ','\'',$(1))'
-RUN_ARGS += $(foreach r,$(ROBOT_VARS),--robot$(subst ROBOT,,$(r)) $(call shell_word,$($(r))))
+RUN_ARGS += --robot0 $(call shell_word,$(ROBOT0)) --robot1 $(call shell_word,$(ROBOT1)) --robot2 $(call shell_word,$(ROBOT2)) --robot3 $(call shell_word,$(ROBOT3))
 RUN_ARGS += $(if $(ROBOT_TIMEOUT),--robot-timeout $(ROBOT_TIMEOUT))
 
 # ---- host side: the codec and the bridge ------------------------------------

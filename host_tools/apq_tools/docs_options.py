@@ -20,7 +20,8 @@ USAGE = Path("docs") / "USAGE.md"
 
 _INCLUDE = re.compile(r"^-?include\s+(\S+)\s*$", re.M)
 _RUN_ARGS = re.compile(r"^RUN_ARGS\s*\+=(.*)$", re.M)
-_OPTION_VAR = re.compile(r"--([a-z0-9-]+) \$\(([A-Z0-9_]+)\)")
+# `--opt $(VAR)`, or `--opt $(call shell_word,$(VAR))` (the value quoted as one shell word)
+_OPTION_VAR = re.compile(r"--([a-z0-9-]+) (?:\$\(call shell_word,)?\$\(([A-Z0-9_]+)\)")
 # a flag the Makefile passes when VAR=1: `RUN_ARGS += $(if $(filter 1,$(VAR)),--flag)`
 _FLAG_VAR = re.compile(r"\$\(if \$\(filter 1,\$\(([A-Z0-9_]+)\)\),--([a-z0-9-]+)\)")
 _DEFAULT = re.compile(r"^([A-Z0-9_]+)\s*\?=[ \t]*(.*?)\s*$", re.M)
@@ -115,6 +116,8 @@ def tables(params: Params, parser: argparse.ArgumentParser, run_vars: list[tuple
             raise ToolError(f"the Makefile passes --{opt} $({var}) to sim-run, which has no such option")
         default = _code(mk_defaults.get(var, "")) or "see meaning"
         choices = ", ".join(_code(str(c)) for c in a.choices) if a.choices else ""
+        if not choices and a.metavar and "|" in a.metavar:  # a typed option's forms, e.g. host|qemu|cmd:PROGRAM
+            choices = ", ".join(_code(c) for c in a.metavar.split("|"))
         out.append(f"| `{var}` | `--{opt}` | {default} | {choices} | sim-run only | {_cell(a.help.replace('%%', '%'))} |")
     out += ["", "### Every program's options", "",
             "The C programs' options (`--help` on each prints the same), one entry of the parameter table each.", "",
