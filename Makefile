@@ -515,9 +515,44 @@ over-budget.%:
 	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
 	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); build its sparse variants instead (make build-sparse)" >&2; exit 2
 
+# ---- the robot core as a shared library, per map -----------------------------
+# build/maps/<map>/libapq_policy.so: the core of the map's robot (apq.c or
+# apq_multi.c, its ROM, the RNG) behind firmware/host/policy_lib.h, for
+# the Python policy object host_tools/apq_tools/apq_policy.py (ctypes). Its
+# own -fPIC objects in build/maps/<map>/pic/, so nothing the robots and the
+# batch runner link changes; never with SANITIZE's flags, since a Python
+# process cannot load an ASan library. The core's no-heap, no-float check
+# applies to it too.
+POLICY_LIB_CFLAGS := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS) -fPIC
+POLICY_LIB_OBJ := apq apq_multi rng apq_rom policy_lib
+define POLICY_LIB
+build/maps/$(1)/pic/%.o: firmware/%.c build/.cflags | build/maps/$(1)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(POLICY_LIB_CFLAGS) $$(CORE_FLAGS) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+
+build/maps/$(1)/pic/apq_rom.o: build/maps/$(1)/apq_rom.c build/.cflags | build/maps/$(1)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(POLICY_LIB_CFLAGS) $$(CORE_FLAGS) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+
+build/maps/$(1)/pic/policy_lib.o: firmware/host/policy_lib.c build/.cflags | build/maps/$(1)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(POLICY_LIB_CFLAGS) $$(CORE_FLAGS) -Ifirmware -Ifirmware/host -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+
+build/maps/$(1)/libapq_policy.so: $(patsubst %,build/maps/$(1)/pic/%.o,$(POLICY_LIB_OBJ))
+	$$(call forbid_heap_and_float,host)
+	$$(CC) $$(POLICY_LIB_CFLAGS) -shared -Wl,-z,defs $$^ -o $$@
+
+endef
+$(foreach m,$(filter-out $(MAPS_OVER_BUDGET),$(ALL_MAPS)),$(eval $(call POLICY_LIB,$(m))))
+POLICY_LIBS := $(patsubst %,build/maps/%/libapq_policy.so,$(MAPS))
+.PHONY: policy-lib
+policy-lib: deps build/maps/$(MAP_NAME)/libapq_policy.so ## build the robot core of MAP as a shared library for Python (build/maps/<map>/libapq_policy.so; make build builds every map's)
+
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
 build: deps map-notes build/apq_params.json build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
+
+build: $(POLICY_LIBS)
 
 # QSTORE=sparse (from the command line; firmware/qstore.mk): the sparse-store ones, which sim-run then runs.
 ROBOT_DIR := build/maps$(if $(filter sparse,$(QSTORE)),-sparse)
