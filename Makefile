@@ -87,7 +87,7 @@ endif
 LCM_CFLAGS = -I$(LCM_SITE)/include -Ibuild/lcmtypes/c
 LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
-.PHONY: all help deps apt-deps build robot map-notes bench sim-run docs test test-unit test-integration test-python \
+.PHONY: all help deps apt-deps build world-lib robot map-notes bench sim-run docs test test-unit test-integration test-python \
   clean distclean FORCE
 
 HELP_FILES = $(filter-out build/% %.d,$(MAKEFILE_LIST))
@@ -315,6 +315,29 @@ build/obj/tools/%.o: tools/%.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(LAYER_INC_tools) $(DEPFLAGS) -c $< -o $@
 
+# ---- the world as a shared library --------------------------------------------
+# build/lib/libapq_world.so: the world core (sim_env.h over sim_world, the map
+# parser, libccd's collisions, the RNG) for the Python environment
+# host_tools/apq_tools/env.py (ctypes). Its own -fPIC objects in
+# build/obj/pic/, so nothing the batch runner links changes; never with
+# SANITIZE's flags, since a Python process cannot load an ASan library.
+WORLD_LIB_CFLAGS := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS) -fPIC
+WORLD_LIB_OBJ := $(patsubst %,build/obj/pic/sim/%.o,sim_env sim_world sim_map sim_collide) build/obj/pic/firmware/rng.o
+
+build/obj/pic/sim/%.o: sim/%.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(WORLD_LIB_CFLAGS) $(LAYER_INC_sim) $(CCD_CFLAGS) $(DEPFLAGS) -c $< -o $@
+
+build/obj/pic/firmware/rng.o: firmware/rng.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(WORLD_LIB_CFLAGS) $(CORE_FLAGS) $(DEPFLAGS) -c $< -o $@
+
+build/lib/libapq_world.so: $(WORLD_LIB_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(WORLD_LIB_CFLAGS) -shared -Wl,-z,defs $^ $(CCD_LIBS) -lm -o $@
+
+world-lib: build/lib/libapq_world.so ## build the world's shared library for the Python environment (apq_tools.env)
+
 # The ROM generator needs the map and the world model, and the joint search
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
@@ -517,7 +540,7 @@ over-budget.%:
 
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
-build: deps map-notes build/apq_params.json build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
+build: deps map-notes build/apq_params.json build/lib/libapq_world.so build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
 
 # QSTORE=sparse (from the command line; firmware/qstore.mk): the sparse-store ones, which sim-run then runs.
 ROBOT_DIR := build/maps$(if $(filter sparse,$(QSTORE)),-sparse)
