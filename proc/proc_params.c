@@ -236,6 +236,11 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                                "distinct free cells) into FILE (replaced), one line an evaluation with its FNV-1a "
                                "hash; apq_sim asks the robots with policy query steps (the learning stays as "
                                "without), apq_batch asks its agents (the last run's)"},
+    [PP_TRACE] = {.name = "trace", .kind = PROC_TEXT, .max_len = 500, .scopes = BATCH,
+                  .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE", .unset_help = "none",
+                  .help = "every world step of the last run into FILE (CSV, replaced): trial, mode, step, each "
+                          "robot's action, its cell after the step and its Q16.16 reward, collided; the actions "
+                          "replayed through apq_tools.env give the same cells and rewards"},
     /* The stochastic verdict (issue 16; sim/sim_verdict.h): off by default, so
      * a run without it writes what it wrote before, byte for byte. The
      * evaluator's defaults are sim_game_default_params' (test_params checks). */

@@ -39,7 +39,7 @@ int sim_env_init(sim_env_t *env, const char *text, size_t len, const char *file,
     }
     env->step_cap = p->step_cap;
     sim_env_seed(env, 1);
-    sim_env_reset(env, 0, NULL);
+    sim_env_reset(env, 0, 0, NULL);
     return 0;
 }
 
@@ -66,10 +66,11 @@ void sim_env_seed(sim_env_t *env, uint64_t seed)
     rng_seed(&env->rng, seed);
 }
 
-void sim_env_reset(sim_env_t *env, int deterministic, uint16_t *pos)
+void sim_env_reset(sim_env_t *env, int deterministic, uint32_t step_cap, uint16_t *pos)
 {
     const sim_map_t *m = &env->world.map;
     env->steps = 0;
+    env->episode_cap = step_cap ? step_cap : env->step_cap;
     env->deterministic = deterministic != 0;
     for (int r = 0; r < m->num_robots; r++) {
         env->pos[r] = m->start[r];
@@ -97,5 +98,5 @@ void sim_env_step(sim_env_t *env, const uint8_t *act, sim_env_step_t *out)
     }
     out->steps = env->steps;
     out->terminated = (uint8_t)at_goals;
-    out->truncated = (uint8_t)(!at_goals && env->steps >= env->step_cap);
+    out->truncated = (uint8_t)(!at_goals && env->steps >= env->episode_cap);
 }

@@ -26,7 +26,8 @@ typedef struct {
 
 typedef struct {
     sim_world_t world;
-    uint32_t step_cap;
+    uint32_t step_cap;            /* the environment's */
+    uint32_t episode_cap;         /* the current episode's */
     rng_t rng;
     uint16_t pos[APQ_MAX_ROBOTS];
     uint32_t steps;               /* of the current episode */
@@ -68,8 +69,10 @@ void sim_env_seed(sim_env_t *env, uint64_t seed);
 
 /* Start an episode: every robot at its start, the step count 0; the
  * generator goes on. deterministic: every move of the episode succeeds and
- * nothing is drawn. The start cells into pos (num_robots of them; may be NULL). */
-void sim_env_reset(sim_env_t *env, int deterministic, uint16_t *pos);
+ * nothing is drawn. step_cap: this episode's, 0 for the environment's (a
+ * run's evaluations have a cap of their own). The start cells into pos
+ * (num_robots of them; may be NULL). */
+void sim_env_reset(sim_env_t *env, int deterministic, uint32_t step_cap, uint16_t *pos);
 
 /* One joint step with actions act[0 .. num_robots-1] (0..3: N, S, W, E;
  * anything else: stay). A stochastic episode draws once per robot not at

@@ -104,7 +104,7 @@ def _lib(path: str) -> ctypes.CDLL:
     lib.sim_env_seed.restype = None
     lib.sim_env_seed.argtypes = [P, ctypes.c_uint64]
     lib.sim_env_reset.restype = None
-    lib.sim_env_reset.argtypes = [P, ctypes.c_int, P]
+    lib.sim_env_reset.argtypes = [P, ctypes.c_int, ctypes.c_uint32, P]
     lib.sim_env_step.restype = None
     lib.sim_env_step.argtypes = [P, P, P]
     lib.sim_env_step_size.restype = ctypes.c_size_t
@@ -241,8 +241,14 @@ class ApqWorldEnv(ParallelEnv):
             self._seed(seed)
         elif self.world_seed is None:
             self._seed(secrets.randbits(64))
-        self.deterministic = bool(options.get("deterministic", False)) if options else False
-        self._lib.sim_env_reset(self._env, self.deterministic, None)
+        options = options or {}
+        self.deterministic = bool(options.get("deterministic", False))
+        cap = options.get("step_cap")
+        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or
+                                not 1 <= cap <= 10000000):
+            raise ValueError(f"reset: options step_cap={cap!r}: an integer in 1..10000000")
+        self.episode_cap = int(cap) if cap is not None else self.step_cap
+        self._lib.sim_env_reset(self._env, self.deterministic, self.episode_cap, None)
         self.agents = self.possible_agents[:]
         self._pos = np.array(self.starts, dtype=np.int64)
         self._pos.flags.writeable = False

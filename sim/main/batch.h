@@ -29,6 +29,7 @@ typedef struct {
     const char *trials_csv;    /* legacy single-file outputs */
     const char *evals_csv;
     const char *policy_log;    /* the last run's greedy policy after each evaluation (sim_policy_write) */
+    const char *trace;         /* the last run's world steps (--trace, batch_trace_row) */
     int bins_per_decade;       /* > 0: DIR/<init>_s<seed>_bins.csv, log-spaced bins */
     int no_trial_rows;         /* 1: no DIR/<init>_s<seed>_trials.csv */
     int greedy_json;           /* 1: DIR/<init>_s<seed>_greedy.json after the run */
@@ -71,6 +72,12 @@ void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq);
  * NULL (a map of more than two robots: not checked) leaves its cells empty. */
 void batch_evals_header(FILE *f, int stochastic);
 void batch_eval_row(FILE *f, const sim_eval_summary_t *es, const sim_joint_nash_t *nash, const sim_game_eval_t *verdict);
+
+/* --trace: one row per world step (not the TRIAL_END and SHUTDOWN answers,
+ * which step no world): the answered observation's trial and mode, then the
+ * run's state after the step. `collided`: the step had a collision. */
+void batch_trace_header(FILE *f, int num_robots);
+void batch_trace_row(FILE *f, const apq_obs_t *answered, const uint8_t *action, const sim_run_t *run, int collided);
 
 /* --bins: the learning trials in log-spaced bins, N a decade. */
 typedef struct {

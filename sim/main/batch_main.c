@@ -49,7 +49,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     sim_run_params_t rp = cfg->sim;
     rp.seed = spec->seed;
     char trials_name[300] = "", evals_name[300] = "", bins_name[300] = "";
-    FILE *csv = NULL, *evals = NULL, *bins_f = NULL, *policy_log = NULL;
+    FILE *csv = NULL, *evals = NULL, *bins_f = NULL, *policy_log = NULL, *trace = NULL;
     bins_t bins;
     if (cfg->out_dir) {
         if (!cfg->no_trial_rows) {
@@ -70,6 +70,12 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
         perror(cfg->policy_log);
         return 1;
     }
+    if (is_last && cfg->trace && !(trace = fopen(cfg->trace, "w"))) {
+        perror(cfg->trace);
+        if (policy_log) { fclose(policy_log); }
+        return 1;
+    }
+    if (trace) { batch_trace_header(trace, world.map.num_robots); }
     if (csv) { batch_trials_header(csv); }
     if (evals) { batch_evals_header(evals, cfg->stochastic); }
     sim_drive_t drive;
@@ -86,7 +92,13 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     }
     double t0 = proc_now();
     sim_drive_step_t st;
+    int32_t collisions_before = run.collisions;
     while (sim_drive_step(&drive, &st)) {
+        /* a world step (TRIAL_END answers start the next trial instead) */
+        if (trace && !(st.obs.flags & APQ_FLAG_TRIAL_END)) {
+            batch_trace_row(trace, &st.obs, st.action, &run, run.collisions != collisions_before);
+        }
+        collisions_before = run.collisions;
         if (st.events & SIM_EVENT_EVAL) {
             /* Is the greedy pair a Nash equilibrium of the evaluation game?
              * The agents are as the evaluation left them (it changes no
@@ -142,6 +154,7 @@ static int run_one(const batch_cfg_t *cfg, const run_spec_t *spec, int is_last, 
     }
     if (csv) { bad |= fclose(csv) != 0; }
     if (policy_log) { bad |= fclose(policy_log) != 0; }
+    if (trace) { bad |= fclose(trace) != 0; }
     if (evals) { bad |= fclose(evals) != 0; }
     if (bad) { fprintf(stderr, "apq_batch: write error in %s\n", cfg->out_dir ? cfg->out_dir : "csv output"); }
 

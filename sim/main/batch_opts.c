@@ -47,6 +47,7 @@ int batch_parse_options(int argc, char **argv, batch_opts_t *out)
     cfg.trials_csv = v.v[PP_TRIALS_CSV].given ? v.v[PP_TRIALS_CSV].text : NULL;
     cfg.evals_csv = v.v[PP_EVALS_CSV].given ? v.v[PP_EVALS_CSV].text : NULL;
     cfg.policy_log = v.v[PP_POLICY_LOG].given ? v.v[PP_POLICY_LOG].text : NULL;
+    cfg.trace = v.v[PP_TRACE].given ? v.v[PP_TRACE].text : NULL;
     cfg.bins_per_decade = v.v[PP_BINS].given ? (int)v.v[PP_BINS].i64 : 0;
     cfg.no_trial_rows = v.v[PP_NO_TRIAL_ROWS].flag;
     cfg.greedy_json = v.v[PP_GREEDY_JSON].flag;

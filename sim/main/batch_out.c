@@ -48,6 +48,26 @@ void batch_trial_row(FILE *f, const sim_trial_summary_t *ts, int64_t seq)
     fprintf(f, "%" PRId64 "\n", seq);
 }
 
+void batch_trace_header(FILE *f, int num_robots)
+{
+    fprintf(f, "trial,mode,step");
+    for (int r = 0; r < num_robots; r++) { fprintf(f, ",action_%d", r); }
+    for (int r = 0; r < num_robots; r++) { fprintf(f, ",pos_%d", r); }
+    for (int r = 0; r < num_robots; r++) { fprintf(f, ",reward_q16_%d", r); }
+    fprintf(f, ",collided\n");
+}
+
+void batch_trace_row(FILE *f, const apq_obs_t *answered, const uint8_t *action, const sim_run_t *run, int collided)
+{
+    const int n = run->world->map.num_robots;
+    fprintf(f, "%u,%s,%u", (unsigned)answered->trial, answered->mode == APQ_MODE_LEARN ? "learn" : "eval",
+            (unsigned)run->steps_in_trial);
+    for (int r = 0; r < n; r++) { fprintf(f, ",%u", (unsigned)action[r]); }
+    for (int r = 0; r < n; r++) { fprintf(f, ",%u", (unsigned)run->obs.pos[r]); }
+    for (int r = 0; r < n; r++) { fprintf(f, ",%d", (int)run->obs.reward[r]); }
+    fprintf(f, ",%d\n", collided);
+}
+
 void batch_evals_header(FILE *f, int stochastic)
 {
     fprintf(f, "after_trial,solved,");
