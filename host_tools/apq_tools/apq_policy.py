@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import q16
+from .params import q16, q16_text
 from .repo import DEFAULT_REPO
 
 ABI = 1
@@ -131,8 +131,8 @@ class APQAgent:
         lib.apq_policy_rom(rom)
         world = (0, q16(env.options["success"]), q16(env.options["reward_step"]))
         if rom[1] != world[1] or rom[2] != world[2]:
-            raise ValueError(f"APQAgent: the core's ROM was built for success {rom[1] / 65536:g} and reward_step "
-                             f"{rom[2] / 65536:g} (Q16 {rom[1]}, {rom[2]}), the environment has "
+            raise ValueError(f"APQAgent: the core's ROM was built for success {q16_text(rom[1])} and reward_step "
+                             f"{q16_text(rom[2])} (Q16 {rom[1]}, {rom[2]}), the environment has "
                              f"{env.options['success']:g} and {env.options['reward_step']:g}: rebuild with make "
                              f"SUCCESS=... REWARD_STEP=... or make the environment so")
         if lib.apq_policy_num_robots() != env.num_robots:
