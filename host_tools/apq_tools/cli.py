@@ -229,11 +229,35 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     d.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR",
                    help="repository root with build/ and the Makefile (default: %(default)s)")
 
+    c = sub.add_parser("compare-learners", help="APQ against independent Q-learning in the PettingZoo world: "
+                                                "learning curves and a table",
+                       description=_learners_doc(), formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="Exit status: 0 written; 2 bad options, or a map whose policy library or ROM does not "
+                              "fit (make build; make robot policy-lib MAP=... for maps/multi/).")
+    _add_learner_arguments(c)
+
     m = sub.add_parser("import-movingai", help="convert a MovingAI benchmark map and scenario into a map of 2..4 "
                                                "robots", description=movingai.DESCRIPTION, epilog=movingai.EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     movingai.add_arguments(m)
     return parser
+
+
+def _learners_doc() -> str:
+    return ("Train APQ (the robot core, informed and uninformed) and independent Q-learning on each map through\n"
+            "the PettingZoo environment (apq_tools.env), with the same world seed, trials and schedules; write\n"
+            "fig_learners.png (steps per trial against trial), learners.md and learners.csv (the table) and\n"
+            "learners_trials.csv into --out.")
+
+
+def _add_learner_arguments(p) -> None:
+    from .learners import add_arguments  # imports numpy, the env and the policy only when asked
+    add_arguments(p)
+
+
+def cmd_compare_learners(args) -> int:
+    from .learners import run
+    return run(args)
 
 
 def cmd_sim_run(args) -> int:
@@ -318,7 +342,8 @@ def cmd_docs_options(args) -> int:
 
 
 COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch,
-            "docs-options": cmd_docs_options, "import-movingai": movingai.run}
+            "docs-options": cmd_docs_options, "import-movingai": movingai.run,
+            "compare-learners": cmd_compare_learners}
 
 
 def main(argv: list[str] | None = None) -> int:
