@@ -123,3 +123,14 @@ def test_bad_setups_are_refused_with_a_clear_error():
         APQAgent(env, sample=0)
     with pytest.raises(FileNotFoundError, match="make policy-lib"):
         APQAgent(parallel_env(map=REPO / "tests/maps/three_5x5.map"))
+
+
+def test_the_example_of_apq_beside_your_learner_runs():
+    import os
+    import sys
+    env = dict(os.environ, PYTHONPATH=str(REPO / "host_tools"))
+    r = subprocess.run([sys.executable, "examples/apq_beside_your_learner.py", "--trials", "60"], cwd=REPO, env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    means = [float(line.split("mean")[1].split()[0]) for line in r.stdout.splitlines() if "mean" in line]
+    assert len(means) == 10 and means[-1] < means[0]  # both learn: later trials are shorter
