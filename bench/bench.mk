@@ -45,3 +45,11 @@ build/bench/apq_mapf_bench: bench/mapf_bench.c $(MAPF_BENCH_OBJ) build/.cflags
 	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< $(MAPF_BENCH_OBJ) $(CCD_LIBS) -lm -o $@
 
 bench: build/bench/apq_mapf_bench
+
+# The world's own step rate through sim_env.h, in C (bench/env_step.c), linked
+# against the library apq_tools.env loads: bench/env_bench.py's floor.
+build/bench/apq_env_step: bench/env_step.c build/lib/libapq_world.so build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< -Lbuild/lib -Wl,-rpath,$(abspath build/lib) -lapq_world -o $@
+
+bench: build/bench/apq_env_step

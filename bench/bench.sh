@@ -19,7 +19,10 @@
 #     between them;
 #  6. the re-send timer under loss (bench/resend.sh): lossless against
 #     --drop-rate 0.1 on every process, interleaved, and a 20 ms link where
-#     the kernel has netem.
+#     the kernel has netem;
+#  7. (after 2) the world as a PettingZoo env (apq_tools.env, bench/env_bench.py):
+#     ParallelEnv.step, its bare ctypes call, sim_env_step in C and the batch
+#     runner on 5x5, interleaved, and the binding's overhead per step.
 # Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -49,6 +52,8 @@ python3 bench/interleave.py --label "23x23 uninformed, seed 1 x 1000 trials, 1 c
 python3 bench/interleave.py --label "23x23 uninformed, seeds 1-2 x 1500 trials, 1 core: dense runner vs plain float baseline" \
     dense "$(b23 build/maps --init uninformed --seeds 1-2 --trials 1500)" \
     "float baseline" "build/bench/apq_float_baseline --map maps/23x23.map --seeds 1-2 --trials 1500"
+# The world as a PettingZoo env against its C step and the batch runner (bench/env_bench.py).
+.venv/bin/python bench/env_bench.py --reps "$REPS"
 joint() { # map
     build/bin/apq_joint --map maps/$1.map --full | awk -v m="$1" '
         /joint states, footprint/ {states = $(NF - 4)}

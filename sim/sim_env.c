@@ -89,6 +89,7 @@ void sim_env_step(sim_env_t *env, const uint8_t *act, sim_env_step_t *out)
     int at_goals = 1;
     for (int r = 0; r < m->num_robots; r++) {
         env->pos[r] = out->pos[r] = res.next[r];
+        out->cell[r] = res.next[r];
         out->reward_q16[r] = res.reward[r];
         out->reward[r] = res.reward[r] / 65536.0;
         out->collided[r] = res.collided_robot[r];

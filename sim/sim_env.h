@@ -36,7 +36,8 @@ typedef struct {
 
 /* One step's outcome; entries from num_robots on are 0. */
 typedef struct {
-    uint16_t pos[APQ_MAX_ROBOTS];     /* the cells after the step */
+    int64_t cell[APQ_MAX_ROBOTS];     /* the cells after the step (a binding's observation, copied as is) */
+    uint16_t pos[APQ_MAX_ROBOTS];     /* the same cells */
     int32_t reward_q16[APQ_MAX_ROBOTS]; /* Q16.16, as the robots receive it */
     double reward[APQ_MAX_ROBOTS];    /* the same, reward_q16 / 65536 exactly */
     uint8_t collided[APQ_MAX_ROBOTS]; /* stayed because of a robot-robot collision */

@@ -11,8 +11,8 @@ with ctypes, not a Python model of it.
 Agents: "robot_0" .. "robot_{N-1}", one per robot of the map (2 to 4).
 Observation (every agent the same): MultiDiscrete([cells] * N), the cell
 index y * width + x of every robot in robot order, the joint state the
-robots of this project observe (apq_obs_t.pos); a read-only int64 array
-shared by the agents. Action: Discrete(4), 0..3 = N, S, W, E (the paper's
+robots of this project observe (apq_obs_t.pos); one new int64 array a
+step, the same object for every agent (copy it before changing it). Action: Discrete(4), 0..3 = N, S, W, E (the paper's
 action set); with stay=True Discrete(5), 4 = stay. A robot at its goal stays
 whatever it is told and earns 0 until the others arrive. The episode ends
 for every agent at once: terminated when all robots are at their goals,
@@ -77,7 +77,7 @@ class _EnvParams(ctypes.Structure):        # sim_env_params_t
 
 
 class _StepOut(ctypes.Structure):          # sim_env_step_t
-    _fields_ = [("pos", ctypes.c_uint16 * MAX_ROBOTS), ("reward_q16", ctypes.c_int32 * MAX_ROBOTS),
+    _fields_ = [("cell", ctypes.c_int64 * MAX_ROBOTS), ("pos", ctypes.c_uint16 * MAX_ROBOTS), ("reward_q16", ctypes.c_int32 * MAX_ROBOTS),
                 ("reward", ctypes.c_double * MAX_ROBOTS), ("collided", ctypes.c_uint8 * MAX_ROBOTS),
                 ("bumped", ctypes.c_uint8 * MAX_ROBOTS), ("failed", ctypes.c_uint8 * MAX_ROBOTS),
                 ("steps", ctypes.c_uint32), ("terminated", ctypes.c_uint8), ("truncated", ctypes.c_uint8)]
@@ -107,6 +107,9 @@ def _lib(path: str) -> ctypes.CDLL:
     lib.sim_env_reset.argtypes = [P, ctypes.c_int, ctypes.c_uint32, P]
     lib.sim_env_step.restype = None
     lib.sim_env_step.argtypes = [P, P, P]
+    # the same function without argtypes, for step(): called on arguments converted once
+    lib.raw_step = ctypes.CDLL(path).sim_env_step
+    lib.raw_step.restype = None
     lib.sim_env_step_size.restype = ctypes.c_size_t
     lib.sim_env_step_size.argtypes = []
     if lib.sim_env_step_size() != ctypes.sizeof(_StepOut):
@@ -216,14 +219,16 @@ class ApqWorldEnv(ParallelEnv):
         self._n_actions = self._act_space.n
         self.world_seed = None
         self.deterministic = False
-        # What step() hands to C, and views of what C writes back (no copies per field).
+        # What step() hands to C, and views of what C writes back (no copies per field). The step
+        # function is called without argtypes on arguments converted once: a third of the call's cost.
         self._act = (ctypes.c_uint8 * MAX_ROBOTS)()
         self._out = _StepOut()
-        self._pos_view = np.frombuffer(self._out.pos, dtype=np.uint16)[:n]
+        self._cell_view = np.frombuffer(self._out.cell, dtype=np.int64)[:n]
         self._reward_view = np.frombuffer(self._out.reward, dtype=np.float64)[:n]
-        self._step = functools.partial(lib.sim_env_step, self._env, self._act, ctypes.byref(self._out))
+        self._step_args = (ctypes.c_void_p(ctypes.addressof(self._env)), ctypes.c_void_p(ctypes.addressof(self._act)),
+                           ctypes.c_void_p(ctypes.addressof(self._out)))
+        self._step_raw = lib.raw_step
         self._pos = np.array(self.starts, dtype=np.int64)
-        self._pos.flags.writeable = False
 
     # -- spaces: the same object every call (PettingZoo's API test checks it)
     def observation_space(self, agent):
@@ -250,10 +255,8 @@ class ApqWorldEnv(ParallelEnv):
         self.episode_cap = int(cap) if cap is not None else self.step_cap
         self._lib.sim_env_reset(self._env, self.deterministic, self.episode_cap, None)
         self.agents = self.possible_agents[:]
-        self._pos = np.array(self.starts, dtype=np.int64)
-        self._pos.flags.writeable = False
-        obs = self._pos
-        return {a: obs for a in self.agents}, {a: {} for a in self.agents}
+        self._pos = obs = np.array(self.starts, dtype=np.int64)
+        return dict.fromkeys(self.agents, obs), {a: {} for a in self.agents}
 
     def _seed(self, seed) -> None:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
@@ -268,7 +271,8 @@ class ApqWorldEnv(ParallelEnv):
         if not agents:
             raise RuntimeError("step: the episode is over (every agent terminated or truncated); call reset()")
         act, n_act = self._act, self._n_actions
-        for r, a in enumerate(agents):
+        r = 0
+        for a in agents:
             try:
                 v = actions[a]
             except KeyError:
@@ -276,14 +280,13 @@ class ApqWorldEnv(ParallelEnv):
             if not 0 <= v < n_act:
                 raise ValueError(f"step: {a}'s action {v!r} is outside Discrete({n_act})")
             act[r] = v
-        self._step()
+            r += 1
+        self._step_raw(*self._step_args)
         out = self._out
-        obs = self._pos_view.astype(np.int64)
-        obs.flags.writeable = False
-        self._pos = obs
+        self._pos = obs = self._cell_view.copy()
         rewards = dict(zip(agents, self._reward_view.tolist()))
-        term, trunc = bool(out.terminated), bool(out.truncated)
-        obs_d = {a: obs for a in agents}
+        term, trunc = out.terminated != 0, out.truncated != 0
+        obs_d = dict.fromkeys(agents, obs)
         terms = dict.fromkeys(agents, term)
         truncs = dict.fromkeys(agents, trunc)
         infos = {a: {} for a in agents}

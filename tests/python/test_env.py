@@ -42,7 +42,7 @@ def test_agents_and_spaces():
     assert env.agents == env.possible_agents and set(infos) == set(env.agents)
     start = obs["robot_0"]
     assert list(start) == list(env.starts) and all(obs[a] is start for a in env.agents)
-    assert not start.flags.writeable  # shared by the agents: read-only
+    assert start.dtype == np.int64
     assert list(env.state()) == list(env.starts)
 
 
