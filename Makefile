@@ -575,7 +575,7 @@ build/movingai/$(1)-k$(2).map: maps/movingai/$(1).map maps/movingai/$(1)-random-
 endef
 $(foreach m,$(MOVINGAI_MAPS),$(foreach k,$(MOVINGAI_K),$(eval $(call MOVINGAI_RULE,$(m),$(k)))))
 
-bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
+bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison, the PettingZoo env)
 	bench/bench.sh $(PORT)
 
 clean: ## remove build/ (keeps .venv and runs/)

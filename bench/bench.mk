@@ -5,7 +5,8 @@
 #                        Q store and the dense runner against a plain float
 #                        baseline (23x23), LCM processes, and the lockstep
 #                        comparison (bare C LCM lockstep in two layouts, the
-#                        processes alone, the sim-run pipeline); BENCH_REPS
+#                        processes alone, the sim-run pipeline), the PettingZoo
+#                        env against its C step (bench/env_bench.py); BENCH_REPS
 #                        interleaved repetitions, medians with min-max
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)

@@ -3,11 +3,12 @@
 port per direction the answers stay off the steps' port (a listener there
 hears the steps only), so the answerers never receive each other's answers.
 The re-send timer's bench (bench/resend.sh) completes, every run on the same
-checksums. No speed is asserted; speeds come from `make bench` only."""
+checksums; so does the PettingZoo environment's (bench/env_bench.py). No speed is asserted; speeds come from `make bench` only."""
 from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import threading
 
 import lcm
@@ -142,3 +143,20 @@ def test_mapf_benches_run():
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "3 agents, 2 instances: median" in r.stdout and "2 of 2 solved (both objectives)" in r.stdout
+
+
+def test_env_bench_runs():
+    """`make bench`'s PettingZoo environment benchmark (bench/env_bench.py over
+    bench/env_step.c) builds and runs: every line, wall and CPU, and the overhead."""
+    r = subprocess.run(["make", "-s", "build/bench/apq_env_step"], cwd=REPO, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = subprocess.run([sys.executable, str(REPO / "bench" / "env_bench.py"), "--reps", "1", "--steps", "2000",
+                        "--batch-trials", "50"], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    for what in ("ParallelEnv.step (Python)", "the bare ctypes call", "sim_env_step in C", "apq_batch --jobs 1"):
+        assert what in r.stdout, r.stdout
+    assert r.stdout.count("binding overhead per step") == 2, r.stdout
+    r = subprocess.run([str(REPO / "build" / "bench" / "apq_env_step"), "maps/5x5.map"], cwd=REPO,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "usage" in r.stderr
