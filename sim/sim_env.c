@@ -30,13 +30,8 @@ int sim_env_init(sim_env_t *env, const char *text, size_t len, const char *file,
         snprintf(why, (size_t)why_size, "step cap %u is outside 1..10000000", (unsigned)p->step_cap);
         return 2;
     }
+    /* (the parser refuses a goal its robot cannot reach) */
     if (sim_world_init(&env->world, &map, &p->world, why, why_size) != 0) { return 2; }
-    for (int r = 0; r < map.num_robots; r++) {
-        if (env->world.shortest[r] < 0) {
-            snprintf(why, (size_t)why_size, "%s: robot %d cannot reach its goal", map.name, r);
-            return 2;
-        }
-    }
     env->step_cap = p->step_cap;
     sim_env_seed(env, 1);
     sim_env_reset(env, 0, 0, NULL);

@@ -8,7 +8,7 @@
 UNIT_SRC  := $(wildcard tests/unit/test_*.c)
 UNIT_BINS := $(patsubst tests/unit/%.c,build/tests/%,$(UNIT_SRC))
 TEST_MAP  := 5x5
-TEST_LIBS_OBJ = $(SIM_CORE_OBJ) $(SIM_LOCKSTEP_OBJ) build/maps/$(TEST_MAP)/obj/sim_drive.o \
+TEST_LIBS_OBJ = $(SIM_CORE_OBJ) $(SIM_LOCKSTEP_OBJ) build/obj/sim/sim_env.o build/maps/$(TEST_MAP)/obj/sim_drive.o \
   build/obj/proc/proc_params.o build/obj/proc/proc_util.o \
   build/maps/$(TEST_MAP)/libapq_core.a $(LCM_C_OBJ)
 

@@ -213,10 +213,11 @@ class ApqWorldEnv(ParallelEnv):
         self.stay = bool(stay)
         self.possible_agents = [f"robot_{r}" for r in range(n)]
         self.agents = []
-        self._obs_space = spaces.MultiDiscrete([self.cells] * n)
-        self.state_space = self._obs_space
-        self._act_space = spaces.Discrete(5 if self.stay else 4)
-        self._n_actions = self._act_space.n
+        # One space object per agent, the same one on every call: seeding one agent's leaves the others'.
+        self._obs_spaces = {a: spaces.MultiDiscrete([self.cells] * n) for a in self.possible_agents}
+        self._act_spaces = {a: spaces.Discrete(5 if self.stay else 4) for a in self.possible_agents}
+        self.state_space = spaces.MultiDiscrete([self.cells] * n)
+        self._n_actions = 5 if self.stay else 4
         self.world_seed = None
         self.deterministic = False
         # What step() hands to C, and views of what C writes back (no copies per field). The step
@@ -232,10 +233,10 @@ class ApqWorldEnv(ParallelEnv):
 
     # -- spaces: the same object every call (PettingZoo's API test checks it)
     def observation_space(self, agent):
-        return self._obs_space
+        return self._obs_spaces[agent]
 
     def action_space(self, agent):
-        return self._act_space
+        return self._act_spaces[agent]
 
     def state(self) -> np.ndarray:
         """The global state: every robot's cell (the agents' observation)."""
@@ -263,8 +264,6 @@ class ApqWorldEnv(ParallelEnv):
             raise ValueError(f"reset: seed={seed!r}: an integer in 0..2**64-1")
         self.world_seed = int(seed)
         self._lib.sim_env_seed(self._env, self.world_seed)
-        for space in (self._obs_space, self._act_space):
-            space.seed(self.world_seed)
 
     def step(self, actions: dict):
         agents = self.agents

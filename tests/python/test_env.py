@@ -37,6 +37,7 @@ def test_agents_and_spaces():
     assert env.possible_agents == ["robot_0", "robot_1", "robot_2"]
     assert env.observation_space("robot_1") == spaces.MultiDiscrete([81, 81, 81])
     assert env.action_space("robot_2") == spaces.Discrete(4)
+    assert env.action_space("robot_0") is env.action_space("robot_0") is not env.action_space("robot_1")
     assert parallel_env("maps/5x5.map", stay=True).action_space("robot_0") == spaces.Discrete(5)
     obs, infos = env.reset(seed=3)
     assert env.agents == env.possible_agents and set(infos) == set(env.agents)
