@@ -11,8 +11,9 @@ import warnings
 import numpy as np
 import pytest
 from gymnasium import spaces
-from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
+from apq_tools.env import env as aec_env
 from apq_tools.env import parallel_env, world_defaults
 
 MAPS = ["maps/5x5.map", "maps/multi/cross3_9x9.map"]
@@ -30,6 +31,10 @@ def test_pettingzoo_parallel_seed_test(map_file):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         parallel_seed_test(lambda: parallel_env(map_file), num_cycles=500)
+
+
+def test_the_aec_form_passes_pettingzoos_api_test():
+    api_test(aec_env(map="maps/5x5.map"), num_cycles=200)
 
 
 def test_agents_and_spaces():
