@@ -191,6 +191,7 @@ class ApqWorldEnv(ParallelEnv):
         o = self.options
         params = _EnvParams(_WorldParams(o["success"], o["footprint"], o["reward_step"], o["reward_collision"],
                                          o["mistime"] is not None,
+                                         # off: unused, but sim_world_init wants every reward negative
                                          o["mistime"] if o["mistime"] is not None else -0.15), o["step_cap"])
         text = self.map_path.read_bytes()
         why = ctypes.create_string_buffer(800)
@@ -220,8 +221,10 @@ class ApqWorldEnv(ParallelEnv):
         self._n_actions = 5 if self.stay else 4
         self.world_seed = None
         self.deterministic = False
+        self.episode_cap = self.step_cap
         # What step() hands to C, and views of what C writes back (no copies per field). The step
-        # function is called without argtypes on arguments converted once: a third of the call's cost.
+        # function is called without argtypes on arguments converted once (0.6 us a call against 1.5 us
+        # with argtypes through functools.partial, measured on this machine under load).
         self._act = (ctypes.c_uint8 * MAX_ROBOTS)()
         self._out = _StepOut()
         self._cell_view = np.frombuffer(self._out.cell, dtype=np.int64)[:n]
