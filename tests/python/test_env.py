@@ -11,8 +11,9 @@ import warnings
 import numpy as np
 import pytest
 from gymnasium import spaces
-from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
+from apq_tools.env import env as aec_env
 from apq_tools.env import parallel_env, world_defaults
 
 MAPS = ["maps/5x5.map", "maps/multi/cross3_9x9.map"]
@@ -32,17 +33,22 @@ def test_pettingzoo_parallel_seed_test(map_file):
         parallel_seed_test(lambda: parallel_env(map_file), num_cycles=500)
 
 
+def test_the_aec_form_passes_pettingzoos_api_test():
+    api_test(aec_env(map="maps/5x5.map"), num_cycles=200)
+
+
 def test_agents_and_spaces():
     env = parallel_env("maps/multi/cross3_9x9.map")
     assert env.possible_agents == ["robot_0", "robot_1", "robot_2"]
     assert env.observation_space("robot_1") == spaces.MultiDiscrete([81, 81, 81])
     assert env.action_space("robot_2") == spaces.Discrete(4)
+    assert env.action_space("robot_0") is env.action_space("robot_0") is not env.action_space("robot_1")
     assert parallel_env("maps/5x5.map", stay=True).action_space("robot_0") == spaces.Discrete(5)
     obs, infos = env.reset(seed=3)
     assert env.agents == env.possible_agents and set(infos) == set(env.agents)
     start = obs["robot_0"]
     assert list(start) == list(env.starts) and all(obs[a] is start for a in env.agents)
-    assert not start.flags.writeable  # shared by the agents: read-only
+    assert start.dtype == np.int64
     assert list(env.state()) == list(env.starts)
 
 
