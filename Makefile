@@ -547,7 +547,7 @@ over-budget.%:
 
 # ---- the robot core as a shared library, per map -----------------------------
 # build/maps/<map>/libapq_policy.so: the core of the map's robot (apq.c or
-# apq_multi.c, its ROM, the RNG) behind firmware/host/policy_lib.h, for
+# apq_multi.c, apq_common.c, its ROM, the RNG) behind firmware/host/policy_lib.h, for
 # the Python policy object host_tools/apq_tools/apq_policy.py (ctypes). Its
 # own -fPIC objects in build/maps/<map>/pic/, so nothing the robots and the
 # batch runner link changes; never with SANITIZE's flags, since a Python

@@ -437,10 +437,12 @@ class SubRun:
     def _finish(self) -> None:
         """Stop the robots, prove the step logs complete, stop their loggers and merge them; note every
         failure."""
-        grace_end = time.monotonic() + ROBOT_EXIT_GRACE
+        # Without a simulator no SHUTDOWN comes: the robots still waiting for a first step are stopped at once.
+        grace_end = time.monotonic() + (ROBOT_EXIT_GRACE if self.sim is not None else 0.0)
         for robot in self.robots:
             if robot.wait(max(0.0, grace_end - time.monotonic())) is None:
-                robot.stop(signal.SIGTERM, 2.0, f"stopped: still running {ROBOT_EXIT_GRACE:.0f} s after the simulator")
+                robot.stop(signal.SIGTERM, 2.0, f"stopped: still running {ROBOT_EXIT_GRACE:.0f} s after the simulator"
+                           if self.sim is not None else "stopped: the simulator was not started")
         sim_failed = self.sim is None or self.sim.failure() is not None
         for child in ([self.sim] if self.sim else []) + self.robots:
             child.close()
