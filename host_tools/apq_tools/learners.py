@@ -131,6 +131,18 @@ def episode(env, learner, greedy: bool, seed=None, options=None) -> tuple[int, b
     return steps, arrived, sum(arrival) if arrived else None
 
 
+def joint_optimum(joint: dict | None) -> tuple[int | None, int | None]:
+    """apq_joint --json's optimal arrival sum and the evaluations' cap (4 x the optimal makespan), None when it
+    found none: two robots state eval_cap and exists, 3 and 4 (sim_mapf) a sum_status."""
+    if not joint or joint.get("exists") is False or joint.get("sum_status", "optimal") != "optimal":
+        return None, None
+    total, makespan = joint.get("optimal_sum"), joint.get("optimal_makespan")
+    if not isinstance(total, int) or total < 0:
+        return None, None
+    cap = joint.get("eval_cap") or (4 * makespan if isinstance(makespan, int) and makespan > 0 else None)
+    return total, cap
+
+
 def run_one(map_name: str, kind: str, trials: int, seed: int, step_cap: int) -> Result:
     env = parallel_env(map=map_name, step_cap=step_cap)
     learner = make_learner(kind, env, seed)
@@ -143,9 +155,8 @@ def run_one(map_name: str, kind: str, trials: int, seed: int, step_cap: int) -> 
     res.seconds = time.perf_counter() - t0
     # The final greedy evaluation as the runs make theirs: every move succeeds, nothing learned, capped at 4 x the
     # map's optimal makespan; its arrival sum against the joint optimum's (apq_joint).
-    joint = optimal_plan(DEFAULT_REPO, env.map_path, env.options["footprint"])
-    cap = joint["eval_cap"] if joint and joint.get("exists") else step_cap
-    res.optimal_sum = joint["optimal_sum"] if joint and joint.get("exists") else None
+    res.optimal_sum, cap = joint_optimum(optimal_plan(DEFAULT_REPO, env.map_path, env.options["footprint"]))
+    cap = cap or step_cap
     res.eval_steps, _, res.eval_arrival_sum = episode(env, learner, greedy=True,
                                                       options={"deterministic": True, "step_cap": cap})
     return res

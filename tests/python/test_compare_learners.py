@@ -43,3 +43,13 @@ def test_compare_learners_refuses_bad_options(tmp_path):
         assert r.returncode == 2, (args, r.stderr)
         assert "error" in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_the_joint_optimum_of_two_and_of_more_robots():
+    from apq_tools.learners import joint_optimum
+    assert joint_optimum({"exists": True, "optimal_sum": 15, "optimal_makespan": 9, "eval_cap": 36}) == (15, 36)
+    assert joint_optimum({"exists": False, "optimal_sum": -1}) == (None, None)
+    # sim_mapf's (3 and 4 robots): no eval_cap, a status; the cap is 4 x the makespan as the runs' evaluations
+    assert joint_optimum({"sum_status": "optimal", "optimal_sum": 27, "optimal_makespan": 11}) == (27, 44)
+    assert joint_optimum({"sum_status": "unknown", "optimal_sum": -1, "optimal_makespan": -1}) == (None, None)
+    assert joint_optimum(None) == (None, None)
