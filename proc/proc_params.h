@@ -70,7 +70,7 @@ enum {
     X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME)                             \
     X(KEY_FILE) X(INSECURE)                                                                \
     X(DROP_RATE) X(DUP_RATE) X(FAULT_SEED) X(QUIET)                                                        \
-    X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON) X(POLICY_JSON) X(POLICY_LOG) \
+    X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON) X(POLICY_JSON) X(POLICY_LOG) X(TRACE) \
     X(STOCHASTIC) X(REGRET_TOLERANCE) X(STOCHASTIC_MAX_STATES) X(STOCHASTIC_EPISODES)                   \
     X(MAX_AGENT_BYTES) X(INFO) X(ROM_VALUES)                                                               \
     X(IMAGE) X(QEMU) X(DEVICE) X(BAUD) X(BOOT_TIMEOUT) X(SERIAL_RESEND_MS)                                   \
