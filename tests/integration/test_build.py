@@ -90,7 +90,8 @@ def test_a_map_without_a_joint_plan_is_refused_before_anything_is_built(tmp_path
     mp = REPO / map_rel
     out = tmp_path / "rom"
     runs = {"apq_romgen": [str(REPO / "build/bin/apq_romgen"), "--map", str(mp), "--out", str(out)],
-            "apq_sim": [str(REPO / "build/bin/apq_sim"), "--map", str(mp), "--lcm-url", "udpm://0.0.0.0:1?ttl=0"],
+            "apq_sim": [str(REPO / "build/bin/apq_sim"), "--insecure", "--map", str(mp), "--lcm-url",
+                        "udpm://0.0.0.0:1?ttl=0"],
             "apq_batch": [str(REPO / "build/maps/5x5/apq_batch"), "--map", str(mp), "--out", str(tmp_path / "b")]}
     for program, cmd in runs.items():
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
