@@ -143,4 +143,4 @@ def test_a_given_key_is_checked_and_linked(tmp_path):
             check_key_file(cfg)
     insecure = _cfg(tmp_path, insecure=True)
     assert choose_key(insecure, tmp_path) is None
-    assert key_args(insecure) == ["--insecure"] and key_env(insecure) == {}
+    assert key_args(insecure) == ["--insecure"] and key_env(insecure) == {"APQ_INSECURE": "1"}
