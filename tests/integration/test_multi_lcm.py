@@ -20,7 +20,7 @@ MAP_FILE = REPO / "maps" / "multi" / f"{MAP}.map"
 TRIALS, SEED = 300, 3
 PORT = 7946  # and 7947 for the refusal, 7948 for the resumed robots
 TRANSPORT = {"runner", "run_id", "wall_seconds", "dropped", "log_events", "log", "trials_csv", "evals_csv",
-             "message", "missing_trial_records"}
+             "message", "missing_trial_records", "signing"}  # signing: only a transport signs
 
 
 @pytest.fixture(scope="module")
