@@ -212,6 +212,10 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     v.add_argument("log", type=Path, metavar="LOG", help="LCM log file (e.g. runs/latest/informed.lcmlog)")
     v.add_argument("--key", type=Path, default=None, metavar="FILE",
                    help="the run's key file (default: run.key beside LOG, where sim-run writes it)")
+    v.add_argument("--any-order", action="store_true",
+                   help="a sender's counters need only be distinct, not increasing: for a step log "
+                        "(<init>.steps.lcmlog), which lcm-logger captured and which can hold a sender's datagrams "
+                        "out of order (the records log, written by the simulator, never does)")
     _common(v, params)
 
     w = sub.add_parser(

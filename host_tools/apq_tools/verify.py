@@ -6,7 +6,10 @@ expects (the simulator, 8, for STEP and every record; robot k, k, for the
 ACTION answers and ROBOT reports with robot_id k), and have a counter above
 the last one of its sender earlier in the log (log order); `sim-run`'s
 PROBE events (a logger's check that it records, which analysis never reads)
-are counted, not checked. A log that holds
+are counted, not checked. A step log (<init>.steps.lcmlog) is what
+lcm-logger heard, and a logger's socket can deliver one sender's datagrams
+out of order: `verify --any-order` asks only that no counter of a sender
+comes twice. A log that holds
 a forged, altered, replayed or unsigned message, or damaged bytes, does not
 verify; the first such event is named. The records log the simulator writes
 (sim-run's <init>.lcmlog) verifies; so does a merged step log of a run no
@@ -67,11 +70,14 @@ def _robot_decoders(types: ModuleType) -> dict:
     return {"ACTION": types.action_t, "ROBOT": types.robot_report_t}
 
 
-def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_") -> Verified:
-    """Check every event of `path` (the first failure stops the check); ToolError if it cannot be read."""
+def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_", any_order: bool = False) -> Verified:
+    """Check every event of `path` (the first failure stops the check); ToolError if it cannot be read.
+    any_order: a sender's counters need only be distinct, not increasing (a log lcm-logger captured, which
+    can hold a sender's datagrams out of order; the simulator's records log never does)."""
     result = Verified(Path(path))
     stats = FramingStats()
     last: dict[int, int] = {}
+    seen: dict[int, set[int]] = {}
     decoders = _robot_decoders(types)
     number = 0
     for ev in iter_events(path, stats):
@@ -104,10 +110,15 @@ def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_") 
             allowed = {robot}
         if opened.sender not in allowed:
             return bad(f"sender {opened.sender} may not sign on {kind} (expected {sorted(allowed)})")
-        if opened.sender in last and opened.counter <= last[opened.sender]:
+        if any_order:
+            if opened.counter in seen.setdefault(opened.sender, set()):
+                return bad(f"replayed: counter {opened.counter} of sender {opened.sender} came before")
+            seen[opened.sender].add(opened.counter)
+        elif opened.sender in last and opened.counter <= last[opened.sender]:
             return bad(f"replayed: counter {opened.counter} of sender {opened.sender} is not above its last, "
-                       f"{last[opened.sender]}")
-        last[opened.sender] = opened.counter
+                       f"{last[opened.sender]} (a step log lcm-logger captured may hold datagrams out of order: "
+                       f"--any-order)")
+        last[opened.sender] = max(opened.counter, last.get(opened.sender, 0))
         result.by_sender[opened.sender] = result.by_sender.get(opened.sender, 0) + 1
         result.events += 1
     if stats.skipped_bytes or stats.truncated_tail_bytes:
@@ -152,7 +163,7 @@ def cmd_verify(args) -> int:
         raise SetupError(f"cannot read log {args.log}: {e.strerror or e}") from None
     types = import_types(args.repo)
     key = load_key(args.key, args.log)
-    result = verify_log(args.log, key, types, args.prefix)
+    result = verify_log(args.log, key, types, args.prefix, any_order=args.any_order)
     if not result.ok:
         print(f"{args.log}: does not verify: {result.bad} ({result.events} events verified before it)")
         return 1

@@ -136,8 +136,9 @@ def test_a_sim_run_is_keyed_and_its_logs_verify(both_run):
     for init in ("uninformed", "informed"):
         r = tool("verify", both_run.folder / f"{init}.lcmlog")  # the key beside the log
         assert r.returncode == 0 and " events verified (robot 0: 1, robot 1: 1, simulator: " in r.stdout, r.stdout
-        # the step log (300 trials: logged) too: every step, answer and report signed by its sender
-        r = tool("verify", both_run.folder / f"{init}.steps.lcmlog", "--key", key_path)
+        # the step log (300 trials: logged) too: every step, answer and report signed by its sender, no counter
+        # twice (a logger can hear a sender's datagrams out of order)
+        r = tool("verify", both_run.folder / f"{init}.steps.lcmlog", "--any-order")
         assert r.returncode == 0 and " events verified (robot 0: " in r.stdout, r.stdout
     for run in both_run.summary["runs"]:
         signing = run["signing"]

@@ -94,6 +94,19 @@ def test_the_first_bad_event_is_named(types, tmp_path, attack, why):
         assert (tmp_path / "out" / "informed_trials.csv").exists()
 
 
+def test_any_order_takes_a_senders_datagrams_out_of_order_but_not_twice(types, tmp_path):
+    events = signed_events(types)
+    events[5], events[6] = events[6], events[5]  # two trials of the simulator, heard the other way round
+    log = write_log(tmp_path / "informed.steps.lcmlog", events)
+    key = key_file(tmp_path / "k")
+    r = tool("verify", log, "--key", key)
+    assert r.returncode == 1 and "event 7 " in r.stdout and "--any-order" in r.stdout, r.stdout
+    assert tool("verify", log, "--key", key, "--any-order").returncode == 0
+    log = write_log(tmp_path / "twice.lcmlog", [*events, events[3]])
+    r = tool("verify", log, "--key", key, "--any-order")
+    assert r.returncode == 1 and "replayed: counter" in r.stdout and "came before" in r.stdout, r.stdout
+
+
 def test_an_unusable_key_or_log_exits_2(types, tmp_path):
     log = write_log(tmp_path / "informed.lcmlog", signed_events(types))
     r = tool("verify", log)
