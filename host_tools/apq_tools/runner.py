@@ -7,6 +7,13 @@ after the simulator's 30 s first-step timeout), run the simulator with its
 progress lines passed through, stop everything in order, then analyse all
 logs into the run folder.
 
+Every run is keyed (issue 18, lcmtypes/README.md "Signed messages"): a new
+random key per invocation in the run folder's run.key (mode 0600 from its
+creation), or the user's --key-file, linked there; every process is given
+its path (--key-file; a cmd: robot APQ_KEY_FILE), never the key, and
+--insecure runs unsigned. The records logs are verified with it before the
+analysis (a log that does not verify fails the run, and is said).
+
 The records log (<init>.lcmlog) is the simulator's own: it writes every
 record into it with LCM's log writer (--records-log) before publishing it,
 so no record can be lost to a listener's queue, and missing_trial_records is
