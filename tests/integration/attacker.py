@@ -2,17 +2,17 @@
 process of its own that hears the run's buses (as anyone on the multicast
 group can) and, without the run's key, publishes into it until killed.
 
-    attacker.py forge  STEP_URL ANSWER_URL RECORDS_URL PREFIX [EVERY]
+    attacker.py forge  STEP_URL ANSWER_URL RECORDS_URL PREFIX [EVERY [AHEAD]]
     attacker.py replay STEP_URL ANSWER_URL RECORDS_URL PREFIX [EVERY]
 
-forge: for every 5th step it hears (EVERY: every N-th) (so with the right run id and seq), the
-next three steps and the same step altered, each unsigned and signed with another key
-as the simulator; an ACTION answer to it for every robot (moving, before the
-robot answers), unsigned and signed with another key as that robot; and on
-the records bus a forged TRIAL and RUN record of the run. replay: every 5th
-signed datagram it hears on the step and answer buses (and every ROBOT
-report), published again, at
-once and once more 20 replays later (each only twice: it hears its own).
+forge: on the newest step it heard (so with the right run id and seq), at
+most every 5th (EVERY), the next three steps (AHEAD) and the same step
+altered, each unsigned and signed with another key as the simulator; an
+ACTION answer to it for every robot, unsigned and signed with another key as
+that robot; and the first time and every 10th, a forged TRIAL and RUN record
+of the run on the records bus. replay: every 5th signed datagram it hears on
+the step and answer buses (and every ROBOT report), published again at once
+and once more 20 replays later (each only twice: it hears its own).
 It prints what it sent when killed (SIGTERM)."""
 from __future__ import annotations
 
@@ -32,16 +32,19 @@ from apq_tools import sign  # noqa: E402
 
 OTHER_KEY = bytes(range(100, 132))  # not the run's: the attacker does not have it
 EVERY = 5  # acts on every 5th message it hears: enough to be counted, not so much CPU that the test is slow
+AHEAD = 3  # forges the next AHEAD steps of each it acts on
 
 
 def main() -> int:
     mode, step_url, answer_url, records_url, prefix = sys.argv[1:6]
     every = int(sys.argv[6]) if len(sys.argv) > 6 else EVERY
+    ahead = int(sys.argv[7]) if len(sys.argv) > 7 else AHEAD
     step_bus, answer_bus, records_bus = lcm.LCM(step_url), lcm.LCM(answer_url), lcm.LCM(records_url)
     sent = collections.Counter()
     mine: set[bytes] = set()  # what it published itself, heard back
     counter = [1 << 60]
     heard = [0]
+    acts = [0]
 
     def publish(bus, channel, data, what):
         mine.add(data)
@@ -52,24 +55,29 @@ def main() -> int:
         counter[0] += 1
         return [(msg, "unsigned"), (sign.sign(OTHER_KEY, sender, counter[0], channel, msg), "other key")]
 
+    latest = [None]  # forge: the newest step heard, acted on once the socket is drained
+
     def on_step(channel, data):
         if data in mine:
             return
         if mode == "replay":
             return replay(step_bus, channel, data)
+        heard[0] += 1
+        latest[0] = (channel, data)
+
+    def forge(channel, data):
         try:
             step = apq.step_t.decode(data)
         except ValueError:
             return
-        heard[0] += 1
-        if step.flags & apq.step_t.FLAG_SHUTDOWN or heard[0] % every:
+        if step.flags & apq.step_t.FLAG_SHUTDOWN:
             return
         # Steps ahead of the run (a Python process hears each step after the robots have answered it, so only
         # a step still to come can be taken), and the step itself altered.
         forgeries = []
-        for ahead in (0, 1, 2, 3):
+        for k in range(ahead + 1):
             m = apq.step_t.decode(data)
-            m.seq += ahead
+            m.seq += k
             m.flags &= ~apq.step_t.FLAG_TRIAL_START
             m.pos = [(p + 1) % 25 for p in m.pos[:step.num_robots]] + [0] * (4 - step.num_robots)
             m.reward_q16 = [-65536] * 4
@@ -83,7 +91,8 @@ def main() -> int:
             ch = prefix + "ACTION"
             for d, how in forged(ch, a.encode(), robot):
                 publish(answer_bus, ch, d, f"ACTION {how}")
-        if step.seq % 50 == 0:
+        acts[0] += 1
+        if acts[0] % 10 == 1:  # the first time, then every 10th
             t = apq.trial_t()
             t.run_id, t.trial, t.steps, t.num_robots = step.run_id, step.trial + 1, 1, step.num_robots
             r = apq.run_t()
@@ -119,10 +128,19 @@ def main() -> int:
     signal.signal(signal.SIGTERM, stop)
     print("listening", flush=True)
     fds = {step_bus.fileno(): step_bus, **({answer_bus.fileno(): answer_bus} if mode == "replay" else {})}
+    acted = 0
     while True:
         ready, _, _ = select.select(list(fds), [], [], 0.5)
         for fd in ready:
             fds[fd].handle()
+        # Forging takes longer than the run takes a step: act on the newest step only, never on a backlog,
+        # so the forgeries leave right after the step they follow.
+        while mode == "forge" and select.select([step_bus.fileno()], [], [], 0)[0]:
+            step_bus.handle()
+        if latest[0] is not None and heard[0] - acted >= every:
+            acted = heard[0]
+            forge(*latest[0])
+            latest[0] = None
 
 
 if __name__ == "__main__":

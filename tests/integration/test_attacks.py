@@ -38,7 +38,7 @@ def key_file(folder: Path, name: str, key: bytes) -> Path:
 
 
 def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=60, grace=5, every=None,
-        init="informed"):
+        init="informed", ahead=None):
     """The simulator and both robots of 5x5 on test port `port` (robot_args: one list per robot), with an
     attacker process (attacker.py MODE) hearing the run from before its start when `attack` is given."""
     log = folder / f"records-{port}.lcmlog"
@@ -47,7 +47,8 @@ def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=
     if attack:
         attacker = subprocess.Popen([sys.executable, str(ATTACKER), attack, *(bus_url(port, b) for b in
                                      ("step", "answer", "records")), "APQ_",
-                                     *([str(every)] if every else [])],
+                                     *([str(every or 5)] if every or ahead else []),
+                                     *([str(ahead)] if ahead else [])],
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert attacker.stdout.readline().strip() == "listening", attacker.stderr.read()
     robots = [subprocess.Popen([str(robot_bin("5x5")), "--id", str(i), "--init", init, "--seed", str(SEED),
@@ -101,7 +102,7 @@ def sig_counts(m) -> dict:
 
 def test_forged_steps_answers_and_records_are_dropped_and_counted(keys, clean):
     folder, key = keys
-    res = run(7916, folder, ["--key-file", key], [["--key-file", key]] * 2, attack="forge")
+    res = run(7916, folder, ["--key-file", key], [["--key-file", key]] * 2, attack="forge", every=1, ahead=20)
     same_run(res, clean)
     assert "STEP unsigned=" in res.attacker_sent and "ACTION other key=" in res.attacker_sent, res.attacker_sent
     assert "record unsigned=" in res.attacker_sent
@@ -130,16 +131,17 @@ def test_replayed_datagrams_are_dropped_and_counted(keys, clean):
 
 
 def test_without_a_key_the_forger_changes_the_run(keys):
-    """The control: the same forger (on every step) against an unkeyed (--insecure) run has its steps taken: the
-    robots run ahead of the simulator, whose steps they then drop as stale, until a robot silent for 1 s ends
+    """The control: the forger (on every step, 20 steps ahead: a Python process hears a step after the robots)
+    against an unkeyed (--insecure) run has its steps taken: the robots run ahead of the simulator, whose
+    steps they then drop as stale, until a robot silent for 1 s ends
     the run (exit 3; the robots, still waiting for their next step, are killed), or they learn from forged
     steps (other checksums)."""
     folder, _ = keys
     short = ["--insecure", "--step-cap", "10", "--timeout", "1"]
     ref = run(7918, folder, short, [["--insecure"]] * 2, trials=20, init="uninformed")
     assert ref.sim_rc == 0, ref.sim_err
-    res = run(7919, folder, short, [["--insecure"]] * 2, trials=20, attack="forge", every=1, grace=0.5,
-              init="uninformed")
+    res = run(7919, folder, short, [["--insecure"]] * 2, trials=20, attack="forge", every=1, ahead=20,
+              grace=0.5, init="uninformed")
     checksums = [res.rec.reports[i].q_checksum if i in res.rec.reports else None for i in ROBOTS]
     assert res.sim_rc != 0 or checksums != ref.checksums() or \
         [(t.trial, t.steps) for t in res.rec.trials] != [(t.trial, t.steps) for t in ref.rec.trials]
