@@ -8,7 +8,7 @@ forgeries dropped and counted (RUN and ROBOT records, summary.json), its
 records log verifies; the forger, which a keyed run shrugs off, changes an
 unkeyed one (so these tests can fail). A robot with the wrong key or none,
 refused at once (exit 2), and an --insecure run taking an unsigned robot
-are tests/integration/test_signing.py's. 5x5, 100 trials: about 30 s."""
+are tests/integration/test_signing.py's. 5x5, 100 trials: about 13 s."""
 from __future__ import annotations
 
 import subprocess
