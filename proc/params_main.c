@@ -10,6 +10,7 @@
  * renamed, so a reader never sees half of one. */
 #define _POSIX_C_SOURCE 200809L
 #include <inttypes.h>
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -189,18 +190,19 @@ static void write_mk(FILE *f)
     mk_args(f, "APQ_ROM_ARGS", PROC_ROMGEN, PROC_F_ROM);
 }
 
-static int write_file(const char *path, void (*writer)(FILE *))
+/* 0, or the exit status after a message: 2 when FILE cannot be created (a bad option), 1 when writing it fails. */
+static int write_file(const char *prog, const char *opt, const char *path, void (*writer)(FILE *))
 {
     char tmp[1100];
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
     FILE *f = fopen(tmp, "w");
     if (!f) {
-        perror(tmp);
-        return 1;
+        fprintf(stderr, "%s: %s %s: cannot write %s: %s\n", prog, opt, path, tmp, strerror(errno));
+        return 2;
     }
     writer(f);
     if (fclose(f) != 0 || rename(tmp, path) != 0) {
-        perror(path);
+        fprintf(stderr, "%s: %s %s: %s\n", prog, opt, path, strerror(errno));
         return 1;
     }
     return 0;
@@ -226,7 +228,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: nothing to write: give --json FILE and/or --mk FILE\n", argv[0]);
         return 2;
     }
-    if (json && write_file(json, write_json)) { return 1; }
-    if (mk && write_file(mk, write_mk)) { return 1; }
-    return 0;
+    int rc = json ? write_file(argv[0], "--json", json, write_json) : 0;
+    if (!rc && mk) { rc = write_file(argv[0], "--mk", mk, write_mk); }
+    return rc;
 }

@@ -43,7 +43,8 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                  .make_var = "SEED", .summary_key = "seed",
                  .help = "run seed: the world's random stream; each robot derives its own from it"},
     [PP_SEEDS] = {.name = "seeds", .kind = PROC_SEEDS, .udef = 1, .scopes = BATCH, .metavar = "A[-B]",
-                  .summary_key = "seed", .help = "run seed, or an inclusive range of seeds (one run each)"},
+                  .summary_key = "seed", .help = "run seed, or an inclusive range of seeds (one run each): at most 100000 seeds, the last "
+                          "at most 2^64 - 2"},
     [PP_ALPHA0] = {.name = "alpha0", REAL(1.0 / 65536, 1.0, 0.5), .scopes = ROBOT | BATCH | SIMRUN | BRIDGE,
                    .metavar = "A", .make_var = "ALPHA0", .summary_key = "alpha0",
                    .help = "initial learning rate: alpha_t = alpha0 * D / (D + t), t = learning trials done"},
@@ -146,12 +147,19 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                          .help = "give up after S seconds without a step (exit 3)"},
     [PP_CHECKPOINT] = {.name = "checkpoint", .kind = PROC_TEXT, .scopes = ROBOT,
                        .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE", .unset_help = "none",
-                       .help = "keep the learning state in FILE (and every step in FILE.journal), as on flash"},
+                       .help = "keep the learning state in FILE (and every step in FILE.journal), as on flash; an existing "
+                               "FILE needs --resume or --fresh"},
     [PP_CHECKPOINT_INTERVAL] = {.name = "checkpoint-interval", REAL(0.01, 86400, 5), .scopes = ROBOT,
                                 .flags = PROC_F_PROCESS, .metavar = "S",
                                 .help = "seconds between checkpoints (also at exit and on a signal)"},
     [PP_RESUME] = {.name = "resume", .kind = PROC_FLAG, .scopes = ROBOT, .flags = PROC_F_PROCESS,
                    .help = "start from the checkpoint FILE and its journal instead of the initial state"},
+    /* Without --resume or --fresh, an existing FILE is refused (exit 2): a restart that forgot --resume
+     * would otherwise overwrite the saved state within a second. */
+    [PP_FRESH] = {.name = "fresh", .kind = PROC_FLAG, .scopes = ROBOT, .flags = PROC_F_PROCESS,
+                  .help = "start from the initial state although the checkpoint FILE exists: FILE (and its journal) "
+                          "is first renamed to FILE.old-YYYYMMDDTHHMMSSZ, the UTC time (resumable from there), never "
+                          "deleted; without --resume or --fresh an existing FILE is refused (exit 2)"},
     [PP_DROP_RATE] = {.name = "drop-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
                       .metavar = "P", .help = "drop each protocol message sent or received with probability P"},
     [PP_DUP_RATE] = {.name = "dup-rate", REAL(0.0, 0.9, 0.0), .scopes = SIM | ROBOT | BRIDGE, .flags = PROC_F_PROCESS,
@@ -372,6 +380,17 @@ static void choice_list(const char *choices, char *buf, size_t size)
     }
 }
 
+/* A range's end one below 2^64, so that "every seed up to the end" has a seed after it to stop at. */
+static int seeds_end_ok(const char *prog, const char *opt, const char *text, const proc_value_t *v)
+{
+    if (v->u64_hi == UINT64_MAX) {
+        fprintf(stderr, "%s: --%s %s: the last seed may be at most %" PRIu64 " (2^64 - 2)\n", prog, opt, text,
+                UINT64_MAX - 1);
+        return 0;
+    }
+    return 1;
+}
+
 static int parse_seeds(const char *prog, const char *opt, const char *text, proc_value_t *v)
 {
     char lo_text[64];
@@ -379,7 +398,7 @@ static int parse_seeds(const char *prog, const char *opt, const char *text, proc
     if (!dash) {
         if (!proc_parse_u64(prog, opt, text, &v->u64)) { return 0; }
         v->u64_hi = v->u64;
-        return 1;
+        return seeds_end_ok(prog, opt, text, v);
     }
     size_t len = (size_t)(dash - text);
     if (len >= sizeof lo_text) {
@@ -392,10 +411,10 @@ static int parse_seeds(const char *prog, const char *opt, const char *text, proc
         return 0;
     }
     if (v->u64_hi < v->u64 || v->u64_hi - v->u64 >= 100000) {
-        fprintf(stderr, "%s: --%s range must hold 1..100000 seeds\n", prog, opt);
+        fprintf(stderr, "%s: --%s %s: a range A-B must hold 1 to 100000 seeds (A <= B)\n", prog, opt, text);
         return 0;
     }
-    return 1;
+    return seeds_end_ok(prog, opt, text, v);
 }
 
 static int parse_one(const proc_cli_t *cli, int id, const char *arg, proc_value_t *v)

@@ -67,7 +67,7 @@ enum {
     /* process options */                                                                                  \
     X(ID) X(RUN_ID) X(LCM_URL) X(STEP_URL) X(ANSWER_URL) X(RECORDS_URL) X(PREFIX) X(PORT)            \
     X(RESEND_MS) X(TIMEOUT) X(STARTUP_TIMEOUT) X(PROGRESS) X(RECORDS_LOG) X(LIVE_HZ)                       \
-    X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME)                             \
+    X(IDLE_TIMEOUT) X(CHECKPOINT) X(CHECKPOINT_INTERVAL) X(RESUME) X(FRESH)                    \
     X(DROP_RATE) X(DUP_RATE) X(FAULT_SEED) X(QUIET)                                                        \
     X(JOBS) X(OUT_BATCH) X(OUT_ROMGEN) X(TRIALS_CSV) X(EVALS_CSV) X(BINS) X(NO_TRIAL_ROWS) X(GREEDY_JSON) X(POLICY_JSON) X(POLICY_LOG) \
     X(STOCHASTIC) X(REGRET_TOLERANCE) X(STOCHASTIC_MAX_STATES) X(STOCHASTIC_EPISODES)                   \

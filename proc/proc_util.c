@@ -4,6 +4,7 @@
 
 #include <ctype.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <inttypes.h>
 #include <math.h>
 #include <signal.h>
@@ -11,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 volatile int proc_stop_requested = 0;
 
@@ -62,6 +64,20 @@ int proc_parse_u64(const char *prog, const char *opt, const char *text, uint64_t
         return 0;
     }
     *out = v;
+    return 1;
+}
+
+int proc_check_writable(const char *prog, const char *opt, const char *path)
+{
+    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL, 0644);
+    int created = fd >= 0;
+    if (fd < 0 && errno == EEXIST) { fd = open(path, O_WRONLY); }
+    if (fd < 0) {
+        fprintf(stderr, "%s: --%s %s: cannot write: %s\n", prog, opt, path, strerror(errno));
+        return 0;
+    }
+    close(fd);
+    if (created) { unlink(path); }
     return 1;
 }
 

@@ -14,6 +14,10 @@
 int proc_parse_double(const char *prog, const char *opt, const char *text, double lo, double hi, double *out);
 int proc_parse_i64(const char *prog, const char *opt, const char *text, int64_t lo, int64_t hi, int64_t *out);
 int proc_parse_u64(const char *prog, const char *opt, const char *text, uint64_t *out);
+/* 1 when the file `path` of option --opt can be written (created, then removed, when missing); else 0
+ * after "prog: --opt path: cannot write: why". For checks at start, so that a bad path exits 2 before
+ * any work, not 1 at the end. */
+int proc_check_writable(const char *prog, const char *opt, const char *path);
 
 /* Wait up to `seconds` (sub-millisecond) for an LCM message and dispatch it:
  * 1 dispatched, 0 timed out or interrupted, -1 error. */

@@ -740,7 +740,7 @@ static void bridge_print_account(const bridge_t *b)
 static int bridge_run(bridge_t *b)
 {
     b->fd = b->image ? start_qemu(b, b->qemu_path, b->image) : open_device(b, b->device, b->baud);
-    if (b->fd < 0) { return 1; }
+    if (b->fd < 0) { return b->image ? 1 : 2; } /* a --device that is none is a bad option */
     int exit_code = configure(b, b->boot_timeout);
     if (exit_code != 0 || proc_stop_requested) { return exit_code; }
     bridge_join(b);
@@ -760,7 +760,7 @@ int main(int argc, char **argv)
     if (rc != BRIDGE_GO_ON) { return rc; }
     signal(SIGPIPE, SIG_IGN); /* a closed line is an error return, not a silent death */
     proc_install_stop_signals();
-    if (robot_lcm_open(&b.rl, &buses, v.v[PP_PREFIX].text, b.prog) != 0) { return 1; }
+    if (robot_lcm_open(&b.rl, &buses, v.v[PP_PREFIX].text, b.prog) != 0) { return 2; } /* a bad URL */
     rc = bridge_run(&b);
     if (b.fd >= 0) { close(b.fd); }
     stop_qemu(&b);

@@ -3,6 +3,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "robot_lcm.h"
 
+#include <inttypes.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -97,11 +98,45 @@ static int accept_step(robot_lcm_t *l, const apq_step_t *msg, int64_t last_seq)
     return 1;
 }
 
+#define OOS_EVERY_S 2.0
+
+/* The out-of-sequence steps not said yet, on one line. */
+static void say_out_of_sequence(robot_lcm_t *l, double now)
+{
+    if (!l->oos_unsaid) { return; }
+    char got[64];
+    if (l->oos_lo == l->oos_hi) { snprintf(got, sizeof got, "%" PRId64, l->oos_lo); }
+    else { snprintf(got, sizeof got, "%" PRId64 "..%" PRId64, l->oos_lo, l->oos_hi); }
+    fprintf(stderr, "%s: dropped %" PRIu64 " step%s out of sequence (expected seq %" PRId64 ", got %s; %" PRIu64
+                    " in all): is another simulator or an old run on this bus?\n",
+            l->who, l->oos_unsaid, l->oos_unsaid == 1 ? "" : "s", l->oos_expected, got, l->oos_total);
+    l->oos_unsaid = 0;
+    l->oos_said = now;
+}
+
+/* A step apq_link_on_step will drop (neither a re-send of last_seq nor last_seq + 1): counted, said. */
+static void note_out_of_sequence(robot_lcm_t *l, int64_t last_seq, int64_t seq)
+{
+    if ((seq == last_seq && seq > 0) || seq == last_seq + 1) { return; }
+    if (!l->oos_unsaid || last_seq + 1 != l->oos_expected) {
+        say_out_of_sequence(l, l->oos_said); /* another expected seq: the old ones on their own line */
+        l->oos_expected = last_seq + 1;
+        l->oos_lo = l->oos_hi = seq;
+    }
+    if (seq < l->oos_lo) { l->oos_lo = seq; }
+    if (seq > l->oos_hi) { l->oos_hi = seq; }
+    l->oos_total++;
+    l->oos_unsaid++;
+    const double now = proc_now();
+    if (l->oos_total == 1 || now - l->oos_said >= OOS_EVERY_S) { say_out_of_sequence(l, now); }
+}
+
 int robot_lcm_next_step(robot_lcm_t *l, int64_t last_seq, int64_t *seq, apq_obs_t *obs)
 {
     while (!l->fatal && l->next_pending < l->n_pending) {
         const apq_step_t *msg = &l->pending[l->next_pending++];
         if (!accept_step(l, msg, last_seq)) { continue; }
+        note_out_of_sequence(l, last_seq, msg->seq);
         *seq = msg->seq;
         *obs = (apq_obs_t){.trial = (uint32_t)msg->trial, .mode = (uint8_t)msg->mode, .flags = (uint8_t)msg->flags};
         for (int i = 0; i < APQ_MAX_ROBOTS; i++) { /* entries from num_robots on are 0 */
@@ -142,9 +177,16 @@ void robot_lcm_hello_if_due(robot_lcm_t *l, double now)
 int robot_lcm_check_end(robot_lcm_t *l, double now, double idle_timeout)
 {
     /* After SHUTDOWN, keep answering re-sends until the simulator goes quiet. */
+    if (l->oos_unsaid && (now - l->oos_said >= OOS_EVERY_S || l->shutdown_seen)) { say_out_of_sequence(l, now); }
     if (l->shutdown_seen && now - l->last_message > 1.0) { return 0; }
     if (now - l->last_message > idle_timeout) {
-        fprintf(stderr, "%s: no step from the simulator for %.1f s; giving up\n", l->who, idle_timeout);
+        say_out_of_sequence(l, now);
+        if (l->oos_total) {
+            fprintf(stderr, "%s: no step from the simulator for %.1f s (before that, %" PRIu64 " dropped as out of "
+                            "sequence); giving up\n", l->who, idle_timeout, l->oos_total);
+        } else {
+            fprintf(stderr, "%s: no step from the simulator for %.1f s; giving up\n", l->who, idle_timeout);
+        }
         return 3;
     }
     return -1;

@@ -45,6 +45,11 @@ typedef struct {
     int fatal;                /* the exit status that ends the robot, 0 while it runs */
     int refused_rom;          /* the world differs from the ROM: say so in hellos before leaving */
     double last_message, last_hello;
+    /* Steps of the run the link will drop as out of sequence (neither the last answered nor the next):
+     * said on stderr at most every 2 s (a fresh robot on a running simulator, an old run on the bus). */
+    uint64_t oos_total, oos_unsaid;
+    int64_t oos_expected, oos_lo, oos_hi; /* of the unsaid ones */
+    double oos_said;
 } robot_lcm_t;
 
 /* A robot's final account, as <prefix>ROBOT states it (apq_robot_report_t

@@ -17,6 +17,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "apq.h"
@@ -164,16 +165,17 @@ static int on_ready(port_lcm_t *p)
             int rc = resume(r);
             if (rc) { return rc; }
         }
+        /* Unwritable at start is a bad --checkpoint (exit 2); later, a failing disk (exit 1). */
         r->journal_fd = open(r->journal_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (r->journal_fd < 0) {
-            fprintf(stderr, "%s: cannot open %s: %s\n", r->prog, r->journal_path, strerror(errno));
-            return 1;
+            fprintf(stderr, "%s: --checkpoint: cannot open %s: %s\n", r->prog, r->journal_path, strerror(errno));
+            return 2;
         }
-        if (checkpoint(r) != 0) { return 1; }
+        if (checkpoint(r) != 0) { return 2; }
     }
     proc_buses_t buses;
     if (proc_params_robot_buses(r->v, r->v->v[PP_LCM_URL].text, &buses, r->prog) != 0) { return 2; }
-    if (robot_lcm_open(&p->lcm, &buses, r->v->v[PP_PREFIX].text, r->prog) != 0) { return 1; }
+    if (robot_lcm_open(&p->lcm, &buses, r->v->v[PP_PREFIX].text, r->prog) != 0) { return 2; } /* a bad URL */
     robot_lcm_listen(&p->lcm);
     proc_install_stop_signals();
     r->listening = 1;
@@ -184,6 +186,59 @@ static int on_ready(port_lcm_t *p)
                 sizeof(apq_agent_t), APQ_STORE_KIND == APQ_STORE_SPARSE ? "sparse" : APQ_STORE_KIND == APQ_STORE_VALUES ? "values" : "dense",
                 (unsigned)APQ_STORE_CAPACITY, p->lcm.ch_step, buses.url[PROC_BUS_STEP], buses.url[PROC_BUS_ANSWER]);
     }
+    return 0;
+}
+
+/* An existing checkpoint is continued (--resume) or kept aside (--fresh), never overwritten by a
+ * restart that forgot --resume: 0 to go on, or 2 after a message. Aside: FILE.old-<UTC time>[-k],
+ * its journal beside it as FILE.old-<time>.journal, so `--checkpoint ASIDE --resume` continues it. */
+static int checkpoint_guard(const robot_t *r, int fresh)
+{
+    const char *path = r->ckpt_path;
+    struct stat st;
+    if (stat(path, &st) != 0) {
+        if (errno == ENOENT) { return 0; }
+        fprintf(stderr, "%s: --checkpoint %s: %s\n", r->prog, path, strerror(errno));
+        return 2;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        fprintf(stderr, "%s: --checkpoint %s is not a regular file\n", r->prog, path);
+        return 2;
+    }
+    if (r->want_resume) { return 0; }
+    if (!fresh) {
+        fprintf(stderr, "%s: --checkpoint %s exists (a saved learning state): give --resume to continue from it, "
+                        "or --fresh to start from the initial state (the old file is then kept as %s.old-<time>)\n",
+                r->prog, path, path);
+        return 2;
+    }
+    char stamp[32], aside[1100], journal[1100], journal_aside[1200];
+    const time_t now = time(NULL);
+    struct tm tm;
+    strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", gmtime_r(&now, &tm));
+    snprintf(journal, sizeof journal, "%s.journal", path);
+    for (int k = 0;; k++) {
+        if (k == 100) {
+            fprintf(stderr, "%s: --fresh: no free name %s.old-%s-<k> to keep %s as\n", r->prog, path, stamp, path);
+            return 2;
+        }
+        if (k == 0) { snprintf(aside, sizeof aside, "%s.old-%s", path, stamp); }
+        else { snprintf(aside, sizeof aside, "%s.old-%s-%d", path, stamp, k); }
+        snprintf(journal_aside, sizeof journal_aside, "%s.journal", aside);
+        if (access(aside, F_OK) != 0 && access(journal_aside, F_OK) != 0) { break; }
+    }
+    if (rename(path, aside) != 0) {
+        fprintf(stderr, "%s: --fresh: cannot keep %s as %s: %s\n", r->prog, path, aside, strerror(errno));
+        return 2;
+    }
+    if (rename(journal, journal_aside) != 0 && errno != ENOENT) {
+        fprintf(stderr, "%s: --fresh: cannot keep %s as %s: %s\n", r->prog, journal, journal_aside, strerror(errno));
+        if (rename(aside, path) != 0) { fprintf(stderr, "%s: --fresh: the checkpoint is now %s\n", r->prog, aside); }
+        return 2;
+    }
+    /* Said even with --quiet, as a resume is. */
+    fprintf(stderr, "%s: --fresh: the old checkpoint %s is kept as %s (continue it with --checkpoint %s --resume)\n",
+            r->prog, path, aside, aside);
     return 0;
 }
 
@@ -227,6 +282,12 @@ static int robot_setup(robot_t *r, proc_values_t *v, int argc, char **argv)
         fprintf(stderr, "%s: --resume needs --checkpoint FILE\n", prog);
         return 2;
     }
+    if (v->v[PP_FRESH].flag && (v->v[PP_RESUME].flag || !v->v[PP_CHECKPOINT].given)) {
+        fprintf(stderr, "%s: --fresh %s\n", prog, v->v[PP_RESUME].flag
+                ? "and --resume exclude each other (--resume continues the checkpoint, --fresh starts anew)"
+                : "needs --checkpoint FILE");
+        return 2;
+    }
     const int64_t id = v->v[PP_ID].i64;
     if (id >= APQ_NUM_ROBOTS) {
         fprintf(stderr, "%s: --id %" PRId64 ": this robot was built for map '%s', which has %d robots (ids 0..%d)\n",
@@ -248,6 +309,7 @@ static int robot_setup(robot_t *r, proc_values_t *v, int argc, char **argv)
         fprintf(stderr, "%s: learning parameters rejected\n", prog);
         return 2;
     }
+    if (r->ckpt_path && checkpoint_guard(r, v->v[PP_FRESH].flag) != 0) { return 2; }
     join_setup(r, v);
     return PORT_RUN;
 }

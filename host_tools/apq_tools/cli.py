@@ -320,6 +320,6 @@ def main(argv: list[str] | None = None) -> int:
     except ToolError as e:
         print(f"apq_tools {args.command}: error: {e}", file=sys.stderr)
         return e.exit_code
-    except OSError as e:  # e.g. an --out folder that cannot be written
+    except OSError as e:  # e.g. an --out folder that cannot be written: a bad file, as a bad option
         print(f"apq_tools {args.command}: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
-        return 1
+        return 2

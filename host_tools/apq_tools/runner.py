@@ -155,8 +155,8 @@ def check_setup(cfg: RunConfig) -> list[str]:
               (batch, f"batch runner for map {cfg.map_name} ({make_robot}; it tells what the robots' ROM "
                       f"was built for)")]
     for path, what in needed:
-        if not path.exists():
-            raise ToolError(f"{what} not found: {path}")
+        if not path.exists():  # a missing map is a bad --map (exit 2), a missing build a failure (1)
+            raise (SetupError if path == cfg.map_path else ToolError)(f"{what} not found: {path}")
     n = cfg.num_robots
     extra = [i for i, kind in enumerate(cfg.robots) if i >= n and kind != "host"]
     if extra:

@@ -31,7 +31,7 @@ from pathlib import Path
 from types import ModuleType
 
 from .paper.gridmaps import GridMap, parse_map
-from .repo import ToolError, fnv1a32
+from .repo import SetupError, ToolError, fnv1a32
 
 SPARK_UNICODE = "▁▂▃▄▅▆▇█"
 SPARK_ASCII = "_.-=+*#@"
@@ -356,7 +356,7 @@ def watch(url: str, prefix: str, types: ModuleType, repo: Path, map_file: Path |
     try:
         lc = lcm.LCM(url)
     except (OSError, RuntimeError) as e:
-        raise ToolError(f"cannot open LCM on {url}: {e}") from e
+        raise SetupError(f"cannot open LCM on {url} (a bad --lcm-url or --records-url?): {e}") from e
     st = WatchState(types, prefix, repo, map_file)
     clock = time.monotonic
     for name in ("RUN", "TRIAL", "EVAL", "ROBOT", "SAMPLE"):

@@ -254,8 +254,19 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: --stochastic: V* unknown: %s\n", prog, why);
     }
     if (cfg->out_dir && mkdir(cfg->out_dir, 0777) != 0 && errno != EEXIST) {
-        fprintf(stderr, "%s: cannot create %s: %s\n", prog, cfg->out_dir, strerror(errno));
-        return 1;
+        fprintf(stderr, "%s: --out %s: cannot create: %s\n", prog, cfg->out_dir, strerror(errno));
+        return 2;
+    }
+    /* The files the runs write, checked before any run (exit 2, as a bad option). */
+    if ((cfg->trials_csv && !proc_check_writable(prog, "trials-csv", cfg->trials_csv)) ||
+        (cfg->evals_csv && !proc_check_writable(prog, "evals-csv", cfg->evals_csv)) ||
+        (cfg->policy_log && !proc_check_writable(prog, "policy-log", cfg->policy_log))) {
+        return 2;
+    }
+    if (cfg->out_dir) {
+        char probe[1100];
+        snprintf(probe, sizeof probe, "%s/summary.json", cfg->out_dir);
+        if (!proc_check_writable(prog, "out", probe)) { return 2; }
     }
 
     size_t nseeds = (size_t)(o.seed_hi - o.seed_lo + 1), nruns = 0;
@@ -263,7 +274,8 @@ int main(int argc, char **argv)
     if (!specs) { fprintf(stderr, "%s: out of memory\n", prog); return 1; }
     for (int informed = 0; informed <= 1; informed++) {
         if (!(o.init_mask & (1 << informed))) { continue; }
-        for (uint64_t sd = o.seed_lo; sd <= o.seed_hi; sd++) { specs[nruns++] = (run_spec_t){informed, sd}; }
+        /* Counted, not "sd <= seed_hi": that never ends at a seed_hi of 2^64 - 1. */
+        for (size_t k = 0; k < nseeds; k++) { specs[nruns++] = (run_spec_t){informed, o.seed_lo + k}; }
     }
     batch_jobs_t jobs = {.cfg = cfg, .specs = specs, .nruns = nruns};
     rc = batch_pool_run(prog, nruns, (size_t)o.jobs, run_job, &jobs);

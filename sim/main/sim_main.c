@@ -557,7 +557,7 @@ static int open_lcm(const char *prog, const sim_opts_t *o, sim_lcm_t *s, proc_bu
     }
     if (proc_buses_open(buses, (1u << PROC_NUM_BUSES) - 1, s->lcm, prog) != 0) {
         close_records_log(s);
-        return 1;
+        return 2; /* a bad URL, as a bad option */
     }
     snprintf(s->ch_step, sizeof s->ch_step, "%sSTEP", o->prefix);
     snprintf(s->ch_action, sizeof s->ch_action, "%sACTION", o->prefix);
@@ -631,7 +631,7 @@ int main(int argc, char **argv)
     if (o.policy_log) {
         s.policy_log_path = o.policy_log;
         if (!(s.policy_log = fopen(o.policy_log, "w"))) {
-            fprintf(stderr, "%s: cannot create %s: %s\n", prog, o.policy_log, strerror(errno));
+            fprintf(stderr, "%s: --policy-log %s: cannot create: %s\n", prog, o.policy_log, strerror(errno));
             return 2;
         }
     }
