@@ -21,7 +21,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Iterator
 
-from .repo import ToolError, max_robots
+from .repo import SetupError, ToolError, max_robots
 
 SYNC = b"\xed\xa1\xda\x01"
 _HEADER = struct.Struct(">4sqqii")
@@ -94,7 +94,7 @@ def iter_events(path: Path, stats: FramingStats) -> Iterator[Event]:
     try:
         f = open(path, "rb")
     except OSError as e:
-        raise ToolError(f"cannot read log {path}: {e.strerror or e}") from e
+        raise SetupError(f"cannot read log {path}: {e.strerror or e}") from e  # a bad file argument: exit 2
     with f:
         if f.seek(0, 2) == 0:
             return

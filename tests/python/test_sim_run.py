@@ -475,6 +475,8 @@ def test_damaged_logs_give_a_clear_error_or_a_counted_partial_result(both_run, t
         assert "Traceback" not in result.stderr, result.stderr
         if damage in ("truncated", "garbage_inside"):
             assert result.returncode == 0, result.stderr
+        elif damage == "missing":  # a file argument that does not open: exit 2, as a bad option
+            assert result.returncode == 2 and f"cannot read log {log}" in result.stderr, result.stderr
         else:
             assert result.returncode == 1 and "error:" in result.stderr
     if damage in ("truncated", "garbage_inside"):

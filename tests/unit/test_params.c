@@ -152,6 +152,15 @@ static void test_bad_command_lines_are_refused(void **state)
     assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "5-3", NULL), PROC_PARSE_ERROR);
     assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "1-100001", NULL), PROC_PARSE_ERROR);
     assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "1-100000", NULL), PROC_PARSE_OK);
+    /* A range ending at 2^64 - 1 once looped forever past its array (issue 18): refused. */
+    assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "18446744073709551615", NULL), PROC_PARSE_ERROR);
+    assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "18446744073709551610-18446744073709551615",
+                           NULL), PROC_PARSE_ERROR);
+    assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "0-18446744073709551615", NULL),
+                     PROC_PARSE_ERROR);
+    assert_int_equal(parse(PROC_BATCH, &v, "--map", "m", "--seeds", "18446744073709551613-18446744073709551614",
+                           NULL), PROC_PARSE_OK);
+    assert_true(v.v[PP_SEEDS].u64_hi == UINT64_MAX - 1);
     /* --help wins where it stands */
     assert_int_equal(parse(PROC_SIM, &v, "--help", NULL), PROC_PARSE_HELP);
 }
