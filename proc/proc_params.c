@@ -145,7 +145,7 @@ const proc_param_t proc_params_table[PP_COUNT] = {
     [PP_IDLE_TIMEOUT] = {.name = "idle-timeout", REAL(0.1, 86400, 30), .scopes = ROBOT | BRIDGE,
                          .flags = PROC_F_PROCESS, .metavar = "S",
                          .help = "give up after S seconds without a step (exit 3)"},
-    [PP_CHECKPOINT] = {.name = "checkpoint", .kind = PROC_TEXT, .scopes = ROBOT,
+    [PP_CHECKPOINT] = {.name = "checkpoint", .kind = PROC_TEXT, .max_len = 500, .scopes = ROBOT,
                        .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE", .unset_help = "none",
                        .help = "keep the learning state in FILE (and every step in FILE.journal), as on flash; an existing "
                                "FILE needs --resume or --fresh"},

@@ -295,7 +295,14 @@ int main(int argc, char **argv)
         }
     }
     if (!ok) { fprintf(stderr, "Try '%s --help'.\n", prog); return 2; }
-    if (!map_path || optind != argc) { usage(stderr, prog); return 2; }
+    if (optind != argc) {
+        fprintf(stderr, "%s: unexpected argument '%s'\nTry '%s --help'.\n", prog, argv[optind], prog);
+        return 2;
+    }
+    if (!map_path) {
+        fprintf(stderr, "%s: --map FILE is required\nTry '%s --help'.\n", prog, prog);
+        return 2;
+    }
     if (sim_map_load_or_report(prog, map_path, &map) != SIM_MAP_OK) { return 2; }
     char why[300];
     if (stochastic) {

@@ -50,6 +50,7 @@ ROWS = [
     ("robot bad answer url", ROBOT + ["--answer-url", "bogus://x"], 2, ["'bogus://x' (the answer bus)"]),
     ("robot checkpoint in a missing folder", ROBOT + ["--checkpoint", "{tmp}/no/ck"], 2, ["--checkpoint", "{tmp}/no/ck"]),
     ("robot unwritable checkpoint", ROBOT + ["--checkpoint", "{bad}"], 2, ["--checkpoint", "{bad}"]),
+    ("robot checkpoint path too long", ROBOT + ["--checkpoint", "x" * 501], 2, ["--checkpoint is longer than 500"]),
     ("robot checkpoint a folder", ROBOT + ["--checkpoint", "{tmp}"], 2, ["--checkpoint {tmp} is not a regular file"]),
     ("robot resume without file", ROBOT + ["--checkpoint", "{tmp}/ck", "--resume"], 2,
      ["refusing to resume", "{tmp}/ck"]),
@@ -83,6 +84,8 @@ ROWS = [
     # apq_joint
     ("joint bad option", JOINT + ["--bogus"], 2, ["unrecognized option '--bogus'"]),
     ("joint bad method", JOINT + ["--stochastic", "--method", "x"], 2, ["--method", "'x'"]),
+    ("joint no map", [str(BIN / "apq_joint")], 2, ["--map FILE is required"]),
+    ("joint extra argument", JOINT + ["extra"], 2, ["unexpected argument 'extra'"]),
     ("joint missing map", [str(BIN / "apq_joint"), "--map", "{tmp}/none.map"], 2, ["{tmp}/none.map"]),
     ("joint solves", JOINT, 0, []),
     # apq_params
