@@ -68,6 +68,7 @@ ROWS = [
     ("batch unwritable trials csv", BATCH + ["--trials-csv", "{bad}"], 2, ["--trials-csv {bad}: cannot write"]),
     ("batch unwritable evals csv", BATCH + ["--evals-csv", "{bad}"], 2, ["--evals-csv {bad}: cannot write"]),
     ("batch unwritable policy log", BATCH + ["--policy-log", "{bad}"], 2, ["--policy-log {bad}: cannot write"]),
+    ("batch unwritable trace", BATCH + ["--trace", "{bad}"], 2, ["--trace {bad}: cannot write"]),
     ("batch missing map", [str(batch_bin("5x5")), "--map", "{tmp}/none.map"], 2, ["{tmp}/none.map"]),
     ("batch runs", BATCH + ["--seeds", "1-2", "--out", "{tmp}/out", "--jobs", "1"], 0, []),
     ("batch last seeds below 2^64-1", BATCH + ["--seeds", "18446744073709551613-18446744073709551614", "--jobs", "1"],
