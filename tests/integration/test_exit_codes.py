@@ -112,6 +112,9 @@ ROWS = [
      ["'udpm://nonsense' names no port"]),
     ("watch unknown provider", TOOLS + ["watch", "--lcm-url", "bogus://x", "--frames", "1"], 2,
      ["cannot open LCM on bogus://x"]),
+    ("paper bad option", [sys.executable, "-m", "apq_tools.paper", "report", "--bogus"], 2, ["unrecognized arguments: --bogus"]),
+    ("paper unwritable docs", [sys.executable, "-m", "apq_tools.paper", "report", "--plan", "quick", "--work",
+                               "{tmp}/work", "--docs", "{bad}"], 2, ["{bad}"]),
     ("import-movingai missing map", TOOLS + ["import-movingai", "{tmp}/m.map", "{tmp}/m.scen", "--agents", "2", "-o",
                                              "{tmp}/x.map"], 2, ["{tmp}/m.map"]),
 ]

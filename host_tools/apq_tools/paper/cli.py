@@ -118,6 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return {"run": cmd_run, "report": cmd_report, "maps": cmd_maps}[args.command](args)
-    except (RuntimeError, OSError, ValueError) as e:
+    except OSError as e:  # e.g. a --docs or --work folder that cannot be written: a bad file, as a bad option
+        print(f"apq_tools.paper {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except (RuntimeError, ValueError) as e:
         print(f"apq_tools.paper {args.command}: error: {e}", file=sys.stderr)
         return 1
