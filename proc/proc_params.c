@@ -147,8 +147,8 @@ const proc_param_t proc_params_table[PP_COUNT] = {
                          .help = "give up after S seconds without a step (exit 3)"},
     [PP_CHECKPOINT] = {.name = "checkpoint", .kind = PROC_TEXT, .max_len = 500, .scopes = ROBOT,
                        .flags = PROC_F_PROCESS | PROC_F_UNSET, .metavar = "FILE", .unset_help = "none",
-                       .help = "keep the learning state in FILE (and every step in FILE.journal), as on flash; an existing "
-                               "FILE needs --resume or --fresh"},
+                       .help = "keep the learning state in FILE (and every step in FILE.journal), as on flash; an "
+                               "existing FILE needs --resume or --fresh"},
     [PP_CHECKPOINT_INTERVAL] = {.name = "checkpoint-interval", REAL(0.01, 86400, 5), .scopes = ROBOT,
                                 .flags = PROC_F_PROCESS, .metavar = "S",
                                 .help = "seconds between checkpoints (also at exit and on a signal)"},
