@@ -54,3 +54,10 @@ build/bench/apq_env_step: bench/env_step.c build/lib/libapq_world.so build/.cfla
 	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< -Lbuild/lib -Wl,-rpath,$(abspath build/lib) -lapq_world -o $@
 
 bench: build/bench/apq_env_step
+
+# The host cost of a step message's signature and its check (bench/sig_bench.c).
+build/bench/apq_sig_bench: bench/sig_bench.c $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Ifirmware $(LCM_CFLAGS) $(DEPFLAGS) $< $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o $(LCM_LIBS) -o $@
+
+bench: build/bench/apq_sig_bench

@@ -10,7 +10,20 @@
  * <prefix>ROBOT, both on the answer bus, with the run id, the robot id and
  * the robot's ROM values, each message subject to --drop-rate/--dup-rate
  * (proc_fault.h). It holds no agent and links no map: the caller says
- * which seq it answered last and what its account is. */
+ * which seq it answered last and what its account is.
+ *
+ * Signed messages (proc/proc_key.h, firmware/apq_sig.h): with the run's key
+ * every ACTION and ROBOT message is signed as sender robot_id (each copy
+ * proc_fault makes is the same bytes) and every step must be signed by the
+ * simulator (sender APQ_SIG_SENDER_SIM) with a counter above the last one:
+ * others are dropped and counted (the ROBOT record states the counts). A
+ * robot that has taken no valid step yet and heard ROBOT_LCM_SIG_START_N
+ * unsigned or bad-MAC steps, the first ROBOT_LCM_SIG_START_S ago, ends with
+ * exit 2 and says why: the simulator is not keyed, or has another key (the
+ * wait lets the simulator hear the robot's hellos and refuse it first,
+ * naming it). Once a valid step came, forgeries are only counted; before,
+ * a forger on the network can stop a waiting robot (a denial of service,
+ * as a flood is) but never make it learn anything. */
 #ifndef ROBOT_LCM_H
 #define ROBOT_LCM_H
 
@@ -21,7 +34,12 @@
 #include "apq_step_t.h"
 #include "apq_types.h"
 #include "proc_fault.h"
+#include "proc_key.h"
 #include "proc_util.h"
+
+/* The unverifiable steps before the first valid one that end the robot (see above). */
+#define ROBOT_LCM_SIG_START_N 3
+#define ROBOT_LCM_SIG_START_S 1.0
 
 typedef struct {
     /* Set by the caller before robot_lcm_open. */
@@ -35,6 +53,7 @@ typedef struct {
     apq_rom_values_t rom;     /* stated in every action_t; each new step's world must agree */
     proc_fault_t fault_tx, fault_rx;
     uint64_t *dropped_undecodable, *dropped_foreign; /* the caller's counters (a host robot checkpoints them) */
+    proc_sig_t sig;           /* proc_sig_from_options; robot_lcm_open starts it as sender robot_id */
     /* The module's. */
     lcm_t *lcm[PROC_NUM_BUSES]; /* the step bus (subscribed) and the answer bus (publish only) */
     char ch_step[96], ch_action[96], ch_robot[96];
@@ -50,6 +69,7 @@ typedef struct {
     uint64_t oos_total, oos_unsaid;
     int64_t oos_expected, oos_lo, oos_hi; /* of the unsaid ones */
     double oos_said;
+    double first_bad_step;    /* when the first unverifiable step came before a valid one (0: none) */
 } robot_lcm_t;
 
 /* A robot's final account, as <prefix>ROBOT states it (apq_robot_report_t
@@ -83,7 +103,8 @@ int robot_lcm_handle(robot_lcm_t *l, int ms);
  * against the ROM before anything is learned from it. */
 int robot_lcm_next_step(robot_lcm_t *l, int64_t last_seq, int64_t *seq, apq_obs_t *obs);
 
-/* The hello ("I am up", seq 0) every 0.2 s until the first step. */
+/* The hello ("I am up", seq 0) every 0.2 s until the first step; and the
+ * refusal of a simulator whose steps do not verify (exit 2, fatal). */
 void robot_lcm_hello_if_due(robot_lcm_t *l, double now);
 /* After a wait: -1 to go on, or the exit status: 0 once
  * the simulator went quiet for 1 s after the final account, 3 (with a

@@ -23,7 +23,7 @@ import time
 
 import lcm
 
-from harness import REPO, ROBOTS, SIM, apq, bus_url, lcm_url, run_system, start_robots
+from harness import KEY_ARGS, REPO, ROBOTS, SIM, TEST_KEY_FILE, apq, bus_url, lcm_url, run_system, start_robots
 
 TRIALS = 600
 
@@ -59,7 +59,7 @@ def test_the_records_log_holds_the_whole_run_as_heard_on_the_records_bus(tmp_pat
 def test_a_killed_simulator_leaves_every_record_it_made(tmp_path):
     log = tmp_path / "records.lcmlog"
     robots = start_robots(7941, init="uninformed", seed=4)
-    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--seed", "4",
+    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "1000000", "--seed", "4",
                             "--lcm-url", lcm_url(7941), "--progress", "0", "--records-log", str(log)],
                            stderr=subprocess.PIPE, text=True)
     try:
@@ -81,16 +81,17 @@ def test_a_killed_simulator_leaves_every_record_it_made(tmp_path):
     trials = [apq.trial_t.decode(e.data).trial for e in evs if e.channel == "APQ_TRIAL"]
     assert trials == list(range(1, len(trials) + 1)) and len(trials) > 100
     assert evs[0].channel == "APQ_RUN" and not any(e.channel == "APQ_SUMMARY" for e in evs)
-    # The host tools read it as a run cut short, every trial of it there.
+    # The host tools read it as a run cut short, every trial of it there, every record of it signed.
     env = dict(os.environ, PYTHONPATH=str(REPO / "host_tools"))
-    r = subprocess.run([sys.executable, "-m", "apq_tools", "csv", str(log)], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "apq_tools", "csv", str(log), "--key", str(TEST_KEY_FILE)],
+                       capture_output=True, text=True,
                        env=env, cwd=REPO, timeout=60)
     assert r.returncode == 0, r.stderr
     assert len(r.stdout.splitlines()) == len(trials) + 1
 
 
 def test_a_records_log_that_cannot_be_written_is_refused_or_ends_the_run(tmp_path):
-    r = subprocess.run([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--lcm-url", lcm_url(7942),
+    r = subprocess.run([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--lcm-url", lcm_url(7942),
                         "--records-log", str(tmp_path / "no" / "such" / "dir.lcmlog")],
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "cannot create the records log" in r.stderr, r.stderr

@@ -2,8 +2,8 @@
 without --resume refuses (exit 2) instead of overwriting it, --fresh keeps the
 old file aside (resumable) instead of deleting it, and a robot that drops
 steps as out of sequence says so instead of only "no step from the
-simulator". One robot against the harness's fake simulator (ports 7986,
-7987); each test takes about a second."""
+simulator". One robot against the harness's fake simulator (ports 7974,
+7975); each test takes about a second."""
 import subprocess
 
 from harness import ROM_5X5, FakeSimulator, lcm_url, robot_bin
@@ -42,7 +42,7 @@ def folder(path):
 
 
 def test_an_existing_checkpoint_needs_resume_or_fresh(tmp_path):
-    port = 7986
+    port = 7974
     ck = tmp_path / "r.ckpt"
     rc, err = drive_one_step(port, "--checkpoint", str(ck))
     assert rc == 0, err
@@ -93,7 +93,7 @@ def test_a_robot_says_it_drops_steps_out_of_sequence():
     """A fresh robot on a simulator already at step 82956 (the restart of
     issue 18) takes none of its steps; it says so with their count and range,
     and its idle message says why it heard "no step"."""
-    port = 7987
+    port = 7975
     fake = FakeSimulator(port, ROM_5X5)
     robot = subprocess.Popen(robot_cmd(port, "--quiet"), stderr=subprocess.PIPE, text=True)
     sent = [82956] * 3 + list(range(12, 41))

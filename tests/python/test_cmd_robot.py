@@ -16,7 +16,8 @@ RANDOM_ROBOT = f"cmd:{PY} examples/random_robot.py"
 def config(tmp_path, robots, values=None) -> RunConfig:
     return RunConfig(repo=REPO, map_name="5x5", map_path=REPO / "maps/5x5.map", inits=["informed"],
                      values=values or {"TRIALS": 7, "SEED": 3, "ALPHA0": 0.25}, port=7667, out=tmp_path,
-                     log_steps_max_trials=0, prefix="P_", run_id=None, timeout=0, robots=robots)
+                     log_steps_max_trials=0, prefix="P_", run_id=None, timeout=0, robots=robots,
+                     key_path=tmp_path / "run.key")
 
 
 def test_a_python_robot_of_its_own_plays_robot_1_to_the_end(types, tmp_path):
@@ -42,6 +43,20 @@ def test_a_python_robot_of_its_own_plays_robot_1_to_the_end(types, tmp_path):
     words = shlex.split(line)
     assert words[0] == "env" and f"APQ_RUN_ID={run_id}" in words and "APQ_ROBOT_ID=1" in words
     assert words[-2:] == [PY, "examples/random_robot.py"]
+    # it signed what it sent and checked what it heard, with the run's key (APQ_KEY_FILE)
+    signing = run["signing"]
+    assert signing["keyed"] and signing["robot1"]["keyed"] and signing["robot1"]["accepted"] > 0
+    assert signing["sim"]["unsigned"] == signing["sim"]["bad_mac"] == 0
+
+
+def test_an_insecure_run_takes_an_unsigned_robot_of_its_own(types, tmp_path):
+    """sim-run --insecure (make INSECURE=1): no key; the random robot, told APQ_INSECURE=1, signs nothing."""
+    result = tool("sim-run", "--insecure", "--init", "informed", "--trials", 5, "--step-cap", 300, "--port",
+                  port(3), "--out", tmp_path, "--run-id", random_run_id(), "--robot1", RANDOM_ROBOT, timeout=120)
+    assert result.returncode == 0, result.stderr
+    run = json.loads(((tmp_path / "latest").resolve() / "summary.json").read_text())["runs"][0]
+    assert run["status"] == "finished" and not run["signing"]["keyed"] and run["signing"]["insecure"]
+    assert run["signing"]["robot1"]["keyed"] is False
 
 
 def test_a_robot_program_that_fails_is_reported_like_a_robot(types, tmp_path):
@@ -77,6 +92,7 @@ def test_what_a_robot_program_is_told(tmp_path):
     from apq_tools.repo import fnv1a32
     assert int(env["APQ_MAP_HASH"]) == fnv1a32((REPO / "maps/5x5.map").read_bytes())
     assert (REPO / env["APQ_LCMTYPES_PYTHON"] / "apq" / "__init__.py").is_file()
+    assert env["APQ_KEY_FILE"] == str(tmp_path / "run.key") and "APQ_INSECURE" not in env  # to sign with
     # robot 0 stays the project's, with its options on its command line and sim-run's environment
     argv0, env0 = robot_command(cfg, 0, "informed", "udpm://239.255.76.67:7667?ttl=0", 42)
     assert env0 is None and argv0[0].endswith("build/maps/5x5/apq_robot") and "--run-id" in argv0
