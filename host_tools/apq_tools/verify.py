@@ -136,6 +136,8 @@ def default_key_path(log: Path) -> Path:
 def load_key(key_file: Path | None, log: Path) -> bytes:
     """The key to check `log` with: `key_file`, else run.key beside the log; SetupError (exit 2) if none."""
     path = key_file if key_file is not None else default_key_path(log)
+    if not Path(log).is_file():  # the log itself first: its absence is the error to name
+        raise SetupError(f"cannot read log {log}: {'not a regular file' if Path(log).exists() else 'no such file'}")
     if key_file is None and not path.exists():
         raise SetupError(f"{log}: no key to verify it with ({path} does not exist): give --key FILE, or "
                          "--no-verify to read it unverified")

@@ -18,10 +18,11 @@ from harness import REPO, SIM, batch_bin, robot_bin
 
 BIN = REPO / "build" / "bin"
 MAP = str(REPO / "maps" / "5x5.map")
-ROBOT = [str(robot_bin("5x5")), "--id", "0", "--idle-timeout", "0.3", "--quiet"]
+# --insecure: the rows are about other inputs; the key's own rows come first.
+ROBOT = [str(robot_bin("5x5")), "--id", "0", "--idle-timeout", "0.3", "--quiet", "--insecure"]
 BATCH = [str(batch_bin("5x5")), "--map", MAP, "--trials", "3"]
-SIM_ = [str(SIM), "--map", MAP, "--trials", "3", "--startup-timeout", "0.3", "--progress", "0"]
-BRIDGE = [str(BIN / "apq_bridge"), "--id", "0", "--idle-timeout", "0.3"]
+SIM_ = [str(SIM), "--map", MAP, "--trials", "3", "--startup-timeout", "0.3", "--progress", "0", "--insecure"]
+BRIDGE = [str(BIN / "apq_bridge"), "--id", "0", "--idle-timeout", "0.3", "--insecure"]
 JOINT = [str(BIN / "apq_joint"), "--map", MAP]
 PARAMS = [str(BIN / "apq_params")]
 ROMGEN = [str(BIN / "apq_romgen"), "--map", MAP]
@@ -34,7 +35,9 @@ ROWS = [
     # apq_sim
     ("sim bad option", SIM_ + ["--bogus"], 2, ["unrecognized option '--bogus'"]),
     ("sim bad value", SIM_ + ["--timeout", "abc"], 2, ["--timeout expects a number, got 'abc'"]),
-    ("sim missing map", [str(SIM), "--map", "{tmp}/none.map"], 2, ["{tmp}/none.map", "cannot open"]),
+    ("sim without key", SIM_[:-1], 2, ["no run key", "--key-file", "--insecure"]),
+    ("sim missing key file", SIM_[:-1] + ["--key-file", "{tmp}/none.key"], 2, ["--key-file", "{tmp}/none.key"]),
+    ("sim missing map", [str(SIM), "--map", "{tmp}/none.map", "--insecure"], 2, ["{tmp}/none.map", "cannot open"]),
     ("sim udpm url without port", SIM_ + ["--lcm-url", "udpm://nonsense"], 2, ["'udpm://nonsense' names no port"]),
     ("sim unknown provider", SIM_ + ["--lcm-url", "bogus://x"], 2, ["cannot open LCM provider 'bogus://x'"]),
     ("sim bad step url", SIM_ + ["--step-url", "bogus://x"], 2, ["'bogus://x' (the step bus)"]),
@@ -43,6 +46,8 @@ ROWS = [
     ("sim unwritable policy log", SIM_ + ["--policy-log", "{bad}"], 2, ["--policy-log {bad}"]),
     ("sim help", [str(SIM), "--help"], 0, []),
     # apq_robot
+    ("robot without key", ROBOT[:-1], 2, ["no run key", "--key-file", "--insecure"]),
+    ("robot missing key file", ROBOT[:-1] + ["--key-file", "{tmp}/none.key"], 2, ["--key-file", "{tmp}/none.key"]),
     ("robot bad option", ROBOT + ["--bogus"], 2, ["unrecognized option '--bogus'"]),
     ("robot id out of range", ROBOT + ["--id", "9"], 2, ["--id 9 is out of range"]),
     ("robot udpm url without port", ROBOT + ["--lcm-url", "udpm://nonsense"], 2, ["'udpm://nonsense' names no port"]),

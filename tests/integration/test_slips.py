@@ -6,14 +6,14 @@ simulator". One robot against the harness's fake simulator (ports 7974,
 7975); each test takes about a second."""
 import subprocess
 
-from harness import ROM_5X5, FakeSimulator, lcm_url, robot_bin
+from harness import KEY_ARGS, ROM_5X5, FakeSimulator, lcm_url, robot_bin
 
 ROBOT = robot_bin("5x5")
 
 
 def robot_cmd(port, *extra):
     return [str(ROBOT), "--id", "0", "--init", "informed", "--seed", "1", "--lcm-url", lcm_url(port),
-            "--idle-timeout", "0.5", *extra]
+            "--idle-timeout", "0.5", *KEY_ARGS, *extra]
 
 
 def run_robot(port, *extra):
