@@ -352,15 +352,19 @@ class FakeSimulator:
         self.step.num_robots, self.step.pos = 2, [16, 18, 0, 0]
         self.step.gamma_q16, self.step.success_q16, self.step.reward_step_q16 = world
 
+    def publish_step(self):
+        """self.step once, signed anew (a new counter) unless the fake is unkeyed."""
+        self.counter += 1
+        data = self.step.encode()
+        if self.key is not None:
+            data = sign.sign(self.key, sign.SENDER_SIM, self.counter, "APQ_STEP", data)
+        self.steps.publish("APQ_STEP", data)
+
     def drive(self, robot, until, timeout=15.0):
         """Re-send the step every 50 ms until until(self) or the robot exits."""
         end = time.monotonic() + timeout
         while time.monotonic() < end and robot.poll() is None and not until(self):
-            self.counter += 1
-            data = self.step.encode()
-            if self.key is not None:
-                data = sign.sign(self.key, sign.SENDER_SIM, self.counter, "APQ_STEP", data)
-            self.steps.publish("APQ_STEP", data)
+            self.publish_step()
             self.lc.handle_timeout(50)
         for _ in range(10):  # what the robot said just before it left
             self.lc.handle_timeout(20)

@@ -100,7 +100,7 @@ def test_a_robot_says_it_drops_steps_out_of_sequence():
     try:
         for seq in sent:
             fake.step.seq = seq
-            fake.steps.publish("APQ_STEP", fake.step.encode())
+            fake.publish_step()
             fake.lc.handle_timeout(20)
         _, err = robot.communicate(timeout=30)  # idles out 0.5 s after the last step
     finally:
