@@ -14,20 +14,25 @@
 PAPER_WORK ?= build/paper
 PAPER_JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 PAPER_PY    = PYTHONPATH=host_tools $(PY) -m apq_tools.paper
+# The cells run on Dask (host_tools/apq_tools/cluster.py): in-process on this machine's cores, or on the
+# cluster of DASK_SCHEDULER=tcp://host:8786. make paper reruns every cell; PAPER_RESUME=1 keeps the finished
+# cells whose cache key (command, binary, map) is unchanged: an interrupted make paper goes on from there.
+PAPER_RESUME ?= 0
+PAPER_FRESH  = $(if $(filter 1,$(PAPER_RESUME)),,--fresh)
 
 .PHONY: paper paper-report paper-quick paper-maps paper-robots
 
 paper: build ## run every experiment of the paper (several seeds) and write docs/RESULTS.md, docs/figures/
-	$(PAPER_PY) run --plan full --work $(PAPER_WORK) --docs docs --jobs $(PAPER_JOBS)
+	$(PAPER_PY) run --plan full --work $(PAPER_WORK) --docs docs --jobs $(PAPER_JOBS) $(PAPER_FRESH)
 
 paper-report: deps ## rewrite docs/RESULTS.md and docs/figures/ from the runs make paper left in build/paper
 	$(PAPER_PY) report --plan full --work $(PAPER_WORK) --docs docs
 
 paper-quick: build ## make paper with tiny runs (pipeline check), into build/paper-quick/
-	$(PAPER_PY) run --plan quick --work build/paper-quick --docs build/paper-quick/docs --jobs $(PAPER_JOBS)
+	$(PAPER_PY) run --plan quick --work build/paper-quick --docs build/paper-quick/docs --jobs $(PAPER_JOBS) $(PAPER_FRESH)
 
 paper-robots: build ## run only section 8 of make paper ("More robots") and rewrite only its part of docs/RESULTS.md
-	$(PAPER_PY) run --plan full --section robots --work $(PAPER_WORK) --docs docs --jobs $(PAPER_JOBS)
+	$(PAPER_PY) run --plan full --section robots --work $(PAPER_WORK) --docs docs --jobs $(PAPER_JOBS) $(PAPER_FRESH)
 
 paper-maps: deps ## regenerate the scale and mistiming maps in maps/ (then make build)
 	$(PAPER_PY) maps

@@ -309,6 +309,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["import-movingai"]:  # needs no parameter table, so it works before `make build`
         return movingai.main(argv[1:])
+    if argv[:1] == ["sweep"]:  # its own parser (apq_tools/sweep.py); Dask is imported only when it runs
+        from . import sweep
+        return sweep.main(argv[1:])
     try:
         parser = build_parser()
     except ToolError as e:  # no build/apq_params.json: not built yet

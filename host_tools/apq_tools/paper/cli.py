@@ -30,8 +30,10 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run every cell of the plan, then write the report")
     common(run)
     run.add_argument("--jobs", type=int, default=2, metavar="N", help="batch-runner worker processes (default 2)")
-    run.add_argument("--reuse", action="store_true",
-                     help="keep finished cells whose command, binary and map are unchanged (default: rerun all)")
+    run.add_argument("--fresh", action="store_true",
+                     help="rerun every cell (default: keep a finished cell whose cache key, of its command, "
+                          "binary and map, is unchanged: a rerun or an interrupted run resumes)")
+    run.add_argument("--reuse", action="store_true", help=argparse.SUPPRESS)  # the default now; kept for old scripts
     run.add_argument("--no-report", action="store_true", help="only run")
     from .report import SECTION_CELLS
     run.add_argument("--section", choices=sorted(SECTION_CELLS), default=None,
@@ -64,7 +66,7 @@ def cmd_run(args) -> int:
         cells = SECTION_CELLS[args.section][1](plan)
     print(f"paper: plan {plan.name}: {len(cells)} batch-runner invocations, --jobs {args.jobs}, runs in {work}/runs/",
           flush=True)
-    timing = experiments.run_cells(repo, work, cells, args.jobs, reuse=args.reuse,
+    timing = experiments.run_cells(repo, work, cells, args.jobs, fresh=args.fresh,
                                    echo=lambda m: print(m, flush=True))
     seconds = time.monotonic() - t0
     if args.section:  # the whole plan's timing.json stays; this section's cells and time beside it

@@ -11,10 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import json
 import math
-import shutil
 import subprocess
 import sys
 import time
@@ -62,6 +60,7 @@ class Cell:
     greedy: bool = True
     store: str = "dense"           # the robots' Q store and build: STORES
     stochastic: bool = False       # --stochastic: the stochastic verdict beside the deterministic one
+    map_src: str | None = None     # a sweep's map given by its path (apq_tools sweep); None: found by name
 
     @staticmethod
     def make(map_name: str, trials: int, seeds: tuple[int, int], inits: str = "both", gamma: float | None = None,
@@ -115,7 +114,10 @@ class Cell:
         return repo / "build" / "paper" / "rom" / self.rom_variant / self.map / "apq_batch"
 
     def map_file(self, repo: Path) -> Path:
-        """maps/<map>.map, maps/multi/<map>.map or a MovingAI import in build/movingai/ (gridmaps.map_path)."""
+        """maps/<map>.map, maps/multi/<map>.map or a MovingAI import in build/movingai/ (gridmaps.map_path);
+        a sweep's own map file by its path."""
+        if self.map_src is not None:
+            return Path(self.map_src) if Path(self.map_src).is_absolute() else repo / self.map_src
         return gridmaps.map_path(repo, self.map)
 
     def command(self, repo: Path, out: Path, jobs: int) -> list[str]:
@@ -310,16 +312,15 @@ PLANS = {"full": full_plan, "quick": quick_plan}
 
 # ---- running ---------------------------------------------------------------------------------------------------
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _make_args(repo: Path, cell: Cell) -> tuple[tuple, str] | None:
     """(the MAP= argument make needs, the target) of a binary `make build` does not make, else None."""
     map_file = cell.map_file(repo)
-    if cell.rom_variant is None and cell.store == "dense" and map_file.parent == repo / "maps":
+    if cell.rom_variant is None and cell.store == "dense" and map_file.parent == repo / "maps" and not cell.map_src:
         return None
-    extra = (f"MAP={map_file.relative_to(repo)}",) if map_file.parent.name == "movingai" else ()
+    if cell.map_src is not None:
+        extra = (f"MAP={map_file}",)
+    else:
+        extra = (f"MAP={map_file.relative_to(repo)}",) if map_file.parent.name == "movingai" else ()
     return extra, str(cell.binary(repo).relative_to(repo))
 
 
@@ -352,52 +353,50 @@ def cell_dir(work: Path, cell: Cell) -> Path:
     return work / "runs" / cell.key
 
 
-def _fingerprint(repo: Path, cell: Cell) -> dict:
-    """What a cell's results depend on: the command (less --jobs and the
-    folder), the binary and the map."""
-    cmd = _strip_jobs(cell.command(repo, Path("WORK"), 1))
-    return {"command": [a.replace(str(repo), "REPO") for a in cmd[1:]],
-            "binary_sha256": _sha256(cell.binary(repo)),
-            "map_sha256": _sha256(cell.map_file(repo))}
+def cell_spec(repo: Path, cell: Cell) -> "CellSpec":
+    """The cell as the executor runs it (apq_tools.cluster): the batch runner's command less the binary,
+    --map, --jobs and --out, with the sha256 of the binary and the map (its cache key is made of these)."""
+    from ..cluster import CellSpec, rel, sha256_file
+    cmd = cell.command(repo, Path("OUT"), 1)
+    for opt in ("--jobs", "--out", "--map"):
+        i = cmd.index(opt)
+        cmd = cmd[:i] + cmd[i + 2:]
+    make = _make_args(repo, cell)
+    return CellSpec(key=cell.key, binary=rel(repo, cell.binary(repo)), map=rel(repo, cell.map_file(repo)),
+                    args=tuple(cmd[1:]), binary_sha256=sha256_file(cell.binary(repo)),
+                    map_sha256=sha256_file(cell.map_file(repo)),
+                    make=None if make is None else (make[1], *make[0]),
+                    runs=cell.n_seeds * (2 if cell.inits == "both" else 1))
 
 
-def _strip_jobs(cmd: list[str]) -> list[str]:
-    i = cmd.index("--jobs")
-    return cmd[:i] + cmd[i + 2:]
-
-
-def run_cells(repo: Path, work: Path, cells: list[Cell], jobs: int, reuse: bool = False, echo=print) -> dict:
-    """Run every cell (or, with `reuse`, keep a finished one whose command,
-    binary and map are unchanged). Returns key -> {"seconds", "reused"}."""
+def run_cells(repo: Path, work: Path, cells: list[Cell], jobs: int, fresh: bool = True, echo=print,
+              executor=None) -> dict:
+    """Run every cell on Dask (apq_tools.cluster: in-process by default, DASK_SCHEDULER's cluster when
+    set); without `fresh`, keep a finished one whose cache key (command, binary, map) is unchanged.
+    Returns key -> {"seconds", "reused"}."""
+    from ..cluster import Executor
     done = {}
     total0 = time.monotonic()
     ensure_binaries(repo, cells, jobs)
-    for i, cell in enumerate(cells, 1):
-        out = cell_dir(work, cell)
-        meta_path = out / "cell.json"
-        fp = _fingerprint(repo, cell)
-        if reuse and meta_path.is_file() and (out / "summary.json").is_file():
-            meta = json.loads(meta_path.read_text())
-            if {k: meta.get(k) for k in fp} == fp:
-                done[cell.key] = {"seconds": meta["seconds"], "reused": True}
-                echo(f"paper: [{i}/{len(cells)}] {cell.key}: reused ({meta['seconds']:.1f} s when run)")
-                continue
-        if out.exists():
-            shutil.rmtree(out)
-        out.mkdir(parents=True)
-        cmd = cell.command(repo, out, jobs)
-        t0 = time.monotonic()
-        with open(out / "stdout.txt", "w") as so, open(out / "stderr.txt", "w") as se:
-            rc = subprocess.run(cmd, cwd=repo, stdout=so, stderr=se).returncode
-        seconds = time.monotonic() - t0
-        if rc != 0:
-            raise RuntimeError(f"{' '.join(cmd)} exited {rc}:\n{(out / 'stderr.txt').read_text()[-2000:]}")
-        meta_path.write_text(json.dumps({**fp, "seconds": seconds, "jobs": jobs}, indent=1) + "\n")
-        done[cell.key] = {"seconds": seconds, "reused": False}
-        runs = cell.n_seeds * (2 if cell.inits == "both" else 1)
-        echo(f"paper: [{i}/{len(cells)}] {cell.key}: {runs} runs in {seconds:.1f} s "
-             f"(total {time.monotonic() - total0:.0f} s)")
-    return done
+    specs = [cell_spec(repo, c) for c in cells]
+    n = len(specs)
+
+    def report(spec, meta, was_cached):
+        done[spec.key] = {"seconds": meta["seconds"], "reused": was_cached}
+        if was_cached:
+            echo(f"paper: [{len(done)}/{n}] {spec.key}: reused ({meta['seconds']:.1f} s when run)")
+        else:
+            echo(f"paper: [{len(done)}/{n}] {spec.key}: {spec.runs} runs in {meta['seconds']:.1f} s "
+                 f"(total {time.monotonic() - total0:.0f} s)")
+
+    own = executor is None
+    executor = executor or Executor(jobs)
+    try:
+        executor.run(repo, work, specs, fresh=fresh, on_done=report)
+    finally:
+        if own:
+            executor.close()
+    return {s.key: done[s.key] for s in specs}
 
 
 @functools.lru_cache(maxsize=None)
