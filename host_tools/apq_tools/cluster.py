@@ -328,6 +328,8 @@ class Executor:
                     result = fut.result()
                 except (CellRefused, CellFailed) as e:
                     raise type(e)(f"cell {spec.key}: {e}") from None
+                except Exception as e:  # noqa: BLE001 - e.g. a worker without host_tools on its PYTHONPATH
+                    raise RuntimeError(f"cell {spec.key}: {type(e).__name__}: {e}") from None
                 meta = _store(work / "runs" / spec.key, spec, result)
                 results[spec.key] = {**meta, "reused": False}
                 progress.step()
