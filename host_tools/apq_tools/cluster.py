@@ -130,15 +130,24 @@ def _build_missing(repo: Path, spec: CellSpec, binary: Path, who: str) -> None:
                                   f"failed there:\n{r.stdout[-1500:]}{r.stderr[-1500:]}")
 
 
-def _child_dies_with_parent() -> None:
-    """The batch runner is killed with its worker (PR_SET_PDEATHSIG): a dead worker's cell leaves nothing
-    running behind it when the scheduler runs it again elsewhere."""
-    try:
-        import ctypes
-        import signal
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # 1: PR_SET_PDEATHSIG
-    except OSError:
-        pass
+def _dies_with_worker(cmd: list[str]) -> list[str]:
+    """The batch runner is killed with its worker (PR_SET_PDEATHSIG, set by util-linux's setpriv): a dead
+    worker's cell leaves nothing running behind it when the scheduler runs it again elsewhere. setpriv
+    rather than a preexec_fn, which would make every cell's start a fork of the whole worker."""
+    setpriv = shutil.which("setpriv")
+    return [setpriv, "--pdeathsig", "KILL", "--", *cmd] if setpriv else cmd
+
+
+_HASHES: dict = {}
+
+
+def _sha256_cached(path: Path) -> str:
+    """sha256_file, remembered while the file's size and mtime stay (a worker hashes each binary once)."""
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _HASHES:
+        _HASHES[key] = sha256_file(path)
+    return _HASHES[key]
 
 
 def run_cell(spec: CellSpec, client_repo: str, jobs: int | None = None) -> dict:
@@ -153,7 +162,7 @@ def run_cell(spec: CellSpec, client_repo: str, jobs: int | None = None) -> dict:
     if not map_file.is_file():
         raise CellRefused(f"{who}: the map {spec.map} is missing in {repo}")
     for what, path, want in (("binary", binary, spec.binary_sha256), ("map", map_file, spec.map_sha256)):
-        have = sha256_file(path)
+        have = _sha256_cached(path)
         if have != want:
             raise CellRefused(f"{who}: its {what} {spec.binary if what == 'binary' else spec.map} differs from "
                               f"the client's (sha256 {have[:16]} here, {want[:16]} on the client): build the "
@@ -165,7 +174,7 @@ def run_cell(spec: CellSpec, client_repo: str, jobs: int | None = None) -> dict:
         cmd = [str(binary), "--map", str(map_file), *spec.args, "--jobs", str(jobs), "--out", str(out)]
         t0 = time.monotonic()
         with open(Path(tmp) / "stdout.txt", "w") as so, open(Path(tmp) / "stderr.txt", "w") as se:
-            rc = subprocess.run(cmd, cwd=repo, stdout=so, stderr=se, preexec_fn=_child_dies_with_parent).returncode
+            rc = subprocess.run(_dies_with_worker(cmd), cwd=repo, stdout=so, stderr=se).returncode
         seconds = time.monotonic() - t0
         if rc != 0:
             raise CellFailed(f"{who}: {' '.join(cmd)} exited {rc}:\n{(Path(tmp) / 'stderr.txt').read_text()[-2000:]}")
