@@ -7,13 +7,18 @@
 #                        comparison (bare C LCM lockstep in two layouts, the
 #                        processes alone, the sim-run pipeline); BENCH_REPS
 #                        interleaved repetitions, medians with min-max
+#   make bench-dask      only part 7: the cells on Dask (bench/dask_bench.py): a sweep on one
+#                        loopback worker against two, the per-cell overhead against the plain loop
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
 # Options (environment or make VAR=...): BENCH_REPS (7), BENCH_TRIALS (5000),
 # BENCH_ROUNDS (30000), BENCH_INIT (informed), BENCH_STRACE_TRIALS (2000),
 # BENCH_STRACE_INIT (informed).
 
-.PHONY: bench-strace
+.PHONY: bench-strace bench-dask
+
+bench-dask: build ## the cells on Dask: a sweep on one and on two loopback workers, the per-cell overhead (BENCH_REPS)
+	PYTHONPATH=host_tools $(PY) bench/dask_bench.py --reps $(or $(BENCH_REPS),5)
 
 # A benchmark, not part of the system: linked against LCM and the generated
 # step_t/action_t only.

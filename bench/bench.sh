@@ -19,7 +19,9 @@
 #     between them;
 #  6. the re-send timer under loss (bench/resend.sh): lossless against
 #     --drop-rate 0.1 on every process, interleaved, and a 20 ms link where
-#     the kernel has netem.
+#     the kernel has netem;
+#  7. the cells on Dask (bench/dask_bench.py, also `make bench-dask`): a sweep's
+#     wall time on one loopback worker against two, the per-cell overhead.
 # Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -118,3 +120,6 @@ else
 fi
 bench/lockstep.sh "$port"
 bench/resend.sh "$port"
+# 7. the cells of make paper and of sweeps on Dask (bench/dask_bench.py): a sweep on one loopback worker
+#    against two, and the Dask path's overhead per cell against the plain loop, interleaved
+PYTHONPATH=host_tools .venv/bin/python bench/dask_bench.py --reps "$REPS"

@@ -246,7 +246,7 @@ class Progress:
         now = time.monotonic()
         if self.tty:
             self.stream.write("\r" + self.line() + ("\n" if self.done == self.total else ""))
-        elif force or self.done == self.total or now - self._last >= self.every:
+        elif force or self.done in (1, self.total) or now - self._last >= self.every:
             self.stream.write(self.line() + "\n")
             self._last = now
         self.stream.flush()
