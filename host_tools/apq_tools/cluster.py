@@ -257,6 +257,15 @@ def scheduler_address() -> str | None:
     return None if addr in ("", "local") else addr
 
 
+# The in-process cluster's settings: no statistical profiler sampling the worker's thread every 10 ms, no
+# work stealing (one worker), the event loops' health tick and the system monitor less often, and every
+# cell sent to the worker at once rather than the next after each finishes. A cluster of your own takes
+# the same as DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False etc. in its workers' environment.
+LOCAL_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.scheduler.work-stealing": False,
+                "distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "5s",
+                "distributed.scheduler.worker-saturation": "inf"}
+
+
 class Executor:
     """The Dask client of one `make paper` or sweep: `Executor(jobs)` with DASK_SCHEDULER unset starts an
     in-process LocalCluster (one thread: cells in order, each with --jobs `jobs`); with it set, connects
@@ -269,7 +278,7 @@ class Executor:
         if self.address:
             self.cluster = None
             try:
-                self.client = Client(self.address, timeout=30)
+                self.client = Client(self.address, timeout=10)
             except (OSError, TimeoutError) as e:
                 raise RuntimeError(f"cannot reach the Dask scheduler {self.address} ({SCHEDULER_ENV}): {e}") from e
             self.jobs = None
@@ -277,9 +286,14 @@ class Executor:
             self.echo(f"cluster: Dask scheduler {self.address}, {len(workers)} workers, "
                       f"{sum(w.get('nthreads', 0) for w in workers.values())} threads")
         else:
-            # ':0': a free port for the dashboard's server (several sweeps on one machine never clash)
-            self.cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                        dashboard_address=":0")
+            # ':0': a free port for the dashboard's server (several sweeps on one machine never clash).
+            # LOCAL_CONFIG: what an in-process cluster of one worker does not need, which costs a core's
+            # 5% while it waits for a cell (measured: 0.5% without); no memory limit: a cell's memory is
+            # its batch runner's, not the worker's.
+            import dask
+            with dask.config.set(LOCAL_CONFIG):
+                self.cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                            dashboard_address=":0", memory_limit=0)
             self.client = Client(self.cluster)
             self.jobs = jobs
             self.echo(f"cluster: in-process Dask LocalCluster, cells one at a time with --jobs {jobs}")
