@@ -65,7 +65,9 @@ class Cluster:
             c.wait_for_workers(workers, timeout=60)
 
     def _start(self, log: Path, cmd):
-        self.procs.append(subprocess.Popen(cmd, cwd=REPO, env=env(APQ_CELL_JOBS="1"), stdout=open(log, "w"),
+        self.procs.append(subprocess.Popen(cmd, cwd=REPO, env=env(APQ_CELL_JOBS="1",
+                                                                DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False"),
+                                           stdout=open(log, "w"),
                                            stderr=subprocess.STDOUT, start_new_session=True))
 
     def close(self):
@@ -127,25 +129,24 @@ def main() -> int:
                                     "--out", str(out)], cwd=REPO, stdout=so, stderr=se, check=True)
 
         quiet = cl.Progress(len(specs), stream=open(os.devnull, "w"))
-        local = cl.Executor(1, address="", echo=lambda m: None)
-        remote = cl.Executor(address=one.address, echo=lambda m: None)
         times = {"plain": [], "local": [], "remote": []}
-        try:
-            for rep in range(args.reps):
-                order = ("plain", "local", "remote") if rep % 2 == 0 else ("remote", "local", "plain")
-                for what in order:
-                    work = tmp / f"tiny-{what}"
-                    shutil.rmtree(work, ignore_errors=True)
-                    t0 = time.monotonic()
-                    if what == "plain":
-                        plain(work)
-                    else:
-                        quiet.done = quiet.cached = 0
-                        (local if what == "local" else remote).run(REPO, work, specs, fresh=True, progress=quiet)
-                    times[what].append(time.monotonic() - t0)
-        finally:
-            local.close()
-            remote.close()
+        for rep in range(args.reps):
+            order = ("plain", "local", "remote") if rep % 2 == 0 else ("remote", "local", "plain")
+            for what in order:
+                work = tmp / f"tiny-{what}"
+                shutil.rmtree(work, ignore_errors=True)
+                # one client at a time in this process (two would share its GIL); its start is not timed
+                executor = None if what == "plain" else \
+                    cl.Executor(1, address="" if what == "local" else one.address, echo=lambda m: None)
+                t0 = time.monotonic()
+                if executor is None:
+                    plain(work)
+                else:
+                    quiet.done = quiet.cached = 0
+                    executor.run(REPO, work, specs, fresh=True, progress=quiet)
+                times[what].append(time.monotonic() - t0)
+                if executor is not None:
+                    executor.close()
         n = len(specs)
         print(f"{n} tiny cells (5x5, 20 trials, one run each), wall s, {args.reps} reps interleaved:")
         for what, label in (("plain", "plain loop (before Dask)"), ("local", "in-process LocalCluster"),
