@@ -252,6 +252,11 @@ class Progress:
         self.stream.flush()
 
 
+def _has_bokeh() -> bool:
+    import importlib.util
+    return importlib.util.find_spec("bokeh") is not None
+
+
 def scheduler_address() -> str | None:
     addr = os.environ.get(SCHEDULER_ENV, "").strip()
     return None if addr in ("", "local") else addr
@@ -304,11 +309,13 @@ class Executor:
     def dashboard(self) -> str | None:
         """The dashboard's address: a scheduler's that serves one; the in-process one when bokeh (which
         draws its pages, not pinned here) is installed."""
-        import importlib.util
-        if self.cluster is not None and importlib.util.find_spec("bokeh") is None:
-            return None
         try:
             if "dashboard" not in self.client.scheduler_info().get("services", {}):
+                return None
+            # the scheduler's web server runs without bokeh too, with no dashboard in it
+            # (a lambda, which Dask sends by value: a scheduler need not import this module)
+            probe = lambda: __import__("importlib.util").util.find_spec("bokeh") is not None  # noqa: E731
+            if not (_has_bokeh() if self.cluster is not None else self.client.run_on_scheduler(probe)):
                 return None
             return self.client.dashboard_link
         except Exception:  # noqa: BLE001 - no dashboard is no error

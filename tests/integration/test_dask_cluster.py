@@ -139,6 +139,8 @@ def test_two_workers_equal_the_local_run_and_a_rerun_uses_the_cache(cluster, tmp
     r = _sweep(tmp_path, "remote", cluster.address)
     assert r.returncode == 0, r.stderr
     assert "cells [" in r.stderr and "12/12 done" in r.stderr          # the progress line
+    assert f"cluster: Dask scheduler {cluster.address}, 2 workers" in r.stderr
+    assert "dashboard" not in r.stderr                                  # --no-dashboard, and no bokeh here
     assert _results(tmp_path, "remote") == local
     assert len(_workers_used(tmp_path, "remote")) == 2                  # both workers ran cells
     stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "remote" / "runs").glob("*/cell.json")}
