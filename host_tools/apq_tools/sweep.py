@@ -286,23 +286,17 @@ def _run(args) -> int:
         for c in sweep.cells:
             print(c.key)
         return 0
-    from .cluster import Executor
     from .paper import experiments as ex
     sweep.out.mkdir(parents=True, exist_ok=True)
     print(f"sweep {sweep.name}: {len(sweep.cells)} cells into {sweep.out}/", file=sys.stderr, flush=True)
     t0 = time.monotonic()
-    jobs = args.jobs or os.cpu_count() or 1
-    ex.ensure_binaries(repo, sweep.cells, jobs)
-    specs = [ex.cell_spec(repo, c) for c in sweep.cells]
-    timing = {}
-    with Executor(jobs) as executor:
-        done = executor.run(repo, sweep.out, specs, fresh=args.fresh)
-    for key, meta in done.items():
-        timing[key] = {"seconds": meta["seconds"], "reused": meta["reused"], "worker": meta.get("worker")}
+    # make paper's executor seam: builds checked, cells on Dask, the progress line on stderr
+    timing = ex.run_cells(repo, sweep.out, sweep.cells, args.jobs or os.cpu_count() or 1, fresh=args.fresh,
+                          echo=lambda m: None)
     seconds = time.monotonic() - t0
     for path in write_results(sweep, timing, seconds):
         print(f"sweep {sweep.name}: wrote {path}", file=sys.stderr)
     ran = sum(not t["reused"] for t in timing.values())
-    print(f"sweep {sweep.name}: {len(specs)} cells ({ran} run, {len(specs) - ran} cached) in {seconds:.1f} s",
+    print(f"sweep {sweep.name}: {len(timing)} cells ({ran} run, {len(timing) - ran} cached) in {seconds:.1f} s",
           file=sys.stderr)
     return 0

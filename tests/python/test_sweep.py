@@ -81,3 +81,27 @@ def test_the_progress_line_counts_cells_done_cached_and_left():
     p.step()                                               # the last line always
     last = out.getvalue().splitlines()[-1]
     assert "4/4 done (1 cached), 0 left" in last and last.endswith("done") and "[" + "#" * 24 + "]" in last
+
+
+def test_an_interrupted_sweep_resumes_where_it_stopped(tmp_path):
+    """In-process Dask: a finished cell is not run again; a cell whose folder is gone (never finished) or
+    only half written (its .part folder, no cell.json) runs; the results equal the first run's."""
+    f = tmp_path / "s.toml"
+    f.write_text('maps = ["5x5"]\nseeds = [1, 3]\nseeds_per_cell = 1\ninits = "informed"\n[parameters]\ntrials = 50\n')
+
+    def sweep_(*extra):
+        return subprocess.run([sys.executable, "-m", "apq_tools", "sweep", str(f), "--out", str(tmp_path / "o"),
+                               *extra], cwd=REPO, capture_output=True, text=True,
+                              env={"PYTHONPATH": str(REPO / "host_tools"), "PATH": "/usr/bin:/bin"})
+    first = sweep_()
+    assert first.returncode == 0 and "3 cells (3 run, 0 cached)" in first.stderr, first.stderr
+    results = (tmp_path / "o" / "sweep.json").read_text()
+    runs = tmp_path / "o" / "runs"
+    import shutil
+    shutil.rmtree(runs / "5x5_t50_s2-2_informed")                       # never finished
+    (runs / "5x5_t50_s3-3_informed" / "cell.json").rename(runs / "x")   # half written: no cell.json
+    again = sweep_()
+    assert again.returncode == 0 and "3 cells (2 run, 1 cached)" in again.stderr, again.stderr
+    assert (tmp_path / "o" / "sweep.json").read_text() == results
+    assert "3 cells (0 run, 3 cached)" in sweep_().stderr
+    assert "3 cells (3 run, 0 cached)" in sweep_("--fresh").stderr

@@ -373,24 +373,34 @@ def run_cells(repo: Path, work: Path, cells: list[Cell], jobs: int, fresh: bool 
               executor=None) -> dict:
     """Run every cell on Dask (apq_tools.cluster: in-process by default, DASK_SCHEDULER's cluster when
     set); without `fresh`, keep a finished one whose cache key (command, binary, map) is unchanged.
-    Returns key -> {"seconds", "reused"}."""
+    Returns key -> {"seconds", "reused", "worker"}."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from ..cluster import Executor
     done = {}
     total0 = time.monotonic()
-    ensure_binaries(repo, cells, jobs)
-    specs = [cell_spec(repo, c) for c in cells]
+    own = executor is None
+    with ThreadPoolExecutor(1) as pool:  # the cluster starts (a second or more) while make checks the builds
+        starting = pool.submit(Executor, jobs) if own else None
+        try:
+            ensure_binaries(repo, cells, jobs)
+            specs = [cell_spec(repo, c) for c in cells]
+        except BaseException:
+            if starting is not None:
+                starting.result().close()
+            raise
+        if own:
+            executor = starting.result()
     n = len(specs)
 
     def report(spec, meta, was_cached):
-        done[spec.key] = {"seconds": meta["seconds"], "reused": was_cached}
+        done[spec.key] = {"seconds": meta["seconds"], "reused": was_cached, "worker": meta.get("worker")}
         if was_cached:
             echo(f"paper: [{len(done)}/{n}] {spec.key}: reused ({meta['seconds']:.1f} s when run)")
         else:
             echo(f"paper: [{len(done)}/{n}] {spec.key}: {spec.runs} runs in {meta['seconds']:.1f} s "
                  f"(total {time.monotonic() - total0:.0f} s)")
 
-    own = executor is None
-    executor = executor or Executor(jobs)
     try:
         executor.run(repo, work, specs, fresh=fresh, on_done=report)
     finally:
