@@ -5,9 +5,10 @@
 #                        Q store and the dense runner against a plain float
 #                        baseline (23x23), LCM processes, and the lockstep
 #                        comparison (bare C LCM lockstep in two layouts, the
-#                        processes alone, the sim-run pipeline); BENCH_REPS
+#                        processes alone, the sim-run pipeline), the PettingZoo
+#                        env against its C step (bench/env_bench.py); BENCH_REPS
 #                        interleaved repetitions, medians with min-max
-#   make bench-dask      only part 7: the cells on Dask (bench/dask_bench.py): a sweep on one
+#   make bench-dask      only part 8: the cells on Dask (bench/dask_bench.py): a sweep on one
 #                        loopback worker against two, the per-cell overhead against the plain loop
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
@@ -50,3 +51,11 @@ build/bench/apq_mapf_bench: bench/mapf_bench.c $(MAPF_BENCH_OBJ) build/.cflags
 	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< $(MAPF_BENCH_OBJ) $(CCD_LIBS) -lm -o $@
 
 bench: build/bench/apq_mapf_bench
+
+# The world's own step rate through sim_env.h, in C (bench/env_step.c), linked
+# against the library apq_tools.env loads: bench/env_bench.py's floor.
+build/bench/apq_env_step: bench/env_step.c build/lib/libapq_world.so build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< -Lbuild/lib -Wl,-rpath,$(abspath build/lib) -lapq_world -o $@
+
+bench: build/bench/apq_env_step

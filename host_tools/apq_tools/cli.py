@@ -15,6 +15,7 @@ from pathlib import Path
 
 from . import movingai
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_columns, trial_rows
+from .cmd_robot import CMD_PREFIX, cmd_robot_argv
 from .logs import read_run_log, require_records
 from .params import SIM_RUN, Param, Params, format_value, load_params
 from .qemu_robot import QEMU_ROBOT_TIMEOUT_S
@@ -40,6 +41,19 @@ def _number(kind, lo, hi, what: str):
 def _prefix(text: str) -> str:
     if not re.fullmatch(r"[A-Za-z0-9_./-]{1,60}", text):
         raise argparse.ArgumentTypeError("a channel prefix is 1..60 of A-Z a-z 0-9 _ . / -")
+    return text
+
+
+def _robot(text: str) -> str:
+    """--robotK: host, qemu or cmd:PROGRAM ARGS... (runner.cmd_robot_argv)."""
+    if text in ("host", "qemu"):
+        return text
+    if not text.startswith(CMD_PREFIX):
+        raise argparse.ArgumentTypeError(f"expected host, qemu or cmd:PROGRAM ARGS..., got {text!r}")
+    try:
+        cmd_robot_argv(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"{text!r}: {e}") from None
     return text
 
 
@@ -137,10 +151,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                    help="apq_sim --stochastic: " + params["STOCHASTIC"].help.replace("%", "%%") +
                         "; the table and fig_evaluations.png show it (default off)")
     for i in range(len(MAP_STARTS)):  # APQ_MAX_ROBOTS; a map has 2 to 4 robots
-        g.add_argument(f"--robot{i}", choices=("host", "qemu"), default="host",
-                       help=f"robot {i}: the host process, or the Cortex-M4 image under QEMU behind the serial "
-                            f"bridge (make qemu-robot builds it)" + ("; on a map of 3 or 4 robots" if i == 2 else
-                                                                     "; on a map of 4 robots" if i == 3 else "") +
+        g.add_argument(f"--robot{i}", type=_robot, default="host", metavar="host|qemu|cmd:PROGRAM",
+                       help=f"robot {i}: the host process, the Cortex-M4 image under QEMU behind the serial "
+                            f"bridge (make qemu-robot builds it), or cmd:PROGRAM ARGS..., a program of your own "
+                            f"(split like a shell would, no shell runs it; told the run in APQ_* environment "
+                            f"variables, lcmtypes/README.md)" + ("; on a map of 3 or 4 robots" if i == 2 else
+                                                                "; on a map of 4 robots" if i == 3 else "") +
                             " (default host)")
     g.add_argument("--store", choices=STORES, default="dense",
                    help="every robot's Q store (firmware/README.md, \"The sparse Q store\"): dense, or sparse, "
@@ -213,11 +229,35 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     d.add_argument("--repo", type=Path, default=DEFAULT_REPO, metavar="DIR",
                    help="repository root with build/ and the Makefile (default: %(default)s)")
 
+    c = sub.add_parser("compare-learners", help="APQ against independent Q-learning in the PettingZoo world: "
+                                                "learning curves and a table",
+                       description=_learners_doc(), formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="Exit status: 0 written; 2 bad options, or a map whose policy library or ROM does not "
+                              "fit (make build; make robot policy-lib MAP=... for maps/multi/).")
+    _add_learner_arguments(c)
+
     m = sub.add_parser("import-movingai", help="convert a MovingAI benchmark map and scenario into a map of 2..4 "
                                                "robots", description=movingai.DESCRIPTION, epilog=movingai.EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     movingai.add_arguments(m)
     return parser
+
+
+def _learners_doc() -> str:
+    return ("Train APQ (the robot core, informed and uninformed) and independent Q-learning on each map through\n"
+            "the PettingZoo environment (apq_tools.env), with the same world seed, trials and schedules; write\n"
+            "fig_learners.png (steps per trial against trial), learners.md and learners.csv (the table) and\n"
+            "learners_trials.csv into --out.")
+
+
+def _add_learner_arguments(p) -> None:
+    from .learners import add_arguments  # imports numpy, the env and the policy only when asked
+    add_arguments(p)
+
+
+def cmd_compare_learners(args) -> int:
+    from .learners import run
+    return run(args)
 
 
 def cmd_sim_run(args) -> int:
@@ -302,7 +342,8 @@ def cmd_docs_options(args) -> int:
 
 
 COMMANDS = {"sim-run": cmd_sim_run, "analyze": cmd_analyze, "csv": cmd_csv, "watch": cmd_watch,
-            "docs-options": cmd_docs_options, "import-movingai": movingai.run}
+            "docs-options": cmd_docs_options, "import-movingai": movingai.run,
+            "compare-learners": cmd_compare_learners}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -323,6 +364,6 @@ def main(argv: list[str] | None = None) -> int:
     except ToolError as e:
         print(f"apq_tools {args.command}: error: {e}", file=sys.stderr)
         return e.exit_code
-    except OSError as e:  # e.g. an --out folder that cannot be written
+    except OSError as e:  # e.g. an --out folder that cannot be written: a bad file, as a bad option
         print(f"apq_tools {args.command}: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
-        return 1
+        return 2
