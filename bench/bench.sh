@@ -25,6 +25,8 @@
 #  7. (after 2) the world as a PettingZoo env (apq_tools.env, bench/env_bench.py):
 #     ParallelEnv.step, its bare ctypes call, sim_env_step in C and the batch
 #     runner on 5x5, interleaved, and the binding's overhead per step.
+#  8. the cells on Dask (bench/dask_bench.py, also `make bench-dask`): a sweep's
+#     wall time on one loopback worker against two, the per-cell overhead.
 # Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -127,3 +129,6 @@ fi
 build/bench/apq_sig_bench
 bench/lockstep.sh "$port"
 bench/resend.sh "$port"
+# 7. the cells of make paper and of sweeps on Dask (bench/dask_bench.py): a sweep on one loopback worker
+#    against two, and the Dask path's overhead per cell against the plain loop, interleaved
+PYTHONPATH=host_tools .venv/bin/python bench/dask_bench.py --reps "$REPS"
