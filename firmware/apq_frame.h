@@ -28,8 +28,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* Largest payload a frame carries (the biggest message, the REPORT, is 122 bytes). */
-#define APQ_FRAME_MAX_PAYLOAD 124
+/* Largest payload a frame carries: the biggest message, the REPORT (147
+ * bytes), with its 24-byte signature trailer (apq_wire.h, apq_sig.h). */
+#define APQ_FRAME_MAX_PAYLOAD 172
 /* COBS adds one byte per started 254 bytes; +2 CRC bytes. */
 #define APQ_FRAME_MAX_COBS (APQ_FRAME_MAX_PAYLOAD + 2 + (APQ_FRAME_MAX_PAYLOAD + 2) / 254 + 1)
 /* A whole frame with both delimiters: the size of a transmit buffer. */

@@ -1,6 +1,7 @@
 /* apq_wire.c - fixed-size little-endian messages of the serial link.
  *
  * Layouts (offsets in bytes, after the type byte at 0):
+ *   KEY 'Y' (41):      1 key[32], 33 counter_base u64
  *   config body (28):  0 version u8, 1 robot_id u8, 2 informed u8, 3 sample_len u8,
  *                      4 alpha0_q16 i32, 8 alpha_decay_trials u32, 12 epsilon0_q16 i32,
  *                      16 epsilon_decay_trials u32, 20 run_seed u64
@@ -19,17 +20,21 @@
  *                      bad_len, uart_overrun, unconfigured: u32 each,
  *                      89 store u8, 90 store_capacity u32, 94 store_used u32,
  *                      98 skipped_updates u64, 106 agent_bytes u32, 110 unsynced u32,
- *                      114 value_capacity u32, 118 values_used u32
+ *                      114 value_capacity u32, 118 values_used u32,
+ *                      122 sig_accepted, sig_unsigned, sig_bad_mac, sig_unknown_sender,
+ *                      sig_replayed, sig_no_key: u32 each, 146 keyed u8 (147 bytes)
+ * A signed payload is one of these and its 24-byte apq_sig trailer.
  * (version 1's REPORT was the first 89 bytes, version 2's ACK the first 52
  * and its REPORT the first 110, version 3's STEP had two robots (29 bytes),
- * its ACK the first 60 bytes and its REPORT the first 114:
+ * its ACK the first 60 bytes and its REPORT the first 114, version 4 had
+no KEY, no trailer and a REPORT of the first 122 bytes:
  * the version check of CONFIG keeps an image and a bridge of different
  * versions apart). */
 #include "apq_wire.h"
 
 #include "apq_frame.h"
 
-_Static_assert(APQ_WIRE_MAX_LEN <= APQ_FRAME_MAX_PAYLOAD, "every message fits a frame");
+_Static_assert(APQ_WIRE_MAX_LEN + APQ_SIG_TRAILER_BYTES <= APQ_FRAME_MAX_PAYLOAD, "every signed message fits a frame");
 
 static void put16(uint8_t *p, uint16_t v)
 {
@@ -96,6 +101,14 @@ static void get_config(const uint8_t *p, apq_wire_config_t *m)
     m->epsilon0_q16 = s32(get32(p + 12));
     m->epsilon_decay_trials = get32(p + 16);
     m->run_seed = get64(p + 20);
+}
+
+size_t apq_wire_encode_key(uint8_t *buf, const apq_wire_key_t *m)
+{
+    buf[0] = APQ_WIRE_KEY;
+    for (int i = 0; i < APQ_SIG_KEY_BYTES; i++) { buf[1 + i] = m->key.bytes[i]; }
+    put64(buf + 33, m->counter_base);
+    return APQ_WIRE_KEY_LEN;
 }
 
 size_t apq_wire_encode_config(uint8_t *buf, const apq_wire_config_t *m)
@@ -170,25 +183,44 @@ size_t apq_wire_encode_report(uint8_t *buf, const apq_wire_report_t *m)
     put32(buf + 110, m->wire.unsynced);
     put32(buf + 114, m->value_capacity);
     put32(buf + 118, m->values_used);
+    const uint32_t g[6] = {w->sig_accepted, w->sig_unsigned, w->sig_bad_mac, w->sig_unknown_sender,
+                           w->sig_replayed, w->sig_no_key};
+    for (int i = 0; i < 6; i++) { put32(buf + 122 + 4 * i, g[i]); }
+    buf[146] = w->keyed;
     return APQ_WIRE_REPORT_LEN;
+}
+
+/* The message length of a type, 0 for an unknown type. */
+static size_t length_of(uint8_t type)
+{
+    switch (type) {
+    case APQ_WIRE_KEY: return APQ_WIRE_KEY_LEN;
+    case APQ_WIRE_CONFIG: return APQ_WIRE_CONFIG_LEN;
+    case APQ_WIRE_ACK: return APQ_WIRE_ACK_LEN;
+    case APQ_WIRE_STEP: return APQ_WIRE_STEP_LEN;
+    case APQ_WIRE_ACTION: return APQ_WIRE_ACTION_LEN;
+    case APQ_WIRE_REPORT: return APQ_WIRE_REPORT_LEN;
+    default: return 0;
+    }
 }
 
 int apq_wire_type(const uint8_t *p, size_t len)
 {
     if (len == 0) { return -1; }
-    size_t want;
-    switch (p[0]) {
-    case APQ_WIRE_CONFIG: want = APQ_WIRE_CONFIG_LEN; break;
-    case APQ_WIRE_ACK: want = APQ_WIRE_ACK_LEN; break;
-    case APQ_WIRE_STEP: want = APQ_WIRE_STEP_LEN; break;
-    case APQ_WIRE_ACTION: want = APQ_WIRE_ACTION_LEN; break;
-    case APQ_WIRE_REPORT: want = APQ_WIRE_REPORT_LEN; break;
-    default: return -1;
-    }
+    size_t want = length_of(p[0]);
+    if (want == 0) { return -1; }
     return len == want ? p[0] : -2;
 }
 
 static int is(const uint8_t *p, size_t len, int type) { return apq_wire_type(p, len) == type; }
+
+int apq_wire_decode_key(const uint8_t *p, size_t len, apq_wire_key_t *m)
+{
+    if (!is(p, len, APQ_WIRE_KEY)) { return -1; }
+    for (int i = 0; i < APQ_SIG_KEY_BYTES; i++) { m->key.bytes[i] = p[1 + i]; }
+    m->counter_base = get64(p + 33);
+    return 0;
+}
 
 int apq_wire_decode_config(const uint8_t *p, size_t len, apq_wire_config_t *m)
 {
@@ -261,5 +293,96 @@ int apq_wire_decode_report(const uint8_t *p, size_t len, apq_wire_report_t *m)
     m->agent_bytes = get32(p + 106);
     m->value_capacity = get32(p + 114);
     m->values_used = get32(p + 118);
+    m->wire.sig_accepted = get32(p + 122);
+    m->wire.sig_unsigned = get32(p + 126);
+    m->wire.sig_bad_mac = get32(p + 130);
+    m->wire.sig_unknown_sender = get32(p + 134);
+    m->wire.sig_replayed = get32(p + 138);
+    m->wire.sig_no_key = get32(p + 142);
+    m->wire.keyed = p[146];
     return 0;
+}
+
+/* ---- signing ---- */
+
+const char *apq_wire_channel(uint8_t type)
+{
+    switch (type) {
+    case APQ_WIRE_CONFIG: return "serial:CONFIG";
+    case APQ_WIRE_ACK: return "serial:ACK";
+    case APQ_WIRE_STEP: return "serial:STEP";
+    case APQ_WIRE_ACTION: return "serial:ACTION";
+    case APQ_WIRE_REPORT: return "serial:REPORT";
+    default: return NULL;
+    }
+}
+
+size_t apq_wire_seal(apq_sig_tx_t *tx, uint8_t *buf, size_t len)
+{
+    if (!tx) { return len; }
+    return apq_sig_sign(tx, apq_wire_channel(buf[0]), buf, len, len + APQ_SIG_TRAILER_BYTES);
+}
+
+void apq_wire_rx_init(apq_wire_rx_t *w)
+{
+    w->keyed = 0;
+    for (int i = 0; i < APQ_SIG_KEY_BYTES; i++) { w->key.bytes[i] = 0; }
+    w->allowed = 0;
+    apq_sig_rx_init(&w->sig);
+    w->no_key = 0;
+}
+
+void apq_wire_rx_key(apq_wire_rx_t *w, const apq_sig_key_t *key, uint16_t allowed, uint64_t counter_base)
+{
+    w->keyed = 1;
+    w->key = *key;
+    w->allowed = allowed;
+    /* Every allowed sender's first counter must be above the base: as if a
+     * message with the base had been accepted from each. */
+    for (int s = 0; s < APQ_SIG_MAX_SENDERS; s++) {
+        if (allowed & APQ_SIG_SENDER_BIT(s)) { w->sig.last[s] = counter_base; }
+    }
+    w->sig.seen |= allowed;
+}
+
+int apq_wire_rx_open(apq_wire_rx_t *w, const uint8_t *p, size_t n, size_t *len)
+{
+    if (n == 0) { return APQ_WIRE_RX_BAD_TYPE; }
+    const size_t want = length_of(p[0]);
+    if (want == 0) { return APQ_WIRE_RX_BAD_TYPE; }
+    if (p[0] == APQ_WIRE_KEY) {
+        if (n != want) { return APQ_WIRE_RX_BAD_LEN; }
+        *len = n;
+        return p[0];
+    }
+    if (n != want && n != want + APQ_SIG_TRAILER_BYTES) { return APQ_WIRE_RX_BAD_LEN; }
+    if (!w->keyed) {
+        if (n == want) {
+            *len = n;
+            return p[0];
+        }
+        w->no_key++;
+        return APQ_WIRE_RX_NO_KEY;
+    }
+    size_t msg_len = 0;
+    if (n == want) {
+        w->sig.dropped[APQ_SIG_UNSIGNED]++; /* of its bare length: no trailer */
+        return APQ_WIRE_RX_SIG;
+    }
+    if (apq_sig_accept(&w->sig, &w->key, w->allowed, apq_wire_channel(p[0]), p, n, &msg_len, NULL) != APQ_SIG_OK) {
+        return APQ_WIRE_RX_SIG;
+    }
+    *len = msg_len;
+    return p[0];
+}
+
+void apq_wire_rx_counts(const apq_wire_rx_t *w, apq_wire_counters_t *c)
+{
+    c->sig_accepted = w->sig.accepted;
+    c->sig_unsigned = w->sig.dropped[APQ_SIG_UNSIGNED];
+    c->sig_bad_mac = w->sig.dropped[APQ_SIG_BAD_MAC];
+    c->sig_unknown_sender = w->sig.dropped[APQ_SIG_UNKNOWN_SENDER];
+    c->sig_replayed = w->sig.dropped[APQ_SIG_REPLAYED];
+    c->sig_no_key = w->no_key;
+    c->keyed = w->keyed;
 }

@@ -37,17 +37,18 @@ build/obj/firmware/apq_frame.o build/obj/firmware/apq_wire.o: build/obj/firmware
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(CORE_FLAGS) -Ifirmware $(DEPFLAGS) -c $< -o $@
 
-# The bridge joins the run with the host robot's LCM half (ROBOT_HOST_OBJ: robot_lcm.o).
-build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) build/obj/firmware/rng.o $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
+# The bridge joins the run with the host robot's LCM half (ROBOT_HOST_OBJ: robot_lcm.o);
+# the codec signs with SIG_OBJ (the Makefile's), unless the LCM half links it already.
+build/bin/apq_bridge: build/obj/host/bridge_main.o $(FRAME_HOST_OBJ) $(filter-out $(ROBOT_HOST_OBJ),$(SIG_OBJ)) build/obj/firmware/rng.o $(ROBOT_HOST_OBJ) $(LCM_C_OBJ)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $^ $(LCM_LIBS) -lm -o $@
 
 build: build/bin/apq_bridge
 
 # The unit test links the codec too (tests/tests.mk's pattern rule does not).
-build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
+build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) $(SIG_OBJ) build/.cflags
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $(DEPFLAGS) $< $(FRAME_HOST_OBJ) -lcmocka -o $@
+	$(CC) $(CFLAGS) -Wno-unused-parameter -Ifirmware -Itests/unit $(DEPFLAGS) $< $(FRAME_HOST_OBJ) $(SIG_OBJ) -lcmocka -o $@
 
 # ---- the serial robot image --------------------------------------------------
 # A program of every ARM variant (arm.mk's ARM_PROGRAMS; the VARIANT macro in
@@ -56,7 +57,8 @@ build/tests/test_frame: tests/unit/test_frame.c $(FRAME_HOST_OBJ) build/.cflags
 # build/arm[-sparse][-q16][-s<N>]/<map>/apq_robot_uart.elf. Its objects come
 # from the variant's pattern rules ($(1)/obj/%.o): the robot loop robot_fw.o
 # from firmware/, as the host robot's, its entry and port from firmware/arm/.
-UART_IMAGE_OBJ := startup robot_main_arm robot_fw port_uart uart_stm32 apq_frame apq_wire
+# apq_sig and apq_blake2s: the image signs and verifies its frames (make size gives their flash).
+UART_IMAGE_OBJ := startup robot_main_arm robot_fw port_uart uart_stm32 apq_frame apq_wire apq_sig apq_blake2s
 define LINK_arm_uart
 $(1)/apq_robot_uart.elf: $(patsubst %,$(1)/obj/%.o,$(UART_IMAGE_OBJ)) $(1)/libapq_core.a firmware/arm/$(ARM_PART).ld firmware/arm/apq_sections.ld
 	$$(ARM_CC) $$(ARM_LDFLAGS) -T$(ARM_PART).ld -Wl,-Map=$$@.map $$(filter %.o %.a,$$^) -o $$@

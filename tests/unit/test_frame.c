@@ -3,7 +3,12 @@
  * value, COBS against published examples, every message round trip through
  * a frame, and every kind of damage (a flipped, lost or extra byte, a
  * truncated, oversized or runt frame, line noise) dropped and counted while
- * the next good frame still gets through. */
+ * the next good frame still gets through; signed frames (wire version 5,
+ * apq_wire_seal / apq_wire_rx_open): a round trip in both directions, every
+ * flipped bit of a signed payload (with a CRC that matches, as a forger
+ * would send it) dropped and counted, a replay, an unsigned frame to a keyed
+ * receiver, a signed one to a keyless receiver, another key and another
+ * sender each dropped and counted. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -536,6 +541,222 @@ static void test_config_ack_report_round_trip(void **state)
     /* the version 1 REPORT (89 bytes, no store account) is refused: wrong length */
     assert_int_equal(apq_wire_type(buf, 89), -2);
     assert_int_equal(apq_wire_decode_report(buf, 89, &rb), -1);
+    /* version 5: the signature counts at 122.., keyed at 146; version 4's 122 bytes are refused */
+    r.wire.sig_accepted = 0x01020304u;
+    r.wire.sig_unsigned = 11;
+    r.wire.sig_bad_mac = 12;
+    r.wire.sig_unknown_sender = 13;
+    r.wire.sig_replayed = 14;
+    r.wire.sig_no_key = 15;
+    r.wire.keyed = 1;
+    apq_wire_encode_report(buf, &r);
+    assert_int_equal(buf[122], 0x04);
+    assert_int_equal(buf[146], 1);
+    assert_int_equal(apq_wire_decode_report(buf, APQ_WIRE_REPORT_LEN, &rb), 0);
+    assert_int_equal(rb.wire.sig_accepted, 0x01020304u);
+    assert_int_equal(rb.wire.sig_unsigned, 11);
+    assert_int_equal(rb.wire.sig_bad_mac, 12);
+    assert_int_equal(rb.wire.sig_unknown_sender, 13);
+    assert_int_equal(rb.wire.sig_replayed, 14);
+    assert_int_equal(rb.wire.sig_no_key, 15);
+    assert_int_equal(rb.wire.keyed, 1);
+    assert_int_equal(apq_wire_decode_report(buf, 122, &rb), -1);
+}
+
+/* ---- signed frames (version 5) ---- */
+
+static apq_sig_key_t test_key(uint8_t salt)
+{
+    apq_sig_key_t k;
+    for (int i = 0; i < APQ_SIG_KEY_BYTES; i++) { k.bytes[i] = (uint8_t)(i * 7 + salt); }
+    return k;
+}
+
+#define BASE 1766000000000000ull /* a counter base: microseconds since 1970 in 2025 */
+
+/* A frame carrying buf[0..n) signed by tx (NULL: unsigned); frame bytes returned. */
+static size_t signed_frame(apq_sig_tx_t *tx, const uint8_t *msg, size_t n, uint8_t *frame)
+{
+    uint8_t payload[APQ_FRAME_MAX_PAYLOAD];
+    memcpy(payload, msg, n);
+    n = apq_wire_seal(tx, payload, n);
+    assert_true(n > 0);
+    size_t fl = apq_frame_encode(payload, n, frame, APQ_FRAME_MAX_WIRE);
+    assert_true(fl > 0);
+    return fl;
+}
+
+/* Decode one frame and open it: the rx_open result, the message in d. */
+static int receive(apq_wire_rx_t *w, const uint8_t *frame, size_t fl, delivered_t *d, size_t *len)
+{
+    apq_frame_dec_t dec;
+    apq_frame_dec_init(&dec);
+    *d = (delivered_t){0};
+    feed(&dec, frame, fl, d);
+    assert_int_equal(d->count, 1);
+    return apq_wire_rx_open(w, d->payload[0], d->len[0], len);
+}
+
+static uint32_t sig_drops(const apq_wire_rx_t *w)
+{
+    uint32_t n = w->no_key;
+    for (int v = 1; v < APQ_SIG_VERDICTS; v++) { n += w->sig.dropped[v]; }
+    return n;
+}
+
+static void test_signed_frames_round_trip(void **state)
+{
+    apq_sig_key_t key = test_key(1);
+    apq_sig_tx_t bridge_tx, image_tx;
+    apq_wire_rx_t image_rx, bridge_rx;
+    apq_sig_tx_init(&bridge_tx, &key, APQ_SIG_SENDER_BRIDGE, BASE);
+    apq_sig_tx_init(&image_tx, &key, 1, BASE);
+    apq_wire_rx_init(&image_rx);
+    apq_wire_rx_init(&bridge_rx);
+    /* the KEY frame: unsigned, taken in any state */
+    uint8_t buf[APQ_WIRE_MAX_LEN], frame[APQ_FRAME_MAX_WIRE];
+    apq_wire_key_t km = {.key = key, .counter_base = BASE}, kb;
+    size_t n = apq_wire_encode_key(buf, &km), len = 0;
+    assert_int_equal(n, APQ_WIRE_KEY_LEN);
+    delivered_t d;
+    assert_int_equal(receive(&image_rx, frame, signed_frame(NULL, buf, n, frame), &d, &len), APQ_WIRE_KEY);
+    assert_int_equal(apq_wire_decode_key(d.payload[0], len, &kb), 0);
+    assert_memory_equal(kb.key.bytes, key.bytes, APQ_SIG_KEY_BYTES);
+    assert_true(kb.counter_base == BASE);
+    apq_wire_rx_key(&image_rx, &kb.key, APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_BRIDGE), kb.counter_base);
+    apq_wire_rx_key(&bridge_rx, &key, APQ_SIG_SENDER_BIT(1), BASE);
+    /* a STEP to the image: 44 bytes and the trailer, the largest signed message fits a frame */
+    apq_obs_t o = sample_obs(), back;
+    int64_t seq;
+    n = apq_wire_encode_step(buf, 77, &o);
+    size_t fl = signed_frame(&bridge_tx, buf, n, frame);
+    assert_int_equal(receive(&image_rx, frame, fl, &d, &len), APQ_WIRE_STEP);
+    assert_int_equal(d.len[0], APQ_WIRE_STEP_LEN + APQ_SIG_TRAILER_BYTES);
+    assert_int_equal(len, APQ_WIRE_STEP_LEN);
+    assert_int_equal(apq_wire_decode_step(d.payload[0], len, &seq, &back), 0);
+    assert_int_equal(seq, 77);
+    assert_int_equal(back.pos[2], o.pos[2]);
+    assert_int_equal(image_rx.sig.accepted, 1);
+    /* the sender and counter in the trailer: the bridge, BASE + 1 */
+    assert_int_equal(d.payload[0][APQ_WIRE_STEP_LEN + 4], APQ_SIG_SENDER_BRIDGE);
+    assert_int_equal(d.payload[0][APQ_WIRE_STEP_LEN + 15], (uint8_t)(BASE + 1));
+    /* the answers to the bridge, signed as robot 1; the REPORT, the largest, fits */
+    n = apq_wire_encode_action(buf, 77, APQ_ACTION_E);
+    assert_int_equal(receive(&bridge_rx, frame, signed_frame(&image_tx, buf, n, frame), &d, &len), APQ_WIRE_ACTION);
+    uint8_t action;
+    assert_int_equal(apq_wire_decode_action(d.payload[0], len, &seq, &action), 0);
+    assert_int_equal(action, APQ_ACTION_E);
+    apq_wire_report_t r = {.seq = 78, .q_checksum = 0x12345678u}, rb;
+    n = apq_wire_encode_report(buf, &r);
+    assert_true(n + APQ_SIG_TRAILER_BYTES <= APQ_FRAME_MAX_PAYLOAD);
+    assert_int_equal(receive(&bridge_rx, frame, signed_frame(&image_tx, buf, n, frame), &d, &len), APQ_WIRE_REPORT);
+    assert_int_equal(apq_wire_decode_report(d.payload[0], len, &rb), 0);
+    assert_int_equal(rb.q_checksum, 0x12345678u);
+    assert_int_equal(bridge_rx.sig.accepted, 2);
+    assert_int_equal(sig_drops(&bridge_rx) + sig_drops(&image_rx), 0);
+    /* the counts as the REPORT carries them */
+    apq_wire_counters_t c = {0};
+    apq_wire_rx_counts(&bridge_rx, &c);
+    assert_int_equal(c.sig_accepted, 2);
+    assert_int_equal(c.keyed, 1);
+    /* without keys both ends take unsigned messages */
+    apq_wire_rx_t plain;
+    apq_wire_rx_init(&plain);
+    n = apq_wire_encode_step(buf, 5, &o);
+    assert_int_equal(receive(&plain, frame, signed_frame(NULL, buf, n, frame), &d, &len), APQ_WIRE_STEP);
+    assert_int_equal(len, APQ_WIRE_STEP_LEN);
+}
+
+static void test_signed_frame_with_a_flipped_bit_is_dropped_and_counted(void **state)
+{
+    apq_sig_key_t key = test_key(2);
+    apq_sig_tx_t tx;
+    apq_wire_rx_t rx;
+    apq_sig_tx_init(&tx, &key, APQ_SIG_SENDER_BRIDGE, BASE);
+    apq_wire_rx_init(&rx);
+    apq_wire_rx_key(&rx, &key, APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_BRIDGE), BASE);
+    uint8_t payload[APQ_FRAME_MAX_PAYLOAD], frame[APQ_FRAME_MAX_WIRE];
+    apq_obs_t o = sample_obs();
+    size_t n = apq_wire_seal(&tx, payload, apq_wire_encode_step(payload, 9, &o));
+    /* every bit of the signed payload, the CRC made right again (a forger's
+     * frame, not line noise): never taken, every one counted */
+    uint32_t refused = 0;
+    for (size_t i = 0; i < n; i++) {
+        for (int bit = 0; bit < 8; bit++) {
+            uint8_t bad[APQ_FRAME_MAX_PAYLOAD];
+            memcpy(bad, payload, n);
+            bad[i] ^= (uint8_t)(1u << bit);
+            size_t len = 0;
+            int t = apq_wire_rx_open(&rx, bad, n, &len);
+            assert_true(t < 0);
+            if (t == APQ_WIRE_RX_SIG) { refused++; }
+            else { assert_int_equal(i, 0); } /* the type byte: another type's length, or none */
+        }
+    }
+    assert_int_equal(rx.sig.accepted, 0);
+    assert_int_equal(refused, (n - 1) * 8);
+    assert_int_equal(rx.sig.dropped[APQ_SIG_BAD_MAC] + rx.sig.dropped[APQ_SIG_UNSIGNED], refused);
+    assert_true(rx.sig.dropped[APQ_SIG_BAD_MAC] >= (n - 1) * 8 - 5 * 8); /* all but the magic and version */
+    /* the frame as sent is still taken: a refusal does not move the counter */
+    size_t len = 0;
+    delivered_t d;
+    size_t fl = apq_frame_encode(payload, n, frame, sizeof frame);
+    assert_int_equal(receive(&rx, frame, fl, &d, &len), APQ_WIRE_STEP);
+    assert_int_equal(rx.sig.accepted, 1);
+}
+
+static void test_replayed_and_foreign_frames_are_dropped_and_counted(void **state)
+{
+    apq_sig_key_t key = test_key(3), other = test_key(4);
+    apq_sig_tx_t tx, old_tx, wrong_key_tx, robot_tx;
+    apq_wire_rx_t rx, keyless;
+    apq_sig_tx_init(&tx, &key, APQ_SIG_SENDER_BRIDGE, BASE);
+    apq_sig_tx_init(&old_tx, &key, APQ_SIG_SENDER_BRIDGE, BASE - 1000); /* an earlier boot's bridge */
+    apq_sig_tx_init(&wrong_key_tx, &other, APQ_SIG_SENDER_BRIDGE, BASE + 50);
+    apq_sig_tx_init(&robot_tx, &key, 1, BASE + 60); /* the image's own frames reflected back */
+    apq_wire_rx_init(&rx);
+    apq_wire_rx_init(&keyless);
+    apq_wire_rx_key(&rx, &key, APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_BRIDGE), BASE);
+    uint8_t buf[APQ_WIRE_MAX_LEN], frame[APQ_FRAME_MAX_WIRE];
+    apq_obs_t o = sample_obs();
+    size_t n = apq_wire_encode_step(buf, 1, &o), len = 0;
+    delivered_t d;
+    size_t fl = signed_frame(&tx, buf, n, frame);
+    assert_int_equal(receive(&rx, frame, fl, &d, &len), APQ_WIRE_STEP);
+    /* the same frame again: a replay */
+    assert_int_equal(receive(&rx, frame, fl, &d, &len), APQ_WIRE_RX_SIG);
+    assert_int_equal(rx.sig.dropped[APQ_SIG_REPLAYED], 1);
+    /* the same step re-sent, signed anew: taken */
+    assert_int_equal(receive(&rx, frame, signed_frame(&tx, buf, n, frame), &d, &len), APQ_WIRE_STEP);
+    /* counters at or below the KEY's base (a recording of an earlier boot): replays */
+    assert_int_equal(receive(&rx, frame, signed_frame(&old_tx, buf, n, frame), &d, &len), APQ_WIRE_RX_SIG);
+    assert_int_equal(rx.sig.dropped[APQ_SIG_REPLAYED], 2);
+    /* another key: a bad MAC; another sender: unknown; no trailer: unsigned */
+    assert_int_equal(receive(&rx, frame, signed_frame(&wrong_key_tx, buf, n, frame), &d, &len), APQ_WIRE_RX_SIG);
+    assert_int_equal(rx.sig.dropped[APQ_SIG_BAD_MAC], 1);
+    assert_int_equal(receive(&rx, frame, signed_frame(&robot_tx, buf, n, frame), &d, &len), APQ_WIRE_RX_SIG);
+    assert_int_equal(rx.sig.dropped[APQ_SIG_UNKNOWN_SENDER], 1);
+    assert_int_equal(receive(&rx, frame, signed_frame(NULL, buf, n, frame), &d, &len), APQ_WIRE_RX_SIG);
+    assert_int_equal(rx.sig.dropped[APQ_SIG_UNSIGNED], 1);
+    assert_int_equal(rx.sig.accepted, 2);
+    /* a keyless receiver (an image the KEY did not reach) takes no signed step */
+    assert_int_equal(receive(&keyless, frame, signed_frame(&tx, buf, n, frame), &d, &len), APQ_WIRE_RX_NO_KEY);
+    assert_int_equal(keyless.no_key, 1);
+    /* a signed frame of a wrong length is a bad length, keyed or not */
+    uint8_t p[APQ_FRAME_MAX_PAYLOAD];
+    memcpy(p, buf, n);
+    size_t sn = apq_wire_seal(&tx, p, n);
+    assert_int_equal(apq_wire_rx_open(&rx, p, sn - 1, &len), APQ_WIRE_RX_BAD_LEN);
+    assert_int_equal(apq_wire_rx_open(&keyless, p, sn + 1, &len), APQ_WIRE_RX_BAD_LEN);
+    p[0] = 'Z';
+    assert_int_equal(apq_wire_rx_open(&rx, p, sn, &len), APQ_WIRE_RX_BAD_TYPE);
+    /* KEY is never signed: its length only */
+    apq_wire_key_t km = {.key = key, .counter_base = BASE};
+    n = apq_wire_encode_key(p, &km);
+    assert_int_equal(apq_wire_rx_open(&rx, p, n, &len), APQ_WIRE_KEY);
+    assert_int_equal(apq_wire_rx_open(&rx, p, n + APQ_SIG_TRAILER_BYTES, &len), APQ_WIRE_RX_BAD_LEN);
+    assert_null(apq_wire_channel(APQ_WIRE_KEY));
+    assert_string_equal(apq_wire_channel(APQ_WIRE_STEP), "serial:STEP");
 }
 
 static void test_wrong_type_or_length_is_refused(void **state)
@@ -556,8 +777,8 @@ static void test_wrong_type_or_length_is_refused(void **state)
     buf[0] = 'Z';
     assert_int_equal(apq_wire_type(buf, n), -1);
     assert_int_equal(apq_wire_type(buf, 0), -1);
-    /* every message fits a frame, the REPORT being the largest */
-    assert_true(APQ_WIRE_MAX_LEN <= APQ_FRAME_MAX_PAYLOAD);
+    /* every message fits a frame signed, the REPORT being the largest */
+    assert_true(APQ_WIRE_MAX_LEN + APQ_SIG_TRAILER_BYTES <= APQ_FRAME_MAX_PAYLOAD);
     assert_int_equal(APQ_WIRE_MAX_LEN, APQ_WIRE_REPORT_LEN);
 }
 
@@ -578,6 +799,9 @@ int main(void)
         cmocka_unit_test(test_step_and_action_round_trip),
         cmocka_unit_test(test_config_ack_report_round_trip),
         cmocka_unit_test(test_wrong_type_or_length_is_refused),
+        cmocka_unit_test(test_signed_frames_round_trip),
+        cmocka_unit_test(test_signed_frame_with_a_flipped_bit_is_dropped_and_counted),
+        cmocka_unit_test(test_replayed_and_foreign_frames_are_dropped_and_counted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
