@@ -7,13 +7,16 @@
 #                        comparison (bare C LCM lockstep in two layouts, the
 #                        processes alone, the sim-run pipeline); BENCH_REPS
 #                        interleaved repetitions, medians with min-max
+#   make bench-sig       the per-message cost of signing the serial link's messages:
+#                        host ns and Cortex-M4 instructions under QEMU -icount (bench/sig_bench.sh;
+#                        also part of make bench)
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
 # Options (environment or make VAR=...): BENCH_REPS (7), BENCH_TRIALS (5000),
 # BENCH_ROUNDS (30000), BENCH_INIT (informed), BENCH_STRACE_TRIALS (2000),
 # BENCH_STRACE_INIT (informed).
 
-.PHONY: bench-strace
+.PHONY: bench-strace bench-sig sig-bench-arm-if-possible
 
 # A benchmark, not part of the system: linked against LCM and the generated
 # step_t/action_t only.
@@ -45,3 +48,17 @@ build/bench/apq_mapf_bench: bench/mapf_bench.c $(MAPF_BENCH_OBJ) build/.cflags
 	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< $(MAPF_BENCH_OBJ) $(CCD_LIBS) -lm -o $@
 
 bench: build/bench/apq_mapf_bench
+
+# Signing's per-message cost (issue 18): the host's (bench/sig_bench.c, the
+# codec and signing objects the bridge links) and the Cortex-M4's (the image
+# firmware/arm/sig_bench_arm.c under QEMU -icount, arm.mk's SIG_BENCH_ELF).
+build/bench/apq_sig_bench: bench/sig_bench.c $(FRAME_HOST_OBJ) $(SIG_OBJ) build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< $(FRAME_HOST_OBJ) $(SIG_OBJ) -o $@
+
+sig-bench-arm-if-possible:
+	@$(MAKE) -s $(SIG_BENCH_ELF) >/dev/null 2>&1 || echo "bench: no ARM signing benchmark image (the ARM toolchain is missing); its lines will be skipped"
+
+bench: build/bench/apq_sig_bench sig-bench-arm-if-possible
+bench-sig: build/bench/apq_sig_bench sig-bench-arm-if-possible ## the per-message cost of signing: host ns and Cortex-M4 instructions (QEMU -icount)
+	bench/sig_bench.sh

@@ -19,7 +19,9 @@
 #     between them;
 #  6. the re-send timer under loss (bench/resend.sh): lossless against
 #     --drop-rate 0.1 on every process, interleaved, and a 20 ms link where
-#     the kernel has netem.
+#     the kernel has netem;
+#  7. signing's per-message cost on the serial link's messages (bench/sig_bench.sh):
+#     host ns, and Cortex-M4 instructions under QEMU -icount.
 # Usage: bench/bench.sh [PORT]   (run by `make bench`; uses PORT .. PORT+8; BENCH_REPS=N)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -118,3 +120,4 @@ else
 fi
 bench/lockstep.sh "$port"
 bench/resend.sh "$port"
+bench/sig_bench.sh

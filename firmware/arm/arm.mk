@@ -209,9 +209,11 @@ SIZE_INPUTS = $(foreach m,$(ARM_MAPS),$(foreach d,$(call SIZE_ARM_DIRS_$(QSTORE)
   $(foreach q,32 16,$(patsubst %,$(call ARM_HOST_DIR,$(q),$(QSTORE))/$(m)/su/%.o,apq apq_multi apq_link rng sizes) \
     $(call HOST_LIB,$(q),$(m),$(QSTORE))))
 
-size: deps map-notes arm-toolchain $(SIZE_INPUTS) ## print flash, RAM and worst-case stack of the core of every map: host and ARM, Q 32 and 16 bits (QSTORE=dense|sparse)
+# The serial image of the store's vector map: the signing code's flash, RAM and stack.
+SIZE_UART_IMAGE = $(ARM_QDIR)/$(VEC_MAP)/apq_robot_uart.elf
+size: deps map-notes arm-toolchain $(SIZE_INPUTS) $(SIZE_UART_IMAGE) ## print flash, RAM and worst-case stack of the core of every map: host and ARM, Q 32 and 16 bits (QSTORE=dense|sparse), and the signing code's in the serial image
 	@python3 firmware/arm/size_report.py --store $(QSTORE) --maps "$(ARM_MAPS)" --part $(ARM_PART) --fit "$(ARM_FIT_LDS)" \
-	  --stack-reserve $(ARM_STACK) --entries "$(CORE_ENTRY)" --arm-prefix $(ARM_PREFIX)
+	  --stack-reserve $(ARM_STACK) --entries "$(CORE_ENTRY)" --arm-prefix $(ARM_PREFIX) --uart-image $(SIZE_UART_IMAGE)
 
 VEC_HOST_DIR := $(call ARM_HOST_DIR,$(QBITS),$(QSTORE))
 VEC_DIR := $(call vec_dir,$(QBITS),$(QSTORE))
@@ -224,6 +226,14 @@ VEC_ARM_DIR := $(if $(filter sparse,$(QSTORE)),build/arm-sparse$(call SPARSE_SFX
 test-firmware-arm: deps arm-toolchain qemu-arm-tool $(VEC_HOST_DIR)/apq_vecrun $(VEC_ARM_DIR)/$(VEC_MAP)/apq_vectors.elf ## replay the core's vectors (QSTORE, QBITS) on the host and on the Cortex-M4 under QEMU
 	$(VEC_HOST_DIR)/apq_vecrun
 	timeout 120 $(QEMU_ARM) $(QEMU_ARGS) -kernel $(VEC_ARM_DIR)/$(VEC_MAP)/apq_vectors.elf
+
+# The signing benchmark image (make bench, bench/sig_bench.sh): the instructions
+# of signing and verifying a serial message on the Cortex-M4, under QEMU -icount.
+SIG_BENCH_DIR := build/arm/$(VEC_MAP_dense)
+SIG_BENCH_ELF := $(SIG_BENCH_DIR)/apq_sig_bench.elf
+$(SIG_BENCH_ELF): $(patsubst %,$(SIG_BENCH_DIR)/obj/%.o,startup sig_bench_arm semihost apq_wire apq_sig apq_blake2s) firmware/arm/$(ARM_PART).ld
+	$(ARM_CC) $(ARM_LDFLAGS) -T$(ARM_PART).ld $(filter %.o,$^) -o $@
+	$(call forbid_heap_and_float,arm,$@)
 
 compare-qbits: build batch-q16 ## learning with 16- vs 32-bit Q tables: both maps, both inits, SEEDS (default 1-10)
 	@bash firmware/arm/compare_qbits.sh "$(or $(SEEDS),1-10)" "$(TRIALS)" "$(MAPS)"

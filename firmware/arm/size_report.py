@@ -12,7 +12,10 @@ For every map and Q width, for the host build and the Cortex-M4 build:
          from the linked image's prologues; recursion or a dynamic frame is
          an error (exit 1).
 and for ARM the robot image linked for the part and the RAM classes
-(fit-*.txt: the result of the link attempts).
+(fit-*.txt: the result of the link attempts). Then, with --uart-image, the
+message signing in the serial robot image (issue 18): the flash of
+apq_blake2s.o and apq_sig.o as linked (from the image's link map), the
+image's signing state in RAM (nm), and the stack of signing and verifying.
 Everything comes from the build products; nothing is hard-coded.
 """
 import argparse
@@ -264,6 +267,68 @@ def report_build(a, m, qbits, target):
     return row
 
 
+# ---- signing in the serial image ------------------------------------------------
+SIG_OBJS = ("apq_blake2s.o", "apq_sig.o")
+# port_uart.c's signing state: the receiver's check, the signer, the KEY taken
+SIG_STATE = ("sig_rx", "sig_tx", "run_key", "configured")
+
+
+def linked_sections(map_path):
+    """(section, size, object) of every input section the link kept."""
+    out, name, kept = [], None, False
+    for line in open(map_path):
+        if line.startswith("Linker script and memory map"):
+            kept = True
+            continue
+        if not kept:
+            continue
+        m = re.match(r"^ (\.\S+)\s*$", line)
+        if m:
+            name = m.group(1)
+            continue
+        m = re.match(r"^ (\.\S+)?\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+(\S+\.o)\s*$", line)
+        if m:
+            out.append((m.group(1) or name, int(m.group(2), 16), m.group(3)))
+        name = None
+    return out
+
+
+def report_signing(a):
+    elf = a.uart_image
+    d = os.path.dirname(elf)
+    secs = linked_sections(elf + ".map")
+    flash = {o: 0 for o in SIG_OBJS}
+    for sec, size, obj in secs:
+        base = os.path.basename(obj)
+        if base in flash and (sec.startswith(".text") or sec.startswith(".rodata")):
+            flash[base] += size
+    syms = nm_sizes(a.arm_prefix + "nm", elf)
+    state = {n: syms.get(n, 0) for n in SIG_STATE}
+    img = {l.split()[0]: int(l.split()[1]) for l in run([a.arm_prefix + "size", "-A", elf]).splitlines()
+           if len(l.split()) >= 2 and l.split()[1].isdigit()}
+    img_flash = sum(img.get(k, 0) for k in (".isr_vector", ".text", ".rodata", ".ARM.exidx"))
+    uart_objs = ("apq_sig", "apq_blake2s", "apq_wire", "apq_frame", "port_uart", "uart_stm32", "robot_fw",
+                 "robot_main_arm", "startup", "apq", "apq_multi", "apq_link", "rng", "apq_rom")
+    frames, _, edges = read_callgraph([f"{d}/obj/{n}.ci" for n in uart_objs if os.path.exists(f"{d}/obj/{n}.ci")])
+    lib_frames, lib_edges = disasm_frames(a.arm_prefix + "objdump", elf)
+    out = [f"== signing in the serial robot image {elf} (BLAKE2s-64 tags, firmware/apq_sig.h)"]
+    out.append(f"  flash  {sum(flash.values()):,} of the image's {img_flash:,}: "
+               + ", ".join(f"{o} {n:,}" for o, n in flash.items()) + " (.text+.rodata as linked)")
+    out.append(f"  RAM    signing state {sum(state.values()):,} of the image's .data+.bss "
+               f"{img.get('.data', 0) + img.get('.bss', 0):,}: " + ", ".join(f"{n} {b}" for n, b in state.items()))
+    parts = []
+    for e in ("apq_wire_seal", "apq_wire_rx_open"):
+        if e in frames:
+            b, path, _ = worst_stack(e, frames, edges, lib_frames, lib_edges, "signing")
+            parts.append(f"{e} {b} ({' > '.join(path)})")
+    out.append("  stack  sign, verify (bytes): " + "; ".join(parts))
+    if "Reset_Handler" in frames:
+        b, path, _ = worst_stack("Reset_Handler", frames, edges, lib_frames, lib_edges, "serial image")
+        out.append(f"         the serial image's worst case: Reset_Handler {b} + 32 (an exception frame) of a "
+                   f"{a.stack_reserve:,}-byte stack reserve; deepest path: {' > '.join(path)}")
+    print("\n".join(out))
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--maps", required=True)
@@ -274,6 +339,7 @@ def main():
     p.add_argument("--arm-prefix", default="arm-none-eabi-")
     p.add_argument("--vec-map", default="5x5")
     p.add_argument("--store", choices=("dense", "sparse"), default="dense")
+    p.add_argument("--uart-image", help="the serial robot image whose signing code to report")
     a = p.parse_args()
     maps = sorted(a.maps.split(), key=map_order)
     rows = []
@@ -294,6 +360,9 @@ def main():
         fits = " ".join(f"{ld}:{'yes' if s == 'ok' else 'NO'}" for ld, s in r.get("fits", []))
         print(f"{r['map']:{w}} {r['target']:6} {r['qbits']:>3} {r['text'] + r['rodata'] + r['rom']:>9,} {r['rom']:>8,}"
               f" {r['q']:>12,} {r['img_ram']:>12,} {st:>6}  {fits}")
+    if a.uart_image:
+        print()
+        report_signing(a)
     if errors:
         for e in errors:
             print("error:", e, file=sys.stderr)
