@@ -18,18 +18,10 @@
 
 #include <string.h>
 
+#include "apq_common.h"
 #include "fnv1a.h"
 
 #if APQ_LEARNER_MULTI
-
-int apq_params_check(const apq_params_t *p)
-{
-    if (p->alpha0 <= 0 || p->alpha0 > Q16_ONE) { return APQ_ERR_PARAM; }
-    if (p->epsilon0 < 0 || p->epsilon0 > Q16_ONE) { return APQ_ERR_PARAM; }
-    if (p->sample_len < 1 || p->sample_len > APQ_HISTORY_LEN) { return APQ_ERR_PARAM; }
-    if (p->informed > 1) { return APQ_ERR_PARAM; }
-    return APQ_OK;
-}
 
 /* ---- keys and hashing ---------------------------------------------------- */
 
@@ -41,9 +33,8 @@ static int state_in_range(uint64_t s) { return s < APQ_NUM_STATES_U64; }
 static inline uint32_t home_of(uint64_t key, uint32_t slots)
 {
     const uint64_t h = key * 11400714819323198485ull;
-    uint32_t bits = 0;
-    while ((1u << bits) < slots) { bits++; }
-    return (uint32_t)(h >> (64u - bits));
+    /* slots: a power of two known at compile time, so its log2 folds to a constant */
+    return (uint32_t)(h >> (64u - (uint32_t)__builtin_ctz(slots)));
 }
 
 #define STATE_PROBES (APQ_PROBE_MAX < APQ_STATE_SLOTS ? APQ_PROBE_MAX : APQ_STATE_SLOTS)
@@ -103,6 +94,11 @@ apq_state_t apq_state_of(const uint16_t pos[APQ_MAX_ROBOTS])
 /* The cell of robot r in joint state s. */
 static inline uint32_t cell_of(apq_state_t s, unsigned r)
 {
+    if (APQ_NUM_STATES_U64 <= UINT32_MAX) { /* 32-bit divisions: no __aeabi_uldivmod on the M4 */
+        uint32_t s32 = (uint32_t)s;
+        for (unsigned k = APQ_NUM_ROBOTS - 1u; k > r; k--) { s32 /= APQ_NUM_CELLS; }
+        return s32 % APQ_NUM_CELLS;
+    }
     for (unsigned k = APQ_NUM_ROBOTS - 1u; k > r; k--) { s /= APQ_NUM_CELLS; }
     return (uint32_t)(s % APQ_NUM_CELLS);
 }
@@ -147,7 +143,9 @@ typedef struct {
     q16_16_t init[APQ_NUM_ACTIONS]; /* Q_init(s, a), as stored and loaded */
 } view_t;
 
-static view_t view_of(const apq_agent_t *agent, apq_state_t s)
+/* State s read for robot `agent`, whose cell in s is own (the step knows it
+ * from the observation; view_of decodes it from s). */
+static view_t view_at(const apq_agent_t *agent, apq_state_t s, uint32_t own)
 {
     view_t v = {.s = s, .slot = -1};
     int32_t free_slot;
@@ -156,12 +154,16 @@ static view_t view_of(const apq_agent_t *agent, apq_state_t s)
         v.hist_bits = hist_of(agent, (uint32_t)v.slot);
         v.hist_len = agent->state_hist_len[v.slot];
     }
-    const uint32_t own = cell_of(s, agent->robot_id);
     for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
         /* equation 6: Q(s, <a_j, a_-j>) = Q_single(s_j, a_j) */
         v.init[a] = apq_q_load(apq_q_store(agent->params.informed ? apq_rom_single_q[agent->robot_id][own][a] : 0));
     }
     return v;
+}
+
+static view_t view_of(const apq_agent_t *agent, apq_state_t s)
+{
+    return view_at(agent, s, cell_of(s, agent->robot_id));
 }
 
 static inline q16_16_t value_at(const apq_agent_t *agent, const view_t *v, unsigned own, uint32_t others)
@@ -220,34 +222,13 @@ static void sampled_history(apq_agent_t *agent, const view_t *v, int64_t eu[APQ_
     utilities(agent, v, idx, l, eu);
 }
 
-static uint8_t choose_best(const int64_t eu[APQ_NUM_ACTIONS], rng_t *rng)
-{
-    int64_t best = eu[0];
-    for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] > best) { best = eu[a]; }
-    }
-    uint8_t ties[APQ_NUM_ACTIONS];
-    uint32_t nties = 0;
-    for (int a = 0; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] == best) { ties[nties++] = (uint8_t)a; }
-    }
-    if (nties == 1 || rng == NULL) { return ties[0]; }
-    return ties[rng_below(rng, nties)];
-}
-
 /* V(s): the best expected utility against the whole history, divided by
  * the total and rounded to nearest, half away from zero (apq.c's). */
 static q16_16_t state_value(const apq_agent_t *agent, const view_t *v)
 {
     int64_t eu[APQ_NUM_ACTIONS];
     const uint32_t total = whole_history(agent, v, eu);
-    int64_t best = eu[0];
-    for (int a = 1; a < APQ_NUM_ACTIONS; a++) {
-        if (eu[a] > best) { best = eu[a]; }
-    }
-    const uint64_t mag = (best >= 0 ? (uint64_t)best : -(uint64_t)best) + total / 2u;
-    const uint64_t quo = mag / total;
-    return q16_sat64(best >= 0 ? (int64_t)quo : -(int64_t)quo);
+    return apq_best_value(eu, total);
 }
 
 /* ---- writing ------------------------------------------------------------- */
@@ -290,9 +271,7 @@ static void learn(apq_agent_t *agent, apq_state_t s, unsigned own, uint32_t othe
         agent->value_q[vi] = apq_q_store(agent->params.informed ? apq_rom_single_q[agent->robot_id][cell][own] : 0);
         agent->values_used++;
     }
-    const q16_16_t old = apq_q_load(agent->value_q[vi]);
-    const int64_t delta = q16_round_shift(((int64_t)target - old) * alpha, Q16_FRAC_BITS);
-    agent->value_q[vi] = apq_q_store(q16_sat64((int64_t)old + delta));
+    agent->value_q[vi] = apq_q_store(apq_learned_value(apq_q_load(agent->value_q[vi]), target, alpha));
     agent->updates++;
     hist_set(agent, (uint32_t)si, (hist_of(agent, (uint32_t)si) << APQ_HIST_ENTRY_BITS) | others);
     if (agent->state_hist_len[si] < APQ_HISTORY_LEN) { agent->state_hist_len[si]++; }
@@ -305,22 +284,10 @@ int apq_init(apq_agent_t *agent, uint8_t robot_id, const apq_params_t *params, u
     if (robot_id >= APQ_NUM_ROBOTS || apq_params_check(params) != APQ_OK) { return APQ_ERR_PARAM; }
     memset(agent, 0, sizeof(*agent));
     agent->robot_id = robot_id;
-    agent->params.alpha0 = params->alpha0;
-    agent->params.alpha_decay_trials = params->alpha_decay_trials;
-    agent->params.epsilon0 = params->epsilon0;
-    agent->params.epsilon_decay_trials = params->epsilon_decay_trials;
-    agent->params.sample_len = params->sample_len;
-    agent->params.informed = params->informed;
+    apq_params_copy(&agent->params, params);
     rng_seed(&agent->rng, seed);
     for (uint32_t i = 0; i < APQ_STATE_SLOTS; i++) { agent->state_key[i] = APQ_KEY_FREE; }
     return APQ_OK;
-}
-
-q16_16_t apq_schedule(q16_16_t x0, uint32_t decay_trials, uint32_t trial)
-{
-    if (decay_trials == 0) { return x0; }
-    const int64_t num = (int64_t)x0 * decay_trials, den = (int64_t)decay_trials + trial;
-    return (q16_16_t)(num >= 0 ? (num + den / 2) / den : q16_div_round(num, den));
 }
 
 uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
@@ -329,7 +296,7 @@ uint8_t apq_greedy_action(const apq_agent_t *agent, apq_state_t state)
     const view_t v = view_of(agent, state);
     int64_t eu[APQ_NUM_ACTIONS];
     whole_history(agent, &v, eu);
-    return choose_best(eu, NULL);
+    return apq_choose_best(eu, NULL);
 }
 
 uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t eu[APQ_NUM_ACTIONS],
@@ -338,58 +305,48 @@ uint8_t apq_greedy_explain(const apq_agent_t *agent, apq_state_t state, int64_t 
     const view_t v = view_of(agent, state);
     *total = whole_history(agent, &v, eu);
     *hist_len = v.hist_len;
-    return choose_best(eu, NULL);
-}
-
-static int obs_valid(const apq_obs_t *obs)
-{
-    if (obs->mode > APQ_MODE_EVAL) { return 0; }
-    for (unsigned r = 0; r < APQ_NUM_ROBOTS; r++) {
-        if (obs->pos[r] >= APQ_NUM_CELLS) { return 0; }
-        if (!(obs->flags & APQ_FLAG_TRIAL_START) && obs->last_action[r] >= APQ_NUM_ACTIONS) { return 0; }
-    }
-    return 1;
+    return apq_choose_best(eu, NULL);
 }
 
 uint8_t apq_step(apq_agent_t *agent, const apq_obs_t *obs)
 {
-    if (obs->flags & APQ_FLAG_SHUTDOWN) {
-        agent->have_prev = 0;
-        return APQ_ACTION_NONE;
-    }
-    if (!obs_valid(obs)) {
-        agent->invalid_obs++;
-        return APQ_ACTION_INVALID;
-    }
+    const int screened = apq_step_screen(agent, obs);
+    if (screened >= 0) { return (uint8_t)screened; }
     const unsigned me = agent->robot_id;
     const apq_state_t state = apq_state_of(obs->pos);
     const int learning = obs->mode == APQ_MODE_LEARN;
+    /* s' read once, for V(s') and to act, unless the update wrote to it. */
+    view_t v;
+    int have_view = 0;
 
     if (learning && !(obs->flags & APQ_FLAG_TRIAL_START) && agent->have_prev) {
         if (obs->last_action[me] != agent->prev_action) { agent->action_mismatches++; }
         const q16_16_t alpha = apq_schedule(agent->params.alpha0, agent->params.alpha_decay_trials, obs->trial);
         q16_16_t target = obs->reward[me];
         if (!(obs->flags & APQ_FLAG_GOAL)) {
-            const view_t next = view_of(agent, state);
-            target = q16_add(target, q16_mul(APQ_GAMMA_Q16, state_value(agent, &next)));
+            v = view_at(agent, state, obs->pos[me]);
+            have_view = 1;
+            target = q16_add(target, q16_mul(APQ_GAMMA_Q16, state_value(agent, &v)));
         }
         learn(agent, agent->prev_state, agent->prev_action, others_of(me, obs->last_action), target, alpha);
+        if (agent->prev_state == state) { have_view = 0; } /* its history just grew */
     }
     agent->have_prev = 0;
     if (obs->flags & APQ_FLAG_TRIAL_END) { return APQ_ACTION_NONE; }
+    if (!have_view) { v = view_at(agent, state, obs->pos[me]); }
 
     uint8_t action;
+    int64_t eu[APQ_NUM_ACTIONS];
     if (!learning) {
-        action = apq_greedy_action(agent, state);
+        whole_history(agent, &v, eu);
+        action = apq_choose_best(eu, NULL);
     } else {
         const q16_16_t eps = apq_schedule(agent->params.epsilon0, agent->params.epsilon_decay_trials, obs->trial);
         if (rng_chance_q16(&agent->rng, eps)) {
             action = (uint8_t)rng_below(&agent->rng, APQ_NUM_ACTIONS);
         } else {
-            const view_t v = view_of(agent, state);
-            int64_t eu[APQ_NUM_ACTIONS];
             sampled_history(agent, &v, eu);
-            action = choose_best(eu, &agent->rng);
+            action = apq_choose_best(eu, &agent->rng);
         }
         agent->have_prev = 1;
         agent->prev_state = state;
