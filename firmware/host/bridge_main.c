@@ -20,7 +20,16 @@
  * in flight are absorbed, and a re-send of a step already answered goes to
  * the image, which answers it again from its apq_link cache. With the
  * --wire-* options the bridge drops, corrupts and inserts bytes on the line,
- * each direction from its own seeded stream. */
+ * each direction from its own seeded stream.
+ *
+ * Signing (apq_wire.h, version 5): with the run's key (--key-file) the
+ * bridge sends the image a KEY frame (the key and a counter base, this
+ * host's clock in microseconds) before each CONFIG; the serial line is the
+ * robot's private link and the key never goes on the LCM bus. Every other
+ * frame is then signed, each send and re-send with a new counter: the
+ * bridge's as APQ_SIG_SENDER_BRIDGE, and it takes only the image's signed as
+ * its robot id; drops are counted on both ends (the image's in its REPORT).
+ * Without a key (--insecure) no KEY goes out and the link is unsigned. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
@@ -67,6 +76,10 @@ typedef struct {
     /* the line */
     int fd;
     apq_frame_dec_t dec;
+    int keyed;                /* the run's key signs the line (rl.sig.keyed) */
+    apq_wire_key_t key_msg;   /* what KEY carries */
+    apq_sig_tx_t sig_tx;      /* the bridge's signer on the line */
+    apq_wire_rx_t sig_rx;     /* the check of the image's frames */
     uint64_t bad_type, bad_len, frames_sent;
     /* QEMU */
     pid_t qemu_pid;
@@ -76,8 +89,7 @@ typedef struct {
     int qemu_status;
     /* the step in flight */
     int64_t inflight_seq;
-    uint8_t inflight_frame[APQ_FRAME_MAX_WIRE];
-    size_t inflight_len;
+    uint8_t inflight_msg[APQ_WIRE_STEP_LEN]; /* unsigned: each send is signed anew */
     double inflight_sent, resend_s;
     uint64_t serial_resends, sim_resends_absorbed;
     int64_t answered_seq; /* the last seq the image answered: the step after it is new */
@@ -174,9 +186,15 @@ static void send_frame(bridge_t *b, const uint8_t *frame, size_t len)
     }
 }
 
-static size_t frame_of(const uint8_t *payload, size_t len, uint8_t *frame)
+/* Sign (in a keyed run) and send the message msg[0..len): each call signs
+ * with the next counter, so a re-send is never taken for a replay. */
+static void send_msg(bridge_t *b, const uint8_t *msg, size_t len)
 {
-    return apq_frame_encode(payload, len, frame, APQ_FRAME_MAX_WIRE);
+    uint8_t payload[APQ_FRAME_MAX_PAYLOAD], frame[APQ_FRAME_MAX_WIRE];
+    memcpy(payload, msg, len);
+    len = apq_wire_seal(b->keyed ? &b->sig_tx : NULL, payload, len);
+    size_t n = apq_frame_encode(payload, len, frame, sizeof frame);
+    if (n > 0) { send_frame(b, frame, n); }
 }
 
 /* ---- QEMU ---------------------------------------------------------------------- */
@@ -427,16 +445,24 @@ static void send_report(bridge_t *b, const apq_wire_report_t *r)
                                                      : APQ_ROBOT_REPORT_T_STORE_UNKNOWN,
         .store_capacity = r->store_capacity, .store_used = r->store_used, .skipped_updates = r->skipped_updates,
         .agent_bytes = r->agent_bytes, .value_capacity = r->value_capacity, .values_used = r->values_used};
-    robot_lcm_send_report(&b->rl, &a);
+    /* the serial link's signature counts, both ends, into the record (robot_lcm.h) */
+    const apq_wire_counters_t *w = &r->wire;
+    const apq_sig_rx_t *g = &b->sig_rx.sig;
+    robot_lcm_account_t acc = a;
+    acc.serial_sig[APQ_SIG_OK] = w->sig_accepted + g->accepted;
+    acc.serial_sig[APQ_SIG_UNSIGNED] = w->sig_unsigned + g->dropped[APQ_SIG_UNSIGNED];
+    acc.serial_sig[APQ_SIG_BAD_MAC] = w->sig_bad_mac + g->dropped[APQ_SIG_BAD_MAC];
+    acc.serial_sig[APQ_SIG_UNKNOWN_SENDER] = w->sig_unknown_sender + g->dropped[APQ_SIG_UNKNOWN_SENDER];
+    acc.serial_sig[APQ_SIG_REPLAYED] = w->sig_replayed + g->dropped[APQ_SIG_REPLAYED];
+    robot_lcm_send_report(&b->rl, &acc);
 }
 
 static void forward_step(bridge_t *b, int64_t seq, const apq_obs_t *obs, double now)
 {
-    uint8_t payload[APQ_WIRE_STEP_LEN];
-    b->inflight_len = frame_of(payload, apq_wire_encode_step(payload, seq, obs), b->inflight_frame);
+    apq_wire_encode_step(b->inflight_msg, seq, obs);
     b->inflight_seq = seq;
     b->inflight_sent = now;
-    send_frame(b, b->inflight_frame, b->inflight_len);
+    send_msg(b, b->inflight_msg, APQ_WIRE_STEP_LEN);
 }
 
 /* The steps the last LCM message brought, to the image. */
@@ -458,11 +484,20 @@ static void on_steps(bridge_t *b)
 
 /* ---- frames from the image ---------------------------------------------------------- */
 
+/* The message in a payload from the image (its length, the trailer cut
+ * off), 0 when it is dropped (and counted). */
+static size_t open_payload(bridge_t *b, const uint8_t *p, size_t n)
+{
+    size_t len = 0;
+    int type = apq_wire_rx_open(&b->sig_rx, p, n, &len);
+    if (type == APQ_WIRE_RX_BAD_TYPE || type == APQ_WIRE_KEY) { b->bad_type++; return 0; } /* only the bridge sends KEY */
+    if (type == APQ_WIRE_RX_BAD_LEN) { b->bad_len++; return 0; }
+    return type < 0 ? 0 : len; /* a signature drop or a signed frame without a key: in sig_rx */
+}
+
 static void on_payload(bridge_t *b, const uint8_t *p, size_t n)
 {
-    int type = apq_wire_type(p, n);
-    if (type == -1) { b->bad_type++; return; }
-    if (type == -2) { b->bad_len++; return; }
+    if ((n = open_payload(b, p, n)) == 0) { return; }
     int64_t seq;
     uint8_t action;
     apq_wire_report_t r;
@@ -508,6 +543,7 @@ static int same_config(const apq_wire_config_t *a, const apq_wire_config_t *c)
 static void on_boot_payload(bridge_t *b, const uint8_t *p, size_t n)
 {
     apq_wire_ack_t ack;
+    if ((n = open_payload(b, p, n)) == 0) { return; }
     if (apq_wire_decode_ack(p, n, &ack) != 0) {
         b->bad_type++;
         return;
@@ -525,22 +561,40 @@ static void on_boot_payload(bridge_t *b, const uint8_t *p, size_t n)
     }
 }
 
-/* CONFIG until the image answers; 0 ok, else the exit code. */
+/* The key of the line: the run's, and a counter base above every counter
+ * of an earlier boot of the image (this host's clock in microseconds). */
+static void key_line(bridge_t *b)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    b->key_msg.key = b->rl.sig.tx.key;
+    b->key_msg.counter_base = (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+    apq_sig_tx_init(&b->sig_tx, &b->key_msg.key, APQ_SIG_SENDER_BRIDGE, b->key_msg.counter_base);
+    apq_wire_rx_key(&b->sig_rx, &b->key_msg.key, APQ_SIG_SENDER_BIT(b->config.robot_id), b->key_msg.counter_base);
+}
+
+/* KEY (keyed runs) and CONFIG until the image answers; 0 ok, else the exit code. */
 static int configure(bridge_t *b, double timeout)
 {
-    uint8_t payload[APQ_WIRE_CONFIG_LEN], frame[APQ_FRAME_MAX_WIRE];
-    size_t len = frame_of(payload, apq_wire_encode_config(payload, &b->config), frame);
+    uint8_t config[APQ_WIRE_CONFIG_LEN], key[APQ_WIRE_KEY_LEN], frame[APQ_FRAME_MAX_WIRE];
+    apq_wire_encode_config(config, &b->config);
+    size_t key_len = 0;
+    if (b->keyed) {
+        key_line(b);
+        key_len = apq_frame_encode(key, apq_wire_encode_key(key, &b->key_msg), frame, sizeof frame);
+    }
     double deadline = proc_now() + timeout, next = 0;
     while (b->ack_state == 0 && !b->rl.fatal && !proc_stop_requested) {
         double now = proc_now();
         if (now > deadline) {
-            fprintf(stderr, "%s: robot %u: the image did not answer its configuration within %.1f s "
-                            "(is it the serial robot image apq_robot_uart.elf?)\n",
-                    b->prog, b->config.robot_id, timeout);
+            fprintf(stderr, "%s: robot %u: the image did not answer its %sconfiguration within %.1f s "
+                            "(is it the serial robot image apq_robot_uart.elf, of serial wire version %d?)\n",
+                    b->prog, b->config.robot_id, b->keyed ? "key and " : "", timeout, APQ_WIRE_VERSION);
             return 1;
         }
         if (now >= next) {
-            send_frame(b, frame, len);
+            if (key_len > 0) { send_frame(b, frame, key_len); } /* the key goes on the serial line only */
+            send_msg(b, config, sizeof config);
             next = now + 0.1;
         }
         struct pollfd p[2] = {{.fd = b->fd, .events = POLLIN}, {.fd = b->qemu_err_fd, .events = POLLIN}};
@@ -621,6 +675,8 @@ static int bridge_setup(bridge_t *b, proc_values_t *v, proc_buses_t *buses, int 
     wire_fault_init(&b->wire_tx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id);
     wire_fault_init(&b->wire_rx, wire_drop, wire_corrupt, wire_noise, wire_seed * 4 + 2 * (uint64_t)id + 1);
     apq_frame_dec_init(&b->dec);
+    apq_wire_rx_init(&b->sig_rx);
+    b->keyed = b->rl.sig.keyed;
     return BRIDGE_GO_ON;
 }
 
@@ -671,7 +727,7 @@ static int bridge_serve(bridge_t *b)
         if (b->inflight_seq != 0 && now - b->inflight_sent >= b->resend_s) {
             b->serial_resends++;
             b->inflight_sent = now;
-            send_frame(b, b->inflight_frame, b->inflight_len);
+            send_msg(b, b->inflight_msg, APQ_WIRE_STEP_LEN);
         }
         int wait_ms = 100;
         if (b->inflight_seq != 0) {
@@ -725,7 +781,18 @@ static void bridge_print_account(const bridge_t *b)
                 id, w->frames_ok, w->bad_crc + w->bad_cobs + w->runt + w->oversize + w->bad_type + w->bad_len +
                 w->unconfigured, w->bad_crc, w->bad_cobs, w->runt, w->oversize, w->bad_type, w->bad_len,
                 w->uart_overrun, w->unconfigured, w->unsynced);
+        fprintf(stderr, "robot %u: serial: image %s, accepted %" PRIu32 " signed frames, dropped %" PRIu32
+                        " unsigned, %" PRIu32 " bad MAC, %" PRIu32 " unknown sender, %" PRIu32 " replayed, %" PRIu32
+                        " without a key\n",
+                id, w->keyed ? "keyed" : "unkeyed", w->sig_accepted, w->sig_unsigned, w->sig_bad_mac,
+                w->sig_unknown_sender, w->sig_replayed, w->sig_no_key);
     }
+    const apq_sig_rx_t *g = &b->sig_rx.sig;
+    fprintf(stderr, "robot %u: serial: bridge %s, accepted %" PRIu32 " signed frames, dropped %" PRIu32
+                    " unsigned, %" PRIu32 " bad MAC, %" PRIu32 " unknown sender, %" PRIu32 " replayed, %" PRIu32
+                    " without a key\n",
+            id, b->keyed ? "keyed" : "unkeyed", g->accepted, g->dropped[APQ_SIG_UNSIGNED], g->dropped[APQ_SIG_BAD_MAC],
+            g->dropped[APQ_SIG_UNKNOWN_SENDER], g->dropped[APQ_SIG_REPLAYED], b->sig_rx.no_key);
     fprintf(stderr, "robot %u: serial: bridge sent %" PRIu64 " frames (%" PRIu64 " serial re-sends, %" PRIu64
                     " simulator re-sends absorbed), received %" PRIu32 ", dropped %" PRIu64
                     " (crc %" PRIu32 ", cobs %" PRIu32 ", runt %" PRIu32 ", oversize %" PRIu32 ", type %" PRIu64

@@ -224,11 +224,12 @@ void robot_lcm_send_report(robot_lcm_t *l, const robot_lcm_account_t *a)
     const apq_sig_rx_t *rx = &l->sig.rx;
     m.sig_keyed = (int8_t)l->sig.keyed;
     m.sig_insecure = (int8_t)l->sig.insecure;
-    m.sig_accepted = (int32_t)rx->accepted;
-    m.sig_unsigned = (int32_t)rx->dropped[APQ_SIG_UNSIGNED];
-    m.sig_bad_mac = (int32_t)rx->dropped[APQ_SIG_BAD_MAC];
-    m.sig_unknown_sender = (int32_t)rx->dropped[APQ_SIG_UNKNOWN_SENDER];
-    m.sig_replayed = (int32_t)rx->dropped[APQ_SIG_REPLAYED];
+    const uint32_t *ser = a->serial_sig; /* a bridge's serial link (0 for a host robot) */
+    m.sig_accepted = (int32_t)(rx->accepted + ser[APQ_SIG_OK]);
+    m.sig_unsigned = (int32_t)(rx->dropped[APQ_SIG_UNSIGNED] + ser[APQ_SIG_UNSIGNED]);
+    m.sig_bad_mac = (int32_t)(rx->dropped[APQ_SIG_BAD_MAC] + ser[APQ_SIG_BAD_MAC]);
+    m.sig_unknown_sender = (int32_t)(rx->dropped[APQ_SIG_UNKNOWN_SENDER] + ser[APQ_SIG_UNKNOWN_SENDER]);
+    m.sig_replayed = (int32_t)(rx->dropped[APQ_SIG_REPLAYED] + ser[APQ_SIG_REPLAYED]);
     uint8_t buf[256 + APQ_SIG_TRAILER_BYTES];
     int len = apq_robot_report_t_encode(buf, 0, (int)sizeof buf - APQ_SIG_TRAILER_BYTES, &m);
     publish_faulty(l, l->ch_robot, buf, len, sizeof buf);

@@ -78,6 +78,11 @@ typedef struct {
     uint32_t store_capacity, store_used;
     uint64_t skipped_updates, agent_bytes;
     uint32_t value_capacity, values_used; /* STORE_VALUES's, else 0 */
+    /* A bridge: the signature counts of the serial link's two receivers (the
+     * image's, from its REPORT, and the bridge's own), by apq_sig_verdict_t
+     * (APQ_SIG_OK: accepted); the record states them added to the LCM
+     * receiver's. All 0 for a host robot. */
+    uint32_t serial_sig[APQ_SIG_VERDICTS];
 } robot_lcm_account_t;
 
 /* Open the step and answer buses and name the channels; 0, or -1 after a message. */

@@ -9,8 +9,10 @@ whose dense robot does not fit the part; the image's report carries its store
 account as a host robot's does. The bridge refuses a missing image or QEMU
 and a run it cannot serve with a clear message, a world with other ROM values
 than the image's as a host robot does, and QEMU never outlives it.
-Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
-Ports 7954-7968."""
+The runs are keyed (--key-file, issue 18): the bridge hands the image the
+key over the serial line and every frame is signed; --insecure runs the
+image unsigned. Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
+Ports 7954-7968, 7973, 7974."""
 import json
 import os
 import re
@@ -18,6 +20,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import stat
 import tempfile
 import time
 from pathlib import Path
@@ -30,8 +33,22 @@ from harness import (REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
 # The sparse store's 23x23 image (512 slots): the dense 23x23 robot needs 18.75 MB.
-APQ_FRAME_MAX_WIRE = 121  # firmware/apq_frame.h: the longest frame with both delimiters
+APQ_FRAME_MAX_WIRE = 177  # firmware/apq_frame.h: the longest frame with both delimiters (a signed REPORT)
 SPARSE_IMAGE = REPO / "build/arm-sparse/23x23/apq_robot_uart.elf"
+
+
+def _make_key_file():
+    """The run key of this module's runs: 32 random bytes, mode 0600 (proc/proc_key.h)."""
+    d = Path(tempfile.mkdtemp(prefix="apq-qemu-key-"))
+    path = d / "run.key"
+    path.write_bytes(os.urandom(32))
+    path.chmod(stat.S_IRUSR | stat.S_IWUSR)
+    return path
+
+
+KEY_FILE = _make_key_file()
+KEYED = ("--key-file", str(KEY_FILE))
+INSECURE = ("--insecure",)
 
 
 def need_qemu():
@@ -65,29 +82,29 @@ def sparse_image():
     return SPARSE_IMAGE
 
 
-def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20):
+def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20, auth=KEYED):
     return [str(BRIDGE), "--id", str(rid), "--init", init, "--seed", str(seed), "--image", str(image_path),
-            "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *extra]
+            "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *auth, *extra]
 
 
-def host_cmd(port, rid, init, seed, run_id=1, idle=20, map_name="5x5"):
+def host_cmd(port, rid, init, seed, run_id=1, idle=20, map_name="5x5", auth=KEYED):
     return [str(robot_bin(map_name)), "--id", str(rid), "--init", init, "--seed", str(seed),
-            "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
+            "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id), *auth]
 
 
-def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id, map_name="5x5", image_path=IMAGE):
+def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id, map_name="5x5", image_path=IMAGE, auth=KEYED):
     if kind == "host":
-        return host_cmd(port, rid, init, seed, run_id, map_name=map_name)
+        return host_cmd(port, rid, init, seed, run_id, map_name=map_name, auth=auth)
     if kind == "qemu":
-        return bridge_cmd(port, rid, init, seed, bridge_extra, image_path=image_path, run_id=run_id)
+        return bridge_cmd(port, rid, init, seed, bridge_extra, image_path=image_path, run_id=run_id, auth=auth)
     # a serial device: the bridge as it would serve a board
-    cmd = bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id)
+    cmd = bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id, auth=auth)
     i = cmd.index("--image")
     return cmd[:i] + ["--device", kind] + cmd[i + 2:]
 
 
 def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1, map_name="5x5",
-              image_path=IMAGE, sim_extra=()):
+              image_path=IMAGE, sim_extra=(), auth=KEYED):
     """harness.run_system with robot i a bridge+QEMU (image_path) when kinds[i] == "qemu",
     or the bridge on the serial device kinds[i] when it is a path; host robots
     are the dense build/maps/<map_name>/apq_robot. The records come from the
@@ -95,14 +112,14 @@ def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run
     listener = Listener(port, run_id=run_id)
     tmp = tempfile.mkdtemp(prefix="apq-records-")
     log = Path(tmp) / "records.lcmlog"
-    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id, map_name, image_path),
+    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id, map_name, image_path, auth),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
               for i, k in enumerate(kinds)]
     # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
                             "--seed", str(seed),
                             "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
-                            "--records-log", str(log), *sim_extra],
+                            "--records-log", str(log), *auth, *sim_extra],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     res = finish_run(sim, robots, listener, log, timeout, robot_grace=20)
     shutil.rmtree(tmp, ignore_errors=True)
@@ -148,7 +165,7 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     mixed = run_mixed(7960, ("host", "qemu"), init, seed, trials)
     assert mixed.sim_rc == 0, mixed.sim_err
     assert mixed.robot_rcs == [0, 0], mixed.robot_errs
-    host = run_system(7961, init=init, seed=seed, trials=trials)
+    host = run_system(7961, init=init, seed=seed, trials=trials, sim_extra=KEYED, robot_extra=KEYED)
     assert host.sim_rc == 0, host.sim_err
     assert len(mixed.rec.trials) == trials
     assert trial_key(mixed.rec) == trial_key(host.rec)
@@ -167,6 +184,46 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     assert q.agent_bytes == image_agent_bytes(mixed.robot_errs[1]) > 0
     assert "QEMU netduinoplus2 image" in mixed.robot_errs[1]
     assert serial_counts(mixed.robot_errs[1]) == (0, 0)  # a clean line loses nothing
+    # keyed: the image took the key over the line, every frame both ways signed and taken
+    image_sig, bridge_sig = sig_counts(mixed.robot_errs[1])
+    assert image_sig["state"] == bridge_sig["state"] == "keyed", mixed.robot_errs[1]
+    assert image_sig["accepted"] >= q.steps_answered + 1 and bridge_sig["accepted"] >= q.steps_answered + 1
+    assert not any(image_sig[k] or bridge_sig[k] for k in SIG_DROPS), mixed.robot_errs[1]
+    # the ROBOT record states the LCM and serial receivers' counts together
+    assert (q.sig_keyed, q.sig_unsigned, q.sig_bad_mac, q.sig_unknown_sender, q.sig_replayed) == (1, 0, 0, 0, 0)
+    assert q.sig_accepted - image_sig["accepted"] - bridge_sig["accepted"] >= q.steps_answered  # each step heard on LCM
+    assert str(KEY_FILE.read_bytes().hex()) not in mixed.robot_errs[1]  # the key is never printed
+
+
+SIG_DROPS = ("unsigned", "bad_mac", "unknown_sender", "replayed", "no_key")
+
+
+def sig_counts(err):
+    """The serial link's signature counts, the image's and the bridge's, from the bridge's end lines."""
+    pat = (r"serial: {} (keyed|unkeyed), accepted (\d+) signed frames, dropped (\d+) unsigned, (\d+) bad MAC, "
+           r"(\d+) unknown sender, (\d+) replayed, (\d+) without a key")
+    out = []
+    for who in ("image", "bridge"):
+        m = re.search(pat.format(who), err)
+        assert m, err
+        out.append(dict(state=m.group(1), accepted=int(m.group(2)),
+                        **{k: int(v) for k, v in zip(SIG_DROPS, m.groups()[2:])}))
+    return out
+
+
+def test_an_insecure_bridge_runs_the_image_unsigned(image):
+    """--insecure everywhere: no KEY on the line, the image runs unsigned and
+    learns what the batch runner learns; nothing is counted as a drop."""
+    init, seed, trials = "informed", 2, 20
+    res = run_mixed(7974, ("host", "qemu"), init, seed, trials, auth=INSECURE)
+    assert res.sim_rc == 0, res.sim_err
+    assert res.robot_rcs == [0, 0], res.robot_errs
+    assert batch_run("5x5", init, seed, trials)[1] == res.checksums()
+    image_sig, bridge_sig = sig_counts(res.robot_errs[1])
+    assert image_sig["state"] == bridge_sig["state"] == "unkeyed"
+    assert image_sig["accepted"] == bridge_sig["accepted"] == 0
+    assert not any(image_sig[k] or bridge_sig[k] for k in SIG_DROPS), res.robot_errs[1]
+    assert res.rec.reports[1].sig_keyed == 0
 
 
 def test_the_qemu_robot_answers_policy_queries_as_the_batch_runner(image, tmp_path):
@@ -207,7 +264,8 @@ def test_sparse_qemu_robot_on_23x23_gives_the_host_robots_run(sparse_image):
     mixed = run_mixed(7957, ("host", "qemu"), init, seed, trials, map_name="23x23", image_path=sparse_image)
     assert mixed.sim_rc == 0, mixed.sim_err
     assert mixed.robot_rcs == [0, 0], mixed.robot_errs
-    host = run_system(7958, map_file="maps/23x23.map", map_name="23x23", init=init, seed=seed, trials=trials)
+    host = run_system(7958, map_file="maps/23x23.map", map_name="23x23", init=init, seed=seed, trials=trials,
+                      sim_extra=KEYED, robot_extra=KEYED)
     assert host.sim_rc == 0, host.sim_err
     assert len(mixed.rec.trials) == trials
     assert trial_key(mixed.rec) == trial_key(host.rec)
@@ -352,7 +410,7 @@ def test_image_built_for_another_map_refuses(image):
     bridge = subprocess.Popen(bridge_cmd(7966, 1, "informed", 1), stderr=subprocess.PIPE, text=True)
     robot0 = subprocess.Popen(host_cmd(7966, 0, "informed", 1, idle=5), stderr=subprocess.DEVNULL)
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "tests/maps/wall5x5.map"), "--trials", "10",
-                            "--startup-timeout", "10", "--lcm-url", lcm_url(7966), "--progress", "0"],
+                            "--startup-timeout", "10", "--lcm-url", lcm_url(7966), "--progress", "0", *KEYED],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         err = bridge.communicate(timeout=60)[1]
@@ -390,7 +448,9 @@ def test_image_refuses_a_world_its_rom_was_not_built_for_as_a_host_robot_does(im
     refuses a step of another world before the image learns from it: exit 2,
     with the text a host robot gives for the same world."""
     why = {}
-    for kind, cmd in (("host", host_cmd(7954, 0, "informed", 1)), ("qemu", bridge_cmd(7954, 0, "informed", 1))):
+    # FakeSimulator's steps are unsigned: --insecure robots (the image then runs unsigned)
+    for kind, cmd in (("host", host_cmd(7954, 0, "informed", 1, auth=INSECURE)),
+                      ("qemu", bridge_cmd(7954, 0, "informed", 1, auth=INSECURE))):
         rc, err, answers, hellos = refusal_or_answer(cmd, 7954, world)
         assert rc == 2, (kind, err)
         assert not answers, (kind, err)  # nothing answered, nothing learned
@@ -403,7 +463,7 @@ def test_image_refuses_a_world_its_rom_was_not_built_for_as_a_host_robot_does(im
 
 
 def test_image_answers_the_world_its_rom_was_built_for_and_states_it(image):
-    rc, err, answers, _ = refusal_or_answer(bridge_cmd(7955, 0, "informed", 1), 7955, ROM_5X5)
+    rc, err, answers, _ = refusal_or_answer(bridge_cmd(7955, 0, "informed", 1, auth=INSECURE), 7955, ROM_5X5)
     assert answers, err
     assert (answers[0].rom_gamma_q16, answers[0].rom_success_q16, answers[0].rom_reward_step_q16) == ROM_5X5
     assert rc == 0, err
@@ -424,7 +484,7 @@ def test_simulator_and_qemu_robots_refuse_each_other_when_the_rom_was_built_for_
             p.wait()
         raise
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
-                            "--lcm-url", lcm_url(port), "--progress", "0"],
+                            "--lcm-url", lcm_url(port), "--progress", "0", *KEYED],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     with reaped(sim, robots):
         sim_err, robot_errs = wait_all(sim, robots, 60, 40)
