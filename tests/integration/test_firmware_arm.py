@@ -80,6 +80,48 @@ def test_make_size_reports_every_build(arm):
     assert "DOES NOT LINK" in out  # 23x23 on the part, said so
 
 
+def test_make_size_reports_the_signing_code_of_the_serial_image(arm):
+    """Issue 18: the serial image signs and verifies with the host's code
+    (apq_sig.c, apq_blake2s.c); make size states its flash, RAM and stack."""
+    out = make("size").stdout
+    m = re.search(r"^  flash  ([\d,]+) of the image's ([\d,]+): apq_blake2s.o ([\d,]+), apq_sig.o ([\d,]+)", out, re.M)
+    assert m, out[-3000:]
+    total, image, blake, sig = (int(g.replace(",", "")) for g in m.groups())
+    assert total == blake + sig and 0 < blake and 0 < sig and total < image
+    assert re.search(r"^  RAM    signing state \d+ .* sig_rx \d+, sig_tx \d+", out, re.M), out[-3000:]
+    assert re.search(r"^  stack  sign, verify \(bytes\): apq_wire_seal \d+ .*apq_wire_rx_open \d+", out, re.M)
+    syms = nm(arm / "arm/5x5/apq_robot_uart.elf")
+    for f in ("apq_sig_accept", "apq_sig_sign", "apq_blake2s_update", "apq_wire_rx_open"):
+        assert re.search(rf" [Tt] {f}$", syms, re.M), f
+    assert not BANNED.findall(syms)
+
+
+def test_signing_cost_on_the_cortex_m4_is_counted_in_instructions(arm):
+    """make bench's ARM line (firmware/arm/sig_bench_arm.c): under QEMU -icount
+    the instruction counts do not depend on the virtual clock's rate (the
+    SysTick calibration cancels it), and grow with the message."""
+    if shutil.which("qemu-system-arm") is None:
+        pytest.skip("qemu-system-arm not installed")
+    make("build/arm/5x5/apq_sig_bench.elf")
+    counts = []
+    for shift in (2, 4):
+        r = subprocess.run(["qemu-system-arm", "-M", "netduinoplus2", "-display", "none", "-monitor", "none",
+                            "-serial", "none", "-chardev", "stdio,id=semi",
+                            "-semihosting-config", "enable=on,target=native,chardev=semi",
+                            "-icount", f"shift={shift},sleep=off", "-kernel", str(arm / "arm/5x5/apq_sig_bench.elf")],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stdout + r.stderr
+        rows = re.findall(r"(STEP|ACTION|REPORT) (\d+) bytes: sign (\d+) instructions, verify (\d+) instructions",
+                          r.stdout)
+        assert [x[0] for x in rows] == ["STEP", "ACTION", "REPORT"], r.stdout
+        counts.append([(int(x[2]), int(x[3])) for x in rows])
+    for (s2, v2), (s4, v4) in zip(*counts):
+        assert abs(s2 - s4) <= s4 // 100 and abs(v2 - v4) <= v4 // 100, counts
+        assert 1000 < s4 < 100000 and 1000 < v4 < 100000, counts
+    step, action, report = counts[1]
+    assert action[0] < step[0] < report[0]  # BLAKE2s blocks: 64 bytes each
+
+
 def run_vectors(qbits):
     make(f"build/arm-host/q{qbits}/apq_vecrun", f"build/arm{'-q16' if qbits == 16 else ''}/5x5/apq_vectors.elf")
     host = subprocess.run([str(REPO / f"build/arm-host/q{qbits}/apq_vecrun")], capture_output=True, text=True,
