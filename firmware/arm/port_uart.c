@@ -122,7 +122,7 @@ static void on_key(const uint8_t *p, size_t n)
         return;
     }
     run_key = k;
-    apq_wire_rx_init(&sig_rx);
+    /* (re)keyed: the bridge's last counter becomes the base; the counts stay */
     apq_wire_rx_key(&sig_rx, &k.key, APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_BRIDGE), k.counter_base);
     apq_sig_tx_init(&sig_tx, &k.key, 0, k.counter_base); /* the sender id: the CONFIG's robot id */
 }

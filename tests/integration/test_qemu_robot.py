@@ -188,7 +188,11 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     image_sig, bridge_sig = sig_counts(mixed.robot_errs[1])
     assert image_sig["state"] == bridge_sig["state"] == "keyed", mixed.robot_errs[1]
     assert image_sig["accepted"] >= q.steps_answered + 1 and bridge_sig["accepted"] >= q.steps_answered + 1
-    assert not any(image_sig[k] or bridge_sig[k] for k in SIG_DROPS), mixed.robot_errs[1]
+    # (the image may count one signed CONFIG without a key: the one after a KEY
+    # cut by its UART's switching on; the next round's KEY and CONFIG are taken)
+    assert image_sig["no_key"] <= 1, mixed.robot_errs[1]
+    assert not any(image_sig[k] or bridge_sig[k] for k in SIG_DROPS if k != "no_key"), mixed.robot_errs[1]
+    assert bridge_sig["no_key"] == 0
     # the ROBOT record states the LCM and serial receivers' counts together
     assert (q.sig_keyed, q.sig_unsigned, q.sig_bad_mac, q.sig_unknown_sender, q.sig_replayed) == (1, 0, 0, 0, 0)
     assert q.sig_accepted - image_sig["accepted"] - bridge_sig["accepted"] >= q.steps_answered  # each step heard on LCM
@@ -376,6 +380,161 @@ def test_bridge_serves_a_serial_device_as_it_would_a_board(image):
         assert "board image on /dev/pts/" in res.robot_errs[1]
         assert res.checksums() == batch_run("5x5", init, seed, trials)[1]
         assert serial_counts(res.robot_errs[1]) == (0, 0)
+    finally:
+        qemu.kill()
+        qemu.wait()
+
+
+# ---- the image's side of signing, driven directly (Python plays the bridge) ----
+
+def _crc16(data):
+    """CRC-16/IBM-3740 (firmware/apq_frame.h)."""
+    crc = 0xFFFF
+    for b in data:
+        crc ^= b << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def _cobs(data):
+    out, block = bytearray(), bytearray()
+    for b in data:
+        if b == 0:
+            out += bytes([len(block) + 1]) + block
+            block = bytearray()
+        else:
+            block.append(b)
+            if len(block) == 254:
+                out += b"\xff" + block
+                block = bytearray()
+    return bytes(out + bytes([len(block) + 1]) + block)
+
+
+def _uncobs(data):
+    out, i = bytearray(), 0
+    while i < len(data):
+        code = data[i]
+        out += data[i + 1:i + code]
+        i += code
+        if code != 0xFF and i < len(data):
+            out.append(0)
+    return bytes(out)
+
+
+def _frame(payload):
+    crc = _crc16(payload)
+    return b"\0" + _cobs(payload + bytes([crc & 0xFF, crc >> 8])) + b"\0"
+
+
+class _Line:
+    """The image's USART on a pty: frames out, good payloads in."""
+
+    def __init__(self, path):
+        import termios
+        import tty
+        self.fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
+        tty.setraw(self.fd)
+        termios.tcflush(self.fd, termios.TCIOFLUSH)
+        self.buf = b""
+
+    def send(self, payload):
+        os.write(self.fd, _frame(payload))
+
+    def receive(self, timeout=30, must=True):
+        import select
+        end = time.monotonic() + timeout
+        while True:
+            while b"\0" in self.buf:
+                enc, self.buf = self.buf.split(b"\0", 1)
+                raw = _uncobs(enc) if enc else b""
+                if len(raw) >= 3 and _crc16(raw[:-2]) == raw[-2] | raw[-1] << 8:
+                    return raw[:-2]
+            left = end - time.monotonic()
+            if left <= 0:
+                assert not must, "no frame from the image"
+                return None
+            if select.select([self.fd], [], [], left)[0]:
+                self.buf += os.read(self.fd, 4096)
+
+
+def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
+    """The image on a pty, this test as its bridge, with host_tools' Python
+    recipe (apq_tools/sign.py), so the C image and the Python signer agree:
+    before a KEY a signed CONFIG is not taken; after it unsigned, other-key,
+    other-sender frames, a replay and a forged bit are dropped; its answers
+    are signed as its robot id above the key's counter base; a second key is
+    refused; the REPORT counts every drop. Each drop is proved processed by
+    the answer to a later good frame (the line keeps order)."""
+    import struct
+    from apq_tools import sign
+    key, base = os.urandom(32), 1_766_000_000_000_000
+    other = bytes(b ^ 0xFF for b in key)
+    config = struct.pack("<cBBBBiIiIQ", b"C", 5, 1, 1, 4, 32768, 2000, 6554, 500, 7)
+
+    def step(seq, flags):
+        return struct.pack("<cqIBBB4H4B4i", b"S", seq, 1, 0, flags, 0, 16, 18, 0, 0, 4, 4, 4, 4, 0, 0, 0, 0)
+
+    counter = [base]
+
+    def signed(msg, channel, k=key, sender=sign.SENDER_BRIDGE):
+        counter[0] += 1
+        return sign.sign(k, sender, counter[0], channel, msg)
+
+    qemu = subprocess.Popen(["qemu-system-arm", "-M", "netduinoplus2", "-nodefaults", "-display", "none",
+                             "-serial", "pty", "-kernel", str(IMAGE)],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        m = re.search(r"(/dev/pts/\d+)", qemu.stdout.readline())
+        assert m
+        line = _Line(m.group(1))
+        # Until the image's UART is on, frames are lost: a CONFIG of another
+        # version, re-sent until answered, finds out (refused, unsigned: no key
+        # yet; it configures nothing).
+        for _ in range(300):
+            line.send(struct.pack("<cBBBBiIiIQ", b"C", 4, 1, 1, 4, 32768, 2000, 6554, 500, 7))
+            refused = line.receive(timeout=0.1, must=False)
+            if refused:
+                break
+        assert refused and len(refused) == 61 and refused[:2] == b"K\1", refused  # ERR_VERSION, unsigned
+        while line.receive(timeout=0.3, must=False):  # the answers to re-sends still on the way
+            pass
+        line.send(signed(config, "serial:CONFIG"))                     # no key yet: not taken (no_key)
+        line.send(struct.pack("<c32sQ", b"Y", key, base))              # the KEY
+        line.send(config)                                              # unsigned: dropped
+        line.send(signed(config, "serial:CONFIG", k=other))            # another key: bad MAC
+        line.send(signed(config, "serial:CONFIG", sender=1))           # the robot's own id: unknown sender
+        line.send(signed(config, "serial:STEP"))                       # another message's channel: bad MAC
+        line.send(signed(config, "serial:CONFIG"))                     # good
+        ack = line.receive()
+        while ack == refused:  # a late answer to a re-sent probe
+            ack = line.receive()
+        o = sign.open_signed(key, "serial:ACK", ack)
+        assert (o.verdict, o.sender, len(o.msg), o.msg[:2]) == (sign.OK, 1, 61, b"K\0"), o
+        assert o.counter > base
+        last = o.counter
+        line.send(struct.pack("<c32sQ", b"Y", other, base + 10**9))   # a second key after the CONFIG: refused
+        s1 = signed(step(1, 1), "serial:STEP")                         # TRIAL_START
+        line.send(s1)
+        while True:  # re-sent CONFIGs are not sent here, but skip any late ACK
+            a = sign.open_signed(key, "serial:ACTION", line.receive())
+            if a.msg[:1] == b"A":
+                break
+        assert a.verdict == sign.OK and a.sender == 1 and a.counter > last, a
+        seq, action = struct.unpack("<qB", a.msg[1:10])
+        assert seq == 1 and action < 4
+        line.send(s1)                                                  # the same frame again: a replay
+        forged = bytearray(signed(step(2, 1), "serial:STEP"))
+        forged[17] ^= 1                                                # robot 0's cell, CRC made right: bad MAC
+        line.send(bytes(forged))
+        line.send(signed(step(2, 8), "serial:STEP"))                   # SHUTDOWN: the REPORT
+        r = sign.open_signed(key, "serial:REPORT", line.receive())
+        assert r.verdict == sign.OK and r.sender == 1 and r.counter > a.counter, r
+        rep = r.msg
+        assert len(rep) == 147 and struct.unpack("<q", rep[1:9])[0] == 2
+        accepted, unsigned, bad_mac, unknown, replayed, no_key = struct.unpack("<6I", rep[122:146])
+        assert rep[146] == 1  # keyed
+        assert (accepted, unsigned, bad_mac, unknown, replayed, no_key) == (3, 1, 3, 1, 1, 2), rep[122:147]
     finally:
         qemu.kill()
         qemu.wait()
