@@ -87,7 +87,7 @@ endif
 LCM_CFLAGS = -I$(LCM_SITE)/include -Ibuild/lcmtypes/c
 LCM_LIBS   = -L$(LCM_SITE)/lib -Wl,-rpath,$(abspath $(LCM_SITE))/lib -llcm
 
-.PHONY: all help deps apt-deps build robot map-notes bench sim-run docs test test-unit test-integration test-python \
+.PHONY: all help deps apt-deps build world-lib robot map-notes bench sim-run docs test test-unit test-integration test-python \
   clean distclean FORCE
 
 HELP_FILES = $(filter-out build/% %.d,$(MAKEFILE_LIST))
@@ -102,7 +102,7 @@ help: ## list the targets and the main options
 	  "SANITIZE=$(or $(SANITIZE),0)" \
 	  "PAPER_JOBS=$(PAPER_JOBS) FUZZ_SECONDS=$(FUZZ_SECONDS)"
 	@echo "  sim-run: ROBOT0=$(ROBOT0) ROBOT1=$(ROBOT1) ROBOT2=$(ROBOT2) ROBOT3=$(ROBOT3) (robot k of the map:" \
-	  "host|qemu, the Cortex-M4 image under QEMU)" \
+	  "host|qemu, the Cortex-M4 image under QEMU|'cmd:PROGRAM ARGS', a program of yours)" \
 	  "ROBOT_TIMEOUT=$(or $(ROBOT_TIMEOUT),5|30-with-qemu) (s a robot may be silent)" \
 	  "STOCHASTIC=$(STOCHASTIC) (1: the stochastic verdict too)"
 
@@ -322,6 +322,29 @@ build/obj/tools/%.o: tools/%.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(LAYER_INC_tools) $(DEPFLAGS) -c $< -o $@
 
+# ---- the world as a shared library --------------------------------------------
+# build/lib/libapq_world.so: the world core (sim_env.h over sim_world, the map
+# parser, libccd's collisions, the RNG) for the Python environment
+# host_tools/apq_tools/env.py (ctypes). Its own -fPIC objects in
+# build/obj/pic/, so nothing the batch runner links changes; never with
+# SANITIZE's flags, since a Python process cannot load an ASan library.
+WORLD_LIB_CFLAGS := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS) -fPIC
+WORLD_LIB_OBJ := $(patsubst %,build/obj/pic/sim/%.o,sim_env sim_world sim_map sim_collide) build/obj/pic/firmware/rng.o
+
+build/obj/pic/sim/%.o: sim/%.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(WORLD_LIB_CFLAGS) $(LAYER_INC_sim) $(CCD_CFLAGS) $(DEPFLAGS) -c $< -o $@
+
+build/obj/pic/firmware/rng.o: firmware/rng.c build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(WORLD_LIB_CFLAGS) $(CORE_FLAGS) $(DEPFLAGS) -c $< -o $@
+
+build/lib/libapq_world.so: $(WORLD_LIB_OBJ)
+	@mkdir -p $(@D)
+	$(CC) $(WORLD_LIB_CFLAGS) -shared -Wl,-z,defs $^ $(CCD_LIBS) -lm -o $@
+
+world-lib: build/lib/libapq_world.so ## build the world's shared library for the Python environment (apq_tools.env)
+
 # The ROM generator needs the map and the world model, and the joint search
 # only to refuse a map without a joint plan (the ROM holds no optimum), not
 # the run loop.
@@ -523,9 +546,44 @@ over-budget.%:
 	@echo "error: maps/$*.map: the robot's dense agent of this map needs $(call map_bytes,$*) bytes," \
 	  "over HOST_RAM_BUDGET=$(HOST_RAM_BUDGET); build its sparse variants instead (make build-sparse)" >&2; exit 2
 
+# ---- the robot core as a shared library, per map -----------------------------
+# build/maps/<map>/libapq_policy.so: the core of the map's robot (apq.c or
+# apq_multi.c, apq_common.c, its ROM, the RNG) behind firmware/host/policy_lib.h, for
+# the Python policy object host_tools/apq_tools/apq_policy.py (ctypes). Its
+# own -fPIC objects in build/maps/<map>/pic/, so nothing the robots and the
+# batch runner link changes; never with SANITIZE's flags, since a Python
+# process cannot load an ASan library. The core's no-heap, no-float check
+# applies to it too.
+POLICY_LIB_CFLAGS := -std=c11 -O2 -g $(WARN) $(EXTRA_CFLAGS) -fPIC
+POLICY_LIB_OBJ := apq apq_multi apq_common rng apq_rom policy_lib
+define POLICY_LIB
+build/maps/$(1)/pic/%.o: firmware/%.c build/.cflags | build/maps/$(1)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(POLICY_LIB_CFLAGS) $$(CORE_FLAGS) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+
+build/maps/$(1)/pic/apq_rom.o: build/maps/$(1)/apq_rom.c build/.cflags | build/maps/$(1)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(POLICY_LIB_CFLAGS) $$(CORE_FLAGS) -Ifirmware -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+
+build/maps/$(1)/pic/policy_lib.o: firmware/host/policy_lib.c build/.cflags | build/maps/$(1)/apq_map_config.h
+	@mkdir -p $$(@D)
+	$$(CC) $$(POLICY_LIB_CFLAGS) $$(CORE_FLAGS) -Ifirmware -Ifirmware/host -Ibuild/maps/$(1) $$(DEPFLAGS) -c $$< -o $$@
+
+build/maps/$(1)/libapq_policy.so: $(patsubst %,build/maps/$(1)/pic/%.o,$(POLICY_LIB_OBJ))
+	$$(call forbid_heap_and_float,host)
+	$$(CC) $$(POLICY_LIB_CFLAGS) -shared -Wl,-z,defs $$^ -o $$@
+
+endef
+$(foreach m,$(filter-out $(MAPS_OVER_BUDGET),$(ALL_MAPS)),$(eval $(call POLICY_LIB,$(m))))
+POLICY_LIBS := $(patsubst %,build/maps/%/libapq_policy.so,$(MAPS))
+.PHONY: policy-lib
+policy-lib: deps build/maps/$(MAP_NAME)/libapq_policy.so ## build the robot core of MAP as a shared library for Python (build/maps/<map>/libapq_policy.so; make build builds every map's)
+
 ROBOTS := $(patsubst %,build/maps/%/apq_robot,$(MAPS)) $(patsubst %,build/maps/%/apq_batch,$(MAPS))
 
-build: deps map-notes build/apq_params.json build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
+build: deps map-notes build/apq_params.json build/lib/libapq_world.so build/bin/apq_sim build/bin/apq_romgen build/bin/apq_joint $(ROBOTS) ## build the simulator, the ROM generator and a robot per map in maps/
+
+build: $(POLICY_LIBS)
 
 # QSTORE=sparse (from the command line; firmware/qstore.mk): the sparse-store ones, which sim-run then runs.
 ROBOT_DIR := build/maps$(if $(filter sparse,$(QSTORE)),-sparse)
@@ -560,7 +618,7 @@ build/movingai/$(1)-k$(2).map: maps/movingai/$(1).map maps/movingai/$(1)-random-
 endef
 $(foreach m,$(MOVINGAI_MAPS),$(foreach k,$(MOVINGAI_K),$(eval $(call MOVINGAI_RULE,$(m),$(k)))))
 
-bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison)
+bench: build ## measure joint steps per second (batch runner, LCM processes, the lockstep comparison, the PettingZoo env)
 	bench/bench.sh $(PORT)
 
 clean: ## remove build/ (keeps .venv and runs/)

@@ -5,11 +5,12 @@
 #                        Q store and the dense runner against a plain float
 #                        baseline (23x23), LCM processes, and the lockstep
 #                        comparison (bare C LCM lockstep in two layouts, the
-#                        processes alone, the sim-run pipeline); BENCH_REPS
+#                        processes alone, the sim-run pipeline), the PettingZoo
+#                        env against its C step (bench/env_bench.py); BENCH_REPS
 #                        interleaved repetitions, medians with min-max
-#   make bench-sig       the per-message cost of signing the serial link's messages:
-#                        host ns and Cortex-M4 instructions under QEMU -icount (bench/sig_bench.sh;
-#                        also part of make bench)
+#   make bench-sig       the per-message cost of signing: a step_t (bench/sig_bench.c) and the
+#                        serial link's messages, host ns and Cortex-M4 instructions under QEMU
+#                        -icount (bench/serial_sig_bench.sh; both also part of make bench)
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
 # Options (environment or make VAR=...): BENCH_REPS (7), BENCH_TRIALS (5000),
@@ -49,16 +50,33 @@ build/bench/apq_mapf_bench: bench/mapf_bench.c $(MAPF_BENCH_OBJ) build/.cflags
 
 bench: build/bench/apq_mapf_bench
 
-# Signing's per-message cost (issue 18): the host's (bench/sig_bench.c, the
-# codec and signing objects the bridge links) and the Cortex-M4's (the image
-# firmware/arm/sig_bench_arm.c under QEMU -icount, arm.mk's SIG_BENCH_ELF).
-build/bench/apq_sig_bench: bench/sig_bench.c $(FRAME_HOST_OBJ) $(SIG_OBJ) build/.cflags
+# The world's own step rate through sim_env.h, in C (bench/env_step.c), linked
+# against the library apq_tools.env loads: bench/env_bench.py's floor.
+build/bench/apq_env_step: bench/env_step.c build/lib/libapq_world.so build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(INC_ALL) $(DEPFLAGS) $< -Lbuild/lib -Wl,-rpath,$(abspath build/lib) -lapq_world -o $@
+
+bench: build/bench/apq_env_step
+
+# The host cost of a step message's signature and its check (bench/sig_bench.c).
+build/bench/apq_sig_bench: bench/sig_bench.c $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Ifirmware $(LCM_CFLAGS) $(DEPFLAGS) $< $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o $(LCM_LIBS) -o $@
+
+bench: build/bench/apq_sig_bench
+
+# Signing's per-message cost on the serial link (issue 18): the host's
+# (bench/serial_sig_bench.c, the codec and signing objects the bridge links)
+# and the Cortex-M4's (the image firmware/arm/sig_bench_arm.c under QEMU
+# -icount, arm.mk's SIG_BENCH_ELF).
+build/bench/apq_serial_sig_bench: bench/serial_sig_bench.c $(FRAME_HOST_OBJ) $(SIG_OBJ) build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< $(FRAME_HOST_OBJ) $(SIG_OBJ) -o $@
 
 sig-bench-arm-if-possible:
 	@$(MAKE) -s $(SIG_BENCH_ELF) >/dev/null 2>&1 || echo "bench: no ARM signing benchmark image (the ARM toolchain is missing); its lines will be skipped"
 
-bench: build/bench/apq_sig_bench sig-bench-arm-if-possible
-bench-sig: build/bench/apq_sig_bench sig-bench-arm-if-possible ## the per-message cost of signing: host ns and Cortex-M4 instructions (QEMU -icount)
-	bench/sig_bench.sh
+bench: build/bench/apq_serial_sig_bench sig-bench-arm-if-possible
+bench-sig: build/bench/apq_sig_bench build/bench/apq_serial_sig_bench sig-bench-arm-if-possible ## the per-message cost of signing: a step_t and the serial messages on the host (ns), the serial messages on the Cortex-M4 (instructions, QEMU -icount)
+	build/bench/apq_sig_bench
+	bench/serial_sig_bench.sh

@@ -20,14 +20,13 @@ import shutil
 import signal
 import subprocess
 import sys
-import stat
 import tempfile
 import time
 from pathlib import Path
 
 import pytest
 
-from harness import (REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
+from harness import (KEY_ARGS, TEST_KEY, REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
                      reaped, robot_bin, run_system, udp_port, wait_all, wait_for_hellos)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
@@ -37,17 +36,7 @@ APQ_FRAME_MAX_WIRE = 177  # firmware/apq_frame.h: the longest frame with both de
 SPARSE_IMAGE = REPO / "build/arm-sparse/23x23/apq_robot_uart.elf"
 
 
-def _make_key_file():
-    """The run key of this module's runs: 32 random bytes, mode 0600 (proc/proc_key.h)."""
-    d = Path(tempfile.mkdtemp(prefix="apq-qemu-key-"))
-    path = d / "run.key"
-    path.write_bytes(os.urandom(32))
-    path.chmod(stat.S_IRUSR | stat.S_IWUSR)
-    return path
-
-
-KEY_FILE = _make_key_file()
-KEYED = ("--key-file", str(KEY_FILE))
+KEYED = KEY_ARGS  # harness.py's run key (mode 0600)
 INSECURE = ("--insecure",)
 
 
@@ -165,7 +154,7 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     mixed = run_mixed(7960, ("host", "qemu"), init, seed, trials)
     assert mixed.sim_rc == 0, mixed.sim_err
     assert mixed.robot_rcs == [0, 0], mixed.robot_errs
-    host = run_system(7961, init=init, seed=seed, trials=trials, sim_extra=KEYED, robot_extra=KEYED)
+    host = run_system(7961, init=init, seed=seed, trials=trials)
     assert host.sim_rc == 0, host.sim_err
     assert len(mixed.rec.trials) == trials
     assert trial_key(mixed.rec) == trial_key(host.rec)
@@ -196,7 +185,7 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     # the ROBOT record states the LCM and serial receivers' counts together
     assert (q.sig_keyed, q.sig_unsigned, q.sig_bad_mac, q.sig_unknown_sender, q.sig_replayed) == (1, 0, 0, 0, 0)
     assert q.sig_accepted - image_sig["accepted"] - bridge_sig["accepted"] >= q.steps_answered  # each step heard on LCM
-    assert str(KEY_FILE.read_bytes().hex()) not in mixed.robot_errs[1]  # the key is never printed
+    assert TEST_KEY.hex() not in mixed.robot_errs[1].lower()  # the key is never printed
 
 
 SIG_DROPS = ("unsigned", "bad_mac", "unknown_sender", "replayed", "no_key")
@@ -268,8 +257,7 @@ def test_sparse_qemu_robot_on_23x23_gives_the_host_robots_run(sparse_image):
     mixed = run_mixed(7957, ("host", "qemu"), init, seed, trials, map_name="23x23", image_path=sparse_image)
     assert mixed.sim_rc == 0, mixed.sim_err
     assert mixed.robot_rcs == [0, 0], mixed.robot_errs
-    host = run_system(7958, map_file="maps/23x23.map", map_name="23x23", init=init, seed=seed, trials=trials,
-                      sim_extra=KEYED, robot_extra=KEYED)
+    host = run_system(7958, map_file="maps/23x23.map", map_name="23x23", init=init, seed=seed, trials=trials)
     assert host.sim_rc == 0, host.sim_err
     assert len(mixed.rec.trials) == trials
     assert trial_key(mixed.rec) == trial_key(host.rec)
@@ -553,7 +541,7 @@ def test_missing_image_or_qemu_is_a_clear_error(image, tmp_path):
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 1
     assert "exited with code 1 before it connected" in r.stderr
-    r = subprocess.run([str(BRIDGE), "--id", "1"], capture_output=True, text=True, timeout=30)
+    r = subprocess.run([str(BRIDGE), *KEY_ARGS, "--id", "1"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "--image ELF" in r.stderr
 
 

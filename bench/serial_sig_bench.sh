@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# bench/sig_bench.sh - the per-message cost of signing (issue 18, firmware/apq_sig.h)
-# on the serial link's messages: the host's ns (bench/sig_bench.c, REPS rounds,
+# bench/serial_sig_bench.sh - the per-message cost of signing (issue 18, firmware/apq_sig.h)
+# on the serial link's messages: the host's ns (bench/serial_sig_bench.c, REPS rounds,
 # median and min-max) and the Cortex-M4's instructions (firmware/arm/sig_bench_arm.c
 # under qemu-system-arm -icount: QEMU counts instructions exactly but is not
 # cycle-accurate and models no DWT cycle counter, so these are instructions,
@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 reps=${REPS:-${BENCH_REPS:-7}}
-build/bench/apq_sig_bench "$reps"
+build/bench/apq_serial_sig_bench "$reps"
 elf=build/arm/5x5/apq_sig_bench.elf
 if [ -f "$elf" ] && command -v qemu-system-arm >/dev/null; then
     # -icount shift=4: every instruction is 16 ns of virtual time, which SysTick
