@@ -10,13 +10,16 @@
 #                        interleaved repetitions, medians with min-max
 #   make bench-dask      only part 8: the cells on Dask (bench/dask_bench.py): a sweep on one
 #                        loopback worker against two, the per-cell overhead against the plain loop
+#   make bench-sig       the per-message cost of signing: a step_t (bench/sig_bench.c) and the
+#                        serial link's messages, host ns and Cortex-M4 instructions under QEMU
+#                        -icount (bench/serial_sig_bench.sh; both also part of make bench)
 #   make bench-strace    datagrams received per process (strace -c -f), both
 #                        layouts of the bare lockstep and the system (BENCH_STRACE_TRIALS)
 # Options (environment or make VAR=...): BENCH_REPS (7), BENCH_TRIALS (5000),
 # BENCH_ROUNDS (30000), BENCH_INIT (informed), BENCH_STRACE_TRIALS (2000),
 # BENCH_STRACE_INIT (informed).
 
-.PHONY: bench-strace bench-dask
+.PHONY: bench-strace bench-dask bench-sig sig-bench-arm-if-possible
 
 bench-dask: build ## the cells on Dask: a sweep on one and on two loopback workers, the per-cell overhead (BENCH_REPS)
 	PYTHONPATH=host_tools $(PY) bench/dask_bench.py --reps $(or $(BENCH_REPS),5)
@@ -66,3 +69,19 @@ build/bench/apq_sig_bench: bench/sig_bench.c $(SIG_OBJ) build/obj/lcmtypes/apq_s
 	$(CC) $(CFLAGS) -Ifirmware $(LCM_CFLAGS) $(DEPFLAGS) $< $(SIG_OBJ) build/obj/lcmtypes/apq_step_t.o $(LCM_LIBS) -o $@
 
 bench: build/bench/apq_sig_bench
+
+# Signing's per-message cost on the serial link (issue 18): the host's
+# (bench/serial_sig_bench.c, the codec and signing objects the bridge links)
+# and the Cortex-M4's (the image firmware/arm/sig_bench_arm.c under QEMU
+# -icount, arm.mk's SIG_BENCH_ELF).
+build/bench/apq_serial_sig_bench: bench/serial_sig_bench.c $(FRAME_HOST_OBJ) $(SIG_OBJ) build/.cflags
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< $(FRAME_HOST_OBJ) $(SIG_OBJ) -o $@
+
+sig-bench-arm-if-possible:
+	@$(MAKE) -s $(SIG_BENCH_ELF) >/dev/null 2>&1 || echo "bench: no ARM signing benchmark image (the ARM toolchain is missing); its lines will be skipped"
+
+bench: build/bench/apq_serial_sig_bench sig-bench-arm-if-possible
+bench-sig: build/bench/apq_sig_bench build/bench/apq_serial_sig_bench sig-bench-arm-if-possible ## the per-message cost of signing: a step_t and the serial messages on the host (ns), the serial messages on the Cortex-M4 (instructions, QEMU -icount)
+	build/bench/apq_sig_bench
+	bench/serial_sig_bench.sh

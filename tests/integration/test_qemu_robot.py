@@ -9,8 +9,10 @@ whose dense robot does not fit the part; the image's report carries its store
 account as a host robot's does. The bridge refuses a missing image or QEMU
 and a run it cannot serve with a clear message, a world with other ROM values
 than the image's as a host robot does, and QEMU never outlives it.
-Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
-Ports 7954-7968."""
+The runs are keyed (--key-file, issue 18): the bridge hands the image the
+key over the serial line and every frame is signed; --insecure runs the
+image unsigned. Skips only when qemu-system-arm or the ARM toolchain cannot be installed.
+Ports 7954-7968, 7973, 7974."""
 import json
 import os
 import re
@@ -24,14 +26,18 @@ from pathlib import Path
 
 import pytest
 
-from harness import (KEY_ARGS, REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
+from harness import (KEY_ARGS, TEST_KEY, REPO, ROM_5X5, SIM, FakeSimulator, Listener, apq, batch_run, finish_run, lcm_url,
                      reaped, robot_bin, run_system, udp_port, wait_all, wait_for_hellos)
 
 BRIDGE = REPO / "build/bin/apq_bridge"
 IMAGE = REPO / "build/arm/5x5/apq_robot_uart.elf"
 # The sparse store's 23x23 image (512 slots): the dense 23x23 robot needs 18.75 MB.
-APQ_FRAME_MAX_WIRE = 121  # firmware/apq_frame.h: the longest frame with both delimiters
+APQ_FRAME_MAX_WIRE = 177  # firmware/apq_frame.h: the longest frame with both delimiters (a signed REPORT)
 SPARSE_IMAGE = REPO / "build/arm-sparse/23x23/apq_robot_uart.elf"
+
+
+KEYED = KEY_ARGS  # harness.py's run key (mode 0600)
+INSECURE = ("--insecure",)
 
 
 def need_qemu():
@@ -65,29 +71,29 @@ def sparse_image():
     return SPARSE_IMAGE
 
 
-def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20):
-    return [str(BRIDGE), *KEY_ARGS, "--id", str(rid), "--init", init, "--seed", str(seed), "--image", str(image_path),
-            "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *extra]
+def bridge_cmd(port, rid, init, seed, extra=(), image_path=IMAGE, run_id=1, idle=20, auth=KEYED):
+    return [str(BRIDGE), "--id", str(rid), "--init", init, "--seed", str(seed), "--image", str(image_path),
+            "--lcm-url", lcm_url(port), "--idle-timeout", str(idle), "--run-id", str(run_id), *auth, *extra]
 
 
-def host_cmd(port, rid, init, seed, run_id=1, idle=20, map_name="5x5"):
-    return [str(robot_bin(map_name)), *KEY_ARGS, "--id", str(rid), "--init", init, "--seed", str(seed),
-            "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id)]
+def host_cmd(port, rid, init, seed, run_id=1, idle=20, map_name="5x5", auth=KEYED):
+    return [str(robot_bin(map_name)), "--id", str(rid), "--init", init, "--seed", str(seed),
+            "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", str(idle), "--run-id", str(run_id), *auth]
 
 
-def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id, map_name="5x5", image_path=IMAGE):
+def robot_cmd(kind, port, rid, init, seed, bridge_extra, run_id, map_name="5x5", image_path=IMAGE, auth=KEYED):
     if kind == "host":
-        return host_cmd(port, rid, init, seed, run_id, map_name=map_name)
+        return host_cmd(port, rid, init, seed, run_id, map_name=map_name, auth=auth)
     if kind == "qemu":
-        return bridge_cmd(port, rid, init, seed, bridge_extra, image_path=image_path, run_id=run_id)
+        return bridge_cmd(port, rid, init, seed, bridge_extra, image_path=image_path, run_id=run_id, auth=auth)
     # a serial device: the bridge as it would serve a board
-    cmd = bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id)
+    cmd = bridge_cmd(port, rid, init, seed, bridge_extra, run_id=run_id, auth=auth)
     i = cmd.index("--image")
     return cmd[:i] + ["--device", kind] + cmd[i + 2:]
 
 
 def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run_id=1, map_name="5x5",
-              image_path=IMAGE, sim_extra=()):
+              image_path=IMAGE, sim_extra=(), auth=KEYED):
     """harness.run_system with robot i a bridge+QEMU (image_path) when kinds[i] == "qemu",
     or the bridge on the serial device kinds[i] when it is a path; host robots
     are the dense build/maps/<map_name>/apq_robot. The records come from the
@@ -95,14 +101,14 @@ def run_mixed(port, kinds, init, seed, trials, bridge_extra=(), timeout=240, run
     listener = Listener(port, run_id=run_id)
     tmp = tempfile.mkdtemp(prefix="apq-records-")
     log = Path(tmp) / "records.lcmlog"
-    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id, map_name, image_path),
+    robots = [subprocess.Popen(robot_cmd(k, port, i, init, seed, bridge_extra, run_id, map_name, image_path, auth),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
               for i, k in enumerate(kinds)]
     # the simulator waits for the first answers (--startup-timeout), QEMU boots in well under that
-    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps" / f"{map_name}.map"), "--trials", str(trials),
                             "--seed", str(seed),
                             "--lcm-url", lcm_url(port), "--progress", "0", "--run-id", str(run_id),
-                            "--records-log", str(log), *sim_extra],
+                            "--records-log", str(log), *auth, *sim_extra],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     res = finish_run(sim, robots, listener, log, timeout, robot_grace=20)
     shutil.rmtree(tmp, ignore_errors=True)
@@ -167,6 +173,50 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     assert q.agent_bytes == image_agent_bytes(mixed.robot_errs[1]) > 0
     assert "QEMU netduinoplus2 image" in mixed.robot_errs[1]
     assert serial_counts(mixed.robot_errs[1]) == (0, 0)  # a clean line loses nothing
+    # keyed: the image took the key over the line, every frame both ways signed and taken
+    image_sig, bridge_sig = sig_counts(mixed.robot_errs[1])
+    assert image_sig["state"] == bridge_sig["state"] == "keyed", mixed.robot_errs[1]
+    assert image_sig["accepted"] >= q.steps_answered + 1 and bridge_sig["accepted"] >= q.steps_answered + 1
+    # (the image may count one signed CONFIG without a key: the one after a KEY
+    # cut by its UART's switching on; the next round's KEY and CONFIG are taken)
+    assert image_sig["no_key"] <= 1, mixed.robot_errs[1]
+    assert not any(image_sig[k] or bridge_sig[k] for k in SIG_DROPS if k != "no_key"), mixed.robot_errs[1]
+    assert bridge_sig["no_key"] == 0
+    # the ROBOT record states the LCM and serial receivers' counts together
+    assert (q.sig_keyed, q.sig_unsigned, q.sig_bad_mac, q.sig_unknown_sender, q.sig_replayed) == (1, 0, 0, 0, 0)
+    assert q.sig_accepted - image_sig["accepted"] - bridge_sig["accepted"] >= q.steps_answered  # each step heard on LCM
+    assert TEST_KEY.hex() not in mixed.robot_errs[1].lower()  # the key is never printed
+
+
+SIG_DROPS = ("unsigned", "bad_mac", "unknown_sender", "replayed", "no_key")
+
+
+def sig_counts(err):
+    """The serial link's signature counts, the image's and the bridge's, from the bridge's end lines."""
+    pat = (r"serial: {} (keyed|unkeyed), accepted (\d+) signed frames, dropped (\d+) unsigned, (\d+) bad MAC, "
+           r"(\d+) unknown sender, (\d+) replayed, (\d+) without a key")
+    out = []
+    for who in ("image", "bridge"):
+        m = re.search(pat.format(who), err)
+        assert m, err
+        out.append(dict(state=m.group(1), accepted=int(m.group(2)),
+                        **{k: int(v) for k, v in zip(SIG_DROPS, m.groups()[2:])}))
+    return out
+
+
+def test_an_insecure_bridge_runs_the_image_unsigned(image):
+    """--insecure everywhere: no KEY on the line, the image runs unsigned and
+    learns what the batch runner learns; nothing is counted as a drop."""
+    init, seed, trials = "informed", 2, 20
+    res = run_mixed(7974, ("host", "qemu"), init, seed, trials, auth=INSECURE)
+    assert res.sim_rc == 0, res.sim_err
+    assert res.robot_rcs == [0, 0], res.robot_errs
+    assert batch_run("5x5", init, seed, trials)[1] == res.checksums()
+    image_sig, bridge_sig = sig_counts(res.robot_errs[1])
+    assert image_sig["state"] == bridge_sig["state"] == "unkeyed"
+    assert image_sig["accepted"] == bridge_sig["accepted"] == 0
+    assert not any(image_sig[k] or bridge_sig[k] for k in SIG_DROPS), res.robot_errs[1]
+    assert res.rec.reports[1].sig_keyed == 0
 
 
 def test_the_qemu_robot_answers_policy_queries_as_the_batch_runner(image, tmp_path):
@@ -323,6 +373,161 @@ def test_bridge_serves_a_serial_device_as_it_would_a_board(image):
         qemu.wait()
 
 
+# ---- the image's side of signing, driven directly (Python plays the bridge) ----
+
+def _crc16(data):
+    """CRC-16/IBM-3740 (firmware/apq_frame.h)."""
+    crc = 0xFFFF
+    for b in data:
+        crc ^= b << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def _cobs(data):
+    out, block = bytearray(), bytearray()
+    for b in data:
+        if b == 0:
+            out += bytes([len(block) + 1]) + block
+            block = bytearray()
+        else:
+            block.append(b)
+            if len(block) == 254:
+                out += b"\xff" + block
+                block = bytearray()
+    return bytes(out + bytes([len(block) + 1]) + block)
+
+
+def _uncobs(data):
+    out, i = bytearray(), 0
+    while i < len(data):
+        code = data[i]
+        out += data[i + 1:i + code]
+        i += code
+        if code != 0xFF and i < len(data):
+            out.append(0)
+    return bytes(out)
+
+
+def _frame(payload):
+    crc = _crc16(payload)
+    return b"\0" + _cobs(payload + bytes([crc & 0xFF, crc >> 8])) + b"\0"
+
+
+class _Line:
+    """The image's USART on a pty: frames out, good payloads in."""
+
+    def __init__(self, path):
+        import termios
+        import tty
+        self.fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
+        tty.setraw(self.fd)
+        termios.tcflush(self.fd, termios.TCIOFLUSH)
+        self.buf = b""
+
+    def send(self, payload):
+        os.write(self.fd, _frame(payload))
+
+    def receive(self, timeout=30, must=True):
+        import select
+        end = time.monotonic() + timeout
+        while True:
+            while b"\0" in self.buf:
+                enc, self.buf = self.buf.split(b"\0", 1)
+                raw = _uncobs(enc) if enc else b""
+                if len(raw) >= 3 and _crc16(raw[:-2]) == raw[-2] | raw[-1] << 8:
+                    return raw[:-2]
+            left = end - time.monotonic()
+            if left <= 0:
+                assert not must, "no frame from the image"
+                return None
+            if select.select([self.fd], [], [], left)[0]:
+                self.buf += os.read(self.fd, 4096)
+
+
+def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
+    """The image on a pty, this test as its bridge, with host_tools' Python
+    recipe (apq_tools/sign.py), so the C image and the Python signer agree:
+    before a KEY a signed CONFIG is not taken; after it unsigned, other-key,
+    other-sender frames, a replay and a forged bit are dropped; its answers
+    are signed as its robot id above the key's counter base; a second key is
+    refused; the REPORT counts every drop. Each drop is proved processed by
+    the answer to a later good frame (the line keeps order)."""
+    import struct
+    from apq_tools import sign
+    key, base = os.urandom(32), 1_766_000_000_000_000
+    other = bytes(b ^ 0xFF for b in key)
+    config = struct.pack("<cBBBBiIiIQ", b"C", 5, 1, 1, 4, 32768, 2000, 6554, 500, 7)
+
+    def step(seq, flags):
+        return struct.pack("<cqIBBB4H4B4i", b"S", seq, 1, 0, flags, 0, 16, 18, 0, 0, 4, 4, 4, 4, 0, 0, 0, 0)
+
+    counter = [base]
+
+    def signed(msg, channel, k=key, sender=sign.SENDER_BRIDGE):
+        counter[0] += 1
+        return sign.sign(k, sender, counter[0], channel, msg)
+
+    qemu = subprocess.Popen(["qemu-system-arm", "-M", "netduinoplus2", "-nodefaults", "-display", "none",
+                             "-serial", "pty", "-kernel", str(IMAGE)],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        m = re.search(r"(/dev/pts/\d+)", qemu.stdout.readline())
+        assert m
+        line = _Line(m.group(1))
+        # Until the image's UART is on, frames are lost: a CONFIG of another
+        # version, re-sent until answered, finds out (refused, unsigned: no key
+        # yet; it configures nothing).
+        for _ in range(300):
+            line.send(struct.pack("<cBBBBiIiIQ", b"C", 4, 1, 1, 4, 32768, 2000, 6554, 500, 7))
+            refused = line.receive(timeout=0.1, must=False)
+            if refused:
+                break
+        assert refused and len(refused) == 61 and refused[:2] == b"K\1", refused  # ERR_VERSION, unsigned
+        while line.receive(timeout=0.3, must=False):  # the answers to re-sends still on the way
+            pass
+        line.send(signed(config, "serial:CONFIG"))                     # no key yet: not taken (no_key)
+        line.send(struct.pack("<c32sQ", b"Y", key, base))              # the KEY
+        line.send(config)                                              # unsigned: dropped
+        line.send(signed(config, "serial:CONFIG", k=other))            # another key: bad MAC
+        line.send(signed(config, "serial:CONFIG", sender=1))           # the robot's own id: unknown sender
+        line.send(signed(config, "serial:STEP"))                       # another message's channel: bad MAC
+        line.send(signed(config, "serial:CONFIG"))                     # good
+        ack = line.receive()
+        while ack == refused:  # a late answer to a re-sent probe
+            ack = line.receive()
+        o = sign.open_signed(key, "serial:ACK", ack)
+        assert (o.verdict, o.sender, len(o.msg), o.msg[:2]) == (sign.OK, 1, 61, b"K\0"), o
+        assert o.counter > base
+        last = o.counter
+        line.send(struct.pack("<c32sQ", b"Y", other, base + 10**9))   # a second key after the CONFIG: refused
+        s1 = signed(step(1, 1), "serial:STEP")                         # TRIAL_START
+        line.send(s1)
+        while True:  # re-sent CONFIGs are not sent here, but skip any late ACK
+            a = sign.open_signed(key, "serial:ACTION", line.receive())
+            if a.msg[:1] == b"A":
+                break
+        assert a.verdict == sign.OK and a.sender == 1 and a.counter > last, a
+        seq, action = struct.unpack("<qB", a.msg[1:10])
+        assert seq == 1 and action < 4
+        line.send(s1)                                                  # the same frame again: a replay
+        forged = bytearray(signed(step(2, 1), "serial:STEP"))
+        forged[17] ^= 1                                                # robot 0's cell, CRC made right: bad MAC
+        line.send(bytes(forged))
+        line.send(signed(step(2, 8), "serial:STEP"))                   # SHUTDOWN: the REPORT
+        r = sign.open_signed(key, "serial:REPORT", line.receive())
+        assert r.verdict == sign.OK and r.sender == 1 and r.counter > a.counter, r
+        rep = r.msg
+        assert len(rep) == 147 and struct.unpack("<q", rep[1:9])[0] == 2
+        accepted, unsigned, bad_mac, unknown, replayed, no_key = struct.unpack("<6I", rep[122:146])
+        assert rep[146] == 1  # keyed
+        assert (accepted, unsigned, bad_mac, unknown, replayed, no_key) == (3, 1, 3, 1, 1, 2), rep[122:147]
+    finally:
+        qemu.kill()
+        qemu.wait()
+
+
 def test_missing_image_or_qemu_is_a_clear_error(image, tmp_path):
     r = subprocess.run(bridge_cmd(7964, 1, "informed", 1, image_path=tmp_path / "nope.elf"),
                        capture_output=True, text=True, timeout=30)
@@ -351,8 +556,8 @@ def test_image_refuses_parameters_it_cannot_run(image):
 def test_image_built_for_another_map_refuses(image):
     bridge = subprocess.Popen(bridge_cmd(7966, 1, "informed", 1), stderr=subprocess.PIPE, text=True)
     robot0 = subprocess.Popen(host_cmd(7966, 0, "informed", 1, idle=5), stderr=subprocess.DEVNULL)
-    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "tests/maps/wall5x5.map"), "--trials", "10",
-                            "--startup-timeout", "10", "--lcm-url", lcm_url(7966), "--progress", "0"],
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "tests/maps/wall5x5.map"), "--trials", "10",
+                            "--startup-timeout", "10", "--lcm-url", lcm_url(7966), "--progress", "0", *KEYED],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         err = bridge.communicate(timeout=60)[1]
@@ -390,7 +595,9 @@ def test_image_refuses_a_world_its_rom_was_not_built_for_as_a_host_robot_does(im
     refuses a step of another world before the image learns from it: exit 2,
     with the text a host robot gives for the same world."""
     why = {}
-    for kind, cmd in (("host", host_cmd(7954, 0, "informed", 1)), ("qemu", bridge_cmd(7954, 0, "informed", 1))):
+    # FakeSimulator's steps are unsigned: --insecure robots (the image then runs unsigned)
+    for kind, cmd in (("host", host_cmd(7954, 0, "informed", 1, auth=INSECURE)),
+                      ("qemu", bridge_cmd(7954, 0, "informed", 1, auth=INSECURE))):
         rc, err, answers, hellos = refusal_or_answer(cmd, 7954, world)
         assert rc == 2, (kind, err)
         assert not answers, (kind, err)  # nothing answered, nothing learned
@@ -403,7 +610,7 @@ def test_image_refuses_a_world_its_rom_was_not_built_for_as_a_host_robot_does(im
 
 
 def test_image_answers_the_world_its_rom_was_built_for_and_states_it(image):
-    rc, err, answers, _ = refusal_or_answer(bridge_cmd(7955, 0, "informed", 1), 7955, ROM_5X5)
+    rc, err, answers, _ = refusal_or_answer(bridge_cmd(7955, 0, "informed", 1, auth=INSECURE), 7955, ROM_5X5)
     assert answers, err
     assert (answers[0].rom_gamma_q16, answers[0].rom_success_q16, answers[0].rom_reward_step_q16) == ROM_5X5
     assert rc == 0, err
@@ -423,8 +630,8 @@ def test_simulator_and_qemu_robots_refuse_each_other_when_the_rom_was_built_for_
             p.kill()
             p.wait()
         raise
-    sim = subprocess.Popen([str(SIM), *KEY_ARGS, "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
-                            "--lcm-url", lcm_url(port), "--progress", "0"],
+    sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps/5x5.map"), "--trials", "10", "--success", "0.8",
+                            "--lcm-url", lcm_url(port), "--progress", "0", *KEYED],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     with reaped(sim, robots):
         sim_err, robot_errs = wait_all(sim, robots, 60, 40)
