@@ -13,7 +13,7 @@ CLANG        ?= clang
 FUZZ_FLAGS   := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
 FUZZ_SRC_map        = sim/sim_map.c
 FUZZ_SRC_msgs       = $(LCM_C_SRC)
-FUZZ_SRC_checkpoint = firmware/host/robot_store.c firmware/apq.c firmware/apq_link.c firmware/rng.c \
+FUZZ_SRC_checkpoint = firmware/host/robot_store.c firmware/apq.c firmware/apq_common.c firmware/apq_link.c firmware/rng.c \
                       build/maps/5x5/apq_rom.c
 FUZZ_INC := $(INC_ALL) -Ibuild/maps/5x5 $(LCM_CFLAGS)
 
