@@ -64,6 +64,11 @@ typedef struct {
     int fatal;                /* the exit status that ends the robot, 0 while it runs */
     int refused_rom;          /* the world differs from the ROM: say so in hellos before leaving */
     double last_message, last_hello;
+    /* Steps of the run the link will drop as out of sequence (neither the last answered nor the next):
+     * said on stderr at most every 2 s (a fresh robot on a running simulator, an old run on the bus). */
+    uint64_t oos_total, oos_unsaid;
+    int64_t oos_expected, oos_lo, oos_hi; /* of the unsaid ones */
+    double oos_said;
     double first_bad_step;    /* when the first unverifiable step came before a valid one (0: none) */
 } robot_lcm_t;
 
@@ -81,6 +86,11 @@ typedef struct {
     uint32_t store_capacity, store_used;
     uint64_t skipped_updates, agent_bytes;
     uint32_t value_capacity, values_used; /* STORE_VALUES's, else 0 */
+    /* A bridge: the signature counts of the serial link's two receivers (the
+     * image's, from its REPORT, and the bridge's own), by apq_sig_verdict_t
+     * (APQ_SIG_OK: accepted); the record states them added to the LCM
+     * receiver's. All 0 for a host robot. */
+    uint32_t serial_sig[APQ_SIG_VERDICTS];
 } robot_lcm_account_t;
 
 /* Open the step and answer buses and name the channels; 0, or -1 after a message. */

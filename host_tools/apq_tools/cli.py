@@ -392,6 +392,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["import-movingai"]:  # needs no parameter table, so it works before `make build`
         return movingai.main(argv[1:])
+    if argv[:1] == ["sweep"]:  # its own parser (apq_tools/sweep.py); Dask is imported only when it runs
+        from . import sweep
+        return sweep.main(argv[1:])
     try:
         parser = build_parser()
     except ToolError as e:  # no build/apq_params.json: not built yet
@@ -403,6 +406,6 @@ def main(argv: list[str] | None = None) -> int:
     except ToolError as e:
         print(f"apq_tools {args.command}: error: {e}", file=sys.stderr)
         return e.exit_code
-    except OSError as e:  # e.g. an --out folder that cannot be written
+    except OSError as e:  # e.g. an --out folder that cannot be written: a bad file, as a bad option
         print(f"apq_tools {args.command}: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
-        return 1
+        return 2

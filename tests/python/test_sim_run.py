@@ -528,6 +528,9 @@ def test_damaged_logs_give_a_clear_error_or_a_counted_partial_result(both_run, t
     for command in (["analyze", log, "--out", tmp_path / "out"], ["csv", log]):
         result = tool(*command, "--key", key)
         assert "Traceback" not in result.stderr, result.stderr
+        if damage == "missing":  # a file argument that does not open: exit 2, as a bad option
+            assert result.returncode == 2 and f"cannot read log {log}" in result.stderr, result.stderr
+            continue
         assert result.returncode == 1 and "error:" in result.stderr
         if damage in ("truncated", "garbage_inside"):  # the signatures say it is damaged; read anyway, it counts
             assert "does not verify" in result.stderr and "--no-verify" in result.stderr
