@@ -276,6 +276,13 @@ static void block4(void)
     make_map("......", 3, 4, s, g);
 }
 
+/* The maps check_solves_with has brute-forced, with V*(start): ring3 and
+ * block4 come back in the policy and Monte Carlo tests, and the same
+ * deterministic comparison again would show nothing new, so there only the
+ * search's V*(start) is compared with the stored one. */
+static struct { sim_map_t map; int with_vi; double v0; } checked[4];
+static int n_checked;
+
 /* V* by this file's brute force, sim_game's value iteration (with_vi; in
  * `game`) and its search (in `game2`): equal at the start (and VI
  * everywhere). Returns V*(start). */
@@ -288,6 +295,12 @@ static double check_solves_with(int with_vi)
     if (with_vi) { assert_int_equal(sim_game_solve_vi(&game, &vi, why, sizeof why), 0); }
     assert_int_equal(sim_game_solve_search(&game2, &se, why, sizeof why), 0);
     bf_init();
+    for (int c = 0; c < n_checked; c++) {
+        if (checked[c].with_vi >= with_vi && memcmp(&checked[c].map, &map, sizeof map) == 0) {
+            assert_true(fabs(se.v_start - checked[c].v0) <= 2 * TOL);
+            return checked[c].v0;
+        }
+    }
     double *v = bf_team();
     const double v0 = v[bf.index[bf_key(map.start)]];
     assert_int_equal(se.states_total, (uint64_t)bf.n);
@@ -311,6 +324,11 @@ static double check_solves_with(int with_vi)
     }
     assert_int_equal(se.heuristic_raises, 0);
     free(v);
+    if (n_checked < (int)(sizeof checked / sizeof checked[0])) {
+        memcpy(&checked[n_checked].map, &map, sizeof map);
+        checked[n_checked].with_vi = with_vi;
+        checked[n_checked++].v0 = v0;
+    }
     return v0;
 }
 
