@@ -22,8 +22,13 @@ test-unit: build $(UNIT_BINS) ## run the CMocka unit tests
 	@fail=0; for t in $(UNIT_BINS); do echo "== $$t"; APQ_REPO=$(CURDIR) $$t || fail=1; done; \
 	  if [ $$fail != 0 ]; then echo "unit tests FAILED" >&2; exit 1; fi
 
-test-integration: build ## run the multi-process LCM tests (pytest)
-	PYTHONPATH=host_tools $(PY) -m pytest -q tests/integration
+# The sanitizer pass (SANITIZE=1) leaves out the pytest tests marked
+# sanitize_skip: repeats of C paths other tests of the pass run, or no C of
+# ours at all (tests/conftest.py; each mark says why). The plain pass runs all.
+PYTEST_PASS := $(if $(filter 1,$(SANITIZE)),-m "not sanitize_skip")
+
+test-integration: build ## run the multi-process LCM tests (pytest; SANITIZE=1: not those marked sanitize_skip)
+	PYTHONPATH=host_tools $(PY) -m pytest -q $(PYTEST_PASS) tests/integration
 
 # The host's C conversions and hash on stdin, for tests/python/test_facts.py
 # (it compares the Python ones with them).
@@ -31,7 +36,7 @@ build/tests/facts_probe: tests/python/facts_probe.c build/.cflags
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -Ifirmware $(DEPFLAGS) $< -o $@
 
-test-python: build build/tests/facts_probe ## run the host-tool tests (pytest)
-	PYTHONPATH=host_tools $(PY) -m pytest -q tests/python
+test-python: build build/tests/facts_probe ## run the host-tool tests (pytest; SANITIZE=1: not those marked sanitize_skip)
+	PYTHONPATH=host_tools $(PY) -m pytest -q $(PYTEST_PASS) tests/python
 
 test: test-unit test-fuzz-regressions test-integration test-python ## install what is needed, build, and run every test

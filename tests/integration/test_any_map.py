@@ -53,6 +53,7 @@ def copy_tree(dst):
     (dst / "maps").mkdir()
 
 
+@pytest.mark.sanitize_skip(reason="the Makefile's map targets on a copy of the tree: builds, nothing of ours runs")
 def test_all_map_targets_work_whatever_the_maps_are_called(tmp_path):
     tree = tmp_path / "tree"
     copy_tree(tree)

@@ -15,6 +15,10 @@ import pytest
 
 from harness import REPO
 
+# Left out of the sanitizer pass (tests/conftest.py): the tests of the ARM build
+ARM_ONLY = pytest.mark.sanitize_skip(reason="the Cortex-M4 build and its image under QEMU: no sanitizer in either "
+                                   "(the host replay beside them is the core the unit tests run)")
+
 BANNED = re.compile(r"\s(__aeabi_[fd]\w*|__aeabi_u?[il]2[fd]|__\w+[sd]f3|__float\w*|__fix\w*|"
                     r"malloc|calloc|realloc|free|_sbrk\w*|_malloc_r)$", re.M)
 
@@ -41,6 +45,7 @@ def nm(path):
     return subprocess.run(["arm-none-eabi-nm", str(path)], check=True, capture_output=True, text=True).stdout
 
 
+@ARM_ONLY
 def test_arm_core_and_images_are_float_and_heap_free(arm):
     paths = [arm / d / m / "libapq_core.a" for d in ("arm", "arm-q16") for m in ("5x5", "23x23")]
     paths += [arm / d / "5x5" / "apq_robot.elf" for d in ("arm", "arm-q16")]
@@ -54,6 +59,7 @@ def test_arm_core_and_images_are_float_and_heap_free(arm):
     assert re.search(r" [Bb] agent$", syms, re.M)
 
 
+@ARM_ONLY
 def test_arm_image_is_thumb_soft_float_for_cortex_m4(arm):
     out = subprocess.run(["arm-none-eabi-readelf", "-A", str(arm / "arm/5x5/apq_robot.elf")],
                          check=True, capture_output=True, text=True).stdout
@@ -62,6 +68,7 @@ def test_arm_image_is_thumb_soft_float_for_cortex_m4(arm):
     assert "Tag_FP_arch" not in out  # soft float: no FPU instructions
 
 
+@ARM_ONLY
 def test_23x23_image_is_reported_not_fitting(arm):
     status = (arm / "arm/23x23/fit-stm32f407vg.txt").read_text()
     assert status.startswith("no region `RAM' overflowed by"), status
@@ -70,6 +77,7 @@ def test_23x23_image_is_reported_not_fitting(arm):
     assert (arm / "arm-q16/5x5/fit-ram32k.txt").read_text().strip() == "ok"  # 32 KiB with 16-bit Q
 
 
+@ARM_ONLY
 def test_make_size_reports_every_build(arm):
     out = make("size").stdout
     for m in ("5x5", "23x23"):
@@ -88,6 +96,7 @@ def run_vectors(qbits):
     return host.stdout
 
 
+@ARM_ONLY
 @pytest.mark.parametrize("qbits", [32, 16])
 def test_host_and_arm_compute_the_same(arm, qbits):
     host_out = run_vectors(qbits)
@@ -105,6 +114,7 @@ def test_host_and_arm_compute_the_same(arm, qbits):
     assert f"qbits {qbits}" in q.stdout and "1500/1500" in q.stdout
 
 
+@ARM_ONLY
 @pytest.mark.parametrize("qbits", [32, 16])
 def test_checked_in_vectors_are_what_the_host_build_computes(arm, tmp_path, qbits):
     make(f"build/arm-host/q{qbits}/apq_vecgen")

@@ -27,6 +27,8 @@ def test_informed_5x5_reaches_equilibrium():
     assert end.states_total == 600
 
 
+@pytest.mark.sanitize_skip(reason="two longer runs of the paths test_informed_5x5_reaches_equilibrium and the "
+                                  "identical runs run")
 def test_informed_explores_fewer_states_than_uninformed():
     inf = run_system(7902, init="informed", seed=3, trials=2000)
     uninf = run_system(7903, init="uninformed", seed=3, trials=2000)

@@ -39,6 +39,8 @@ def sim_run(tmp_path, port, *extra):
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.sanitize_skip(reason="test_stochastic_n.py's run over LCM has three robot processes too (and queries), "
+                                  "compared with the batch runner the same way")
 def test_three_robots_over_lcm_learn_what_the_batch_runner_learns(built, tmp_path):
     r = sim_run(tmp_path, PORT)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]

@@ -15,6 +15,8 @@ import signal
 import subprocess
 import time
 
+import pytest
+
 from harness import REPO, ROBOTS, SIM, batch_bin, batch_run, lcm_url, read_records, reaped, robot_bin, run_system, wait_all
 
 SEED, TRIALS, EVAL_EVERY = 5, 300, 100
@@ -108,6 +110,8 @@ def test_policy_queries_over_a_lossy_duplicating_network_get_the_same_answers(tm
     assert res.checksums() == b_sums
 
 
+@pytest.mark.sanitize_skip(reason="kill and resume (test_reliability.py) and queries (the other tests here) each run "
+                                  "in the pass")
 def test_robots_killed_and_resumed_amid_queries_answer_as_the_batch_runner(tmp_path):
     """Robots with checkpoints, killed (SIGKILL) four times in a run that asks
     600 queries after every evaluation (a large share of its lockstep rounds), and

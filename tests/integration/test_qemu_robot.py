@@ -169,6 +169,8 @@ def test_qemu_robot_gives_the_host_robots_run(image):
     assert serial_counts(mixed.robot_errs[1]) == (0, 0)  # a clean line loses nothing
 
 
+@pytest.mark.sanitize_skip(reason="the bridge relays query frames as it does steps; every frame type's codec is "
+                                  "test_frame.c's")
 def test_the_qemu_robot_answers_policy_queries_as_the_batch_runner(image, tmp_path):
     """Policy queries (issue 16) reach the image through the bridge like any
     step: robot 1 under QEMU answers the greedy action in all 600 joint states
@@ -197,6 +199,8 @@ def image_agent_bytes(err):
     return int(m.group(1))
 
 
+@pytest.mark.sanitize_skip(reason="the sparse store's ARM image (no sanitizer) behind the bridge paths "
+                                  "test_qemu_robot_gives_the_host_robots_run runs")
 def test_sparse_qemu_robot_on_23x23_gives_the_host_robots_run(sparse_image):
     """With the sparse store a 23x23 informed robot fits the part: robot 1 is that
     image under QEMU, robot 0 a dense host robot, and the run is the one of two
@@ -234,6 +238,8 @@ def test_sparse_qemu_robot_on_23x23_gives_the_host_robots_run(sparse_image):
     assert bridge_dropped == 0 and (image_dropped == 0 or overruns > 0), mixed.robot_errs[1]
 
 
+@pytest.mark.sanitize_skip(reason="the sparse store's ARM image (no sanitizer) behind the bridge paths "
+                                  "test_qemu_robot_gives_the_host_robots_run runs")
 def test_sim_run_picks_the_sparse_image_with_the_sparse_store(sparse_image, tmp_path):
     """`make sim-run MAP=23x23 ROBOT1=qemu QSTORE=sparse`, through the host tools:
     robot 0 is the sparse host robot, robot 1 the sparse image, and the summary's
@@ -264,6 +270,7 @@ def test_sim_run_picks_the_sparse_image_with_the_sparse_store(sparse_image, tmp_
     assert (tmp_path / "latest" / "fig_policy.png").is_file(), r.stdout[-2000:]
 
 
+@pytest.mark.sanitize_skip(reason="two bridges, each on the paths test_qemu_robot_gives_the_host_robots_run runs")
 def test_sim_run_with_both_robots_under_qemu(image, tmp_path):
     """`make sim-run ROBOT0=qemu ROBOT1=qemu`, through the host tools: two QEMU
     images, and the summary's checksums are the batch runner's."""

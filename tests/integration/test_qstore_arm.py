@@ -16,6 +16,9 @@ import pytest
 from harness import REPO
 from test_firmware_arm import BANNED, make, nm
 
+pytestmark = pytest.mark.sanitize_skip(reason="the sparse store's Cortex-M4 build and images under QEMU: "
+                                                   "no sanitizer in either")
+
 QEMU_CMD = ["qemu-system-arm", "-M", "netduinoplus2", "-display", "none", "-monitor", "none", "-serial", "none",
             "-chardev", "stdio,id=semi", "-semihosting-config", "enable=on,target=native,chardev=semi", "-kernel"]
 

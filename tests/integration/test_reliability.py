@@ -7,6 +7,8 @@ import signal
 import subprocess
 import time
 
+import pytest
+
 from harness import (REPO, ROBOTS, SIM, Listener, batch_run, lcm_url, read_records, reaped, robot_bin, run_system,
                      wait_all)
 
@@ -35,6 +37,8 @@ def test_lossy_duplicating_network_gives_exactly_the_same_run():
     assert [t.states_explored for t in res.rec.trials] == [t.states_explored for t in clean.rec.trials]
 
 
+@pytest.mark.sanitize_skip(reason="the processes' loss paths run in the test above; the adaptive timer under loss is "
+                                  "test_sim_session.c's")
 def test_lossy_network_with_the_adaptive_re_send_timer_gives_exactly_the_same_run():
     """The same faults without --resend-ms: the adaptive timer (each robot's
     round trip measured, sim/sim_rto.h) does the re-sending."""

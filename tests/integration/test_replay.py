@@ -25,6 +25,8 @@ sys.path.insert(0, str(REPO / "host_tools"))
 from apq_tools.buses import CHANNELS  # noqa: E402
 from apq_tools.capture import LogCapture, channel_regex  # noqa: E402
 
+pytestmark = pytest.mark.sanitize_skip(reason="Python and lcm-logplayer on a sim-run's log; the sim-run is the C paths test_lcm_system.py runs")
+
 PY = sys.executable
 RECORDS = "APQ_(" + "|".join(CHANNELS["records"]) + ")"
 TRIALS = 400

@@ -18,6 +18,8 @@ import pytest
 
 from harness import REPO, apq
 
+pytestmark = pytest.mark.sanitize_skip(reason="Java (lcm-spy and the jar of our types): no C of ours")
+
 JAR = REPO / "build" / "java" / "apq_types.jar"
 LCM_JAVA = Path(lcm.__file__).resolve().parents[1] / "share" / "java"  # the wheel's lcm.jar and lcm-spy's jars
 DECODER = REPO / "tests" / "integration" / "java" / "SpyDecode.java"

@@ -29,6 +29,9 @@ sys.path.insert(0, str(REPO / "host_tools"))
 from apq_tools.repo import fnv1a32  # noqa: E402
 from apq_tools.watch import SPARK_UNICODE  # noqa: E402
 
+pytestmark = pytest.mark.sanitize_skip(reason="the live view is Python; the runs it watches are the C paths "
+                                                   "test_lcm_system.py runs")
+
 PY = sys.executable
 TRIALS = 300
 LAST_POS = (8, 6)  # the last sample: robot 0 on (3, 1), its goal a; robot 1 on (1, 1), its goal b

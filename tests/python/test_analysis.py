@@ -10,6 +10,8 @@ from apq_tools.plots import moving_mean
 from apq_tools.runner import derive_run_id
 from synth import simple_run, summary_record, write_log
 
+pytestmark = pytest.mark.sanitize_skip(reason="Python only (the analysis on synthetic logs)")
+
 
 def analyse(tmp_path, types, msgs, init_hint=None):
     log = read_run_log(write_log(tmp_path / "run.lcmlog", msgs), types)

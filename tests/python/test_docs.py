@@ -18,6 +18,8 @@ from apq_tools.docs_options import BEGIN, END, USAGE, render
 from apq_tools.params import _load, params_path
 from conftest import HOST_TOOLS, REPO
 
+pytestmark = pytest.mark.sanitize_skip(reason="Python only (the docs' tables and links)")
+
 SKIP_DIRS = {"build", "runs", ".venv", ".git", "node_modules", "__pycache__", ".pytest_cache"}
 
 

@@ -19,6 +19,10 @@ import re
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.sanitize_skip(reason="Python only (reads the sources' includes)")
+
 REPO = Path(__file__).resolve().parents[2]
 
 # folder -> the folders (and pseudo-layers) its files may include, bottom up.

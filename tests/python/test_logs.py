@@ -2,9 +2,12 @@
 from __future__ import annotations
 
 import lcm
+import pytest
 
 from apq_tools.logs import SYNC, FramingStats, iter_events, read_run_log, scan
 from synth import eval_record, run_record, simple_run, trial_record, write_log
+
+pytestmark = pytest.mark.sanitize_skip(reason="Python only (the log reader; the run it reads, conftest.both_run, is test_sim_run's)")
 
 
 def test_framing_matches_lcm_eventlog_on_a_real_log(both_run):

@@ -31,6 +31,9 @@ from apq_tools.paper import report
 from apq_tools.paper.report import (s1_compare, s2_fig3a, s3_fig3b, s4_mistiming, s5_scale, s6_sensitivity,
                                     s7_coordination, s8_robots, s9_maps)
 
+pytestmark = pytest.mark.sanitize_skip(reason="the report's Python on synthetic runs; its one batch run (the recorded "
+                                                   "trace, 5x5) is one the integration tests make")
+
 SHRINK = 100
 
 

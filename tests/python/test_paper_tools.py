@@ -183,6 +183,8 @@ def test_cells_name_what_they_run():
 
 # ---- the pipeline ---------------------------------------------------------------------------------------
 
+@pytest.mark.sanitize_skip(reason="the pipeline's Python driving the batch runners of the quick plan, whose C "
+                                  "paths the integration tests run (the ROM and store variants: test_qstore, test_multi)")
 def test_quick_plan_end_to_end(tmp_path):
     """`make paper-quick`: every cell of the quick plan, the figures and RESULTS.md."""
     work, docs = tmp_path / "work", tmp_path / "docs"

@@ -156,6 +156,7 @@ def test_log_is_readable_by_lcm_and_holds_the_run(both_run):
 BUSY_TRIALS = 2000
 
 
+@pytest.mark.sanitize_skip(reason="both_run's C paths again, under CPU load: what it varies is the load")
 def test_no_record_is_lost_while_both_cores_are_busy(tmp_path):
     """The records log is the simulator's own: with both cores kept busy by two
     other processes, and the step log on (its two loggers compete for the
@@ -455,6 +456,7 @@ def processes_with(text: str) -> list[int]:
     return found
 
 
+@pytest.mark.sanitize_skip(reason="Python only (the log reader on damaged copies of both_run's log)")
 @pytest.mark.parametrize("damage", ["truncated", "garbage_inside", "not_a_log", "empty", "missing"])
 def test_damaged_logs_give_a_clear_error_or_a_counted_partial_result(both_run, tmp_path, damage):
     data = (both_run.folder / "uninformed.lcmlog").read_bytes()

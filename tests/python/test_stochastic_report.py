@@ -8,9 +8,14 @@ from __future__ import annotations
 import csv
 import math
 
+import pytest
+
 from apq_tools.analysis import EVAL_COLUMNS, STOCHASTIC_COLUMNS
 from apq_tools.summary import LogInput, analyze_logs, format_table
 from synth import simple_run, summary_record, write_log
+
+pytestmark = pytest.mark.sanitize_skip(reason="the report's Python; apq_batch --stochastic runs in "
+                                                   "integration/test_stochastic_verdict.py and test_stochastic_n.py")
 
 REPO = __import__("pathlib").Path(__file__).resolve().parents[2]
 

@@ -3,10 +3,14 @@ WatchState.handle, frames from render (the LCM loop is tested in
 tests/integration/test_watch.py)."""
 from __future__ import annotations
 
+import pytest
+
 from apq_tools.repo import fnv1a32
 from apq_tools.watch import SPARK_ASCII, WatchState, render, sparkline
 from conftest import REPO
 from synth import eval_record, report_record, run_record, trial_record
+
+pytestmark = pytest.mark.sanitize_skip(reason="Python only (the live view's state on synthetic records)")
 
 MAP = REPO / "maps" / "5x5.map"
 HASH = fnv1a32(MAP.read_bytes())
