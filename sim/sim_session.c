@@ -118,7 +118,6 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
     s->run = run;
     sim_link_params_t lp = params->link;
     lp.num_robots = world->map.num_robots;
-    s->params.link.num_robots = lp.num_robots;
     sim_link_init(&s->link, &lp);
     const sim_rto_params_t defaults = SIM_RTO_PARAMS_DEFAULT;
     sim_rto_params_t bounds = params->rto.max_us > 0 ? params->rto : defaults;

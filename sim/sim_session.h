@@ -79,7 +79,7 @@ typedef struct {
 } sim_session_io_t;
 
 typedef struct {
-    sim_link_params_t link;
+    sim_link_params_t link;     /* num_robots: any, the map's goes into s->link.params (read there only) */
     int64_t sample_us;          /* a sample() every this long, and one at the end; 0: none */
     int64_t progress_us;        /* a progress line on `progress` every this long; 0: none */
     FILE *progress;
