@@ -10,6 +10,13 @@ static int64_t clamp(const sim_rto_params_t *p, int64_t us)
     return us;
 }
 
+sim_rto_params_t sim_rto_params_for_timeout(sim_rto_params_t p, int64_t timeout_us)
+{
+    const int64_t fiftieth = timeout_us / 50;
+    if (fiftieth > 0 && fiftieth < p.max_us) { p.max_us = fiftieth > p.min_us ? fiftieth : p.min_us; }
+    return p;
+}
+
 void sim_rto_init(sim_rto_t *e, const sim_rto_params_t *params)
 {
     *e = (sim_rto_t){.params = *params};

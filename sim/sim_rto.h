@@ -57,6 +57,13 @@ typedef struct {
 /* The bounds above. */
 #define SIM_RTO_PARAMS_DEFAULT                                                                                   \
     {.initial_us = 5000, .min_us = 150, .max_us = 1000000, .granularity_us = 50, .max_doublings = 1}
+/* p for a run whose robots count as silent after timeout_us: its ceiling at
+ * most a fiftieth of that (not under the floor; timeout_us <= 0: p as it
+ * is). A robot is asked at least 50 times before it counts as silent, so a
+ * burst of losses (seen under --drop-rate on a loaded machine: a step's
+ * waits of 5 s with a 1 s ceiling) cannot end a run the fixed timer
+ * survives. */
+sim_rto_params_t sim_rto_params_for_timeout(sim_rto_params_t p, int64_t timeout_us);
 /* Timeouts in one step that make the next step begin backed off, and
  * after which each timeout doubles the RTO (above). */
 #define SIM_RTO_ESCALATE_TIMEOUTS 3

@@ -120,13 +120,8 @@ void sim_session_init(sim_session_t *s, const sim_session_params_t *params, cons
     lp.num_robots = world->map.num_robots;
     sim_link_init(&s->link, &lp);
     const sim_rto_params_t defaults = SIM_RTO_PARAMS_DEFAULT;
-    sim_rto_params_t bounds = params->rto.max_us > 0 ? params->rto : defaults;
-    /* The ceiling is also at most a fiftieth of the silence timeout: a robot
-     * is asked at least 50 times before it counts as silent, so a burst of
-     * losses (seen under --drop-rate on a loaded machine: a step's waits of
-     * 5 s with a 1 s ceiling) cannot end a run the fixed timer survives. */
-    const int64_t fiftieth = params->link.timeout_us / 50;
-    if (fiftieth > 0 && fiftieth < bounds.max_us) { bounds.max_us = fiftieth > bounds.min_us ? fiftieth : bounds.min_us; }
+    const sim_rto_params_t bounds =
+        params->rto.max_us > 0 ? params->rto : sim_rto_params_for_timeout(defaults, params->link.timeout_us);
     for (int r = 0; r < APQ_MAX_ROBOTS; r++) { sim_rto_init(&s->rto[r], &bounds); }
     sim_run_start(run, world, joint, rp);
 }

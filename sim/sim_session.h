@@ -85,7 +85,8 @@ typedef struct {
     FILE *progress;
     /* 0: re-send every link.resend_us; 1: the adaptive timer (above). */
     int adaptive_resend;
-    sim_rto_params_t rto;       /* its bounds; all 0: SIM_RTO_PARAMS_DEFAULT */
+    /* its bounds; all 0: sim_rto_params_for_timeout(SIM_RTO_PARAMS_DEFAULT, link.timeout_us) */
+    sim_rto_params_t rto;
 } sim_session_params_t;
 
 /* How a run ended, in the order the end is decided: a refused robot stands

@@ -663,13 +663,16 @@ int main(int argc, char **argv)
      * the kernel's default 50 us of timer slack its wake-ups come on time. */
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
 
+    const int64_t timeout_us = llround(o.timeout * 1e6);
+    const sim_rto_params_t rto_defaults = SIM_RTO_PARAMS_DEFAULT; /* their ceiling follows --timeout */
     const sim_session_params_t sp = {
-        .link = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0), .timeout_us = llround(o.timeout * 1e6),
+        .link = {.run_id = o.run_id, .resend_us = llround(o.resend_ms * 1000.0), .timeout_us = timeout_us,
                  .startup_timeout_us = llround(o.startup_timeout * 1e6),
                  .world = {o.gamma_q16, world.success_q16, world.reward_step_q16}, .rom_mismatch = proc_rom_mismatch},
         .sample_us = o.live_hz > 0 ? llround(1e6 / o.live_hz) : 0,
         .progress_us = o.progress > 0 ? llround(o.progress * 1e6) : 0,
-        .progress = stderr, .adaptive_resend = !o.resend_fixed, .rto = SIM_RTO_PARAMS_DEFAULT};
+        .progress = stderr, .adaptive_resend = !o.resend_fixed,
+        .rto = sim_rto_params_for_timeout(rto_defaults, timeout_us)};
     const sim_session_io_t io = {.ctx = &s, .now_us = now_us, .publish_step = publish_step, .wait = wait_answers,
                                  .stop_requested = stop_requested, .trial = publish_trial, .eval = publish_eval,
                                  .sample = publish_sample, .records_failed = records_failed,

@@ -111,6 +111,27 @@ static void test_timeouts_double_the_rto_a_bounded_number_of_times_a_step(void *
     assert_int_equal(sim_rto_us(&e), 10000);
 }
 
+/* The ceiling for a silence timeout (apq_sim --timeout, 5 s by default):
+ * a fiftieth of it when that is below the default's, never under the floor. */
+static void test_the_ceiling_is_a_fiftieth_of_the_silence_timeout(void **state)
+{
+    assert_int_equal(sim_rto_params_for_timeout(P, 5000000).max_us, 100000);
+    assert_int_equal(sim_rto_params_for_timeout(P, 2000000).max_us, 40000);
+    assert_int_equal(sim_rto_params_for_timeout(P, 100000000).max_us, 1000000); /* never above p's */
+    assert_int_equal(sim_rto_params_for_timeout(P, 1000).max_us, 150);          /* nor under the floor */
+    assert_int_equal(sim_rto_params_for_timeout(P, 0).max_us, 1000000);         /* no timeout: p's */
+    const sim_rto_params_t q = sim_rto_params_for_timeout(P, 5000000);
+    assert_int_equal(q.initial_us, P.initial_us);
+    assert_int_equal(q.min_us, P.min_us);
+    assert_int_equal(q.granularity_us, P.granularity_us);
+    assert_int_equal(q.max_doublings, P.max_doublings);
+    /* an estimator with those bounds backs off to the fiftieth and no further */
+    sim_rto_t e;
+    sim_rto_init(&e, &q);
+    for (int i = 0; i < 40; i++) { sim_rto_timeout(&e); }
+    assert_int_equal(sim_rto_us(&e), 100000);
+}
+
 static void test_late_ambiguous_answers_escalate_the_next_steps_until_a_sample(void **state)
 {
     sim_rto_t e;
@@ -187,6 +208,7 @@ int main(void)
         cmocka_unit_test(test_steady_samples_come_down_to_g_and_the_floor),
         cmocka_unit_test(test_a_jump_of_the_round_trip),
         cmocka_unit_test(test_timeouts_double_the_rto_a_bounded_number_of_times_a_step),
+        cmocka_unit_test(test_the_ceiling_is_a_fiftieth_of_the_silence_timeout),
         cmocka_unit_test(test_late_ambiguous_answers_escalate_the_next_steps_until_a_sample),
         cmocka_unit_test(test_a_20_ms_link),
     };
