@@ -79,13 +79,14 @@ typedef struct {
 } sim_session_io_t;
 
 typedef struct {
-    sim_link_params_t link;
+    sim_link_params_t link;     /* num_robots: any, the map's goes into s->link.params (read there only) */
     int64_t sample_us;          /* a sample() every this long, and one at the end; 0: none */
     int64_t progress_us;        /* a progress line on `progress` every this long; 0: none */
     FILE *progress;
     /* 0: re-send every link.resend_us; 1: the adaptive timer (above). */
     int adaptive_resend;
-    sim_rto_params_t rto;       /* its bounds; all 0: SIM_RTO_PARAMS_DEFAULT */
+    /* its bounds; all 0: sim_rto_params_for_timeout(SIM_RTO_PARAMS_DEFAULT, link.timeout_us) */
+    sim_rto_params_t rto;
 } sim_session_params_t;
 
 /* How a run ended, in the order the end is decided: a refused robot stands
