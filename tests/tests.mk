@@ -18,8 +18,17 @@ build/tests/test_%: tests/unit/test_%.c $(TEST_LIBS_OBJ) build/.cflags | build/l
 	$(CC) $(CFLAGS) -Wno-unused-parameter $(INC_ALL) -Itests/unit -Ibuild/maps/$(TEST_MAP) $(LCM_CFLAGS) $(CCD_CFLAGS) \
 	  $(DEPFLAGS) $< $(TEST_LIBS_OBJ) -lcmocka $(CCD_LIBS) $(LCM_LIBS) -lm -o $@
 
+# test_msgs decodes garbage: LCM's string decoder mallocs the length it read
+# (up to 2 GB) before it checks it against the buffer, and under ASan each such
+# allocation maps and poisons its shadow (minutes of the sanitizer pass). With
+# a 16 MB cap ASan fails them at once (allocator_may_return_null: NULL, which
+# the decoder never writes to: the bounds check fails first), as a small
+# target's malloc would. Only there: other tests may allocate more.
+UNIT_ENV_test_msgs := ASAN_OPTIONS="$$ASAN_OPTIONS:max_allocation_size_mb=16"
 test-unit: build $(UNIT_BINS) ## run the CMocka unit tests
-	@fail=0; for t in $(UNIT_BINS); do echo "== $$t"; APQ_REPO=$(CURDIR) $$t || fail=1; done; \
+	@fail=0; for t in $(UNIT_BINS); do echo "== $$t"; \
+	  case $$t in */test_msgs) env $(UNIT_ENV_test_msgs) APQ_REPO=$(CURDIR) $$t || fail=1;; \
+	    *) APQ_REPO=$(CURDIR) $$t || fail=1;; esac; done; \
 	  if [ $$fail != 0 ]; then echo "unit tests FAILED" >&2; exit 1; fi
 
 # The sanitizer pass (SANITIZE=1) leaves out the pytest tests marked
