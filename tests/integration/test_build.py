@@ -88,7 +88,8 @@ def test_a_map_without_a_joint_plan_is_refused_before_anything_is_built(tmp_path
     map's robot (apq_romgen) writes nothing, and the simulator and a batch
     runner refuse it at load (before any LCM or any run), each with exit 2."""
     mp = REPO / map_rel
-    out = tmp_path / "rom"
+    out = tmp_path / "rom"  # made first, as make does: romgen checks it is writable before the solve
+    out.mkdir()
     runs = {"apq_romgen": [str(REPO / "build/bin/apq_romgen"), "--map", str(mp), "--out", str(out)],
             "apq_sim": [str(REPO / "build/bin/apq_sim"), "--insecure", "--map", str(mp), "--lcm-url",
                         "udpm://0.0.0.0:1?ttl=0"],
@@ -99,7 +100,7 @@ def test_a_map_without_a_joint_plan_is_refused_before_anything_is_built(tmp_path
         assert f"{mp}: no joint plan: each goal can be reached alone, but the two robots can never both reach " \
                "their goals" in r.stderr, (program, r.stderr)
         assert "refused" in r.stderr and r.stdout == "", program
-    assert not out.exists() and not (tmp_path / "b").exists()  # nothing written, not even the folders
+    assert not any(out.iterdir()) and not (tmp_path / "b").exists()  # nothing written, not even the folders
 
 
 def test_maps_with_a_joint_plan_are_accepted_by_romgen(tmp_path):
