@@ -155,11 +155,10 @@ static void say_out_of_sequence(robot_lcm_t *l, double now)
 static void note_out_of_sequence(robot_lcm_t *l, int64_t last_seq, int64_t seq)
 {
     if ((seq == last_seq && seq > 0) || seq == last_seq + 1) { return; }
-    if (!l->oos_unsaid || last_seq + 1 != l->oos_expected) {
-        say_out_of_sequence(l, l->oos_said); /* another expected seq: the old ones on their own line */
-        l->oos_expected = last_seq + 1;
-        l->oos_lo = l->oos_hi = seq;
-    }
+    /* One line at most every OOS_EVERY_S whatever the steps: a flood of them
+     * (an old run, an attacker) must not fill stderr, whose reader may be slow. */
+    if (!l->oos_unsaid) { l->oos_lo = l->oos_hi = seq; }
+    l->oos_expected = last_seq + 1; /* the latest expected seq */
     if (seq < l->oos_lo) { l->oos_lo = seq; }
     if (seq > l->oos_hi) { l->oos_hi = seq; }
     l->oos_total++;

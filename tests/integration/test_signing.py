@@ -83,9 +83,11 @@ def forger(port):
 
         def loop():
             counter = time.time_ns() // 1000 + 10**9  # far ahead: a forged counter must not matter
-            while not captured and procs["sim"].poll() is None:
-                tap.handle_timeout(50)
-            time.sleep(0.3)  # the run is under way: the robots have their first step
+            # Until step 2 is out: the robots have verified a step, so forgeries
+            # can no longer stop them at start (DESIGN.md, signed messages); no
+            # sleep, which a fast run would outlast.
+            while procs["sim"].poll() is None and not any(apq.step_t.decode(d).seq >= 2 for d in captured[-3:]):
+                tap.handle_timeout(5)
             while procs["sim"].poll() is None:
                 tap.handle_timeout(5)
                 step = apq.step_t.decode(captured[-1])
