@@ -132,7 +132,8 @@ def test_a_sim_run_is_keyed_and_its_logs_verify(both_run):
             assert key not in data and key.hex().encode() not in data, path.name
     assert key.hex() not in both_run.result.stdout + both_run.result.stderr
     commands = (both_run.folder / "commands.txt").read_text().splitlines()
-    assert all(f"--key-file {key_path}" in c for c in commands if c.startswith(str(REPO)))
+    ours = [c for c in commands if c.startswith(str(REPO / "build"))]  # the sim, robots, bridges (not lcm-logger)
+    assert len(ours) == 2 * (1 + len(robots())) and all(f"--key-file {key_path}" in c for c in ours), commands
     for init in ("uninformed", "informed"):
         r = tool("verify", both_run.folder / f"{init}.lcmlog")  # the key beside the log
         assert r.returncode == 0 and " events verified (robot 0: 1, robot 1: 1, simulator: " in r.stdout, r.stdout
