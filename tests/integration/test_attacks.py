@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from harness import REPO, ROBOTS, SIM, TEST_KEY, Listener, bus_url, finish_run, lcm_url, robot_bin, run_system
+from harness import (REPO, ROBOTS, SIM, TEST_KEY, Listener, bus_url, finish_run, lcm_url, robot_bin, run_system,
+                     wait_for_hellos)
 
 sys.path.insert(0, str(REPO / "host_tools"))
 from apq_tools import sign  # noqa: E402
@@ -55,6 +56,11 @@ def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=
                                 "--lcm-url", lcm_url(port), "--quiet", "--idle-timeout", "10",
                                 "--run-id", str(RUN_ID), *robot_args[i]],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for i in ROBOTS]
+    # As sim-run does: the simulator starts once every robot listens. A robot
+    # still starting when step 1 goes out would hear only the attacker's steps
+    # (forged ahead of the run) until the re-send, and refuse them as a keyed
+    # robot without a valid step must (the start window, docs/DESIGN.md).
+    wait_for_hellos(port, robots, run_id=RUN_ID)
     sim = subprocess.Popen([str(SIM), "--map", str(REPO / "maps" / "5x5.map"), "--trials", str(trials),
                             "--seed", str(SEED), "--lcm-url", lcm_url(port), "--progress", "0",
                             "--run-id", str(RUN_ID), "--records-log", str(log), *sim_args],
