@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .params import q16, q16_text
-from .repo import DEFAULT_REPO
+from .repo import DEFAULT_REPO, load_c_library
 
 ABI = 1
 MAX_ROBOTS = 4
@@ -56,10 +56,7 @@ def library_path(map_name: str, repo: Path = DEFAULT_REPO) -> Path:
 
 @functools.lru_cache(maxsize=None)
 def _lib(path: str) -> ctypes.CDLL:
-    if not Path(path).exists():
-        raise FileNotFoundError(f"{path} not found: the map's policy library is built by `make build` (or "
-                                f"`make policy-lib MAP=<map>`)")
-    lib = ctypes.CDLL(path)
+    lib = load_c_library(path, "the map's policy library is built by `make build` (or `make policy-lib MAP=<map>`)")
     P, U32, I32, U64 = ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int32, ctypes.c_uint64
     sigs = {
         "apq_policy_abi": (U32, []), "apq_policy_agent_size": (ctypes.c_size_t, []),

@@ -45,7 +45,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from .params import load_params
-from .repo import DEFAULT_REPO, map_file
+from .repo import DEFAULT_REPO, load_c_library, map_file
 
 MAX_ROBOTS = 4
 ACTIONS = ("N", "S", "W", "E")
@@ -85,10 +85,7 @@ class _StepOut(ctypes.Structure):          # sim_env_step_t
 
 @functools.lru_cache(maxsize=None)
 def _lib(path: str) -> ctypes.CDLL:
-    if not Path(path).exists():
-        raise FileNotFoundError(f"{path} not found: the world's shared library is built by `make build` "
-                                f"(or `make world-lib`)")
-    lib = ctypes.CDLL(path)
+    lib = load_c_library(path, "the world's shared library is built by `make build` (or `make world-lib`)")
     P = ctypes.c_void_p
     lib.sim_env_size.restype = ctypes.c_size_t
     lib.sim_env_size.argtypes = []

@@ -188,3 +188,12 @@ def git_commit(repo: Path) -> str | None:
         return None
     commit = out.stdout.strip()
     return commit if out.returncode == 0 and commit else None
+
+
+def load_c_library(path: str, built_by: str):
+    """A shared library of ours (the world, a map's policy) by ctypes, or
+    FileNotFoundError saying which make target builds it."""
+    import ctypes
+    if not Path(path).exists():
+        raise FileNotFoundError(f"{path} not found: {built_by}")
+    return ctypes.CDLL(path)
