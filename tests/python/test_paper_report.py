@@ -600,13 +600,29 @@ def test_one_section_is_rewritten_and_nothing_else(tmp_path, no_figures):
     without = "\n".join(lines)
     (docs / "RESULTS.md").write_text(without)
     (docs / "figures" / "results.json").write_text(json.dumps({"cells": {"other": {"map": "5x5"}}, "plan": "full"}))
+    work = tmp_path / "work"
+    work.mkdir()
+    cells = list(plan.robots.values())
+    (work / "timing-robots.json").write_text(json.dumps(
+        {"section": "robots", "plan": plan.name, "jobs": 2, "run_seconds": 90.0, "commit": "c0ffee", "dirty": [],
+         "machine": "2 cores", "cells": {c.key: {"seconds": 1.5 + i} for i, c in enumerate(cells)}}))
     for salt in (1, 2):
-        report.write_section(REPO, plan, tmp_path / "work", docs, "robots", load=lambda w, c: synthetic_runs(c, salt))
+        report.write_section(REPO, plan, work, docs, "robots", load=lambda w, c: synthetic_runs(c, salt))
         text = (docs / "RESULTS.md").read_text()
         section = "\n".join(s8_robots.render(report.Context(REPO, plan, tmp_path / "w", tmp_path / "d",
                                                              load=lambda w, c: synthetic_runs(c, salt)))).rstrip()
         assert section in text
-        assert text.replace(section + "\n\n", "") == without.rstrip() + "\n"
+        # after the section as make paper writes it: its own provenance (the title's is of the whole report)
+        # and the table of its runs, then the next section
+        start = text.index(heading)
+        end = text.index("\n## ", start + 1)
+        own = text[start + len(section):end]
+        assert own.startswith("\n\n*This section was rewritten on its own by `make paper-robots`.*"), own[:200]
+        assert "1.5 min of runs (90 s) with `--jobs 2` on 2 cores; the runs themselves were made at commit `c0ffee`" in own
+        assert "[--greedy-json]" in own
+        for i, c in enumerate(cells):
+            assert f"| `{c.key}` | {c.map} | {c.trials:,} |" in own and f"| {1.5 + i:.1f} |" in own
+        assert text[:start] + text[end + 1:] == without.rstrip() + "\n"
         assert text.index(heading) < text.index("## Maps and the learned") and text.index(heading) > text.index("## 7.")
         data = json.loads((docs / "figures" / "results.json").read_text())
         assert data["cells"]["other"] == {"map": "5x5"} and data["plan"] == "full"

@@ -70,8 +70,11 @@ def cmd_run(args) -> int:
                                    echo=lambda m: print(m, flush=True))
     seconds = time.monotonic() - t0
     if args.section:  # the whole plan's timing.json stays; this section's cells and time beside it
+        from . import report
+        prov = report.provenance(repo)
         (work / f"timing-{args.section}.json").write_text(json.dumps(
             {"section": args.section, "plan": plan.name, "jobs": args.jobs, "run_seconds": seconds,
+             "commit": prov["commit"], "dirty": prov["dirty"],
              "machine": experiments.machine(), "cells": timing, "finished": time.time()}, indent=1) + "\n")
         print(f"paper: the {args.section} section's runs done in {seconds:.0f} s", flush=True)
         return 0 if args.no_report else cmd_report(args)

@@ -81,12 +81,16 @@ def _plain(o):
 def write_section(repo: Path, plan: ex.Plan, work: Path, docs: Path, name: str, load=ex.load_cell) -> Path:
     """Rewrite one section of docs/RESULTS.md (SECTION_CELLS) from its runs in `work`: its text between its
     heading and the next section's, its figures, and its cells' entries in results.json; the title, the
-    other sections and their numbers are left as they are (the runs table of "The runs" too)."""
+    other sections and their numbers are left as they are (the runs table of "The runs" too), so the
+    section states its own commit and runs (ctx.alone)."""
     module, _ = SECTION_CELLS[name]
     path = docs / "RESULTS.md"
     if not path.is_file():
         raise RuntimeError(f"{path} is missing: write the whole report first")
     ctx = Context(repo, plan, work, docs, load=load)
+    timing_path = work / f"timing-{name}.json"
+    ctx.alone = {"prov": provenance(repo),
+                 "timing": json.loads(timing_path.read_text()) if timing_path.is_file() else None}
     new = module.render(ctx)
     heading = new[0]
     old = path.read_text().split("\n")

@@ -25,6 +25,9 @@ class Context:
         self.maps: dict = {}
         self.timing: dict | None = None
         self.prov: dict = {}
+        # set when one section is rewritten on its own (report.write_section): its own provenance and
+        # timing, which the title's do not cover
+        self.alone: dict | None = None
 
     def runs(self, cell: ex.Cell) -> dict:
         """init -> runs of the cell (seed order)."""

@@ -12,6 +12,7 @@ import math
 from .. import analysis as an
 from .. import experiments as ex
 from .. import figures as fg
+from . import header, s10_runs
 from .context import Context
 from .fmt import fig, med, pct, q, reached, table, words
 
@@ -328,6 +329,11 @@ def render(ctx: Context) -> list[str]:
     else:
         mpara.append("The big store holds what the uninformed robots meet in their trials.")
     lines += [" ".join(mpara), ""]
+    if ctx.alone:  # rewritten by make paper-robots: the title's commit and "The runs" are of an older make paper
+        lines += [f"*This section was rewritten on its own by `make paper-robots`.* "
+                  f"{header.written(ctx.alone['prov'], ctx.alone['timing'])} The title's commit and "
+                  "\"The runs\" below are those of the last whole `make paper`; this section's runs are these:", "",
+                  *s10_runs.runs_table(ctx, list(plan.robots.values()), ctx.alone["timing"]), ""]
     return lines
 
 
