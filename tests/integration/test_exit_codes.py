@@ -6,8 +6,7 @@ few rows check that the good path still exits 0 (sim-run's good path, whose
 fresh run folders give robots no old checkpoint to refuse, is
 tests/python's). Each process runs only until it fails, at start: the whole
 table takes a few seconds. The bridge on /dev/null opens LCM on the default
-URL before it refuses the device: run the file inside a private network
-namespace (/work/ref/isolated.sh), as every LCM test."""
+URL before it refuses the device, at start, before any lockstep."""
 import os
 import subprocess
 import sys
