@@ -3,7 +3,8 @@
 port per direction the answers stay off the steps' port (a listener there
 hears the steps only), so the answerers never receive each other's answers.
 The re-send timer's bench (bench/resend.sh) completes, every run on the same
-checksums; so does the PettingZoo environment's (bench/env_bench.py). No speed is asserted; speeds come from `make bench` only."""
+checksums; so does the PettingZoo environment's (bench/env_bench.py). bench/isolated.sh keeps
+its command's LCM traffic to itself. No speed is asserted; speeds come from `make bench` only."""
 from __future__ import annotations
 
 import os
@@ -160,3 +161,28 @@ def test_env_bench_runs():
     r = subprocess.run([str(REPO / "build" / "bench" / "apq_env_step"), "maps/5x5.map"], cwd=REPO,
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "usage" in r.stderr
+
+
+def test_isolated_runs_lcm_in_a_private_namespace():
+    """bench/isolated.sh gives its command a loopback of its own that carries multicast: an LCM message
+    published inside reaches a subscriber inside, and a subscriber outside on the same URL hears nothing."""
+    url = lcm_url(7938)  # this test's port (no other file uses it)
+    outside = lcm.LCM(url)
+    heard = []
+    outside.subscribe("ISOLATED_PROBE", lambda ch, data: heard.append(data))
+    code = ("import lcm, sys\n"
+            f"lc = lcm.LCM({url!r}); got = []\n"
+            "lc.subscribe('ISOLATED_PROBE', lambda c, d: got.append(d))\n"
+            "for _ in range(20):\n"
+            "    lc.publish('ISOLATED_PROBE', b'inside')\n"
+            "    lc.handle_timeout(50)\n"
+            "    if got: break\n"
+            "sys.exit(0 if got == [b'inside'] else 1)\n")
+    r = subprocess.run([str(REPO / "bench" / "isolated.sh"), sys.executable, "-c", code], capture_output=True,
+                       text=True, timeout=60, env={**os.environ, "PYTHONPATH": os.environ.get("PYTHONPATH", "")})
+    assert r.returncode == 0, r.stdout + r.stderr
+    for _ in range(5):
+        outside.handle_timeout(20)
+    assert heard == []
+    r = subprocess.run([str(REPO / "bench" / "isolated.sh")], capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "private network namespace" in r.stdout
