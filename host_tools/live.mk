@@ -51,5 +51,5 @@ spy: $(JAVA_TYPES_JAR) ## lcm-spy with our types decoded, on one bus of the PORT
 	  exit 1; fi
 	CLASSPATH=$(abspath $(JAVA_TYPES_JAR)) $(LCM_SITE)/bin/lcm-spy --lcm-url='$(SPY_URL)'
 
-watch: build/lcmtypes/.stamp ## live view of a running system: the records bus of WATCH_URL (WATCH_ARGS: --prefix P, --map FILE)
+watch: build/lcmtypes/.stamp ## live view of a running system: the records bus of WATCH_URL (WATCH_ARGS: --prefix P, --map FILE, --key FILE)
 	PYTHONPATH=host_tools $(PY) -m apq_tools watch --lcm-url '$(WATCH_URL)' $(WATCH_ARGS)

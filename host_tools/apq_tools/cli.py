@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-from . import movingai
+from . import movingai, sign
 from .analysis import TRIAL_COLUMNS, format_csv, summarize, trial_columns, trial_rows
 from .cmd_robot import CMD_PREFIX, cmd_robot_argv
 from .logs import read_run_log, require_records
@@ -226,10 +226,12 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                     "the last evaluations, convergence and a sparkline of recent trial lengths (from the RUN,\n"
                     "TRIAL and EVAL records). Listens to the records bus only (port P+2 of the run's port P),\n"
                     "so it never receives a step datagram. Works the same on a replay of a records log onto\n"
-                    "that bus: lcm-logplayer -l 'udpm://239.255.76.67:7669?ttl=0' runs/latest/informed.lcmlog",
+                    "that bus: lcm-logplayer -l 'udpm://239.255.76.67:7669?ttl=0' runs/latest/informed.lcmlog\n"
+                    "With --key runs/latest/run.key it draws only the records the simulator signed with the run's\n"
+                    "key (a counter above its last) and counts the others: forged, replayed, unsigned.",
         epilog="The map is maps/<name>.map of --repo, named by the RUN record (attach before the run starts,\n"
                "or give --map FILE), drawn only when its hash is the run's. Exit status: 0; 1 when --frames or\n"
-               "--until-end heard nothing or --timeout came first; 2 bad options. Ctrl-C ends it.")
+               "--until-end heard nothing or --timeout came first; 2 bad options or key file. Ctrl-C ends it.")
     w.add_argument("--lcm-url", default=None, metavar="URL",
                    help="LCM URL of the run, as given to its processes; the records bus is derived from it (a udpm "
                         "URL with port P: port P+2) (default: the sim-run URL of --port)")
@@ -252,6 +254,9 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
                    help="print each frame as text after a '---- frame N' line, no screen control "
                         "(the default when stdout is not a terminal)")
     w.add_argument("--ascii", action="store_true", help="ASCII only (the default when stdout is not UTF-8)")
+    w.add_argument("--key", type=Path, default=None, metavar="FILE",
+                   help="the run's key file (sim-run: runs/<run>/run.key): draw only records the simulator signed "
+                        "with it, and count the others (default: nothing checked)")
     _common(w, params)
 
     d = sub.add_parser(
@@ -359,10 +364,16 @@ def cmd_watch(args) -> int:
         url = bus_urls(args.lcm_url or lcm_url(args.port), records=args.records_url)["records"]
     except BusError as e:
         raise SetupError(str(e)) from None
+    key = None
+    if args.key is not None:
+        try:
+            key = sign.read_key(args.key)
+        except sign.KeyFileError as e:
+            raise SetupError(str(e)) from None
     plain = args.plain or not sys.stdout.isatty()
     ascii_only = args.ascii or (sys.stdout.encoding or "").lower().replace("-", "") != "utf8"
     return watch(url, args.prefix, types, args.repo.resolve(), args.map_file,
-                 args.rate, args.frames, args.until_end, plain, ascii_only, args.timeout)
+                 args.rate, args.frames, args.until_end, plain, ascii_only, args.timeout, key=key)
 
 
 def cmd_docs_options(args) -> int:

@@ -16,6 +16,12 @@ of one frame, and `watch` is the loop that listens and draws: full-screen
 redraws on a terminal, or, with --plain (and whenever stdout is not a
 terminal), each frame printed as text after a `---- frame N` line.
 
+With --key FILE (the run's key; sim-run writes runs/<run>/run.key) every
+record must be signed by the simulator with a counter above its last
+(sign.py's Receiver, the C receivers' rule): any other is dropped and
+counted on the frame, so a forger on the records bus cannot draw a run that
+is not happening. Without --key nothing is checked, and the frame says so.
+
 The map comes from the RUN record (map_name, width, height, map_hash): the
 watcher reads maps/<map_name>.map of the repository, or --map FILE, and
 draws it only when its FNV-1a hash is the run's map_hash (the simulator
@@ -30,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
+from . import sign
 from .paper.gridmaps import GridMap, parse_map
 from .repo import SetupError, ToolError, fnv1a32
 
@@ -73,6 +80,7 @@ class WatchState:
     prefix: str = "APQ_"
     repo: Path | None = None
     map_file: Path | None = None          # --map
+    key: bytes | None = None              # --key: records must be the simulator's, signed with it
     run_id: int | None = None
     started: object | None = None         # run_t STARTED
     ended: object | None = None           # run_t FINISHED / ABORTED
@@ -92,6 +100,7 @@ class WatchState:
     first_heard: float | None = None
     last_heard: float | None = None
     map_view: MapView = field(default_factory=MapView)
+    receiver: sign.Receiver = field(default_factory=sign.Receiver)   # the simulator's last counter; the counts
     _map_key: tuple | None = None
 
     def decoders(self) -> dict:
@@ -108,6 +117,11 @@ class WatchState:
         self.last_heard = now
         if self.first_heard is None:
             self.first_heard = now
+        if self.key is not None:
+            opened = self.receiver.accept(self.key, channel, data, allowed={sign.SENDER_SIM})
+            if opened.verdict != sign.OK:
+                return
+            data = opened.msg
         try:
             msg = kind.decode(data)
         except (ValueError, struct.error):  # a bad fingerprint, or cut short
@@ -124,10 +138,11 @@ class WatchState:
         getattr(self, "_on_" + name.lower())(msg, now)
 
     def _reset(self, run_id: int) -> None:
-        keep = (self.messages, self.first_heard, self.last_heard, self.other_runs, self.undecodable)
-        fresh = WatchState(self.types, self.prefix, self.repo, self.map_file)
+        keep = (self.messages, self.first_heard, self.last_heard, self.other_runs, self.undecodable, self.receiver)
+        fresh = WatchState(self.types, self.prefix, self.repo, self.map_file, self.key)
         self.__dict__.update(fresh.__dict__)
-        self.messages, self.first_heard, self.last_heard, self.other_runs, self.undecodable = keep
+        (self.messages, self.first_heard, self.last_heard, self.other_runs, self.undecodable,
+         self.receiver) = keep  # the simulator's counters only grow, from one run to the next too
         self.run_id = run_id
 
     def _on_run(self, msg, now) -> None:
@@ -239,6 +254,7 @@ def render(st: WatchState, now: float, url: str, started_at: float, ascii_only: 
     if st.undecodable:
         heard += f", {st.undecodable:,} undecodable"
     lines.append(heard)
+    lines.append(signature_line(st))
 
     rec = st.started or st.ended
     if st.ended is not None:
@@ -311,6 +327,16 @@ def render(st: WatchState, now: float, url: str, started_at: float, ascii_only: 
     return lines
 
 
+def signature_line(st: WatchState) -> str:
+    """Whether the records were checked, and what was dropped."""
+    if st.key is None:
+        return "signatures: not checked (give --key FILE, the run's key, to drop forged records)"
+    c = st.receiver.counts
+    dropped = [f"{c[v]:,} {v}" for v in (sign.UNSIGNED, sign.BAD_MAC, sign.UNKNOWN_SENDER, sign.REPLAYED) if c[v]]
+    return (f"signatures: {c[sign.OK]:,} verified, "
+            + (f"dropped {', '.join(dropped)}" if dropped else "none dropped"))
+
+
 def _map_lines(st: WatchState) -> list[str]:
     grid = st.map_view.grid
     pos = list(st.sample.pos[:st.num_robots]) if st.sample is not None else None
@@ -348,7 +374,7 @@ def _map_lines(st: WatchState) -> list[str]:
 
 def watch(url: str, prefix: str, types: ModuleType, repo: Path, map_file: Path | None, rate: float,
           frames: int | None, until_end: bool, plain: bool, ascii_only: bool, timeout: float,
-          out=sys.stdout) -> int:
+          out=sys.stdout, key: bytes | None = None) -> int:
     """Listen on `url` and draw. Returns 0, or 1 when a bounded watch (--frames,
     --until-end) heard nothing or timed out before the run's end."""
     import lcm  # only here: the module is usable (render, tests) without LCM
@@ -357,7 +383,7 @@ def watch(url: str, prefix: str, types: ModuleType, repo: Path, map_file: Path |
         lc = lcm.LCM(url)
     except (OSError, RuntimeError) as e:
         raise SetupError(f"cannot open LCM on {url} (a bad --lcm-url or --records-url?): {e}") from e
-    st = WatchState(types, prefix, repo, map_file)
+    st = WatchState(types, prefix, repo, map_file, key)
     clock = time.monotonic
     for name in ("RUN", "TRIAL", "EVAL", "ROBOT", "SAMPLE"):
         # LCM queues 30 messages per subscription by default; a Python loop

@@ -8,9 +8,12 @@ forgeries dropped and counted (RUN and ROBOT records, summary.json), its
 records log verifies; the forger, which a keyed run shrugs off, changes an
 unkeyed one (so these tests can fail). A robot with the wrong key or none,
 refused at once (exit 2), and an --insecure run taking an unsigned robot
-are tests/integration/test_signing.py's. 5x5, 100 trials: about 13 s."""
+are tests/integration/test_signing.py's. The live view given the run's key
+(`apq_tools watch --key`) draws the real run through the forged records. 5x5, 100 trials: about 13 s."""
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -38,12 +41,36 @@ def key_file(folder: Path, name: str, key: bytes) -> Path:
     return path
 
 
+def start_watcher(port, *extra):
+    """`apq_tools watch` on the run's records bus until the run's end, returned once it drew its first frame."""
+    p = subprocess.Popen([sys.executable, "-m", "apq_tools", "watch", "--lcm-url", lcm_url(port), "--plain",
+                          "--ascii", "--rate", "5", "--until-end", "--timeout", "120", *extra],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                         env={**os.environ, "PYTHONPATH": str(REPO / "host_tools")})
+    first = p.stdout.readline()
+    assert first.startswith("---- frame 1"), first + p.stderr.read()
+    return p
+
+
+def last_frame(p) -> str:
+    try:
+        out, err = p.communicate(timeout=150)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        out, err = p.communicate()
+    assert p.returncode == 0, err
+    return out.rsplit("---- frame", 1)[-1]
+
+
 def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=60, grace=5, every=None,
-        init="informed", ahead=None):
+        init="informed", ahead=None, watchers=()):
     """The simulator and both robots of 5x5 on test port `port` (robot_args: one list per robot), with an
-    attacker process (attacker.py MODE) hearing the run from before its start when `attack` is given."""
+    attacker process (attacker.py MODE) hearing the run from before its start when `attack` is given, and
+    a live view (`apq_tools watch`) for each list of its options in `watchers` (their last frames:
+    res.watched)."""
     log = folder / f"records-{port}.lcmlog"
     listener = Listener(port, run_id=RUN_ID)
+    views = [start_watcher(port, *w) for w in watchers]
     attacker = None
     if attack:
         attacker = subprocess.Popen([sys.executable, str(ATTACKER), attack, *(bus_url(port, b) for b in
@@ -74,6 +101,7 @@ def run(port, folder, sim_args, robot_args, attack=None, trials=TRIALS, timeout=
             sent = attacker.communicate(timeout=10)[0].strip()
     res.attacker_sent = sent
     res.log = log
+    res.watched = [last_frame(v) for v in views]
     return res
 
 
@@ -108,7 +136,8 @@ def sig_counts(m) -> dict:
 
 def test_forged_steps_answers_and_records_are_dropped_and_counted(keys, clean):
     folder, key = keys
-    res = run(7916, folder, ["--key-file", key], [["--key-file", key]] * 2, attack="forge", every=1, ahead=20)
+    res = run(7916, folder, ["--key-file", key], [["--key-file", key]] * 2, attack="forge", every=1, ahead=20,
+              watchers=[["--key", str(key)]])
     same_run(res, clean)
     assert "STEP unsigned=" in res.attacker_sent and "ACTION other key=" in res.attacker_sent, res.attacker_sent
     assert "record unsigned=" in res.attacker_sent
@@ -123,6 +152,13 @@ def test_forged_steps_answers_and_records_are_dropped_and_counted(keys, clean):
     assert verify_log(res.log, KEY, import_types(REPO)).ok
     assert any(r.message == "forged" for r in res.live.runs)
     assert not any(r.message == "forged" for r in res.rec.runs)
+    # The live view given the key draws the real run to its end, not the forged ABORTED record it would end
+    # on otherwise, and counts the forged records it dropped (without the key: test_watch_state.py).
+    keyed, = res.watched
+    assert "FINISHED" in keyed and "forged" not in keyed, keyed
+    assert f"trial {TRIALS} / {TRIALS}" in keyed, keyed
+    dropped = re.search(r"signatures: (\d+) verified, dropped (\d+) unsigned, (\d+) bad-mac", keyed)
+    assert dropped and int(dropped.group(2)) > 0 and int(dropped.group(3)) > 0, keyed
 
 
 def test_replayed_datagrams_are_dropped_and_counted(keys, clean):

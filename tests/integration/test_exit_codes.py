@@ -117,6 +117,8 @@ ROWS = [
      ["'udpm://nonsense' names no port"]),
     ("watch unknown provider", TOOLS + ["watch", "--lcm-url", "bogus://x", "--frames", "1"], 2,
      ["cannot open LCM on bogus://x"]),
+    ("watch missing key file", TOOLS + ["watch", "--key", "{tmp}/none.key", "--frames", "1"], 2,
+     ["{tmp}/none.key"]),
     ("paper bad option", [sys.executable, "-m", "apq_tools.paper", "report", "--bogus"], 2,
      ["unrecognized arguments: --bogus"]),
     ("paper unwritable docs", [sys.executable, "-m", "apq_tools.paper", "report", "--plan", "quick", "--work",

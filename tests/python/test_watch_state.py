@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from apq_tools import sign
 from apq_tools.repo import fnv1a32
 from apq_tools.watch import SPARK_ASCII, WatchState, render, sparkline
 from conftest import REPO
@@ -134,3 +135,45 @@ def test_three_robots_are_drawn_with_a_digit_and_a_goal_letter_each(types):
     assert "robot 3" not in text
     assert "Q checksums 00001000 00001001 00001002" in text
     assert "|...2.....|" in text  # robot 2 at cell 12 (x 3, y 1), its start
+
+
+def test_with_the_key_only_the_simulators_signed_records_are_drawn(types):
+    """--key: a record must carry the simulator's signature under the run's key with a counter above its
+    last; a forger's records (unsigned, another key, another sender) and a replayed one are dropped and
+    counted on the frame, and the run drawn is the real one."""
+    key, other = bytes(range(32)), bytes(32)
+    st = WatchState(types, repo=REPO, key=key)
+    counter = [1000]
+
+    def sim(m, chan):  # the simulator's next signed datagram
+        counter[0] += 1
+        return sign.sign(key, sign.SENDER_SIM, counter[0], chan, m.encode())
+
+    real = [("APQ_RUN", started(types)), *(("APQ_TRIAL", trial_record(types, k, 10 + k)) for k in range(1, 4)),
+            ("APQ_SAMPLE", sample(types, 1, pos=(8, 6)))]
+    t = 100.0
+    for chan, m in real:
+        st.handle(chan, sim(m, chan), t)
+        t += 0.01
+    replayed = sim(trial_record(types, 9, 500), "APQ_TRIAL")
+    forged = sample(types, 2, pos=(0, 24))
+    for chan, data in [("APQ_SAMPLE", forged.encode()),                                          # unsigned
+                       ("APQ_SAMPLE", sign.sign(other, sign.SENDER_SIM, 10**9, "APQ_SAMPLE", forged.encode())),
+                       ("APQ_SAMPLE", sign.sign(key, 0, 10**9, "APQ_SAMPLE", forged.encode())),   # robot 0 signs
+                       ("APQ_TRIAL", replayed), ("APQ_TRIAL", replayed)]:                         # the second replayed
+        st.handle(chan, data, t)
+        t += 0.01
+    text = frame(st, t)
+    assert "|.1.0.|" in text and "robot 0: cell 8" in text          # the real sample, not the forged one
+    assert "trial 9 / 20" in text                                     # the one genuine copy of trial 9
+    assert ("signatures: 6 verified, dropped 1 unsigned, 1 bad-mac, 1 unknown-sender, 1 replayed"
+            in text), text
+    # A new run (its RUN STARTED, signed) is followed, and the counters go on growing across it.
+    st.handle("APQ_RUN", sim(started(types, run_id=8), "APQ_RUN"), t)
+    assert st.run_id == 8 and "6 verified" not in frame(st, t) and "7 verified" in frame(st, t)
+
+
+def test_without_the_key_the_frame_says_nothing_is_checked(types):
+    st = WatchState(types, repo=REPO)
+    now = feed(st, [started(types)])
+    assert "signatures: not checked (give --key FILE" in frame(st, now)
