@@ -20,10 +20,12 @@
  * robot that has taken no valid step yet and heard ROBOT_LCM_SIG_START_N
  * unsigned or bad-MAC steps, the first ROBOT_LCM_SIG_START_S ago, ends with
  * exit 2 and says why: the simulator is not keyed, or has another key (the
- * wait lets the simulator hear the robot's hellos and refuse it first,
- * naming it). Once a valid step came, forgeries are only counted; before,
- * a forger on the network can stop a waiting robot (a denial of service,
- * as a flood is) but never make it learn anything. */
+ * wait, longer than the simulator's SIM_SIG_START_S, lets the simulator hear
+ * the robot's hellos and refuse it first, naming it). Once a valid step
+ * came, forgeries are only counted; before, a forger on the network sending
+ * unverifiable steps for ROBOT_LCM_SIG_START_S before the simulator's first
+ * can stop a waiting robot (a denial of service, as a flood is) but never
+ * make it learn anything. */
 #ifndef ROBOT_LCM_H
 #define ROBOT_LCM_H
 
@@ -39,7 +41,7 @@
 
 /* The unverifiable steps before the first valid one that end the robot (see above). */
 #define ROBOT_LCM_SIG_START_N 3
-#define ROBOT_LCM_SIG_START_S 1.0
+#define ROBOT_LCM_SIG_START_S 2.0
 
 typedef struct {
     /* Set by the caller before robot_lcm_open. */

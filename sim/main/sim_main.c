@@ -33,9 +33,9 @@
  * with a counter above that robot's last: others are dropped and counted
  * (the RUN record and summary.json's "signing"). While the first step
  * waits for its answers, a robot none of whose messages verified that sent
- * SIM_SIG_START_N unsigned or bad-MAC ones (its hellos come every 0.2 s) is
- * refused at once (exit 2, saying which robot and why); later forgeries are
- * only counted. */
+ * SIM_SIG_START_N unsigned or bad-MAC ones over SIM_SIG_START_S (its hellos
+ * come every 0.2 s) is refused (exit 2, saying which robot and why); later
+ * forgeries are only counted. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <inttypes.h>
@@ -74,8 +74,15 @@ _Static_assert(APQ_STEP_T_MAX_ROBOTS == APQ_MAX_ROBOTS && APQ_EVAL_T_MAX_ROBOTS 
                    APQ_SAMPLE_T_MAX_ROBOTS == APQ_MAX_ROBOTS,
                "the messages carry up to APQ_MAX_ROBOTS robots");
 
-/* The start-phase refusal of a robot whose messages cannot be verified. */
+/* The start-phase refusal of a robot whose messages cannot be verified:
+ * SIM_SIG_START_N of them, the first SIM_SIG_START_S ago, and none valid.
+ * The wait keeps a forger from having a robot refused with a few datagrams
+ * sent as it before the robot's own first message (a hello every 0.2 s, the
+ * first answer within milliseconds); it is shorter than the robot's own
+ * (ROBOT_LCM_SIG_START_S), so that the simulator refuses a robot with the
+ * wrong key first and names it. */
 #define SIM_SIG_START_N 3
+#define SIM_SIG_START_S 0.5
 
 static sim_map_t map;
 static sim_world_t world;
@@ -108,6 +115,7 @@ typedef struct {
     proc_sig_t sig;             /* --key-file, --insecure: the signer and the receiver of ACTION and ROBOT */
     uint32_t sig_bad[APQ_MAX_ROBOTS][APQ_SIG_VERDICTS]; /* per claimed robot, before it was first verified */
     uint8_t sig_verified[APQ_MAX_ROBOTS];               /* a message of the robot was accepted */
+    double sig_first_bad[APQ_MAX_ROBOTS];               /* proc_now() of the first of sig_bad; 0: none yet */
 } sim_lcm_t;
 
 /* The session's clock: microseconds of the monotonic clock. */
@@ -216,8 +224,8 @@ static void record(sim_lcm_t *s, const char *channel, uint8_t *buf, int len, siz
     } while (0)
 
 /* Before the first step is answered: a robot none of whose messages
- * verified that sent SIM_SIG_START_N unsigned or bad-MAC ones is refused
- * (exit 2), with what to do about it. */
+ * verified that sent SIM_SIG_START_N unsigned or bad-MAC ones, the first
+ * SIM_SIG_START_S ago, is refused (exit 2), with what to do about it. */
 static void sig_start_check(sim_lcm_t *s, int robot_id, apq_sig_verdict_t v)
 {
     if (robot_id < 0 || robot_id >= s->num_robots || s->sig_verified[robot_id] || s->ses.link.seq > 1 ||
@@ -226,8 +234,10 @@ static void sig_start_check(sim_lcm_t *s, int robot_id, apq_sig_verdict_t v)
     }
     uint32_t *bad = s->sig_bad[robot_id];
     bad[v]++;
+    const double now = proc_now();
+    if (s->sig_first_bad[robot_id] == 0) { s->sig_first_bad[robot_id] = now; }
     const uint32_t total = bad[APQ_SIG_UNSIGNED] + bad[APQ_SIG_BAD_MAC];
-    if (total < SIM_SIG_START_N) { return; }
+    if (total < SIM_SIG_START_N || now - s->sig_first_bad[robot_id] < SIM_SIG_START_S) { return; }
     char why[300];
     if (bad[APQ_SIG_BAD_MAC] == 0) {
         snprintf(why, sizeof why, "its messages are unsigned (%u dropped): start it with --key-file (the run's key) "

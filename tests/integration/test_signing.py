@@ -124,6 +124,36 @@ def test_forged_unsigned_and_replayed_messages_are_counted_and_change_nothing(cl
                                                                          rob["replayed"])
 
 
+def test_forged_hellos_at_the_start_do_not_get_a_robot_refused(clean):
+    """The start window (DESIGN.md, signed messages): a forger sending as robot 1, from before the simulator
+    listens, a flood of hellos unsigned and signed with another key, cannot have robot 1 refused, since its
+    own valid messages come within the simulator's wait; the run is the clean one, the forgeries counted.
+    (Refusing on the first three unverifiable messages, as the simulator did, ended this run with exit 2.)"""
+    other = os.urandom(32)
+
+    def flood(listener, procs):
+        hello = apq.action_t()
+        hello.run_id, hello.robot_id, hello.seq, hello.action = 1, 1, apq.action_t.SEQ_HELLO, apq.action_t.ACTION_NONE
+        body = hello.encode()
+        counter, end = time.time_ns() // 1000 + 10**9, time.monotonic() + 1.5  # three times the wait
+        sent = 0
+        while time.monotonic() < end and procs["sim"].poll() is None:
+            counter += 1
+            listener.publish("APQ_ACTION", sign.sign(other, 1, counter, "APQ_ACTION", body))
+            listener.publish("APQ_ACTION", body)
+            sent += 2
+            if sent % 200 == 0:
+                time.sleep(0.001)  # a flood, not a busy loop that starves the run on two cores
+        assert sent >= 100
+
+    res = run_system(7992, init=INIT, seed=SEED, trials=TRIALS, during=flood)
+    assert res.sim_rc == 0, res.sim_err
+    assert res.robot_rcs == [0, 0], res.robot_errs
+    assert res.checksums() == clean.checksums()
+    end = res.finished[0]
+    assert end.sig_bad_mac > 0 and end.sig_unsigned > 0, (end.sig_bad_mac, end.sig_unsigned)
+
+
 def start(port, robot_keys, sim_key=KEY_ARGS, sim_extra=()):
     robots = [subprocess.Popen([str(robot_bin("5x5")), *robot_keys[i], "--id", str(i), "--lcm-url", lcm_url(port),
                                 "--quiet", "--idle-timeout", "20"], stderr=subprocess.PIPE, text=True)
