@@ -108,8 +108,9 @@ def test_signing_cost_on_the_cortex_m4_is_counted_in_instructions(arm):
     """make bench's ARM line (firmware/arm/sig_bench_arm.c): under QEMU -icount
     the instruction counts do not depend on the virtual clock's rate (the
     SysTick calibration cancels it), and grow with the message."""
-    if shutil.which("qemu-system-arm") is None:
-        pytest.skip("qemu-system-arm not installed")
+    r = make("qemu-arm-tool", check=False)  # on a fresh machine no earlier test has installed it yet
+    if r.returncode != 0 or shutil.which("qemu-system-arm") is None:
+        pytest.skip("qemu-system-arm could not be installed")
     make("build/arm/5x5/apq_sig_bench.elf")
     counts = []
     for shift in (2, 4):
