@@ -25,9 +25,13 @@ build/tests/test_%: tests/unit/test_%.c $(TEST_LIBS_OBJ) build/.cflags | build/l
 # the decoder never writes to: the bounds check fails first), as a small
 # target's malloc would. Only there: other tests may allocate more.
 UNIT_ENV_test_msgs := ASAN_OPTIONS="$$ASAN_OPTIONS:max_allocation_size_mb=16"
+# ASan's warning for each allocation so refused (thousands): counted, not printed.
+ASAN_REFUSED := AddressSanitizer failed to allocate
 test-unit: build $(UNIT_BINS) ## run the CMocka unit tests
 	@fail=0; for t in $(UNIT_BINS); do echo "== $$t"; \
-	  case $$t in */test_msgs) env $(UNIT_ENV_test_msgs) APQ_REPO=$(CURDIR) $$t || fail=1;; \
+	  case $$t in */test_msgs) env $(UNIT_ENV_test_msgs) APQ_REPO=$(CURDIR) $$t 2> $$t.stderr || fail=1; \
+	      grep -v "$(ASAN_REFUSED)" $$t.stderr >&2; n=$$(grep -c "$(ASAN_REFUSED)" $$t.stderr); \
+	      [ $$n = 0 ] || echo "   ($$n allocations refused under the 16 MB cap, as meant; ASan's lines in $$t.stderr)";; \
 	    *) APQ_REPO=$(CURDIR) $$t || fail=1;; esac; done; \
 	  if [ $$fail != 0 ]; then echo "unit tests FAILED" >&2; exit 1; fi
 
