@@ -212,10 +212,15 @@ def build_parser(params: Params | None = None) -> argparse.ArgumentParser:
     v.add_argument("log", type=Path, metavar="LOG", help="LCM log file (e.g. runs/latest/informed.lcmlog)")
     v.add_argument("--key", type=Path, default=None, metavar="FILE",
                    help="the run's key file (default: run.key beside LOG, where sim-run writes it)")
-    v.add_argument("--any-order", action="store_true",
-                   help="a sender's counters need only be distinct, not increasing: for a step log "
-                        "(<init>.steps.lcmlog), which lcm-logger captured and which can hold a sender's datagrams "
-                        "out of order (the records log, written by the simulator, never does)")
+    order = v.add_mutually_exclusive_group()
+    order.add_argument("--any-order", action="store_const", const=True, dest="order", default=None,
+                       help="a sender's counters need only be distinct, not increasing: the rule for a step log "
+                            "(<init>.steps.lcmlog), which lcm-logger captured and which can hold a sender's "
+                            "datagrams out of order (default: this rule for a log whose first 1,000 events hold "
+                            "STEP or ACTION traffic, the increasing one for any other, such as a records log, "
+                            "which the simulator writes in order)")
+    order.add_argument("--in-order", action="store_const", const=False, dest="order",
+                       help="each sender's counters must increase, whatever the log holds")
     _common(v, params)
 
     w = sub.add_parser(

@@ -8,8 +8,12 @@ the last one of its sender earlier in the log (log order); `sim-run`'s
 PROBE events (a logger's check that it records, which analysis never reads)
 are counted, not checked. A step log (<init>.steps.lcmlog) is what
 lcm-logger heard, and a logger's socket can deliver one sender's datagrams
-out of order: `verify --any-order` asks only that no counter of a sender
-comes twice. A log that holds
+out of order: there it is enough that no counter of a sender comes twice.
+By default the rule is chosen from the log itself: a log with STEP or
+ACTION events among its first STEP_LOG_PEEK (the step traffic, which only
+a logger captures: a step log begins with it) gets the any-order rule, any
+other (a records log, which the simulator writes itself, in order) the
+increasing one; `--any-order` and `--in-order` force one. A log that holds
 a forged, altered, replayed or unsigned message, or damaged bytes, does not
 verify; the first such event is named. The records log the simulator writes
 (sim-run's <init>.lcmlog) verifies; so does a merged step log of a run no
@@ -55,6 +59,7 @@ class Verified:
     probes: int = 0  # <prefix>PROBE events: sim-run's checks that a logger records, which no analysis reads
     by_sender: dict[int, int] = field(default_factory=dict)
     bad: BadEvent | None = None
+    any_order: bool = False  # the rule checked: counters distinct (a captured step log), else increasing
 
     @property
     def ok(self) -> bool:
@@ -66,15 +71,35 @@ class Verified:
         return ", ".join(f"{name(s)}: {n}" for s, n in sorted(self.by_sender.items()))
 
 
+STEP_LOG_PEEK = 1000   # events read to tell a captured step log from a records log
+STEP_TRAFFIC = ("STEP", "ACTION")
+
+
+def holds_step_traffic(path: Path, prefix: str = "APQ_") -> bool:
+    """Whether the log's first STEP_LOG_PEEK events include a STEP or ACTION event: a step log lcm-logger
+    captured (the records log holds none)."""
+    wanted = {prefix + k for k in STEP_TRAFFIC}
+    for i, ev in enumerate(iter_events(path, FramingStats())):
+        if ev.channel in wanted:
+            return True
+        if i + 1 >= STEP_LOG_PEEK:
+            break
+    return False
+
+
 def _robot_decoders(types: ModuleType) -> dict:
     return {"ACTION": types.action_t, "ROBOT": types.robot_report_t}
 
 
-def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_", any_order: bool = False) -> Verified:
+def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_",
+               any_order: bool | None = False) -> Verified:
     """Check every event of `path` (the first failure stops the check); ToolError if it cannot be read.
     any_order: a sender's counters need only be distinct, not increasing (a log lcm-logger captured, which
-    can hold a sender's datagrams out of order; the simulator's records log never does)."""
-    result = Verified(Path(path))
+    can hold a sender's datagrams out of order; the simulator's records log never does); None: chosen from
+    the log (holds_step_traffic)."""
+    if any_order is None:
+        any_order = holds_step_traffic(path, prefix)
+    result = Verified(Path(path), any_order=any_order)
     stats = FramingStats()
     last: dict[int, int] = {}
     seen: dict[int, set[int]] = {}
@@ -117,7 +142,7 @@ def verify_log(path: Path, key: bytes, types: ModuleType, prefix: str = "APQ_", 
         elif opened.sender in last and opened.counter <= last[opened.sender]:
             return bad(f"replayed: counter {opened.counter} of sender {opened.sender} is not above its last, "
                        f"{last[opened.sender]} (a step log lcm-logger captured may hold datagrams out of order: "
-                       f"--any-order)")
+                       f"--any-order; this log has no step traffic in its first {STEP_LOG_PEEK} events)")
         last[opened.sender] = max(opened.counter, last.get(opened.sender, 0))
         result.by_sender[opened.sender] = result.by_sender.get(opened.sender, 0) + 1
         result.events += 1
@@ -165,10 +190,12 @@ def cmd_verify(args) -> int:
         raise SetupError(f"cannot read log {args.log}: {e.strerror or e}") from None
     types = import_types(args.repo)
     key = load_key(args.key, args.log)
-    result = verify_log(args.log, key, types, args.prefix, any_order=args.any_order)
+    result = verify_log(args.log, key, types, args.prefix, any_order=args.order)
+    rule = ("each sender's counters distinct (a captured step log)" if result.any_order
+            else "each sender's counters increasing")
     if not result.ok:
-        print(f"{args.log}: does not verify: {result.bad} ({result.events} events verified before it)")
+        print(f"{args.log}: does not verify: {result.bad} ({result.events} events verified before it; {rule})")
         return 1
     probes = f"; {result.probes} PROBE events of a logger check not read" if result.probes else ""
-    print(f"{args.log}: {result.events} events verified ({result.senders_text() or 'empty log'}){probes}")
+    print(f"{args.log}: {result.events} events verified ({result.senders_text() or 'empty log'}){probes}; {rule}")
     return 0

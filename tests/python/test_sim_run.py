@@ -139,8 +139,9 @@ def test_a_sim_run_is_keyed_and_its_logs_verify(both_run):
         assert r.returncode == 0 and " events verified (robot 0: 1, robot 1: 1, simulator: " in r.stdout, r.stdout
         # the step log (300 trials: logged) too: every step, answer and report signed by its sender, no counter
         # twice (a logger can hear a sender's datagrams out of order)
-        r = tool("verify", both_run.folder / f"{init}.steps.lcmlog", "--any-order")
+        r = tool("verify", both_run.folder / f"{init}.steps.lcmlog")  # a step log: the any-order rule by itself
         assert r.returncode == 0 and " events verified (robot 0: " in r.stdout, r.stdout
+        assert "counters distinct (a captured step log)" in r.stdout, r.stdout
     for run in both_run.summary["runs"]:
         signing = run["signing"]
         assert signing["keyed"] and not signing["insecure"]

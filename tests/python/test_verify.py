@@ -107,6 +107,42 @@ def test_any_order_takes_a_senders_datagrams_out_of_order_but_not_twice(types, t
     assert r.returncode == 1 and "replayed: counter" in r.stdout and "came before" in r.stdout, r.stdout
 
 
+def step_events(types, n=6, key=KEY):
+    """n steps of the simulator and each robot's answer, signed, in order: a step log's start."""
+    events, counter = [], {0: 5000, 1: 5000, sign.SENDER_SIM: 5000}
+    for seq in range(1, n + 1):
+        st = types.step_t()
+        st.run_id, st.seq, st.num_robots = 1, seq, 2
+        counter[sign.SENDER_SIM] += 1
+        events.append(("APQ_STEP", sign.sign(key, sign.SENDER_SIM, counter[sign.SENDER_SIM], "APQ_STEP",
+                                             st.encode())))
+        for rid in (0, 1):
+            a = types.action_t()
+            a.run_id, a.robot_id, a.seq, a.action = 1, rid, seq, 0
+            counter[rid] += 1
+            events.append(("APQ_ACTION", sign.sign(key, rid, counter[rid], "APQ_ACTION", a.encode())))
+    return events
+
+
+def test_a_step_log_gets_the_any_order_rule_by_itself(types, tmp_path):
+    """A log whose start holds step traffic is a captured step log: a sender's datagrams out of order
+    verify without --any-order (still never twice); --in-order forces the increasing rule; a records log
+    out of order still fails (test above)."""
+    events = step_events(types)
+    events[3], events[6] = events[6], events[3]  # two steps of the simulator, heard the other way round
+    log = write_log(tmp_path / "informed.steps.lcmlog", events)
+    key = key_file(tmp_path / "k")
+    r = tool("verify", log, "--key", key)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "18 events verified" in r.stdout and "counters distinct (a captured step log)" in r.stdout, r.stdout
+    r = tool("verify", log, "--key", key, "--in-order")
+    assert r.returncode == 1 and "replayed: counter" in r.stdout and "increasing" in r.stdout, r.stdout
+    r = tool("verify", write_log(tmp_path / "twice.lcmlog", [*events, events[2]]), "--key", key)
+    assert r.returncode == 1 and "came before" in r.stdout, r.stdout
+    r = tool("verify", log, "--key", key, "--in-order", "--any-order")
+    assert r.returncode == 2 and "not allowed with argument" in r.stderr
+
+
 def test_an_unusable_key_or_log_exits_2(types, tmp_path):
     log = write_log(tmp_path / "informed.lcmlog", signed_events(types))
     r = tool("verify", log)
