@@ -88,6 +88,7 @@ def test_make_size_reports_every_build(arm):
     assert "DOES NOT LINK" in out  # 23x23 on the part, said so
 
 
+@ARM_ONLY
 def test_make_size_reports_the_signing_code_of_the_serial_image(arm):
     """Issue 18: the serial image signs and verifies with the host's code
     (apq_sig.c, apq_blake2s.c); make size states its flash, RAM and stack."""
@@ -104,6 +105,7 @@ def test_make_size_reports_the_signing_code_of_the_serial_image(arm):
     assert not BANNED.findall(syms)
 
 
+@ARM_ONLY
 def test_signing_cost_on_the_cortex_m4_is_counted_in_instructions(arm):
     """make bench's ARM line (firmware/arm/sig_bench_arm.c): under QEMU -icount
     the instruction counts do not depend on the virtual clock's rate (the
