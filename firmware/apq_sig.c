@@ -92,12 +92,57 @@ void apq_sig_rx_init(apq_sig_rx_t *rx)
     memset(rx, 0, sizeof *rx);
 }
 
-apq_sig_verdict_t apq_sig_accept(apq_sig_rx_t *rx, const apq_sig_key_t *key, uint16_t allowed, const char *channel,
-                                 const uint8_t *data, size_t len, size_t *msg_len, uint8_t *sender)
+/* The full trailer's head of (sender, counter): what both forms' tags cover. */
+static void head_of(uint8_t sender, uint64_t counter, uint8_t head[16])
 {
-    uint8_t who = 0;
-    uint64_t counter = 0;
-    apq_sig_verdict_t v = apq_sig_open(key, channel, data, len, msg_len, &who, &counter);
+    memcpy(head, sig_magic, 4);
+    head[4] = sender;
+    head[5] = APQ_SIG_VERSION;
+    head[6] = head[7] = 0;
+    put_be(head + 8, counter, 8);
+}
+
+size_t apq_sig_sign_short(apq_sig_tx_t *tx, const char *channel, uint8_t *buf, size_t len, size_t cap)
+{
+    if (cap < APQ_SIG_SHORT_BYTES || len > cap - APQ_SIG_SHORT_BYTES) { return 0; }
+    tx->counter++;
+    uint8_t head[16];
+    head_of(tx->sender, tx->counter, head);
+    uint8_t *t = buf + len;
+    t[0] = tx->sender;
+    put_be(t + 1, (uint32_t)tx->counter, 4);
+    apq_sig_tag(&tx->key, channel, buf, len, head, t + 5);
+    return len + APQ_SIG_SHORT_BYTES;
+}
+
+/* The counter a short trailer's low 32 bits stand for: c = (last's upper
+ * half | low) if its tag matches, else its neighbour on the other side of
+ * last (c + 2^32 when c is at or below last: the count passed a boundary;
+ * c - 2^32 when above: a replay from before one). */
+static apq_sig_verdict_t open_short(const apq_sig_key_t *key, const char *channel, const uint8_t *data, size_t n,
+                                    uint64_t last, uint64_t *counter)
+{
+    const uint8_t *t = data + n;
+    const uint64_t low = (uint64_t)t[1] << 24 | (uint64_t)t[2] << 16 | (uint64_t)t[3] << 8 | t[4];
+    const uint64_t c = (last & ~(uint64_t)0xFFFFFFFFu) | low, step = (uint64_t)1 << 32;
+    const int up = c <= last;
+    const uint64_t candidates[2] = {c, up ? c + step : c - step};
+    for (int k = 0; k < (up || c >= step ? 2 : 1); k++) {
+        uint8_t head[16], tag[APQ_SIG_TAG_BYTES];
+        head_of(t[0], candidates[k], head);
+        apq_sig_tag(key, channel, data, n, head, tag);
+        if (tags_equal(tag, t + 5)) {
+            *counter = candidates[k];
+            return APQ_SIG_OK;
+        }
+    }
+    return APQ_SIG_BAD_MAC;
+}
+
+/* The sender's and the counter's checks of a verdict by tag, and its count. */
+static apq_sig_verdict_t judge(apq_sig_rx_t *rx, uint16_t allowed, apq_sig_verdict_t v, uint8_t who,
+                               uint64_t counter)
+{
     if (v == APQ_SIG_OK && (who >= APQ_SIG_MAX_SENDERS || !(allowed & APQ_SIG_SENDER_BIT(who)))) {
         v = APQ_SIG_UNKNOWN_SENDER;
     }
@@ -109,6 +154,35 @@ apq_sig_verdict_t apq_sig_accept(apq_sig_rx_t *rx, const apq_sig_key_t *key, uin
     } else {
         rx->dropped[v]++;
     }
+    return v;
+}
+
+apq_sig_verdict_t apq_sig_accept(apq_sig_rx_t *rx, const apq_sig_key_t *key, uint16_t allowed, const char *channel,
+                                 const uint8_t *data, size_t len, size_t *msg_len, uint8_t *sender)
+{
+    uint8_t who = 0;
+    uint64_t counter = 0;
+    apq_sig_verdict_t v = apq_sig_open(key, channel, data, len, msg_len, &who, &counter);
+    v = judge(rx, allowed, v, who, counter);
+    if (sender) { *sender = who; }
+    return v;
+}
+
+apq_sig_verdict_t apq_sig_accept_short(apq_sig_rx_t *rx, const apq_sig_key_t *key, uint16_t allowed,
+                                       const char *channel, const uint8_t *data, size_t len, size_t *msg_len,
+                                       uint8_t *sender)
+{
+    if (len < APQ_SIG_SHORT_BYTES) {
+        rx->dropped[APQ_SIG_UNSIGNED]++;
+        return APQ_SIG_UNSIGNED;
+    }
+    const size_t n = len - APQ_SIG_SHORT_BYTES;
+    const uint8_t who = data[n];
+    uint64_t counter = 0;
+    const uint64_t last = who < APQ_SIG_MAX_SENDERS ? rx->last[who] : 0;
+    apq_sig_verdict_t v = open_short(key, channel, data, n, last, &counter);
+    v = judge(rx, allowed, v, who, counter);
+    if (msg_len) { *msg_len = n; }
     if (sender) { *sender = who; }
     return v;
 }

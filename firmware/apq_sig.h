@@ -101,6 +101,29 @@ void apq_sig_rx_init(apq_sig_rx_t *rx);
 apq_sig_verdict_t apq_sig_accept(apq_sig_rx_t *rx, const apq_sig_key_t *key, uint16_t allowed, const char *channel,
                                  const uint8_t *data, size_t len, size_t *msg_len, uint8_t *sender);
 
+/* The short trailer of a point-to-point link (the serial line: wire version
+ * 6), 13 bytes after M:
+ *
+ *   offset  bytes  field
+ *   0       1      sender id
+ *   1       4      the counter's low 32 bits, big-endian
+ *   5       8      tag: the full trailer's, over its head with the whole
+ *                  64-bit counter ("APQs" | sender | 1 | 0 0 | counter)
+ *
+ * Unsigned is told by length (the link knows each message's). The receiver
+ * reads the counter as (the upper half of the last it accepted from that
+ * sender | the low bits), or, if the tag does not match that, as its
+ * neighbour 2^32 away on the other side of the last; so a counter within
+ * 2^32 of the last gets the same verdicts as with the full trailer (a replay
+ * is a replay); rx->last[] must hold the link's counter base for every
+ * sender (apq_wire_rx_key). 11 bytes fewer a frame, the same 64-bit MAC;
+ * a bad frame costs two tags. */
+#define APQ_SIG_SHORT_BYTES 13
+size_t apq_sig_sign_short(apq_sig_tx_t *tx, const char *channel, uint8_t *buf, size_t len, size_t cap);
+apq_sig_verdict_t apq_sig_accept_short(apq_sig_rx_t *rx, const apq_sig_key_t *key, uint16_t allowed,
+                                       const char *channel, const uint8_t *data, size_t len, size_t *msg_len,
+                                       uint8_t *sender);
+
 /* "ok", "unsigned", "bad-mac", "unknown-sender", "replayed". */
 const char *apq_sig_verdict_name(apq_sig_verdict_t v);
 

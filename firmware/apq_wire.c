@@ -34,7 +34,7 @@ no KEY, no trailer and a REPORT of the first 122 bytes:
 
 #include "apq_frame.h"
 
-_Static_assert(APQ_WIRE_MAX_LEN + APQ_SIG_TRAILER_BYTES <= APQ_FRAME_MAX_PAYLOAD, "every signed message fits a frame");
+_Static_assert(APQ_WIRE_MAX_LEN + APQ_WIRE_SIG_BYTES <= APQ_FRAME_MAX_PAYLOAD, "every signed message fits a frame");
 
 static void put16(uint8_t *p, uint16_t v)
 {
@@ -320,7 +320,7 @@ const char *apq_wire_channel(uint8_t type)
 size_t apq_wire_seal(apq_sig_tx_t *tx, uint8_t *buf, size_t len)
 {
     if (!tx) { return len; }
-    return apq_sig_sign(tx, apq_wire_channel(buf[0]), buf, len, len + APQ_SIG_TRAILER_BYTES);
+    return apq_sig_sign_short(tx, apq_wire_channel(buf[0]), buf, len, len + APQ_WIRE_SIG_BYTES);
 }
 
 void apq_wire_rx_init(apq_wire_rx_t *w)
@@ -338,10 +338,9 @@ void apq_wire_rx_key(apq_wire_rx_t *w, const apq_sig_key_t *key, uint16_t allowe
     w->key = *key;
     w->allowed = allowed;
     /* Every allowed sender's first counter must be above the base: as if a
-     * message with the base had been accepted from each. */
-    for (int s = 0; s < APQ_SIG_MAX_SENDERS; s++) {
-        if (allowed & APQ_SIG_SENDER_BIT(s)) { w->sig.last[s] = counter_base; }
-    }
+     * message with the base had been accepted from each. Every sender's
+     * short-trailer counter is read relative to it (apq_sig_accept_short). */
+    for (int s = 0; s < APQ_SIG_MAX_SENDERS; s++) { w->sig.last[s] = counter_base; }
     w->sig.seen |= allowed;
 }
 
@@ -355,7 +354,7 @@ int apq_wire_rx_open(apq_wire_rx_t *w, const uint8_t *p, size_t n, size_t *len)
         *len = n;
         return p[0];
     }
-    if (n != want && n != want + APQ_SIG_TRAILER_BYTES) { return APQ_WIRE_RX_BAD_LEN; }
+    if (n != want && n != want + APQ_WIRE_SIG_BYTES) { return APQ_WIRE_RX_BAD_LEN; }
     if (!w->keyed) {
         if (n == want) {
             *len = n;
@@ -369,7 +368,8 @@ int apq_wire_rx_open(apq_wire_rx_t *w, const uint8_t *p, size_t n, size_t *len)
         w->sig.dropped[APQ_SIG_UNSIGNED]++; /* of its bare length: no trailer */
         return APQ_WIRE_RX_SIG;
     }
-    if (apq_sig_accept(&w->sig, &w->key, w->allowed, apq_wire_channel(p[0]), p, n, &msg_len, NULL) != APQ_SIG_OK) {
+    if (apq_sig_accept_short(&w->sig, &w->key, w->allowed, apq_wire_channel(p[0]), p, n, &msg_len, NULL) !=
+        APQ_SIG_OK) {
         return APQ_WIRE_RX_SIG;
     }
     *len = msg_len;

@@ -14,12 +14,14 @@
  *   robot -> bridge  ACTION  'A'  the answer to a STEP: seq and action
  *   robot -> bridge  REPORT  'R'  the answer to a SHUTDOWN STEP: checksum, counters, store account
  *
- * Signing (version 5, issue 18). In a keyed run the bridge first sends KEY:
+ * Signing (version 5, issue 18; version 6: the short trailer). In a keyed run the bridge first sends KEY:
  * the run's 32-byte key (the serial line is the robot's private link; the
  * key never goes on the LCM bus) and a counter base (the host's clock in
  * microseconds, so the image's counters grow across its boots though it has
  * no clock). From then on every other payload in both directions is the
- * message followed by the 24-byte apq_sig trailer: the bridge signs as
+ * message followed by the 13-byte short apq_sig trailer (apq_sig.h,
+ * APQ_SIG_SHORT_BYTES: sender, the counter's low 32 bits, the 64-bit tag;
+ * version 5 sent the 24-byte full one): the bridge signs as
  * APQ_SIG_SENDER_BRIDGE, the image as its robot id; the MAC's channel is the
  * message's name, "serial:CONFIG", "serial:STEP", ... (apq_wire_channel); each
  * re-send is signed again with the next counter. A receiver with a key takes
@@ -44,7 +46,7 @@
  * 4: up to APQ_MAX_ROBOTS robots (STEP's arrays, ACK's robot count, the
  * REPORT's value store account); 5: signed frames (KEY, the trailer, the
  * REPORT's signature counts). */
-#define APQ_WIRE_VERSION 5
+#define APQ_WIRE_VERSION 6
 
 enum {
     APQ_WIRE_KEY = 'Y',
@@ -56,7 +58,7 @@ enum {
 };
 
 /* Message lengths, type byte included (a signed payload is the message and
- * APQ_SIG_TRAILER_BYTES more). */
+ * APQ_WIRE_SIG_BYTES more). */
 enum {
     APQ_WIRE_KEY_LEN = 41,
     APQ_WIRE_CONFIG_LEN = 29,
@@ -168,14 +170,16 @@ int apq_wire_decode_step(const uint8_t *p, size_t len, int64_t *seq, apq_obs_t *
 int apq_wire_decode_action(const uint8_t *p, size_t len, int64_t *seq, uint8_t *action);
 int apq_wire_decode_report(const uint8_t *p, size_t len, apq_wire_report_t *m);
 
-/* ---- signing (version 5) ---- */
+/* ---- signing (version 5; the short trailer since 6) ---- */
+
+#define APQ_WIRE_SIG_BYTES APQ_SIG_SHORT_BYTES /* a signed message's bytes after the message */
 
 /* The MAC's channel of a message type ("serial:STEP", ...), NULL for KEY
  * (never signed) and unknown types. */
 const char *apq_wire_channel(uint8_t type);
 
 /* Sign the message buf[0..len) in place (buf holds at least
- * len + APQ_SIG_TRAILER_BYTES): the signed length. tx NULL (no key): len. */
+ * len + APQ_WIRE_SIG_BYTES): the signed length. tx NULL (no key): len. */
 size_t apq_wire_seal(apq_sig_tx_t *tx, uint8_t *buf, size_t len);
 
 /* A receiver's signature state: without a key it takes unsigned messages,

@@ -49,7 +49,7 @@ static void up(void)
     }
 }
 
-/* payload has room for the trailer (APQ_SIG_TRAILER_BYTES after len). */
+/* payload has room for the trailer (APQ_WIRE_SIG_BYTES after len). */
 static void send_payload(uint8_t *payload, size_t len)
 {
     len = apq_wire_seal(sig_rx.keyed ? &sig_tx : NULL, payload, len);
@@ -72,7 +72,7 @@ static void send_ack(uint8_t status, const apq_wire_config_t *c, uint32_t q_chec
                           .success_q16 = APQ_SUCCESS_Q16, .reward_step_q16 = APQ_REWARD_STEP_Q16,
                           .agent_bytes = (uint32_t)sizeof(apq_agent_t), .config = *c,
                           .q_checksum = q_checksum, .q_bits = APQ_Q_BITS, .num_robots = APQ_NUM_ROBOTS};
-    uint8_t buf[APQ_WIRE_ACK_LEN + APQ_SIG_TRAILER_BYTES];
+    uint8_t buf[APQ_WIRE_ACK_LEN + APQ_WIRE_SIG_BYTES];
     send_payload(buf, apq_wire_encode_ack(buf, &ack));
 }
 
@@ -207,7 +207,7 @@ int port_recv_step(int64_t *seq, apq_obs_t *obs)
 
 void port_send_action(int64_t seq, uint8_t action)
 {
-    uint8_t buf[APQ_WIRE_ACTION_LEN + APQ_SIG_TRAILER_BYTES];
+    uint8_t buf[APQ_WIRE_ACTION_LEN + APQ_WIRE_SIG_BYTES];
     send_payload(buf, apq_wire_encode_action(buf, seq, action));
 }
 
@@ -238,7 +238,7 @@ void port_send_report(int64_t seq, const apq_agent_t *agent, const apq_link_t *l
                            .store_capacity = ss.capacity, .store_used = ss.used,
                            .skipped_updates = ss.skipped_updates, .agent_bytes = (uint32_t)sizeof(apq_agent_t),
                            .value_capacity = ss.value_capacity, .values_used = ss.values_used};
-    uint8_t buf[APQ_WIRE_REPORT_LEN + APQ_SIG_TRAILER_BYTES];
+    uint8_t buf[APQ_WIRE_REPORT_LEN + APQ_WIRE_SIG_BYTES];
     send_payload(buf, apq_wire_encode_report(buf, &m));
 }
 

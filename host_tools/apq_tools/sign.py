@@ -66,6 +66,36 @@ def open_signed(key: bytes, channel: str, data: bytes) -> Opened:
     return Opened(OK if ok else BAD_MAC, msg, sender, counter)
 
 
+# ---- the short trailer of the serial line (apq_sig.h, APQ_SIG_SHORT_BYTES; wire version 6) ------------
+# sender (1) | the counter's low 32 bits (4, big-endian) | the full trailer's tag (8): 13 bytes.
+
+SHORT_BYTES = 13
+
+
+def sign_short(key: bytes, sender: int, counter: int, channel: str, msg: bytes) -> bytes:
+    """`msg` with its short trailer: the tag is the full trailer's, over the whole counter."""
+    head = MAGIC + bytes([sender, VERSION, 0, 0]) + struct.pack(">Q", counter)
+    return msg + bytes([sender]) + struct.pack(">I", counter & 0xFFFFFFFF) + tag(key, channel, msg, head)
+
+
+def open_short(key: bytes, channel: str, data: bytes, last: int) -> Opened:
+    """The verdict on a short-signed `data` by tag alone, its counter read relative to `last` (the last
+    counter accepted from its sender, or the link's base): (last's upper half | the low bits), else its
+    neighbour 2^32 away on the other side of `last`, whichever the tag matches (apq_sig.h)."""
+    if len(data) < SHORT_BYTES:
+        return Opened(UNSIGNED, data)
+    msg, t = data[:-SHORT_BYTES], data[-SHORT_BYTES:]
+    sender, low = t[0], struct.unpack(">I", t[1:5])[0]
+    c = (last & ~0xFFFFFFFF) | low
+    for cand in (c, c + (1 << 32) if c <= last else c - (1 << 32)):
+        if cand < 0:
+            continue
+        head = MAGIC + bytes([sender, VERSION, 0, 0]) + struct.pack(">Q", cand)
+        if hmac.compare_digest(tag(key, channel, msg, head), t[5:]):
+            return Opened(OK, msg, sender, cand)
+    return Opened(BAD_MAC, msg, sender, -1)
+
+
 @dataclass
 class Receiver:
     """A receiver's state: the last counter accepted per sender, and counts."""

@@ -100,7 +100,7 @@ def test_make_size_reports_the_signing_code_of_the_serial_image(arm):
     assert re.search(r"^  RAM    signing state \d+ .* sig_rx \d+, sig_tx \d+", out, re.M), out[-3000:]
     assert re.search(r"^  stack  sign, verify \(bytes\): apq_wire_seal \d+ .*apq_wire_rx_open \d+", out, re.M)
     syms = nm(arm / "arm/5x5/apq_robot_uart.elf")
-    for f in ("apq_sig_accept", "apq_sig_sign", "apq_blake2s_update", "apq_wire_rx_open"):
+    for f in ("apq_sig_accept_short", "apq_sig_sign_short", "apq_blake2s_update", "apq_wire_rx_open"):  # version 6
         assert re.search(rf" [Tt] {f}$", syms, re.M), f
     assert not BANNED.findall(syms)
 

@@ -465,7 +465,7 @@ def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
     from apq_tools import sign
     key, base = os.urandom(32), 1_766_000_000_000_000
     other = bytes(b ^ 0xFF for b in key)
-    config = struct.pack("<cBBBBiIiIQ", b"C", 5, 1, 1, 4, 32768, 2000, 6554, 500, 7)
+    config = struct.pack("<cBBBBiIiIQ", b"C", 6, 1, 1, 4, 32768, 2000, 6554, 500, 7)
 
     def step(seq, flags):
         return struct.pack("<cqIBBB4H4B4i", b"S", seq, 1, 0, flags, 0, 16, 18, 0, 0, 4, 4, 4, 4, 0, 0, 0, 0)
@@ -474,7 +474,10 @@ def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
 
     def signed(msg, channel, k=key, sender=sign.SENDER_BRIDGE):
         counter[0] += 1
-        return sign.sign(k, sender, counter[0], channel, msg)
+        return sign.sign_short(k, sender, counter[0], channel, msg)
+
+    def opened(channel, data, last):
+        return sign.open_short(key, channel, data, last)
 
     qemu = subprocess.Popen(["qemu-system-arm", "-M", "netduinoplus2", "-nodefaults", "-display", "none",
                              "-serial", "pty", "-kernel", str(IMAGE)],
@@ -504,7 +507,7 @@ def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
         ack = line.receive()
         while ack == refused:  # a late answer to a re-sent probe
             ack = line.receive()
-        o = sign.open_signed(key, "serial:ACK", ack)
+        o = opened("serial:ACK", ack, base)
         assert (o.verdict, o.sender, len(o.msg), o.msg[:2]) == (sign.OK, 1, 61, b"K\0"), o
         assert o.counter > base
         last = o.counter
@@ -512,7 +515,7 @@ def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
         s1 = signed(step(1, 1), "serial:STEP")                         # TRIAL_START
         line.send(s1)
         while True:  # re-sent CONFIGs are not sent here, but skip any late ACK
-            a = sign.open_signed(key, "serial:ACTION", line.receive())
+            a = opened("serial:ACTION", line.receive(), last)
             if a.msg[:1] == b"A":
                 break
         assert a.verdict == sign.OK and a.sender == 1 and a.counter > last, a
@@ -523,7 +526,7 @@ def test_the_image_takes_only_frames_signed_with_the_key_it_was_handed(image):
         forged[17] ^= 1                                                # robot 0's cell, CRC made right: bad MAC
         line.send(bytes(forged))
         line.send(signed(step(2, 8), "serial:STEP"))                   # SHUTDOWN: the REPORT
-        r = sign.open_signed(key, "serial:REPORT", line.receive())
+        r = opened("serial:REPORT", line.receive(), a.counter)
         assert r.verdict == sign.OK and r.sender == 1 and r.counter > a.counter, r
         rep = r.msg
         assert len(rep) == 147 and struct.unpack("<q", rep[1:9])[0] == 2

@@ -6,6 +6,8 @@
  *   fnv64 HEX fnv1a64_bytes of them, as 16 hex digits
  *   b2s N KEYHEX MSGHEX   BLAKE2s with an N-byte digest, keyed ("-": no key)
  *   sig KEYHEX SENDER COUNTER CHANNEL MSGHEX   apq_sig_trailer's 24 bytes
+ *   sigshort KEYHEX SENDER COUNTER CHANNEL MSGHEX   apq_sig_sign_short's 13 bytes
+ *     (a sender whose next counter is COUNTER)
  * one answer line each. Built as build/tests/facts_probe (tests/tests.mk). */
 #include <stdio.h>
 #include <stdlib.h>
@@ -81,6 +83,19 @@ int main(void)
             size_t n = unhex(msghex, bytes, sizeof bytes);
             apq_sig_trailer(&key, (uint8_t)sender, counter, channel, bytes, n, trailer);
             print_hex(trailer, sizeof trailer);
+        } else if (strcmp(line, "sigshort") == 0) {
+            char keyhex[200], channel[300], msghex[sizeof line];
+            unsigned sender = 0;
+            unsigned long long counter = 0;
+            if (sscanf(arg, "%199s %u %llu %299s %s", keyhex, &sender, &counter, channel, msghex) != 5) { return 2; }
+            apq_sig_key_t key;
+            if (unhex(keyhex, key.bytes, sizeof key.bytes) != sizeof key.bytes) { return 2; }
+            size_t n = unhex(msghex, bytes, sizeof bytes);
+            apq_sig_tx_t tx;
+            apq_sig_tx_init(&tx, &key, (uint8_t)sender, counter - 1);
+            size_t signed_len = apq_sig_sign_short(&tx, channel, bytes, n, sizeof bytes);
+            if (signed_len != n + APQ_SIG_SHORT_BYTES) { return 2; }
+            print_hex(bytes + n, APQ_SIG_SHORT_BYTES);
         } else {
             fprintf(stderr, "facts_probe: unknown request '%s'\n", line);
             return 2;

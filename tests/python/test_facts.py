@@ -157,6 +157,29 @@ def test_blake2s_agrees_with_hashlib_on_random_inputs():
     assert probe(["b2s 33 - -", "b2s 0 - -"]) == ["refused", "refused"]
 
 
+def test_short_trailer_agrees_with_the_c_recipe():
+    """The serial line's short trailer (wire version 6): apq_tools.sign's is apq_sig_sign_short's, byte for
+    byte; it opens relative to a last counter below it, across a 2^32 boundary too, and a replay opens to
+    its own counter (for the receiver to call a replay); a flipped bit is a bad MAC."""
+    from apq_tools import sign
+    rng = random.Random(20)
+    cases = [(rng.randbytes(32), rng.randrange(16), rng.randrange(1, 1 << 63),
+              rng.choice(["serial:STEP", "serial:ACTION", "serial:REPORT"]), rng.randbytes(rng.randrange(0, 150)))
+             for _ in range(60)]
+    cases.append((bytes(32), 9, (5 << 32) + 3, "serial:STEP", b"S"))  # just past a boundary
+    answers = probe([f"sigshort {k.hex()} {s} {c} {ch} {m.hex() or '-'}" for k, s, c, ch, m in cases])
+    for (k, s, c, ch, m), got in zip(cases, answers):
+        t = sign.sign_short(k, s, c, ch, m)[len(m):]
+        assert got == t.hex() and len(t) == sign.SHORT_BYTES
+        assert t[5:] == sign.trailer(k, s, c, ch, m)[16:]  # the full trailer's tag
+        for last in (c - 1, c - rng.randrange(1, 1 << 31), c + rng.randrange(0, 1 << 31)):
+            o = sign.open_short(k, ch, m + t, max(last, 0))
+            assert (o.verdict, o.msg, o.sender, o.counter) == (sign.OK, m, s, c), (c, last)
+        data = bytearray(m + t)  # any one bit flipped (message, sender, counter or tag): a bad MAC
+        data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+        assert sign.open_short(k, ch, bytes(data), c - 1).verdict == sign.BAD_MAC
+
+
 def test_signing_trailer_agrees_with_the_c_recipe():
     """apq_tools.sign's trailer is apq_sig_trailer's, byte for byte, and opens;
     one flipped bit anywhere in message or trailer tag is a bad MAC."""

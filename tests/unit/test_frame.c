@@ -3,7 +3,7 @@
  * value, COBS against published examples, every message round trip through
  * a frame, and every kind of damage (a flipped, lost or extra byte, a
  * truncated, oversized or runt frame, line noise) dropped and counted while
- * the next good frame still gets through; signed frames (wire version 5,
+ * the next good frame still gets through; signed frames (wire version 5, 6: the short trailer,
  * apq_wire_seal / apq_wire_rx_open): a round trip in both directions, every
  * flipped bit of a signed payload (with a CRC that matches, as a forger
  * would send it) dropped and counted, a replay, an unsigned frame to a keyed
@@ -563,7 +563,7 @@ static void test_config_ack_report_round_trip(void **state)
     assert_int_equal(apq_wire_decode_report(buf, 122, &rb), -1);
 }
 
-/* ---- signed frames (version 5) ---- */
+/* ---- signed frames (version 5; the 13-byte short trailer since 6) ---- */
 
 static apq_sig_key_t test_key(uint8_t salt)
 {
@@ -631,15 +631,16 @@ static void test_signed_frames_round_trip(void **state)
     n = apq_wire_encode_step(buf, 77, &o);
     size_t fl = signed_frame(&bridge_tx, buf, n, frame);
     assert_int_equal(receive(&image_rx, frame, fl, &d, &len), APQ_WIRE_STEP);
-    assert_int_equal(d.len[0], APQ_WIRE_STEP_LEN + APQ_SIG_TRAILER_BYTES);
+    assert_int_equal(d.len[0], APQ_WIRE_STEP_LEN + APQ_WIRE_SIG_BYTES);
     assert_int_equal(len, APQ_WIRE_STEP_LEN);
     assert_int_equal(apq_wire_decode_step(d.payload[0], len, &seq, &back), 0);
     assert_int_equal(seq, 77);
     assert_int_equal(back.pos[2], o.pos[2]);
     assert_int_equal(image_rx.sig.accepted, 1);
-    /* the sender and counter in the trailer: the bridge, BASE + 1 */
-    assert_int_equal(d.payload[0][APQ_WIRE_STEP_LEN + 4], APQ_SIG_SENDER_BRIDGE);
-    assert_int_equal(d.payload[0][APQ_WIRE_STEP_LEN + 15], (uint8_t)(BASE + 1));
+    /* the sender and the counter's low bits in the short trailer: the bridge, BASE + 1 */
+    assert_int_equal(APQ_WIRE_SIG_BYTES, 13);
+    assert_int_equal(d.payload[0][APQ_WIRE_STEP_LEN], APQ_SIG_SENDER_BRIDGE);
+    assert_int_equal(d.payload[0][APQ_WIRE_STEP_LEN + 4], (uint8_t)(BASE + 1));
     /* the answers to the bridge, signed as robot 1; the REPORT, the largest, fits */
     n = apq_wire_encode_action(buf, 77, APQ_ACTION_E);
     assert_int_equal(receive(&bridge_rx, frame, signed_frame(&image_tx, buf, n, frame), &d, &len), APQ_WIRE_ACTION);
@@ -648,7 +649,7 @@ static void test_signed_frames_round_trip(void **state)
     assert_int_equal(action, APQ_ACTION_E);
     apq_wire_report_t r = {.seq = 78, .q_checksum = 0x12345678u}, rb;
     n = apq_wire_encode_report(buf, &r);
-    assert_true(n + APQ_SIG_TRAILER_BYTES <= APQ_FRAME_MAX_PAYLOAD);
+    assert_true(n + APQ_WIRE_SIG_BYTES <= APQ_FRAME_MAX_PAYLOAD);
     assert_int_equal(receive(&bridge_rx, frame, signed_frame(&image_tx, buf, n, frame), &d, &len), APQ_WIRE_REPORT);
     assert_int_equal(apq_wire_decode_report(d.payload[0], len, &rb), 0);
     assert_int_equal(rb.q_checksum, 0x12345678u);
@@ -754,7 +755,7 @@ static void test_replayed_and_foreign_frames_are_dropped_and_counted(void **stat
     apq_wire_key_t km = {.key = key, .counter_base = BASE};
     n = apq_wire_encode_key(p, &km);
     assert_int_equal(apq_wire_rx_open(&rx, p, n, &len), APQ_WIRE_KEY);
-    assert_int_equal(apq_wire_rx_open(&rx, p, n + APQ_SIG_TRAILER_BYTES, &len), APQ_WIRE_RX_BAD_LEN);
+    assert_int_equal(apq_wire_rx_open(&rx, p, n + APQ_WIRE_SIG_BYTES, &len), APQ_WIRE_RX_BAD_LEN);
     assert_null(apq_wire_channel(APQ_WIRE_KEY));
     assert_string_equal(apq_wire_channel(APQ_WIRE_STEP), "serial:STEP");
 }
@@ -778,7 +779,7 @@ static void test_wrong_type_or_length_is_refused(void **state)
     assert_int_equal(apq_wire_type(buf, n), -1);
     assert_int_equal(apq_wire_type(buf, 0), -1);
     /* every message fits a frame signed, the REPORT being the largest */
-    assert_true(APQ_WIRE_MAX_LEN + APQ_SIG_TRAILER_BYTES <= APQ_FRAME_MAX_PAYLOAD);
+    assert_true(APQ_WIRE_MAX_LEN + APQ_WIRE_SIG_BYTES <= APQ_FRAME_MAX_PAYLOAD);
     assert_int_equal(APQ_WIRE_MAX_LEN, APQ_WIRE_REPORT_LEN);
 }
 

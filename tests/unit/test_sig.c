@@ -185,6 +185,73 @@ static void test_receiver_drops_and_counts(void **state)
     assert_string_equal(apq_sig_verdict_name(APQ_SIG_BAD_MAC), "bad-mac");
 }
 
+/* The short trailer (the serial line's): 13 bytes, the full trailer's tag
+ * over the whole counter; its low 32 bits read relative to the receiver's
+ * last, across a 2^32 boundary too; replays, other keys, other senders and
+ * altered bytes get the full form's verdicts. */
+static void test_short_trailer(void **state)
+{
+    (void)state;
+    apq_sig_key_t key = test_key(6), wrong = test_key(7);
+    const uint64_t base = ((uint64_t)5 << 32) | 0xFFFFFFF0u; /* 16 counters below a 2^32 boundary */
+    apq_sig_tx_t tx, other, forger;
+    apq_sig_tx_init(&tx, &key, APQ_SIG_SENDER_BRIDGE, base);
+    apq_sig_tx_init(&other, &key, 1, base);
+    apq_sig_tx_init(&forger, &wrong, APQ_SIG_SENDER_BRIDGE, base);
+    apq_sig_rx_t rx;
+    apq_sig_rx_init(&rx);
+    for (int s = 0; s < APQ_SIG_MAX_SENDERS; s++) { rx.last[s] = base; } /* the link's base (apq_wire_rx_key) */
+    rx.seen = APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_BRIDGE);
+    const uint16_t only = APQ_SIG_SENDER_BIT(APQ_SIG_SENDER_BRIDGE);
+    /* the same tag as the full trailer of the same counter */
+    uint8_t full[64] = "step", shrt[64] = "step";
+    apq_sig_trailer(&key, APQ_SIG_SENDER_BRIDGE, base + 1, "serial:STEP", full, 4, full + 4);
+    assert_int_equal(apq_sig_sign_short(&tx, "serial:STEP", shrt, 4, sizeof shrt), 4 + APQ_SIG_SHORT_BYTES);
+    assert_int_equal(shrt[4], APQ_SIG_SENDER_BRIDGE);
+    assert_int_equal(shrt[8], (uint8_t)(base + 1));
+    assert_memory_equal(shrt + 4 + 5, full + 4 + 16, APQ_SIG_TAG_BYTES);
+    size_t len = 0;
+    uint8_t who = 0;
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", shrt, 17, &len, &who), APQ_SIG_OK);
+    assert_int_equal(len, 4);
+    assert_int_equal(who, APQ_SIG_SENDER_BRIDGE);
+    assert_true(rx.last[APQ_SIG_SENDER_BRIDGE] == base + 1);
+    /* 40 messages: across the boundary the counter is read whole */
+    uint8_t m[64];
+    for (int i = 0; i < 40; i++) {
+        memcpy(m, "step", 4);
+        size_t n = apq_sig_sign_short(&tx, "serial:STEP", m, 4, sizeof m);
+        assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", m, n, NULL, NULL), APQ_SIG_OK);
+        assert_true(rx.last[APQ_SIG_SENDER_BRIDGE] == tx.counter);
+    }
+    assert_true(tx.counter == base + 41 && (tx.counter >> 32) == 6);
+    /* the last one again, and the first (its low bits from below the boundary): replays */
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", m, 17, NULL, NULL), APQ_SIG_REPLAYED);
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", shrt, 17, NULL, NULL), APQ_SIG_REPLAYED);
+    /* another key, another channel, an altered byte: bad MAC; another sender's valid tag: unknown sender */
+    uint8_t f[64] = "step", o[64] = "step";
+    size_t nf = apq_sig_sign_short(&forger, "serial:STEP", f, 4, sizeof f);
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", f, nf, NULL, NULL), APQ_SIG_BAD_MAC);
+    memcpy(m, "step", 4);
+    size_t n = apq_sig_sign_short(&tx, "serial:STEP", m, 4, sizeof m);
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:ACK", m, n, NULL, NULL), APQ_SIG_BAD_MAC);
+    m[1] ^= 1;
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", m, n, NULL, NULL), APQ_SIG_BAD_MAC);
+    m[1] ^= 1;
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", m, n, NULL, NULL), APQ_SIG_OK);
+    size_t no = apq_sig_sign_short(&other, "serial:STEP", o, 4, sizeof o);
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", o, no, NULL, NULL),
+                     APQ_SIG_UNKNOWN_SENDER);
+    assert_int_equal(apq_sig_accept_short(&rx, &key, only, "serial:STEP", o, 12, NULL, NULL), APQ_SIG_UNSIGNED);
+    assert_int_equal(rx.accepted, 42);
+    assert_int_equal(rx.dropped[APQ_SIG_REPLAYED], 2);
+    assert_int_equal(rx.dropped[APQ_SIG_BAD_MAC], 3);
+    assert_int_equal(rx.dropped[APQ_SIG_UNKNOWN_SENDER], 1);
+    assert_int_equal(rx.dropped[APQ_SIG_UNSIGNED], 1);
+    /* no room for the trailer: nothing signed */
+    assert_int_equal(apq_sig_sign_short(&tx, "C", m, 4, 16), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -195,6 +262,7 @@ int main(void)
         cmocka_unit_test(test_sign_then_open),
         cmocka_unit_test(test_sign_refuses_a_full_buffer),
         cmocka_unit_test(test_receiver_drops_and_counts),
+        cmocka_unit_test(test_short_trailer),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
