@@ -72,18 +72,7 @@ int main(void)
             apq_blake2s_update(&s, bytes, n);
             apq_blake2s_final(&s, out);
             print_hex(out, out_len);
-        } else if (strcmp(line, "sig") == 0) {
-            char keyhex[200], channel[300], msghex[sizeof line];
-            unsigned sender = 0;
-            unsigned long long counter = 0;
-            if (sscanf(arg, "%199s %u %llu %299s %s", keyhex, &sender, &counter, channel, msghex) != 5) { return 2; }
-            apq_sig_key_t key;
-            if (unhex(keyhex, key.bytes, sizeof key.bytes) != sizeof key.bytes) { return 2; }
-            unsigned char trailer[APQ_SIG_TRAILER_BYTES];
-            size_t n = unhex(msghex, bytes, sizeof bytes);
-            apq_sig_trailer(&key, (uint8_t)sender, counter, channel, bytes, n, trailer);
-            print_hex(trailer, sizeof trailer);
-        } else if (strcmp(line, "sigshort") == 0) {
+        } else if (strcmp(line, "sig") == 0 || strcmp(line, "sigshort") == 0) {
             char keyhex[200], channel[300], msghex[sizeof line];
             unsigned sender = 0;
             unsigned long long counter = 0;
@@ -91,11 +80,16 @@ int main(void)
             apq_sig_key_t key;
             if (unhex(keyhex, key.bytes, sizeof key.bytes) != sizeof key.bytes) { return 2; }
             size_t n = unhex(msghex, bytes, sizeof bytes);
-            apq_sig_tx_t tx;
-            apq_sig_tx_init(&tx, &key, (uint8_t)sender, counter - 1);
-            size_t signed_len = apq_sig_sign_short(&tx, channel, bytes, n, sizeof bytes);
-            if (signed_len != n + APQ_SIG_SHORT_BYTES) { return 2; }
-            print_hex(bytes + n, APQ_SIG_SHORT_BYTES);
+            if (strcmp(line, "sig") == 0) {
+                unsigned char trailer[APQ_SIG_TRAILER_BYTES];
+                apq_sig_trailer(&key, (uint8_t)sender, counter, channel, bytes, n, trailer);
+                print_hex(trailer, sizeof trailer);
+            } else { /* a sender whose next counter is COUNTER */
+                apq_sig_tx_t tx;
+                apq_sig_tx_init(&tx, &key, (uint8_t)sender, counter - 1);
+                if (apq_sig_sign_short(&tx, channel, bytes, n, sizeof bytes) != n + APQ_SIG_SHORT_BYTES) { return 2; }
+                print_hex(bytes + n, APQ_SIG_SHORT_BYTES);
+            }
         } else {
             fprintf(stderr, "facts_probe: unknown request '%s'\n", line);
             return 2;
